@@ -1,0 +1,85 @@
+# Helpers that make a module, a test or a benchmark one line each.
+#
+#   mvr_module(<name> [DEPS <public deps>...] [PRIVATE_DEPS <private deps>...]
+#              [AVX2_SOURCES <files compiled with -mavx2 -mfma>...])
+#     Library mvr_<name> (alias mvr::<name>) from src/<name>/*.cpp, public headers in
+#     include/mvr/<name>/. Only the files listed in AVX2_SOURCES get AVX2 code generation; they
+#     must be called through a runtime check (mvr::CpuHasAvx2()) and should not pass Eigen
+#     objects across their interface (so the rest of the program keeps Eigen's default ABI,
+#     which is the one Debian's Ceres and PCL were built with).
+#
+#   mvr_test(<name> LABELS <labels...> SOURCES <files...> DEPS <targets...> [TIMEOUT <s>])
+#     A GoogleTest binary; every TEST in it becomes one ctest test carrying the labels.
+#
+#   mvr_benchmark(<name> SOURCES <files...> DEPS <targets...>)
+#     A Google Benchmark binary in build/benchmarks/.
+
+macro(mvr_setup_build)
+  if(MVR_CCACHE)
+    find_program(MVR_CCACHE_PROGRAM ccache)
+    if(MVR_CCACHE_PROGRAM)
+      set(CMAKE_C_COMPILER_LAUNCHER ${MVR_CCACHE_PROGRAM})
+      set(CMAKE_CXX_COMPILER_LAUNCHER ${MVR_CCACHE_PROGRAM})
+    endif()
+  endif()
+  add_library(mvr_build_flags INTERFACE)
+  target_compile_options(mvr_build_flags INTERFACE -Wall -Wextra -Wno-unused-parameter
+                                                   -Wnon-virtual-dtor -Wno-sign-compare)
+  if(MVR_WERROR)
+    target_compile_options(mvr_build_flags INTERFACE -Werror)
+  endif()
+  if(MVR_SANITIZE)
+    add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                        -fno-sanitize-recover=undefined)
+    add_link_options(-fsanitize=address,undefined)
+  endif()
+  # Release builds keep assertions of internal invariants (MVR_CHECK) but drop assert().
+  set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
+  set(MVR_AVX2_FLAGS -mavx2 -mfma -mbmi2 -mpopcnt)
+endmacro()
+
+# PCL's variables (include dirs, definitions) are wrapped in one interface target so that only
+# the few modules that link it see its headers.
+macro(mvr_import_pcl)
+  add_library(mvr_pcl INTERFACE)
+  target_include_directories(mvr_pcl SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
+  target_link_libraries(mvr_pcl INTERFACE ${PCL_LIBRARIES})
+  target_compile_definitions(mvr_pcl INTERFACE ${PCL_DEFINITIONS})
+endmacro()
+
+function(mvr_module name)
+  cmake_parse_arguments(ARG "" "" "DEPS;PRIVATE_DEPS;AVX2_SOURCES" ${ARGN})
+  file(GLOB srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
+  file(GLOB hdrs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/mvr/${name}/*.h)
+  add_library(mvr_${name} STATIC ${srcs} ${hdrs})
+  add_library(mvr::${name} ALIAS mvr_${name})
+  target_include_directories(mvr_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include
+                                         PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(mvr_${name} PUBLIC ${ARG_DEPS} PRIVATE mvr_build_flags ${ARG_PRIVATE_DEPS})
+  foreach(f ${ARG_AVX2_SOURCES})
+    set_source_files_properties(${PROJECT_SOURCE_DIR}/src/${name}/${f} PROPERTIES COMPILE_OPTIONS
+                                "${MVR_AVX2_FLAGS}")
+  endforeach()
+endfunction()
+
+function(mvr_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "LABELS;SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} mvr_test_support GTest::gtest GTest::gmock
+                                        mvr_build_flags)
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 600)
+  endif()
+  include(GoogleTest)
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
+                       PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+                       WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+endfunction()
+
+function(mvr_benchmark name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark mvr_build_flags)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/benchmarks)
+endfunction()

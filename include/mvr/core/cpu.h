@@ -1,0 +1,9 @@
+#pragma once
+
+namespace mvr {
+
+// Runtime CPU feature checks, for dispatching to the AVX2 kernels (see cmake/MvrHelpers.cmake).
+bool CpuHasAvx2();  // AVX2 + FMA + BMI2 + POPCNT
+bool CpuHasAvx512bw();
+
+}  // namespace mvr

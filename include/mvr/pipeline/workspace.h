@@ -1,0 +1,56 @@
+// The workspace: one folder per reconstruction, shared by all stages. Every stage reads only the
+// workspace (and its options) and writes only its own folder, so the planner can tell from the
+// folders what is done (see stage.h).
+//
+//   WORKSPACE/
+//     images/            input images (copied or rendered); NAME is the path below images/
+//     masks/             optional object masks, masks/NAME or masks/NAME.png (non-zero = object)
+//     gt/                optional ground truth: COLMAP text model of the true cameras
+//                        (cameras.txt, images.txt, points3D.txt), depth/NAME.pfm, mesh.ply,
+//                        stereo_pairs.txt, disparity/NAME.pfm
+//     manifest.json      what the input provides (masks, stereo pairs, closed loop, known
+//                        intrinsics, ordered sequence): read by the planner
+//     features/NAME.feat per-image keypoints and descriptors (io/feature_file.h)
+//     matches/           verified matches and two-view geometries of the image pairs
+//     sparse/            the SfM model as a COLMAP text model (sparse/0, sparse/1, ... when the
+//                        scene falls apart into several models) and sparse/points.ply
+//     stereo/            per pair: disparity and depth PFM, colour-mapped PNG; fused.ply
+//     hull/              hull.ply and hull.json
+//     report.json        per stage: time, peak memory, counts, errors against ground truth
+//     report.html        the same for people, with pictures
+// Each stage folder holds a stamp.json written last, when the stage finished (stage.h).
+#pragma once
+
+#include <string>
+
+namespace mvr {
+
+class Workspace {
+ public:
+  explicit Workspace(std::string root);
+
+  const std::string& root() const { return root_; }
+  std::string ImagesDir() const { return Path("images"); }
+  std::string MasksDir() const { return Path("masks"); }
+  std::string GtDir() const { return Path("gt"); }
+  std::string ManifestPath() const { return Path("manifest.json"); }
+  std::string FeaturesDir() const { return Path("features"); }
+  std::string MatchesDir() const { return Path("matches"); }
+  std::string SparseDir() const { return Path("sparse"); }
+  std::string StereoDir() const { return Path("stereo"); }
+  std::string HullDir() const { return Path("hull"); }
+  std::string ReportJsonPath() const { return Path("report.json"); }
+  std::string ReportHtmlPath() const { return Path("report.html"); }
+
+  // features/NAME.feat for the image NAME (NAME may contain sub-folders).
+  std::string FeaturePath(const std::string& image_name) const;
+  // root/relative
+  std::string Path(const std::string& relative) const;
+  // Creates the root folder if needed; throws Error if that fails.
+  void Create() const;
+
+ private:
+  std::string root_;
+};
+
+}  // namespace mvr

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Installs every build and test dependency of mvrecon from Debian 12's packages.
+# Idempotent and non-interactive: packages already present are left alone, and apt is
+# only called when something is missing. Nothing is downloaded from anywhere else.
+set -euo pipefail
+
+PACKAGES=(
+  # toolchain
+  build-essential cmake ninja-build ccache pkg-config clang-format git
+  # core numeric + vision stack
+  libeigen3-dev libopencv-dev libceres-dev libopengv-dev libflann-dev libpcl-dev
+  # helpers (see README "Dependencies")
+  libembree-dev libtbb-dev libcli11-dev nlohmann-json3-dev libfmt-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # the reference we compare against
+  colmap
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#PACKAGES[@]} packages already installed"
+  exit 0
+fi
+
+echo "setup: installing ${#missing[@]} missing packages: ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "setup: done"

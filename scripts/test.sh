@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs what is missing, builds, and runs the whole test suite:
+#   1. Release build, every ctest label (unit, accuracy, colmap, stress);
+#   2. ASan+UBSan build, the unit tests;
+#   3. clang-format check of every C++ file.
+# Usage: scripts/test.sh [--no-sanitize] [ctest args...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SANITIZE=1
+if [ "${1:-}" = "--no-sanitize" ]; then SANITIZE=0; shift; fi
+JOBS=$(nproc)
+start=$(date +%s)
+
+./scripts/setup.sh
+
+echo "== format check"
+bad=$(git ls-files '*.cpp' '*.h' | xargs clang-format --dry-run -Werror 2>&1 | grep -c "error:" || true)
+if [ "$bad" != "0" ]; then
+  git ls-files '*.cpp' '*.h' | xargs clang-format --dry-run -Werror 2>&1 | head -20
+  echo "clang-format: $bad places differ (run: git ls-files '*.cpp' '*.h' | xargs clang-format -i)"
+  exit 1
+fi
+
+echo "== release build"
+./scripts/build.sh build
+echo "== tests (all labels)"
+(cd build && ctest -j "$JOBS" --output-on-failure --timeout 900 "$@")
+
+if [ "$SANITIZE" = 1 ]; then
+  echo "== sanitizer build (ASan + UBSan)"
+  MVR_BUILD_TYPE=RelWithDebInfo ./scripts/build.sh build-asan -DMVR_SANITIZE=ON -DMVR_BUILD_BENCHMARKS=OFF
+  echo "== unit tests under sanitizers"
+  (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+     ctest -j "$JOBS" -L unit --output-on-failure --timeout 900)
+fi
+echo "== all tests passed in $(( $(date +%s) - start )) s"

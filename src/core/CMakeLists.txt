@@ -1,0 +1,1 @@
+mvr_module(core DEPS Eigen3::Eigen fmt::fmt PRIVATE_DEPS TBB::tbb)

@@ -1,0 +1,110 @@
+// Small utilities of core without a header-worth of their own: rng sampling, memory, hashing, cpu
+// features, enum names.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <numeric>
+
+#include "mvr/core/cpu.h"
+#include "mvr/core/error.h"
+#include "mvr/core/features.h"
+#include "mvr/core/hash.h"
+#include "mvr/core/random.h"
+#include "mvr/core/timer.h"
+
+namespace mvr {
+
+void Rng::SampleIndices(int n, int k, std::vector<int>* out) {
+  MVR_CHECK(k >= 0 && k <= n);
+  out->clear();
+  if (k * 4 < n) {
+    // Rejection sampling: fast for small samples from large sets (RANSAC).
+    while (static_cast<int>(out->size()) < k) {
+      const int i = static_cast<int>(UniformInt(0, n - 1));
+      if (std::find(out->begin(), out->end(), i) == out->end()) out->push_back(i);
+    }
+    return;
+  }
+  std::vector<int> all(n);
+  std::iota(all.begin(), all.end(), 0);
+  for (int i = 0; i < k; ++i) {
+    const int j = static_cast<int>(UniformInt(i, n - 1));
+    std::swap(all[i], all[j]);
+  }
+  out->assign(all.begin(), all.begin() + k);
+}
+
+size_t PeakMemoryBytes() {
+  struct rusage usage;
+  if (getrusage(RUSAGE_SELF, &usage) != 0) return 0;
+  return static_cast<size_t>(usage.ru_maxrss) * 1024;  // Linux reports kilobytes
+}
+
+Hasher& Hasher::Add(const void* data, size_t size) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  uint64_t h = state_;
+  for (size_t i = 0; i < size; ++i) {
+    h ^= p[i];
+    h *= 0x100000001b3ull;
+  }
+  state_ = h;
+  return *this;
+}
+
+Hasher& Hasher::Add(std::string_view s) {
+  const uint64_t n = s.size();
+  Add(&n, sizeof(n));
+  return Add(s.data(), s.size());
+}
+
+Hasher& Hasher::AddFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "cannot open file for hashing");
+  char buf[1 << 16];
+  while (in) {
+    in.read(buf, sizeof(buf));
+    Add(buf, static_cast<size_t>(in.gcount()));
+  }
+  return *this;
+}
+
+std::string Hasher::HexDigest() const {
+  char buf[17];
+  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(state_));
+  return buf;
+}
+
+bool CpuHasAvx2() {
+  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+                          __builtin_cpu_supports("bmi2") && __builtin_cpu_supports("popcnt");
+  return has;
+}
+
+bool CpuHasAvx512bw() {
+  static const bool has = __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512f");
+  return has;
+}
+
+const char* TwoViewConfigName(TwoViewConfig config) {
+  switch (config) {
+    case TwoViewConfig::kUndefined:
+      return "undefined";
+    case TwoViewConfig::kDegenerate:
+      return "degenerate";
+    case TwoViewConfig::kCalibrated:
+      return "calibrated";
+    case TwoViewConfig::kUncalibrated:
+      return "uncalibrated";
+    case TwoViewConfig::kPlanar:
+      return "planar";
+    case TwoViewConfig::kPanoramic:
+      return "panoramic";
+    case TwoViewConfig::kPlanarOrPanoramic:
+      return "planar_or_panoramic";
+  }
+  return "unknown";
+}
+
+}  // namespace mvr

@@ -1,0 +1,54 @@
+#include "mvr/core/parallel.h"
+
+#include <thread>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+namespace mvr {
+
+int ResolveNumThreads(int num_threads) {
+  if (num_threads > 0) return num_threads;
+  const unsigned hw = std::thread::hardware_concurrency();
+  return hw > 0 ? static_cast<int>(hw) : 1;
+}
+
+void ParallelFor(int64_t begin, int64_t end, const std::function<void(int64_t)>& fn,
+                 int num_threads) {
+  if (end <= begin) return;
+  const int threads = ResolveNumThreads(num_threads);
+  if (threads == 1 || end - begin == 1) {
+    for (int64_t i = begin; i < end; ++i) fn(i);
+    return;
+  }
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_for(
+        tbb::blocked_range<int64_t>(begin, end, 1),
+        [&](const tbb::blocked_range<int64_t>& r) {
+          for (int64_t i = r.begin(); i < r.end(); ++i) fn(i);
+        },
+        tbb::simple_partitioner());
+  });
+}
+
+void ParallelForRange(int64_t begin, int64_t end, int64_t grain,
+                      const std::function<void(int64_t, int64_t)>& fn, int num_threads) {
+  if (end <= begin) return;
+  const int threads = ResolveNumThreads(num_threads);
+  if (grain < 1) grain = 1;
+  if (threads == 1 || end - begin <= grain) {
+    fn(begin, end);
+    return;
+  }
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    tbb::parallel_for(
+        tbb::blocked_range<int64_t>(begin, end, grain),
+        [&](const tbb::blocked_range<int64_t>& r) { fn(r.begin(), r.end()); },
+        tbb::simple_partitioner());
+  });
+}
+
+}  // namespace mvr

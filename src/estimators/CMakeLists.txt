@@ -1,0 +1,1 @@
+mvr_module(estimators DEPS mvr::core)

@@ -1,0 +1,1 @@
+mvr_module(io DEPS mvr::core PRIVATE_DEPS opencv_core opencv_imgcodecs opencv_imgproc)

@@ -1,0 +1,77 @@
+#include "mvr/io/atomic_file.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "mvr/core/error.h"
+
+namespace fs = std::filesystem;
+
+namespace mvr {
+namespace {
+
+std::string TempNameFor(const std::string& path) {
+  static std::atomic<uint64_t> counter{0};
+  return path + ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
+}
+
+}  // namespace
+
+void WriteFileAtomic(const std::string& path, const std::function<void(std::ostream&)>& writer) {
+  const fs::path target(path);
+  std::error_code ec;
+  if (target.has_parent_path()) fs::create_directories(target.parent_path(), ec);
+  const std::string tmp = TempNameFor(path);
+  try {
+    {
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      if (!out) throw Error(path + ": cannot open for writing");
+      writer(out);
+      out.flush();
+      if (!out) throw Error(path + ": write failed (disk full?)");
+    }
+    fs::rename(tmp, target, ec);
+    if (ec) throw Error(path + ": cannot rename temporary file into place: " + ec.message());
+  } catch (...) {
+    fs::remove(tmp, ec);
+    throw;
+  }
+}
+
+void WriteStringAtomic(const std::string& path, const std::string& content) {
+  WriteFileAtomic(path, [&](std::ostream& out) { out.write(content.data(), content.size()); });
+}
+
+std::string ReadFileToString(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw InputError(path, "read error");
+  return ss.str();
+}
+
+std::string TempDirFor(const std::string& dir) {
+  fs::path p(dir);
+  if (p.filename().empty()) p = p.parent_path();
+  return (p.parent_path() / ("." + p.filename().string() + ".tmp-" + std::to_string(getpid())))
+      .string();
+}
+
+void CommitDir(const std::string& temp_dir, const std::string& dir) {
+  std::error_code ec;
+  const std::string old = dir + ".old-" + std::to_string(getpid());
+  if (fs::exists(dir)) {
+    fs::rename(dir, old, ec);
+    if (ec) throw Error(dir + ": cannot move old folder aside: " + ec.message());
+  }
+  fs::rename(temp_dir, dir, ec);
+  if (ec) throw Error(dir + ": cannot rename temporary folder into place: " + ec.message());
+  fs::remove_all(old, ec);
+}
+
+}  // namespace mvr

@@ -1,0 +1,1 @@
+mvr_module(pipeline DEPS mvr::core mvr::io mvr::estimators mvr::eval PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -1,0 +1,1 @@
+mvr_module(synth DEPS mvr::core mvr::io)

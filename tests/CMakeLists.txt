@@ -1,0 +1,16 @@
+# Test binaries, one per module and label (unit, accuracy, colmap, stress):
+#   ctest -L unit        fast checks of every module (also run under MVR_SANITIZE)
+#   ctest -L accuracy    end-to-end accuracy on rendered scenes against ground truth
+#   ctest -L colmap      interoperability with / comparison against COLMAP 3.8
+#   ctest -L stress      numerical stability sweeps
+add_library(mvr_test_support STATIC support/test_support.cpp)
+target_include_directories(mvr_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(mvr_test_support PUBLIC mvr::core GTest::gtest PRIVATE mvr_build_flags)
+target_compile_definitions(mvr_test_support PUBLIC
+  MVR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MVR_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+add_subdirectory(core)
+add_subdirectory(io)
+add_subdirectory(estimators)
+add_subdirectory(eval)
+add_subdirectory(tools)

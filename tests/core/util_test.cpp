@@ -1,0 +1,113 @@
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <set>
+
+#include "mvr/core/error.h"
+#include "mvr/core/hash.h"
+#include "mvr/core/parallel.h"
+#include "mvr/core/progress.h"
+#include "mvr/core/random.h"
+#include "mvr/core/string_util.h"
+
+namespace mvr {
+namespace {
+
+TEST(StringUtil, StrictNumberParsing) {
+  double d;
+  int64_t i;
+  uint64_t u;
+  EXPECT_TRUE(ParseDouble("1.5e-3", &d));
+  EXPECT_EQ(d, 1.5e-3);
+  EXPECT_FALSE(ParseDouble("1.5x", &d));
+  EXPECT_FALSE(ParseDouble("", &d));
+  EXPECT_TRUE(ParseInt64("-42", &i));
+  EXPECT_EQ(i, -42);
+  EXPECT_FALSE(ParseInt64("4.2", &i));
+  EXPECT_FALSE(ParseUint64("-1", &u));
+  EXPECT_TRUE(ParseUint64("18446744073709551615", &u));
+}
+
+TEST(StringUtil, FormatDoubleRoundTripsExactly) {
+  Rng rng(1);
+  for (int k = 0; k < 1000; ++k) {
+    const double v = rng.Normal() * std::pow(10.0, rng.UniformInt(-30, 30));
+    double back;
+    ASSERT_TRUE(ParseDouble(FormatDouble(v), &back));
+    ASSERT_EQ(back, v);
+  }
+}
+
+TEST(StringUtil, SplitAndTrim) {
+  EXPECT_EQ(Split("a, b,,c", ", "), (std::vector<std::string>{"a", "b", "c"}));
+  EXPECT_EQ(Split("a,,b", ",", false), (std::vector<std::string>{"a", "", "b"}));
+  EXPECT_EQ(Trim("  x y \t"), "x y");
+}
+
+TEST(Rng, SameSeedSameSequence) {
+  Rng a(42), b(42), c(43);
+  std::vector<int> sa, sb, sc;
+  a.SampleIndices(100, 8, &sa);
+  b.SampleIndices(100, 8, &sb);
+  c.SampleIndices(100, 8, &sc);
+  EXPECT_EQ(sa, sb);
+  EXPECT_NE(sa, sc);
+  EXPECT_EQ(std::set<int>(sa.begin(), sa.end()).size(), 8u);
+  std::vector<int> all;
+  a.SampleIndices(5, 5, &all);
+  EXPECT_EQ(std::set<int>(all.begin(), all.end()), (std::set<int>{0, 1, 2, 3, 4}));
+}
+
+TEST(Hasher, DistinguishesFieldBoundaries) {
+  EXPECT_NE(Hasher().Add("ab").Add("c").Digest(), Hasher().Add("a").Add("bc").Digest());
+  EXPECT_EQ(Hasher().Add("abc").HexDigest(), Hasher().Add("abc").HexDigest());
+  EXPECT_EQ(Hasher().Add("abc").HexDigest().size(), 16u);
+}
+
+TEST(Parallel, VisitsEveryItemOnceAndPropagatesExceptions) {
+  std::vector<std::atomic<int>> hits(1000);
+  ParallelFor(
+      0, 1000, [&](int64_t i) { hits[i]++; }, 2);
+  for (auto& h : hits) EXPECT_EQ(h.load(), 1);
+  std::atomic<int64_t> sum{0};
+  ParallelForRange(
+      0, 1000, 64,
+      [&](int64_t b, int64_t e) {
+        for (int64_t i = b; i < e; ++i) sum += i;
+      },
+      2);
+  EXPECT_EQ(sum.load(), 999 * 1000 / 2);
+  EXPECT_THROW(ParallelFor(
+                   0, 10,
+                   [](int64_t i) {
+                     if (i == 5) throw Error("boom");
+                   },
+                   2),
+               Error);
+}
+
+TEST(Progress, CountsFromManyThreads) {
+  Progress progress("test", 500);
+  ParallelFor(
+      0, 500, [&](int64_t) { progress.Advance(); }, 2);
+  EXPECT_EQ(progress.count(), 500u);
+  progress.Done();
+}
+
+TEST(Errors, InputErrorNamesFileLineAndField) {
+  const InputError e("a/cameras.txt", 7, "PARAMS", "bad value");
+  EXPECT_STREQ(e.what(), "a/cameras.txt:7: PARAMS: bad value");
+  EXPECT_EQ(e.line(), 7);
+  const OptionError o("max_features", "must be > 0");
+  EXPECT_STREQ(o.what(), "option max_features: must be > 0");
+  try {
+    MVR_CHECK(1 == 2);
+    FAIL();
+  } catch (const InternalError& ie) {
+    EXPECT_NE(std::string(ie.what()).find("1 == 2"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace mvr

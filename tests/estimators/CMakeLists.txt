@@ -1,0 +1,1 @@
+mvr_test(estimators_test LABELS unit DEPS mvr::estimators SOURCES ransac_test.cpp similarity_test.cpp)

@@ -1,0 +1,1 @@
+mvr_test(eval_test LABELS unit DEPS mvr::eval mvr::synth SOURCES pose_metrics_test.cpp)

@@ -1,0 +1,120 @@
+#include "mvr/io/ply.h"
+
+#include <gtest/gtest.h>
+
+#include "mvr/core/error.h"
+#include "mvr/core/random.h"
+#include "mvr/io/atomic_file.h"
+#include "test_support.h"
+
+namespace mvr {
+namespace {
+
+PlyData MakeMesh(bool normals, bool colors) {
+  PlyData d;
+  Rng rng(5);
+  for (int i = 0; i < 50; ++i) {
+    d.vertices.emplace_back(rng.Uniform(-1, 1), rng.Uniform(-1e3, 1e3), rng.Uniform(-1e-3, 1e-3));
+    if (normals) d.normals.push_back(Eigen::Vector3f::Random().normalized());
+    if (colors)
+      d.colors.emplace_back(rng.UniformInt(0, 255), rng.UniformInt(0, 255), rng.UniformInt(0, 255));
+  }
+  for (int i = 0; i + 2 < 50; i += 3) d.faces.emplace_back(i, i + 1, i + 2);
+  return d;
+}
+
+void ExpectSame(const PlyData& a, const PlyData& b) {
+  ASSERT_EQ(a.vertices.size(), b.vertices.size());
+  for (size_t i = 0; i < a.vertices.size(); ++i) EXPECT_EQ(a.vertices[i], b.vertices[i]);
+  ASSERT_EQ(a.normals.size(), b.normals.size());
+  for (size_t i = 0; i < a.normals.size(); ++i) EXPECT_EQ(a.normals[i], b.normals[i]);
+  ASSERT_EQ(a.colors.size(), b.colors.size());
+  for (size_t i = 0; i < a.colors.size(); ++i) EXPECT_EQ(a.colors[i], b.colors[i]);
+  ASSERT_EQ(a.faces.size(), b.faces.size());
+  for (size_t i = 0; i < a.faces.size(); ++i) EXPECT_EQ(a.faces[i], b.faces[i]);
+}
+
+TEST(Ply, RoundTripAsciiAndBinary) {
+  test::TempDir dir;
+  for (PlyFormat format : {PlyFormat::kAscii, PlyFormat::kBinaryLittleEndian}) {
+    for (bool normals : {false, true}) {
+      for (bool colors : {false, true}) {
+        const PlyData d = MakeMesh(normals, colors);
+        WritePly(dir.File("m.ply"), d, format);
+        ExpectSame(d, ReadPly(dir.File("m.ply")));
+      }
+    }
+  }
+}
+
+TEST(Ply, ReadsForeignLayouts) {
+  // Doubles, extra properties, an unknown element, a quad (fan-triangulated), big-endian-free.
+  test::TempDir dir;
+  WriteStringAtomic(dir.File("a.ply"),
+                    "ply\nformat ascii 1.0\ncomment from another tool\n"
+                    "element vertex 4\nproperty double x\nproperty double y\nproperty double z\n"
+                    "property float confidence\nproperty uchar red\nproperty uchar green\n"
+                    "property uchar blue\nelement face 1\nproperty list uchar uint vertex_index\n"
+                    "element camera 1\nproperty float focal\nend_header\n"
+                    "0 0 0 0.5 1 2 3\n1 0 0 0.5 4 5 6\n1 1 0 0.5 7 8 9\n0 1 0 0.5 10 11 12\n"
+                    "4 0 1 2 3\n500\n");
+  const PlyData d = ReadPly(dir.File("a.ply"));
+  EXPECT_EQ(d.vertices.size(), 4u);
+  ASSERT_EQ(d.faces.size(), 2u);
+  EXPECT_EQ(d.faces[1], Eigen::Vector3i(0, 2, 3));
+  EXPECT_EQ(d.colors[3], (Eigen::Matrix<uint8_t, 3, 1>(10, 11, 12)));
+}
+
+TEST(Ply, ReadsBigEndian) {
+  test::TempDir dir;
+  std::string s =
+      "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty float x\n"
+      "property float y\nproperty float z\nend_header\n";
+  for (float v : {1.5f, -2.0f, 3.25f}) {
+    uint32_t u;
+    std::memcpy(&u, &v, 4);
+    u = __builtin_bswap32(u);
+    s.append(reinterpret_cast<const char*>(&u), 4);
+  }
+  WriteStringAtomic(dir.File("b.ply"), s);
+  EXPECT_EQ(ReadPly(dir.File("b.ply")).vertices[0], Eigen::Vector3f(1.5f, -2.0f, 3.25f));
+}
+
+TEST(Ply, MalformedInputNamesTheProblem) {
+  test::TempDir dir;
+  struct Case {
+    std::string content, expect;
+  };
+  const std::vector<Case> cases = {
+      {"plx\n", "not a PLY file"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n",
+       "need properties x, y and z"},
+      {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty "
+       "float z\nend_header\n1 2 3\n",
+       "element vertex[1].x: unexpected end of file"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty half x\nend_header\n",
+       ":4: property: unknown type 'half'"},
+      {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty "
+       "float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 "
+       "0\n0 1 0\n3 0 1 7\n",
+       "refers to missing vertex 7"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\n", "end of file before end_header"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty "
+       "float z\nend_header\n1 2 zz\n",
+       "expected a number, got 'zz'"},
+  };
+  for (const Case& c : cases) {
+    WriteStringAtomic(dir.File("bad.ply"), c.content);
+    try {
+      ReadPly(dir.File("bad.ply"));
+      ADD_FAILURE() << "no error for: " << c.content;
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("bad.ply"), std::string::npos) << msg;
+      EXPECT_NE(msg.find(c.expect), std::string::npos) << msg;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace mvr

@@ -1,0 +1,12 @@
+// One Add function per subcommand, each defined in its own <name>_command.cpp.
+#pragma once
+
+#include "command.h"
+
+namespace mvr::tools {
+
+RunFn AddCompareModels(CLI::App* sub);
+RunFn AddModelConvert(CLI::App* sub);
+RunFn AddModelTransform(CLI::App* sub);
+
+}  // namespace mvr::tools

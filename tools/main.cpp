@@ -1,0 +1,73 @@
+// mvrecon: one binary, one subcommand per stage or tool (see `mvrecon --help`).
+#include <cstdio>
+#include <iostream>
+#include <vector>
+
+#include "command.h"
+#include "commands.h"
+#include "mvr/core/error.h"
+#include "mvr/core/logging.h"
+#include "mvr/io/atomic_file.h"
+
+namespace mvr::tools {
+
+void WriteOutput(const std::string& path, const std::string& text) {
+  if (path.empty() || path == "-") {
+    std::cout << text << std::flush;
+  } else {
+    WriteStringAtomic(path, text);
+  }
+}
+
+namespace {
+
+const CommandEntry kCommands[] = {
+    {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
+    {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
+    {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
+};
+
+}  // namespace
+}  // namespace mvr::tools
+
+int main(int argc, char** argv) {
+  using namespace mvr::tools;
+  CLI::App app{"mvrecon - multi-view 3D reconstruction: features, matching, SfM, stereo, hulls"};
+  app.require_subcommand(1);
+  app.fallthrough();
+  int verbose = 0;
+  bool quiet = false;
+  app.add_flag("-v,--verbose", verbose, "More log output (-v debug)");
+  app.add_flag("-q,--quiet", quiet, "Errors only, no progress display");
+
+  std::vector<std::pair<CLI::App*, RunFn>> commands;
+  for (const CommandEntry& entry : kCommands) {
+    CLI::App* sub = app.add_subcommand(entry.name, entry.summary);
+    commands.emplace_back(sub, entry.add(sub));
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitUsage;
+  }
+  mvr::SetLogLevel(quiet         ? mvr::LogLevel::kError
+                   : verbose > 0 ? mvr::LogLevel::kDebug
+                                 : mvr::LogLevel::kInfo);
+  try {
+    for (auto& [sub, run] : commands) {
+      if (sub->parsed()) return run();
+    }
+  } catch (const mvr::OptionError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitUsage;
+  } catch (const mvr::Error& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitFailed;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitFailed;
+  }
+  return kExitUsage;
+}
