@@ -32,6 +32,10 @@ macro(mvr_setup_build)
     add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                         -fno-sanitize-recover=undefined)
     add_link_options(-fsanitize=address,undefined)
+    # Under ASan, Eigen switches to its own aligned malloc, which makes memory allocated by
+    # Eigen inside Debian's OpenGV / Ceres / PCL (built without ASan) unfreeable by our code and
+    # vice versa. glibc's and ASan's malloc are both 16-byte aligned, so keep plain malloc.
+    add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
   endif()
   # Release builds keep assertions of internal invariants (MVR_CHECK) but drop assert().
   set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")

@@ -9,13 +9,21 @@
 //                         std::vector<double>* squared_residuals);
 // Estimate() returns zero or more models for a sample (zero for a degenerate one). The local
 // estimator, used to refit the best model on its inliers (local optimisation), has the same
-// interface and accepts any number of samples >= its kMinNumSamples (least squares).
+// interface and accepts any number of samples >= its kMinNumSamples (least squares). A local
+// estimator may also provide
+//   static bool Refine(const std::vector<X>&, const std::vector<Y>&, const M& initial,
+//                      double max_error, M* refined);
+// (a robust non-linear polish of the current model); local optimisation then calls it with the
+// points within 3 * max_error of the current model (so that inliers the current model misses can
+// pull it over) instead of re-estimating on the inliers, which stalls in the wrong basin when a few
+// outliers sit just inside the threshold.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "mvr/core/error.h"
@@ -65,6 +73,17 @@ inline int RansacRequiredTrials(double inlier_ratio, int sample_size, double con
   const double n = std::ceil(std::log1p(-confidence) / denom);
   return n >= max_trials ? max_trials : std::max(1, static_cast<int>(n));
 }
+
+namespace internal {
+template <typename E, typename = void>
+struct HasRefine : std::false_type {};
+template <typename E>
+struct HasRefine<
+    E, std::void_t<decltype(E::Refine(std::declval<const std::vector<typename E::X>&>(),
+                                      std::declval<const std::vector<typename E::Y>&>(),
+                                      std::declval<const typename E::M&>(), std::declval<double>(),
+                                      std::declval<typename E::M*>()))>> : std::true_type {};
+}  // namespace internal
 
 template <typename Estimator, typename LocalEstimator = Estimator>
 class Ransac {
@@ -179,15 +198,21 @@ class Ransac {
       Estimator::Residuals(x, y, *model, residuals);
       xi.clear();
       yi.clear();
+      const double window = internal::HasRefine<LocalEstimator>::value ? 9.0 * t2 : t2;
       for (size_t i = 0; i < x.size(); ++i) {
-        if ((*residuals)[i] <= t2) {
+        if ((*residuals)[i] <= window) {
           xi.push_back(x[i]);
           yi.push_back(y[i]);
         }
       }
       if (xi.size() < static_cast<size_t>(LocalEstimator::kMinNumSamples)) return;
       refined.clear();
-      LocalEstimator::Estimate(xi, yi, &refined);
+      if constexpr (internal::HasRefine<LocalEstimator>::value) {
+        M m;
+        if (LocalEstimator::Refine(xi, yi, *model, options_.max_error, &m)) refined.push_back(m);
+      } else {
+        LocalEstimator::Estimate(xi, yi, &refined);
+      }
       bool improved = false;
       for (const M& m : refined) {
         size_t n_in;
