@@ -37,9 +37,21 @@ void Rng::SampleIndices(int n, int k, std::vector<int>* out) {
 }
 
 size_t PeakMemoryBytes() {
+  // VmHWM (resettable through clear_refs) where /proc is available, else getrusage's lifetime peak.
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmHWM:", 0) == 0)
+      return static_cast<size_t>(std::stoull(line.substr(6))) * 1024;
+  }
   struct rusage usage;
   if (getrusage(RUSAGE_SELF, &usage) != 0) return 0;
   return static_cast<size_t>(usage.ru_maxrss) * 1024;  // Linux reports kilobytes
+}
+
+void ResetPeakMemory() {
+  std::ofstream clear("/proc/self/clear_refs");
+  if (clear) clear << "5";
 }
 
 Hasher& Hasher::Add(const void* data, size_t size) {

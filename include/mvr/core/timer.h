@@ -19,7 +19,10 @@ class Timer {
   Clock::time_point start_;
 };
 
-// Peak resident set size of this process in bytes (0 where unknown).
+// Peak resident set size of this process in bytes since the start or the last ResetPeakMemory()
+// (0 where unknown).
 size_t PeakMemoryBytes();
+// Starts a new peak measurement (Linux: /proc/self/clear_refs); no-op where unsupported.
+void ResetPeakMemory();
 
 }  // namespace mvr

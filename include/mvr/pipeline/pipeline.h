@@ -1,0 +1,62 @@
+// The batch pipeline: a graph of stages (stage.h) run in order, each skipped when the scene does
+// not need it or when its output is up to date.
+//
+// Planning, for every stage in order:
+//   * not needed by the scene (Stage::Needed)           -> "skipped", with the stage's reason;
+//   * --only given and the stage not in it, or before --from -> "kept" (its existing output is
+//     used as it is, stamped or not);
+//   * --force, listed in --only, or at/after --from     -> "run";
+//   * its stamp matches its cache key                   -> "cached";
+//   * otherwise                                         -> "run" (no stamp yet, or inputs or
+//                                                           options changed: the reason says
+//                                                           which).
+// A stage's cache key hashes its name, OptionsKey(), HashInputs() and the keys of the stages it
+// depends on, so a changed option reruns exactly that stage and what depends on it.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mvr/pipeline/stage.h"
+
+namespace mvr {
+
+struct PipelineOptions {
+  std::vector<std::string>
+      only;            // run just these stages (the others' outputs are used as they are)
+  std::string from;    // run this stage and every later one, unconditionally
+  bool force = false;  // run every needed stage even if up to date
+  // Called after every stage with the reports so far (e.g. to rewrite report.json): a run killed
+  // half-way still leaves a report of what finished.
+  std::function<void(const std::vector<StageReport>&)> on_stage_done;
+  void Check(const std::vector<std::string>& stage_names) const;
+};
+
+struct PlannedStage {
+  std::string name;
+  std::string action;  // "run", "cached", "skipped", "kept"
+  std::string reason;
+  std::string key;  // cache key (hex)
+};
+
+class Pipeline {
+ public:
+  void AddStage(std::unique_ptr<Stage> stage);
+  std::vector<std::string> StageNames() const;
+  Stage* FindStage(const std::string& name) const;
+
+  std::vector<PlannedStage> MakePlan(const Workspace& ws, const PipelineOptions& options) const;
+  // Runs the plan. A stage that throws is reported as "failed" and stops the stages that depend on
+  // it (they are reported as skipped with the reason); independent stages still run.
+  std::vector<StageReport> Run(const Workspace& ws, const PipelineOptions& options) const;
+
+ private:
+  std::vector<std::unique_ptr<Stage>> stages_;
+};
+
+// "stage  action  reason" lines for `mvrecon plan`.
+std::string FormatPlan(const std::vector<PlannedStage>& plan);
+
+}  // namespace mvr

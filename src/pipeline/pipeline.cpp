@@ -1,0 +1,150 @@
+#include "mvr/pipeline/pipeline.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "mvr/core/error.h"
+#include "mvr/core/logging.h"
+#include "mvr/core/timer.h"
+
+namespace mvr {
+
+void PipelineOptions::Check(const std::vector<std::string>& names) const {
+  auto known = [&](const std::string& n) {
+    return std::find(names.begin(), names.end(), n) != names.end();
+  };
+  std::string list;
+  for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
+  for (const std::string& n : only) {
+    MVR_CHECK_OPTION(known(n), "only", "unknown stage '" + n + "' (stages: " + list + ")");
+  }
+  MVR_CHECK_OPTION(from.empty() || known(from), "from",
+                   "unknown stage '" + from + "' (stages: " + list + ")");
+  MVR_CHECK_OPTION(from.empty() || only.empty(), "from", "use either --only or --from, not both");
+}
+
+void Pipeline::AddStage(std::unique_ptr<Stage> stage) {
+  MVR_CHECK(!FindStage(stage->Name()));
+  for (const std::string& dep : stage->DependsOn()) {
+    MVR_CHECK_MSG(FindStage(dep), "stage " + stage->Name() + " depends on unknown stage " + dep);
+  }
+  stages_.push_back(std::move(stage));
+}
+
+std::vector<std::string> Pipeline::StageNames() const {
+  std::vector<std::string> names;
+  for (const auto& s : stages_) names.push_back(s->Name());
+  return names;
+}
+
+Stage* Pipeline::FindStage(const std::string& name) const {
+  for (const auto& s : stages_) {
+    if (s->Name() == name) return s.get();
+  }
+  return nullptr;
+}
+
+std::vector<PlannedStage> Pipeline::MakePlan(const Workspace& ws,
+                                             const PipelineOptions& options) const {
+  options.Check(StageNames());
+  std::vector<PlannedStage> plan;
+  std::map<std::string, std::string> keys;
+  bool reached_from = options.from.empty();
+  for (const auto& stage : stages_) {
+    PlannedStage p;
+    p.name = stage->Name();
+    if (!reached_from && p.name == options.from) reached_from = true;
+    Hasher h;
+    h.Add(p.name).Add(stage->OptionsKey());
+    for (const std::string& dep : stage->DependsOn()) h.Add(dep).Add(keys[dep]);
+    const StageDecision needed = stage->Needed(ws);
+    if (needed.needed) stage->HashInputs(ws, &h);
+    p.key = h.HexDigest();
+    keys[p.name] = needed.needed ? p.key : "skipped";
+    const std::string stamp = ReadStageStamp(stage->OutputDir(ws));
+    const bool selected =
+        std::find(options.only.begin(), options.only.end(), p.name) != options.only.end();
+    if (!needed.needed) {
+      p.action = "skipped";
+      p.reason = needed.reason;
+    } else if ((!options.only.empty() && !selected) || !reached_from) {
+      p.action = "kept";
+      p.reason = !options.only.empty() ? "not in --only" : "before --from " + options.from;
+    } else if (options.force || selected || !options.from.empty()) {
+      p.action = "run";
+      p.reason = options.force ? "--force" : selected ? "--only" : "--from " + options.from;
+    } else if (stamp == p.key) {
+      p.action = "cached";
+      p.reason = "up to date";
+    } else {
+      p.action = "run";
+      p.reason = stamp.empty() ? "not done yet" : "inputs or options changed";
+    }
+    plan.push_back(p);
+  }
+  return plan;
+}
+
+std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOptions& options) const {
+  ws.Create();
+  const std::vector<PlannedStage> plan = MakePlan(ws, options);
+  std::vector<StageReport> reports;
+  std::set<std::string> failed;  // failed stages and those that could not run because of them
+  for (size_t i = 0; i < plan.size(); ++i) {
+    const PlannedStage& p = plan[i];
+    Stage* stage = stages_[i].get();
+    StageReport report;
+    report.name = p.name;
+    report.status = p.action;
+    report.reason = p.reason;
+    std::string blocked_by;
+    for (const std::string& dep : stage->DependsOn()) {
+      if (failed.count(dep)) blocked_by = dep;
+    }
+    if (p.action == "run" && !blocked_by.empty()) {
+      report.status = "skipped";
+      report.reason = "needs " + blocked_by + ", which failed";
+      failed.insert(p.name);
+    } else if (p.action == "run") {
+      LogInfo("stage {}: {} ({})", p.name, "running", p.reason);
+      const std::string out_dir = stage->OutputDir(ws);
+      std::error_code ec;
+      std::filesystem::create_directories(out_dir, ec);
+      // Invalidate the stamp first: a run killed inside the stage must not look finished.
+      std::filesystem::remove(std::filesystem::path(out_dir) / "stamp.json", ec);
+      Timer timer;
+      ResetPeakMemory();
+      try {
+        stage->Run(ws, &report);
+        report.status = "ran";
+        WriteStageStamp(out_dir, p.name, p.key);
+      } catch (const std::exception& e) {
+        report.status = "failed";
+        report.reason = e.what();
+        failed.insert(p.name);
+        LogError("stage {} failed: {}", p.name, e.what());
+      }
+      report.seconds = timer.ElapsedSeconds();
+      report.peak_memory_mb = PeakMemoryBytes() / (1024.0 * 1024.0);
+      report.name = p.name;  // a stage may not rename itself
+    } else {
+      LogInfo("stage {}: {} ({})", p.name, p.action, p.reason);
+    }
+    reports.push_back(report);
+    if (options.on_stage_done) options.on_stage_done(reports);
+  }
+  return reports;
+}
+
+std::string FormatPlan(const std::vector<PlannedStage>& plan) {
+  std::string s = fmt::format("{:<12} {:<8} {}\n", "stage", "action", "why");
+  for (const PlannedStage& p : plan)
+    s += fmt::format("{:<12} {:<8} {}\n", p.name, p.action, p.reason);
+  return s;
+}
+
+}  // namespace mvr

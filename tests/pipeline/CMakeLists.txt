@@ -1,0 +1,1 @@
+mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline SOURCES pipeline_test.cpp)

@@ -1,0 +1,177 @@
+#include "mvr/pipeline/pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "mvr/core/error.h"
+#include "mvr/io/atomic_file.h"
+#include "test_support.h"
+
+namespace mvr {
+namespace {
+
+// A stage that writes one file whose content depends on its option and its inputs, and counts
+// how often it ran.
+class FakeStage : public Stage {
+ public:
+  FakeStage(std::string name, std::vector<std::string> deps, int* runs, std::string option = "a",
+            std::string needs_file = "")
+      : name_(std::move(name)),
+        deps_(std::move(deps)),
+        runs_(runs),
+        option_(std::move(option)),
+        needs_file_(std::move(needs_file)) {}
+  std::string Name() const override { return name_; }
+  std::vector<std::string> DependsOn() const override { return deps_; }
+  std::string OutputDir(const Workspace& ws) const override { return ws.Path(name_); }
+  std::string OptionsKey() const override { return "option=" + option_; }
+  StageDecision Needed(const Workspace& ws) const override {
+    if (!needs_file_.empty() && !std::filesystem::exists(ws.Path(needs_file_))) {
+      return {false, "no " + needs_file_};
+    }
+    return {true, ""};
+  }
+  void Run(const Workspace& ws, StageReport* report) override {
+    ++*runs_;
+    if (fail) throw Error("stage " + name_ + " failed on purpose");
+    WriteStringAtomic(ws.Path(name_ + "/out.txt"), option_);
+    report->counts["items"] = 3;
+  }
+  void set_option(std::string o) { option_ = std::move(o); }
+  bool fail = false;
+
+ private:
+  std::string name_;
+  std::vector<std::string> deps_;
+  int* runs_;
+  std::string option_;
+  std::string needs_file_;
+};
+
+struct Fixture {
+  int a = 0, b = 0, c = 0, hull = 0;
+  Pipeline pipeline;
+  FakeStage* sa;
+  FakeStage* sb;
+  Fixture() {
+    auto A = std::make_unique<FakeStage>("features", std::vector<std::string>{}, &a);
+    auto B = std::make_unique<FakeStage>("matching", std::vector<std::string>{"features"}, &b);
+    auto C = std::make_unique<FakeStage>("stereo", std::vector<std::string>{}, &c);
+    auto H = std::make_unique<FakeStage>("hull", std::vector<std::string>{"features"}, &hull, "x",
+                                         "masks");
+    sa = A.get();
+    sb = B.get();
+    pipeline.AddStage(std::move(A));
+    pipeline.AddStage(std::move(B));
+    pipeline.AddStage(std::move(C));
+    pipeline.AddStage(std::move(H));
+  }
+};
+
+TEST(Pipeline, SecondRunDoesNoStageWork) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  EXPECT_EQ(f.a + f.b + f.c, 3);
+  const auto reports = f.pipeline.Run(ws, {});
+  EXPECT_EQ(f.a + f.b + f.c, 3);
+  for (const StageReport& r : reports) EXPECT_NE(r.status, "ran") << r.name;
+}
+
+TEST(Pipeline, ChangedOptionRerunsOnlyWhatDependsOnIt) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  f.sb->set_option("b2");  // matching changes: matching reruns; features and stereo do not
+  f.pipeline.Run(ws, {});
+  EXPECT_EQ(f.a, 1);
+  EXPECT_EQ(f.b, 2);
+  EXPECT_EQ(f.c, 1);
+  f.sa->set_option("a2");  // features changes: features and matching rerun
+  const auto plan = f.pipeline.MakePlan(ws, {});
+  EXPECT_EQ(plan[0].action, "run");
+  EXPECT_EQ(plan[0].reason, "inputs or options changed");
+  EXPECT_EQ(plan[1].action, "run");
+  EXPECT_EQ(plan[2].action, "cached");
+  f.pipeline.Run(ws, {});
+  EXPECT_EQ(f.a, 2);
+  EXPECT_EQ(f.b, 3);
+  EXPECT_EQ(f.c, 1);
+}
+
+TEST(Pipeline, SceneWithoutMasksPlansNoHull) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  auto plan = f.pipeline.MakePlan(ws, {});
+  EXPECT_EQ(plan[3].action, "skipped");
+  EXPECT_EQ(plan[3].reason, "no masks");
+  f.pipeline.Run(ws, {});
+  EXPECT_EQ(f.hull, 0);
+  std::filesystem::create_directories(ws.Path("masks"));
+  plan = f.pipeline.MakePlan(ws, {});
+  EXPECT_EQ(plan[3].action, "run");
+}
+
+TEST(Pipeline, OnlyFromAndForceOverrideThePlan) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  PipelineOptions only;
+  only.only = {"stereo"};
+  f.pipeline.Run(ws, only);
+  EXPECT_EQ(f.c, 2);
+  EXPECT_EQ(f.a, 1);
+  PipelineOptions from;
+  from.from = "matching";
+  const auto plan = f.pipeline.MakePlan(ws, from);
+  EXPECT_EQ(plan[0].action, "kept");
+  EXPECT_EQ(plan[1].action, "run");
+  EXPECT_EQ(plan[2].action, "run");
+  PipelineOptions force;
+  force.force = true;
+  f.pipeline.Run(ws, force);
+  EXPECT_EQ(f.a, 2);
+  PipelineOptions bad;
+  bad.only = {"nope"};
+  EXPECT_THROW(f.pipeline.MakePlan(ws, bad), OptionError);
+}
+
+TEST(Pipeline, FailedStageStopsItsDependentsOnlyAndIsRetried) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.sa->fail = true;
+  const auto reports = f.pipeline.Run(ws, {});
+  EXPECT_EQ(reports[0].status, "failed");
+  EXPECT_NE(reports[0].reason.find("on purpose"), std::string::npos);
+  EXPECT_EQ(reports[1].status, "skipped");
+  EXPECT_EQ(reports[2].status, "ran");  // independent
+  EXPECT_EQ(f.b, 0);
+  f.sa->fail = false;
+  f.pipeline.Run(ws, {});  // resumes: features and matching run, stereo is cached
+  EXPECT_EQ(f.a, 2);
+  EXPECT_EQ(f.b, 1);
+  EXPECT_EQ(f.c, 1);
+}
+
+TEST(Pipeline, KilledStageIsNotConsideredDone) {
+  // A stage that died half-way leaves no stamp (the runner removes it before running), so the next
+  // run redoes it.
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  std::filesystem::remove(ws.Path("matching/stamp.json"));
+  f.pipeline.Run(ws, {});
+  EXPECT_EQ(f.b, 2);
+  EXPECT_EQ(f.a, 1);
+}
+
+}  // namespace
+}  // namespace mvr
