@@ -1,1 +1,1 @@
-mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline SOURCES pipeline_test.cpp)
+mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline SOURCES pipeline_test.cpp report_graphics_test.cpp)

@@ -1,0 +1,57 @@
+// The run report: report.json (machine-readable, every stage's time, peak memory, counts and
+// errors against ground truth) and report.html (for people: pictures and charts, all headless:
+// inline SVG charts and PNG pictures beside the page, no scripts, no network).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "mvr/core/bitmap.h"
+#include "mvr/core/camera.h"
+#include "mvr/core/rigid3.h"
+#include "mvr/pipeline/stage.h"
+
+namespace mvr {
+
+// One series of a chart.
+struct ChartSeries {
+  std::string label;
+  std::string color;  // CSS colour
+  std::vector<Eigen::Vector2d> points;
+  bool connect = true;                    // draw a polyline through the points
+  bool markers = true;                    // draw a dot at each point
+  std::vector<std::string> point_labels;  // optional, one per point (e.g. settings of a bench run)
+};
+
+struct ChartOptions {
+  std::string title, x_label, y_label;
+  int width = 640, height = 420;
+  bool equal_aspect = false;  // same scale on both axes (maps, camera paths)
+  bool log_x = false, log_y = false;
+};
+
+// A self-contained <svg> element.
+std::string SvgChart(const std::vector<ChartSeries>& series, const ChartOptions& options);
+
+// Top-down (x-z or x-y plane chosen by the largest spread) plot of true and estimated camera
+// centres, the estimate already aligned to the truth.
+std::string SvgCameraPaths(const std::vector<Eigen::Vector3d>& true_centers,
+                           const std::vector<Eigen::Vector3d>& estimated_centers);
+
+// Renders a coloured point cloud from a virtual camera as round splats with a z-buffer (dark
+// background). Points behind the camera are skipped.
+BitmapU8 RenderPointCloud(const std::vector<Eigen::Vector3d>& points,
+                          const std::vector<Eigen::Matrix<uint8_t, 3, 1>>& colors,
+                          const Camera& camera, const Rigid3d& cam_from_world,
+                          int splat_radius_px = 1);
+
+// A camera looking at the centre of `points` from above and to the side (a "new viewpoint" for
+// pictures of clouds and meshes), framing their bounding box.
+Rigid3d ViewpointForPoints(const std::vector<Eigen::Vector3d>& points, const Camera& camera,
+                           const Eigen::Vector3d& up_hint);
+
+std::string HtmlEscape(const std::string& s);
+
+}  // namespace mvr
