@@ -1,0 +1,103 @@
+// Shared by kernels_scalar.cpp and kernels_avx2.cpp, included inside each one's namespace (so
+// each gets its own copy, compiled with its own flags). Not a header: include only there.
+//
+// The SIFT descriptor's sampling: every pixel whose centre falls inside the keypoint's rotated
+// 5x5-cell square (4x4 cells plus half a cell of interpolation support on each side) adds its
+// Gaussian-weighted gradient magnitude to the two nearest orientation bins of the four nearest
+// cells (trilinear interpolation). Cells are 3 sigma wide; the Gaussian has a sigma of 2 cells.
+
+constexpr float kTwoPi = 6.28318530717958647692f;
+constexpr int kHistCells = 6;  // 4 cells + one of padding on each side
+constexpr int kHistSize = kHistCells * kHistCells * 8;
+
+// Adds one sample at cell coordinates (rb, cb) in (-1, 4), orientation bin ob in [0, 8].
+inline void AccumulateSample(float* h, float rb, float cb, float ob, float w) {
+  // floor for rb > -1; the clamp guards rb + 1 rounding up to 5 for rb just below 4.
+  int r0 = static_cast<int>(rb + 1.f) - 1;
+  int c0 = static_cast<int>(cb + 1.f) - 1;
+  r0 = r0 > 3 ? 3 : r0;
+  c0 = c0 > 3 ? 3 : c0;
+  const int ob_int = static_cast<int>(ob);
+  const float fr = rb - r0, fc = cb - c0, fo = ob - ob_int;
+  const int o0 = ob_int & 7, o1 = (ob_int + 1) & 7;
+  const float w1 = w * fr, w0 = w - w1;
+  const float w11 = w1 * fc, w10 = w1 - w11, w01 = w0 * fc, w00 = w0 - w01;
+  float* p = h + ((r0 + 1) * kHistCells + (c0 + 1)) * 8;
+  p[o0] += w00 - w00 * fo;
+  p[o1] += w00 * fo;
+  p[8 + o0] += w01 - w01 * fo;
+  p[8 + o1] += w01 * fo;
+  p[kHistCells * 8 + o0] += w10 - w10 * fo;
+  p[kHistCells * 8 + o1] += w10 * fo;
+  p[kHistCells * 8 + 8 + o0] += w11 - w11 * fo;
+  p[kHistCells * 8 + 8 + o1] += w11 * fo;
+}
+
+// Narrows [*lo, *hi] to the fx with |a * fx + b| < half.
+inline void NarrowInterval(float a, float b, float half, float* lo, float* hi) {
+  if (a > 1e-6f || a < -1e-6f) {
+    float l = (-half - b) / a, u = (half - b) / a;
+    if (l > u) {
+      const float t = l;
+      l = u;
+      u = t;
+    }
+    if (l > *lo) *lo = l;
+    if (u < *hi) *hi = u;
+  } else if (!(b < half && b > -half)) {
+    *lo = 1.f;
+    *hi = -1.f;
+  }
+}
+
+// RowSamples(g, yy, xs, xe, ctx, h) must be defined before this file is included.
+struct DescriptorContext {
+  float x, y;      // keypoint
+  float fy;        // yy - y of the current row
+  float c, s;      // cos, sin of the orientation
+  float inv_bw;    // 1 / cell width
+  float angle;     // orientation
+};
+
+inline void RowSamples(const GradientView& g, int yy, int xs, int xe, const DescriptorContext& k,
+                       float* h);
+
+inline void DescriptorHistImpl(const GradientView& g, float x, float y, float sigma, float angle,
+                               float* out) {
+  float h[kHistSize];
+  for (int i = 0; i < kHistSize; ++i) h[i] = 0.f;
+  DescriptorContext k;
+  k.x = x;
+  k.y = y;
+  k.c = cosf(angle);
+  k.s = sinf(angle);
+  const float bw = 3.f * sigma;
+  k.inv_bw = 1.f / bw;
+  k.angle = angle;
+  const float half = 2.5f * bw;
+  const float ac = k.c < 0 ? -k.c : k.c, as = k.s < 0 ? -k.s : k.s;
+  const int radius = static_cast<int>(half * (ac + as)) + 1;
+  const int iy = static_cast<int>(y);
+  int y0 = iy - radius, y1 = iy + radius;
+  if (y0 < 1) y0 = 1;
+  if (y1 > g.height - 2) y1 = g.height - 2;
+  for (int yy = y0; yy <= y1; ++yy) {
+    k.fy = static_cast<float>(yy) - y;
+    float lo = -static_cast<float>(radius) - 1.f, hi = static_cast<float>(radius) + 1.f;
+    NarrowInterval(k.c, k.s * k.fy, half, &lo, &hi);    // |rx| < half
+    NarrowInterval(-k.s, k.c * k.fy, half, &lo, &hi);   // |ry| < half
+    if (lo > hi) continue;
+    int xs = static_cast<int>(ceilf(x + lo)), xe = static_cast<int>(floorf(x + hi));
+    if (xs < 1) xs = 1;
+    if (xe > g.width - 2) xe = g.width - 2;
+    if (xs > xe) continue;
+    RowSamples(g, yy, xs, xe, k, h);
+  }
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) {
+      const float* src = h + ((r + 1) * kHistCells + (c + 1)) * 8;
+      float* dst = out + (r * 4 + c) * 8;
+      for (int o = 0; o < 8; ++o) dst[o] = src[o];
+    }
+  }
+}

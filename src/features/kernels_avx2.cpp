@@ -1,0 +1,314 @@
+// AVX2 + FMA kernels (this file is compiled with -mavx2 -mfma; see AVX2_SOURCES). Called only
+// through GetKernels(true) after CpuHasAvx2(). Same results as kernels_scalar.cpp up to float
+// rounding (and the exp approximation of the descriptor weights, relative error < 1e-6).
+#include <immintrin.h>
+
+#include <cmath>
+
+#include "features/kernels.h"
+
+namespace mvr::features_internal::avx2 {
+namespace {
+
+#include "features/descriptor_impl.inc"
+
+// Symmetric kernels (w[r - k] == w[r + k]): fold the two taps before the multiply.
+void ConvolveRow(const float* in, int n, const float* w, int r, float* out) {
+  int x = 0;
+  const float* c = in + r;
+  for (; x + 32 <= n; x += 32) {
+    const __m256 wc = _mm256_set1_ps(w[r]);
+    __m256 a0 = _mm256_mul_ps(wc, _mm256_loadu_ps(c + x));
+    __m256 a1 = _mm256_mul_ps(wc, _mm256_loadu_ps(c + x + 8));
+    __m256 a2 = _mm256_mul_ps(wc, _mm256_loadu_ps(c + x + 16));
+    __m256 a3 = _mm256_mul_ps(wc, _mm256_loadu_ps(c + x + 24));
+    for (int k = 1; k <= r; ++k) {
+      const __m256 wk = _mm256_set1_ps(w[r + k]);
+      const float* l = c + x - k;
+      const float* h = c + x + k;
+      a0 = _mm256_fmadd_ps(wk, _mm256_add_ps(_mm256_loadu_ps(l), _mm256_loadu_ps(h)), a0);
+      a1 = _mm256_fmadd_ps(wk, _mm256_add_ps(_mm256_loadu_ps(l + 8), _mm256_loadu_ps(h + 8)), a1);
+      a2 = _mm256_fmadd_ps(wk, _mm256_add_ps(_mm256_loadu_ps(l + 16), _mm256_loadu_ps(h + 16)), a2);
+      a3 = _mm256_fmadd_ps(wk, _mm256_add_ps(_mm256_loadu_ps(l + 24), _mm256_loadu_ps(h + 24)), a3);
+    }
+    _mm256_storeu_ps(out + x, a0);
+    _mm256_storeu_ps(out + x + 8, a1);
+    _mm256_storeu_ps(out + x + 16, a2);
+    _mm256_storeu_ps(out + x + 24, a3);
+  }
+  for (; x + 8 <= n; x += 8) {
+    __m256 a0 = _mm256_mul_ps(_mm256_set1_ps(w[r]), _mm256_loadu_ps(c + x));
+    for (int k = 1; k <= r; ++k) {
+      a0 = _mm256_fmadd_ps(_mm256_set1_ps(w[r + k]),
+                           _mm256_add_ps(_mm256_loadu_ps(c + x - k), _mm256_loadu_ps(c + x + k)),
+                           a0);
+    }
+    _mm256_storeu_ps(out + x, a0);
+  }
+  for (; x < n; ++x) {
+    float s = w[r] * c[x];
+    for (int k = 1; k <= r; ++k) s += w[r + k] * (c[x - k] + c[x + k]);
+    out[x] = s;
+  }
+}
+
+void ConvolveCols(const float* const* rows, int n, const float* w, int r, float* out) {
+  int x = 0;
+  const float* c = rows[r];
+  for (; x + 32 <= n; x += 32) {
+    const __m256 wc = _mm256_set1_ps(w[r]);
+    __m256 a0 = _mm256_mul_ps(wc, _mm256_loadu_ps(c + x));
+    __m256 a1 = _mm256_mul_ps(wc, _mm256_loadu_ps(c + x + 8));
+    __m256 a2 = _mm256_mul_ps(wc, _mm256_loadu_ps(c + x + 16));
+    __m256 a3 = _mm256_mul_ps(wc, _mm256_loadu_ps(c + x + 24));
+    for (int k = 1; k <= r; ++k) {
+      const __m256 wk = _mm256_set1_ps(w[r + k]);
+      const float* l = rows[r - k] + x;
+      const float* h = rows[r + k] + x;
+      a0 = _mm256_fmadd_ps(wk, _mm256_add_ps(_mm256_loadu_ps(l), _mm256_loadu_ps(h)), a0);
+      a1 = _mm256_fmadd_ps(wk, _mm256_add_ps(_mm256_loadu_ps(l + 8), _mm256_loadu_ps(h + 8)), a1);
+      a2 = _mm256_fmadd_ps(wk, _mm256_add_ps(_mm256_loadu_ps(l + 16), _mm256_loadu_ps(h + 16)), a2);
+      a3 = _mm256_fmadd_ps(wk, _mm256_add_ps(_mm256_loadu_ps(l + 24), _mm256_loadu_ps(h + 24)), a3);
+    }
+    _mm256_storeu_ps(out + x, a0);
+    _mm256_storeu_ps(out + x + 8, a1);
+    _mm256_storeu_ps(out + x + 16, a2);
+    _mm256_storeu_ps(out + x + 24, a3);
+  }
+  for (; x + 8 <= n; x += 8) {
+    __m256 a0 = _mm256_mul_ps(_mm256_set1_ps(w[r]), _mm256_loadu_ps(c + x));
+    for (int k = 1; k <= r; ++k) {
+      a0 = _mm256_fmadd_ps(
+          _mm256_set1_ps(w[r + k]),
+          _mm256_add_ps(_mm256_loadu_ps(rows[r - k] + x), _mm256_loadu_ps(rows[r + k] + x)), a0);
+    }
+    _mm256_storeu_ps(out + x, a0);
+  }
+  for (; x < n; ++x) {
+    float s = w[r] * c[x];
+    for (int k = 1; k <= r; ++k) s += w[r + k] * (rows[r - k][x] + rows[r + k][x]);
+    out[x] = s;
+  }
+}
+
+void Subtract(const float* a, const float* b, int n, float* out) {
+  int x = 0;
+  for (; x + 8 <= n; x += 8) {
+    _mm256_storeu_ps(out + x, _mm256_sub_ps(_mm256_loadu_ps(a + x), _mm256_loadu_ps(b + x)));
+  }
+  for (; x < n; ++x) out[x] = a[x] - b[x];
+}
+
+inline __m256 Abs(__m256 v) {
+  return _mm256_andnot_ps(_mm256_set1_ps(-0.f), v);
+}
+
+// atan2(y, x) in [0, 2 pi), the same polynomial as the scalar kernel.
+inline __m256 FastAtan2(__m256 y, __m256 x) {
+  const __m256 ax = Abs(x), ay = Abs(y);
+  const __m256 mx = _mm256_max_ps(ax, ay), mn = _mm256_min_ps(ax, ay);
+  const __m256 a = _mm256_div_ps(mn, _mm256_add_ps(mx, _mm256_set1_ps(1e-30f)));
+  const __m256 s = _mm256_mul_ps(a, a);
+  __m256 p = _mm256_fmadd_ps(_mm256_set1_ps(-0.0464964749f), s, _mm256_set1_ps(0.15931422f));
+  p = _mm256_fmsub_ps(p, s, _mm256_set1_ps(0.327622764f));
+  __m256 r = _mm256_fmadd_ps(_mm256_mul_ps(p, s), a, a);
+  r = _mm256_blendv_ps(r, _mm256_sub_ps(_mm256_set1_ps(1.57079637f), r),
+                       _mm256_cmp_ps(ay, ax, _CMP_GT_OQ));
+  r = _mm256_blendv_ps(r, _mm256_sub_ps(_mm256_set1_ps(3.14159274f), r),
+                       _mm256_cmp_ps(x, _mm256_setzero_ps(), _CMP_LT_OQ));
+  r = _mm256_blendv_ps(r, _mm256_sub_ps(_mm256_set1_ps(kTwoPi), r),
+                       _mm256_cmp_ps(y, _mm256_setzero_ps(), _CMP_LT_OQ));
+  const __m256 two_pi = _mm256_set1_ps(kTwoPi);
+  r = _mm256_blendv_ps(r, _mm256_sub_ps(r, two_pi), _mm256_cmp_ps(r, two_pi, _CMP_GE_OQ));
+  return r;
+}
+
+inline float FastAtan2Scalar(float y, float x) {
+  const float ax = fabsf(x), ay = fabsf(y);
+  const float mx = ax > ay ? ax : ay, mn = ax > ay ? ay : ax;
+  const float a = mn / (mx + 1e-30f);
+  const float s = a * a;
+  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
+  if (ay > ax) r = 1.57079637f - r;
+  if (x < 0) r = 3.14159274f - r;
+  if (y < 0) r = kTwoPi - r;
+  if (r >= kTwoPi) r -= kTwoPi;
+  return r;
+}
+
+void GradientPolar(const float* up, const float* mid, const float* down, int n, float* mag,
+                   float* ang) {
+  int x = 1;
+  const __m256 half = _mm256_set1_ps(0.5f);
+  for (; x + 8 <= n - 1; x += 8) {
+    const __m256 gx = _mm256_mul_ps(
+        half, _mm256_sub_ps(_mm256_loadu_ps(mid + x + 1), _mm256_loadu_ps(mid + x - 1)));
+    const __m256 gy =
+        _mm256_mul_ps(half, _mm256_sub_ps(_mm256_loadu_ps(down + x), _mm256_loadu_ps(up + x)));
+    _mm256_storeu_ps(mag + x, _mm256_sqrt_ps(_mm256_fmadd_ps(gx, gx, _mm256_mul_ps(gy, gy))));
+    _mm256_storeu_ps(ang + x, FastAtan2(gy, gx));
+  }
+  for (; x < n - 1; ++x) {
+    const float gx = 0.5f * (mid[x + 1] - mid[x - 1]);
+    const float gy = 0.5f * (down[x] - up[x]);
+    mag[x] = sqrtf(gx * gx + gy * gy);
+    ang[x] = FastAtan2Scalar(gy, gx);
+  }
+}
+
+inline __m256 Max3(const float* p) {
+  return _mm256_max_ps(_mm256_max_ps(_mm256_loadu_ps(p - 1), _mm256_loadu_ps(p)),
+                       _mm256_loadu_ps(p + 1));
+}
+inline __m256 Min3(const float* p) {
+  return _mm256_min_ps(_mm256_min_ps(_mm256_loadu_ps(p - 1), _mm256_loadu_ps(p)),
+                       _mm256_loadu_ps(p + 1));
+}
+
+bool IsExtremumScalar(const float* const* rows, int x, float threshold) {
+  const float v = rows[4][x];
+  if (v >= threshold) {
+    for (int l = 0; l < 9; ++l) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (l == 4 && dx == 0) continue;
+        if (!(v > rows[l][x + dx])) return false;
+      }
+    }
+    return true;
+  }
+  if (v <= -threshold) {
+    for (int l = 0; l < 9; ++l) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        if (l == 4 && dx == 0) continue;
+        if (!(v < rows[l][x + dx])) return false;
+      }
+    }
+    return true;
+  }
+  return false;
+}
+
+int ExtremaRow(const float* const* rows, int x0, int x1, float threshold, int* out) {
+  int count = 0;
+  int x = x0;
+  const __m256 thr = _mm256_set1_ps(threshold);
+  const __m256 nthr = _mm256_set1_ps(-threshold);
+  const float* c = rows[4];
+  for (; x + 8 <= x1; x += 8) {
+    const __m256 v = _mm256_loadu_ps(c + x);
+    const __m256 hi = _mm256_cmp_ps(v, thr, _CMP_GE_OQ);
+    const __m256 lo = _mm256_cmp_ps(v, nthr, _CMP_LE_OQ);
+    const int any_hi = _mm256_movemask_ps(hi), any_lo = _mm256_movemask_ps(lo);
+    if ((any_hi | any_lo) == 0) continue;
+    int mask = 0;
+    if (any_hi) {
+      __m256 m = _mm256_max_ps(_mm256_loadu_ps(c + x - 1), _mm256_loadu_ps(c + x + 1));
+      for (int l = 0; l < 9; ++l) {
+        if (l != 4) m = _mm256_max_ps(m, Max3(rows[l] + x));
+      }
+      mask |= _mm256_movemask_ps(_mm256_and_ps(hi, _mm256_cmp_ps(v, m, _CMP_GT_OQ)));
+    }
+    if (any_lo) {
+      __m256 m = _mm256_min_ps(_mm256_loadu_ps(c + x - 1), _mm256_loadu_ps(c + x + 1));
+      for (int l = 0; l < 9; ++l) {
+        if (l != 4) m = _mm256_min_ps(m, Min3(rows[l] + x));
+      }
+      mask |= _mm256_movemask_ps(_mm256_and_ps(lo, _mm256_cmp_ps(v, m, _CMP_LT_OQ)));
+    }
+    while (mask) {
+      const int b = __builtin_ctz(mask);
+      out[count++] = x + b;
+      mask &= mask - 1;
+    }
+  }
+  for (; x < x1; ++x) {
+    if (IsExtremumScalar(rows, x, threshold)) out[count++] = x;
+  }
+  return count;
+}
+
+// exp(x) for x in [-87, 0]: 2^x' by exponent bits times a degree-5 polynomial of the fraction.
+inline __m256 FastExp(__m256 x) {
+  x = _mm256_max_ps(x, _mm256_set1_ps(-87.f));
+  const __m256 t = _mm256_mul_ps(x, _mm256_set1_ps(1.44269504f));
+  const __m256 fi = _mm256_floor_ps(t);
+  const __m256 f = _mm256_sub_ps(t, fi);
+  __m256 p = _mm256_set1_ps(1.8775767e-3f);
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(8.9893397e-3f));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(5.5826318e-2f));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(2.4015361e-1f));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(6.9315308e-1f));
+  p = _mm256_fmadd_ps(p, f, _mm256_set1_ps(1.0f));
+  const __m256i e = _mm256_slli_epi32(_mm256_cvtps_epi32(fi), 23);
+  return _mm256_castsi256_ps(_mm256_add_epi32(_mm256_castps_si256(p), e));
+}
+
+}  // namespace
+
+namespace {
+
+inline void RowSamples(const GradientView& g, int yy, int xs, int xe, const DescriptorContext& k,
+                       float* h) {
+  const float* mag = g.mag + static_cast<size_t>(yy) * g.width;
+  const float* ang = g.ang + static_cast<size_t>(yy) * g.width;
+  const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256 vc = _mm256_set1_ps(k.c * k.inv_bw), vs = _mm256_set1_ps(k.s * k.inv_bw);
+  const __m256 sfy = _mm256_set1_ps(k.s * k.fy * k.inv_bw),
+               cfy = _mm256_set1_ps(k.c * k.fy * k.inv_bw);
+  const __m256 off = _mm256_set1_ps(1.5f), lo = _mm256_set1_ps(-1.f), hi = _mm256_set1_ps(4.f);
+  const __m256 ori_scale = _mm256_set1_ps(8.f / kTwoPi), eight = _mm256_set1_ps(8.f);
+  const __m256 angle = _mm256_set1_ps(k.angle);
+  alignas(32) float rb_a[8], cb_a[8], ob_a[8], w_a[8];
+  for (int xx = xs; xx <= xe; xx += 8) {
+    const __m256 fx = _mm256_add_ps(_mm256_set1_ps(static_cast<float>(xx) - k.x), lane);
+    const __m256 rx = _mm256_fmadd_ps(vc, fx, sfy);
+    const __m256 ry = _mm256_fnmadd_ps(vs, fx, cfy);
+    const __m256 rb = _mm256_add_ps(ry, off), cb = _mm256_add_ps(rx, off);
+    __m256 valid =
+        _mm256_and_ps(_mm256_cmp_ps(rb, lo, _CMP_GT_OQ), _mm256_cmp_ps(rb, hi, _CMP_LT_OQ));
+    valid = _mm256_and_ps(valid, _mm256_cmp_ps(cb, lo, _CMP_GT_OQ));
+    valid = _mm256_and_ps(valid, _mm256_cmp_ps(cb, hi, _CMP_LT_OQ));
+    const int remaining = xe - xx + 1;
+    if (remaining < 8) {
+      const __m256i idx = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+      valid = _mm256_and_ps(
+          valid, _mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_set1_epi32(remaining), idx)));
+    }
+    int mask = _mm256_movemask_ps(valid);
+    if (mask == 0) continue;
+    const __m256 r2 = _mm256_fmadd_ps(rx, rx, _mm256_mul_ps(ry, ry));
+    const __m256 wexp = FastExp(_mm256_mul_ps(r2, _mm256_set1_ps(-0.125f)));
+    // Loads past xe stay inside the image buffer (xe <= width - 2 and yy <= height - 2).
+    const __m256 w = _mm256_and_ps(valid, _mm256_mul_ps(wexp, _mm256_loadu_ps(mag + xx)));
+    __m256 ob = _mm256_mul_ps(_mm256_sub_ps(angle, _mm256_loadu_ps(ang + xx)), ori_scale);
+    ob =
+        _mm256_add_ps(ob, _mm256_and_ps(eight, _mm256_cmp_ps(ob, _mm256_setzero_ps(), _CMP_LT_OQ)));
+    ob =
+        _mm256_add_ps(ob, _mm256_and_ps(eight, _mm256_cmp_ps(ob, _mm256_setzero_ps(), _CMP_LT_OQ)));
+    ob = _mm256_sub_ps(ob, _mm256_and_ps(eight, _mm256_cmp_ps(ob, eight, _CMP_GE_OQ)));
+    _mm256_store_ps(rb_a, rb);
+    _mm256_store_ps(cb_a, cb);
+    _mm256_store_ps(ob_a, ob);
+    _mm256_store_ps(w_a, w);
+    while (mask) {
+      const int b = __builtin_ctz(mask);
+      AccumulateSample(h, rb_a[b], cb_a[b], ob_a[b], w_a[b]);
+      mask &= mask - 1;
+    }
+  }
+}
+
+void DescriptorHist(const GradientView& g, float x, float y, float sigma, float angle,
+                    float* hist128) {
+  DescriptorHistImpl(g, x, y, sigma, angle, hist128);
+}
+
+}  // namespace
+
+const Kernels& GetKernels() {
+  static const Kernels k{ConvolveRow,   ConvolveCols, Subtract,
+                         GradientPolar, ExtremaRow,   DescriptorHist};
+  return k;
+}
+
+}  // namespace mvr::features_internal::avx2
