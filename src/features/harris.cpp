@@ -26,7 +26,7 @@ void CornerResponse(const FloatImage& img, const FeatureOptions& o, const Kernel
   FloatImage ixx(w, h), iyy(w, h), ixy(w, h);
   std::fill(ixx.data.begin(), ixx.data.end(), 0.f);
   std::fill(iyy.data.begin(), iyy.data.end(), 0.f);
-  std::fill(ixy.data.begin(), ixy.data.end(), 0.f);
+  std::fill(ixy.data.begin(), ixy.data.end(), 0.f);  // borders stay zero
   for (int y = 1; y < h - 1; ++y) {
     const float* up = img.Row(y - 1);
     const float* mid = img.Row(y);
@@ -130,7 +130,8 @@ FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
       // Blur to 2 sd in the current level, then take every other pixel: sd in the next level.
       FloatImage blurred;
       GaussianBlur(levels.back(), std::sqrt(std::max(4 * sd * sd - sd * sd, 0.25)), kern, &blurred);
-      FloatImage down = Downsample2(blurred);
+      FloatImage down;
+      Downsample2(blurred, &down);
       if (down.width < 2 * kBorder + 1 || down.height < 2 * kBorder + 1) break;
       levels.push_back(std::move(down));
     }

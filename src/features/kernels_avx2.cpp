@@ -107,7 +107,11 @@ inline __m256 Abs(__m256 v) {
 inline __m256 FastAtan2(__m256 y, __m256 x) {
   const __m256 ax = Abs(x), ay = Abs(y);
   const __m256 mx = _mm256_max_ps(ax, ay), mn = _mm256_min_ps(ax, ay);
-  const __m256 a = _mm256_div_ps(mn, _mm256_add_ps(mx, _mm256_set1_ps(1e-30f)));
+  // mn / mx by the reciprocal estimate and one Newton step (relative error ~1e-7).
+  const __m256 den = _mm256_add_ps(mx, _mm256_set1_ps(1e-30f));
+  __m256 inv = _mm256_rcp_ps(den);
+  inv = _mm256_mul_ps(inv, _mm256_fnmadd_ps(den, inv, _mm256_set1_ps(2.f)));
+  const __m256 a = _mm256_mul_ps(mn, inv);
   const __m256 s = _mm256_mul_ps(a, a);
   __m256 p = _mm256_fmadd_ps(_mm256_set1_ps(-0.0464964749f), s, _mm256_set1_ps(0.15931422f));
   p = _mm256_fmsub_ps(p, s, _mm256_set1_ps(0.327622764f));
@@ -247,6 +251,28 @@ inline __m256 FastExp(__m256 x) {
 
 namespace {
 
+// AccumulateSample with the 8 orientation bins of a cell as one vector: the two bins next to ob
+// get the linear weights (circularly), the four cells the bilinear ones.
+inline void AccumulateSampleVec(float* h, float rb, float cb, float ob, float w) {
+  int r0 = static_cast<int>(rb + 1.f) - 1;
+  int c0 = static_cast<int>(cb + 1.f) - 1;
+  r0 = r0 > 3 ? 3 : r0;
+  c0 = c0 > 3 ? 3 : c0;
+  const float fr = rb - r0, fc = cb - c0;
+  const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
+  __m256 d = Abs(_mm256_sub_ps(lane, _mm256_set1_ps(ob)));
+  d = _mm256_min_ps(d, _mm256_sub_ps(_mm256_set1_ps(8.f), d));
+  const __m256 t = _mm256_max_ps(_mm256_setzero_ps(), _mm256_sub_ps(_mm256_set1_ps(1.f), d));
+  const __m256 v = _mm256_mul_ps(t, _mm256_set1_ps(w));
+  const float w1 = fr, w0 = 1.f - fr;
+  float* p = h + ((r0 + 1) * kHistCells + (c0 + 1)) * 8;
+  float* q = p + kHistCells * 8;
+  _mm256_storeu_ps(p, _mm256_fmadd_ps(v, _mm256_set1_ps(w0 - w0 * fc), _mm256_loadu_ps(p)));
+  _mm256_storeu_ps(p + 8, _mm256_fmadd_ps(v, _mm256_set1_ps(w0 * fc), _mm256_loadu_ps(p + 8)));
+  _mm256_storeu_ps(q, _mm256_fmadd_ps(v, _mm256_set1_ps(w1 - w1 * fc), _mm256_loadu_ps(q)));
+  _mm256_storeu_ps(q + 8, _mm256_fmadd_ps(v, _mm256_set1_ps(w1 * fc), _mm256_loadu_ps(q + 8)));
+}
+
 inline void RowSamples(const GradientView& g, int yy, int xs, int xe, const DescriptorContext& k,
                        float* h) {
   const float* mag = g.mag + static_cast<size_t>(yy) * g.width;
@@ -292,7 +318,7 @@ inline void RowSamples(const GradientView& g, int yy, int xs, int xe, const Desc
     _mm256_store_ps(w_a, w);
     while (mask) {
       const int b = __builtin_ctz(mask);
-      AccumulateSample(h, rb_a[b], cb_a[b], ob_a[b], w_a[b]);
+      AccumulateSampleVec(h, rb_a[b], cb_a[b], ob_a[b], w_a[b]);
       mask &= mask - 1;
     }
   }

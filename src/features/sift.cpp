@@ -107,11 +107,23 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
                               ? opt.num_octaves
                               : DefaultNumOctaves(gray.width, gray.height, opt.first_octave);
 
-  FloatImage base = ToFloat(gray);
+  // Buffers reused across calls on the same thread (no allocation or page faults per image).
+  struct Scratch {
+    FloatImage input, base, next_base;
+    std::vector<FloatImage> gauss, dog;
+    std::vector<std::vector<FloatImage>> kept;  // Gaussian levels 1..S per octave
+    std::vector<int> xs;
+    GradientMaps grad;
+  };
+  thread_local Scratch scratch;
   double cur_sigma = opt.input_sigma;
+  FloatImage* base = &scratch.base;
   if (opt.first_octave < 0) {
-    base = Upsample2(base);
+    ToFloat(gray, &scratch.input);
+    Upsample2(scratch.input, &scratch.base);
     cur_sigma *= 2.0;
+  } else {
+    ToFloat(gray, &scratch.base);
   }
   // Incremental blurs: level j from level j-1.
   std::vector<std::vector<float>> inc_kernels(S + 3);
@@ -123,38 +135,36 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
   }
 
   std::vector<Detection> detections;
-  // Gaussian levels 1..S of every octave (for gradients), index [octave][level - 1].
-  std::vector<std::vector<FloatImage>> kept;
-  std::vector<int> octave_index;  // first_octave + o
+  std::vector<std::vector<FloatImage>>& pyr = scratch.kept;  // [octave][level 0..S+2]
+  std::vector<int> octave_index;                             // first_octave + o
   const float pre_threshold = static_cast<float>(0.8 * opt.peak_threshold);
+  std::vector<FloatImage>& dog = scratch.dog;
+  dog.resize(S + 2);
+  if (pyr.size() < static_cast<size_t>(num_octaves)) pyr.resize(num_octaves);
 
-  FloatImage next_base;
   for (int o = 0; o < num_octaves; ++o) {
-    std::vector<FloatImage> gauss(S + 3);
+    std::vector<FloatImage>& gauss = pyr[o];
+    gauss.resize(S + 3);
     if (o == 0) {
       const double init = std::sqrt(std::max(sigma0 * sigma0 - cur_sigma * cur_sigma, 0.01));
-      GaussianBlur(base, init, kern, &gauss[0], threads);
-      base = FloatImage();
+      GaussianBlur(*base, init, kern, &gauss[0], threads);
     } else {
-      gauss[0] = std::move(next_base);
+      Downsample2(pyr[o - 1][S], &gauss[0]);
     }
     const int w = gauss[0].width, h = gauss[0].height;
     if (w < 2 * kBorder + 3 || h < 2 * kBorder + 3) break;
     for (int j = 1; j < S + 3; ++j) {
       if (inc_radius[j] == 0) {
         gauss[j] = gauss[j - 1];
+        dog[j - 1].Resize(w, h);
+        std::fill(dog[j - 1].data.begin(), dog[j - 1].data.end(), 0.f);
       } else {
-        SeparableBlur(gauss[j - 1], inc_kernels[j], inc_radius[j], kern, &gauss[j], threads);
+        SeparableBlur(gauss[j - 1], inc_kernels[j], inc_radius[j], kern, &gauss[j], threads,
+                      &gauss[j - 1], &dog[j - 1]);
       }
     }
-    if (o + 1 < num_octaves) next_base = Downsample2(gauss[S]);
-
-    std::vector<FloatImage> dog(S + 2);
-    for (int j = 0; j < S + 2; ++j) {
-      dog[j].Resize(w, h);
-      kern.subtract(gauss[j + 1].data.data(), gauss[j].data.data(), w * h, dog[j].data.data());
-    }
-    std::vector<int> xs(w);
+    std::vector<int>& xs = scratch.xs;
+    xs.resize(w);
     const float* rows[9];
     for (int i = 1; i <= S; ++i) {
       for (int y = kBorder; y < h - kBorder; ++y) {
@@ -176,8 +186,6 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
         }
       }
     }
-    kept.emplace_back();
-    for (int j = 1; j <= S; ++j) kept.back().push_back(std::move(gauss[j]));
     octave_index.push_back(opt.first_octave + o);
   }
 
@@ -207,7 +215,7 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
   std::vector<float> hists;  // 128 per keypoint
   keypoints.reserve(detections.size() * 2);
   hists.reserve(detections.size() * 2 * 128);
-  GradientMaps grad;
+  GradientMaps& grad = scratch.grad;
   size_t begin = 0;
   while (begin < detections.size()) {
     size_t end = begin;
@@ -216,7 +224,7 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
       ++end;
     }
     const Detection& first = detections[begin];
-    ComputeGradients(kept[first.octave][first.level - 1], kern, &grad);
+    ComputeGradients(pyr[first.octave][first.level], kern, &grad);
     const GradientView view = grad.View();
     const float f = std::ldexp(1.f, octave_index[first.octave]);
     // Orientations first (serial, cheap), then descriptors (parallel when asked).
