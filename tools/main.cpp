@@ -25,6 +25,8 @@ const CommandEntry kCommands[] = {
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
+    {"features", "Extract keypoints and descriptors of a folder of images", AddFeatures},
+    {"eval-features", "Score feature backends side by side on a rendered dataset", AddEvalFeatures},
 };
 
 }  // namespace
