@@ -11,6 +11,8 @@ PACKAGES=(
   libeigen3-dev libopencv-dev libceres-dev libopengv-dev libflann-dev libpcl-dev
   # helpers (see README "Dependencies")
   libembree-dev libtbb-dev libcli11-dev nlohmann-json3-dev libfmt-dev
+  # SQLite: the features module reads COLMAP databases (eval-features "colmap", interop tests)
+  libsqlite3-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # the reference we compare against

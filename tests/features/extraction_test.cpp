@@ -1,0 +1,212 @@
+#include "mvr/features/extraction.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "feature_test_images.h"
+#include "mvr/core/error.h"
+#include "mvr/eval/feature_metrics.h"
+
+namespace mvr {
+namespace {
+
+const char* kDetectors[] = {"sift", "harris", "opencv-sift"};
+
+FeatureOptions Options(const std::string& detector) {
+  FeatureOptions o;
+  o.detector = detector;
+  return o;
+}
+
+// Share of ratio-test matches between the features of an image and of its warp by H that land
+// within tol pixels of H * x1; and their number.
+double CorrectShare(const FeatureSet& a, const FeatureSet& b, const Eigen::Matrix3d& H, double tol,
+                    int* num_correct, double* mean_angle_error = nullptr,
+                    double angle_offset = 0.0) {
+  const FeatureMatches m = MatchDescriptorsRatioTest(a.descriptors, b.descriptors, 0.8, true);
+  int correct = 0;
+  double angle_sum = 0;
+  for (const FeatureMatch& match : m) {
+    const Keypoint& k1 = a.keypoints[match.idx1];
+    const Keypoint& k2 = b.keypoints[match.idx2];
+    if ((test::ApplyH(H, k1.x, k1.y) - Eigen::Vector2d(k2.x, k2.y)).norm() <= tol) {
+      ++correct;
+      double d = std::remainder(k2.orientation - k1.orientation - angle_offset, 2 * M_PI);
+      angle_sum += std::abs(d);
+    }
+  }
+  *num_correct = correct;
+  if (mean_angle_error != nullptr) *mean_angle_error = correct ? angle_sum / correct : 0.0;
+  return m.empty() ? 0.0 : static_cast<double>(correct) / m.size();
+}
+
+TEST(Features, BlobsAreFoundAtTheirScale) {
+  for (double sigma : {2.0, 4.0, 8.0}) {
+    BitmapU8 img(160, 160, 1, 60);
+    const double cx = 80.3, cy = 79.6;  // COLMAP convention
+    for (int y = 0; y < img.height; ++y) {
+      for (int x = 0; x < img.width; ++x) {
+        const double d2 = (x + 0.5 - cx) * (x + 0.5 - cx) + (y + 0.5 - cy) * (y + 0.5 - cy);
+        img(x, y) =
+            static_cast<uint8_t>(std::round(60 + 150 * std::exp(-d2 / (2 * sigma * sigma))));
+      }
+    }
+    for (const char* det : {"sift", "opencv-sift"}) {
+      const FeatureSet f = ExtractFeatures(img, Options(det));
+      ASSERT_FALSE(f.keypoints.empty()) << det << " sigma " << sigma;
+      const Keypoint* best = &f.keypoints[0];
+      for (const Keypoint& k : f.keypoints) {
+        if (k.response > best->response) best = &k;
+      }
+      // cv::SIFT's upsampling (cv::resize) shifts its keypoints by +0.25 px; ours is exact.
+      const double tol = std::string(det) == "sift" ? 0.15 : 0.4;
+      EXPECT_NEAR(best->x, cx, tol) << det << " sigma " << sigma;
+      EXPECT_NEAR(best->y, cy, tol) << det << " sigma " << sigma;
+      // A Gaussian blob of sigma s is an extremum of the scale-normalised Laplacian at scale s.
+      EXPECT_NEAR(best->scale / sigma, 1.0, 0.15) << det << " sigma " << sigma;
+    }
+  }
+}
+
+TEST(Features, DescriptorsOfRotatedImageMatch) {
+  const BitmapU8 img = test::MakeBlobTexture(320, 320, 3);
+  for (double angle_deg : {90.0, 30.0}) {
+    const double a = angle_deg * M_PI / 180.0;
+    // Rotation about the image centre (160, 160) in COLMAP coordinates.
+    Eigen::Matrix3d T = Eigen::Matrix3d::Identity(), R = Eigen::Matrix3d::Identity();
+    T(0, 2) = -160;
+    T(1, 2) = -160;
+    R.topLeftCorner<2, 2>() << std::cos(a), -std::sin(a), std::sin(a), std::cos(a);
+    const Eigen::Matrix3d H = T.inverse() * R * T;
+    const BitmapU8 rotated = test::WarpHomography(img, H, 320, 320);
+    for (const char* det : kDetectors) {
+      const FeatureSet f1 = ExtractFeatures(img, Options(det));
+      const FeatureSet f2 = ExtractFeatures(rotated, Options(det));
+      int correct = 0;
+      double angle_error = 0;
+      const double share = CorrectShare(f1, f2, H, 2.0, &correct, &angle_error, a);
+      EXPECT_GT(share, 0.8) << det << " " << angle_deg;
+      EXPECT_GT(correct, 100) << det << " " << angle_deg;
+      // Orientation rotates with the image (y down: +a turns +x towards +y).
+      EXPECT_LT(angle_error, 0.1) << det << " " << angle_deg;
+    }
+  }
+}
+
+TEST(Features, DescriptorsOfBrightenedImageMatch) {
+  const BitmapU8 img = test::MakeBlobTexture(320, 240, 4);
+  BitmapU8 bright = img;
+  for (uint8_t& v : bright.data) v = static_cast<uint8_t>(std::min(255.0, 0.8 * v + 40));
+  for (const char* det : kDetectors) {
+    const FeatureSet f1 = ExtractFeatures(img, Options(det));
+    const FeatureSet f2 = ExtractFeatures(bright, Options(det));
+    int correct = 0;
+    EXPECT_GT(CorrectShare(f1, f2, Eigen::Matrix3d::Identity(), 1.0, &correct), 0.9) << det;
+    EXPECT_GT(correct, 0.5 * f1.keypoints.size()) << det;
+  }
+}
+
+TEST(Features, OurSiftDescriptorsMatchOpenCvs) {
+  // Same layout, orientation and pixel conventions: our descriptors match cv::SIFT's of the same
+  // image at the same places with the same orientations.
+  const BitmapU8 img = test::MakeBlobTexture(320, 240, 5);
+  FeatureOptions o = Options("sift");
+  o.peak_threshold = 0.04 / 3;
+  const FeatureSet ours = ExtractFeatures(img, o);
+  o.detector = "opencv-sift";
+  const FeatureSet cv = ExtractFeatures(img, o);
+  int correct = 0;
+  double angle_error = 0;
+  EXPECT_GT(CorrectShare(ours, cv, Eigen::Matrix3d::Identity(), 1.0, &correct, &angle_error), 0.9);
+  EXPECT_GT(correct, 0.6 * std::min(ours.keypoints.size(), cv.keypoints.size()));
+  EXPECT_LT(angle_error, 0.05);
+  for (size_t i = 0; i < cv.keypoints.size(); ++i) {
+    EXPECT_GE(cv.keypoints[i].orientation, 0.f);
+    EXPECT_LT(cv.keypoints[i].orientation, 2 * M_PI);
+  }
+}
+
+TEST(Features, ScalarAndSimdKernelsAgree) {
+  const BitmapU8 img = test::MakeBlobTexture(200, 150, 6);
+  for (const char* det : {"sift", "harris"}) {
+    FeatureOptions o = Options(det);
+    const FeatureSet a = ExtractFeatures(img, o);
+    o.use_simd = false;
+    const FeatureSet b = ExtractFeatures(img, o);
+    ASSERT_GT(a.keypoints.size(), 50u) << det;
+    // Float rounding may flip a threshold decision here and there; the sets are nearly equal.
+    EXPECT_NEAR(static_cast<double>(a.keypoints.size()), static_cast<double>(b.keypoints.size()),
+                0.02 * a.keypoints.size() + 1)
+        << det;
+    int correct = 0;
+    EXPECT_GT(CorrectShare(a, b, Eigen::Matrix3d::Identity(), 0.05, &correct), 0.97) << det;
+  }
+}
+
+TEST(Features, BudgetIsRespectedAndSpread) {
+  const BitmapU8 img = test::MakeBlobTexture(400, 300, 7, 3000);
+  for (const char* det : kDetectors) {
+    FeatureOptions o = Options(det);
+    o.max_features = 150;
+    const FeatureSet f = ExtractFeatures(img, o);
+    EXPECT_LE(f.keypoints.size(), 150u) << det;
+    EXPECT_GE(f.keypoints.size(), 140u) << det;
+    EXPECT_EQ(static_cast<size_t>(f.descriptors.rows()), f.keypoints.size());
+    if (std::string(det) == "opencv-sift") continue;  // cv::SIFT keeps the strongest only
+    int quadrant[4] = {0, 0, 0, 0};
+    for (const Keypoint& k : f.keypoints) quadrant[(k.x > 200) + 2 * (k.y > 150)]++;
+    for (int q : quadrant) EXPECT_GT(q, 20) << det;
+  }
+}
+
+TEST(Features, UniformImageGivesNoFeatures) {
+  for (const char* det : kDetectors) {
+    for (uint8_t v : {0, 128, 255}) {
+      const FeatureSet f = ExtractFeatures(BitmapU8(200, 100, 1, v), Options(det));
+      EXPECT_TRUE(f.keypoints.empty()) << det;
+      EXPECT_EQ(f.descriptors.rows(), 0);
+      EXPECT_EQ(f.image_width, 200);
+    }
+  }
+}
+
+TEST(Features, ImagesSmallerThanADescriptorWindowWork) {
+  for (const char* det : kDetectors) {
+    for (int size : {0, 1, 3, 8, 17, 30}) {
+      BitmapU8 img = size > 0 ? test::MakeBlobTexture(size, size, 8, 20) : BitmapU8(0, 0, 1);
+      FeatureSet f;
+      ASSERT_NO_THROW(f = ExtractFeatures(img, Options(det))) << det << " " << size;
+      EXPECT_EQ(static_cast<size_t>(f.descriptors.rows()), f.keypoints.size());
+      for (const Keypoint& k : f.keypoints) {
+        EXPECT_GE(k.x, 0.f);
+        EXPECT_LE(k.x, size);
+      }
+    }
+  }
+}
+
+TEST(Features, BadOptionsAndImagesAreRejected) {
+  FeatureOptions o;
+  o.detector = "surf";
+  EXPECT_THROW(ExtractFeatures(BitmapU8(10, 10, 1), o), OptionError);
+  o = FeatureOptions();
+  o.octave_resolution = 0;
+  EXPECT_THROW(o.Check(), OptionError);
+  EXPECT_THROW(ExtractFeatures(BitmapU8(10, 10, 3), FeatureOptions()), InputError);
+}
+
+TEST(Features, RootSiftDescriptorsHaveUnitNorm) {
+  const BitmapU8 img = test::MakeBlobTexture(200, 150, 9);
+  FeatureOptions o;
+  o.root_sift = true;
+  const FeatureSet f = ExtractFeatures(img, o);
+  ASSERT_GT(f.keypoints.size(), 10u);
+  for (Eigen::Index i = 0; i < f.descriptors.rows(); ++i) {
+    const double n = f.descriptors.row(i).cast<double>().norm() / 512.0;
+    EXPECT_NEAR(n, 1.0, 0.05);
+  }
+}
+
+}  // namespace
+}  // namespace mvr
