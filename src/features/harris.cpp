@@ -1,5 +1,7 @@
 // Multi-scale Harris / Shi-Tomasi corners from the structure tensor, with the SIFT descriptor at
 // the corner's scale.
+#include <emmintrin.h>  // SSE2 (baseline x86-64)
+
 #include <algorithm>
 #include <cmath>
 
@@ -23,17 +25,20 @@ struct Corner {
 void CornerResponse(const FloatImage& img, const FeatureOptions& o, const Kernels& kern,
                     FloatImage* response) {
   const int w = img.width, h = img.height;
-  FloatImage ixx(w, h), iyy(w, h), ixy(w, h);
+  thread_local FloatImage ixx, iyy, ixy, sxx, syy, sxy;
+  ixx.Resize(w, h);
+  iyy.Resize(w, h);
+  ixy.Resize(w, h);
   std::fill(ixx.data.begin(), ixx.data.end(), 0.f);
   std::fill(iyy.data.begin(), iyy.data.end(), 0.f);
   std::fill(ixy.data.begin(), ixy.data.end(), 0.f);  // borders stay zero
   for (int y = 1; y < h - 1; ++y) {
-    const float* up = img.Row(y - 1);
-    const float* mid = img.Row(y);
-    const float* down = img.Row(y + 1);
-    float* a = ixx.Row(y);
-    float* b = iyy.Row(y);
-    float* c = ixy.Row(y);
+    const float* __restrict up = img.Row(y - 1);
+    const float* __restrict mid = img.Row(y);
+    const float* __restrict down = img.Row(y + 1);
+    float* __restrict a = ixx.Row(y);
+    float* __restrict b = iyy.Row(y);
+    float* __restrict c = ixy.Row(y);
     for (int x = 1; x < w - 1; ++x) {
       const float gx = 0.5f * (mid[x + 1] - mid[x - 1]);
       const float gy = 0.5f * (down[x] - up[x]);
@@ -44,7 +49,6 @@ void CornerResponse(const FloatImage& img, const FeatureOptions& o, const Kernel
   }
   int r = 0;
   const std::vector<float> kernel = GaussianKernel(o.harris_integration_sigma, &r);
-  FloatImage sxx, syy, sxy;
   SeparableBlur(ixx, kernel, r, kern, &sxx);
   SeparableBlur(iyy, kernel, r, kern, &syy);
   SeparableBlur(ixy, kernel, r, kern, &sxy);
@@ -52,10 +56,10 @@ void CornerResponse(const FloatImage& img, const FeatureOptions& o, const Kernel
   const float k = static_cast<float>(o.harris_k);
   const bool harris = o.harris_response == "harris";
   const size_t n = static_cast<size_t>(w) * h;
-  const float* A = sxx.data.data();
-  const float* B = syy.data.data();
-  const float* C = sxy.data.data();
-  float* R = response->data.data();
+  const float* __restrict A = sxx.data.data();
+  const float* __restrict B = syy.data.data();
+  const float* __restrict C = sxy.data.data();
+  float* __restrict R = response->data.data();
   if (harris) {
     for (size_t i = 0; i < n; ++i) {
       const float tr = A[i] + B[i];
@@ -74,7 +78,13 @@ void FindCorners(const FloatImage& R, int level, float threshold_rel, std::vecto
   float rmax = 0.f;
   for (int y = kBorder; y < h - kBorder; ++y) {
     const float* row = R.Row(y);
-    for (int x = kBorder; x < w - kBorder; ++x) rmax = std::max(rmax, row[x]);
+    __m128 m = _mm_setzero_ps();
+    int x = kBorder;
+    for (; x + 4 <= w - kBorder; x += 4) m = _mm_max_ps(m, _mm_loadu_ps(row + x));
+    alignas(16) float lanes[4];
+    _mm_store_ps(lanes, m);
+    for (float v : lanes) rmax = std::max(rmax, v);
+    for (; x < w - kBorder; ++x) rmax = std::max(rmax, row[x]);
   }
   if (!(rmax > 1e-12f)) return;
   const float thr = std::max(threshold_rel * rmax, 1e-12f);
@@ -82,7 +92,12 @@ void FindCorners(const FloatImage& R, int level, float threshold_rel, std::vecto
     const float* up = R.Row(y - 1);
     const float* mid = R.Row(y);
     const float* down = R.Row(y + 1);
+    const __m128 vthr = _mm_set1_ps(thr);
     for (int x = kBorder; x < w - kBorder; ++x) {
+      if (x + 4 <= w - kBorder && _mm_movemask_ps(_mm_cmpge_ps(_mm_loadu_ps(mid + x), vthr)) == 0) {
+        x += 3;
+        continue;
+      }
       const float v = mid[x];
       if (v < thr) continue;
       if (!(v > mid[x - 1] && v >= mid[x + 1] && v > up[x - 1] && v > up[x] && v > up[x + 1] &&
@@ -159,26 +174,33 @@ FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
     corners = std::move(selected);
   }
 
+  // Orientation and descriptor of a corner of level l are computed on level l + 1 (where it
+  // exists) with half the sigma: the same window in image terms, a quarter of the samples, on
+  // gradients that are smoothed a little more.
   const float sigma = static_cast<float>(opt.harris_descriptor_scale);
   const int max_ori = opt.upright ? 1 : opt.max_orientations;
-  std::vector<float> hist(128);
+  const int num_levels = static_cast<int>(levels.size());
+  float hist[128];
   std::vector<Keypoint> keypoints;
   std::vector<uint8_t> desc;
-  GradientMaps grad;
-  for (size_t l = 0; l < levels.size(); ++l) {
+  thread_local GradientMaps grad;
+  for (int l = 0; l < num_levels; ++l) {
     bool any = false;
-    for (const Corner& c : corners) any = any || c.level == static_cast<int>(l);
+    for (const Corner& c : corners) any = any || c.level == l;
     if (!any) continue;
-    ComputeGradients(levels[l], kern, &grad);
+    const int dl = std::min(l + 1, num_levels - 1);
+    const float down = std::ldexp(1.f, l - dl);  // level l -> level dl coordinates
+    ComputeGradients(levels[dl], kern, &grad);
     const GradientView view = grad.View();
-    const float f = std::ldexp(1.f, static_cast<int>(l));
+    const float f = std::ldexp(1.f, l);
     for (const Corner& c : corners) {
-      if (c.level != static_cast<int>(l)) continue;
+      if (c.level != l) continue;
+      const float dx = c.x * down, dy = c.y * down, ds = sigma * down;
       float angles[4] = {0.f, 0.f, 0.f, 0.f};
       int n = 1;
-      if (!opt.upright) n = ComputeOrientations(view, c.x, c.y, sigma, max_ori, angles);
+      if (!opt.upright) n = ComputeOrientations(view, dx, dy, ds, max_ori, angles);
       for (int a = 0; a < n; ++a) {
-        kern.descriptor_hist(view, c.x, c.y, sigma, angles[a], hist.data());
+        kern.descriptor_hist(view, dx, dy, ds, angles[a], hist);
         Keypoint kp;
         kp.x = c.x * f + 0.5f;
         kp.y = c.y * f + 0.5f;
@@ -187,7 +209,7 @@ FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
         kp.response = c.response * f * f * f * f;
         keypoints.push_back(kp);
         desc.resize(desc.size() + 128);
-        FinalizeDescriptor(hist.data(), opt.root_sift, desc.data() + desc.size() - 128);
+        FinalizeDescriptor(hist, opt.root_sift, desc.data() + desc.size() - 128);
       }
     }
   }

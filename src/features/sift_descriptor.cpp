@@ -100,7 +100,7 @@ void FinalizeDescriptor(const float* hist, bool root_sift, uint8_t* out) {
     for (int i = 0; i < 128; ++i) v[i] = std::sqrt(v[i] * scale);
   }
   for (int i = 0; i < 128; ++i) {
-    out[i] = static_cast<uint8_t>(std::min(255.f, std::round(512.f * v[i])));
+    out[i] = static_cast<uint8_t>(std::min(255.f, 512.f * v[i] + 0.5f));  // round, v >= 0
   }
 }
 
