@@ -19,10 +19,10 @@ namespace {
 BitmapU8 MakeTexture(int w, int h, uint64_t seed) {
   Rng rng(seed);
   std::vector<float> img(static_cast<size_t>(w) * h, 128.f);
-  for (int b = 0; b < 600; ++b) {
+  for (int b = 0; b < 1500; ++b) {
     const double cx = rng.Uniform(0, w), cy = rng.Uniform(0, h);
-    const double s = std::exp(rng.Uniform(std::log(1.5), std::log(40.0)));
-    const double a = rng.Uniform(-70, 70);
+    const double s = std::exp(rng.Uniform(std::log(1.2), std::log(12.0)));
+    const double a = rng.Uniform(-80, 80);
     const int r = static_cast<int>(3 * s) + 1;
     for (int y = std::max(0, static_cast<int>(cy) - r); y < std::min(h, static_cast<int>(cy) + r);
          ++y) {
@@ -35,7 +35,7 @@ BitmapU8 MakeTexture(int w, int h, uint64_t seed) {
   }
   BitmapU8 out(w, h, 1);
   for (size_t i = 0; i < img.size(); ++i) {
-    const double v = img[i] + rng.Normal(0, 2.0);
+    const double v = img[i] + rng.Normal(0, 1.0);
     out.data[i] = static_cast<uint8_t>(std::clamp(v, 0.0, 255.0));
   }
   return out;

@@ -56,6 +56,8 @@ bool Refine(const std::vector<FloatImage>& dog, int num_levels, int x, int y, in
     if (std::abs(delta[0]) < 0.5f && std::abs(delta[1]) < 0.5f && std::abs(delta[2]) < 0.5f) {
       break;
     }
+    // Like VLFeat: after the last step the point is kept if the offset stays moderate.
+    if (step + 1 == kMaxRefineSteps) break;
     if (!(std::abs(delta[0]) < 1e3f && std::abs(delta[1]) < 1e3f && std::abs(delta[2]) < 1e3f)) {
       return false;
     }
@@ -67,7 +69,9 @@ bool Refine(const std::vector<FloatImage>& dog, int num_levels, int x, int y, in
       return false;
     }
   }
-  if (step >= kMaxRefineSteps) return false;
+  if (!(std::abs(delta[0]) < 1.5f && std::abs(delta[1]) < 1.5f && std::abs(delta[2]) < 1.5f)) {
+    return false;
+  }
   const FloatImage& d1 = dog[i];
   const float c = d1(x, y) + 0.5f * grad.dot(delta);
   if (!(std::abs(c) >= o.peak_threshold)) return false;
