@@ -61,7 +61,8 @@ class KeypointGrid {
 
  private:
   static int64_t Pack(int x, int y) {
-    return (static_cast<int64_t>(x) << 32) ^ static_cast<uint32_t>(y);
+    return static_cast<int64_t>((static_cast<uint64_t>(static_cast<uint32_t>(x)) << 32) |
+                                static_cast<uint32_t>(y));
   }
   int64_t Key(double x, double y) const {
     return Pack(static_cast<int>(std::floor(x / cell_)), static_cast<int>(std::floor(y / cell_)));
