@@ -8,5 +8,6 @@ namespace mvr::tools {
 RunFn AddCompareModels(CLI::App* sub);
 RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);
+RunFn AddRender(CLI::App* sub);
 
 }  // namespace mvr::tools

@@ -25,6 +25,7 @@ const CommandEntry kCommands[] = {
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
+    {"render", "Render a synthetic scene with complete ground truth", AddRender},
 };
 
 }  // namespace

@@ -1,0 +1,381 @@
+#include "synth/view_renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "mvr/core/error.h"
+#include "mvr/core/parallel.h"
+#include "synth/noise.h"
+
+namespace mvr::synth {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr int kTile = 16;
+
+struct WorldLight {
+  LightType type;
+  Eigen::Vector3f radiance;  // colour * intensity
+  Eigen::Vector3f to_light;  // directional: unit vector towards the light
+  Eigen::Vector3f position;  // point
+  float radius;              // point: emitter radius
+  float cone_tan;            // directional: tan of the half angle of the source
+  Eigen::Vector3f e1, e2;    // directional: basis perpendicular to to_light
+  bool shadows;
+};
+
+// Everything a tile needs about the view.
+struct ViewContext {
+  const SceneDescription* scene;
+  const RayScene* rays;
+  const std::vector<CompiledMaterial>* materials;
+  const std::vector<Eigen::Matrix<float, 3, 4>>* object_from_world;
+  const std::vector<float>* local_scale;
+  const ViewRenderer* renderer;
+  Eigen::Matrix3f world_from_cam_f;
+  Eigen::Matrix3d world_from_cam;
+  Eigen::Vector3f center_f;
+  Eigen::Vector3d center;
+  std::vector<WorldLight> lights;
+  Eigen::Vector3f background_top, background_bottom;
+  float inv_focal;
+  float gain;  // exposure times this view's exposure jitter
+  float inv_gamma;
+  float read_noise, shot_noise;
+  float vignetting, inv_corner_r2;
+  float cx, cy;
+  int spp;
+  int grid;  // samples form a grid x grid when spp is a square, else a Latin hypercube
+  bool jitter;
+  uint64_t seed;
+  int view_index;
+  bool has_masks;
+  float scene_scale;  // for ray offsets
+};
+
+inline Eigen::Vector3f Background(const ViewContext& c, const Eigen::Vector3f& dir) {
+  const float z = dir.z() / dir.norm();
+  const float t = 0.5f + 0.5f * z;
+  return c.background_bottom + t * (c.background_top - c.background_bottom);
+}
+
+// Uniform point in the unit disk.
+inline void Disk(StreamRng& rng, float* a, float* b) {
+  const float r = std::sqrt(rng.UniformF());
+  const float phi = 6.2831853f * rng.UniformF();
+  *a = r * std::cos(phi);
+  *b = r * std::sin(phi);
+}
+
+// Radiance (linear RGB) arriving along the primary ray `dir` (world, unnormalised, camera z = 1)
+// that hit `hit`.
+Eigen::Vector3f Shade(const ViewContext& c, const Eigen::Vector3f& dir, const RayHit& hit,
+                      StreamRng& rng) {
+  if (!hit.hit) return Background(c, dir);
+  const SceneObject& obj = c.scene->objects[hit.object];
+  const TriangleMesh& mesh = obj.mesh;
+  const Eigen::Vector3i& f = mesh.faces[hit.prim];
+  const Eigen::Vector3f& v0 = mesh.vertices[f[0]];
+  const Eigen::Vector3f& v1 = mesh.vertices[f[1]];
+  const Eigen::Vector3f& v2 = mesh.vertices[f[2]];
+  const float w0 = 1.0f - hit.u - hit.v;
+  const Eigen::Vector3f p = w0 * v0 + hit.u * v1 + hit.v * v2;
+  Eigen::Vector3f ng = (v1 - v0).cross(v2 - v0);
+  const float ng_len = ng.norm();
+  ng = ng_len > 0 ? Eigen::Vector3f(ng / ng_len) : Eigen::Vector3f(-dir.normalized());
+  const Eigen::Vector3f view = -dir.normalized();  // towards the camera
+  const bool back = ng.dot(view) < 0.0f;
+  if (back) ng = -ng;
+  Eigen::Vector3f ns = ng;
+  if (mesh.HasNormals()) {
+    const size_t k = 3 * static_cast<size_t>(hit.prim);
+    ns = w0 * mesh.corner_normals[k] + hit.u * mesh.corner_normals[k + 1] +
+         hit.v * mesh.corner_normals[k + 2];
+    const float len = ns.norm();
+    ns = len > 0 ? Eigen::Vector3f(ns / len) : ng;
+    if (back) ns = -ns;
+    if (ns.dot(view) < 0.0f) ns = ng;  // interpolated normal turned away at a silhouette
+  }
+  Eigen::Vector2f uv = Eigen::Vector2f::Zero();
+  if (mesh.HasUvs()) {
+    const size_t k = 3 * static_cast<size_t>(hit.prim);
+    uv = w0 * mesh.corner_uvs[k] + hit.u * mesh.corner_uvs[k + 1] + hit.v * mesh.corner_uvs[k + 2];
+  }
+  const Eigen::Matrix<float, 3, 4>& ofw = (*c.object_from_world)[hit.object];
+  const Eigen::Vector3f p_local = ofw.leftCols<3>() * p + ofw.col(3);
+  // Size of the pixel on the surface: depth / focal, stretched by the slant.
+  const float cos_view = std::max(std::abs(ng.dot(view)), 0.2f);
+  const float footprint = hit.t * c.inv_focal / cos_view * (*c.local_scale)[hit.object];
+  const CompiledMaterial& mat = (*c.materials)[hit.object];
+  const Eigen::Vector3f albedo = mat.texture.Albedo(p_local, uv, footprint);
+
+  const float offset = 2e-4f * c.scene_scale;
+  const Eigen::Vector3f shadow_origin = p + offset * ng;
+  Eigen::Vector3f color = Eigen::Vector3f::Zero();
+  for (const WorldLight& light : c.lights) {
+    if (light.type == LightType::kAmbient) {
+      color += albedo.cwiseProduct(light.radiance);
+      continue;
+    }
+    Eigen::Vector3f l;
+    float dist = kInf;
+    float falloff = 1.0f;
+    if (light.type == LightType::kDirectional) {
+      l = light.to_light;
+      if (light.cone_tan > 0.0f) {
+        float a, b;
+        Disk(rng, &a, &b);
+        l = (l + light.cone_tan * (a * light.e1 + b * light.e2)).normalized();
+      }
+    } else {
+      Eigen::Vector3f pos = light.position;
+      if (light.radius > 0.0f) {
+        float a, b;
+        Disk(rng, &a, &b);
+        const float z = 2.0f * rng.UniformF() - 1.0f;
+        pos += light.radius *
+               Eigen::Vector3f(a, b, z * std::sqrt(std::max(0.0f, 1.0f - a * a - b * b)));
+      }
+      l = pos - p;
+      const float d2 = l.squaredNorm();
+      dist = std::sqrt(d2);
+      l /= dist;
+      falloff = 1.0f / std::max(d2, 1e-6f);
+    }
+    const float ndotl = ns.dot(l);
+    if (ndotl <= 0.0f || ng.dot(l) <= 0.0f) continue;
+    if (light.shadows &&
+        c.rays->Occluded(shadow_origin, l, 0.0f, dist == kInf ? kInf : dist * (1.0f - 1e-4f)))
+      continue;
+    Eigen::Vector3f contribution = albedo * ndotl;
+    if (mat.has_specular) {
+      const Eigen::Vector3f h = (l + view).normalized();
+      const float ndoth = std::max(0.0f, ns.dot(h));
+      contribution += mat.specular * std::pow(ndoth, mat.shininess);
+    }
+    color += falloff * contribution.cwiseProduct(light.radiance);
+  }
+  return color;
+}
+
+// Normalised coordinates of pixel position (x, y): the camera model's CamFromImg, with Newton's
+// iteration started at the (nearby) pixel centre's solution so that it converges in a step or two.
+template <typename Model>
+inline void SampleRay(const double* params, double x, double y, const Eigen::Vector2d& guess,
+                      double* u, double* v) {
+  if constexpr (Model::kNumExtraParams == 0) {
+    Model::CamFromImg(params, x, y, u, v);
+  } else {
+    const double ud = (x - params[Model::kCx]) / params[Model::kFx];
+    const double vd = (y - params[Model::kCy]) / params[Model::kFy];
+    const double* extra = params + Model::kExtraIdx;
+    double cu = guess.x(), cv = guess.y();
+    for (int iter = 0; iter < 20; ++iter) {
+      double du, dv, J[4];
+      Model::DistortionJacobian(extra, cu, cv, &du, &dv, J, nullptr);
+      const double ru = cu + du - ud, rv = cv + dv - vd;
+      const double a = 1.0 + J[0], b = J[1], c = J[2], d = 1.0 + J[3];
+      const double det = a * d - b * c;
+      if (!(std::abs(det) > 1e-12)) break;
+      const double su = (d * ru - b * rv) / det, sv = (-c * ru + a * rv) / det;
+      cu -= su;
+      cv -= sv;
+      if (su * su + sv * sv < 1e-24 * (1.0 + cu * cu + cv * cv)) {
+        *u = cu;
+        *v = cv;
+        return;
+      }
+    }
+    Model::CamFromImg(params, x, y, u, v);
+  }
+}
+
+template <typename Model>
+void RenderTile(const ViewContext& c, const double* params, int x0, int y0, int x1, int y1,
+                RenderedView* out) {
+  const Camera& cam = c.scene->camera;
+  const int width = cam.width;
+  std::vector<float> strata_x, strata_y;
+  for (int y = y0; y < y1; ++y) {
+    for (int x = x0; x < x1; ++x) {
+      const uint64_t pixel = static_cast<uint64_t>(y) * width + x;
+      // Centre ray: depth, mask, and the only sample when spp == 1.
+      const Eigen::Vector2d& uvc = c.renderer->PixelCentreRay(x, y);
+      const Eigen::Vector3d dir_c = c.world_from_cam * Eigen::Vector3d(uvc.x(), uvc.y(), 1.0);
+      const Eigen::Vector3f dir_cf = dir_c.cast<float>();
+      const RayHit centre = c.rays->Intersect(c.center_f, dir_cf);
+      out->depth(x, y) =
+          centre.hit ? static_cast<float>(c.rays->RefineT(centre, c.center, dir_c)) : kInf;
+      if (c.has_masks) out->mask(x, y) = c.rays->HitsMaskedObject(c.center_f, dir_cf) ? 255 : 0;
+
+      StreamRng rng(StreamKey(c.seed, static_cast<uint64_t>(c.view_index), pixel, 0x5a3b));
+      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+      if (c.spp == 1) {
+        sum = Shade(c, dir_cf, centre, rng);
+      } else {
+        // Stratified positions inside the pixel.
+        strata_x.resize(c.spp);
+        strata_y.resize(c.spp);
+        if (c.grid > 0) {
+          for (int s = 0; s < c.spp; ++s) {
+            const float jx = c.jitter ? rng.UniformF() : 0.5f;
+            const float jy = c.jitter ? rng.UniformF() : 0.5f;
+            strata_x[s] = (static_cast<float>(s % c.grid) + jx) / c.grid;
+            strata_y[s] = (static_cast<float>(s / c.grid) + jy) / c.grid;
+          }
+        } else {
+          for (int s = 0; s < c.spp; ++s) {
+            strata_x[s] = (s + (c.jitter ? rng.UniformF() : 0.5f)) / c.spp;
+            strata_y[s] = (s + (c.jitter ? rng.UniformF() : 0.5f)) / c.spp;
+          }
+          // Latin hypercube: shuffle the y strata.
+          for (int s = c.spp - 1; s > 0; --s) {
+            const int k = static_cast<int>(rng.Next() % static_cast<uint64_t>(s + 1));
+            std::swap(strata_y[s], strata_y[k]);
+          }
+        }
+        for (int s = 0; s < c.spp; ++s) {
+          double un, vn;
+          SampleRay<Model>(params, x + static_cast<double>(strata_x[s]),
+                           y + static_cast<double>(strata_y[s]), uvc, &un, &vn);
+          const Eigen::Vector3f dir =
+              c.world_from_cam_f *
+              Eigen::Vector3f(static_cast<float>(un), static_cast<float>(vn), 1.0f);
+          const RayHit hit = c.rays->Intersect(c.center_f, dir);
+          sum += Shade(c, dir, hit, rng);
+        }
+        sum /= static_cast<float>(c.spp);
+      }
+
+      // Image formation: gain, vignetting, gamma, noise, 8 bits.
+      float gain = c.gain;
+      if (c.vignetting > 0.0f) {
+        const float dx = x + 0.5f - c.cx, dy = y + 0.5f - c.cy;
+        gain *= 1.0f - c.vignetting * (dx * dx + dy * dy) * c.inv_corner_r2;
+      }
+      StreamRng noise(StreamKey(c.seed, static_cast<uint64_t>(c.view_index), pixel, 0x6e6f697365));
+      uint8_t* rgb = &out->image(x, y, 0);
+      for (int ch = 0; ch < 3; ++ch) {
+        const float linear = std::min(1.0f, std::max(0.0f, sum[ch] * gain));
+        float value = 255.0f * std::pow(linear, c.inv_gamma);
+        if (c.read_noise > 0.0f || c.shot_noise > 0.0f) {
+          const float sigma =
+              std::sqrt(c.read_noise * c.read_noise + c.shot_noise * c.shot_noise * linear);
+          value += sigma * static_cast<float>(noise.Normal());
+        }
+        rgb[ch] = static_cast<uint8_t>(std::min(255.0f, std::max(0.0f, std::round(value))));
+      }
+    }
+  }
+}
+
+}  // namespace
+
+ViewRenderer::ViewRenderer(const SceneDescription& scene, const RayScene& rays)
+    : scene_(scene), rays_(rays) {
+  for (const SceneObject& o : scene.objects) {
+    materials_.emplace_back(o.material);
+    object_from_world_.push_back(o.object_from_world.matrix().topRows<3>().cast<float>());
+    local_scale_.push_back(
+        static_cast<float>(std::cbrt(std::abs(o.object_from_world.linear().determinant()))));
+  }
+  const Camera& cam = scene.camera;
+  centre_rays_.resize(static_cast<size_t>(cam.width) * cam.height);
+  for (int y = 0; y < cam.height; ++y) {
+    for (int x = 0; x < cam.width; ++x)
+      centre_rays_[static_cast<size_t>(y) * cam.width + x] =
+          cam.CamFromImg(Eigen::Vector2d(x + 0.5, y + 0.5));
+  }
+  for (const Eigen::Vector2d& corner :
+       {Eigen::Vector2d(0, 0), Eigen::Vector2d(cam.width, 0), Eigen::Vector2d(0, cam.height),
+        Eigen::Vector2d(cam.width, cam.height)}) {
+    max_radius_ = std::max(max_radius_, cam.CamFromImg(corner).norm());
+  }
+}
+
+RenderedView ViewRenderer::Render(const Rigid3d& cam_from_world, const Rigid3d& world_from_lights,
+                                  int view_index, uint64_t seed, int samples_per_pixel,
+                                  int num_threads) const {
+  const Camera& cam = scene_.camera;
+  const RenderSettings& rs = scene_.render;
+  ViewContext c;
+  c.scene = &scene_;
+  c.rays = &rays_;
+  c.materials = &materials_;
+  c.object_from_world = &object_from_world_;
+  c.local_scale = &local_scale_;
+  c.renderer = this;
+  c.world_from_cam = cam_from_world.rotation.conjugate().toRotationMatrix();
+  c.world_from_cam_f = c.world_from_cam.cast<float>();
+  c.center = cam_from_world.Center();
+  c.center_f = c.center.cast<float>();
+  for (const LightDesc& l : scene_.lights) {
+    WorldLight w;
+    w.type = l.type;
+    w.radiance = (l.color * l.intensity).cast<float>();
+    w.to_light = (world_from_lights.rotation * -l.direction).normalized().cast<float>();
+    w.position = (world_from_lights * l.position).cast<float>();
+    w.radius = static_cast<float>(l.radius);
+    w.cone_tan = static_cast<float>(std::tan(0.5 * l.angle_deg * 3.14159265358979 / 180.0));
+    Eigen::Vector3f any =
+        std::abs(w.to_light.x()) < 0.9f ? Eigen::Vector3f::UnitX() : Eigen::Vector3f::UnitY();
+    w.e1 = w.to_light.cross(any).normalized();
+    w.e2 = w.to_light.cross(w.e1);
+    w.shadows = l.shadows;
+    c.lights.push_back(w);
+  }
+  c.background_top = rs.background_top.cast<float>();
+  c.background_bottom = rs.background_bottom.cast<float>();
+  c.inv_focal = static_cast<float>(1.0 / cam.MeanFocalLength());
+  StreamRng view_rng(StreamKey(seed, static_cast<uint64_t>(view_index), 0x65787070ull));
+  const double jitter_gain = 1.0 + rs.exposure_jitter * view_rng.Normal();
+  c.gain = static_cast<float>(rs.exposure * std::max(0.1, jitter_gain));
+  c.inv_gamma = static_cast<float>(1.0 / rs.gamma);
+  c.read_noise = static_cast<float>(rs.read_noise);
+  c.shot_noise = static_cast<float>(rs.shot_noise);
+  c.vignetting = static_cast<float>(rs.vignetting);
+  c.cx = static_cast<float>(cam.PrincipalPointX());
+  c.cy = static_cast<float>(cam.PrincipalPointY());
+  const float corner_x = std::max(c.cx, cam.width - c.cx),
+              corner_y = std::max(c.cy, cam.height - c.cy);
+  c.inv_corner_r2 = 1.0f / (corner_x * corner_x + corner_y * corner_y);
+  c.spp = samples_per_pixel > 0 ? samples_per_pixel : rs.samples_per_pixel;
+  const int g = static_cast<int>(std::lround(std::sqrt(static_cast<double>(c.spp))));
+  c.grid = g * g == c.spp ? g : 0;
+  c.jitter = rs.jitter;
+  c.seed = seed;
+  c.view_index = view_index;
+  c.has_masks = scene_.HasMasks();
+  float scale = 1.0f;
+  for (const SceneObject& o : scene_.objects) {
+    const Eigen::AlignedBox3d box = o.mesh.BoundingBox();
+    scale = std::max(scale, static_cast<float>(box.max().cwiseAbs().maxCoeff()));
+    scale = std::max(scale, static_cast<float>(box.min().cwiseAbs().maxCoeff()));
+  }
+  c.scene_scale = std::min(scale, 1000.0f) / 10.0f;
+
+  RenderedView out;
+  out.image = BitmapU8(cam.width, cam.height, 3);
+  out.depth = BitmapF(cam.width, cam.height, 1, kInf);
+  if (c.has_masks) out.mask = BitmapU8(cam.width, cam.height, 1, 0);
+  const int tiles_x = (cam.width + kTile - 1) / kTile;
+  const int tiles_y = (cam.height + kTile - 1) / kTile;
+  const double* params = cam.params.data();
+  ParallelForRange(
+      0, static_cast<int64_t>(tiles_x) * tiles_y, 1,
+      [&](int64_t begin, int64_t end) {
+        for (int64_t t = begin; t < end; ++t) {
+          const int tx = static_cast<int>(t % tiles_x), ty = static_cast<int>(t / tiles_x);
+          const int x0 = tx * kTile, y0 = ty * kTile;
+          const int x1 = std::min(cam.width, x0 + kTile), y1 = std::min(cam.height, y0 + kTile);
+          VisitCameraModel(cam.model_id, [&](auto model) {
+            RenderTile<decltype(model)>(c, params, x0, y0, x1, y1, &out);
+          });
+        }
+      },
+      num_threads);
+  return out;
+}
+
+}  // namespace mvr::synth
