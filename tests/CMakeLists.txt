@@ -12,5 +12,6 @@ target_compile_definitions(mvr_test_support PUBLIC
 add_subdirectory(core)
 add_subdirectory(io)
 add_subdirectory(estimators)
+add_subdirectory(synth)
 add_subdirectory(eval)
 add_subdirectory(tools)

@@ -1,7 +1,9 @@
 // AVX2 version of GradientNoise for 8 points at once (compiled with -mavx2; called only when
 // CpuHasAvx2()). Performs the same IEEE operations in the same order as the scalar code (no fused
-// multiply-adds: the project compiles in ISO mode, where GCC does not contract), so both give
-// bit-identical results.
+// multiply-adds), so both give
+// bit-identical results. GCC would otherwise fuse the multiplies and adds of these intrinsics
+// under -mfma, hence the pragma.
+#pragma GCC optimize("fp-contract=off")
 #include <immintrin.h>
 
 #include <cstdint>
