@@ -327,8 +327,15 @@ TriangleMesh MakeHeightfield(const HeightfieldParams& p) {
       const double y = p.size_y * (static_cast<double>(j) / ny - 0.5);
       const Eigen::Vector3f q(static_cast<float>(x * p.frequency),
                               static_cast<float>(y * p.frequency), 0.37f);
-      // The normalised fBm has a standard deviation of about 0.15: amplitude ~ 2 sigma.
-      AddVertex(&m, x, y, p.amplitude * 3.3 * noise.Eval(q, 0.0f));
+      // The noise has unit standard deviation: amplitude = 2 sigma of the heights.
+      double z = 0.5 * p.amplitude * noise.Eval(q, 0.0f);
+      if (p.flat_radius > 0.0 || p.flat_blend > 0.0) {
+        const double r = std::hypot(x, y);
+        const double t = p.flat_blend > 0 ? std::clamp((r - p.flat_radius) / p.flat_blend, 0.0, 1.0)
+                                          : (r > p.flat_radius ? 1.0 : 0.0);
+        if (p.flat_radius > 0.0) z *= t * t * (3.0 - 2.0 * t);
+      }
+      AddVertex(&m, x, y, z);
     }
   }
   auto id = [&](int i, int j) { return j * (nx + 1) + i; };

@@ -3,6 +3,7 @@
 #include "mvr/core/cpu.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include <Eigen/Geometry>
 
@@ -72,23 +73,24 @@ float OctaveStack::Eval(const Eigen::Vector3f& p, float footprint) const {
   alignas(32) uint32_t seeds[kMaxOctaves] = {};
   float weights[kMaxOctaves];
   float x = p.x(), y = p.y(), z = p.z();
-  float amplitude = 1.0f, frequency = 1.0f, norm = 0.0f;
+  float amplitude = 1.0f, frequency = 1.0f, norm2 = 0.0f;
   const float* m = kRotation.m;
   const int count = std::min(octaves, kMaxOctaves);
   int active = 0;
   for (int k = 0; k < count; ++k) {
-    norm += amplitude;
-    // An octave is kept fully while a pixel covers at most one of its periods and faded out
-    // linearly until it covers two; finer octaves average to zero over the pixel and are skipped
-    // (they still count in the norm, so that the contrast of a distant surface does not grow).
+    norm2 += amplitude * amplitude;
+    // An octave is kept fully while a pixel covers at most 0.75 of its periods and faded out
+    // linearly until it covers 1.5 (the box filter of the pixel would average it away, and the
+    // supersamples could not resolve it without aliasing); finer octaves are skipped (they
+    // still count in the norm, so that the contrast of a distant surface does not grow).
     float weight = 1.0f;
     if (footprint > 0.0f) {
       const float cycles = frequency * footprint;
-      if (cycles >= 2.0f) {
+      if (cycles >= 1.5f) {
         amplitude *= gain;
         continue;
       }
-      weight = std::min(1.0f, 2.0f - cycles);
+      weight = std::min(1.0f, 2.0f - cycles * (4.0f / 3.0f));
     }
     xs[active] = x;
     ys[active] = y;
@@ -106,13 +108,16 @@ float OctaveStack::Eval(const Eigen::Vector3f& p, float footprint) const {
     z = rz * lacunarity;
   }
   GradientNoiseBatch(xs, ys, zs, seeds, active, ns);
+  // One octave of gradient noise has a standard deviation of 0.27; |noise| has mean 0.22 and
+  // standard deviation 0.156. Octaves are nearly independent, so dividing by the root of the sum
+  // of squared amplitudes gives about unit variance.
   float sum = 0.0f;
   for (int k = 0; k < active; ++k) {
     float n = ns[k];
-    if (absolute) n = std::abs(n) * 2.0f - 0.6f;  // centred around 0 like plain noise
+    if (absolute) n = (std::abs(n) - 0.22f) * (0.27f / 0.156f);
     sum += weights[k] * n;
   }
-  return norm > 0.0f ? sum / norm : 0.0f;
+  return norm2 > 0.0f ? sum / (0.27f * std::sqrt(norm2)) : 0.0f;
 }
 
 void GradientNoiseBatch(const float* x, const float* y, const float* z, const uint32_t* seeds,

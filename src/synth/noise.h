@@ -76,9 +76,10 @@ struct OctaveStack {
   uint32_t seed = 0;
   bool absolute = false;  // turbulence: sum of |noise|
 
-  // Sum over octaves k of gain^k * noise(lacunarity^k * R^k * p), divided by the sum of the
-  // amplitudes. `footprint` (the size of a pixel on the surface, in the units of p) fades out the
-  // octaves finer than the pixel (and skips them), which anti-aliases and saves time; 0 = all.
+  // Sum over octaves k of gain^k * noise(lacunarity^k * R^k * p), scaled to about zero mean and
+  // unit standard deviation (values beyond +-3 are rare). `footprint` (the size of a pixel on the
+  // surface, in the units of p) fades out the octaves finer than the pixel (and skips them),
+  // which anti-aliases and saves time; 0 = all octaves.
   float Eval(const Eigen::Vector3f& p, float footprint) const;
 };
 

@@ -2,8 +2,10 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <vector>
 
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
@@ -134,6 +136,66 @@ bool RayScene::HitsMaskedObject(const Eigen::Vector3f& origin, const Eigen::Vect
   FillRay(&ray, origin, dir, 0.0f, std::numeric_limits<float>::infinity());
   rtcOccluded1(embree_->mask_scene, &context, &ray);
   return ray.tfar < 0.0f;
+}
+
+namespace {
+
+thread_local std::vector<RTCRayHit> tl_rayhits;
+thread_local std::vector<RTCRay> tl_rays;
+
+void OccludedStream(RTCScene scene, const RayQuery* rays, int n, uint8_t* occluded) {
+  std::vector<RTCRay>& buf = tl_rays;
+  buf.resize(n);
+  for (int i = 0; i < n; ++i)
+    FillRay(&buf[i], rays[i].origin, rays[i].dir, rays[i].tnear, rays[i].tfar);
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcOccluded1M(scene, &context, buf.data(), static_cast<unsigned>(n), sizeof(RTCRay));
+  for (int i = 0; i < n; ++i) occluded[i] = buf[i].tfar < 0.0f && rays[i].tfar >= rays[i].tnear;
+}
+
+}  // namespace
+
+void RayScene::IntersectMany(const RayQuery* rays, int n, RayHit* hits) const {
+  if (n <= 0) return;
+  std::vector<RTCRayHit>& buf = tl_rayhits;
+  buf.resize(n);
+  for (int i = 0; i < n; ++i) {
+    FillRay(&buf[i].ray, rays[i].origin, rays[i].dir, rays[i].tnear, rays[i].tfar);
+    buf[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    buf[i].hit.primID = RTC_INVALID_GEOMETRY_ID;
+    buf[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  }
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect1M(embree_->scene, &context, buf.data(), static_cast<unsigned>(n), sizeof(RTCRayHit));
+  for (int i = 0; i < n; ++i) {
+    RayHit& h = hits[i];
+    const RTCRayHit& r = buf[i];
+    h = RayHit();
+    if (r.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+    h.hit = true;
+    h.t = r.ray.tfar;
+    h.object = static_cast<int>(r.hit.geomID);
+    h.prim = static_cast<int>(r.hit.primID);
+    h.u = r.hit.u;
+    h.v = r.hit.v;
+  }
+}
+
+void RayScene::OccludedMany(const RayQuery* rays, int n, uint8_t* occluded) const {
+  if (n > 0) OccludedStream(embree_->scene, rays, n, occluded);
+}
+
+void RayScene::HitsMaskedObjectMany(const RayQuery* rays, int n, uint8_t* hits) const {
+  if (n <= 0) return;
+  if (!embree_->mask_scene) {
+    std::fill(hits, hits + n, 0);
+    return;
+  }
+  OccludedStream(embree_->mask_scene, rays, n, hits);
 }
 
 double RayScene::RefineT(const RayHit& hit, const Eigen::Vector3d& origin,

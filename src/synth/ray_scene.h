@@ -2,6 +2,7 @@
 // Embree types stay in ray_scene.cpp).
 #pragma once
 
+#include <cstdint>
 #include <limits>
 #include <memory>
 
@@ -19,6 +20,13 @@ struct RayHit {
   float u = 0.0f, v = 0.0f;  // barycentrics: point = (1 - u - v) v0 + u v1 + v v2
 };
 
+struct RayQuery {
+  Eigen::Vector3f origin;
+  Eigen::Vector3f dir;
+  float tnear = 0.0f;
+  float tfar = std::numeric_limits<float>::infinity();  // tfar < tnear: inactive (no query)
+};
+
 class RayScene {
  public:
   explicit RayScene(const SceneDescription& scene);  // keeps a reference to the scene
@@ -31,6 +39,13 @@ class RayScene {
   // True if any triangle lies on the ray between tnear and tfar.
   bool Occluded(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float tnear,
                 float tfar) const;
+  // Many rays at once through Embree's stream interface (faster for coherent rays, e.g. the
+  // samples of a tile); results are the same as ray by ray.
+  void IntersectMany(const RayQuery* rays, int n, RayHit* hits) const;
+  void OccludedMany(const RayQuery* rays, int n, uint8_t* occluded) const;
+  // Masked objects only (all false without masked objects).
+  void HitsMaskedObjectMany(const RayQuery* rays, int n, uint8_t* hits) const;
+
   // True if the ray meets a masked object (other objects ignored); false without masked objects.
   bool HitsMaskedObject(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir) const;
 

@@ -299,6 +299,8 @@ struct Loader {
       h.frequency = j["frequency"].Number(h.frequency, 1e-6, 1e6);
       h.octaves = j["octaves"].Int(h.octaves, 1, 16);
       h.seed = j["seed"].Uint64(scene_seed);
+      h.flat_radius = j["flat_radius"].Number(0.0, 0.0, 1e6);
+      h.flat_blend = j["flat_blend"].Number(h.flat_blend, 0.0, 1e6);
       return MakeHeightfield(h);
     }
     if (shape == "extrusion") {

@@ -9,9 +9,11 @@
 namespace mvr::synth {
 namespace {
 
-// Gradient-noise fBm normalised by the sum of amplitudes has a standard deviation of about 0.15;
-// this gain maps +-2 sigma to the ends of the palette at contrast 1.
-constexpr float kNoiseToPalette = 3.3f;
+// Position in the palette of a unit-variance noise value: a soft S-curve that never saturates
+// (so the extremes keep their detail); at contrast 1, +-2 sigma reach 14 % / 86 % of the palette.
+inline float NoiseToPalette(float n, float contrast) {
+  return 0.5f + 0.5f * std::tanh(0.45f * contrast * n);
+}
 
 struct GammaTable {
   std::array<float, 256> v;
@@ -81,7 +83,7 @@ Eigen::Vector3f CompiledTexture::Palette(float t) const {
 float CompiledTexture::Detail(const Eigen::Vector3f& p, float footprint) const {
   if (detail_ <= 0.0f) return 1.0f;
   const float n = detail_noise_.Eval(p * scale_ * 8.0f, footprint * scale_ * 8.0f);
-  return std::max(0.0f, 1.0f + detail_ * kNoiseToPalette * n);
+  return std::max(0.0f, 1.0f + detail_ * n);
 }
 
 Eigen::Vector3f CompiledTexture::Image(const Eigen::Vector2f& uv) const {
@@ -112,15 +114,15 @@ Eigen::Vector3f CompiledTexture::Albedo(const Eigen::Vector3f& p, const Eigen::V
     case TextureType::kFbm:
     case TextureType::kTurbulence: {
       const float n = noise_.Eval(p * scale_, footprint * scale_);
-      return Palette(0.5f + contrast_ * kNoiseToPalette * n);
+      return Palette(NoiseToPalette(n, contrast_));
     }
     case TextureType::kMarble: {
+      // Sine bands along band_direction, bent by turbulence; a fine grain on top keeps the
+      // surface matchable between the veins.
       const float turb = detail_noise_.Eval(p * scale_, footprint * scale_);
-      const float phase = 6.2831853f * scale_ * band_direction_.dot(p) + turbulence_ * 3.0f * turb;
-      // Fine grain on top of the bands keeps the surface matchable between the veins.
-      const float grain =
-          noise_.octaves > 0 ? noise_.Eval(p * scale_ * 4.0f, footprint * scale_ * 4.0f) : 0.0f;
-      return Palette(0.5f + 0.5f * contrast_ * std::sin(phase) + kNoiseToPalette * 0.5f * grain);
+      const float phase = 6.2831853f * scale_ * band_direction_.dot(p) + turbulence_ * 0.5f * turb;
+      const float grain = noise_.Eval(p * scale_ * 4.0f, footprint * scale_ * 4.0f);
+      return Palette(0.5f + 0.4f * std::tanh(contrast_ * std::sin(phase)) + 0.08f * grain);
     }
     case TextureType::kChecker: {
       const Eigen::Vector3f q = p * scale_;

@@ -60,104 +60,108 @@ inline Eigen::Vector3f Background(const ViewContext& c, const Eigen::Vector3f& d
   return c.background_bottom + t * (c.background_top - c.background_bottom);
 }
 
-// Uniform point in the unit disk.
+// Uniform point in the unit disk (rejection sampling: no trigonometry).
 inline void Disk(StreamRng& rng, float* a, float* b) {
-  const float r = std::sqrt(rng.UniformF());
-  const float phi = 6.2831853f * rng.UniformF();
-  *a = r * std::cos(phi);
-  *b = r * std::sin(phi);
+  for (int i = 0; i < 64; ++i) {
+    *a = 2.0f * rng.UniformF() - 1.0f;
+    *b = 2.0f * rng.UniformF() - 1.0f;
+    if (*a * *a + *b * *b <= 1.0f) return;
+  }
+  *a = *b = 0.0f;
 }
 
-// Radiance (linear RGB) arriving along the primary ray `dir` (world, unnormalised, camera z = 1)
-// that hit `hit`.
-Eigen::Vector3f Shade(const ViewContext& c, const Eigen::Vector3f& dir, const RayHit& hit,
-                      StreamRng& rng) {
-  if (!hit.hit) return Background(c, dir);
-  const SceneObject& obj = c.scene->objects[hit.object];
-  const TriangleMesh& mesh = obj.mesh;
+// What shading needs about the surface seen by one sample.
+struct Surface {
+  Eigen::Vector3f p, ng, ns, view, albedo;
+  const CompiledMaterial* material = nullptr;  // nullptr: the ray missed (background)
+};
+
+Surface SetUpSurface(const ViewContext& c, const Eigen::Vector3f& dir, const RayHit& hit) {
+  Surface s;
+  if (!hit.hit) {
+    s.albedo = Background(c, dir);
+    return s;
+  }
+  const TriangleMesh& mesh = c.scene->objects[hit.object].mesh;
   const Eigen::Vector3i& f = mesh.faces[hit.prim];
   const Eigen::Vector3f& v0 = mesh.vertices[f[0]];
   const Eigen::Vector3f& v1 = mesh.vertices[f[1]];
   const Eigen::Vector3f& v2 = mesh.vertices[f[2]];
   const float w0 = 1.0f - hit.u - hit.v;
-  const Eigen::Vector3f p = w0 * v0 + hit.u * v1 + hit.v * v2;
+  s.p = w0 * v0 + hit.u * v1 + hit.v * v2;
+  s.view = -dir.normalized();  // towards the camera
   Eigen::Vector3f ng = (v1 - v0).cross(v2 - v0);
   const float ng_len = ng.norm();
-  ng = ng_len > 0 ? Eigen::Vector3f(ng / ng_len) : Eigen::Vector3f(-dir.normalized());
-  const Eigen::Vector3f view = -dir.normalized();  // towards the camera
-  const bool back = ng.dot(view) < 0.0f;
+  ng = ng_len > 0 ? Eigen::Vector3f(ng / ng_len) : s.view;
+  const bool back = ng.dot(s.view) < 0.0f;  // surfaces are two-sided
   if (back) ng = -ng;
   Eigen::Vector3f ns = ng;
+  const size_t k = 3 * static_cast<size_t>(hit.prim);
   if (mesh.HasNormals()) {
-    const size_t k = 3 * static_cast<size_t>(hit.prim);
     ns = w0 * mesh.corner_normals[k] + hit.u * mesh.corner_normals[k + 1] +
          hit.v * mesh.corner_normals[k + 2];
     const float len = ns.norm();
     ns = len > 0 ? Eigen::Vector3f(ns / len) : ng;
     if (back) ns = -ns;
-    if (ns.dot(view) < 0.0f) ns = ng;  // interpolated normal turned away at a silhouette
+    if (ns.dot(s.view) < 0.0f) ns = ng;  // interpolated normal turned away at a silhouette
   }
   Eigen::Vector2f uv = Eigen::Vector2f::Zero();
-  if (mesh.HasUvs()) {
-    const size_t k = 3 * static_cast<size_t>(hit.prim);
+  if (mesh.HasUvs())
     uv = w0 * mesh.corner_uvs[k] + hit.u * mesh.corner_uvs[k + 1] + hit.v * mesh.corner_uvs[k + 2];
-  }
   const Eigen::Matrix<float, 3, 4>& ofw = (*c.object_from_world)[hit.object];
-  const Eigen::Vector3f p_local = ofw.leftCols<3>() * p + ofw.col(3);
+  const Eigen::Vector3f p_local = ofw.leftCols<3>() * s.p + ofw.col(3);
   // Size of the pixel on the surface: depth / focal, stretched by the slant.
-  const float cos_view = std::max(std::abs(ng.dot(view)), 0.2f);
+  const float cos_view = std::max(std::abs(ng.dot(s.view)), 0.2f);
   const float footprint = hit.t * c.inv_focal / cos_view * (*c.local_scale)[hit.object];
-  const CompiledMaterial& mat = (*c.materials)[hit.object];
-  const Eigen::Vector3f albedo = mat.texture.Albedo(p_local, uv, footprint);
-
-  const float offset = 2e-4f * c.scene_scale;
-  const Eigen::Vector3f shadow_origin = p + offset * ng;
-  Eigen::Vector3f color = Eigen::Vector3f::Zero();
-  for (const WorldLight& light : c.lights) {
-    if (light.type == LightType::kAmbient) {
-      color += albedo.cwiseProduct(light.radiance);
-      continue;
-    }
-    Eigen::Vector3f l;
-    float dist = kInf;
-    float falloff = 1.0f;
-    if (light.type == LightType::kDirectional) {
-      l = light.to_light;
-      if (light.cone_tan > 0.0f) {
-        float a, b;
-        Disk(rng, &a, &b);
-        l = (l + light.cone_tan * (a * light.e1 + b * light.e2)).normalized();
-      }
-    } else {
-      Eigen::Vector3f pos = light.position;
-      if (light.radius > 0.0f) {
-        float a, b;
-        Disk(rng, &a, &b);
-        const float z = 2.0f * rng.UniformF() - 1.0f;
-        pos += light.radius *
-               Eigen::Vector3f(a, b, z * std::sqrt(std::max(0.0f, 1.0f - a * a - b * b)));
-      }
-      l = pos - p;
-      const float d2 = l.squaredNorm();
-      dist = std::sqrt(d2);
-      l /= dist;
-      falloff = 1.0f / std::max(d2, 1e-6f);
-    }
-    const float ndotl = ns.dot(l);
-    if (ndotl <= 0.0f || ng.dot(l) <= 0.0f) continue;
-    if (light.shadows &&
-        c.rays->Occluded(shadow_origin, l, 0.0f, dist == kInf ? kInf : dist * (1.0f - 1e-4f)))
-      continue;
-    Eigen::Vector3f contribution = albedo * ndotl;
-    if (mat.has_specular) {
-      const Eigen::Vector3f h = (l + view).normalized();
-      const float ndoth = std::max(0.0f, ns.dot(h));
-      contribution += mat.specular * std::pow(ndoth, mat.shininess);
-    }
-    color += falloff * contribution.cwiseProduct(light.radiance);
-  }
-  return color;
+  s.material = &(*c.materials)[hit.object];
+  s.albedo = s.material->texture.Albedo(p_local, uv, footprint);
+  s.ng = ng;
+  s.ns = ns;
+  return s;
 }
+
+// Direction towards the light (unit), distance (+inf for directional) and irradiance factor.
+inline void LightSample(const WorldLight& light, const Eigen::Vector3f& p, StreamRng& rng,
+                        Eigen::Vector3f* l, float* dist, float* falloff) {
+  if (light.type == LightType::kDirectional) {
+    *l = light.to_light;
+    if (light.cone_tan > 0.0f) {
+      float a, b;
+      Disk(rng, &a, &b);
+      *l = (*l + light.cone_tan * (a * light.e1 + b * light.e2)).normalized();
+    }
+    *dist = kInf;
+    *falloff = 1.0f;
+    return;
+  }
+  Eigen::Vector3f pos = light.position;
+  if (light.radius > 0.0f) {
+    float a, b;
+    Disk(rng, &a, &b);
+    const float z = 2.0f * rng.UniformF() - 1.0f;
+    pos +=
+        light.radius * Eigen::Vector3f(a, b, z * std::sqrt(std::max(0.0f, 1.0f - a * a - b * b)));
+  }
+  *l = pos - p;
+  const float d2 = l->squaredNorm();
+  *dist = std::sqrt(d2);
+  *l /= *dist;
+  *falloff = 1.0f / std::max(d2, 1e-6f);
+}
+
+// Per-thread scratch buffers of a tile.
+struct TileBuffers {
+  std::vector<RayQuery> queries;
+  std::vector<RayHit> hits;
+  std::vector<Surface> surfaces;
+  std::vector<Eigen::Vector3f> radiance;
+  std::vector<RayQuery> shadow_queries;
+  std::vector<uint8_t> occluded, mask_hits;
+  std::vector<Eigen::Vector3f> light_dirs;
+  std::vector<float> light_weights;
+  std::vector<StreamRng> rngs;
+};
+thread_local TileBuffers tl_tile;
 
 // Normalised coordinates of pixel position (x, y): the camera model's CamFromImg, with Newton's
 // iteration started at the (nearby) pixel centre's solution so that it converges in a step or two.
@@ -178,10 +182,12 @@ inline void SampleRay(const double* params, double x, double y, const Eigen::Vec
       const double a = 1.0 + J[0], b = J[1], c = J[2], d = 1.0 + J[3];
       const double det = a * d - b * c;
       if (!(std::abs(det) > 1e-12)) break;
-      const double su = (d * ru - b * rv) / det, sv = (-c * ru + a * rv) / det;
+      const double inv_det = 1.0 / det;
+      const double su = (d * ru - b * rv) * inv_det, sv = (-c * ru + a * rv) * inv_det;
       cu -= su;
       cv -= sv;
-      if (su * su + sv * sv < 1e-24 * (1.0 + cu * cu + cv * cv)) {
+      // Converged to ~1e-10 in normalised coordinates (~1e-7 pixels).
+      if (su * su + sv * sv < 1e-20 * (1.0 + cu * cu + cv * cv)) {
         *u = cu;
         *v = cv;
         return;
@@ -196,76 +202,169 @@ void RenderTile(const ViewContext& c, const double* params, int x0, int y0, int 
                 RenderedView* out) {
   const Camera& cam = c.scene->camera;
   const int width = cam.width;
-  std::vector<float> strata_x, strata_y;
-  for (int y = y0; y < y1; ++y) {
-    for (int x = x0; x < x1; ++x) {
-      const uint64_t pixel = static_cast<uint64_t>(y) * width + x;
-      // Centre ray: depth, mask, and the only sample when spp == 1.
+  const int tw = x1 - x0, th = y1 - y0, npx = tw * th;
+  const int spp = c.spp;
+  // Rays of the tile: the pixel centres first (depth, mask, and the only sample when spp == 1),
+  // then the samples, pixel after pixel. Each pixel has its own random stream.
+  const int nsamples = spp == 1 ? 0 : npx * spp;
+  TileBuffers& b = tl_tile;
+  b.queries.resize(npx + nsamples);
+  b.hits.resize(npx + nsamples);
+  b.rngs.clear();
+  for (int j = 0; j < th; ++j) {
+    for (int i = 0; i < tw; ++i) {
+      const int x = x0 + i, y = y0 + j, k = j * tw + i;
       const Eigen::Vector2d& uvc = c.renderer->PixelCentreRay(x, y);
-      const Eigen::Vector3d dir_c = c.world_from_cam * Eigen::Vector3d(uvc.x(), uvc.y(), 1.0);
-      const Eigen::Vector3f dir_cf = dir_c.cast<float>();
-      const RayHit centre = c.rays->Intersect(c.center_f, dir_cf);
-      out->depth(x, y) =
-          centre.hit ? static_cast<float>(c.rays->RefineT(centre, c.center, dir_c)) : kInf;
-      if (c.has_masks) out->mask(x, y) = c.rays->HitsMaskedObject(c.center_f, dir_cf) ? 255 : 0;
-
-      StreamRng rng(StreamKey(c.seed, static_cast<uint64_t>(c.view_index), pixel, 0x5a3b));
-      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
-      if (c.spp == 1) {
-        sum = Shade(c, dir_cf, centre, rng);
-      } else {
-        // Stratified positions inside the pixel.
-        strata_x.resize(c.spp);
-        strata_y.resize(c.spp);
+      b.queries[k].origin = c.center_f;
+      b.queries[k].dir = (c.world_from_cam * Eigen::Vector3d(uvc.x(), uvc.y(), 1.0)).cast<float>();
+      b.queries[k].tnear = 0.0f;
+      b.queries[k].tfar = kInf;
+      const uint64_t pixel = static_cast<uint64_t>(y) * width + x;
+      b.rngs.emplace_back(StreamKey(c.seed, static_cast<uint64_t>(c.view_index), pixel, 0x5a3b));
+      if (spp == 1) continue;
+      StreamRng& rng = b.rngs.back();
+      float sx[64], sy[64];
+      const int n = std::min(spp, 64);
+      for (int base = 0; base < spp; base += n) {
+        const int m = std::min(n, spp - base);
         if (c.grid > 0) {
-          for (int s = 0; s < c.spp; ++s) {
+          for (int s = 0; s < m; ++s) {
+            const int id = base + s;
             const float jx = c.jitter ? rng.UniformF() : 0.5f;
             const float jy = c.jitter ? rng.UniformF() : 0.5f;
-            strata_x[s] = (static_cast<float>(s % c.grid) + jx) / c.grid;
-            strata_y[s] = (static_cast<float>(s / c.grid) + jy) / c.grid;
+            sx[s] = (static_cast<float>(id % c.grid) + jx) / c.grid;
+            sy[s] = (static_cast<float>(id / c.grid) + jy) / c.grid;
           }
         } else {
-          for (int s = 0; s < c.spp; ++s) {
-            strata_x[s] = (s + (c.jitter ? rng.UniformF() : 0.5f)) / c.spp;
-            strata_y[s] = (s + (c.jitter ? rng.UniformF() : 0.5f)) / c.spp;
+          // Latin hypercube: stratified in x and in y, the y strata shuffled.
+          for (int s = 0; s < m; ++s) {
+            sx[s] = (s + (c.jitter ? rng.UniformF() : 0.5f)) / m;
+            sy[s] = (s + (c.jitter ? rng.UniformF() : 0.5f)) / m;
           }
-          // Latin hypercube: shuffle the y strata.
-          for (int s = c.spp - 1; s > 0; --s) {
-            const int k = static_cast<int>(rng.Next() % static_cast<uint64_t>(s + 1));
-            std::swap(strata_y[s], strata_y[k]);
+          for (int s = m - 1; s > 0; --s) {
+            const int r = static_cast<int>(rng.Next() % static_cast<uint64_t>(s + 1));
+            std::swap(sy[s], sy[r]);
           }
         }
-        for (int s = 0; s < c.spp; ++s) {
+        for (int s = 0; s < m; ++s) {
           double un, vn;
-          SampleRay<Model>(params, x + static_cast<double>(strata_x[s]),
-                           y + static_cast<double>(strata_y[s]), uvc, &un, &vn);
-          const Eigen::Vector3f dir =
-              c.world_from_cam_f *
-              Eigen::Vector3f(static_cast<float>(un), static_cast<float>(vn), 1.0f);
-          const RayHit hit = c.rays->Intersect(c.center_f, dir);
-          sum += Shade(c, dir, hit, rng);
+          SampleRay<Model>(params, x + static_cast<double>(sx[s]), y + static_cast<double>(sy[s]),
+                           uvc, &un, &vn);
+          RayQuery& q = b.queries[npx + k * spp + base + s];
+          q.origin = c.center_f;
+          q.dir = c.world_from_cam_f *
+                  Eigen::Vector3f(static_cast<float>(un), static_cast<float>(vn), 1.0f);
+          q.tnear = 0.0f;
+          q.tfar = kInf;
         }
-        sum /= static_cast<float>(c.spp);
       }
+    }
+  }
+  c.rays->IntersectMany(b.queries.data(), npx + nsamples, b.hits.data());
 
-      // Image formation: gain, vignetting, gamma, noise, 8 bits.
-      float gain = c.gain;
-      if (c.vignetting > 0.0f) {
-        const float dx = x + 0.5f - c.cx, dy = y + 0.5f - c.cy;
-        gain *= 1.0f - c.vignetting * (dx * dx + dy * dy) * c.inv_corner_r2;
+  // Ground truth of the pixel centres.
+  for (int k = 0; k < npx; ++k) {
+    const int x = x0 + k % tw, y = y0 + k / tw;
+    const RayHit& h = b.hits[k];
+    out->depth(x, y) =
+        h.hit ? static_cast<float>(c.rays->RefineT(h, c.center, b.queries[k].dir.cast<double>()))
+              : kInf;
+  }
+  if (c.has_masks) {
+    b.mask_hits.resize(npx);
+    c.rays->HitsMaskedObjectMany(b.queries.data(), npx, b.mask_hits.data());
+    for (int k = 0; k < npx; ++k) out->mask(x0 + k % tw, y0 + k / tw) = b.mask_hits[k] ? 255 : 0;
+  }
+
+  // Shading: surfaces, then one stream of shadow rays per light.
+  const int first = spp == 1 ? 0 : npx;
+  const int ns = spp == 1 ? npx : nsamples;
+  auto pixel_of = [&](int s) { return spp == 1 ? s : s / spp; };
+  b.surfaces.resize(ns);
+  b.radiance.assign(ns, Eigen::Vector3f::Zero());
+  for (int s = 0; s < ns; ++s) {
+    b.surfaces[s] = SetUpSurface(c, b.queries[first + s].dir, b.hits[first + s]);
+    if (!b.surfaces[s].material) b.radiance[s] = b.surfaces[s].albedo;  // background
+  }
+  const float offset = 2e-4f * c.scene_scale;
+  b.shadow_queries.resize(ns);
+  b.occluded.resize(ns);
+  b.light_dirs.resize(ns);
+  b.light_weights.resize(ns);
+  for (const WorldLight& light : c.lights) {
+    if (light.type == LightType::kAmbient) {
+      for (int s = 0; s < ns; ++s)
+        if (b.surfaces[s].material)
+          b.radiance[s] += b.surfaces[s].albedo.cwiseProduct(light.radiance);
+      continue;
+    }
+    for (int s = 0; s < ns; ++s) {
+      const Surface& sf = b.surfaces[s];
+      RayQuery& q = b.shadow_queries[s];
+      q.tnear = 1.0f;
+      q.tfar = 0.0f;  // inactive unless lit
+      b.light_weights[s] = 0.0f;
+      if (!sf.material) continue;
+      Eigen::Vector3f l;
+      float dist, falloff;
+      LightSample(light, sf.p, b.rngs[pixel_of(s)], &l, &dist, &falloff);
+      const float ndotl = sf.ns.dot(l);
+      if (ndotl <= 0.0f || sf.ng.dot(l) <= 0.0f) continue;
+      b.light_dirs[s] = l;
+      b.light_weights[s] = falloff;
+      if (light.shadows) {
+        q.origin = sf.p + offset * sf.ng;
+        q.dir = l;
+        q.tnear = 0.0f;
+        q.tfar = dist == kInf ? kInf : dist * (1.0f - 1e-4f);
       }
-      StreamRng noise(StreamKey(c.seed, static_cast<uint64_t>(c.view_index), pixel, 0x6e6f697365));
-      uint8_t* rgb = &out->image(x, y, 0);
-      for (int ch = 0; ch < 3; ++ch) {
-        const float linear = std::min(1.0f, std::max(0.0f, sum[ch] * gain));
-        float value = 255.0f * std::pow(linear, c.inv_gamma);
-        if (c.read_noise > 0.0f || c.shot_noise > 0.0f) {
-          const float sigma =
-              std::sqrt(c.read_noise * c.read_noise + c.shot_noise * c.shot_noise * linear);
-          value += sigma * static_cast<float>(noise.Normal());
-        }
-        rgb[ch] = static_cast<uint8_t>(std::min(255.0f, std::max(0.0f, std::round(value))));
+    }
+    if (light.shadows) {
+      c.rays->OccludedMany(b.shadow_queries.data(), ns, b.occluded.data());
+    } else {
+      std::fill(b.occluded.begin(), b.occluded.end(), 0);
+    }
+    for (int s = 0; s < ns; ++s) {
+      if (b.light_weights[s] == 0.0f || b.occluded[s]) continue;
+      const Surface& sf = b.surfaces[s];
+      const Eigen::Vector3f& l = b.light_dirs[s];
+      Eigen::Vector3f contribution = sf.albedo * sf.ns.dot(l);
+      if (sf.material->has_specular) {
+        const Eigen::Vector3f h = (l + sf.view).normalized();
+        const float ndoth = std::max(0.0f, sf.ns.dot(h));
+        contribution += sf.material->specular * std::pow(ndoth, sf.material->shininess);
       }
+      b.radiance[s] += b.light_weights[s] * contribution.cwiseProduct(light.radiance);
+    }
+  }
+
+  // Image formation: box filter, gain, vignetting, gamma, noise, 8 bits.
+  for (int k = 0; k < npx; ++k) {
+    const int x = x0 + k % tw, y = y0 + k / tw;
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+    if (spp == 1) {
+      sum = b.radiance[k];
+    } else {
+      for (int s = 0; s < spp; ++s) sum += b.radiance[k * spp + s];
+      sum /= static_cast<float>(spp);
+    }
+    float gain = c.gain;
+    if (c.vignetting > 0.0f) {
+      const float dx = x + 0.5f - c.cx, dy = y + 0.5f - c.cy;
+      gain *= 1.0f - c.vignetting * (dx * dx + dy * dy) * c.inv_corner_r2;
+    }
+    const uint64_t pixel = static_cast<uint64_t>(y) * width + x;
+    StreamRng noise(StreamKey(c.seed, static_cast<uint64_t>(c.view_index), pixel, 0x6e6f697365));
+    uint8_t* rgb = &out->image(x, y, 0);
+    for (int ch = 0; ch < 3; ++ch) {
+      const float linear = std::min(1.0f, std::max(0.0f, sum[ch] * gain));
+      float value = 255.0f * std::pow(linear, c.inv_gamma);
+      if (c.read_noise > 0.0f || c.shot_noise > 0.0f) {
+        const float sigma =
+            std::sqrt(c.read_noise * c.read_noise + c.shot_noise * c.shot_noise * linear);
+        value += sigma * static_cast<float>(noise.Normal());
+      }
+      rgb[ch] = static_cast<uint8_t>(std::min(255.0f, std::max(0.0f, std::round(value))));
     }
   }
 }

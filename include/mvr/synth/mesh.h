@@ -60,11 +60,15 @@ TriangleMesh MakeTorus(double major_radius, double minor_radius, int major_segme
 struct HeightfieldParams {
   double size_x = 10.0, size_y = 10.0;
   int resolution_x = 128, resolution_y = 128;
-  double amplitude = 0.5;  // metres
+  double amplitude = 0.5;  // metres: about twice the standard deviation of the heights
   double frequency = 0.2;  // cycles per metre of the first octave
   int octaves = 5;
   double lacunarity = 2.0, gain = 0.5;
   uint64_t seed = 0;
+  // Flat (z = 0) within flat_radius of the centre, blending into the terrain over flat_blend
+  // metres: a level place for objects to stand on.
+  double flat_radius = 0.0;
+  double flat_blend = 2.0;
 };
 TriangleMesh MakeHeightfield(const HeightfieldParams& params);
 // Prism of a simple polygon (counter-clockwise in the xy plane, concave allowed, no holes) from
