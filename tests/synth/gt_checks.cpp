@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
+#include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
@@ -176,6 +178,84 @@ PhotometricCheck WarpCompare(const std::string& dir, int a, int b,
     out.fraction_within = static_cast<double>(within) / out.covisible;
   }
   return out;
+}
+
+StereoCheck CheckStereoPairs(const std::string& dir) {
+  const Reconstruction rec = ReadColmapText(dir + "/gt");
+  StereoCheck out;
+  const std::string text = ReadFileToString(dir + "/stereo_pairs.txt");
+  std::istringstream lines(text);
+  std::string left_name, right_name;
+  double baseline;
+  double color_sum = 0.0;
+  size_t color_n = 0;
+  while (lines >> left_name >> right_name >> baseline) {
+    ++out.num_pairs;
+    const Image* left = rec.FindImageWithName(left_name);
+    const Image* right = rec.FindImageWithName(right_name);
+    if (!left || !right) throw std::runtime_error("stereo pair names unknown images");
+    const Camera& cam = rec.GetCamera(left->camera_id);
+    const BitmapF disp = ReadPfm(dir + "/gt/disparity/" + Stem(left_name) + ".pfm");
+    const BitmapF depth = ReadPfm(dir + "/gt/depth/" + Stem(left_name) + ".pfm");
+    const BitmapU8 nonocc = ReadBitmap(dir + "/gt/nonocc/" + Stem(left_name) + ".png", 1);
+    const BitmapU8 limg = ReadBitmap(dir + "/images/" + left_name, 3);
+    const BitmapU8 rimg = ReadBitmap(dir + "/images/" + right_name, 3);
+    const Rigid3d world_from_left = left->cam_from_world.Inverse();
+    for (int y = 0; y < cam.height; ++y) {
+      for (int x = 0; x < cam.width; ++x) {
+        const float z = depth(x, y), d = disp(x, y);
+        if (std::isfinite(z) != std::isfinite(d)) {
+          out.max_relative_error = std::numeric_limits<double>::infinity();
+          continue;
+        }
+        if (!std::isfinite(z)) continue;
+        out.max_relative_error =
+            std::max(out.max_relative_error, std::abs(d - cam.FocalLengthX() * baseline / z) / d);
+        out.max_disparity = std::max(out.max_disparity, static_cast<double>(d));
+        if (nonocc(x, y) == 0) continue;
+        const Eigen::Vector2d uv = cam.CamFromImg(Eigen::Vector2d(x + 0.5, y + 0.5));
+        const Eigen::Vector3d p = world_from_left * Eigen::Vector3d(uv.x() * z, uv.y() * z, z);
+        const Eigen::Vector2d xr = cam.ImgFromCam(right->cam_from_world * p);
+        out.max_column_error = std::max(out.max_column_error, std::abs(xr.x() - (x + 0.5 - d)));
+        out.max_row_error = std::max(out.max_row_error, std::abs(xr.y() - (y + 0.5)));
+        ++out.checked;
+        if (xr.x() >= 1 && xr.x() < cam.width - 1) {
+          const Eigen::Vector3f c = Bilinear(rimg, xr.x(), y + 0.5);
+          for (int ch = 0; ch < 3; ++ch) color_sum += std::abs(c[ch] - limg(x, y, ch));
+          color_n += 3;
+        }
+      }
+    }
+  }
+  out.mean_abs_color_error = color_n ? color_sum / color_n : 0.0;
+  return out;
+}
+
+double MaskCoverageOfObjectVertices(const std::string& dir, double* mask_fraction) {
+  const Reconstruction rec = ReadColmapText(dir + "/gt");
+  const PlyData mesh = ReadPly(dir + "/gt/object_mesh.ply");
+  size_t inside = 0, covered = 0, mask_on = 0, mask_total = 0;
+  for (const auto& [id, image] : rec.Images()) {
+    const Camera& cam = rec.GetCamera(image.camera_id);
+    const BitmapU8 mask = ReadBitmap(dir + "/masks/" + image.name, 1);
+    for (uint8_t v : mask.data) mask_on += v == 255;
+    mask_total += mask.data.size();
+    for (size_t i = 0; i < mesh.vertices.size(); i += 7) {
+      const Eigen::Vector3d pc = image.cam_from_world * mesh.vertices[i].cast<double>();
+      if (pc.z() <= 0) continue;
+      const Eigen::Vector2d xy = cam.ImgFromCam(pc);
+      const int px = static_cast<int>(std::floor(xy.x())),
+                py = static_cast<int>(std::floor(xy.y()));
+      if (px < 1 || py < 1 || px >= cam.width - 1 || py >= cam.height - 1) continue;
+      ++inside;
+      bool hit = false;
+      for (int dy = -1; dy <= 1 && !hit; ++dy)
+        for (int dx = -1; dx <= 1 && !hit; ++dx) hit = mask(px + dx, py + dy) == 255;
+      covered += hit;
+    }
+  }
+  if (mask_fraction) *mask_fraction = mask_total ? static_cast<double>(mask_on) / mask_total : 0.0;
+  return inside ? static_cast<double>(covered) / inside : 0.0;
 }
 
 }  // namespace mvr::test

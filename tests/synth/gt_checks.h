@@ -40,6 +40,22 @@ struct PhotometricCheck {
 PhotometricCheck WarpCompare(const std::string& dir, int a, int b,
                              const Reconstruction* model_override = nullptr);
 
+struct StereoCheck {
+  size_t num_pairs = 0;
+  size_t checked = 0;               // non-occluded left pixels
+  double max_relative_error = 0.0;  // |d - fx B / Z| / d over all pixels with a surface
+  double max_row_error = 0.0;       // |y_right - y_left| (px) of the re-projected points
+  double max_column_error = 0.0;    // |x_right - (x_left - d)| (px)
+  double max_disparity = 0.0;
+  double mean_abs_color_error = 0.0;  // left pixel vs right image at x - d (bilinear), 8-bit
+};
+// Checks stereo_pairs.txt, gt/disparity and gt/nonocc against the depth maps and the true poses.
+StereoCheck CheckStereoPairs(const std::string& dir);
+
+// Fraction of the vertices of gt/object_mesh.ply, over all images where they project inside,
+// that fall on (or within 1 px of) mask pixels; and the fraction of mask pixels in the images.
+double MaskCoverageOfObjectVertices(const std::string& dir, double* mask_fraction = nullptr);
+
 // Distance from p to the nearest triangle of the mesh (brute force over all triangles).
 double NearestTriangleDistance(const TriangleMesh& mesh, const Eigen::Vector3d& p);
 
