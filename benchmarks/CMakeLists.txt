@@ -1,3 +1,5 @@
 # Google Benchmark kernels (build/benchmarks/). Speed is measured here and by `mvrecon bench`,
 # never by timed tests. Build Release for numbers.
 mvr_benchmark(bench_core SOURCES core_bench.cpp DEPS mvr::core)
+mvr_benchmark(bench_synth SOURCES synth_bench.cpp DEPS mvr::synth)
+target_include_directories(bench_synth PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal kernels

@@ -46,15 +46,28 @@ class StreamRng {
   // Uniform in [0, 1).
   double Uniform() { return static_cast<double>(Next() >> 11) * (1.0 / 9007199254740992.0); }
   float UniformF() { return static_cast<float>(Next() >> 40) * (1.0f / 16777216.0f); }
-  // Standard normal (Box-Muller).
+  // Standard normal (Marsaglia's polar method: no trigonometry, two values per logarithm).
   double Normal() {
-    const double u1 = 1.0 - Uniform();  // (0, 1]
-    const double u2 = Uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    double u, v, s;
+    do {
+      u = 2.0 * Uniform() - 1.0;
+      v = 2.0 * Uniform() - 1.0;
+      s = u * u + v * v;
+    } while (s >= 1.0 || s == 0.0);
+    const double f = std::sqrt(-2.0 * std::log(s) / s);
+    spare_ = v * f;
+    has_spare_ = true;
+    return u * f;
   }
 
  private:
   uint64_t state_;
+  double spare_ = 0.0;
+  bool has_spare_ = false;
 };
 
 // Improved-Perlin-style gradient noise at (x, y, z); values in about [-1, 1], zero at lattice

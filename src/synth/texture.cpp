@@ -11,8 +11,17 @@ namespace {
 
 // Position in the palette of a unit-variance noise value: a soft S-curve that never saturates
 // (so the extremes keep their detail); at contrast 1, +-2 sigma reach 14 % / 86 % of the palette.
+// tanh by a Pade approximant (within 2.5e-2 of it, monotonic, exactly +-1 beyond +-3): the curve
+// only has to be smooth and S-shaped, and std::tanh was a tenth of the rendering time.
+inline float SoftClip(float x) {
+  if (x >= 3.0f) return 1.0f;
+  if (x <= -3.0f) return -1.0f;
+  const float x2 = x * x;
+  return x * (27.0f + x2) / (27.0f + 9.0f * x2);
+}
+
 inline float NoiseToPalette(float n, float contrast) {
-  return 0.5f + 0.5f * std::tanh(0.45f * contrast * n);
+  return 0.5f + 0.5f * SoftClip(0.45f * contrast * n);
 }
 
 struct GammaTable {
@@ -122,7 +131,7 @@ Eigen::Vector3f CompiledTexture::Albedo(const Eigen::Vector3f& p, const Eigen::V
       const float turb = detail_noise_.Eval(p * scale_, footprint * scale_);
       const float phase = 6.2831853f * scale_ * band_direction_.dot(p) + turbulence_ * 0.5f * turb;
       const float grain = noise_.Eval(p * scale_ * 4.0f, footprint * scale_ * 4.0f);
-      return Palette(0.5f + 0.4f * std::tanh(contrast_ * std::sin(phase)) + 0.08f * grain);
+      return Palette(0.5f + 0.4f * SoftClip(contrast_ * std::sin(phase)) + 0.08f * grain);
     }
     case TextureType::kChecker: {
       const Eigen::Vector3f q = p * scale_;

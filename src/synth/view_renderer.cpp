@@ -163,39 +163,61 @@ struct TileBuffers {
 };
 thread_local TileBuffers tl_tile;
 
-// Normalised coordinates of pixel position (x, y): the camera model's CamFromImg, with Newton's
-// iteration started at the (nearby) pixel centre's solution so that it converges in a step or two.
+// Inverting the distortion for the samples of one pixel: the camera model's CamFromImg, solved
+// by a chord (simplified Newton) iteration that starts from the pixel centre's solution moved by
+// the inverse Jacobian there, and keeps that inverse Jacobian. The samples are within half a
+// pixel of the centre, so each step gains about four digits; the iteration stops when the
+// residual is below 1e-10 in normalised coordinates (~1e-7 pixels), falling back to the model's
+// own Newton iteration if it does not get there.
 template <typename Model>
-inline void SampleRay(const double* params, double x, double y, const Eigen::Vector2d& guess,
-                      double* u, double* v) {
-  if constexpr (Model::kNumExtraParams == 0) {
-    Model::CamFromImg(params, x, y, u, v);
-  } else {
-    const double ud = (x - params[Model::kCx]) / params[Model::kFx];
-    const double vd = (y - params[Model::kCy]) / params[Model::kFy];
-    const double* extra = params + Model::kExtraIdx;
-    double cu = guess.x(), cv = guess.y();
-    for (int iter = 0; iter < 20; ++iter) {
+struct PixelUndistorter {
+  Eigen::Vector2d centre;  // normalised coordinates of the pixel centre
+  double inv_jac[4] = {1, 0, 0, 1};
+
+  PixelUndistorter(const double* params, const Eigen::Vector2d& uv_centre) : centre(uv_centre) {
+    if constexpr (Model::kNumExtraParams > 0) {
       double du, dv, J[4];
-      Model::DistortionJacobian(extra, cu, cv, &du, &dv, J, nullptr);
-      const double ru = cu + du - ud, rv = cv + dv - vd;
+      Model::DistortionJacobian(params + Model::kExtraIdx, centre.x(), centre.y(), &du, &dv, J,
+                                nullptr);
       const double a = 1.0 + J[0], b = J[1], c = J[2], d = 1.0 + J[3];
       const double det = a * d - b * c;
-      if (!(std::abs(det) > 1e-12)) break;
-      const double inv_det = 1.0 / det;
-      const double su = (d * ru - b * rv) * inv_det, sv = (-c * ru + a * rv) * inv_det;
-      cu -= su;
-      cv -= sv;
-      // Converged to ~1e-10 in normalised coordinates (~1e-7 pixels).
-      if (su * su + sv * sv < 1e-20 * (1.0 + cu * cu + cv * cv)) {
-        *u = cu;
-        *v = cv;
-        return;
+      if (std::abs(det) > 1e-12) {
+        inv_jac[0] = d / det;
+        inv_jac[1] = -b / det;
+        inv_jac[2] = -c / det;
+        inv_jac[3] = a / det;
       }
     }
-    Model::CamFromImg(params, x, y, u, v);
   }
-}
+
+  // (x, y): pixel position inside the pixel whose centre this is.
+  void Undistort(const double* params, double x, double y, double* u, double* v) const {
+    if constexpr (Model::kNumExtraParams == 0) {
+      Model::CamFromImg(params, x, y, u, v);
+    } else {
+      const double ud = (x - params[Model::kCx]) / params[Model::kFx];
+      const double vd = (y - params[Model::kCy]) / params[Model::kFy];
+      const double ud_c = (std::floor(x) + 0.5 - params[Model::kCx]) / params[Model::kFx];
+      const double vd_c = (std::floor(y) + 0.5 - params[Model::kCy]) / params[Model::kFy];
+      const double* extra = params + Model::kExtraIdx;
+      double cu = centre.x() + inv_jac[0] * (ud - ud_c) + inv_jac[1] * (vd - vd_c);
+      double cv = centre.y() + inv_jac[2] * (ud - ud_c) + inv_jac[3] * (vd - vd_c);
+      for (int iter = 0; iter < 8; ++iter) {
+        double du, dv;
+        Model::Distortion(extra, cu, cv, &du, &dv);
+        const double ru = cu + du - ud, rv = cv + dv - vd;
+        if (ru * ru + rv * rv < 1e-20 * (1.0 + cu * cu + cv * cv)) {
+          *u = cu;
+          *v = cv;
+          return;
+        }
+        cu -= inv_jac[0] * ru + inv_jac[1] * rv;
+        cv -= inv_jac[2] * ru + inv_jac[3] * rv;
+      }
+      Model::CamFromImg(params, x, y, u, v);
+    }
+  }
+};
 
 template <typename Model>
 void RenderTile(const ViewContext& c, const double* params, int x0, int y0, int x1, int y1,
@@ -223,6 +245,7 @@ void RenderTile(const ViewContext& c, const double* params, int x0, int y0, int 
       b.rngs.emplace_back(StreamKey(c.seed, static_cast<uint64_t>(c.view_index), pixel, 0x5a3b));
       if (spp == 1) continue;
       StreamRng& rng = b.rngs.back();
+      const PixelUndistorter<Model> undistorter(params, uvc);
       float sx[64], sy[64];
       const int n = std::min(spp, 64);
       for (int base = 0; base < spp; base += n) {
@@ -248,8 +271,8 @@ void RenderTile(const ViewContext& c, const double* params, int x0, int y0, int 
         }
         for (int s = 0; s < m; ++s) {
           double un, vn;
-          SampleRay<Model>(params, x + static_cast<double>(sx[s]), y + static_cast<double>(sy[s]),
-                           uvc, &un, &vn);
+          undistorter.Undistort(params, x + static_cast<double>(sx[s]),
+                                y + static_cast<double>(sy[s]), &un, &vn);
           RayQuery& q = b.queries[npx + k * spp + base + s];
           q.origin = c.center_f;
           q.dir = c.world_from_cam_f *
