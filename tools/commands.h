@@ -10,5 +10,6 @@ RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);
 RunFn AddFeatures(CLI::App* sub);
 RunFn AddEvalFeatures(CLI::App* sub);
+RunFn AddRender(CLI::App* sub);
 
 }  // namespace mvr::tools

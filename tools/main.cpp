@@ -27,6 +27,7 @@ const CommandEntry kCommands[] = {
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
     {"features", "Extract keypoints and descriptors of a folder of images", AddFeatures},
     {"eval-features", "Score feature backends side by side on a rendered dataset", AddEvalFeatures},
+    {"render", "Render a synthetic scene with complete ground truth", AddRender},
 };
 
 }  // namespace
