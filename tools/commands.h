@@ -5,6 +5,8 @@
 
 namespace mvr::tools {
 
+RunFn AddReconstruct(CLI::App* sub);
+RunFn AddPlan(CLI::App* sub);
 RunFn AddCompareModels(CLI::App* sub);
 RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);

@@ -22,6 +22,8 @@ void WriteOutput(const std::string& path, const std::string& text) {
 namespace {
 
 const CommandEntry kCommands[] = {
+    {"reconstruct", "Run the whole pipeline on a scene or a folder of images", AddReconstruct},
+    {"plan", "Print the stages reconstruct would run, skip or reuse, and why", AddPlan},
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},

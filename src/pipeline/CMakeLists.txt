@@ -1,1 +1,2 @@
-mvr_module(pipeline DEPS mvr::core mvr::io mvr::estimators mvr::eval PRIVATE_DEPS nlohmann_json::nlohmann_json)
+mvr_module(pipeline DEPS mvr::core mvr::io mvr::estimators mvr::eval
+           PRIVATE_DEPS mvr::synth mvr::features nlohmann_json::nlohmann_json)

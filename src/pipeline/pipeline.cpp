@@ -48,6 +48,46 @@ Stage* Pipeline::FindStage(const std::string& name) const {
   return nullptr;
 }
 
+namespace {
+
+// Decides what to do with one stage, given the keys of the stages before it. The key is computed
+// now (not up front) because a stage's inputs may only exist once the stages before it have run.
+PlannedStage Decide(const Stage& stage, const Workspace& ws, const PipelineOptions& options,
+                    std::map<std::string, std::string>* keys, bool* reached_from) {
+  PlannedStage p;
+  p.name = stage.Name();
+  if (!*reached_from && p.name == options.from) *reached_from = true;
+  Hasher h;
+  h.Add(p.name).Add(stage.OptionsKey());
+  for (const std::string& dep : stage.DependsOn()) h.Add(dep).Add((*keys)[dep]);
+  const StageDecision needed = stage.Needed(ws);
+  if (needed.needed) stage.HashInputs(ws, &h);
+  p.key = h.HexDigest();
+  (*keys)[p.name] = needed.needed ? p.key : "skipped";
+  const std::string stamp = ReadStageStamp(stage.OutputDir(ws));
+  const bool selected =
+      std::find(options.only.begin(), options.only.end(), p.name) != options.only.end();
+  if (!needed.needed) {
+    p.action = "skipped";
+    p.reason = needed.reason;
+  } else if ((!options.only.empty() && !selected) || !*reached_from) {
+    p.action = "kept";
+    p.reason = !options.only.empty() ? "not in --only" : "before --from " + options.from;
+  } else if (options.force || selected || !options.from.empty()) {
+    p.action = "run";
+    p.reason = options.force ? "--force" : selected ? "--only" : "--from " + options.from;
+  } else if (stamp == p.key) {
+    p.action = "cached";
+    p.reason = "up to date";
+  } else {
+    p.action = "run";
+    p.reason = stamp.empty() ? "not done yet" : "inputs or options changed";
+  }
+  return p;
+}
+
+}  // namespace
+
 std::vector<PlannedStage> Pipeline::MakePlan(const Workspace& ws,
                                              const PipelineOptions& options) const {
   options.Check(StageNames());
@@ -55,48 +95,23 @@ std::vector<PlannedStage> Pipeline::MakePlan(const Workspace& ws,
   std::map<std::string, std::string> keys;
   bool reached_from = options.from.empty();
   for (const auto& stage : stages_) {
-    PlannedStage p;
-    p.name = stage->Name();
-    if (!reached_from && p.name == options.from) reached_from = true;
-    Hasher h;
-    h.Add(p.name).Add(stage->OptionsKey());
-    for (const std::string& dep : stage->DependsOn()) h.Add(dep).Add(keys[dep]);
-    const StageDecision needed = stage->Needed(ws);
-    if (needed.needed) stage->HashInputs(ws, &h);
-    p.key = h.HexDigest();
-    keys[p.name] = needed.needed ? p.key : "skipped";
-    const std::string stamp = ReadStageStamp(stage->OutputDir(ws));
-    const bool selected =
-        std::find(options.only.begin(), options.only.end(), p.name) != options.only.end();
-    if (!needed.needed) {
-      p.action = "skipped";
-      p.reason = needed.reason;
-    } else if ((!options.only.empty() && !selected) || !reached_from) {
-      p.action = "kept";
-      p.reason = !options.only.empty() ? "not in --only" : "before --from " + options.from;
-    } else if (options.force || selected || !options.from.empty()) {
-      p.action = "run";
-      p.reason = options.force ? "--force" : selected ? "--only" : "--from " + options.from;
-    } else if (stamp == p.key) {
-      p.action = "cached";
-      p.reason = "up to date";
-    } else {
-      p.action = "run";
-      p.reason = stamp.empty() ? "not done yet" : "inputs or options changed";
-    }
-    plan.push_back(p);
+    plan.push_back(Decide(*stage, ws, options, &keys, &reached_from));
+    // A stage that will run changes its outputs: what depends on it will run too.
+    if (plan.back().action == "run") keys[plan.back().name] += "+rerun";
   }
   return plan;
 }
 
 std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOptions& options) const {
+  options.Check(StageNames());
   ws.Create();
-  const std::vector<PlannedStage> plan = MakePlan(ws, options);
   std::vector<StageReport> reports;
   std::set<std::string> failed;  // failed stages and those that could not run because of them
-  for (size_t i = 0; i < plan.size(); ++i) {
-    const PlannedStage& p = plan[i];
+  std::map<std::string, std::string> keys;
+  bool reached_from = options.from.empty();
+  for (size_t i = 0; i < stages_.size(); ++i) {
     Stage* stage = stages_[i].get();
+    const PlannedStage p = Decide(*stage, ws, options, &keys, &reached_from);
     StageReport report;
     report.name = p.name;
     report.status = p.action;

@@ -19,21 +19,45 @@
 //     report.json        per stage: time, peak memory, counts, errors against ground truth
 //     report.html        the same for people, with pictures
 // Each stage folder holds a stamp.json written last, when the stage finished (stage.h).
+//
+// The input folders (images/, masks/, gt/, manifest.json, stereo_pairs.txt) may live elsewhere:
+// `mvrecon reconstruct` renders a scene into WORKSPACE/scene/ or reads a user's image folder in
+// place, and records where in WORKSPACE/input.json, which Workspace::Open() reads back.
 #pragma once
 
 #include <string>
 
 namespace mvr {
 
+// Where the input of a workspace is.
+struct WorkspaceInput {
+  std::string kind = "workspace";  // "scene" (rendered), "folder" (user's images), "workspace"
+  std::string source;              // the scene file or the folder given by the user
+  std::string images_dir, masks_dir, gt_dir, manifest_path, stereo_pairs_path;
+  // The input layout below `dir`: dir/images, dir/masks, dir/gt, dir/manifest.json,
+  // dir/stereo_pairs.txt.
+  static WorkspaceInput Below(const std::string& dir);
+};
+
 class Workspace {
  public:
+  // Input layout below the root (WorkspaceInput::Below(root)).
   explicit Workspace(std::string root);
+  Workspace(std::string root, WorkspaceInput input);
+  // Reads root/input.json if it exists (else the input is below the root). Throws InputError for
+  // a malformed input.json.
+  static Workspace Open(const std::string& root);
+  // Writes root/input.json (atomically).
+  void SaveInput() const;
 
   const std::string& root() const { return root_; }
-  std::string ImagesDir() const { return Path("images"); }
-  std::string MasksDir() const { return Path("masks"); }
-  std::string GtDir() const { return Path("gt"); }
-  std::string ManifestPath() const { return Path("manifest.json"); }
+  const WorkspaceInput& input() const { return input_; }
+  std::string ImagesDir() const { return input_.images_dir; }
+  std::string MasksDir() const { return input_.masks_dir; }
+  std::string GtDir() const { return input_.gt_dir; }
+  std::string ManifestPath() const { return input_.manifest_path; }
+  std::string StereoPairsPath() const { return input_.stereo_pairs_path; }
+  std::string SceneDir() const { return Path("scene"); }  // where a scene is rendered
   std::string FeaturesDir() const { return Path("features"); }
   std::string MatchesDir() const { return Path("matches"); }
   std::string SparseDir() const { return Path("sparse"); }
@@ -51,6 +75,7 @@ class Workspace {
 
  private:
   std::string root_;
+  WorkspaceInput input_;
 };
 
 }  // namespace mvr

@@ -1,0 +1,51 @@
+// `mvrecon reconstruct`: from a synthetic scene (rendered on demand into the workspace) or a folder
+// of images to cameras, sparse points, depth maps and hulls, as a graph of stages that runs only
+// what the scene needs and what is not already done, and reports with ground-truth errors where
+// they exist.
+//
+// Stages, in order (each skipped when not needed; see `mvrecon plan`):
+//   render     a scene file -> WORKSPACE/scene/ (images, masks, ground truth, manifest)
+//   features   images -> features/NAME.feat
+// Each stage reads its options from its section of the --config JSON file, e.g.
+//   {"features": {"detector": "sift", "max_features": 4000}}
+// Unknown sections or fields are errors naming the file and the field.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mvr/pipeline/pipeline.h"
+#include "mvr/pipeline/workspace.h"
+
+namespace mvr {
+
+struct ReconstructOptions {
+  std::string input;          // scene name (e.g. "default") or .json file, or a folder of images
+  std::string workspace;      // output folder
+  std::string config_file;    // optional per-stage options (JSON)
+  std::string camera_model;   // COLMAP model name; empty: from the scene, or estimated
+  std::string camera_params;  // "p1,p2,..." in COLMAP's order, with camera_model
+  std::string masks_dir;      // folder input: masks/NAME(.png) for the visual hull
+  int num_threads = -1;       // <= 0: all hardware threads
+  uint64_t seed = 0;          // every random choice of every stage
+  PipelineOptions pipeline;   // --only, --from, --force
+  void Check() const;
+};
+
+struct ReconstructResult {
+  std::vector<PlannedStage> plan;
+  std::vector<StageReport> reports;
+  double seconds = 0.0;
+};
+
+// The workspace for the options: resolves the input (scene or folder) and its layout.
+Workspace ResolveWorkspace(const ReconstructOptions& options);
+// The plan only (nothing is run or written).
+std::vector<PlannedStage> PlanReconstruction(const ReconstructOptions& options);
+// Runs the pipeline; writes WORKSPACE/input.json and WORKSPACE/report.json (after every stage).
+ReconstructResult Reconstruct(const ReconstructOptions& options);
+
+// The table printed at the end of a run: per stage status, time, memory, counts and errors.
+std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds);
+
+}  // namespace mvr

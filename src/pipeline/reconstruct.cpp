@@ -1,0 +1,142 @@
+#include "mvr/pipeline/reconstruct.h"
+
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "mvr/core/error.h"
+#include "mvr/core/logging.h"
+#include "mvr/core/timer.h"
+#include "mvr/io/atomic_file.h"
+#include "mvr/synth/renderer.h"
+#include "stages.h"
+
+namespace fs = std::filesystem;
+
+namespace mvr {
+namespace {
+
+nlohmann::json LoadConfig(const std::string& path) {
+  if (path.empty()) return nlohmann::json::object();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ReadFileToString(path), nullptr, true, /*ignore_comments=*/true);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path, 0, "", std::string("malformed JSON: ") + e.what());
+  }
+  if (!j.is_object()) throw InputError(path, 0, "", "expected a JSON object of stage sections");
+  return j;
+}
+
+Pipeline BuildPipeline(const ReconstructOptions& options) {
+  internal::StageContext context;
+  context.options = &options;
+  context.config = LoadConfig(options.config_file);
+  context.config_file = options.config_file;
+  Pipeline pipeline;
+  pipeline.AddStage(internal::MakeRenderStage(context));
+  pipeline.AddStage(internal::MakeFeaturesStage(context));
+  const std::vector<std::string> names = pipeline.StageNames();
+  for (auto it = context.config.begin(); it != context.config.end(); ++it) {
+    if (std::find(names.begin(), names.end(), it.key()) == names.end()) {
+      std::string list;
+      for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
+      throw InputError(options.config_file, 0, it.key(), "unknown stage (stages: " + list + ")");
+    }
+  }
+  return pipeline;
+}
+
+nlohmann::json ReportToJson(const StageReport& r) {
+  return {{"name", r.name},
+          {"status", r.status},
+          {"reason", r.reason},
+          {"seconds", r.seconds},
+          {"peak_memory_mb", r.peak_memory_mb},
+          {"counts", r.counts},
+          {"errors", r.errors},
+          {"warnings", r.warnings}};
+}
+
+void WriteReportJson(const Workspace& ws, const std::vector<StageReport>& reports, double seconds) {
+  nlohmann::json j;
+  j["workspace"] = ws.root();
+  j["input"] = {{"kind", ws.input().kind}, {"source", ws.input().source}};
+  j["seconds"] = seconds;
+  j["stages"] = nlohmann::json::array();
+  for (const StageReport& r : reports) j["stages"].push_back(ReportToJson(r));
+  WriteStringAtomic(ws.ReportJsonPath(), j.dump(2) + "\n");
+}
+
+}  // namespace
+
+void ReconstructOptions::Check() const {
+  MVR_CHECK_OPTION(!input.empty(), "input", "give a scene (name or .json) or a folder of images");
+  MVR_CHECK_OPTION(!workspace.empty(), "out", "give the workspace folder");
+  MVR_CHECK_OPTION(camera_params.empty() || !camera_model.empty(), "camera-params",
+                   "needs --camera-model");
+}
+
+Workspace ResolveWorkspace(const ReconstructOptions& options) {
+  options.Check();
+  WorkspaceInput in;
+  if (fs::is_directory(options.input)) {
+    const fs::path dir = fs::absolute(options.input);
+    if (fs::is_directory(dir / "images")) {
+      in = WorkspaceInput::Below(dir.string());  // a dataset layout (images/, masks/, gt/, ...)
+    } else {
+      in = WorkspaceInput::Below((fs::path(options.workspace) / "input").string());
+      in.images_dir = dir.string();  // a plain folder of images, read in place
+    }
+    in.kind = "folder";
+    in.source = dir.string();
+    if (!options.masks_dir.empty()) in.masks_dir = fs::absolute(options.masks_dir).string();
+  } else {
+    in = WorkspaceInput::Below((fs::path(options.workspace) / "scene").string());
+    in.kind = "scene";
+    in.source = fs::absolute(ResolveSceneFile(options.input)).string();
+  }
+  return Workspace(options.workspace, in);
+}
+
+std::vector<PlannedStage> PlanReconstruction(const ReconstructOptions& options) {
+  const Workspace ws = ResolveWorkspace(options);
+  return BuildPipeline(options).MakePlan(ws, options.pipeline);
+}
+
+ReconstructResult Reconstruct(const ReconstructOptions& options) {
+  Timer timer;
+  const Workspace ws = ResolveWorkspace(options);
+  Pipeline pipeline = BuildPipeline(options);
+  ws.Create();
+  ws.SaveInput();
+  ReconstructResult result;
+  result.plan = pipeline.MakePlan(ws, options.pipeline);
+  PipelineOptions po = options.pipeline;
+  po.on_stage_done = [&](const std::vector<StageReport>& reports) {
+    WriteReportJson(ws, reports, timer.ElapsedSeconds());
+  };
+  result.reports = pipeline.Run(ws, po);
+  result.seconds = timer.ElapsedSeconds();
+  WriteReportJson(ws, result.reports, result.seconds);
+  return result;
+}
+
+std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds) {
+  std::string s = fmt::format("{:<10} {:<8} {:>8} {:>8}  {}\n", "stage", "status", "time [s]",
+                              "mem [MB]", "counts / errors against ground truth");
+  for (const StageReport& r : reports) {
+    std::string details;
+    for (const auto& [k, v] : r.counts) details += fmt::format("{}={:g} ", k, v);
+    for (const auto& [k, v] : r.errors) details += fmt::format("{}={:.4g} ", k, v);
+    if (r.status != "ran") details = r.reason + (details.empty() ? "" : "; " + details);
+    if (!r.warnings.empty()) details += fmt::format("({} warnings)", r.warnings.size());
+    s += fmt::format("{:<10} {:<8} {:>8.2f} {:>8.0f}  {}\n", r.name, r.status, r.seconds,
+                     r.peak_memory_mb, details);
+  }
+  s += fmt::format("total {:.2f} s\n", seconds);
+  return s;
+}
+
+}  // namespace mvr

@@ -1,0 +1,153 @@
+// The render and features stages.
+#include <filesystem>
+
+#include "mvr/core/logging.h"
+#include "mvr/features/batch.h"
+#include "mvr/synth/renderer.h"
+#include "mvr/synth/scene.h"
+#include "option_table.h"
+#include "stages.h"
+
+namespace fs = std::filesystem;
+
+namespace mvr::internal {
+
+const nlohmann::json& StageContext::Section(const std::string& name) const {
+  static const nlohmann::json kNull;
+  if (!config.is_object() || !config.contains(name)) return kNull;
+  return config.at(name);
+}
+
+void HashImageFolder(const std::string& dir, Hasher* hasher) {
+  if (!fs::is_directory(dir)) {
+    hasher->Add("no images");
+    return;
+  }
+  for (const std::string& name : ListImageFiles(dir)) {
+    hasher->Add(name);
+    hasher->AddFile((fs::path(dir) / name).string());
+  }
+}
+
+namespace {
+
+class RenderStage : public Stage {
+ public:
+  explicit RenderStage(const StageContext& c) : context_(c) {
+    options_.seed = c.options->seed;
+    options_.num_threads = c.options->num_threads;
+    table_.Bind("samples_per_pixel", &options_.samples_per_pixel)
+        .Bind("gt_points_per_image", &options_.gt_points_per_image);
+    table_.Read(c.Section(Name()), c.config_file, Name());
+    options_.Check();
+  }
+  std::string Name() const override { return "render"; }
+  std::vector<std::string> DependsOn() const override { return {}; }
+  std::string OutputDir(const Workspace& ws) const override { return ws.SceneDir(); }
+  std::string OptionsKey() const override {
+    return table_.Key() + "seed=" + std::to_string(options_.seed) +
+           ";renderer=" + std::to_string(kRendererVersion);
+  }
+  void HashInputs(const Workspace& ws, Hasher* h) const override {
+    h->AddFile(ws.input().source);
+    // Files the scene refers to (meshes, textures) sit beside it.
+    const fs::path dir = fs::path(ws.input().source).parent_path();
+    for (const char* sub : {"meshes", "textures"}) {
+      if (!fs::is_directory(dir / sub)) continue;
+      std::vector<std::string> files;
+      for (const auto& e : fs::recursive_directory_iterator(dir / sub)) {
+        if (e.is_regular_file()) files.push_back(e.path().string());
+      }
+      std::sort(files.begin(), files.end());
+      for (const std::string& f : files) h->Add(f).AddFile(f);
+    }
+  }
+  StageDecision Needed(const Workspace& ws) const override {
+    if (ws.input().kind != "scene") return {false, "input is a folder of images"};
+    return {true, ""};
+  }
+  void Run(const Workspace& ws, StageReport* report) override {
+    const SceneDescription scene = LoadScene(ws.input().source);
+    const RenderReport r = RenderScene(scene, options_, ws.SceneDir());
+    report->counts["images"] = r.num_images;
+    report->counts["triangles"] = static_cast<double>(r.num_triangles);
+    report->counts["gt_points3D"] = static_cast<double>(r.num_points3D);
+    report->counts["seconds_per_image"] = r.SecondsPerImage();
+  }
+
+ private:
+  StageContext context_;
+  RenderOptions options_;
+  OptionTable table_;
+};
+
+class FeaturesStage : public Stage {
+ public:
+  explicit FeaturesStage(const StageContext& c) {
+    FeatureOptions& f = options_.features;
+    options_.num_threads = c.options->num_threads;
+    table_.Bind("detector", &f.detector)
+        .Bind("max_features", &f.max_features)
+        .Bind("root_sift", &f.root_sift)
+        .Bind("upright", &f.upright)
+        .Bind("max_orientations", &f.max_orientations)
+        .Bind("num_octaves", &f.num_octaves)
+        .Bind("octave_resolution", &f.octave_resolution)
+        .Bind("first_octave", &f.first_octave)
+        .Bind("peak_threshold", &f.peak_threshold)
+        .Bind("edge_threshold", &f.edge_threshold)
+        .Bind("harris_response", &f.harris_response)
+        .Bind("harris_threshold", &f.harris_threshold);
+    table_.Read(c.Section(Name()), c.config_file, Name());
+    f.Check();
+  }
+  std::string Name() const override { return "features"; }
+  std::vector<std::string> DependsOn() const override { return {"render"}; }
+  std::string OutputDir(const Workspace& ws) const override { return ws.FeaturesDir(); }
+  std::string OptionsKey() const override { return table_.Key(); }
+  void HashInputs(const Workspace& ws, Hasher* h) const override {
+    HashImageFolder(ws.ImagesDir(), h);
+  }
+  StageDecision Needed(const Workspace& ws) const override {
+    if (ws.input().kind != "scene" && !fs::is_directory(ws.ImagesDir())) {
+      return {false, "no image folder " + ws.ImagesDir()};
+    }
+    return {true, ""};
+  }
+  void Run(const Workspace& ws, StageReport* report) override {
+    // Start clean: feature files of images no longer in the input must not reach matching.
+    for (const auto& e : fs::directory_iterator(ws.FeaturesDir())) {
+      if (e.path().filename() != "stamp.json") fs::remove_all(e.path());
+    }
+    FeatureExtractionOptions o = options_;
+    o.images_dir = ws.ImagesDir();
+    o.workspace = ws.root();
+    const std::vector<std::string> names = ListImageFiles(o.images_dir);
+    if (!names.empty()) o.debug_image = names.front();
+    const FeatureExtractionReport r = ExtractFeaturesFromFolder(o);
+    report->counts["images"] = r.num_succeeded;
+    report->counts["failed_images"] = r.num_failed;
+    report->counts["keypoints"] = static_cast<double>(r.num_keypoints);
+    report->counts["keypoints_per_image"] =
+        r.num_succeeded ? static_cast<double>(r.num_keypoints) / r.num_succeeded : 0.0;
+    for (const ImageFeatureResult& im : r.images) {
+      if (!im.success) report->warnings.push_back(im.name + ": " + im.error);
+    }
+    if (r.num_succeeded == 0) throw Error("no image could be read in " + o.images_dir);
+  }
+
+ private:
+  FeatureExtractionOptions options_;
+  OptionTable table_;
+};
+
+}  // namespace
+
+std::unique_ptr<Stage> MakeRenderStage(const StageContext& c) {
+  return std::make_unique<RenderStage>(c);
+}
+std::unique_ptr<Stage> MakeFeaturesStage(const StageContext& c) {
+  return std::make_unique<FeaturesStage>(c);
+}
+
+}  // namespace mvr::internal
