@@ -1,5 +1,8 @@
 // RenderScene: every view of a scene with its ground truth into a folder; the render cache.
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <atomic>
 #include <cmath>
@@ -47,6 +50,25 @@ std::string UniqueTempDir(const std::string& dir) {
   fs::create_directories(tmp, ec);
   if (ec) throw Error(tmp.string() + ": cannot create folder: " + ec.message());
   return tmp.string();
+}
+
+// Removes the temporary folders of `dir` left by renders that were killed (their process is
+// gone); folders of live processes (a render racing this one) are left alone.
+void RemoveAbandonedTempDirs(const std::string& dir) {
+  const fs::path p(dir);
+  const std::string prefix = "." + p.filename().string() + ".tmp-";
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(p.parent_path(), ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::string rest = name.substr(prefix.size());
+    int64_t pid = 0;
+    if (!ParseInt64(rest.substr(0, rest.find('-')), &pid) || pid <= 0) continue;
+    if (kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH) {
+      std::error_code rm;
+      fs::remove_all(entry.path(), rm);
+    }
+  }
 }
 
 std::string SceneHash(const SceneDescription& scene, uint64_t seed) {
@@ -294,6 +316,7 @@ std::string EnsureSceneRendered(const std::string& scene_file, uint64_t seed,
   if (fs::exists(dir + "/manifest.json")) return dir;
   std::error_code ec;
   fs::create_directories(cache_root, ec);
+  RemoveAbandonedTempDirs(dir);
   RenderOptions options;
   options.seed = seed;
   options.show_progress = false;

@@ -402,6 +402,14 @@ ViewRenderer::ViewRenderer(const SceneDescription& scene, const RayScene& rays)
     local_scale_.push_back(
         static_cast<float>(std::cbrt(std::abs(o.object_from_world.linear().determinant()))));
   }
+  // Shadow rays start this far (times 2e-4) off the surface: float precision of the coordinates.
+  float scale = 1.0f;
+  for (const SceneObject& o : scene.objects) {
+    const Eigen::AlignedBox3d box = o.mesh.BoundingBox();
+    scale = std::max(scale, static_cast<float>(box.max().cwiseAbs().maxCoeff()));
+    scale = std::max(scale, static_cast<float>(box.min().cwiseAbs().maxCoeff()));
+  }
+  scene_scale_ = std::min(scale, 1000.0f) / 10.0f;
   const Camera& cam = scene.camera;
   centre_rays_.resize(static_cast<size_t>(cam.width) * cam.height);
   for (int y = 0; y < cam.height; ++y) {
@@ -469,13 +477,7 @@ RenderedView ViewRenderer::Render(const Rigid3d& cam_from_world, const Rigid3d& 
   c.seed = seed;
   c.view_index = view_index;
   c.has_masks = scene_.HasMasks();
-  float scale = 1.0f;
-  for (const SceneObject& o : scene_.objects) {
-    const Eigen::AlignedBox3d box = o.mesh.BoundingBox();
-    scale = std::max(scale, static_cast<float>(box.max().cwiseAbs().maxCoeff()));
-    scale = std::max(scale, static_cast<float>(box.min().cwiseAbs().maxCoeff()));
-  }
-  c.scene_scale = std::min(scale, 1000.0f) / 10.0f;
+  c.scene_scale = scene_scale_;
 
   RenderedView out;
   out.image = BitmapU8(cam.width, cam.height, 3);

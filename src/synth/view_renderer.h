@@ -36,6 +36,7 @@ class ViewRenderer {
   std::vector<float> local_scale_;  // object units per metre
   std::vector<Eigen::Vector2d> centre_rays_;
   double max_radius_ = 0.0;
+  float scene_scale_ = 1.0f;
 };
 
 }  // namespace mvr::synth

@@ -1,4 +1,6 @@
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -177,6 +179,7 @@ TEST(Render, SameSceneAndSeedGiveByteIdenticalFolders) {
   const SceneDescription s = LoadScene(SmokeFile());
   RenderOptions o;
   o.seed = 5;
+  o.samples_per_pixel = 2;  // jittered Latin hypercube: still random, but quick
   o.show_progress = false;
   RenderScene(s, o, dir.File("a"));
   o.num_threads = 1;
@@ -332,12 +335,23 @@ TEST(GroundTruth, StereoDisparityIsFocalTimesBaselineOverDepth) {
   }
 }
 
+// A tiny scene for the cache tests (quick even under the sanitizers).
+std::string TinySceneFile(const test::TempDir& dir) {
+  std::string text = ReadFileToString(SmokeFile());
+  text.replace(text.find("\"width\": 320, \"height\": 240, \"focal\": 280"), 41,
+               "\"width\": 80, \"height\": 60, \"focal\": 70");
+  text.replace(text.find("\"num_views\": 8"), 14, "\"num_views\": 3");
+  WriteStringAtomic(dir.File("tiny.json"), text);
+  return dir.File("tiny.json");
+}
+
 TEST(Render, CacheRendersOnceAndSurvivesARace) {
-  test::TempDir cache;
+  test::TempDir cache, scenes;
+  const std::string scene = TinySceneFile(scenes);
   // Two threads race to render the same scene and seed; both get the same folder.
   std::string a, b;
-  std::thread t1([&] { a = EnsureSceneRendered(SmokeFile(), 99, cache.path()); });
-  std::thread t2([&] { b = EnsureSceneRendered(SmokeFile(), 99, cache.path()); });
+  std::thread t1([&] { a = EnsureSceneRendered(scene, 99, cache.path()); });
+  std::thread t2([&] { b = EnsureSceneRendered(scene, 99, cache.path()); });
   t1.join();
   t2.join();
   EXPECT_EQ(a, b);
@@ -349,10 +363,20 @@ TEST(Render, CacheRendersOnceAndSurvivesARace) {
   }
   EXPECT_EQ(entries, 1);
   const auto stamp = fs::last_write_time(a + "/manifest.json");
-  EXPECT_EQ(EnsureSceneRendered(SmokeFile(), 99, cache.path()), a);
+  EXPECT_EQ(EnsureSceneRendered(scene, 99, cache.path()), a);
   EXPECT_EQ(fs::last_write_time(a + "/manifest.json"), stamp);  // not rendered again
   // Another seed is another folder.
-  EXPECT_NE(EnsureSceneRendered(SmokeFile(), 98, cache.path()), a);
+  EXPECT_NE(EnsureSceneRendered(scene, 98, cache.path()), a);
+  // The temporary folder of a killed render (its process is gone) is cleaned up by the next one.
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);
+  const std::string stale = cache.path() + "/." + fs::path(a).filename().string() + ".tmp-" +
+                            std::to_string(child) + "-0";
+  fs::create_directories(stale + "/images");
+  fs::remove_all(a);
+  EXPECT_EQ(EnsureSceneRendered(scene, 99, cache.path()), a);
+  EXPECT_FALSE(fs::exists(stale));
 }
 
 TEST(RenderCli, RendersASceneAndReportsMalformedFiles) {
@@ -366,6 +390,15 @@ TEST(RenderCli, RendersASceneAndReportsMalformedFiles) {
   const nlohmann::json m = nlohmann::json::parse(ReadFileToString(dir.File("r/manifest.json")));
   EXPECT_EQ(m["seed"], 3);
   EXPECT_EQ(m["samples_per_pixel"], 1);
+  // Another process, another thread count: the same bytes.
+  ASSERT_EQ(test::RunCommand(cmd.substr(0, cmd.find(" --out ")) + " --out " + dir.File("r2") +
+                                 " --seed 3 --spp 1 --gt-points 50 --threads 1",
+                             &out),
+            0)
+      << out;
+  const auto first = ReadTree(dir.File("r")), second = ReadTree(dir.File("r2"));
+  ASSERT_EQ(first.size(), second.size());
+  for (const auto& [name, bytes] : first) EXPECT_TRUE(bytes == second.at(name)) << name;
   // A scene by name from datasets-synthetic/ (found beside the binary's source tree).
   ASSERT_EQ(test::RunCommand(test::MvreconBinary() +
                                  " -q render smoke --spp 1 --gt-points 0 --out " + dir.File("n"),
