@@ -139,6 +139,39 @@ TEST(Render, DepthAndMaskMatchTheAnalyticSphereAndPlane) {
   }
 }
 
+TEST(Render, ImageTextureAppearsUprightWithItsColours) {
+  // A four-colour texture on a 1 m plane (uv = metres), seen straight from above under a white ambient
+  // light of intensity 1: every pixel shows its texel's sRGB value.
+  test::TempDir dir;
+  BitmapU8 tex(8, 8, 3);  // four quadrants of 4 x 4 texels
+  const uint8_t colors[4][3] = {{200, 30, 30}, {30, 200, 30}, {30, 30, 200}, {220, 220, 40}};
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x)
+      for (int c = 0; c < 3; ++c) tex(x, y, c) = colors[(x / 4) + 2 * (y / 4)][c];
+  WriteBitmap(dir.File("tex.png"), tex);
+  WriteStringAtomic(dir.File("s.json"), R"({
+    "camera": {"model": "PINHOLE", "width": 100, "height": 100, "focal": 100},
+    "render": {"spp": 1},
+    "lights": [{"type": "ambient", "intensity": 1}],
+    "objects": [{"shape": "plane", "size": [1, 1], "transform": {"translate": [0.5, 0.5, 0]},
+                 "material": {"texture": {"type": "image", "file": "tex.png"}}}],
+    "paths": [{"type": "poses", "poses": [{"center": [0.5, 0.5, 1], "look_at": [0.5, 0.5, 0],
+                                          "up": [0, 1, 0]}]}]
+  })");
+  const SceneDescription s = LoadScene(dir.File("s.json"));
+  const RenderedView v = SceneRenderer(s).RenderView(0, RenderOptions());
+  // With "up" = +y, the image's top shows large y (v = 1: the texture's top row), its left small x.
+  auto expect_texel = [&](int px, int py, int texel) {
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(v.image(px, py, c), colors[texel][c], 1) << px << "," << py;
+  };
+  expect_texel(25, 25, 0);  // top left
+  expect_texel(75, 25, 1);  // top right
+  expect_texel(25, 75, 2);  // bottom left
+  expect_texel(75, 75, 3);  // bottom right
+  EXPECT_NEAR(v.depth(50, 50), 1.0f, 1e-6f);
+}
+
 TEST(Render, ImagesAreDeterministicAndTheSeedChangesOnlyTheNoise) {
   const SceneDescription s = LoadScene(SmokeFile());
   const SceneRenderer renderer(s);

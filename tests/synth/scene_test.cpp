@@ -181,6 +181,28 @@ TEST(CameraPaths, OrbitClosesALoopAndLooksAtItsTarget) {
   for (double d : steps) EXPECT_NEAR(d, steps[0], 1e-9);
 }
 
+TEST(CameraPaths, TurntableLightsTurnWithTheCamera) {
+  const SceneDescription s = ParseScene(
+      Edit(
+          R"({"type": "orbit", "num_views": 6, "radius": 4, "height": 2})",
+          R"({"type": "turntable", "num_views": 8, "radius": 4, "height": 1, "center": [1, 2, 0]})"),
+      "t.json");
+  ASSERT_EQ(s.views.size(), 8u);
+  EXPECT_TRUE(s.closed_loop);
+  const Eigen::Vector3d c0 = s.views[0].cam_from_world.Center();
+  for (const SceneView& v : s.views) {
+    // The light frame carries the first camera onto this one (about the turntable's axis), so a
+    // light fixed relative to the camera stays fixed relative to it.
+    EXPECT_TRUE((v.world_from_lights * c0).isApprox(v.cam_from_world.Center(), 1e-9));
+    EXPECT_TRUE(
+        (v.world_from_lights * Eigen::Vector3d(1, 2, 5)).isApprox(Eigen::Vector3d(1, 2, 5), 1e-9));
+  }
+  // An orbit keeps the lights in the world.
+  const SceneDescription o = ParseScene(kMinimal, "t.json");
+  EXPECT_TRUE(o.views[3].world_from_lights.translation.isZero(0));
+  EXPECT_TRUE(o.views[3].world_from_lights.rotation.isApprox(Eigen::Quaterniond::Identity()));
+}
+
 TEST(CameraPaths, WalkGoesAroundItsRouteAndComesBack) {
   const SceneDescription s =
       ParseScene(Edit(R"({"type": "orbit", "num_views": 6, "radius": 4, "height": 2})",
