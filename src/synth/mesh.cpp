@@ -329,11 +329,11 @@ TriangleMesh MakeHeightfield(const HeightfieldParams& p) {
                               static_cast<float>(y * p.frequency), 0.37f);
       // The noise has unit standard deviation: amplitude = 2 sigma of the heights.
       double z = 0.5 * p.amplitude * noise.Eval(q, 0.0f);
-      if (p.flat_radius > 0.0 || p.flat_blend > 0.0) {
+      if (p.flat_radius > 0.0) {
         const double r = std::hypot(x, y);
         const double t = p.flat_blend > 0 ? std::clamp((r - p.flat_radius) / p.flat_blend, 0.0, 1.0)
                                           : (r > p.flat_radius ? 1.0 : 0.0);
-        if (p.flat_radius > 0.0) z *= t * t * (3.0 - 2.0 * t);
+        z *= t * t * (3.0 - 2.0 * t);  // smoothstep
       }
       AddVertex(&m, x, y, z);
     }
