@@ -5,6 +5,7 @@
 //
 //   ./build/benchmarks/bench_synth --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 #include <cmath>
 
@@ -88,12 +89,23 @@ const SceneDescription& Scene100k() {
   return scene;
 }
 
+// CPU time of the whole process (all threads), seconds.
+double ProcessCpuSeconds() {
+  struct rusage u;
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 void BM_Render100kTriangles640x480Spp4(benchmark::State& state) {
   const SceneDescription& scene = Scene100k();
   const SceneRenderer renderer(scene);
   RenderOptions options;
   options.num_threads = static_cast<int>(state.range(0));
+  const double cpu0 = ProcessCpuSeconds();
   for (auto _ : state) benchmark::DoNotOptimize(renderer.RenderView(0, options).image.data.data());
+  // On a busy machine the wall time says little; the CPU time of all threads per image does
+  // (on idle cores, wall time = this / threads when the threads scale).
+  state.counters["cpu_s_all_threads"] = (ProcessCpuSeconds() - cpu0) / state.iterations();
   state.counters["triangles"] = static_cast<double>(scene.NumTriangles());
   state.counters["Msamples/s"] =
       benchmark::Counter(640.0 * 480 * 4 * state.iterations() / 1e6, benchmark::Counter::kIsRate);
