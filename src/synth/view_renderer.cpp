@@ -285,13 +285,18 @@ void RenderTile(const ViewContext& c, const double* params, int x0, int y0, int 
   }
   c.rays->IntersectMany(b.queries.data(), npx + nsamples, b.hits.data());
 
-  // Ground truth of the pixel centres.
+  // Ground truth of the pixel centres: depth recomputed in double precision along the exact ray
+  // (camera z = 1, so the ray parameter is the z-depth).
   for (int k = 0; k < npx; ++k) {
     const int x = x0 + k % tw, y = y0 + k / tw;
     const RayHit& h = b.hits[k];
-    out->depth(x, y) =
-        h.hit ? static_cast<float>(c.rays->RefineT(h, c.center, b.queries[k].dir.cast<double>()))
-              : kInf;
+    if (!h.hit) {
+      out->depth(x, y) = kInf;
+      continue;
+    }
+    const Eigen::Vector2d& uvc = c.renderer->PixelCentreRay(x, y);
+    const Eigen::Vector3d dir = c.world_from_cam * Eigen::Vector3d(uvc.x(), uvc.y(), 1.0);
+    out->depth(x, y) = static_cast<float>(c.rays->RefineT(h, c.center, dir));
   }
   if (c.has_masks) {
     b.mask_hits.resize(npx);
