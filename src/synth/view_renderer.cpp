@@ -285,13 +285,18 @@ void RenderTile(const ViewContext& c, const double* params, int x0, int y0, int 
   }
   c.rays->IntersectMany(b.queries.data(), npx + nsamples, b.hits.data());
 
-  // Ground truth of the pixel centres.
+  // Ground truth of the pixel centres: depth recomputed in double precision along the exact ray
+  // (camera z = 1, so the ray parameter is the z-depth).
   for (int k = 0; k < npx; ++k) {
     const int x = x0 + k % tw, y = y0 + k / tw;
     const RayHit& h = b.hits[k];
-    out->depth(x, y) =
-        h.hit ? static_cast<float>(c.rays->RefineT(h, c.center, b.queries[k].dir.cast<double>()))
-              : kInf;
+    if (!h.hit) {
+      out->depth(x, y) = kInf;
+      continue;
+    }
+    const Eigen::Vector2d& uvc = c.renderer->PixelCentreRay(x, y);
+    const Eigen::Vector3d dir = c.world_from_cam * Eigen::Vector3d(uvc.x(), uvc.y(), 1.0);
+    out->depth(x, y) = static_cast<float>(c.rays->RefineT(h, c.center, dir));
   }
   if (c.has_masks) {
     b.mask_hits.resize(npx);
@@ -402,6 +407,14 @@ ViewRenderer::ViewRenderer(const SceneDescription& scene, const RayScene& rays)
     local_scale_.push_back(
         static_cast<float>(std::cbrt(std::abs(o.object_from_world.linear().determinant()))));
   }
+  // Shadow rays start this far (times 2e-4) off the surface: float precision of the coordinates.
+  float scale = 1.0f;
+  for (const SceneObject& o : scene.objects) {
+    const Eigen::AlignedBox3d box = o.mesh.BoundingBox();
+    scale = std::max(scale, static_cast<float>(box.max().cwiseAbs().maxCoeff()));
+    scale = std::max(scale, static_cast<float>(box.min().cwiseAbs().maxCoeff()));
+  }
+  scene_scale_ = std::min(scale, 1000.0f) / 10.0f;
   const Camera& cam = scene.camera;
   centre_rays_.resize(static_cast<size_t>(cam.width) * cam.height);
   for (int y = 0; y < cam.height; ++y) {
@@ -469,13 +482,7 @@ RenderedView ViewRenderer::Render(const Rigid3d& cam_from_world, const Rigid3d& 
   c.seed = seed;
   c.view_index = view_index;
   c.has_masks = scene_.HasMasks();
-  float scale = 1.0f;
-  for (const SceneObject& o : scene_.objects) {
-    const Eigen::AlignedBox3d box = o.mesh.BoundingBox();
-    scale = std::max(scale, static_cast<float>(box.max().cwiseAbs().maxCoeff()));
-    scale = std::max(scale, static_cast<float>(box.min().cwiseAbs().maxCoeff()));
-  }
-  c.scene_scale = std::min(scale, 1000.0f) / 10.0f;
+  c.scene_scale = scene_scale_;
 
   RenderedView out;
   out.image = BitmapU8(cam.width, cam.height, 3);
