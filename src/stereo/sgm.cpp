@@ -26,6 +26,8 @@ const char* StereoCostName(StereoCost cost) {
       return "census5x5";
     case StereoCost::kCensus9x7:
       return "census9x7";
+    case StereoCost::kCensus9x7Sparse:
+      return "census9x7-sparse";
     case StereoCost::kAdGradient:
       return "ad-gradient";
     case StereoCost::kCensusAdGradient:
@@ -35,8 +37,8 @@ const char* StereoCostName(StereoCost cost) {
 }
 
 bool StereoCostFromName(const char* name, StereoCost* cost) {
-  for (StereoCost c : {StereoCost::kCensus5x5, StereoCost::kCensus9x7, StereoCost::kAdGradient,
-                       StereoCost::kCensusAdGradient}) {
+  for (StereoCost c : {StereoCost::kCensus5x5, StereoCost::kCensus9x7, StereoCost::kCensus9x7Sparse,
+                       StereoCost::kAdGradient, StereoCost::kCensusAdGradient}) {
     if (std::string(name) == StereoCostName(c)) {
       *cost = c;
       return true;
@@ -44,6 +46,24 @@ bool StereoCostFromName(const char* name, StereoCost* cost) {
   }
   return false;
 }
+
+namespace {
+int MaxCost(StereoCost cost) {
+  switch (cost) {
+    case StereoCost::kCensus5x5:
+      return 48;
+    case StereoCost::kCensus9x7:
+      return 62;
+    case StereoCost::kCensus9x7Sparse:
+      return 60;
+    case StereoCost::kAdGradient:
+      return 62;
+    case StereoCost::kCensusAdGradient:
+      return 93;
+  }
+  return 255;
+}
+}  // namespace
 
 void SgmOptions::Check() const {
   MVR_CHECK_OPTION(num_disparities >= 1 && num_disparities <= 4096, "num_disparities",
@@ -54,6 +74,10 @@ void SgmOptions::Check() const {
   MVR_CHECK_OPTION(p1 >= 0 && p1 <= 1000, "p1", "must be in [0, 1000]");
   MVR_CHECK_OPTION(p2 > p1 && p2 <= 2000, "p2", "must be in (p1, 2000]");
   MVR_CHECK_OPTION(p2_edge_threshold >= 0, "p2_edge_threshold", "must be >= 0");
+  // 4 paths store a path cost (at most max cost + P2) in one byte.
+  MVR_CHECK_OPTION(num_paths == 8 || p2 + MaxCost(cost) <= 255, "p2",
+                   "with 4 paths p2 + the largest " + std::string(StereoCostName(cost)) +
+                       " cost (" + std::to_string(MaxCost(cost)) + ") must be <= 255");
   MVR_CHECK_OPTION(uniqueness_ratio >= 0 && uniqueness_ratio < 100, "uniqueness_ratio",
                    "must be in [0, 100)");
   MVR_CHECK_OPTION(lr_max_diff >= -1, "lr_max_diff", "must be >= 0, or -1 to disable");
@@ -89,13 +113,15 @@ struct CostSetup {
 CostSetup SetupFor(StereoCost cost) {
   switch (cost) {
     case StereoCost::kCensus5x5:
-      return {CostKind::kCensus5x5, 48, 2, 2};
+      return {CostKind::kCensus5x5, MaxCost(cost), 2, 2};
     case StereoCost::kCensus9x7:
-      return {CostKind::kCensus9x7, 62, 4, 3};
+      return {CostKind::kCensus9x7, MaxCost(cost), 4, 3};
+    case StereoCost::kCensus9x7Sparse:
+      return {CostKind::kCensus9x7Sparse, MaxCost(cost), 4, 3};
     case StereoCost::kAdGradient:
-      return {CostKind::kAdGradient, 62, 1, 1};
+      return {CostKind::kAdGradient, MaxCost(cost), 1, 1};
     case StereoCost::kCensusAdGradient:
-      return {CostKind::kCensusAdGradient, 93, 4, 3};
+      return {CostKind::kCensusAdGradient, MaxCost(cost), 4, 3};
   }
   return {CostKind::kCensus9x7, 62, 4, 3};
 }
@@ -119,7 +145,7 @@ struct SweepBuffers {
   AlignedBuffer<uint8_t> rev_grey, rev_grad;
   AlignedBuffer<uint16_t> paths[2][3];
   AlignedBuffer<uint16_t> mins[2][3];
-  AlignedBuffer<uint16_t> horizontal, zero_block, row;
+  AlignedBuffer<uint16_t> horizontal, zero_block, hrow, total;
   AlignedBuffer<uint16_t> right_min;
   AlignedBuffer<int16_t> right_best, left_best;
 
@@ -158,14 +184,16 @@ struct SweepBuffers {
     zero_block.Reset(2 * stride);
     zero_block.Fill(0xFFFF);
     std::fill(zero_block.data() + sgm::kPathGuard, zero_block.data() + sgm::kPathGuard + dp, 0);
-    row.Reset(static_cast<size_t>(w) * dp);
+    hrow.Reset(static_cast<size_t>(w) * dp);
+    total.Reset(dp + 16);
     right_min.Reset(w + dp);
     right_best.Reset(w + dp);
     left_best.Reset(w);
   }
   size_t bytes() const {
     size_t b = cost.bytes() + rev64.bytes() + rev32.bytes() + rev_grey.bytes() + rev_grad.bytes() +
-               horizontal.bytes() + zero_block.bytes() + row.bytes() + right_min.bytes() +
+               horizontal.bytes() + zero_block.bytes() + hrow.bytes() + total.bytes() +
+               right_min.bytes() +
                right_best.bytes() + left_best.bytes();
     for (const auto& side : paths)
       for (const auto& p : side) b += p.bytes();
@@ -181,10 +209,11 @@ struct SgmMatcher::Workspace {
   AlignedBuffer<uint64_t> census64[2];
   AlignedBuffer<uint32_t> census32[2];
   AlignedBuffer<uint8_t> grad[2];
-  AlignedBuffer<uint16_t> sums;
+  AlignedBuffer<uint16_t> stored16;  // 8 paths: the first sweep's path sums
+  AlignedBuffer<uint8_t> stored8;    // 4 paths: the first sweep's vertical path
   SweepBuffers sweeps[2];
   size_t bytes() const {
-    size_t b = sums.bytes() + sweeps[0].bytes() + sweeps[1].bytes();
+    size_t b = stored16.bytes() + stored8.bytes() + sweeps[0].bytes() + sweeps[1].bytes();
     for (int i = 0; i < 2; ++i) b += census64[i].bytes() + census32[i].bytes() + grad[i].bytes();
     return b;
   }
@@ -249,7 +278,8 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
   const CostSetup setup = SetupFor(options.cost);
   const bool need64 = setup.kind == CostKind::kCensus9x7 ||
                       setup.kind == CostKind::kCensusAdGradient;
-  const bool need32 = setup.kind == CostKind::kCensus5x5;
+  const bool need32 =
+      setup.kind == CostKind::kCensus5x5 || setup.kind == CostKind::kCensus9x7Sparse;
   const bool need_ad = setup.kind == CostKind::kAdGradient ||
                        setup.kind == CostKind::kCensusAdGradient;
 
@@ -271,7 +301,11 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
           const int side = static_cast<int>(i / h), y = static_cast<int>(i % h);
           const BitmapU8& img = side == 0 ? left : right;
           if (need64) kernels.census9x7_row(img.data.data(), w, h, y, census64[side].data() + static_cast<size_t>(y) * w);
-          if (need32) kernels.census5x5_row(img.data.data(), w, h, y, census32[side].data() + static_cast<size_t>(y) * w);
+          uint32_t* c32 = need32 ? census32[side].data() + static_cast<size_t>(y) * w : nullptr;
+          if (setup.kind == CostKind::kCensus5x5) kernels.census5x5_row(img.data.data(), w, h, y, c32);
+          if (setup.kind == CostKind::kCensus9x7Sparse) {
+            kernels.census9x7_sparse_row(img.data.data(), w, h, y, c32);
+          }
           if (need_ad) GradientRow(img.Row(y), w, grad[side].data() + static_cast<size_t>(y) * w);
         }
       },
@@ -291,14 +325,17 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
     const int v = t > 0 ? options.p2 * t / (t + i) : options.p2;
     p2_lut[i] = static_cast<uint16_t>(std::max(v, options.p1 + 1));
   }
-  AlignedBuffer<uint16_t>& sums = ws.sums;
-  sums.EnsureSize(npix * dp);
+  const bool diagonals = options.num_paths == 8;
+  if (diagonals) {
+    ws.stored16.EnsureSize(npix * dp);
+  } else {
+    ws.stored8.EnsureSize(npix * dp);
+  }
   std::vector<std::atomic<int>> row_state(h);
   for (auto& s : row_state) s.store(0, std::memory_order_relaxed);
   const int subpixel = options.subpixel == SubpixelFit::kParabola      ? 1
                        : options.subpixel == SubpixelFit::kEquiangular ? 2
                                                                         : 0;
-  const bool diagonals = options.num_paths == 8;
   std::atomic<int64_t> cost_us{0};
   auto sweep = [&](bool forward) {
     SweepBuffers& buf = ws.sweeps[forward ? 0 : 1];
@@ -343,7 +380,7 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
       int expected = 0;
       const bool first = row_state[y].compare_exchange_strong(expected, 1);
       const int cur_side = 1 - prev_side;
-      sgm::AggregateRowArgs a;
+      sgm::SweepRowArgs a;
       a.width = w;
       a.dp = dp;
       a.step = forward ? 1 : -1;
@@ -361,31 +398,29 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
       }
       a.horizontal = buf.horizontal.data();
       a.zero_block = buf.zero_block.data();
-      a.out = first ? sums.data() + row * dp : buf.row.data();
-      a.streaming_out = first;
-      kernels.aggregate_row(a);
+      a.hrow = buf.hrow.data();
+      a.stored16 = diagonals ? ws.stored16.data() + row * dp : nullptr;
+      a.stored8 = diagonals ? nullptr : ws.stored8.data() + row * dp;
+      a.num_disparities = num_d;
+      a.min_disparity = min_d;
+      a.uniqueness_ratio = options.uniqueness_ratio;
+      a.lr_max_diff = options.lr_max_diff;
+      a.subpixel = subpixel;
+      a.subpixel_bias = options.subpixel_correction ? options.num_paths * options.p1 : 0;
+      a.total = buf.total.data();
+      a.right_min = buf.right_min.data();
+      a.right_best = buf.right_best.data();
+      a.left_best = buf.left_best.data();
+      a.disparity = disparity.Row(y);
       prev_side = cur_side;
       if (first) {
+        kernels.first_row(a);
         row_state[y].store(2, std::memory_order_release);
         continue;
       }
+      // The stored part must be complete (the other sweep may still be on this row).
       while (row_state[y].load(std::memory_order_acquire) != 2) std::this_thread::yield();
-      sgm::WtaRowArgs wa;
-      wa.width = w;
-      wa.dp = dp;
-      wa.num_disparities = num_d;
-      wa.min_disparity = min_d;
-      wa.uniqueness_ratio = options.uniqueness_ratio;
-      wa.lr_max_diff = options.lr_max_diff;
-      wa.subpixel = subpixel;
-      wa.subpixel_bias = options.subpixel_correction ? options.num_paths * options.p1 : 0;
-      wa.first = sums.data() + row * dp;
-      wa.second = buf.row.data();
-      wa.right_min = buf.right_min.data();
-      wa.right_best = buf.right_best.data();
-      wa.left_best = buf.left_best.data();
-      wa.disparity = disparity.Row(y);
-      kernels.wta_row(wa);
+      kernels.second_row(a);
     }
     cost_us += sweep_cost_us;
   };

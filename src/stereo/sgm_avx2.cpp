@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "stereo/sgm_kernels.h"
@@ -24,7 +25,7 @@ namespace {
 inline int Clamp(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
 // Scalar census of one pixel (borders), identical to the scalar kernel.
-template <int RX, int RY, typename Word>
+template <int RX, int RY, typename Word, bool kSparse = false>
 inline Word CensusPixel(const uint8_t* const* rows, int width, int x) {
   const uint8_t c = rows[RY][x];
   Word bits = 0;
@@ -32,6 +33,7 @@ inline Word CensusPixel(const uint8_t* const* rows, int width, int x) {
   for (int dy = 0; dy < 2 * RY + 1; ++dy) {
     for (int dx = -RX; dx <= RX; ++dx) {
       if (dy == RY && dx == 0) continue;
+      if (kSparse && !InSparse9x7(dx, dy - RY)) continue;
       if (rows[dy][Clamp(x + dx, 0, width - 1)] < c) bits |= Word{1} << bit;
       ++bit;
     }
@@ -41,7 +43,7 @@ inline Word CensusPixel(const uint8_t* const* rows, int width, int x) {
 
 // Collects the census bits of 32 pixels starting at x into byte planes: plane[b] holds bits
 // 8b..8b+7 of each pixel.
-template <int RX, int RY, int NPlanes>
+template <int RX, int RY, int NPlanes, bool kSparse = false>
 inline void CensusPlanes(const uint8_t* const* rows, int x, __m256i* planes) {
   const __m256i flip = _mm256_set1_epi8(static_cast<char>(0x80));
   const __m256i c = _mm256_xor_si256(
@@ -51,6 +53,7 @@ inline void CensusPlanes(const uint8_t* const* rows, int x, __m256i* planes) {
   for (int dy = 0; dy < 2 * RY + 1; ++dy) {
     for (int dx = -RX; dx <= RX; ++dx) {
       if (dy == RY && dx == 0) continue;
+      if (kSparse && !InSparse9x7(dx, dy - RY)) continue;
       const __m256i n = _mm256_xor_si256(
           _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[dy] + x + dx)), flip);
       // neighbour < centre  <=>  centre > neighbour (signed, after flipping the top bit)
@@ -70,9 +73,10 @@ void Census9x7Row(const uint8_t* image, int width, int height, int y, uint64_t* 
   }
   int x = 0;
   for (; x < std::min(4, width); ++x) out[x] = CensusPixel<4, 3, uint64_t>(rows, width, x);
-  for (; x + 32 + 4 <= width; x += 32) {
+  // 32 pixels at a time; the last block overlaps the previous one instead of a scalar tail.
+  auto block = [&](int bx) {
     __m256i p[8];
-    CensusPlanes<4, 3, 8>(rows, x, p);
+    CensusPlanes<4, 3, 8>(rows, bx, p);
     const __m256i a0 = _mm256_unpacklo_epi8(p[0], p[1]), a1 = _mm256_unpackhi_epi8(p[0], p[1]);
     const __m256i b0 = _mm256_unpacklo_epi8(p[2], p[3]), b1 = _mm256_unpackhi_epi8(p[2], p[3]);
     const __m256i c0 = _mm256_unpacklo_epi8(p[4], p[5]), c1 = _mm256_unpackhi_epi8(p[4], p[5]);
@@ -94,11 +98,16 @@ void Census9x7Row(const uint8_t* image, int width, int height, int y, uint64_t* 
       o[6] = _mm256_unpacklo_epi32(f1, g1);
       o[7] = _mm256_unpackhi_epi32(f1, g1);
     }
-    __m256i* dst = reinterpret_cast<__m256i*>(out + x);
+    __m256i* dst = reinterpret_cast<__m256i*>(out + bx);
     for (int i = 0; i < 4; ++i) {
       _mm256_storeu_si256(dst + i, _mm256_permute2x128_si256(o[2 * i], o[2 * i + 1], 0x20));
       _mm256_storeu_si256(dst + 4 + i, _mm256_permute2x128_si256(o[2 * i], o[2 * i + 1], 0x31));
     }
+  };
+  for (; x + 32 + 4 <= width; x += 32) block(x);
+  if (x < width - 4 && width >= 32 + 2 * 4) {
+    block(width - 4 - 32);
+    x = width - 4;
   }
   for (; x < width; ++x) out[x] = CensusPixel<4, 3, uint64_t>(rows, width, x);
 }
@@ -111,22 +120,59 @@ void Census5x5Row(const uint8_t* image, int width, int height, int y, uint32_t* 
   int x = 0;
   for (; x < std::min(2, width); ++x) out[x] = CensusPixel<2, 2, uint32_t>(rows, width, x);
   const __m256i zero = _mm256_setzero_si256();
-  for (; x + 32 + 2 <= width; x += 32) {
+  // 32 pixels at a time; the last block overlaps the previous one instead of a scalar tail.
+  auto block = [&](int bx) {
     __m256i p[3];
-    CensusPlanes<2, 2, 3>(rows, x, p);
+    CensusPlanes<2, 2, 3>(rows, bx, p);
     const __m256i a0 = _mm256_unpacklo_epi8(p[0], p[1]), a1 = _mm256_unpackhi_epi8(p[0], p[1]);
     const __m256i b0 = _mm256_unpacklo_epi8(p[2], zero), b1 = _mm256_unpackhi_epi8(p[2], zero);
     const __m256i f0 = _mm256_unpacklo_epi16(a0, b0);  // pixels 0..3 | 16..19
     const __m256i f1 = _mm256_unpackhi_epi16(a0, b0);  // 4..7 | 20..23
     const __m256i f2 = _mm256_unpacklo_epi16(a1, b1);  // 8..11 | 24..27
     const __m256i f3 = _mm256_unpackhi_epi16(a1, b1);  // 12..15 | 28..31
-    __m256i* dst = reinterpret_cast<__m256i*>(out + x);
+    __m256i* dst = reinterpret_cast<__m256i*>(out + bx);
     _mm256_storeu_si256(dst + 0, _mm256_permute2x128_si256(f0, f1, 0x20));
     _mm256_storeu_si256(dst + 1, _mm256_permute2x128_si256(f2, f3, 0x20));
     _mm256_storeu_si256(dst + 2, _mm256_permute2x128_si256(f0, f1, 0x31));
     _mm256_storeu_si256(dst + 3, _mm256_permute2x128_si256(f2, f3, 0x31));
+  };
+  for (; x + 32 + 2 <= width; x += 32) block(x);
+  if (x < width - 2 && width >= 32 + 2 * 2) {
+    block(width - 2 - 32);
+    x = width - 2;
   }
   for (; x < width; ++x) out[x] = CensusPixel<2, 2, uint32_t>(rows, width, x);
+}
+
+void Census9x7SparseRow(const uint8_t* image, int width, int height, int y, uint32_t* out) {
+  const uint8_t* rows[7];
+  for (int dy = -3; dy <= 3; ++dy) {
+    rows[dy + 3] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
+  }
+  int x = 0;
+  for (; x < std::min(4, width); ++x) out[x] = CensusPixel<4, 3, uint32_t, true>(rows, width, x);
+  // 32 pixels at a time; the last block overlaps the previous one instead of a scalar tail.
+  auto block = [&](int bx) {
+    __m256i p[4];
+    CensusPlanes<4, 3, 4, true>(rows, bx, p);
+    const __m256i a0 = _mm256_unpacklo_epi8(p[0], p[1]), a1 = _mm256_unpackhi_epi8(p[0], p[1]);
+    const __m256i b0 = _mm256_unpacklo_epi8(p[2], p[3]), b1 = _mm256_unpackhi_epi8(p[2], p[3]);
+    const __m256i f0 = _mm256_unpacklo_epi16(a0, b0);  // pixels 0..3 | 16..19
+    const __m256i f1 = _mm256_unpackhi_epi16(a0, b0);  // 4..7 | 20..23
+    const __m256i f2 = _mm256_unpacklo_epi16(a1, b1);  // 8..11 | 24..27
+    const __m256i f3 = _mm256_unpackhi_epi16(a1, b1);  // 12..15 | 28..31
+    __m256i* dst = reinterpret_cast<__m256i*>(out + bx);
+    _mm256_storeu_si256(dst + 0, _mm256_permute2x128_si256(f0, f1, 0x20));
+    _mm256_storeu_si256(dst + 1, _mm256_permute2x128_si256(f2, f3, 0x20));
+    _mm256_storeu_si256(dst + 2, _mm256_permute2x128_si256(f0, f1, 0x31));
+    _mm256_storeu_si256(dst + 3, _mm256_permute2x128_si256(f2, f3, 0x31));
+  };
+  for (; x + 32 + 4 <= width; x += 32) block(x);
+  if (x < width - 4 && width >= 32 + 2 * 4) {
+    block(width - 4 - 32);
+    x = width - 4;
+  }
+  for (; x < width; ++x) out[x] = CensusPixel<4, 3, uint32_t, true>(rows, width, x);
 }
 
 // Byte-wise popcount of v (each byte's count in that byte).
@@ -204,6 +250,7 @@ void CostRow(const CostRowArgs& a) {
         }
         break;
       }
+      case CostKind::kCensus9x7Sparse:
       case CostKind::kCensus5x5: {
         const __m256i cl = _mm256_set1_epi32(static_cast<int>(a.census32_left[x]));
         for (int k = 0; k < a.dp; k += 16) {
@@ -231,8 +278,9 @@ void CostRow(const CostRowArgs& a) {
     }
     const int lo = KLo(x, a.width, a.min_disparity);
     const int hi = KHi(x, a.min_disparity, a.num_disparities);
-    for (int k = 0; k < lo && k < a.dp; ++k) out[k] = a.invalid_cost;
-    for (int k = std::max(hi + 1, 0); k < a.dp; ++k) out[k] = a.invalid_cost;
+    if (lo > 0) std::memset(out, a.invalid_cost, std::min(lo, a.dp));
+    const int from = std::max(hi + 1, 0);
+    if (from < a.dp) std::memset(out + from, a.invalid_cost, a.dp - from);
   }
 }
 
@@ -257,160 +305,247 @@ inline void Store(uint16_t* p, __m256i v) { _mm256_storeu_si256(reinterpret_cast
 
 inline int AbsDiff(uint8_t a, uint8_t b) { return a > b ? a - b : b - a; }
 
-template <bool kDiagonals, bool kStream>
-void AggregateRowT(const AggregateRowArgs& a) {
-  const int w = a.width, dp = a.dp, stride = PathStride(dp), s = a.step;
+inline __m256i LoadCost(const uint8_t* cost, int k) {
+  return _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cost + k)));
+}
+
+// A horizontal path whose previous pixel's values `prev` (dense, dp of them) were just stored:
+// loaded aligned to those stores and shifted in registers (an unaligned load across two recent
+// stores would stall on store forwarding). Call Begin once per pixel, then Step for k = 0, 16, ..
+struct HorizontalState {
+  const uint16_t* prev;
+  int dp;
+  __m256i left, mid, minv, jump, best;
+  void Begin(const uint16_t* p, int dp_, uint16_t prev_min, uint32_t p2) {
+    prev = p;
+    dp = dp_;
+    left = _mm256_set1_epi16(-1);
+    mid = Load(p);
+    minv = _mm256_set1_epi16(static_cast<short>(prev_min));
+    jump = _mm256_set1_epi16(static_cast<short>(prev_min + p2));
+    best = _mm256_set1_epi16(-1);
+  }
+  inline __m256i Step(int k, __m256i p1v, __m256i cost) {
+    const __m256i right = k + 16 < dp ? Load(prev + k + 16) : _mm256_set1_epi16(-1);
+    const __m256i m1 = _mm256_alignr_epi8(mid, _mm256_permute2x128_si256(left, mid, 0x21), 14);
+    const __m256i p1 = _mm256_alignr_epi8(_mm256_permute2x128_si256(mid, right, 0x21), mid, 2);
+    const __m256i v = PathUpdate(m1, mid, p1, p1v, jump, minv, cost);
+    best = _mm256_min_epu16(best, v);
+    left = mid;
+    mid = right;
+    return v;
+  }
+};
+
+// A row-to-row path at one pixel: previous values loaded (shifted) from the previous row.
+struct RowPathState {
+  const uint16_t* prev;
+  uint16_t* cur;
+  __m256i minv, jump, best;
+  void Begin(const SweepRowArgs& a, int p, int x) {
+    const int stride = PathStride(a.dp), s = a.step, w = a.width;
+    const int xp = p == 0 ? x - s : (p == 1 ? x : x + s);
+    const bool inside = a.grey_prev != nullptr && xp >= 0 && xp < w;
+    prev = inside ? a.prev[p] + static_cast<size_t>(xp) * stride + kPathGuard
+                  : a.zero_block + kPathGuard;
+    const uint16_t pmin = inside ? a.prev_min[p][xp] : 0;
+    const uint32_t p2 = inside ? a.p2_lut[AbsDiff(a.grey[x], a.grey_prev[xp])] : 0;
+    minv = _mm256_set1_epi16(static_cast<short>(pmin));
+    jump = _mm256_set1_epi16(static_cast<short>(pmin + p2));
+    cur = a.cur[p] + static_cast<size_t>(x) * stride + kPathGuard;
+    best = _mm256_set1_epi16(-1);
+  }
+  inline __m256i Step(int k, __m256i p1v, __m256i cost) {
+    const uint16_t* q = prev + k;
+    const __m256i v = PathUpdate(Load(q - 1), Load(q), Load(q + 1), p1v, jump, minv, cost);
+    Store(cur + k, v);
+    best = _mm256_min_epu16(best, v);
+    return v;
+  }
+};
+
+inline uint32_t P2Between(const SweepRowArgs& a, int x, int xp) {
+  return a.p2_lut[AbsDiff(a.grey[x], a.grey[xp])];
+}
+
+// 8 paths, first arriver: the horizontal path (from x - step) and the three row-to-row paths,
+// their sum streamed to stored16.
+void FirstRow8(const SweepRowArgs& a) {
+  const int w = a.width, dp = a.dp, s = a.step;
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
-  const __m256i inf = _mm256_set1_epi16(-1);
   uint16_t h_min = 0;
-  constexpr int kFirst = kDiagonals ? 0 : 1;
-  constexpr int kLast = kDiagonals ? 2 : 1;
   for (int i = 0; i < w; ++i) {
     const int x = s > 0 ? i : w - 1 - i;
     const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
-    uint16_t* out = a.out + static_cast<size_t>(x) * dp;
-    const uint8_t g = a.grey[x];
-    uint16_t* h_cur = a.horizontal + (i & 1) * stride + kPathGuard;
-    const uint16_t* h_prev = i == 0 ? a.zero_block + kPathGuard
-                                    : a.horizontal + ((i - 1) & 1) * stride + kPathGuard;
-    const uint16_t hm = i == 0 ? 0 : h_min;
-    const uint32_t p2h = i == 0 ? 0 : a.p2_lut[AbsDiff(g, a.grey[x - s])];
-    const __m256i h_minv = _mm256_set1_epi16(static_cast<short>(hm));
-    const __m256i h_jump = _mm256_set1_epi16(static_cast<short>(hm + p2h));
-    const uint16_t* prev[3];
-    uint16_t* cur[3];
-    __m256i minv[3], jump[3], best[3];
-    for (int p = kFirst; p <= kLast; ++p) {
-      const int xp = p == 0 ? x - s : (p == 1 ? x : x + s);
-      const bool inside = a.grey_prev != nullptr && xp >= 0 && xp < w;
-      prev[p] = inside ? a.prev[p] + static_cast<size_t>(xp) * stride + kPathGuard
-                       : a.zero_block + kPathGuard;
-      const uint16_t pmin = inside ? a.prev_min[p][xp] : 0;
-      const uint32_t p2 = inside ? a.p2_lut[AbsDiff(g, a.grey_prev[xp])] : 0;
-      minv[p] = _mm256_set1_epi16(static_cast<short>(pmin));
-      jump[p] = _mm256_set1_epi16(static_cast<short>(pmin + p2));
-      cur[p] = a.cur[p] + static_cast<size_t>(x) * stride + kPathGuard;
-      best[p] = inf;
+    uint16_t* out = a.stored16 + static_cast<size_t>(x) * dp;
+    uint16_t* h_cur = a.horizontal + (i & 1) * dp;
+    HorizontalState h;
+    if (i == 0) {
+      h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
+    } else {
+      h.Begin(a.horizontal + ((i - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - s));
     }
-    __m256i h_best = inf;
-    // The horizontal path's previous costs come from the stores of the previous pixel: load
-    // them aligned to those stores and shift in registers.
-    __m256i hl = Load(h_prev - 16);
-    __m256i h0 = Load(h_prev);
+    RowPathState r[3];
+    for (int p = 0; p < 3; ++p) r[p].Begin(a, p, x);
     for (int k = 0; k < dp; k += 16) {
-      const __m256i c =
-          _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cost + k)));
-      const __m256i hr = Load(h_prev + k + 16);
-      const __m256i hm1 = _mm256_alignr_epi8(h0, _mm256_permute2x128_si256(hl, h0, 0x21), 14);
-      const __m256i hp1 = _mm256_alignr_epi8(_mm256_permute2x128_si256(h0, hr, 0x21), h0, 2);
-      const __m256i hv = PathUpdate(hm1, h0, hp1, p1v, h_jump, h_minv, c);
+      const __m256i c = LoadCost(cost, k);
+      const __m256i hv = h.Step(k, p1v, c);
       Store(h_cur + k, hv);
-      h_best = _mm256_min_epu16(h_best, hv);
       __m256i sum = hv;
-      for (int p = kFirst; p <= kLast; ++p) {
-        const uint16_t* q = prev[p] + k;
-        const __m256i v = PathUpdate(Load(q - 1), Load(q), Load(q + 1), p1v, jump[p], minv[p], c);
-        Store(cur[p] + k, v);
-        best[p] = _mm256_min_epu16(best[p], v);
-        sum = _mm256_add_epi16(sum, v);
-      }
-      if (kStream) {
-        _mm256_stream_si256(reinterpret_cast<__m256i*>(out + k), sum);
-      } else {
-        _mm256_store_si256(reinterpret_cast<__m256i*>(out + k), sum);
-      }
-      hl = h0;
-      h0 = hr;
+      for (int p = 0; p < 3; ++p) sum = _mm256_add_epi16(sum, r[p].Step(k, p1v, c));
+      _mm256_stream_si256(reinterpret_cast<__m256i*>(out + k), sum);
     }
-    h_min = HorizontalMin(h_best);
-    for (int p = kFirst; p <= kLast; ++p) a.cur_min[p][x] = HorizontalMin(best[p]);
+    h_min = HorizontalMin(h.best);
+    for (int p = 0; p < 3; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
   }
-  // Streaming stores are weakly ordered: make them visible before the row is handed over.
-  if (kStream) _mm_sfence();
+  _mm_sfence();  // streaming stores are weakly ordered: publish them before the row is handed over
 }
 
-void AggregateRow(const AggregateRowArgs& a) {
-  if (a.diagonals) {
-    a.streaming_out ? AggregateRowT<true, true>(a) : AggregateRowT<true, false>(a);
-  } else {
-    a.streaming_out ? AggregateRowT<false, true>(a) : AggregateRowT<false, false>(a);
+// 4 paths, first arriver: the vertical path, saturated to uint8 (a path cost is at most the largest
+// matching cost + P2, so this is exact while that is below 256).
+void FirstRow4(const SweepRowArgs& a) {
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
+  for (int x = 0; x < w; ++x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    uint8_t* out = a.stored8 + static_cast<size_t>(x) * dp;
+    RowPathState r;
+    r.Begin(a, 1, x);
+    for (int k = 0; k < dp; k += 16) {
+      const __m256i v = r.Step(k, p1v, LoadCost(cost, k));
+      _mm_stream_si128(reinterpret_cast<__m128i*>(out + k),
+                       _mm_packus_epi16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1)));
+    }
+    a.cur_min[1][x] = HorizontalMin(r.best);
+  }
+  _mm_sfence();
+}
+
+// The horizontal path coming from the right (x + 1) for the whole row, into a.hrow [W][dp].
+void HorizontalFromRight(const SweepRowArgs& a) {
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
+  uint16_t h_min = 0;
+  for (int x = w - 1; x >= 0; --x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    uint16_t* out = a.hrow + static_cast<size_t>(x) * dp;
+    HorizontalState h;
+    if (x == w - 1) {
+      h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
+    } else {
+      h.Begin(a.hrow + static_cast<size_t>(x + 1) * dp, dp, h_min, P2Between(a, x, x + 1));
+    }
+    for (int k = 0; k < dp; k += 16) Store(out + k, h.Step(k, p1v, LoadCost(cost, k)));
+    h_min = HorizontalMin(h.best);
   }
 }
 
-void WtaRow(const WtaRowArgs& a) {
+// Second arriver: runs the remaining paths left to right, adds the stored part and picks the
+// disparities on the fly.
+//   kDiag:     the three row-to-row paths (else the vertical one only)
+//   kInlineH:  the horizontal path from x - 1, computed here
+//   kHrow:     a precomputed horizontal path in a.hrow
+//   kStored8:  the stored part is uint8 (4 paths) instead of uint16 (8 paths)
+template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8>
+void SecondRowT(const SweepRowArgs& a) {
   const int w = a.width, dp = a.dp;
   constexpr short kInf = 0x7FFF;
   const __m256i inf = _mm256_set1_epi16(kInf);
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
   const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m256i sixteen = _mm256_set1_epi16(16);
   std::fill(a.right_min, a.right_min + w + dp, static_cast<uint16_t>(kInf));
   std::fill(a.right_best, a.right_best + w + dp, int16_t{-1});
   const int ratio = a.uniqueness_ratio;
+  uint16_t* total = a.total;
+  uint16_t h_min = 0;
+  constexpr int kFirst = kDiag ? 0 : 1;
+  constexpr int kLast = kDiag ? 2 : 1;
   for (int x = 0; x < w; ++x) {
-    const uint16_t* f = a.first + static_cast<size_t>(x) * dp;
-    uint16_t* s = a.second + static_cast<size_t>(x) * dp;
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
     const int lo = KLo(x, w, a.min_disparity);
     const int hi = KHi(x, a.min_disparity, a.num_disparities);
-    a.left_best[x] = -1;
-    a.disparity[x] = std::numeric_limits<float>::quiet_NaN();
     const bool partial = lo > 0 || hi < dp - 1;
     const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
     const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
     uint16_t* rmin = a.right_min + (w - 1 - x);
     int16_t* rbest = a.right_best + (w - 1 - x);
-    __m256i vmin = inf;
-    for (int k = 0; k < dp; k += 16) {
-      __m256i t = _mm256_add_epi16(_mm256_load_si256(reinterpret_cast<const __m256i*>(f + k)),
-                                   _mm256_load_si256(reinterpret_cast<const __m256i*>(s + k)));
-      _mm256_store_si256(reinterpret_cast<__m256i*>(s + k), t);
-      const __m256i kv = _mm256_add_epi16(lane, _mm256_set1_epi16(static_cast<short>(k)));
+    HorizontalState h;
+    uint16_t* h_cur = a.horizontal + (x & 1) * dp;
+    if (kInlineH) {
+      if (x == 0) {
+        h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
+      } else {
+        h.Begin(a.horizontal + ((x - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - 1));
+      }
+    }
+    RowPathState r[3];
+    for (int p = kFirst; p <= kLast; ++p) r[p].Begin(a, p, x);
+    const uint16_t* hrow = kHrow ? a.hrow + static_cast<size_t>(x) * dp : nullptr;
+    const uint16_t* st16 = kStored8 ? nullptr : a.stored16 + static_cast<size_t>(x) * dp;
+    const uint8_t* st8 = kStored8 ? a.stored8 + static_cast<size_t>(x) * dp : nullptr;
+    // Lane-wise minimum, second minimum and the k of the (first) minimum over the vectors.
+    __m256i vmin = inf, vmin2 = inf, vidx = inf;
+    __m256i kv = lane;
+    for (int k = 0; k < dp; k += 16, kv = _mm256_add_epi16(kv, sixteen)) {
+      const __m256i c = LoadCost(cost, k);
+      __m256i t = kStored8 ? LoadCost(st8, k)
+                           : _mm256_load_si256(reinterpret_cast<const __m256i*>(st16 + k));
+      if (kInlineH) {
+        const __m256i hv = h.Step(k, p1v, c);
+        Store(h_cur + k, hv);
+        t = _mm256_add_epi16(t, hv);
+      }
+      if (kHrow) t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(hrow + k)));
+      for (int p = kFirst; p <= kLast; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
+      Store(total + k, t);
       if (partial) {
         const __m256i out =
             _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v));
-        t = _mm256_blendv_epi8(t, inf, out);
+        t = _mm256_or_si256(_mm256_andnot_si256(out, t), _mm256_and_si256(out, inf));
       }
       const __m256i rm = Load(rmin + k);
       const __m256i better = _mm256_cmpgt_epi16(rm, t);
       Store(rmin + k, _mm256_min_epi16(rm, t));
       const __m256i rb = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rbest + k));
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(rbest + k), _mm256_blendv_epi8(rb, kv, better));
+      const __m256i lt = _mm256_cmpgt_epi16(vmin, t);
+      vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
       vmin = _mm256_min_epi16(vmin, t);
+      vidx = _mm256_blendv_epi8(vidx, kv, lt);
     }
+    if (kInlineH) h_min = HorizontalMin(h.best);
+    for (int p = kFirst; p <= kLast; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
+
+    a.left_best[x] = -1;
+    a.disparity[x] = std::numeric_limits<float>::quiet_NaN();
     if (lo > hi) continue;
     const int sb = HorizontalMin(vmin);
-    const __m256i sb_v = _mm256_set1_epi16(static_cast<short>(sb));
-    int best = -1;
-    for (int k = lo / 16 * 16; k < dp; k += 16) {
-      const __m256i t = _mm256_load_si256(reinterpret_cast<const __m256i*>(s + k));
-      const __m256i kv = _mm256_add_epi16(lane, _mm256_set1_epi16(static_cast<short>(k)));
-      __m256i eq = _mm256_cmpeq_epi16(t, sb_v);
-      if (partial) eq = _mm256_andnot_si256(_mm256_cmpgt_epi16(lo_v, kv), eq);
-      const unsigned m = static_cast<unsigned>(_mm256_movemask_epi8(eq));
-      if (m) {
-        best = k + static_cast<int>(__builtin_ctz(m)) / 2;
-        break;
-      }
-    }
+    // The smallest k holding the minimum: the smallest first-minimum index over the lanes whose
+    // minimum is sb.
+    const __m256i at_min = _mm256_cmpeq_epi16(vmin, _mm256_set1_epi16(static_cast<short>(sb)));
+    const int best = HorizontalMin(_mm256_blendv_epi8(inf, vidx, at_min));
     if (ratio > 0) {
-      // Second best more than one disparity away.
-      const __m256i bm2 = _mm256_set1_epi16(static_cast<short>(best - 2));
-      const __m256i bp2 = _mm256_set1_epi16(static_cast<short>(best + 2));
-      __m256i vmin2 = inf;
-      for (int k = 0; k < dp; k += 16) {
-        const __m256i t = _mm256_load_si256(reinterpret_cast<const __m256i*>(s + k));
-        const __m256i kv = _mm256_add_epi16(lane, _mm256_set1_epi16(static_cast<short>(k)));
-        __m256i out = _mm256_and_si256(_mm256_cmpgt_epi16(kv, bm2), _mm256_cmpgt_epi16(bp2, kv));
-        if (partial) {
-          out = _mm256_or_si256(
-              out, _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v)));
-        }
-        vmin2 = _mm256_min_epi16(vmin2, _mm256_blendv_epi8(t, inf, out));
+      // Second best more than one disparity away: per lane the minimum without the excluded
+      // k - 1, k, k + 1 (each in a different lane), i.e. the lane's second minimum where the
+      // excluded value is the lane's minimum.
+      alignas(32) int16_t m1[16], m2[16];
+      _mm256_store_si256(reinterpret_cast<__m256i*>(m1), vmin);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(m2), vmin2);
+      m1[best & 15] = m2[best & 15];
+      for (int ke : {best - 1, best + 1}) {
+        if (ke < 0 || ke >= dp) continue;
+        const int value = (ke >= lo && ke <= hi) ? total[ke] : kInf;
+        if (value == m1[ke & 15]) m1[ke & 15] = m2[ke & 15];
       }
-      const int s2 = HorizontalMin(vmin2);
+      const int s2 = HorizontalMin(_mm256_load_si256(reinterpret_cast<const __m256i*>(m1)));
       if (s2 != kInf && s2 * (100 - ratio) < sb * 100) continue;
     }
     a.left_best[x] = static_cast<int16_t>(best);
     float offset = 0.0f;
-    if (best > lo && best < hi) offset = SubpixelOffset(a.subpixel, s[best - 1], sb, s[best + 1], a.subpixel_bias);
+    if (best > lo && best < hi) {
+      offset = SubpixelOffset(a.subpixel, total[best - 1], sb, total[best + 1], a.subpixel_bias);
+    }
     a.disparity[x] = static_cast<float>(a.min_disparity + best) + offset;
   }
   if (a.lr_max_diff < 0) return;
@@ -424,10 +559,32 @@ void WtaRow(const WtaRowArgs& a) {
   }
 }
 
+void FirstRow(const SweepRowArgs& a) {
+  if (a.diagonals) {
+    FirstRow8(a);
+  } else {
+    FirstRow4(a);
+  }
+}
+
+void SecondRow(const SweepRowArgs& a) {
+  if (a.diagonals) {
+    if (a.step > 0) {
+      SecondRowT<true, true, false, false>(a);
+    } else {
+      HorizontalFromRight(a);
+      SecondRowT<true, false, true, false>(a);
+    }
+  } else {
+    HorizontalFromRight(a);
+    SecondRowT<false, true, true, true>(a);
+  }
+}
+
 }  // namespace
 
 const Kernels& Avx2Kernels() {
-  static const Kernels k{Census5x5Row, Census9x7Row, CostRow, AggregateRow, WtaRow};
+  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow, CostRow, FirstRow, SecondRow};
   return k;
 }
 

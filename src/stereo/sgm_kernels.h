@@ -19,7 +19,16 @@ namespace mvr::sgm {
 constexpr int kPathGuard = 16;
 inline int PathStride(int dp) { return dp + kPathGuard; }
 
-enum class CostKind : int { kCensus5x5 = 0, kCensus9x7 = 1, kAdGradient = 2, kCensusAdGradient = 3 };
+enum class CostKind : int {
+  kCensus5x5 = 0,         // census32, x2
+  kCensus9x7 = 1,         // census64
+  kAdGradient = 2,
+  kCensusAdGradient = 3,  // census64 + AD-gradient / 2
+  kCensus9x7Sparse = 4,   // census32 (checkerboard of 9x7), x2
+};
+
+// The checkerboard of the 9x7 window used by the sparse census: (dx + dy) even, centre excluded.
+constexpr bool InSparse9x7(int dx, int dy) { return ((dx + dy) & 1) == 0 && !(dx == 0 && dy == 0); }
 
 // Everything a cost row needs. The right-image arrays are reversed and offset so that for left
 // pixel x the right values of disparity indices k = 0..Dp-1 are consecutive:
@@ -33,7 +42,7 @@ struct CostRowArgs {
   int dp;
   int rev_pad;
   uint8_t invalid_cost;  // cost of lanes whose right pixel is outside the image
-  const uint32_t* census32_left;      // kCensus5x5
+  const uint32_t* census32_left;      // kCensus5x5, kCensus9x7Sparse
   const uint32_t* census32_right_rev;
   const uint64_t* census64_left;      // kCensus9x7, kCensusAdGradient
   const uint64_t* census64_right_rev;
@@ -44,56 +53,63 @@ struct CostRowArgs {
   uint8_t* out;  // [W][dp]
 };
 
-// One row of one sweep. A sweep visits the rows in order (top to bottom for the forward sweep)
-// and the pixels of a row in order (left to right, step = +1) or the reverse (step = -1). It runs
-// the horizontal path (from x - step), the vertical path (from x in the previous row) and, with
-// diagonals, the two diagonal paths (from x - step and x + step in the previous row).
-struct AggregateRowArgs {
+// One row of one sweep. A sweep visits the rows in order (top to bottom for the forward sweep,
+// step = +1; bottom to top for the backward one, step = -1). Per row it runs:
+//   8 paths: the horizontal path coming from x - step, the vertical path and the two diagonals
+//            coming from x - step and x + step in the previous row of the sweep;
+//   4 paths: the vertical path (and, as second arriver, both horizontal paths).
+// The first sweep to reach a row stores what it computed (FirstRow); the second computes its
+// paths, adds the stored part and picks the disparities (SecondRow). In 4-path mode the first
+// sweep stores only its vertical path, saturated to uint8 (a path cost is at most max cost + P2,
+// so this is exact while that is below 256), and the second sweep runs the vertical and both
+// horizontal paths. Either way S is the plain sum of the paths, whichever sweep came first.
+//
+// Winner-take-all (second arriver): S(k) = stored + this sweep's paths; the smallest S wins (the
+// smallest k among equals), must beat every S more than one disparity away by the uniqueness
+// margin, gets a sub-pixel offset, and the right view's best match (smallest S over the left
+// pixels seeing a right pixel, the smallest k among equals) decides the left-right check.
+struct SweepRowArgs {
   int width;
   int dp;
   int step;        // +1 or -1
-  bool diagonals;  // 8 paths (4 per sweep) instead of 4 (2 per sweep)
+  bool diagonals;  // 8 paths instead of 4
   uint16_t p1;
   const uint16_t* p2_lut;     // [256] P2 for an intensity change |dI| along the path
   const uint8_t* cost;        // [W][dp]
   const uint8_t* grey;        // this row of the left image
   const uint8_t* grey_prev;   // the previous row of the sweep (nullptr on its first row)
   // Row-to-row paths: 0 = diagonal from x - step, 1 = vertical, 2 = diagonal from x + step.
-  const uint16_t* prev[3];    // path rows of the previous row (all-zero on the first row)
+  const uint16_t* prev[3];    // path rows of the previous row
   const uint16_t* prev_min[3];
   uint16_t* cur[3];
   uint16_t* cur_min[3];
-  uint16_t* horizontal;       // scratch: 2 path blocks (2 * stride)
+  uint16_t* horizontal;       // scratch: 3 path blocks
   const uint16_t* zero_block; // one path block of zeros (a path's virtual predecessor)
-  uint16_t* out;              // [W][dp] sum over the sweep's paths
-  bool streaming_out;         // out is not read again soon: write it past the caches
-};
-
-// Winner-take-all over the full aggregated cost of one row (first + second), with uniqueness,
-// sub-pixel fit and left-right check.
-struct WtaRowArgs {
-  int width;
-  int dp;
+  uint16_t* hrow;             // scratch [W][dp]: a horizontal path of the whole row
+  // FirstRow output / SecondRow input: [W][dp], uint16 (8 paths) or uint8 (4 paths).
+  uint16_t* stored16;
+  uint8_t* stored8;
+  // SecondRow: winner-take-all.
   int num_disparities;
   int min_disparity;
   int uniqueness_ratio;  // percent
   int lr_max_diff;       // < 0: no check
   int subpixel;          // 0 none, 1 parabola, 2 equiangular
   int subpixel_bias;     // subtracted from S(k-1) and S(k+1) before the fit (see SgmOptions)
-  const uint16_t* first;  // [W][dp]
-  uint16_t* second;       // [W][dp]; overwritten with first + second
-  uint16_t* right_min;    // scratch [width + dp]
-  int16_t* right_best;    // scratch [width + dp]
-  int16_t* left_best;     // scratch [width]
-  float* disparity;       // [W] out, NaN where invalid
+  uint16_t* total;       // scratch [dp + 16]
+  uint16_t* right_min;   // scratch [width + dp]
+  int16_t* right_best;   // scratch [width + dp]
+  int16_t* left_best;    // scratch [width]
+  float* disparity;      // [W] out, NaN where invalid
 };
 
 struct Kernels {
   void (*census5x5_row)(const uint8_t* image, int width, int height, int y, uint32_t* out);
   void (*census9x7_row)(const uint8_t* image, int width, int height, int y, uint64_t* out);
+  void (*census9x7_sparse_row)(const uint8_t* image, int width, int height, int y, uint32_t* out);
   void (*cost_row)(const CostRowArgs& args);
-  void (*aggregate_row)(const AggregateRowArgs& args);
-  void (*wta_row)(const WtaRowArgs& args);
+  void (*first_row)(const SweepRowArgs& args);
+  void (*second_row)(const SweepRowArgs& args);
 };
 
 const Kernels& ScalarKernels();

@@ -246,8 +246,8 @@ TEST(Sgm, SimdScalarAndThreadCountsGiveIdenticalResults) {
   SyntheticStereoOptions so = ClutteredStereoScene(157, 93, 40, 3);
   so.noise_sigma = 3;
   const SyntheticStereoPair p = MakeSyntheticStereoPair(so);
-  for (StereoCost cost : {StereoCost::kCensus9x7, StereoCost::kCensus5x5, StereoCost::kAdGradient,
-                          StereoCost::kCensusAdGradient}) {
+  for (StereoCost cost : {StereoCost::kCensus9x7, StereoCost::kCensus5x5, StereoCost::kCensus9x7Sparse,
+                          StereoCost::kAdGradient, StereoCost::kCensusAdGradient}) {
     for (int paths : {8, 4}) {
       for (int min_d : {0, -5}) {
         SgmOptions o;

@@ -30,11 +30,14 @@ namespace mvr {
 enum class StereoCost {
   kCensus5x5,         // 24-bit census of a 5x5 window, Hamming distance (0..24, scaled x2)
   kCensus9x7,         // 62-bit census of a 9x7 window, Hamming distance (0..62)
+  kCensus9x7Sparse,   // 30-bit census of the 9x7 window's checkerboard (every other pixel),
+                      // Hamming distance (0..30, scaled x2): most of 9x7's power at 5x5's price
   kAdGradient,        // truncated absolute differences of intensity and horizontal gradient
   kCensusAdGradient,  // kCensus9x7 + kAdGradient / 2 (saturated at 255)
 };
 const char* StereoCostName(StereoCost cost);
-// "census5x5", "census9x7", "ad-gradient", "census+ad-gradient"; false for an unknown name.
+// "census5x5", "census9x7", "census9x7-sparse", "ad-gradient", "census+ad-gradient"; false for an
+// unknown name.
 bool StereoCostFromName(const char* name, StereoCost* cost);
 
 enum class SubpixelFit { kNone, kParabola, kEquiangular };
