@@ -25,6 +25,10 @@ const CommandEntry kCommands[] = {
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
+    {"stereo", "Dense disparity, depth and points of rectified pairs or a workspace (SGM)",
+     AddStereo},
+    {"eval-stereo", "Score SGM and the OpenCV stereo matchers against true disparity",
+     AddEvalStereo},
 };
 
 }  // namespace

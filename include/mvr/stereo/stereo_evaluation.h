@@ -1,0 +1,68 @@
+// Scores the matchers against true disparity: this module's SGM (in a few configurations) and the
+// OpenCV references side by side, on every pair of a data set, at one thread count, with the same
+// disparity range for all. The data set layout (the synth module's):
+//   DATASET/stereo_pairs.txt        "LEFT_NAME RIGHT_NAME [BASELINE]"
+//   DATASET/images/NAME             the rectified images
+//   DATASET/gt/disparity/STEM.pfm   true disparity of the left image (STEM = LEFT_NAME without
+//                                   extension), non-finite where there is none
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mvr/eval/stereo_metrics.h"
+#include "mvr/stereo/stereo_matcher.h"
+
+namespace mvr {
+
+// One configuration to run: a method and, for kSgm, its options.
+struct StereoVariant {
+  std::string label;
+  StereoMethod method = StereoMethod::kSgm;
+  SgmOptions sgm;  // kSgm only; the disparity range and threads come from the evaluation
+};
+
+// "sgm" (the given SGM options), "sgm-4" / "sgm-8" (with 4 / 8 paths), "sgm-fill" (with hole
+// filling), and every OpenCV method name of stereo_matcher.h. False for an unknown name.
+bool StereoVariantFromName(const std::string& name, const SgmOptions& sgm, StereoVariant* variant);
+
+struct StereoEvaluationOptions {
+  std::vector<StereoVariant> variants;  // empty: sgm-4, sgm-8, sgm-fill and the OpenCV methods
+  StereoMatchOptions match;             // disparity range, threads, OpenCV parameters
+  // Use the disparity range the true disparity needs (its finite range plus a margin) instead of
+  // match's; the same range for every method.
+  bool range_from_truth = false;
+  int repetitions = 3;                  // compute_ms is the fastest of these runs
+  DisparityEvaluationOptions evaluation;
+  std::string output_dir;               // if set: OUT/<pair>/<label>.pfm and .png
+  void Check() const;
+};
+
+struct StereoVariantResult {
+  std::string label;
+  StereoMethod method = StereoMethod::kSgm;
+  DisparityMetrics metrics;
+  double compute_ms = 0;  // fastest of the repetitions
+};
+
+struct StereoPairEvaluation {
+  std::string left, right;
+  int width = 0, height = 0;
+  int min_disparity = 0, num_disparities = 0;
+  std::vector<StereoVariantResult> results;  // in the order of the variants
+};
+
+struct StereoEvaluation {
+  int num_threads = 1;
+  std::vector<std::string> labels;
+  std::vector<StereoPairEvaluation> pairs;
+  // Per variant over all pairs: means of the per-pair metrics and of compute_ms.
+  std::vector<StereoVariantResult> mean;
+};
+
+StereoEvaluation EvaluateStereoDataset(const std::string& dataset_dir,
+                                       const StereoEvaluationOptions& options);
+std::string FormatStereoEvaluation(const StereoEvaluation& evaluation);
+std::string StereoEvaluationToJson(const StereoEvaluation& evaluation);
+
+}  // namespace mvr
