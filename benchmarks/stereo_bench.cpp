@@ -80,9 +80,10 @@ void BM_Stereo(benchmark::State& state) {
   state.counters["Gdisp/s"] = benchmark::Counter(
       static_cast<double>(pair.left.width) * pair.left.height * o.num_disparities * 1e-9,
       benchmark::Counter::kIsIterationInvariantRate);
-  state.SetLabel(std::string(mvr::StereoMethodName(o.method)) +
-                 (o.method == mvr::StereoMethod::kSgm ? "/" + std::to_string(o.sgm.num_paths) + "paths" : "") +
-                 " " + pair.name);
+  state.SetLabel(
+      std::string(mvr::StereoMethodName(o.method)) +
+      (o.method == mvr::StereoMethod::kSgm ? "/" + std::to_string(o.sgm.num_paths) + "paths" : "") +
+      " " + pair.name);
 }
 
 void StereoArgs(benchmark::internal::Benchmark* b) {
@@ -98,7 +99,12 @@ void StereoArgs(benchmark::internal::Benchmark* b) {
   b->ArgNames({"method", "threads", "disp", "paths"});
 }
 
-BENCHMARK(BM_Stereo)->Name("Stereo")->Apply(StereoArgs)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(1.0);
+BENCHMARK(BM_Stereo)
+    ->Name("Stereo")
+    ->Apply(StereoArgs)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(1.0);
 
 }  // namespace
 

@@ -35,7 +35,8 @@ void AddMatchOptions(CLI::App* sub, MatchArgs* a, bool with_method) {
                   "Disparities searched: min-disparity .. max-disparity - 1 (a range from the "
                   "scene's points replaces it where the scene has them)")
       ->capture_default_str();
-  sub->add_option("--threads", a->options.num_threads, "Threads (<= 0: all)")->capture_default_str();
+  sub->add_option("--threads", a->options.num_threads, "Threads (<= 0: all)")
+      ->capture_default_str();
   SgmOptions& g = a->options.sgm;
   sub->add_option("--paths", g.num_paths, "SGM paths: 8 or 4")->capture_default_str();
   sub->add_option("--cost", a->cost,
@@ -54,8 +55,9 @@ void AddMatchOptions(CLI::App* sub, MatchArgs* a, bool with_method) {
   sub->add_option("--subpixel", a->subpixel, "none | parabola | equiangular")
       ->capture_default_str();
   sub->add_flag("--fill-holes", g.fill_holes, "Fill invalid pixels with the background disparity");
-  sub->add_flag("--no-simd", [g = &g](int64_t) { g->use_simd = false; },
-                "Use the scalar kernels (identical results, slower)");
+  sub->add_flag(
+      "--no-simd", [g = &g](int64_t) { g->use_simd = false; },
+      "Use the scalar kernels (identical results, slower)");
 }
 
 void FinishMatchOptions(MatchArgs* a) {
@@ -171,8 +173,7 @@ RunFn AddEvalStereo(CLI::App* sub) {
     StereoEvaluationOptions options;
   };
   auto a = std::make_shared<Args>();
-  sub->add_option("DATASET_DIR", a->dataset,
-                  "stereo_pairs.txt, images/ and gt/disparity/STEM.pfm")
+  sub->add_option("DATASET_DIR", a->dataset, "stereo_pairs.txt, images/ and gt/disparity/STEM.pfm")
       ->required();
   AddMatchOptions(sub, &a->match, false);
   sub->add_option("--methods", a->methods,

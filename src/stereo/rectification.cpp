@@ -65,7 +65,8 @@ StereoCalibration ReadStereoCalibration(const std::string& path, int* ndisp) {
     key = ToLower(key);
     if (key == "cam0" || key == "cam1") {
       double m[9];
-      if (!ParseMatrix3(value, m)) reader.Fail(key, "expected a 3x3 matrix [f 0 cx; 0 f cy; 0 0 1]");
+      if (!ParseMatrix3(value, m))
+        reader.Fail(key, "expected a 3x3 matrix [f 0 cx; 0 f cy; 0 0 1]");
       // Middlebury puts the centre of the first pixel at 0; COLMAP at 0.5.
       if (key == "cam0") {
         c.focal = m[0];
@@ -96,15 +97,15 @@ StereoCalibration ReadStereoCalibration(const std::string& path, int* ndisp) {
 }
 
 StereoCalibration CalibrationOfRectifiedPair(const Camera& left, const Rigid3d& left_from_world,
-                                             const Camera& right,
-                                             const Rigid3d& right_from_world, double baseline) {
+                                             const Camera& right, const Rigid3d& right_from_world,
+                                             double baseline) {
   StereoCalibration c;
   c.focal = left.MeanFocalLength();
   c.cx = left.PrincipalPointX();
   c.cy = left.PrincipalPointY();
   c.doffs = right.PrincipalPointX() - left.PrincipalPointX();
-  c.baseline = baseline > 0 ? baseline
-                            : (right_from_world.Center() - left_from_world.Center()).norm();
+  c.baseline =
+      baseline > 0 ? baseline : (right_from_world.Center() - left_from_world.Center()).norm();
   return c;
 }
 
@@ -203,8 +204,7 @@ RectifiedStereoPair RectifyStereoPair(const Camera& camera1, const Rigid3d& cam1
 
   const int w = std::max(1, static_cast<int>(std::lround(camera1.width * options.scale)));
   const int h = std::max(1, static_cast<int>(std::lround(camera1.height * options.scale)));
-  const double f =
-      0.5 * (camera1.MeanFocalLength() + camera2.MeanFocalLength()) * options.scale;
+  const double f = 0.5 * (camera1.MeanFocalLength() + camera2.MeanFocalLength()) * options.scale;
   // Centre each rectified image on its camera's principal ray; one row for both.
   auto centre_ray = [](const Camera& cam, const Eigen::Matrix3d& R, Eigen::Vector3d* ray) {
     const Eigen::Vector2d n =
@@ -262,7 +262,8 @@ DisparityRange DisparityRangeFromPoints(const std::vector<Eigen::Vector3d>& poin
   std::sort(d.begin(), d.end());
   const size_t drop = static_cast<size_t>(options.quantile * d.size());
   const double lo = d[drop], hi = d[d.size() - 1 - drop];
-  const double margin = std::max<double>(options.margin_pixels, options.margin_fraction * (hi - lo));
+  const double margin =
+      std::max<double>(options.margin_pixels, options.margin_fraction * (hi - lo));
   range.min_seen = lo;
   range.max_seen = hi;
   range.min_disparity = static_cast<int>(std::floor(lo - margin));

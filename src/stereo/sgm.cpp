@@ -193,8 +193,7 @@ struct SweepBuffers {
   size_t bytes() const {
     size_t b = cost.bytes() + rev64.bytes() + rev32.bytes() + rev_grey.bytes() + rev_grad.bytes() +
                horizontal.bytes() + zero_block.bytes() + hrow.bytes() + total.bytes() +
-               right_min.bytes() +
-               right_best.bytes() + left_best.bytes();
+               right_min.bytes() + right_best.bytes() + left_best.bytes();
     for (const auto& side : paths)
       for (const auto& p : side) b += p.bytes();
     for (const auto& side : mins)
@@ -227,8 +226,8 @@ SgmMatcher::~SgmMatcher() = default;
 SgmMatcher::SgmMatcher(SgmMatcher&&) noexcept = default;
 SgmMatcher& SgmMatcher::operator=(SgmMatcher&&) noexcept = default;
 
-BitmapF ComputeSgmDisparity(const BitmapU8& left, const BitmapU8& right,
-                            const SgmOptions& options, SgmStats* stats) {
+BitmapF ComputeSgmDisparity(const BitmapU8& left, const BitmapU8& right, const SgmOptions& options,
+                            SgmStats* stats) {
   SgmMatcher matcher(options);
   return matcher.Compute(left, right, stats);
 }
@@ -276,12 +275,12 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
   const int threads = ResolveNumThreads(options.num_threads);
   stats.num_threads = threads;
   const CostSetup setup = SetupFor(options.cost);
-  const bool need64 = setup.kind == CostKind::kCensus9x7 ||
-                      setup.kind == CostKind::kCensusAdGradient;
+  const bool need64 =
+      setup.kind == CostKind::kCensus9x7 || setup.kind == CostKind::kCensusAdGradient;
   const bool need32 =
       setup.kind == CostKind::kCensus5x5 || setup.kind == CostKind::kCensus9x7Sparse;
-  const bool need_ad = setup.kind == CostKind::kAdGradient ||
-                       setup.kind == CostKind::kCensusAdGradient;
+  const bool need_ad =
+      setup.kind == CostKind::kAdGradient || setup.kind == CostKind::kCensusAdGradient;
 
   // --- census and gradients --------------------------------------------------------------
   Timer timer;
@@ -300,9 +299,12 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
         for (int64_t i = b; i < e; ++i) {
           const int side = static_cast<int>(i / h), y = static_cast<int>(i % h);
           const BitmapU8& img = side == 0 ? left : right;
-          if (need64) kernels.census9x7_row(img.data.data(), w, h, y, census64[side].data() + static_cast<size_t>(y) * w);
+          if (need64)
+            kernels.census9x7_row(img.data.data(), w, h, y,
+                                  census64[side].data() + static_cast<size_t>(y) * w);
           uint32_t* c32 = need32 ? census32[side].data() + static_cast<size_t>(y) * w : nullptr;
-          if (setup.kind == CostKind::kCensus5x5) kernels.census5x5_row(img.data.data(), w, h, y, c32);
+          if (setup.kind == CostKind::kCensus5x5)
+            kernels.census5x5_row(img.data.data(), w, h, y, c32);
           if (setup.kind == CostKind::kCensus9x7Sparse) {
             kernels.census9x7_sparse_row(img.data.data(), w, h, y, c32);
           }
@@ -335,7 +337,7 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
   for (auto& s : row_state) s.store(0, std::memory_order_relaxed);
   const int subpixel = options.subpixel == SubpixelFit::kParabola      ? 1
                        : options.subpixel == SubpixelFit::kEquiangular ? 2
-                                                                        : 0;
+                                                                       : 0;
   std::atomic<int64_t> cost_us{0};
   auto sweep = [&](bool forward) {
     SweepBuffers& buf = ws.sweeps[forward ? 0 : 1];
@@ -425,7 +427,8 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
     cost_us += sweep_cost_us;
   };
   if (threads >= 2) {
-    ParallelFor(0, 2, [&](int64_t i) { sweep(i == 0); }, 2);
+    ParallelFor(
+        0, 2, [&](int64_t i) { sweep(i == 0); }, 2);
   } else {
     sweep(true);
     sweep(false);

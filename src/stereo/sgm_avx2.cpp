@@ -22,7 +22,9 @@
 namespace mvr::sgm {
 namespace {
 
-inline int Clamp(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
+inline int Clamp(int v, int lo, int hi) {
+  return v < lo ? lo : (v > hi ? hi : v);
+}
 
 // Scalar census of one pixel (borders), identical to the scalar kernel.
 template <int RX, int RY, typename Word, bool kSparse = false>
@@ -46,8 +48,8 @@ inline Word CensusPixel(const uint8_t* const* rows, int width, int x) {
 template <int RX, int RY, int NPlanes, bool kSparse = false>
 inline void CensusPlanes(const uint8_t* const* rows, int x, __m256i* planes) {
   const __m256i flip = _mm256_set1_epi8(static_cast<char>(0x80));
-  const __m256i c = _mm256_xor_si256(
-      _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[RY] + x)), flip);
+  const __m256i c =
+      _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[RY] + x)), flip);
   for (int p = 0; p < NPlanes; ++p) planes[p] = _mm256_setzero_si256();
   int bit = 0;
   for (int dy = 0; dy < 2 * RY + 1; ++dy) {
@@ -202,8 +204,7 @@ inline __m128i Hamming64x16(const uint64_t* r, __m256i cl) {
       q, _mm256_setr_epi8(0, 2, 4, 6, 8, 10, 12, 14, -1, -1, -1, -1, -1, -1, -1, -1, 0, 2, 4, 6, 8,
                           10, 12, 14, -1, -1, -1, -1, -1, -1, -1, -1));
   // lane 0 low 8 bytes: pairs (c0c1)(c4c5)(c8c9)(c12c13); lane 1: (c2c3)(c6c7)(c10c11)(c14c15)
-  return _mm_unpacklo_epi16(_mm256_castsi256_si128(compact),
-                            _mm256_extracti128_si256(compact, 1));
+  return _mm_unpacklo_epi16(_mm256_castsi256_si128(compact), _mm256_extracti128_si256(compact, 1));
 }
 
 // Hamming weights (x2) of 16 consecutive 32-bit words xor cl, as 16 bytes in order.
@@ -301,9 +302,13 @@ inline __m256i PathUpdate(__m256i pm, __m256i p0, __m256i pp, __m256i p1v, __m25
 inline __m256i Load(const uint16_t* p) {
   return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
 }
-inline void Store(uint16_t* p, __m256i v) { _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), v); }
+inline void Store(uint16_t* p, __m256i v) {
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), v);
+}
 
-inline int AbsDiff(uint8_t a, uint8_t b) { return a > b ? a - b : b - a; }
+inline int AbsDiff(uint8_t a, uint8_t b) {
+  return a > b ? a - b : b - a;
+}
 
 inline __m256i LoadCost(const uint8_t* cost, int k) {
   return _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cost + k)));
@@ -496,7 +501,8 @@ void SecondRowT(const SweepRowArgs& a) {
         Store(h_cur + k, hv);
         t = _mm256_add_epi16(t, hv);
       }
-      if (kHrow) t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(hrow + k)));
+      if (kHrow)
+        t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(hrow + k)));
       for (int p = kFirst; p <= kLast; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
       Store(total + k, t);
       if (partial) {
@@ -508,7 +514,8 @@ void SecondRowT(const SweepRowArgs& a) {
       const __m256i better = _mm256_cmpgt_epi16(rm, t);
       Store(rmin + k, _mm256_min_epi16(rm, t));
       const __m256i rb = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rbest + k));
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(rbest + k), _mm256_blendv_epi8(rb, kv, better));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(rbest + k),
+                          _mm256_blendv_epi8(rb, kv, better));
       const __m256i lt = _mm256_cmpgt_epi16(vmin, t);
       vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
       vmin = _mm256_min_epi16(vmin, t);
@@ -584,7 +591,8 @@ void SecondRow(const SweepRowArgs& a) {
 }  // namespace
 
 const Kernels& Avx2Kernels() {
-  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow, CostRow, FirstRow, SecondRow};
+  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow,
+                         CostRow,      FirstRow,     SecondRow};
   return k;
 }
 

@@ -3,12 +3,14 @@
 // bit-identical results; the interface is plain pointers so that no Eigen object crosses it.
 //
 // Layouts (W = width, Dp = number of disparities padded to a multiple of 16, k = disparity index,
-// the disparity being min_disparity + k, the right pixel of left pixel x being x - min_disparity - k):
+// the disparity being min_disparity + k, the right pixel of left pixel x being x - min_disparity -
+// k):
 //   cost row       uint8  [W][Dp]
 //   aggregated row uint16 [W][Dp]
 //   path row       uint16 [W + 1][kPathStride]: pixel x's values at x * stride + kPathGuard, the
 //                  kPathGuard values before them 0xFFFF (so that loads at k - 1 and k + 1 see
-//                  "infinitely expensive" outside the range); the extra block closes the last guard.
+//                  "infinitely expensive" outside the range); the extra block closes the last
+//                  guard.
 #pragma once
 
 #include <cstddef>
@@ -17,18 +19,22 @@
 namespace mvr::sgm {
 
 constexpr int kPathGuard = 16;
-inline int PathStride(int dp) { return dp + kPathGuard; }
+inline int PathStride(int dp) {
+  return dp + kPathGuard;
+}
 
 enum class CostKind : int {
-  kCensus5x5 = 0,         // census32, x2
-  kCensus9x7 = 1,         // census64
+  kCensus5x5 = 0,  // census32, x2
+  kCensus9x7 = 1,  // census64
   kAdGradient = 2,
   kCensusAdGradient = 3,  // census64 + AD-gradient / 2
   kCensus9x7Sparse = 4,   // census32 (checkerboard of 9x7), x2
 };
 
 // The checkerboard of the 9x7 window used by the sparse census: (dx + dy) even, centre excluded.
-constexpr bool InSparse9x7(int dx, int dy) { return ((dx + dy) & 1) == 0 && !(dx == 0 && dy == 0); }
+constexpr bool InSparse9x7(int dx, int dy) {
+  return ((dx + dy) & 1) == 0 && !(dx == 0 && dy == 0);
+}
 
 // Everything a cost row needs. The right-image arrays are reversed and offset so that for left
 // pixel x the right values of disparity indices k = 0..Dp-1 are consecutive:
@@ -41,12 +47,12 @@ struct CostRowArgs {
   int num_disparities;  // real D (<= dp); lanes k >= D get invalid_cost
   int dp;
   int rev_pad;
-  uint8_t invalid_cost;  // cost of lanes whose right pixel is outside the image
-  const uint32_t* census32_left;      // kCensus5x5, kCensus9x7Sparse
+  uint8_t invalid_cost;           // cost of lanes whose right pixel is outside the image
+  const uint32_t* census32_left;  // kCensus5x5, kCensus9x7Sparse
   const uint32_t* census32_right_rev;
-  const uint64_t* census64_left;      // kCensus9x7, kCensusAdGradient
+  const uint64_t* census64_left;  // kCensus9x7, kCensusAdGradient
   const uint64_t* census64_right_rev;
-  const uint8_t* grey_left;           // kAdGradient, kCensusAdGradient
+  const uint8_t* grey_left;  // kAdGradient, kCensusAdGradient
   const uint8_t* grey_right_rev;
   const uint8_t* grad_left;
   const uint8_t* grad_right_rev;
@@ -74,18 +80,18 @@ struct SweepRowArgs {
   int step;        // +1 or -1
   bool diagonals;  // 8 paths instead of 4
   uint16_t p1;
-  const uint16_t* p2_lut;     // [256] P2 for an intensity change |dI| along the path
-  const uint8_t* cost;        // [W][dp]
-  const uint8_t* grey;        // this row of the left image
-  const uint8_t* grey_prev;   // the previous row of the sweep (nullptr on its first row)
+  const uint16_t* p2_lut;    // [256] P2 for an intensity change |dI| along the path
+  const uint8_t* cost;       // [W][dp]
+  const uint8_t* grey;       // this row of the left image
+  const uint8_t* grey_prev;  // the previous row of the sweep (nullptr on its first row)
   // Row-to-row paths: 0 = diagonal from x - step, 1 = vertical, 2 = diagonal from x + step.
-  const uint16_t* prev[3];    // path rows of the previous row
+  const uint16_t* prev[3];  // path rows of the previous row
   const uint16_t* prev_min[3];
   uint16_t* cur[3];
   uint16_t* cur_min[3];
-  uint16_t* horizontal;       // scratch: 3 path blocks
-  const uint16_t* zero_block; // one path block of zeros (a path's virtual predecessor)
-  uint16_t* hrow;             // scratch [W][dp]: a horizontal path of the whole row
+  uint16_t* horizontal;        // scratch: 3 path blocks
+  const uint16_t* zero_block;  // one path block of zeros (a path's virtual predecessor)
+  uint16_t* hrow;              // scratch [W][dp]: a horizontal path of the whole row
   // FirstRow output / SecondRow input: [W][dp], uint16 (8 paths) or uint8 (4 paths).
   uint16_t* stored16;
   uint8_t* stored8;

@@ -10,13 +10,16 @@
 namespace mvr::sgm {
 namespace {
 
-inline int Clamp(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
+inline int Clamp(int v, int lo, int hi) {
+  return v < lo ? lo : (v > hi ? hi : v);
+}
 
 // Census bit of neighbour q: 1 if I(q) < I(p). Pixels outside the image are replaced by the
 // nearest border pixel. Bits are numbered in the window's row-major order, centre skipped.
 void Census5x5Row(const uint8_t* image, int width, int height, int y, uint32_t* out) {
   const uint8_t* rows[5];
-  for (int dy = -2; dy <= 2; ++dy) rows[dy + 2] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
+  for (int dy = -2; dy <= 2; ++dy)
+    rows[dy + 2] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
   for (int x = 0; x < width; ++x) {
     const uint8_t c = rows[2][x];
     uint32_t bits = 0;
@@ -34,7 +37,8 @@ void Census5x5Row(const uint8_t* image, int width, int height, int y, uint32_t* 
 
 void Census9x7Row(const uint8_t* image, int width, int height, int y, uint64_t* out) {
   const uint8_t* rows[7];
-  for (int dy = -3; dy <= 3; ++dy) rows[dy + 3] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
+  for (int dy = -3; dy <= 3; ++dy)
+    rows[dy + 3] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
   for (int x = 0; x < width; ++x) {
     const uint8_t c = rows[3][x];
     uint64_t bits = 0;
@@ -52,7 +56,8 @@ void Census9x7Row(const uint8_t* image, int width, int height, int y, uint64_t* 
 
 void Census9x7SparseRow(const uint8_t* image, int width, int height, int y, uint32_t* out) {
   const uint8_t* rows[7];
-  for (int dy = -3; dy <= 3; ++dy) rows[dy + 3] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
+  for (int dy = -3; dy <= 3; ++dy)
+    rows[dy + 3] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
   for (int x = 0; x < width; ++x) {
     const uint8_t c = rows[3][x];
     uint32_t bits = 0;
@@ -72,15 +77,18 @@ inline uint8_t PixelCost(const CostRowArgs& a, int x, int j) {
   switch (a.kind) {
     case CostKind::kCensus9x7Sparse:
     case CostKind::kCensus5x5:
-      return static_cast<uint8_t>(2 * __builtin_popcount(a.census32_left[x] ^ a.census32_right_rev[j]));
+      return static_cast<uint8_t>(2 *
+                                  __builtin_popcount(a.census32_left[x] ^ a.census32_right_rev[j]));
     case CostKind::kCensus9x7:
-      return static_cast<uint8_t>(__builtin_popcountll(a.census64_left[x] ^ a.census64_right_rev[j]));
+      return static_cast<uint8_t>(
+          __builtin_popcountll(a.census64_left[x] ^ a.census64_right_rev[j]));
     case CostKind::kAdGradient:
-      return AdGradientCost(a.grey_left[x], a.grey_right_rev[j], a.grad_left[x], a.grad_right_rev[j]);
+      return AdGradientCost(a.grey_left[x], a.grey_right_rev[j], a.grad_left[x],
+                            a.grad_right_rev[j]);
     case CostKind::kCensusAdGradient: {
       const int h = __builtin_popcountll(a.census64_left[x] ^ a.census64_right_rev[j]);
-      const int ad = AdGradientCost(a.grey_left[x], a.grey_right_rev[j], a.grad_left[x],
-                                    a.grad_right_rev[j]);
+      const int ad =
+          AdGradientCost(a.grey_left[x], a.grey_right_rev[j], a.grad_left[x], a.grad_right_rev[j]);
       return static_cast<uint8_t>(std::min(255, h + (ad >> 1)));
     }
   }
@@ -116,7 +124,9 @@ inline uint16_t PathStep(const uint16_t* prev, uint16_t prev_min, uint32_t p1, u
   return static_cast<uint16_t>(best);
 }
 
-inline int AbsDiff(uint8_t a, uint8_t b) { return a > b ? a - b : b - a; }
+inline int AbsDiff(uint8_t a, uint8_t b) {
+  return a > b ? a - b : b - a;
+}
 
 // The row-to-row path p (0 = diagonal from x - step, 1 = vertical, 2 = diagonal from x + step) at
 // pixel x; returns its values (dp of them) in a.cur[p].
@@ -129,8 +139,8 @@ const uint16_t* RowPath(const SweepRowArgs& a, int p, int x) {
   const uint16_t prev_min = inside ? a.prev_min[p][xp] : 0;
   const uint32_t p2 = inside ? a.p2_lut[AbsDiff(a.grey[x], a.grey_prev[xp])] : 0;
   uint16_t* cur = a.cur[p] + static_cast<size_t>(x) * stride + kPathGuard;
-  a.cur_min[p][x] = PathStep(prev, prev_min, a.p1, p2, a.cost + static_cast<size_t>(x) * a.dp, a.dp,
-                             cur);
+  a.cur_min[p][x] =
+      PathStep(prev, prev_min, a.p1, p2, a.cost + static_cast<size_t>(x) * a.dp, a.dp, cur);
   return cur;
 }
 
@@ -191,7 +201,8 @@ void SecondRow(const SweepRowArgs& a) {
     h2.resize(n);
     HorizontalPath(a, +1, total.data());
     HorizontalPath(a, -1, h2.data());
-    for (size_t i = 0; i < n; ++i) total[i] = static_cast<uint16_t>(total[i] + h2[i] + a.stored8[i]);
+    for (size_t i = 0; i < n; ++i)
+      total[i] = static_cast<uint16_t>(total[i] + h2[i] + a.stored8[i]);
     for (int x = 0; x < w; ++x) {
       uint16_t* t = total.data() + static_cast<size_t>(x) * dp;
       const uint16_t* v = RowPath(a, 1, x);
@@ -253,7 +264,8 @@ void SecondRow(const SweepRowArgs& a) {
 }  // namespace
 
 const Kernels& ScalarKernels() {
-  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow, CostRow, FirstRow, SecondRow};
+  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow,
+                         CostRow,      FirstRow,     SecondRow};
   return k;
 }
 

@@ -129,8 +129,7 @@ StereoEvaluation EvaluateStereoDataset(const std::string& dataset_dir,
         const fs::path dir = fs::path(options.output_dir) / stem;
         fs::create_directories(dir);
         WritePfm((dir / (v.label + ".pfm")).string(), d);
-        WriteBitmap((dir / (v.label + ".png")).string(),
-                    ColorizeMap(d, min_d, min_d + num_d - 1));
+        WriteBitmap((dir / (v.label + ".png")).string(), ColorizeMap(d, min_d, min_d + num_d - 1));
       }
       pe.results.push_back(r);
     }
@@ -175,10 +174,10 @@ void AppendTable(std::string* out, const std::vector<StereoVariantResult>& resul
                       "bad2%", "EPE", "cover%", "bad2all%", "time ms", "/sgbm3way");
   for (const StereoVariantResult& r : results) {
     const DisparityMetrics& m = r.metrics;
-    *out += fmt::format("  {:<18} {:>7.2f} {:>7.2f} {:>7.3f} {:>8.1f} {:>9.2f} {:>10.1f} {:>9}\n",
-                        r.label, 100 * m.bad1, 100 * m.bad2, m.epe, 100 * m.coverage,
-                        100 * m.bad2_all, r.compute_ms,
-                        ref > 0 ? fmt::format("{:.2f}", r.compute_ms / ref) : "-");
+    *out +=
+        fmt::format("  {:<18} {:>7.2f} {:>7.2f} {:>7.3f} {:>8.1f} {:>9.2f} {:>10.1f} {:>9}\n",
+                    r.label, 100 * m.bad1, 100 * m.bad2, m.epe, 100 * m.coverage, 100 * m.bad2_all,
+                    r.compute_ms, ref > 0 ? fmt::format("{:.2f}", r.compute_ms / ref) : "-");
   }
 }
 

@@ -29,8 +29,9 @@ const char* StereoMethodName(StereoMethod method) {
 }
 
 bool StereoMethodFromName(const std::string& name, StereoMethod* method) {
-  for (StereoMethod m : {StereoMethod::kSgm, StereoMethod::kOpenCvSgbm3Way, StereoMethod::kOpenCvSgbm,
-                         StereoMethod::kOpenCvSgbmHH, StereoMethod::kOpenCvBm}) {
+  for (StereoMethod m :
+       {StereoMethod::kSgm, StereoMethod::kOpenCvSgbm3Way, StereoMethod::kOpenCvSgbm,
+        StereoMethod::kOpenCvSgbmHH, StereoMethod::kOpenCvBm}) {
     if (name == StereoMethodName(m)) {
       *method = m;
       return true;
@@ -44,8 +45,8 @@ void OpenCvStereoOptions::Check() const {
                    "sgbm_block_size", "must be odd, in [1, 11]");
   MVR_CHECK_OPTION(bm_block_size >= 5 && bm_block_size <= 255 && bm_block_size % 2 == 1,
                    "bm_block_size", "must be odd, in [5, 255]");
-  MVR_CHECK_OPTION(sgbm_p1 >= 0 && sgbm_p2 >= 0 && (sgbm_p2 == 0 || sgbm_p2 > sgbm_p1),
-                   "sgbm_p2", "must be 0 (default) or > sgbm_p1");
+  MVR_CHECK_OPTION(sgbm_p1 >= 0 && sgbm_p2 >= 0 && (sgbm_p2 == 0 || sgbm_p2 > sgbm_p1), "sgbm_p2",
+                   "must be 0 (default) or > sgbm_p1");
   MVR_CHECK_OPTION(bm_pre_filter_cap >= 1 && bm_pre_filter_cap <= 63, "bm_pre_filter_cap",
                    "must be in [1, 63]");
   MVR_CHECK_OPTION(speckle_window_size >= 0, "speckle_window_size", "must be >= 0");
@@ -87,9 +88,10 @@ StereoMatcher::StereoMatcher(const StereoMatchOptions& options)
     case StereoMethod::kOpenCvSgbm3Way:
     case StereoMethod::kOpenCvSgbm:
     case StereoMethod::kOpenCvSgbmHH: {
-      const int mode = options_.method == StereoMethod::kOpenCvSgbm3Way ? cv::StereoSGBM::MODE_SGBM_3WAY
-                       : options_.method == StereoMethod::kOpenCvSgbm   ? cv::StereoSGBM::MODE_SGBM
-                                                                        : cv::StereoSGBM::MODE_HH;
+      const int mode = options_.method == StereoMethod::kOpenCvSgbm3Way
+                           ? cv::StereoSGBM::MODE_SGBM_3WAY
+                       : options_.method == StereoMethod::kOpenCvSgbm ? cv::StereoSGBM::MODE_SGBM
+                                                                      : cv::StereoSGBM::MODE_HH;
       impl_->cv_matcher = cv::StereoSGBM::create(
           options_.min_disparity, num16, bs, p1, std::max(p2, p1 + 1), o.disp12_max_diff,
           o.sgbm_pre_filter_cap, o.sgbm_uniqueness_ratio, o.speckle_window_size,
@@ -162,7 +164,8 @@ BitmapF StereoMatcher::Compute(const BitmapU8& left, const BitmapU8& right,
   stats.compute_ms = timer.ElapsedMs();
   size_t valid = 0;
   for (float v : disparity.data) valid += std::isfinite(v) ? 1 : 0;
-  stats.valid_fraction = disparity.data.empty() ? 0.0 : static_cast<double>(valid) / disparity.data.size();
+  stats.valid_fraction =
+      disparity.data.empty() ? 0.0 : static_cast<double>(valid) / disparity.data.size();
   if (stats_out) *stats_out = stats;
   return disparity;
 }

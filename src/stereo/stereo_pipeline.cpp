@@ -39,9 +39,9 @@ void StereoWorkspaceOptions::Check() const {
   fusion.Check();
   MVR_CHECK_OPTION(max_pairs >= 0, "max_pairs", "must be >= 0");
   MVR_CHECK_OPTION(min_shared_points >= 1, "min_shared_points", "must be >= 1");
-  MVR_CHECK_OPTION(min_triangulation_angle_deg >= 0 &&
-                       max_triangulation_angle_deg > min_triangulation_angle_deg,
-                   "max_triangulation_angle_deg", "must exceed min_triangulation_angle_deg");
+  MVR_CHECK_OPTION(
+      min_triangulation_angle_deg >= 0 && max_triangulation_angle_deg > min_triangulation_angle_deg,
+      "max_triangulation_angle_deg", "must exceed min_triangulation_angle_deg");
   MVR_CHECK_OPTION(max_view_angle_deg > 0 && max_view_angle_deg < 90, "max_view_angle_deg",
                    "must be in (0, 90)");
   MVR_CHECK_OPTION(point_stride >= 1, "point_stride", "must be >= 1");
@@ -54,8 +54,8 @@ std::string Stem(const std::string& name) {
 }
 
 nlohmann::json CalibrationJson(const StereoCalibration& c) {
-  return {{"focal", c.focal}, {"cx", c.cx},       {"cy", c.cy},
-          {"baseline", c.baseline}, {"doffs", c.doffs}};
+  return {
+      {"focal", c.focal}, {"cx", c.cx}, {"cy", c.cy}, {"baseline", c.baseline}, {"doffs", c.doffs}};
 }
 
 nlohmann::json PairJson(const StereoPairSummary& s) {
@@ -84,9 +84,12 @@ nlohmann::json PairJson(const StereoPairSummary& s) {
   if (s.has_depth) j["calibration"] = CalibrationJson(s.calibration);
   if (st.method == StereoMethod::kSgm) {
     const SgmStats& g = st.sgm;
-    j["sgm"] = {{"avx2", g.used_avx2},          {"census_ms", g.census_ms},
-                {"cost_ms", g.cost_ms},         {"aggregation_ms", g.aggregation_ms},
-                {"postprocess_ms", g.postprocess_ms}, {"total_ms", g.total_ms},
+    j["sgm"] = {{"avx2", g.used_avx2},
+                {"census_ms", g.census_ms},
+                {"cost_ms", g.cost_ms},
+                {"aggregation_ms", g.aggregation_ms},
+                {"postprocess_ms", g.postprocess_ms},
+                {"total_ms", g.total_ms},
                 {"buffer_bytes", g.buffer_bytes}};
   }
   return j;
@@ -107,11 +110,12 @@ std::string StereoWorkspaceSummaryToJson(const StereoWorkspaceSummary& s) {
       {"num_pairs", s.pairs.size()},
       {"num_failed", s.num_failed},
       {"total_ms", s.total_ms},
-      {"fused", {{"path", s.fused_path},
-                 {"input_points", s.fusion.num_input_points},
-                 {"consistent_points", s.fusion.num_consistent_points},
-                 {"output_points", s.fusion.num_output_points},
-                 {"voxel_size", s.fusion.voxel_size}}},
+      {"fused",
+       {{"path", s.fused_path},
+        {"input_points", s.fusion.num_input_points},
+        {"consistent_points", s.fusion.num_consistent_points},
+        {"output_points", s.fusion.num_output_points},
+        {"voxel_size", s.fusion.voxel_size}}},
       {"pairs", pairs},
   };
   return j.dump(2) + "\n";
@@ -183,7 +187,8 @@ std::vector<StereoPairEntry> ReadStereoPairs(const std::string& path) {
   std::string line;
   while (reader.NextData(&line)) {
     const std::vector<std::string> t = Split(line, " \t");
-    if (t.size() < 2 || t.size() > 3) reader.Fail("line", "expected LEFT_NAME RIGHT_NAME [BASELINE]");
+    if (t.size() < 2 || t.size() > 3)
+      reader.Fail("line", "expected LEFT_NAME RIGHT_NAME [BASELINE]");
     StereoPairEntry e;
     e.left = t[0];
     e.right = t[1];
@@ -346,12 +351,14 @@ StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
   };
   std::vector<Job> jobs;
   if (summary.given_pairs) {
-    for (const StereoPairEntry& e : ReadStereoPairs(pairs_path)) jobs.push_back({e.left, e.right, e.baseline});
+    for (const StereoPairEntry& e : ReadStereoPairs(pairs_path))
+      jobs.push_back({e.left, e.right, e.baseline});
   } else {
     for (const PairChoice& p : SelectPairs(rec, options)) {
       jobs.push_back({rec.GetImage(p.a).name, rec.GetImage(p.b).name, 0});
     }
-    if (jobs.empty()) LogWarning("stereo: the model in {} has no pair fit for stereo", summary.model_dir);
+    if (jobs.empty())
+      LogWarning("stereo: the model in {} has no pair fit for stereo", summary.model_dir);
   }
   LogInfo("stereo: {} pairs ({}), cameras from {}", jobs.size(),
           summary.given_pairs ? "stereo_pairs.txt" : "chosen from the SfM model",
@@ -386,10 +393,9 @@ StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
           left_from_world = lp;
         }
       } else {
-        const RectifiedStereoPair rect =
-            RectifyStereoPair(rec.GetCamera(li->camera_id), li->cam_from_world, left,
-                              rec.GetCamera(ri->camera_id), ri->cam_from_world, right,
-                              options.rectification);
+        const RectifiedStereoPair rect = RectifyStereoPair(
+            rec.GetCamera(li->camera_id), li->cam_from_world, left, rec.GetCamera(ri->camera_id),
+            ri->cam_from_world, right, options.rectification);
         if (!rect.success) throw Error("cannot rectify " + s.name + ": " + rect.message);
         s.rectified = true;
         left = rect.left;
@@ -408,7 +414,8 @@ StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
       int min_d = options.match.min_disparity, num_d = options.match.num_disparities;
       if (posed && options.range_from_scene) {
         const std::vector<Eigen::Vector3d> points = SharedPoints(rec, li->image_id, ri->image_id);
-        const DisparityRange range = DisparityRangeFromPoints(points, lc, lp, rc, rp, options.range);
+        const DisparityRange range =
+            DisparityRangeFromPoints(points, lc, lp, rc, rp, options.range);
         s.range_points = range.num_points;
         if (range.valid) {
           min_d = range.min_disparity;

@@ -44,7 +44,9 @@ double Texture(const SyntheticLayer& l, double x, double y) {
   return l.grey + l.texture_contrast * (1.4 * s + 0.8 * s2);
 }
 
-uint8_t ToByte(double v) { return static_cast<uint8_t>(std::clamp(std::lround(v), 0l, 255l)); }
+uint8_t ToByte(double v) {
+  return static_cast<uint8_t>(std::clamp(std::lround(v), 0l, 255l));
+}
 
 }  // namespace
 

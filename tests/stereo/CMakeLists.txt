@@ -1,1 +1,6 @@
-mvr_test(stereo_test LABELS unit DEPS mvr::stereo SOURCES sgm_test.cpp)
+mvr_test(stereo_test LABELS unit DEPS mvr::stereo mvr::eval mvr::io
+         SOURCES sgm_test.cpp rectification_test.cpp pipeline_test.cpp stereo_metrics_test.cpp)
+target_link_libraries(stereo_test PRIVATE nlohmann_json::nlohmann_json)
+mvr_test(stereo_cli_test LABELS unit DEPS mvr::stereo mvr::io SOURCES stereo_cli_test.cpp)
+target_link_libraries(stereo_cli_test PRIVATE nlohmann_json::nlohmann_json)
+add_dependencies(stereo_cli_test mvrecon)

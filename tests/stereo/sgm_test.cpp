@@ -13,8 +13,7 @@
 namespace mvr {
 namespace {
 
-SyntheticStereoPair Plane(int w, int h, double d0, double dx = 0, double dy = 0,
-                          double noise = 0) {
+SyntheticStereoPair Plane(int w, int h, double d0, double dx = 0, double dy = 0, double noise = 0) {
   SyntheticStereoOptions o;
   o.width = w;
   o.height = h;
@@ -68,16 +67,23 @@ TEST(Sgm, FrontoParallelIntegerDisparityIsExact) {
   }
 }
 
+// Sub-pixel shifts: the fit must beat rounding clearly (SGM's P1 pulls a fit towards integers;
+// the correction removes most of that).
 TEST(Sgm, FrontoParallelSubpixelDisparity) {
-  for (double d0 : {12.5, 20.25, 31.8}) {
-    const SyntheticStereoPair p = Plane(160, 120, d0);
-    SgmOptions o;
-    o.num_disparities = 48;
-    const BitmapF d = ComputeSgmDisparity(p.left, p.right, o);
-    const ErrorStats s = Errors(d, p.disparity, 4);
-    EXPECT_GT(s.valid, 0.95 * s.n) << d0;
-    EXPECT_LT(s.mean_abs, 0.1) << d0;
-    EXPECT_LT(s.p95, 0.25) << d0;
+  for (SubpixelFit fit : {SubpixelFit::kParabola, SubpixelFit::kEquiangular}) {
+    for (double d0 : {12.5, 20.25, 31.8}) {
+      const SyntheticStereoPair p = Plane(160, 120, d0);
+      SgmOptions o;
+      o.num_disparities = 48;
+      o.subpixel = fit;
+      const BitmapF d = ComputeSgmDisparity(p.left, p.right, o);
+      const ErrorStats s = Errors(d, p.disparity, 4);
+      const double rounding = std::abs(d0 - std::round(d0));
+      EXPECT_GT(s.valid, 0.95 * s.n) << d0;
+      EXPECT_LT(s.mean_abs, 0.15) << d0;
+      EXPECT_LT(s.mean_abs, 0.6 * rounding) << d0;
+      EXPECT_LT(s.p95, 0.3) << d0;
+    }
   }
 }
 
@@ -246,8 +252,9 @@ TEST(Sgm, SimdScalarAndThreadCountsGiveIdenticalResults) {
   SyntheticStereoOptions so = ClutteredStereoScene(157, 93, 40, 3);
   so.noise_sigma = 3;
   const SyntheticStereoPair p = MakeSyntheticStereoPair(so);
-  for (StereoCost cost : {StereoCost::kCensus9x7, StereoCost::kCensus5x5, StereoCost::kCensus9x7Sparse,
-                          StereoCost::kAdGradient, StereoCost::kCensusAdGradient}) {
+  for (StereoCost cost :
+       {StereoCost::kCensus9x7, StereoCost::kCensus5x5, StereoCost::kCensus9x7Sparse,
+        StereoCost::kAdGradient, StereoCost::kCensusAdGradient}) {
     for (int paths : {8, 4}) {
       for (int min_d : {0, -5}) {
         SgmOptions o;
@@ -265,10 +272,10 @@ TEST(Sgm, SimdScalarAndThreadCountsGiveIdenticalResults) {
         o.num_threads = 2;
         const BitmapF simd2 = ComputeSgmDisparity(p.left, p.right, o);
         std::string why;
-        EXPECT_TRUE(SameMaps(scalar, simd, &why)) << StereoCostName(cost) << " " << paths << " "
-                                                  << min_d << ": " << why;
-        EXPECT_TRUE(SameMaps(simd, simd2, &why)) << StereoCostName(cost) << " " << paths << ": "
-                                                 << why;
+        EXPECT_TRUE(SameMaps(scalar, simd, &why))
+            << StereoCostName(cost) << " " << paths << " " << min_d << ": " << why;
+        EXPECT_TRUE(SameMaps(simd, simd2, &why))
+            << StereoCostName(cost) << " " << paths << ": " << why;
         size_t valid = 0;
         for (float v : simd.data) valid += std::isfinite(v);
         EXPECT_GT(valid, simd.data.size() / 2);

@@ -26,16 +26,17 @@ struct OcclusionOptions {
 
 // 1 where the left pixel is occluded (or has no finite truth), 0 where it is visible in the right
 // view. Same size as the ground truth, one channel.
-BitmapU8 ComputeOcclusionMask(const BitmapF& gt_left_disparity, const OcclusionOptions& options = {});
+BitmapU8 ComputeOcclusionMask(const BitmapF& gt_left_disparity,
+                              const OcclusionOptions& options = {});
 
 struct DisparityMetrics {
-  size_t num_pixels = 0;   // evaluated pixels (finite truth, not occluded)
-  size_t num_valid = 0;    // of those, with a finite estimate
-  double coverage = 0;     // num_valid / num_pixels
-  double bad1 = 0;         // share of evaluated pixels with |error| > 1 or no estimate
-  double bad2 = 0;         // share with |error| > 2 or no estimate
-  double epe = 0;          // mean |error| over the pixels with an estimate
-  double epe_median = 0;   // median |error| over the pixels with an estimate
+  size_t num_pixels = 0;  // evaluated pixels (finite truth, not occluded)
+  size_t num_valid = 0;   // of those, with a finite estimate
+  double coverage = 0;    // num_valid / num_pixels
+  double bad1 = 0;        // share of evaluated pixels with |error| > 1 or no estimate
+  double bad2 = 0;        // share with |error| > 2 or no estimate
+  double epe = 0;         // mean |error| over the pixels with an estimate
+  double epe_median = 0;  // median |error| over the pixels with an estimate
   // The same over all pixels with finite truth, occluded ones included.
   double bad2_all = 0;
   double coverage_all = 0;

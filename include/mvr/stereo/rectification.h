@@ -22,11 +22,11 @@
 namespace mvr {
 
 // The geometry of a rectified pair, enough for depth and points: depth = focal * baseline /
-// (d + doffs), and the left pixel (x, y) at depth z is the point ((x - cx) z / f, (y - cy) z / f, z)
-// of the left camera.
+// (d + doffs), and the left pixel (x, y) at depth z is the point ((x - cx) z / f, (y - cy) z / f,
+// z) of the left camera.
 struct StereoCalibration {
-  double focal = 0;     // pixels, both views
-  double cx = 0;        // principal point of the left view (COLMAP convention)
+  double focal = 0;  // pixels, both views
+  double cx = 0;     // principal point of the left view (COLMAP convention)
   double cy = 0;
   double baseline = 0;  // distance between the camera centres, scene units
   double doffs = 0;     // cx_right - cx_left, pixels
@@ -75,15 +75,14 @@ RectifiedStereoPair RectifyStereoPair(const Camera& camera1, const Rigid3d& cam1
 // The calibration of a pair that is already rectified: cameras of the same focal length and row,
 // the right one at +x of the left one. baseline <= 0 takes the distance of the camera centres.
 StereoCalibration CalibrationOfRectifiedPair(const Camera& left, const Rigid3d& left_from_world,
-                                             const Camera& right,
-                                             const Rigid3d& right_from_world,
+                                             const Camera& right, const Rigid3d& right_from_world,
                                              double baseline = 0);
 
 struct DisparityRangeOptions {
-  double quantile = 0.005;      // ignore this share of the points at either end (outliers)
-  double margin_fraction = 0.1; // widen by this share of the range...
-  int margin_pixels = 8;        // ...but at least by this many pixels on either side
-  int min_points = 10;          // fewer usable points: no range
+  double quantile = 0.005;       // ignore this share of the points at either end (outliers)
+  double margin_fraction = 0.1;  // widen by this share of the range...
+  int margin_pixels = 8;         // ...but at least by this many pixels on either side
+  int min_points = 10;           // fewer usable points: no range
   void Check() const;
 };
 

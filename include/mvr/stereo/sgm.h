@@ -79,9 +79,9 @@ struct SgmOptions {
   // Fills invalid pixels (except textureless ones) along the row with the lower (background)
   // disparity of the nearest valid pixels on either side.
   bool fill_holes = false;
-  int num_threads = -1;   // <= 0: all hardware threads
-  bool use_simd = true;   // false forces the scalar kernels (they give identical results)
-  void Check() const;     // throws OptionError naming the field
+  int num_threads = -1;  // <= 0: all hardware threads
+  bool use_simd = true;  // false forces the scalar kernels (they give identical results)
+  void Check() const;    // throws OptionError naming the field
 };
 
 struct SgmStats {
@@ -121,8 +121,8 @@ class SgmMatcher {
 };
 
 // One-shot form of SgmMatcher::Compute.
-BitmapF ComputeSgmDisparity(const BitmapU8& left, const BitmapU8& right,
-                            const SgmOptions& options, SgmStats* stats = nullptr);
+BitmapF ComputeSgmDisparity(const BitmapU8& left, const BitmapU8& right, const SgmOptions& options,
+                            SgmStats* stats = nullptr);
 
 // Integer grey value of an RGB pixel (ITU-R BT.601 weights), the conversion used by all matchers.
 BitmapU8 ToGrey(const BitmapU8& image);

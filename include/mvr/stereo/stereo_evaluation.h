@@ -32,9 +32,9 @@ struct StereoEvaluationOptions {
   // Use the disparity range the true disparity needs (its finite range plus a margin) instead of
   // match's; the same range for every method.
   bool range_from_truth = false;
-  int repetitions = 3;                  // compute_ms is the fastest of these runs
+  int repetitions = 3;  // compute_ms is the fastest of these runs
   DisparityEvaluationOptions evaluation;
-  std::string output_dir;               // if set: OUT/<pair>/<label>.pfm and .png
+  std::string output_dir;  // if set: OUT/<pair>/<label>.pfm and .png
   void Check() const;
 };
 

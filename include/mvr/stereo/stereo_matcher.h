@@ -12,11 +12,11 @@
 namespace mvr {
 
 enum class StereoMethod {
-  kSgm,              // "sgm": this module's census + SGM (sgm.h)
-  kOpenCvSgbm3Way,   // "opencv-sgbm": cv::StereoSGBM MODE_SGBM_3WAY (3 paths, the speed reference)
-  kOpenCvSgbm,       // "opencv-sgbm-5dir": cv::StereoSGBM MODE_SGBM (5 paths, one pass)
-  kOpenCvSgbmHH,     // "opencv-sgbm-hh": cv::StereoSGBM MODE_HH (8 paths, full volume)
-  kOpenCvBm,         // "opencv-bm": cv::StereoBM (block matching)
+  kSgm,             // "sgm": this module's census + SGM (sgm.h)
+  kOpenCvSgbm3Way,  // "opencv-sgbm": cv::StereoSGBM MODE_SGBM_3WAY (3 paths, the speed reference)
+  kOpenCvSgbm,      // "opencv-sgbm-5dir": cv::StereoSGBM MODE_SGBM (5 paths, one pass)
+  kOpenCvSgbmHH,    // "opencv-sgbm-hh": cv::StereoSGBM MODE_HH (8 paths, full volume)
+  kOpenCvBm,        // "opencv-bm": cv::StereoBM (block matching)
 };
 const char* StereoMethodName(StereoMethod method);
 bool StereoMethodFromName(const std::string& name, StereoMethod* method);
@@ -24,18 +24,18 @@ bool StereoMethodFromName(const std::string& name, StereoMethod* method);
 // Parameters of the OpenCV matchers; the defaults follow OpenCV's documentation and its
 // stereo_match sample (P1 = 8 * block^2, P2 = 32 * block^2 for grey images).
 struct OpenCvStereoOptions {
-  int sgbm_block_size = 5;       // odd, 1..11
-  int sgbm_p1 = 0;               // 0: 8 * block^2
-  int sgbm_p2 = 0;               // 0: 32 * block^2
+  int sgbm_block_size = 5;  // odd, 1..11
+  int sgbm_p1 = 0;          // 0: 8 * block^2
+  int sgbm_p2 = 0;          // 0: 32 * block^2
   int sgbm_pre_filter_cap = 63;
   int sgbm_uniqueness_ratio = 10;
-  int bm_block_size = 15;        // odd, 5..255
+  int bm_block_size = 15;  // odd, 5..255
   int bm_pre_filter_cap = 31;
   int bm_texture_threshold = 10;
   int bm_uniqueness_ratio = 15;
-  int disp12_max_diff = 1;       // left-right check, pixels (-1 disables)
+  int disp12_max_diff = 1;  // left-right check, pixels (-1 disables)
   int speckle_window_size = 100;
-  double speckle_range = 2.0;    // pixels
+  double speckle_range = 2.0;  // pixels
   void Check() const;
 };
 
@@ -56,9 +56,9 @@ struct StereoMatchStats {
   int min_disparity = 0;
   int num_disparities = 0;  // as searched (OpenCV: rounded up to 16)
   int num_threads = 1;
-  double compute_ms = 0;    // matching only (grey conversion included, image loading not)
+  double compute_ms = 0;  // matching only (grey conversion included, image loading not)
   double valid_fraction = 0;
-  SgmStats sgm;             // kSgm only
+  SgmStats sgm;  // kSgm only
 };
 
 class StereoMatcher {

@@ -32,13 +32,13 @@ struct StereoPairSummary {
   bool success = false;
   std::string error;
   int width = 0, height = 0;
-  bool rectified = false;           // rectified here (from the poses) rather than given so
-  bool range_from_scene = false;    // disparity range from the scene's 3-D points
+  bool rectified = false;         // rectified here (from the poses) rather than given so
+  bool range_from_scene = false;  // disparity range from the scene's 3-D points
   size_t range_points = 0;
   StereoMatchStats stats;
   StereoCalibration calibration;
   bool has_depth = false;
-  size_t num_points = 0;            // points.ply
+  size_t num_points = 0;  // points.ply
 };
 
 // Matches a rectified pair of image files and writes out_dir (see above). Throws InputError when
@@ -61,16 +61,16 @@ struct StereoPairEntry {
 std::vector<StereoPairEntry> ReadStereoPairs(const std::string& path);
 
 struct StereoWorkspaceOptions {
-  StereoMatchOptions match;            // its disparity range is the fallback
-  bool range_from_scene = true;        // disparity range from the model's points where it has them
+  StereoMatchOptions match;      // its disparity range is the fallback
+  bool range_from_scene = true;  // disparity range from the model's points where it has them
   DisparityRangeOptions range;
   RectificationOptions rectification;
   // Pairs of an SfM model (no stereo_pairs.txt): each image with its best partner.
-  int max_pairs = 0;                   // 0 = no limit
+  int max_pairs = 0;  // 0 = no limit
   int min_shared_points = 30;
   double min_triangulation_angle_deg = 2;
   double max_triangulation_angle_deg = 40;
-  double max_view_angle_deg = 45;      // between the viewing directions
+  double max_view_angle_deg = 45;  // between the viewing directions
   FusionOptions fusion;
   bool fuse = true;
   int point_stride = 1;
@@ -78,8 +78,8 @@ struct StereoWorkspaceOptions {
 };
 
 struct StereoWorkspaceSummary {
-  std::string model_dir;      // where the cameras came from ("" if none)
-  bool given_pairs = false;   // stereo_pairs.txt (rectified) rather than pairs of the model
+  std::string model_dir;     // where the cameras came from ("" if none)
+  bool given_pairs = false;  // stereo_pairs.txt (rectified) rather than pairs of the model
   std::vector<StereoPairSummary> pairs;
   size_t num_failed = 0;
   FusionSummary fusion;

@@ -17,9 +17,9 @@ struct SyntheticLayer {
   // Support in the left image: [x0, x1) x [y0, y1) (pixel units, may extend beyond the image).
   double x0 = -1e9, y0 = -1e9, x1 = 1e9, y1 = 1e9;
   bool textured = true;
-  double grey = 128;            // constant intensity of an untextured layer
-  double texture_scale = 2.0;   // lattice spacing of the value-noise texture, pixels
-  double texture_contrast = 90; // amplitude of the texture, grey levels
+  double grey = 128;             // constant intensity of an untextured layer
+  double texture_scale = 2.0;    // lattice spacing of the value-noise texture, pixels
+  double texture_contrast = 90;  // amplitude of the texture, grey levels
   uint64_t texture_seed = 1;
 };
 
