@@ -67,7 +67,10 @@ void BM_Stereo(benchmark::State& state) {
   o.method = static_cast<mvr::StereoMethod>(state.range(0));
   o.num_threads = static_cast<int>(state.range(1));
   o.num_disparities = static_cast<int>(state.range(2));
-  if (state.range(3) == 4) o.sgm.num_paths = 4;
+  if (o.method == mvr::StereoMethod::kSgm) {
+    o.sgm.num_paths = static_cast<int>(state.range(3));
+    if (state.range(4) == 1) o.sgm.cost = mvr::StereoCost::kCensus9x7;
+  }
   mvr::StereoMatcher matcher(o);
   mvr::BitmapF d;
   for (auto _ : state) {
@@ -89,14 +92,15 @@ void BM_Stereo(benchmark::State& state) {
 void StereoArgs(benchmark::internal::Benchmark* b) {
   using M = mvr::StereoMethod;
   for (int threads : {1, 2}) {
-    b->Args({static_cast<int>(M::kSgm), threads, 128, 8});
-    b->Args({static_cast<int>(M::kSgm), threads, 128, 4});
-    b->Args({static_cast<int>(M::kOpenCvSgbm3Way), threads, 128, 0});
-    b->Args({static_cast<int>(M::kOpenCvSgbm), threads, 128, 0});
-    b->Args({static_cast<int>(M::kOpenCvSgbmHH), threads, 128, 0});
-    b->Args({static_cast<int>(M::kOpenCvBm), threads, 128, 0});
+    b->Args({static_cast<int>(M::kSgm), threads, 128, 4, 0});  // the defaults
+    b->Args({static_cast<int>(M::kSgm), threads, 128, 8, 0});
+    b->Args({static_cast<int>(M::kSgm), threads, 128, 4, 1});  // full 62-bit census
+    b->Args({static_cast<int>(M::kOpenCvSgbm3Way), threads, 128, 0, 0});
+    b->Args({static_cast<int>(M::kOpenCvSgbm), threads, 128, 0, 0});
+    b->Args({static_cast<int>(M::kOpenCvSgbmHH), threads, 128, 0, 0});
+    b->Args({static_cast<int>(M::kOpenCvBm), threads, 128, 0, 0});
   }
-  b->ArgNames({"method", "threads", "disp", "paths"});
+  b->ArgNames({"method", "threads", "disp", "paths", "census64"});
 }
 
 BENCHMARK(BM_Stereo)
