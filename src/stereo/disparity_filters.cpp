@@ -95,42 +95,60 @@ void MedianFilterDisparity(BitmapF* disparity, int num_threads) {
       num_threads);
 }
 
+namespace {
+
+inline int32_t FindRoot(std::vector<int32_t>& parent, int32_t p) {
+  while (parent[p] != p) {
+    parent[p] = parent[parent[p]];  // path halving
+    p = parent[p];
+  }
+  return p;
+}
+
+inline void Union(std::vector<int32_t>& parent, int32_t a, int32_t b) {
+  a = FindRoot(parent, a);
+  b = FindRoot(parent, b);
+  if (a == b) return;
+  if (a < b) std::swap(a, b);
+  parent[a] = b;  // the smaller index is the root
+}
+
+}  // namespace
+
 size_t RemoveSpeckles(BitmapF* disparity, int min_region_size, double max_diff) {
   MVR_CHECK(disparity->channels == 1);
   if (min_region_size <= 1) return 0;
   const int w = disparity->width, h = disparity->height;
   const size_t n = static_cast<size_t>(w) * h;
+  MVR_CHECK(n < static_cast<size_t>(std::numeric_limits<int32_t>::max()));
   float* d = disparity->data.data();
-  std::vector<uint8_t> seen(n, 0);
-  std::vector<int> stack, region;
   const float diff = static_cast<float>(max_diff);
-  size_t removed = 0;
-  for (size_t start = 0; start < n; ++start) {
-    if (seen[start] || !std::isfinite(d[start])) continue;
-    region.clear();
-    stack.clear();
-    stack.push_back(static_cast<int>(start));
-    seen[start] = 1;
-    while (!stack.empty()) {
-      const int p = stack.back();
-      stack.pop_back();
-      region.push_back(p);
-      const int x = p % w, y = p / w;
+  // Connected components by union-find: 4-neighbours whose disparities differ by at most diff.
+  std::vector<int32_t> parent(n);
+  for (int y = 0; y < h; ++y) {
+    const int32_t row = y * w;
+    for (int x = 0; x < w; ++x) {
+      const int32_t p = row + x;
+      parent[p] = p;
       const float v = d[p];
-      auto visit = [&](int q) {
-        if (!seen[q] && std::isfinite(d[q]) && std::abs(d[q] - v) <= diff) {
-          seen[q] = 1;
-          stack.push_back(q);
-        }
-      };
-      if (x > 0) visit(p - 1);
-      if (x + 1 < w) visit(p + 1);
-      if (y > 0) visit(p - w);
-      if (y + 1 < h) visit(p + w);
+      if (!std::isfinite(v)) continue;
+      if (x > 0 && std::isfinite(d[p - 1]) && std::abs(d[p - 1] - v) <= diff)
+        Union(parent, p, p - 1);
+      if (y > 0 && std::isfinite(d[p - w]) && std::abs(d[p - w] - v) <= diff)
+        Union(parent, p, p - w);
     }
-    if (static_cast<int>(region.size()) < min_region_size) {
-      for (int p : region) d[p] = std::numeric_limits<float>::quiet_NaN();
-      removed += region.size();
+  }
+  std::vector<int32_t> size(n, 0);
+  for (size_t p = 0; p < n; ++p) {
+    if (std::isfinite(d[p])) ++size[FindRoot(parent, static_cast<int32_t>(p))];
+  }
+  size_t removed = 0;
+  for (size_t p = 0; p < n; ++p) {
+    if (std::isfinite(d[p]) &&
+        size[parent[p] == static_cast<int32_t>(p) ? p : FindRoot(parent, static_cast<int32_t>(p))] <
+            min_region_size) {
+      d[p] = std::numeric_limits<float>::quiet_NaN();
+      ++removed;
     }
   }
   return removed;

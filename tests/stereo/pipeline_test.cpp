@@ -15,6 +15,7 @@
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/pfm.h"
 #include "mvr/io/ply.h"
+#include "mvr/stereo/disparity_filters.h"
 #include "mvr/stereo/fusion.h"
 #include "mvr/stereo/stereo_output.h"
 #include "mvr/stereo/synthetic_pair.h"
@@ -294,6 +295,45 @@ TEST(StereoPipeline, WorkspaceFromAnSfmModelRectifiesItsPairs) {
 TEST(StereoPipeline, WorkspaceWithoutPairsOrModelIsAnInputError) {
   test::TempDir ws;
   EXPECT_THROW(RunStereoWorkspace(ws.path(), StereoWorkspaceOptions{}), InputError);
+}
+
+}  // namespace
+}  // namespace mvr
+
+namespace mvr {
+namespace {
+
+TEST(DisparityFilters, SpecklesHolesAndMedian) {
+  BitmapF d(40, 30, 1, 10.0f);
+  for (int y = 5; y < 8; ++y)
+    for (int x = 5; x < 8; ++x) d(x, y) = 20.0f;  // a 9-pixel island
+  for (int y = 15; y < 25; ++y)
+    for (int x = 15; x < 25; ++x) d(x, y) = 30.0f + 0.5f * ((x + y) % 2);  // 100 pixels, smooth
+  d(0, 29) = std::nanf("");
+  BitmapF s = d;
+  EXPECT_EQ(RemoveSpeckles(&s, 50, 1.0), 9u);
+  EXPECT_TRUE(std::isnan(s(6, 6)));
+  EXPECT_EQ(s(20, 20), d(20, 20));
+  EXPECT_EQ(s(1, 1), 10.0f);
+  // Holes take the lower neighbour; kept-invalid pixels stop the fill.
+  BitmapF h(6, 1, 1);
+  h.data = {5.0f, std::nanf(""), std::nanf(""), 9.0f, std::nanf(""), std::nanf("")};
+  EXPECT_EQ(FillDisparityHoles(&h), 4u);
+  EXPECT_EQ(h(1, 0), 5.0f);
+  EXPECT_EQ(h(2, 0), 5.0f);
+  EXPECT_EQ(h(5, 0), 9.0f);
+  BitmapF k(3, 1, 1);
+  k.data = {5.0f, std::nanf(""), std::nanf("")};
+  BitmapU8 keep(3, 1, 1, 0);
+  keep(1, 0) = 255;
+  EXPECT_EQ(FillDisparityHoles(&k, &keep), 0u);
+  // The median removes a single outlier and leaves invalid pixels invalid.
+  BitmapF m(5, 5, 1, 3.0f);
+  m(2, 2) = 50.0f;
+  m(0, 0) = std::nanf("");
+  MedianFilterDisparity(&m, 1);
+  EXPECT_EQ(m(2, 2), 3.0f);
+  EXPECT_TRUE(std::isnan(m(0, 0)));
 }
 
 }  // namespace
