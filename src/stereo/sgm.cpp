@@ -208,11 +208,13 @@ struct SgmMatcher::Workspace {
   AlignedBuffer<uint64_t> census64[2];
   AlignedBuffer<uint32_t> census32[2];
   AlignedBuffer<uint8_t> grad[2];
+  AlignedBuffer<uint8_t> cost;       // store_cost_volume: the first sweep's cost rows
   AlignedBuffer<uint16_t> stored16;  // 8 paths: the first sweep's path sums
   AlignedBuffer<uint8_t> stored8;    // 4 paths: the first sweep's vertical path
   SweepBuffers sweeps[2];
   size_t bytes() const {
-    size_t b = stored16.bytes() + stored8.bytes() + sweeps[0].bytes() + sweeps[1].bytes();
+    size_t b =
+        cost.bytes() + stored16.bytes() + stored8.bytes() + sweeps[0].bytes() + sweeps[1].bytes();
     for (int i = 0; i < 2; ++i) b += census64[i].bytes() + census32[i].bytes() + grad[i].bytes();
     return b;
   }
@@ -339,6 +341,7 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
                        : options.subpixel == SubpixelFit::kEquiangular ? 2
                                                                        : 0;
   std::atomic<int64_t> cost_us{0};
+  if (options.store_cost_volume) ws.cost.EnsureSize(npix * dp);
   auto sweep = [&](bool forward) {
     SweepBuffers& buf = ws.sweeps[forward ? 0 : 1];
     buf.Prepare(w, dp, rev_len);
@@ -348,9 +351,13 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
       const int y = forward ? i : h - 1 - i;
       const int y_prev = forward ? y - 1 : y + 1;
       const size_t row = static_cast<size_t>(y) * w;
-      // Cost row of y: rev[W - 1 - r + rev_pad] = right[r].
+      int expected = 0;
+      const bool first = row_state[y].compare_exchange_strong(expected, 1);
+      // With a stored cost volume the second sweep reads the first one's cost row.
+      const bool reuse_cost = options.store_cost_volume && !first;
       Timer cost_timer;
-      for (int r = 0; r < w; ++r) {
+      // Cost row of y: rev[W - 1 - r + rev_pad] = right[r].
+      for (int r = 0; !reuse_cost && r < w; ++r) {
         const int j = w - 1 - r + rev_pad;
         if (need64) buf.rev64[j] = census64[1][row + r];
         if (need32) buf.rev32[j] = census32[1][row + r];
@@ -376,11 +383,12 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
       c.grad_left = need_ad ? grad[0].data() + row : nullptr;
       c.grad_right_rev = need_ad ? buf.rev_grad.data() : nullptr;
       c.out = buf.cost.data();
-      kernels.cost_row(c);
+      if (!reuse_cost) kernels.cost_row(c);
+      if (options.store_cost_volume && first) {
+        kernels.stream_copy(buf.cost.data(), static_cast<size_t>(w) * dp,
+                            ws.cost.data() + row * dp);
+      }
       sweep_cost_us += static_cast<int64_t>(cost_timer.ElapsedSeconds() * 1e6);
-
-      int expected = 0;
-      const bool first = row_state[y].compare_exchange_strong(expected, 1);
       const int cur_side = 1 - prev_side;
       sgm::SweepRowArgs a;
       a.width = w;
@@ -389,7 +397,7 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
       a.diagonals = diagonals;
       a.p1 = static_cast<uint16_t>(options.p1);
       a.p2_lut = p2_lut;
-      a.cost = buf.cost.data();
+      a.cost = reuse_cost ? ws.cost.data() + row * dp : buf.cost.data();
       a.grey = left.Row(y);
       a.grey_prev = i == 0 ? nullptr : left.Row(y_prev);
       for (int p = 0; p < 3; ++p) {

@@ -588,11 +588,19 @@ void SecondRow(const SweepRowArgs& a) {
   }
 }
 
+void StreamCopy(const uint8_t* src, size_t n, uint8_t* dst) {
+  for (size_t i = 0; i < n; i += 16) {
+    _mm_stream_si128(reinterpret_cast<__m128i*>(dst + i),
+                     _mm_load_si128(reinterpret_cast<const __m128i*>(src + i)));
+  }
+  _mm_sfence();
+}
+
 }  // namespace
 
 const Kernels& Avx2Kernels() {
-  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow,
-                         CostRow,      FirstRow,     SecondRow};
+  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow, CostRow,
+                         FirstRow,     SecondRow,    StreamCopy};
   return k;
 }
 

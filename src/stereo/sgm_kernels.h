@@ -116,6 +116,8 @@ struct Kernels {
   void (*cost_row)(const CostRowArgs& args);
   void (*first_row)(const SweepRowArgs& args);
   void (*second_row)(const SweepRowArgs& args);
+  // Copies n bytes (a multiple of 16, both 16-byte aligned), past the caches where possible.
+  void (*stream_copy)(const uint8_t* src, size_t n, uint8_t* dst);
 };
 
 const Kernels& ScalarKernels();

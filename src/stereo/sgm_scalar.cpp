@@ -261,11 +261,15 @@ void SecondRow(const SweepRowArgs& a) {
   }
 }
 
+void CopyBytes(const uint8_t* src, size_t n, uint8_t* dst) {
+  std::memcpy(dst, src, n);
+}
+
 }  // namespace
 
 const Kernels& ScalarKernels() {
-  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow,
-                         CostRow,      FirstRow,     SecondRow};
+  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow, CostRow,
+                         FirstRow,     SecondRow,    CopyBytes};
   return k;
 }
 

@@ -270,6 +270,7 @@ TEST(Sgm, SimdScalarAndThreadCountsGiveIdenticalResults) {
         o.use_simd = true;
         const BitmapF simd = ComputeSgmDisparity(p.left, p.right, o);
         o.num_threads = 2;
+        o.store_cost_volume = min_d != 0;  // both ways of getting the second sweep's costs
         const BitmapF simd2 = ComputeSgmDisparity(p.left, p.right, o);
         std::string why;
         EXPECT_TRUE(SameMaps(scalar, simd, &why))

@@ -84,6 +84,9 @@ struct SgmOptions {
   // Fills invalid pixels (except textureless ones) along the row with the lower (background)
   // disparity of the nearest valid pixels on either side.
   bool fill_holes = false;
+  // Keep the cost rows the first sweep makes for the second one (one more byte per pixel and
+  // disparity of memory) instead of making them twice. Same results either way.
+  bool store_cost_volume = false;
   int num_threads = -1;  // <= 0: all hardware threads
   bool use_simd = true;  // false forces the scalar kernels (they give identical results)
   void Check() const;    // throws OptionError naming the field
