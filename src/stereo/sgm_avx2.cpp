@@ -459,10 +459,7 @@ void SecondRowT(const SweepRowArgs& a) {
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
   const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   const __m256i sixteen = _mm256_set1_epi16(16);
-  std::fill(a.right_min, a.right_min + w + dp, static_cast<uint16_t>(kInf));
-  std::fill(a.right_best, a.right_best + w + dp, int16_t{-1});
   const int ratio = a.uniqueness_ratio;
-  uint16_t* total = a.total;
   uint16_t h_min = 0;
   constexpr int kFirst = kDiag ? 0 : 1;
   constexpr int kLast = kDiag ? 2 : 1;
@@ -473,8 +470,6 @@ void SecondRowT(const SweepRowArgs& a) {
     const bool partial = lo > 0 || hi < dp - 1;
     const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
     const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
-    uint16_t* rmin = a.right_min + (w - 1 - x);
-    int16_t* rbest = a.right_best + (w - 1 - x);
     HorizontalState h;
     uint16_t* h_cur = a.horizontal + (x & 1) * dp;
     if (kInlineH) {
@@ -486,7 +481,9 @@ void SecondRowT(const SweepRowArgs& a) {
     }
     RowPathState r[3];
     for (int p = kFirst; p <= kLast; ++p) r[p].Begin(a, p, x);
-    const uint16_t* hrow = kHrow ? a.hrow + static_cast<size_t>(x) * dp : nullptr;
+    // The row's S goes to a.hrow (over the horizontal path it replaces, if that is where it was):
+    // the right view's best matches are found in a second pass over it.
+    uint16_t* total = a.hrow + static_cast<size_t>(x) * dp;
     const uint16_t* st16 = kStored8 ? nullptr : a.stored16 + static_cast<size_t>(x) * dp;
     const uint8_t* st8 = kStored8 ? a.stored8 + static_cast<size_t>(x) * dp : nullptr;
     // Lane-wise minimum, second minimum and the k of the (first) minimum over the vectors.
@@ -502,7 +499,7 @@ void SecondRowT(const SweepRowArgs& a) {
         t = _mm256_add_epi16(t, hv);
       }
       if (kHrow)
-        t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(hrow + k)));
+        t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k)));
       for (int p = kFirst; p <= kLast; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
       Store(total + k, t);
       if (partial) {
@@ -510,12 +507,6 @@ void SecondRowT(const SweepRowArgs& a) {
             _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v));
         t = _mm256_or_si256(_mm256_andnot_si256(out, t), _mm256_and_si256(out, inf));
       }
-      const __m256i rm = Load(rmin + k);
-      const __m256i better = _mm256_cmpgt_epi16(rm, t);
-      Store(rmin + k, _mm256_min_epi16(rm, t));
-      const __m256i rb = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rbest + k));
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(rbest + k),
-                          _mm256_blendv_epi8(rb, kv, better));
       const __m256i lt = _mm256_cmpgt_epi16(vmin, t);
       vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
       vmin = _mm256_min_epi16(vmin, t);
@@ -536,16 +527,17 @@ void SecondRowT(const SweepRowArgs& a) {
       // Second best more than one disparity away: per lane the minimum without the excluded
       // k - 1, k, k + 1 (each in a different lane), i.e. the lane's second minimum where the
       // excluded value is the lane's minimum.
-      alignas(32) int16_t m1[16], m2[16];
-      _mm256_store_si256(reinterpret_cast<__m256i*>(m1), vmin);
-      _mm256_store_si256(reinterpret_cast<__m256i*>(m2), vmin2);
-      m1[best & 15] = m2[best & 15];
+      // (In registers: patching lanes through memory would stall on store forwarding.)
+      __m256i take2 = _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(best & 15)));
       for (int ke : {best - 1, best + 1}) {
         if (ke < 0 || ke >= dp) continue;
         const int value = (ke >= lo && ke <= hi) ? total[ke] : kInf;
-        if (value == m1[ke & 15]) m1[ke & 15] = m2[ke & 15];
+        take2 = _mm256_or_si256(
+            take2, _mm256_and_si256(
+                       _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(ke & 15))),
+                       _mm256_cmpeq_epi16(vmin, _mm256_set1_epi16(static_cast<short>(value)))));
       }
-      const int s2 = HorizontalMin(_mm256_load_si256(reinterpret_cast<const __m256i*>(m1)));
+      const int s2 = HorizontalMin(_mm256_blendv_epi8(vmin, vmin2, take2));
       if (s2 != kInf && s2 * (100 - ratio) < sb * 100) continue;
     }
     a.left_best[x] = static_cast<int16_t>(best);
@@ -556,6 +548,37 @@ void SecondRowT(const SweepRowArgs& a) {
     a.disparity[x] = static_cast<float>(a.min_disparity + best) + offset;
   }
   if (a.lr_max_diff < 0) return;
+  // Right view: right pixel r = x - min_disparity - k keeps the smallest S (smallest k among
+  // equals, as x and so k grow) in arrays indexed by j = W - 1 - x + k. A pass of its own: each
+  // pixel's loads overlap the previous pixel's stores, which would hold up the main loop.
+  std::fill(a.right_min, a.right_min + w + dp, static_cast<uint16_t>(kInf));
+  std::fill(a.right_best, a.right_best + w + dp, int16_t{-1});
+  for (int x = 0; x < w; ++x) {
+    const int lo = KLo(x, w, a.min_disparity);
+    const int hi = KHi(x, a.min_disparity, a.num_disparities);
+    if (lo > hi) continue;
+    const bool partial = lo > 0 || hi < dp - 1;
+    const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
+    const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
+    const uint16_t* total = a.hrow + static_cast<size_t>(x) * dp;
+    uint16_t* rmin = a.right_min + (w - 1 - x);
+    int16_t* rbest = a.right_best + (w - 1 - x);
+    __m256i kv = lane;
+    for (int k = 0; k < dp; k += 16, kv = _mm256_add_epi16(kv, sixteen)) {
+      __m256i t = _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k));
+      if (partial) {
+        const __m256i out =
+            _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v));
+        t = _mm256_or_si256(_mm256_andnot_si256(out, t), _mm256_and_si256(out, inf));
+      }
+      const __m256i rm = Load(rmin + k);
+      const __m256i better = _mm256_cmpgt_epi16(rm, t);
+      Store(rmin + k, _mm256_min_epi16(rm, t));
+      const __m256i rb = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rbest + k));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(rbest + k),
+                          _mm256_blendv_epi8(rb, kv, better));
+    }
+  }
   for (int x = 0; x < w; ++x) {
     const int k = a.left_best[x];
     if (k < 0) continue;
