@@ -435,7 +435,7 @@ StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
         result.left_from_world = left_from_world;
         results.push_back(std::move(result));
       }
-    } catch (const Error& e) {
+    } catch (const std::exception& e) {  // one bad pair must not take the run down
       s.success = false;
       s.error = e.what();
       ++summary.num_failed;

@@ -156,7 +156,9 @@ TEST(StereoPipeline, WorkspaceWithGivenRectifiedPairs) {
   fs::create_directories(ws.File("images"));
   WriteBitmap(ws.File("images/a.png"), p.left);
   WriteBitmap(ws.File("images/b.png"), p.right);
-  std::ofstream(ws.File("stereo_pairs.txt")) << "# left right baseline\na.png b.png 0.3\n";
+  // The second pair is broken (no such image): it is reported, the first still goes through.
+  std::ofstream(ws.File("stereo_pairs.txt")) << "# left right baseline\na.png b.png 0.3\n"
+                                                "a.png missing.png 0.3\n";
   Reconstruction rec;
   rec.AddCamera(Camera::Create(1, CameraModelId::kPinhole, f, w, h));
   for (image_t id : {1u, 2u}) {
@@ -182,8 +184,11 @@ TEST(StereoPipeline, WorkspaceWithGivenRectifiedPairs) {
   StereoWorkspaceOptions o;
   o.match.num_threads = 2;
   const StereoWorkspaceSummary s = RunStereoWorkspace(ws.path(), o);
-  ASSERT_EQ(s.pairs.size(), 1u);
+  ASSERT_EQ(s.pairs.size(), 2u);
   ASSERT_TRUE(s.pairs[0].success) << s.pairs[0].error;
+  EXPECT_FALSE(s.pairs[1].success);
+  EXPECT_NE(s.pairs[1].error.find("missing.png"), std::string::npos) << s.pairs[1].error;
+  EXPECT_EQ(s.num_failed, 1u);
   EXPECT_TRUE(s.pairs[0].range_from_scene);
   EXPECT_LT(s.pairs[0].stats.num_disparities, 64);  // from the points, not the default 128
   const BitmapF z = ReadPfm(ws.File("stereo/a_b/depth.pfm"));
