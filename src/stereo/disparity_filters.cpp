@@ -184,44 +184,56 @@ size_t FillDisparityHoles(BitmapF* disparity, const BitmapU8* keep_invalid) {
   return filled;
 }
 
-BitmapU8 FlatRegionMask(const BitmapU8& grey, int radius_x, int radius_y, int threshold) {
+BitmapU8 FlatRegionMask(const BitmapU8& grey, int radius_x, int radius_y, int threshold,
+                        int num_threads) {
   MVR_CHECK(grey.channels == 1);
   const int w = grey.width, h = grey.height;
   // Separable min / max (rows, then columns) in loops the compiler vectorises.
   BitmapU8 row_min(w, h, 1), row_max(w, h, 1);
-  std::vector<uint8_t> padded(w + 2 * radius_x);
-  for (int y = 0; y < h; ++y) {
-    const uint8_t* g = grey.Row(y);
-    for (int i = 0; i < w + 2 * radius_x; ++i) padded[i] = g[std::clamp(i - radius_x, 0, w - 1)];
-    uint8_t* mn = row_min.Row(y);
-    uint8_t* mx = row_max.Row(y);
-    std::copy(padded.begin(), padded.begin() + w, mn);
-    std::copy(padded.begin(), padded.begin() + w, mx);
-    for (int dx = 1; dx <= 2 * radius_x; ++dx) {
-      const uint8_t* p = padded.data() + dx;
-      for (int x = 0; x < w; ++x) {
-        mn[x] = std::min(mn[x], p[x]);
-        mx[x] = std::max(mx[x], p[x]);
-      }
-    }
-  }
+  ParallelForRange(
+      0, h, 32,
+      [&](int64_t y0, int64_t y1) {
+        std::vector<uint8_t> padded(w + 2 * radius_x);
+        for (int64_t y = y0; y < y1; ++y) {
+          const uint8_t* g = grey.Row(static_cast<int>(y));
+          for (int i = 0; i < w + 2 * radius_x; ++i)
+            padded[i] = g[std::clamp(i - radius_x, 0, w - 1)];
+          uint8_t* mn = row_min.Row(static_cast<int>(y));
+          uint8_t* mx = row_max.Row(static_cast<int>(y));
+          std::copy(padded.begin(), padded.begin() + w, mn);
+          std::copy(padded.begin(), padded.begin() + w, mx);
+          for (int dx = 1; dx <= 2 * radius_x; ++dx) {
+            const uint8_t* p = padded.data() + dx;
+            for (int x = 0; x < w; ++x) {
+              mn[x] = std::min(mn[x], p[x]);
+              mx[x] = std::max(mx[x], p[x]);
+            }
+          }
+        }
+      },
+      num_threads);
   BitmapU8 mask(w, h, 1, 0);
-  std::vector<uint8_t> lo(w), hi(w);
-  for (int y = 0; y < h; ++y) {
-    std::fill(lo.begin(), lo.end(), 255);
-    std::fill(hi.begin(), hi.end(), 0);
-    for (int dy = -radius_y; dy <= radius_y; ++dy) {
-      const int yy = std::clamp(y + dy, 0, h - 1);
-      const uint8_t* mn = row_min.Row(yy);
-      const uint8_t* mx = row_max.Row(yy);
-      for (int x = 0; x < w; ++x) {
-        lo[x] = std::min(lo[x], mn[x]);
-        hi[x] = std::max(hi[x], mx[x]);
-      }
-    }
-    uint8_t* m = mask.Row(y);
-    for (int x = 0; x < w; ++x) m[x] = (hi[x] - lo[x] <= threshold) ? 255 : 0;
-  }
+  ParallelForRange(
+      0, h, 32,
+      [&](int64_t y0, int64_t y1) {
+        std::vector<uint8_t> lo(w), hi(w);
+        for (int64_t y = y0; y < y1; ++y) {
+          std::fill(lo.begin(), lo.end(), 255);
+          std::fill(hi.begin(), hi.end(), 0);
+          for (int dy = -radius_y; dy <= radius_y; ++dy) {
+            const int yy = std::clamp(static_cast<int>(y) + dy, 0, h - 1);
+            const uint8_t* mn = row_min.Row(yy);
+            const uint8_t* mx = row_max.Row(yy);
+            for (int x = 0; x < w; ++x) {
+              lo[x] = std::min(lo[x], mn[x]);
+              hi[x] = std::max(hi[x], mx[x]);
+            }
+          }
+          uint8_t* m = mask.Row(static_cast<int>(y));
+          for (int x = 0; x < w; ++x) m[x] = (hi[x] - lo[x] <= threshold) ? 255 : 0;
+        }
+      },
+      num_threads);
   return mask;
 }
 

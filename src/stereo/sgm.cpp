@@ -448,7 +448,7 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
   timer.Restart();
   BitmapU8 flat;
   if (options.texture_threshold >= 0) {
-    flat = FlatRegionMask(left, setup.radius_x, setup.radius_y, options.texture_threshold);
+    flat = FlatRegionMask(left, setup.radius_x, setup.radius_y, options.texture_threshold, threads);
     for (size_t i = 0; i < npix; ++i) {
       if (flat.data[i]) disparity.data[i] = std::numeric_limits<float>::quiet_NaN();
     }

@@ -22,6 +22,7 @@ size_t FillDisparityHoles(BitmapF* disparity, const BitmapU8* keep_invalid = nul
 
 // Marks (255) pixels whose (2*radius_x+1) x (2*radius_y+1) window of `grey` varies by at most
 // `threshold` grey levels.
-BitmapU8 FlatRegionMask(const BitmapU8& grey, int radius_x, int radius_y, int threshold);
+BitmapU8 FlatRegionMask(const BitmapU8& grey, int radius_x, int radius_y, int threshold,
+                        int num_threads = -1);
 
 }  // namespace mvr
