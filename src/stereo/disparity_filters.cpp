@@ -95,60 +95,42 @@ void MedianFilterDisparity(BitmapF* disparity, int num_threads) {
       num_threads);
 }
 
-namespace {
-
-inline int32_t FindRoot(std::vector<int32_t>& parent, int32_t p) {
-  while (parent[p] != p) {
-    parent[p] = parent[parent[p]];  // path halving
-    p = parent[p];
-  }
-  return p;
-}
-
-inline void Union(std::vector<int32_t>& parent, int32_t a, int32_t b) {
-  a = FindRoot(parent, a);
-  b = FindRoot(parent, b);
-  if (a == b) return;
-  if (a < b) std::swap(a, b);
-  parent[a] = b;  // the smaller index is the root
-}
-
-}  // namespace
-
 size_t RemoveSpeckles(BitmapF* disparity, int min_region_size, double max_diff) {
   MVR_CHECK(disparity->channels == 1);
   if (min_region_size <= 1) return 0;
   const int w = disparity->width, h = disparity->height;
   const size_t n = static_cast<size_t>(w) * h;
-  MVR_CHECK(n < static_cast<size_t>(std::numeric_limits<int32_t>::max()));
   float* d = disparity->data.data();
+  std::vector<uint8_t> seen(n, 0);
+  std::vector<int> stack, region;
   const float diff = static_cast<float>(max_diff);
-  // Connected components by union-find: 4-neighbours whose disparities differ by at most diff.
-  std::vector<int32_t> parent(n);
-  for (int y = 0; y < h; ++y) {
-    const int32_t row = y * w;
-    for (int x = 0; x < w; ++x) {
-      const int32_t p = row + x;
-      parent[p] = p;
-      const float v = d[p];
-      if (!std::isfinite(v)) continue;
-      if (x > 0 && std::isfinite(d[p - 1]) && std::abs(d[p - 1] - v) <= diff)
-        Union(parent, p, p - 1);
-      if (y > 0 && std::isfinite(d[p - w]) && std::abs(d[p - w] - v) <= diff)
-        Union(parent, p, p - w);
-    }
-  }
-  std::vector<int32_t> size(n, 0);
-  for (size_t p = 0; p < n; ++p) {
-    if (std::isfinite(d[p])) ++size[FindRoot(parent, static_cast<int32_t>(p))];
-  }
   size_t removed = 0;
-  for (size_t p = 0; p < n; ++p) {
-    if (std::isfinite(d[p]) &&
-        size[parent[p] == static_cast<int32_t>(p) ? p : FindRoot(parent, static_cast<int32_t>(p))] <
-            min_region_size) {
-      d[p] = std::numeric_limits<float>::quiet_NaN();
-      ++removed;
+  for (size_t start = 0; start < n; ++start) {
+    if (seen[start] || !std::isfinite(d[start])) continue;
+    region.clear();
+    stack.clear();
+    stack.push_back(static_cast<int>(start));
+    seen[start] = 1;
+    while (!stack.empty()) {
+      const int p = stack.back();
+      stack.pop_back();
+      region.push_back(p);
+      const int x = p % w, y = p / w;
+      const float v = d[p];
+      auto visit = [&](int q) {
+        if (!seen[q] && std::isfinite(d[q]) && std::abs(d[q] - v) <= diff) {
+          seen[q] = 1;
+          stack.push_back(q);
+        }
+      };
+      if (x > 0) visit(p - 1);
+      if (x + 1 < w) visit(p + 1);
+      if (y > 0) visit(p - w);
+      if (y + 1 < h) visit(p + w);
+    }
+    if (static_cast<int>(region.size()) < min_region_size) {
+      for (int p : region) d[p] = std::numeric_limits<float>::quiet_NaN();
+      removed += region.size();
     }
   }
   return removed;
@@ -184,6 +166,26 @@ size_t FillDisparityHoles(BitmapF* disparity, const BitmapU8* keep_invalid) {
   return filled;
 }
 
+namespace {
+
+// lo = min(lo, v), hi = max(hi, v) over n bytes (no aliasing: the compiler vectorises it).
+void MinMaxInto(uint8_t* __restrict lo, uint8_t* __restrict hi, const uint8_t* __restrict v,
+                int n) {
+  for (int i = 0; i < n; ++i) {
+    lo[i] = std::min(lo[i], v[i]);
+    hi[i] = std::max(hi[i], v[i]);
+  }
+}
+void MinMaxInto2(uint8_t* __restrict lo, uint8_t* __restrict hi, const uint8_t* __restrict vlo,
+                 const uint8_t* __restrict vhi, int n) {
+  for (int i = 0; i < n; ++i) {
+    lo[i] = std::min(lo[i], vlo[i]);
+    hi[i] = std::max(hi[i], vhi[i]);
+  }
+}
+
+}  // namespace
+
 BitmapU8 FlatRegionMask(const BitmapU8& grey, int radius_x, int radius_y, int threshold,
                         int num_threads) {
   MVR_CHECK(grey.channels == 1);
@@ -202,13 +204,7 @@ BitmapU8 FlatRegionMask(const BitmapU8& grey, int radius_x, int radius_y, int th
           uint8_t* mx = row_max.Row(static_cast<int>(y));
           std::copy(padded.begin(), padded.begin() + w, mn);
           std::copy(padded.begin(), padded.begin() + w, mx);
-          for (int dx = 1; dx <= 2 * radius_x; ++dx) {
-            const uint8_t* p = padded.data() + dx;
-            for (int x = 0; x < w; ++x) {
-              mn[x] = std::min(mn[x], p[x]);
-              mx[x] = std::max(mx[x], p[x]);
-            }
-          }
+          for (int dx = 1; dx <= 2 * radius_x; ++dx) MinMaxInto(mn, mx, padded.data() + dx, w);
         }
       },
       num_threads);
@@ -222,12 +218,7 @@ BitmapU8 FlatRegionMask(const BitmapU8& grey, int radius_x, int radius_y, int th
           std::fill(hi.begin(), hi.end(), 0);
           for (int dy = -radius_y; dy <= radius_y; ++dy) {
             const int yy = std::clamp(static_cast<int>(y) + dy, 0, h - 1);
-            const uint8_t* mn = row_min.Row(yy);
-            const uint8_t* mx = row_max.Row(yy);
-            for (int x = 0; x < w; ++x) {
-              lo[x] = std::min(lo[x], mn[x]);
-              hi[x] = std::max(hi[x], mx[x]);
-            }
+            MinMaxInto2(lo.data(), hi.data(), row_min.Row(yy), row_max.Row(yy), w);
           }
           uint8_t* m = mask.Row(static_cast<int>(y));
           for (int x = 0; x < w; ++x) m[x] = (hi[x] - lo[x] <= threshold) ? 255 : 0;

@@ -238,50 +238,78 @@ inline __m128i AdGradient16(const CostRowArgs& a, int x, int j) {
   return _mm_add_epi8(ci, cg);
 }
 
-void CostRow(const CostRowArgs& a) {
-  for (int x = 0; x < a.width; ++x) {
-    uint8_t* out = a.out + static_cast<size_t>(x) * a.dp;
-    const int base = a.width - 1 - x + a.min_disparity + a.rev_pad;
-    switch (a.kind) {
-      case CostKind::kCensus9x7: {
-        const __m256i cl = _mm256_set1_epi64x(static_cast<long long>(a.census64_left[x]));
-        for (int k = 0; k < a.dp; k += 16) {
-          _mm_store_si128(reinterpret_cast<__m128i*>(out + k),
-                          Hamming64x16(a.census64_right_rev + base + k, cl));
-        }
-        break;
-      }
-      case CostKind::kCensus9x7Sparse:
-      case CostKind::kCensus5x5: {
-        const __m256i cl = _mm256_set1_epi32(static_cast<int>(a.census32_left[x]));
-        for (int k = 0; k < a.dp; k += 16) {
-          _mm_store_si128(reinterpret_cast<__m128i*>(out + k),
-                          Hamming32x16(a.census32_right_rev + base + k, cl));
-        }
-        break;
-      }
-      case CostKind::kAdGradient: {
-        for (int k = 0; k < a.dp; k += 16) {
-          _mm_store_si128(reinterpret_cast<__m128i*>(out + k), AdGradient16(a, x, base + k));
-        }
-        break;
-      }
-      case CostKind::kCensusAdGradient: {
-        const __m256i cl = _mm256_set1_epi64x(static_cast<long long>(a.census64_left[x]));
-        for (int k = 0; k < a.dp; k += 16) {
-          const __m128i h = Hamming64x16(a.census64_right_rev + base + k, cl);
-          const __m128i ad = AdGradient16(a, x, base + k);
-          const __m128i half = _mm_and_si128(_mm_srli_epi16(ad, 1), _mm_set1_epi8(0x7F));
-          _mm_store_si128(reinterpret_cast<__m128i*>(out + k), _mm_adds_epu8(h, half));
-        }
-        break;
-      }
+template <CostKind kKind>
+inline __m128i Cost16(const CostRowArgs& a, int x, int j, __m256i cl) {
+  if constexpr (kKind == CostKind::kCensus9x7) {
+    return Hamming64x16(a.census64_right_rev + j, cl);
+  } else if constexpr (kKind == CostKind::kCensus9x7Sparse || kKind == CostKind::kCensus5x5) {
+    return Hamming32x16(a.census32_right_rev + j, cl);
+  } else if constexpr (kKind == CostKind::kAdGradient) {
+    return AdGradient16(a, x, j);
+  } else {
+    const __m128i h = Hamming64x16(a.census64_right_rev + j, cl);
+    const __m128i ad = AdGradient16(a, x, j);
+    return _mm_adds_epu8(h, _mm_and_si128(_mm_srli_epi16(ad, 1), _mm_set1_epi8(0x7F)));
+  }
+}
+
+template <CostKind kKind>
+void CostRowT(const CostRowArgs& a) {
+  const int w = a.width, dp = a.dp;
+  const __m128i lane = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m128i invalid = _mm_set1_epi8(static_cast<char>(a.invalid_cost));
+  for (int x = 0; x < w; ++x) {
+    uint8_t* out = a.out + static_cast<size_t>(x) * dp;
+    const int base = w - 1 - x + a.min_disparity + a.rev_pad;
+    __m256i cl;
+    if constexpr (kKind == CostKind::kCensus9x7 || kKind == CostKind::kCensusAdGradient) {
+      cl = _mm256_set1_epi64x(static_cast<long long>(a.census64_left[x]));
+    } else if constexpr (kKind == CostKind::kAdGradient) {
+      cl = _mm256_setzero_si256();
+    } else {
+      cl = _mm256_set1_epi32(static_cast<int>(a.census32_left[x]));
     }
-    const int lo = KLo(x, a.width, a.min_disparity);
+    const int lo = KLo(x, w, a.min_disparity);
     const int hi = KHi(x, a.min_disparity, a.num_disparities);
-    if (lo > 0) std::memset(out, a.invalid_cost, std::min(lo, a.dp));
-    const int from = std::max(hi + 1, 0);
-    if (from < a.dp) std::memset(out + from, a.invalid_cost, a.dp - from);
+    if (lo == 0 && hi == dp - 1) {
+      for (int k = 0; k < dp; k += 16) {
+        _mm_store_si128(reinterpret_cast<__m128i*>(out + k), Cost16<kKind>(a, x, base + k, cl));
+      }
+      continue;
+    }
+    // Lanes whose right pixel is outside the image (or beyond the real range) get invalid_cost.
+    // Indices compared as signed bytes after offsetting into [-128, 127].
+    for (int k = 0; k < dp; k += 16) {
+      const int first = lo - k, last = hi - k;  // valid lanes of this block: [first, last]
+      __m128i c;
+      if (first > 15 || last < 0) {
+        c = invalid;
+      } else {
+        c = Cost16<kKind>(a, x, base + k, cl);
+        if (first > 0 || last < 15) {
+          const __m128i f = _mm_set1_epi8(static_cast<char>(std::max(first, 0)));
+          const __m128i l = _mm_set1_epi8(static_cast<char>(std::min(last, 15)));
+          const __m128i outside = _mm_or_si128(_mm_cmplt_epi8(lane, f), _mm_cmpgt_epi8(lane, l));
+          c = _mm_blendv_epi8(c, invalid, outside);
+        }
+      }
+      _mm_store_si128(reinterpret_cast<__m128i*>(out + k), c);
+    }
+  }
+}
+
+void CostRow(const CostRowArgs& a) {
+  switch (a.kind) {
+    case CostKind::kCensus9x7:
+      return CostRowT<CostKind::kCensus9x7>(a);
+    case CostKind::kCensus9x7Sparse:
+      return CostRowT<CostKind::kCensus9x7Sparse>(a);
+    case CostKind::kCensus5x5:
+      return CostRowT<CostKind::kCensus5x5>(a);
+    case CostKind::kAdGradient:
+      return CostRowT<CostKind::kAdGradient>(a);
+    case CostKind::kCensusAdGradient:
+      return CostRowT<CostKind::kCensusAdGradient>(a);
   }
 }
 
