@@ -9,9 +9,10 @@ target_link_libraries(mvr_test_support PUBLIC mvr::core GTest::gtest PRIVATE mvr
 target_compile_definitions(mvr_test_support PUBLIC
   MVR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MVR_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
-add_subdirectory(core)
-add_subdirectory(io)
-add_subdirectory(estimators)
-add_subdirectory(eval)
-add_subdirectory(stereo)
-add_subdirectory(tools)
+# Every folder with a CMakeLists.txt is a module's tests (one binary per module and label).
+file(GLOB MVR_TEST_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir ${MVR_TEST_DIRS})
+  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
