@@ -479,7 +479,7 @@ void HorizontalFromRight(const SweepRowArgs& a) {
 //   kInlineH:  the horizontal path from x - 1, computed here
 //   kHrow:     a precomputed horizontal path in a.hrow
 //   kStored8:  the stored part is uint8 (4 paths) instead of uint16 (8 paths)
-template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8>
+template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8, bool kUnique>
 void SecondRowT(const SweepRowArgs& a) {
   const int w = a.width, dp = a.dp;
   constexpr short kInf = 0x7FFF;
@@ -536,7 +536,7 @@ void SecondRowT(const SweepRowArgs& a) {
         t = _mm256_or_si256(_mm256_andnot_si256(out, t), _mm256_and_si256(out, inf));
       }
       const __m256i lt = _mm256_cmpgt_epi16(vmin, t);
-      vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
+      if (kUnique) vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
       vmin = _mm256_min_epi16(vmin, t);
       vidx = _mm256_blendv_epi8(vidx, kv, lt);
     }
@@ -551,7 +551,7 @@ void SecondRowT(const SweepRowArgs& a) {
     // minimum is sb.
     const __m256i at_min = _mm256_cmpeq_epi16(vmin, _mm256_set1_epi16(static_cast<short>(sb)));
     const int best = HorizontalMin(_mm256_blendv_epi8(inf, vidx, at_min));
-    if (ratio > 0) {
+    if (kUnique) {
       // Second best more than one disparity away: per lane the minimum without the excluded
       // k - 1, k, k + 1 (each in a different lane), i.e. the lane's second minimum where the
       // excluded value is the lane's minimum.
@@ -625,17 +625,26 @@ void FirstRow(const SweepRowArgs& a) {
   }
 }
 
+template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8>
+void SecondRowU(const SweepRowArgs& a) {
+  if (a.uniqueness_ratio > 0) {
+    SecondRowT<kDiag, kInlineH, kHrow, kStored8, true>(a);
+  } else {
+    SecondRowT<kDiag, kInlineH, kHrow, kStored8, false>(a);
+  }
+}
+
 void SecondRow(const SweepRowArgs& a) {
   if (a.diagonals) {
     if (a.step > 0) {
-      SecondRowT<true, true, false, false>(a);
+      SecondRowU<true, true, false, false>(a);
     } else {
       HorizontalFromRight(a);
-      SecondRowT<true, false, true, false>(a);
+      SecondRowU<true, false, true, false>(a);
     }
   } else {
     HorizontalFromRight(a);
-    SecondRowT<false, true, true, true>(a);
+    SecondRowU<false, true, true, true>(a);
   }
 }
 

@@ -262,6 +262,7 @@ TEST(Sgm, SimdScalarAndThreadCountsGiveIdenticalResults) {
         o.num_paths = paths;
         o.min_disparity = min_d;
         o.num_disparities = 37;
+        o.uniqueness_ratio = min_d != 0 ? 10 : 0;  // with and without the uniqueness check
         o.speckle_window_size = 0;
         o.median_filter = false;
         o.num_threads = 1;

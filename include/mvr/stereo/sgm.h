@@ -62,8 +62,10 @@ struct SgmOptions {
   int p2 = 100;
   int p2_edge_threshold = 24;
   // The best aggregated cost must beat every cost more than one disparity away by this margin in
-  // percent (0 disables the check).
-  int uniqueness_ratio = 5;
+  // percent (0 disables the check, the default: with the left-right check and the speckle filter
+  // it only removed correct pixels on the rendered stereo scene and on Teddy, bad-2 2.4% vs 2.1%
+  // and 8.2% vs 7.4% with 5).
+  int uniqueness_ratio = 0;
   // Left-right consistency: the best match of the right pixel must lie within this many
   // disparities of the left pixel's (-1 disables the check).
   int lr_max_diff = 1;
