@@ -170,7 +170,7 @@ struct SweepBuffers {
     for (auto& side : paths) {
       for (auto& p : side) {
         p.Reset(path_size);
-        p.Fill(0xFFFF);
+        p.Fill(sgm::kPathInf);
       }
     }
     for (auto& side : mins) {
@@ -180,9 +180,9 @@ struct SweepBuffers {
       }
     }
     horizontal.Reset(2 * stride + stride);
-    horizontal.Fill(0xFFFF);
+    horizontal.Fill(sgm::kPathInf);
     zero_block.Reset(2 * stride);
-    zero_block.Fill(0xFFFF);
+    zero_block.Fill(sgm::kPathInf);
     std::fill(zero_block.data() + sgm::kPathGuard, zero_block.data() + sgm::kPathGuard + dp, 0);
     hrow.Reset(static_cast<size_t>(w) * dp);
     total.Reset(dp + 16);

@@ -321,7 +321,8 @@ inline uint16_t HorizontalMin(__m256i v) {
 // One path update of 16 disparities given the previous values at k-1, k, k+1.
 inline __m256i PathUpdate(__m256i pm, __m256i p0, __m256i pp, __m256i p1v, __m256i jump,
                           __m256i prev_min, __m256i cost) {
-  __m256i t = _mm256_adds_epu16(_mm256_min_epu16(pm, pp), p1v);
+  // No saturation needed: the guards are kPathInf (0x7FFF), far above any path cost.
+  __m256i t = _mm256_add_epi16(_mm256_min_epu16(pm, pp), p1v);
   t = _mm256_min_epu16(t, p0);
   t = _mm256_min_epu16(t, jump);
   return _mm256_add_epi16(_mm256_sub_epi16(t, prev_min), cost);
@@ -352,14 +353,15 @@ struct HorizontalState {
   void Begin(const uint16_t* p, int dp_, uint16_t prev_min, uint32_t p2) {
     prev = p;
     dp = dp_;
-    left = _mm256_set1_epi16(-1);
+    left = _mm256_set1_epi16(static_cast<short>(kPathInf));
     mid = Load(p);
     minv = _mm256_set1_epi16(static_cast<short>(prev_min));
     jump = _mm256_set1_epi16(static_cast<short>(prev_min + p2));
     best = _mm256_set1_epi16(-1);
   }
   inline __m256i Step(int k, __m256i p1v, __m256i cost) {
-    const __m256i right = k + 16 < dp ? Load(prev + k + 16) : _mm256_set1_epi16(-1);
+    const __m256i right =
+        k + 16 < dp ? Load(prev + k + 16) : _mm256_set1_epi16(static_cast<short>(kPathInf));
     const __m256i m1 = _mm256_alignr_epi8(mid, _mm256_permute2x128_si256(left, mid, 0x21), 14);
     const __m256i p1 = _mm256_alignr_epi8(_mm256_permute2x128_si256(mid, right, 0x21), mid, 2);
     const __m256i v = PathUpdate(m1, mid, p1, p1v, jump, minv, cost);

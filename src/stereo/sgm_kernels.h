@@ -8,7 +8,7 @@
 //   cost row       uint8  [W][Dp]
 //   aggregated row uint16 [W][Dp]
 //   path row       uint16 [W + 1][kPathStride]: pixel x's values at x * stride + kPathGuard, the
-//                  kPathGuard values before them 0xFFFF (so that loads at k - 1 and k + 1 see
+//                  kPathGuard values before them kPathInf (so that loads at k - 1 and k + 1 see
 //                  "infinitely expensive" outside the range); the extra block closes the last
 //                  guard.
 #pragma once
@@ -19,6 +19,9 @@
 namespace mvr::sgm {
 
 constexpr int kPathGuard = 16;
+// "Infinitely expensive": above every path cost (at most max cost + P2 <= 255 + 2000) even after
+// adding P1 (<= 1000), and below 0x8000 so that plain 16-bit adds never wrap.
+constexpr uint16_t kPathInf = 0x7FFF;
 inline int PathStride(int dp) {
   return dp + kPathGuard;
 }

@@ -147,7 +147,7 @@ const uint16_t* RowPath(const SweepRowArgs& a, int p, int x) {
 // The horizontal path of the whole row coming from x - dir, into out [W][dp].
 void HorizontalPath(const SweepRowArgs& a, int dir, uint16_t* out) {
   const int w = a.width, dp = a.dp, stride = PathStride(dp);
-  std::vector<uint16_t> buf(3 * stride, 0xFFFF);
+  std::vector<uint16_t> buf(3 * stride, kPathInf);
   uint16_t m = 0;
   for (int i = 0; i < w; ++i) {
     const int x = dir > 0 ? i : w - 1 - i;
