@@ -225,6 +225,14 @@ SgmMatcher::SgmMatcher(SgmOptions options) : options_(options) {
   workspace_ = std::make_unique<Workspace>();
 }
 SgmMatcher::~SgmMatcher() = default;
+
+void SgmMatcher::SetDisparityRange(int min_disparity, int num_disparities) {
+  SgmOptions o = options_;
+  o.min_disparity = min_disparity;
+  o.num_disparities = num_disparities;
+  o.Check();
+  options_ = o;
+}
 SgmMatcher::SgmMatcher(SgmMatcher&&) noexcept = default;
 SgmMatcher& SgmMatcher::operator=(SgmMatcher&&) noexcept = default;
 

@@ -71,6 +71,25 @@ struct StereoMatcher::Impl {
 
 StereoMatcher::StereoMatcher(const StereoMatchOptions& options)
     : options_(options), impl_(std::make_unique<Impl>()) {
+  Init();
+}
+
+void StereoMatcher::SetDisparityRange(int min_disparity, int num_disparities) {
+  StereoMatchOptions o = options_;
+  o.min_disparity = min_disparity;
+  o.num_disparities = num_disparities;
+  o.Check();
+  options_ = o;
+  if (impl_->sgm) {
+    options_.sgm.min_disparity = min_disparity;
+    options_.sgm.num_disparities = num_disparities;
+    impl_->sgm->SetDisparityRange(min_disparity, num_disparities);
+  } else {
+    Init();
+  }
+}
+
+void StereoMatcher::Init() {
   options_.Check();
   options_.sgm.min_disparity = options_.min_disparity;
   options_.sgm.num_disparities = options_.num_disparities;

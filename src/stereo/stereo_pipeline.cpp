@@ -291,28 +291,6 @@ std::vector<PairChoice> SelectPairs(const Reconstruction& rec, const StereoWorks
   return pairs;
 }
 
-// One matcher per disparity range (the SGM buffers are kept between pairs of one range).
-class MatcherCache {
- public:
-  explicit MatcherCache(const StereoMatchOptions& base) : base_(base) {}
-  StereoMatcher& Get(int min_disparity, int num_disparities) {
-    const auto key = std::make_pair(min_disparity, num_disparities);
-    auto it = cache_.find(key);
-    if (it == cache_.end()) {
-      if (cache_.size() > 4) cache_.clear();  // bound the memory held
-      StereoMatchOptions o = base_;
-      o.min_disparity = min_disparity;
-      o.num_disparities = num_disparities;
-      it = cache_.emplace(key, std::make_unique<StereoMatcher>(o)).first;
-    }
-    return *it->second;
-  }
-
- private:
-  StereoMatchOptions base_;
-  std::map<std::pair<int, int>, std::unique_ptr<StereoMatcher>> cache_;
-};
-
 struct PairResult {
   BitmapF depth;
   BitmapU8 colour;
@@ -338,7 +316,8 @@ StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
   }
   Reconstruction rec;
   if (!summary.model_dir.empty()) rec = ReadColmapModel(summary.model_dir);
-  MatcherCache matchers(options.match);
+  // One matcher for all pairs: its buffers are kept when the range changes.
+  StereoMatcher matcher(options.match);
   StereoPairOptions pair_options;
   pair_options.match = options.match;
   pair_options.point_stride = options.point_stride;
@@ -425,7 +404,8 @@ StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
       }
       s.width = left.width;
       s.height = left.height;
-      const BitmapF disparity = matchers.Get(min_d, num_d).Compute(left, right, &s.stats);
+      matcher.SetDisparityRange(min_d, num_d);
+      const BitmapF disparity = matcher.Compute(left, right, &s.stats);
       PairResult result;
       WriteStereoPairOutputs(out_dir, disparity, left, po, left_from_world, &s, &result.depth);
       s.success = true;

@@ -120,6 +120,8 @@ class SgmMatcher {
   SgmMatcher& operator=(SgmMatcher&&) noexcept;
 
   const SgmOptions& options() const { return options_; }
+  // A new disparity range for the next pairs; the buffers are kept (throws OptionError).
+  void SetDisparityRange(int min_disparity, int num_disparities);
   // left, right: rectified images of the same size, grey or RGB (RGB is converted to grey).
   // Throws InputError if the sizes differ.
   BitmapF Compute(const BitmapU8& left, const BitmapU8& right, SgmStats* stats = nullptr);

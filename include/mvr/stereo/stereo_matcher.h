@@ -68,10 +68,13 @@ class StereoMatcher {
   StereoMatcher(StereoMatcher&&) noexcept;
   StereoMatcher& operator=(StereoMatcher&&) noexcept;
   const StereoMatchOptions& options() const { return options_; }
+  // A new disparity range for the next pairs, keeping what can be kept (the SGM buffers).
+  void SetDisparityRange(int min_disparity, int num_disparities);
   // Throws InputError if the images differ in size.
   BitmapF Compute(const BitmapU8& left, const BitmapU8& right, StereoMatchStats* stats = nullptr);
 
  private:
+  void Init();
   struct Impl;
   StereoMatchOptions options_;
   std::unique_ptr<Impl> impl_;
