@@ -37,7 +37,7 @@ TEST(StereoAccuracy, SgmBeatsOpenCvSgbmOnTheRenderedScene) {
   ASSERT_EQ(ev.pairs.size(), 4u);
   const DisparityMetrics& sgm = ev.mean[0].metrics;
   const DisparityMetrics& sgbm = ev.mean[1].metrics;
-  // Measured when written: SGM bad-2 2.4%, coverage 97.8%, EPE 0.18; SGBM_3WAY bad-2 18.3%.
+  // Measured when written: SGM bad-2 2.1%, coverage 98.1%, EPE 0.19; SGBM_3WAY bad-2 18.3%.
   EXPECT_LT(sgm.bad2, 0.04);
   EXPECT_LT(sgm.bad2, 0.5 * sgbm.bad2);
   EXPECT_GT(sgm.coverage, 0.95);

@@ -48,12 +48,12 @@ struct SgmOptions {
   // of 16 but the padding never wins.
   int min_disparity = 0;
   int num_disparities = 128;
-  // The sparse 9x7 census is the default: on the synthetic scenes and Middlebury Teddy it is
-  // within half a point of bad-2 of the full 62-bit census at well under half its cost time.
+  // The sparse 9x7 census is the default: on the rendered stereo scene and Middlebury Teddy it is
+  // within half a point of bad-2 of the full 62-bit census for 9% fewer instructions in all.
   StereoCost cost = StereoCost::kCensus9x7Sparse;
-  // 4 (horizontal and vertical, both ways) or 8 (and the diagonals). 4 is the default: as
-  // accurate as 8 on the synthetic scenes and on Teddy (bad-2 7.7% vs 8.6%) at about 60% of the
-  // time.
+  // 4 (horizontal and vertical, both ways) or 8 (and the diagonals). 4 is the default: on the
+  // rendered stereo scene 8 paths gain 0.14 points of bad-2 (2.12% -> 1.98%), on Teddy they lose
+  // 0.7 (7.4% -> 8.1%), for 30% more instructions.
   int num_paths = 4;
   // Penalties in cost units: P1 for a disparity change of one, P2 for larger jumps. P2 is lowered
   // where the left image has an edge along the path: P2' = max(P1 + 1, P2 * T / (T + |dI|)) with
@@ -63,8 +63,8 @@ struct SgmOptions {
   int p2_edge_threshold = 24;
   // The best aggregated cost must beat every cost more than one disparity away by this margin in
   // percent (0 disables the check, the default: with the left-right check and the speckle filter
-  // it only removed correct pixels on the rendered stereo scene and on Teddy, bad-2 2.4% vs 2.1%
-  // and 8.2% vs 7.4% with 5).
+  // it only removed correct pixels on the rendered stereo scene and on Teddy: bad-2 2.4% and 8.2%
+  // with 5, 2.1% and 7.4% without).
   int uniqueness_ratio = 0;
   // Left-right consistency: the best match of the right pixel must lie within this many
   // disparities of the left pixel's (-1 disables the check).
