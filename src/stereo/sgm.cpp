@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <limits>
 #include <string>
 #include <thread>
@@ -443,8 +444,25 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
     cost_us += sweep_cost_us;
   };
   if (threads >= 2) {
-    ParallelFor(
-        0, 2, [&](int64_t i) { sweep(i == 0); }, 2);
+    // The two sweeps must really run at the same time: mvr::ParallelFor with two items often ran
+    // both on the calling thread, one after the other (its per-call TBB arena had no worker
+    // yet), so the backward sweep gets a thread of its own.
+    std::exception_ptr error;
+    std::thread backward([&] {
+      try {
+        sweep(false);
+      } catch (...) {
+        error = std::current_exception();
+      }
+    });
+    try {
+      sweep(true);
+    } catch (...) {
+      backward.join();
+      throw;
+    }
+    backward.join();
+    if (error) std::rethrow_exception(error);
   } else {
     sweep(true);
     sweep(false);
