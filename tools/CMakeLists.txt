@@ -3,6 +3,7 @@ file(GLOB MVR_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(mvrecon ${MVR_TOOL_SOURCES})
 target_link_libraries(mvrecon PRIVATE
   mvr::pipeline
+  mvr::stereo
   mvr::features
   mvr::synth
   mvr::eval

@@ -13,5 +13,7 @@ RunFn AddModelTransform(CLI::App* sub);
 RunFn AddFeatures(CLI::App* sub);
 RunFn AddEvalFeatures(CLI::App* sub);
 RunFn AddRender(CLI::App* sub);
+RunFn AddStereo(CLI::App* sub);
+RunFn AddEvalStereo(CLI::App* sub);
 
 }  // namespace mvr::tools

@@ -30,6 +30,10 @@ const CommandEntry kCommands[] = {
     {"features", "Extract keypoints and descriptors of a folder of images", AddFeatures},
     {"eval-features", "Score feature backends side by side on a rendered dataset", AddEvalFeatures},
     {"render", "Render a synthetic scene with complete ground truth", AddRender},
+    {"stereo", "Dense disparity, depth and points of rectified pairs or a workspace (SGM)",
+     AddStereo},
+    {"eval-stereo", "Score SGM and the OpenCV stereo matchers against true disparity",
+     AddEvalStereo},
 };
 
 }  // namespace
