@@ -1,5 +1,8 @@
 #include "mvr/core/parallel.h"
 
+#include <map>
+#include <memory>
+#include <mutex>
 #include <thread>
 
 #include <tbb/blocked_range.h>
@@ -7,6 +10,21 @@
 #include <tbb/task_arena.h>
 
 namespace mvr {
+
+namespace {
+
+// One arena per thread count, created once: building an arena per call costs time and lets the
+// calling thread run a short loop alone before any worker has joined.
+tbb::task_arena& ArenaFor(int threads) {
+  static std::mutex mutex;
+  static std::map<int, std::unique_ptr<tbb::task_arena>> arenas;
+  std::lock_guard<std::mutex> lock(mutex);
+  auto& arena = arenas[threads];
+  if (!arena) arena = std::make_unique<tbb::task_arena>(threads);
+  return *arena;
+}
+
+}  // namespace
 
 int ResolveNumThreads(int num_threads) {
   if (num_threads > 0) return num_threads;
@@ -22,8 +40,7 @@ void ParallelFor(int64_t begin, int64_t end, const std::function<void(int64_t)>&
     for (int64_t i = begin; i < end; ++i) fn(i);
     return;
   }
-  tbb::task_arena arena(threads);
-  arena.execute([&] {
+  ArenaFor(threads).execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<int64_t>(begin, end, 1),
         [&](const tbb::blocked_range<int64_t>& r) {
@@ -42,8 +59,7 @@ void ParallelForRange(int64_t begin, int64_t end, int64_t grain,
     fn(begin, end);
     return;
   }
-  tbb::task_arena arena(threads);
-  arena.execute([&] {
+  ArenaFor(threads).execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<int64_t>(begin, end, grain),
         [&](const tbb::blocked_range<int64_t>& r) { fn(r.begin(), r.end()); },

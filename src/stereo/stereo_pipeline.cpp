@@ -203,11 +203,11 @@ std::vector<StereoPairEntry> ReadStereoPairs(const std::string& path) {
 
 namespace {
 
-std::string FindModelDir(const std::string& ws, bool prefer_gt) {
+std::string FindModelDir(const StereoWorkspaceLayout& layout, bool prefer_gt) {
   std::vector<std::string> candidates;
-  if (prefer_gt) candidates.push_back((fs::path(ws) / "gt").string());
-  candidates.push_back((fs::path(ws) / "sparse").string());
-  candidates.push_back((fs::path(ws) / "sparse" / "0").string());
+  if (prefer_gt) candidates.push_back(layout.gt_dir);
+  candidates.push_back(layout.sparse_dir);
+  candidates.push_back((fs::path(layout.sparse_dir) / "0").string());
   for (const std::string& c : candidates) {
     if (fs::is_directory(c) && IsColmapModelDir(c)) return c;
   }
@@ -300,18 +300,33 @@ struct PairResult {
 
 }  // namespace
 
+StereoWorkspaceLayout StereoWorkspaceLayout::Below(const std::string& workspace) {
+  const fs::path ws(workspace);
+  StereoWorkspaceLayout l;
+  l.images_dir = (ws / "images").string();
+  l.stereo_pairs_path = (ws / "stereo_pairs.txt").string();
+  l.gt_dir = (ws / "gt").string();
+  l.sparse_dir = (ws / "sparse").string();
+  l.output_dir = (ws / "stereo").string();
+  return l;
+}
+
 StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
+                                          const StereoWorkspaceOptions& options) {
+  return RunStereoWorkspace(StereoWorkspaceLayout::Below(workspace), options);
+}
+
+StereoWorkspaceSummary RunStereoWorkspace(const StereoWorkspaceLayout& layout,
                                           const StereoWorkspaceOptions& options) {
   options.Check();
   Timer timer;
   StereoWorkspaceSummary summary;
-  const fs::path ws(workspace);
-  const fs::path out_root = ws / "stereo";
-  const std::string pairs_path = (ws / "stereo_pairs.txt").string();
+  const fs::path out_root(layout.output_dir);
+  const std::string pairs_path = layout.stereo_pairs_path;
   summary.given_pairs = fs::exists(pairs_path);
-  summary.model_dir = FindModelDir(workspace, summary.given_pairs);
+  summary.model_dir = FindModelDir(layout, summary.given_pairs);
   if (!summary.given_pairs && summary.model_dir.empty()) {
-    throw InputError(workspace, 0, "",
+    throw InputError(layout.sparse_dir, 0, "",
                      "no stereo_pairs.txt and no SfM model in sparse/ (nothing to match)");
   }
   Reconstruction rec;
@@ -346,8 +361,8 @@ StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
   for (const Job& job : jobs) {
     StereoPairSummary s;
     s.name = Stem(job.left) + "_" + Stem(job.right);
-    s.left_path = (ws / "images" / job.left).string();
-    s.right_path = (ws / "images" / job.right).string();
+    s.left_path = (fs::path(layout.images_dir) / job.left).string();
+    s.right_path = (fs::path(layout.images_dir) / job.right).string();
     const std::string out_dir = (out_root / s.name).string();
     try {
       const Image* li = rec.FindImageWithName(job.left);

@@ -95,6 +95,18 @@ struct StereoWorkspaceSummary {
 StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
                                           const StereoWorkspaceOptions& options);
 
+// Where RunStereoWorkspace reads and writes, for workspaces whose input lives elsewhere.
+struct StereoWorkspaceLayout {
+  std::string images_dir;         // WS/images
+  std::string stereo_pairs_path;  // WS/stereo_pairs.txt (may not exist)
+  std::string gt_dir;             // WS/gt (cameras of given pairs; may not exist)
+  std::string sparse_dir;         // WS/sparse (the SfM model, or sparse/0)
+  std::string output_dir;         // WS/stereo
+  static StereoWorkspaceLayout Below(const std::string& workspace);
+};
+StereoWorkspaceSummary RunStereoWorkspace(const StereoWorkspaceLayout& layout,
+                                          const StereoWorkspaceOptions& options);
+
 std::string StereoPairSummaryToJson(const StereoPairSummary& summary);
 std::string StereoWorkspaceSummaryToJson(const StereoWorkspaceSummary& summary);
 
