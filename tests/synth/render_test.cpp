@@ -140,8 +140,8 @@ TEST(Render, DepthAndMaskMatchTheAnalyticSphereAndPlane) {
 }
 
 TEST(Render, ImageTextureAppearsUprightWithItsColours) {
-  // A four-colour texture on a 1 m plane (uv = metres), seen straight from above under a white ambient
-  // light of intensity 1: every pixel shows its texel's sRGB value.
+  // A four-colour texture on a 1 m plane (uv = metres), seen straight from above under a white
+  // ambient light of intensity 1: every pixel shows its texel's sRGB value.
   test::TempDir dir;
   BitmapU8 tex(8, 8, 3);  // four quadrants of 4 x 4 texels
   const uint8_t colors[4][3] = {{200, 30, 30}, {30, 200, 30}, {30, 30, 200}, {220, 220, 40}};
