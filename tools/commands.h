@@ -8,5 +8,7 @@ namespace mvr::tools {
 RunFn AddCompareModels(CLI::App* sub);
 RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);
+RunFn AddHull(CLI::App* sub);
+RunFn AddEvalHull(CLI::App* sub);
 
 }  // namespace mvr::tools

@@ -25,6 +25,9 @@ const CommandEntry kCommands[] = {
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
+    {"hull", "Visual hull from silhouettes: octree carving, watertight mesh", AddHull},
+    {"eval-hull", "Score a hull mesh against the true mesh: IoU, Chamfer, containment",
+     AddEvalHull},
 };
 
 }  // namespace
