@@ -198,8 +198,10 @@ struct BlockMesh {
   std::vector<Eigen::Vector3i> faces;
 };
 
-template <typename Sampler>
-PlyData ExtractSurface(const Sampler& sample, const Eigen::Vector3i& n,
+// gather(first, out) writes the samples first + (x, y, z), x, y, z in [0, kB], to
+// out[(z * (kB + 1) + y) * (kB + 1) + x] (samples beyond the grid: a negative value).
+template <typename Gather>
+PlyData ExtractSurface(const Gather& gather, const Eigen::Vector3i& n,
                        const Eigen::Vector3i& num_blocks, const std::vector<ActiveBlock>& active,
                        const Eigen::Vector3d& origin, double spacing,
                        const SurfaceOptions& options) {
@@ -222,13 +224,17 @@ PlyData ExtractSurface(const Sampler& sample, const Eigen::Vector3i& n,
         const ActiveBlock& ab = active[a];
         BlockMesh& m = meshes[a];
         const Eigen::Vector3i base = ab.block * kB;  // c + 1 of the block's first cube
+        constexpr int G = kB + 1;
+        float samples[G * G * G];
+        gather(base - Eigen::Vector3i::Ones(), samples);
         auto visit = [&](int x, int y, int z) {
           const int ci = base.x() + x - 1, cj = base.y() + y - 1, ck = base.z() + z - 1;
           if (ci >= n.x() || cj >= n.y() || ck >= n.z()) return;
           float v[8];
           int config = 0;
+          const float* s0 = samples + (z * G + y) * G + x;
           for (int k = 0; k < 8; ++k) {
-            v[k] = sample(ci + (k & 1), cj + ((k >> 1) & 1), ck + ((k >> 2) & 1));
+            v[k] = s0[((k >> 2) & 1) * G * G + ((k >> 1) & 1) * G + (k & 1)];
             config |= (v[k] > 0) << k;
           }
           if (config == 0 || config == 255) return;
@@ -310,19 +316,31 @@ PlyData ExtractSurface(const Sampler& sample, const Eigen::Vector3i& n,
     mesh.faces.insert(mesh.faces.end(), meshes[a].faces.begin(), meshes[a].faces.end());
   }
   if (options.compute_normals && !mesh.faces.empty()) {
-    std::vector<Eigen::Vector3d> normals(mesh.vertices.size(), Eigen::Vector3d::Zero());
-    for (const auto& f : mesh.faces) {
-      const Eigen::Vector3d A = mesh.vertices[f[0]].cast<double>();
-      const Eigen::Vector3d nrm =
-          (mesh.vertices[f[1]].cast<double>() - A).cross(mesh.vertices[f[2]].cast<double>() - A);
-      for (int c = 0; c < 3; ++c) normals[f[c]] += nrm;  // area-weighted
-    }
-    mesh.normals.resize(normals.size());
-    for (size_t i = 0; i < normals.size(); ++i) {
-      const double len = normals[i].norm();
-      mesh.normals[i] =
-          len > 0 ? Eigen::Vector3f((normals[i] / len).cast<float>()) : Eigen::Vector3f::UnitZ();
-    }
+    // Area-weighted face normals, summed at the vertices (face normals in parallel).
+    std::vector<Eigen::Vector3f> face_normals(mesh.faces.size());
+    ParallelForRange(
+        0, static_cast<int64_t>(mesh.faces.size()), 1 << 14,
+        [&](int64_t b, int64_t e) {
+          for (int64_t i = b; i < e; ++i) {
+            const auto& f = mesh.faces[i];
+            const Eigen::Vector3f A = mesh.vertices[f[0]];
+            face_normals[i] = (mesh.vertices[f[1]] - A).cross(mesh.vertices[f[2]] - A);
+          }
+        },
+        threads);
+    std::vector<Eigen::Vector3f> normals(mesh.vertices.size(), Eigen::Vector3f::Zero());
+    for (size_t i = 0; i < mesh.faces.size(); ++i)
+      for (int c = 0; c < 3; ++c) normals[mesh.faces[i][c]] += face_normals[i];
+    ParallelForRange(
+        0, static_cast<int64_t>(normals.size()), 1 << 14,
+        [&](int64_t b, int64_t e) {
+          for (int64_t i = b; i < e; ++i) {
+            const float len = normals[i].norm();
+            normals[i] = len > 0 ? Eigen::Vector3f(normals[i] / len) : Eigen::Vector3f::UnitZ();
+          }
+        },
+        threads);
+    mesh.normals = std::move(normals);
   }
   return mesh;
 }
@@ -357,9 +375,55 @@ PlyData ExtractHullSurface(const VisualHull& hull, const SurfaceOptions& options
       }
     }
   }
-  auto sampler = [&g](int i, int j, int k) { return g.FieldAt(i, j, k); };
+  // Samples of the 2x2x2 blocks around a block corner, copied block by block.
+  auto gather = [&g](const Eigen::Vector3i& first, float* out) {
+    using Impl = VisualHull::Impl;
+    constexpr int G = kB + 1;
+    const Eigen::Vector3i b_lo(first.x() >= 0 ? first.x() / kB : -1,
+                               first.y() >= 0 ? first.y() / kB : -1,
+                               first.z() >= 0 ? first.z() / kB : -1);
+    for (int d = 0; d < 8; ++d) {
+      const Eigen::Vector3i b = b_lo + Eigen::Vector3i(d & 1, (d >> 1) & 1, (d >> 2) & 1);
+      // Range of local sample indices [lo, hi) in this block.
+      int lo[3], hi[3];
+      bool empty_range = false;
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::max(0, b[a] * kB - first[a]);
+        hi[a] = std::min(G, (b[a] + 1) * kB - first[a]);
+        empty_range |= lo[a] >= hi[a];
+      }
+      if (empty_range) continue;
+      const float* field = nullptr;
+      const uint8_t* states = nullptr;
+      float uniform = -g.truncation;
+      if (g.BlockInRange(b.x(), b.y(), b.z())) {
+        const size_t bi = g.BlockIndex(b.x(), b.y(), b.z());
+        if (g.block_field[bi] >= 0) {
+          field = g.fields[g.block_field[bi]].data();
+        } else if (g.block_state[bi] >= 0) {
+          states = g.mixed[g.block_state[bi]].data();
+        } else if (g.block_state[bi] == Impl::kUniformFull) {
+          uniform = g.truncation;
+        }
+      }
+      for (int z = lo[2]; z < hi[2]; ++z)
+        for (int y = lo[1]; y < hi[1]; ++y)
+          for (int x = lo[0]; x < hi[0]; ++x) {
+            const int li = Impl::LocalIndex(first.x() + x - b.x() * kB, first.y() + y - b.y() * kB,
+                                            first.z() + z - b.z() * kB);
+            float v = uniform;
+            if (field) {
+              v = field[li];
+            } else if (states) {
+              v = states[li] == static_cast<uint8_t>(VisualHull::State::kEmpty) ? -g.truncation
+                                                                                : g.truncation;
+            }
+            out[(z * G + y) * G + x] = v;
+          }
+    }
+  };
   const Eigen::Vector3d origin = g.origin + Eigen::Vector3d::Constant(0.5 * g.voxel_size);
-  return ExtractSurface(sampler, g.dims, nb, active, origin, g.voxel_size, options);
+  return ExtractSurface(gather, g.dims, nb, active, origin, g.voxel_size, options);
 }
 
 PlyData MarchingCubes(const std::vector<float>& values, const Eigen::Vector3i& dims,
@@ -373,11 +437,19 @@ PlyData MarchingCubes(const std::vector<float>& values, const Eigen::Vector3i& d
   for (int bz = 0; bz < nb.z(); ++bz)
     for (int by = 0; by < nb.y(); ++by)
       for (int bx = 0; bx < nb.x(); ++bx) active.push_back({Eigen::Vector3i(bx, by, bz), true});
-  auto sampler = [&](int i, int j, int k) -> float {
-    if (i < 0 || j < 0 || k < 0 || i >= dims.x() || j >= dims.y() || k >= dims.z()) return -1.0f;
-    return values[(static_cast<size_t>(k) * dims.y() + j) * dims.x() + i];
+  auto gather = [&](const Eigen::Vector3i& first, float* out) {
+    constexpr int G = kB + 1;
+    for (int z = 0; z < G; ++z)
+      for (int y = 0; y < G; ++y)
+        for (int x = 0; x < G; ++x) {
+          const int i = first.x() + x, j = first.y() + y, k = first.z() + z;
+          const bool in =
+              i >= 0 && j >= 0 && k >= 0 && i < dims.x() && j < dims.y() && k < dims.z();
+          out[(z * G + y) * G + x] =
+              in ? values[(static_cast<size_t>(k) * dims.y() + j) * dims.x() + i] : -1.0f;
+        }
   };
-  return ExtractSurface(sampler, dims, nb, active, origin, spacing, options);
+  return ExtractSurface(gather, dims, nb, active, origin, spacing, options);
 }
 
 }  // namespace mvr

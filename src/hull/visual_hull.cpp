@@ -65,20 +65,30 @@ namespace {
 enum class Verdict : uint8_t { kEmpty, kFull, kSplit };
 enum class ViewVerdict : uint8_t { kOutside, kInside, kAmbiguous };
 
-// What one view says about the cube [c, c + s]^3 (world coordinates).
-ViewVerdict TestView(const CarvingView& v, const Eigen::Vector3d& c, double s) {
+// floor() of a value in [-2^62, 2^62], without a libm call.
+inline int64_t FloorToInt(double x) {
+  const int64_t i = static_cast<int64_t>(x);
+  return i - (x < static_cast<double>(i));
+}
+
+// What one view says about the cube [c, c + s]^3 (world coordinates). The footprint is the
+// bounding box of the projected corners, grown by margin_px pixels on every side.
+ViewVerdict TestView(const CarvingView& v, const Eigen::Vector3d& c, double s, int margin_px = 0) {
   const double* P = v.P;
   const double bx = P[0] * c.x() + P[1] * c.y() + P[2] * c.z() + P[3];
   const double by = P[4] * c.x() + P[5] * c.y() + P[6] * c.z() + P[7];
   const double bw = P[8] * c.x() + P[9] * c.y() + P[10] * c.z() + P[11];
+  const double sx0 = P[0] * s, sx1 = P[1] * s, sx2 = P[2] * s;
+  const double sy0 = P[4] * s, sy1 = P[5] * s, sy2 = P[6] * s;
+  const double sw0 = P[8] * s, sw1 = P[9] * s, sw2 = P[10] * s;
   double xmin = std::numeric_limits<double>::max(), xmax = -xmin, ymin = xmin, ymax = -xmin;
   for (int k = 0; k < 8; ++k) {
-    const double a = (k & 1) ? s : 0.0, b = (k & 2) ? s : 0.0, d = (k & 4) ? s : 0.0;
-    const double w = bw + P[8] * a + P[9] * b + P[10] * d;
+    const bool a = k & 1, b = k & 2, d = k & 4;
+    const double w = bw + (a ? sw0 : 0.0) + (b ? sw1 : 0.0) + (d ? sw2 : 0.0);
     if (!(w > 1e-12)) return ViewVerdict::kAmbiguous;  // behind or at the camera
     const double iw = 1.0 / w;
-    const double x = (bx + P[0] * a + P[1] * b + P[2] * d) * iw;
-    const double y = (by + P[4] * a + P[5] * b + P[6] * d) * iw;
+    const double x = (bx + (a ? sx0 : 0.0) + (b ? sx1 : 0.0) + (d ? sx2 : 0.0)) * iw;
+    const double y = (by + (a ? sy0 : 0.0) + (b ? sy1 : 0.0) + (d ? sy2 : 0.0)) * iw;
     xmin = std::min(xmin, x);
     xmax = std::max(xmax, x);
     ymin = std::min(ymin, y);
@@ -86,10 +96,10 @@ ViewVerdict TestView(const CarvingView& v, const Eigen::Vector3d& c, double s) {
   }
   // Pixels touched by the footprint's bounding box (pixel i covers [i, i + 1)).
   constexpr double kLimit = 1e9;
-  const int64_t ix0 = static_cast<int64_t>(std::floor(std::max(xmin, -kLimit)));
-  const int64_t ix1 = static_cast<int64_t>(std::floor(std::min(xmax, kLimit)));
-  const int64_t iy0 = static_cast<int64_t>(std::floor(std::max(ymin, -kLimit)));
-  const int64_t iy1 = static_cast<int64_t>(std::floor(std::min(ymax, kLimit)));
+  const int64_t ix0 = FloorToInt(std::max(xmin, -kLimit)) - margin_px;
+  const int64_t ix1 = FloorToInt(std::min(xmax, kLimit)) + margin_px;
+  const int64_t iy0 = FloorToInt(std::max(ymin, -kLimit)) - margin_px;
+  const int64_t iy1 = FloorToInt(std::min(ymax, kLimit)) + margin_px;
   const int64_t area = (ix1 - ix0 + 1) * (iy1 - iy0 + 1);
   const int64_t cx0 = std::max<int64_t>(ix0, 0), cx1 = std::min<int64_t>(ix1, v.width - 1);
   const int64_t cy0 = std::max<int64_t>(iy0, 0), cy1 = std::min<int64_t>(iy1, v.height - 1);
@@ -105,56 +115,49 @@ ViewVerdict TestView(const CarvingView& v, const Eigen::Vector3d& c, double s) {
   return ViewVerdict::kAmbiguous;
 }
 
-// The verdict of all views; *hint is the view tried first (the last one that emptied a cell).
-Verdict TestCell(const std::vector<CarvingView>& views, const Eigen::Vector3d& c, double s,
-                 int* hint) {
-  const int n = static_cast<int>(views.size());
-  bool ambiguous = false;
-  for (int t = 0; t < n; ++t) {
-    const int vi = (*hint + t) % n;
+// Tests the cube in the views in[0..n_in) - the views still undecided for its parent: a view in
+// which the parent lies inside the silhouette sees every child inside too, since a child's
+// footprint lies within its parent's. The views that stay undecided go to out (*n_out of them).
+// *start is the position in `in` tried first; it is set to the view that emptied the cell, so
+// that its siblings try that view first.
+Verdict TestCell(const std::vector<CarvingView>& views, const uint16_t* in, int n_in,
+                 const Eigen::Vector3d& c, double s, uint16_t* out, int* n_out, int* start) {
+  *n_out = 0;
+  const int first = n_in > 0 ? *start % n_in : 0;
+  for (int t = 0; t < n_in; ++t) {
+    int idx = first + t;
+    if (idx >= n_in) idx -= n_in;
+    const uint16_t vi = in[idx];
     const ViewVerdict r = TestView(views[vi], c, s);
     if (r == ViewVerdict::kOutside) {
-      *hint = vi;
+      *start = idx;
       return Verdict::kEmpty;
     }
-    ambiguous |= r == ViewVerdict::kAmbiguous;
+    if (r == ViewVerdict::kAmbiguous) out[(*n_out)++] = vi;
   }
-  return ambiguous ? Verdict::kSplit : Verdict::kFull;
+  return *n_out == 0 ? Verdict::kFull : Verdict::kSplit;
 }
 
-// The signed field at a world point: min over the views of the silhouette's signed distance
-// scaled to world units at the point's depth, clamped to [-trunc, trunc]. Returns -trunc as soon
-// as one view puts the point that far outside.
-float EvaluateField(const std::vector<CarvingView>& views, const Eigen::Vector3d& X, float trunc,
-                    int* hint) {
-  const int n = static_cast<int>(views.size());
-  double f = std::numeric_limits<double>::infinity();
-  for (int t = 0; t < n; ++t) {
-    const int vi = (*hint + t) % n;
-    const CarvingView& v = views[vi];
-    const double* P = v.P;
+// f[i] = min(f[i], the silhouette's signed distance at points[i] scaled to world units at the
+// point's depth) for one view. Points behind the camera or outside the canvas are left alone
+// (the view knows nothing there), unless outside_image is kBackground (then -infinity).
+void AccumulateView(const CarvingView& v, const Eigen::Vector3d* points, int n, double* f) {
+  const double* P = v.P;
+  const double inv_focal = 1.0 / v.focal;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d& X = points[i];
     const double w = P[8] * X.x() + P[9] * X.y() + P[10] * X.z() + P[11];
     if (!(w > 1e-12)) continue;
-    const double x = (P[0] * X.x() + P[1] * X.y() + P[2] * X.z() + P[3]) / w;
-    const double y = (P[4] * X.x() + P[5] * X.y() + P[6] * X.z() + P[7]) / w;
+    const double iw = 1.0 / w;
+    const double x = (P[0] * X.x() + P[1] * X.y() + P[2] * X.z() + P[3]) * iw;
+    const double y = (P[4] * X.x() + P[5] * X.y() + P[6] * X.z() + P[7]) * iw;
     if (!(x >= 0 && y >= 0 && x < v.width && y < v.height)) {
-      if (v.outside_image == OutsideImage::kBackground) {
-        *hint = vi;
-        return -trunc;
-      }
+      if (v.outside_image == OutsideImage::kBackground)
+        f[i] = -std::numeric_limits<double>::infinity();
       continue;
     }
-    const double d = v.SignedDistanceAt(x, y) * w / v.focal;
-    if (d < f) {
-      f = d;
-      if (f <= -trunc) {
-        *hint = vi;
-        return -trunc;
-      }
-    }
+    f[i] = std::min(f[i], v.SignedDistanceAt(x, y) * w * inv_focal);
   }
-  if (!(f < trunc)) return trunc;
-  return static_cast<float>(f);
 }
 
 struct Cell {
@@ -174,50 +177,43 @@ struct LevelCounts {
 };
 
 // Octree descent inside one block, writing voxel states into `states` (block-local).
-struct BlockCarver {
-  const std::vector<CarvingView>& views;
-  const Impl& grid;
-  int top_level;  // index in the level list of cells of kBlock voxels
-  LevelCounts* counts;
-  int hint = 0;
-
-  Eigen::Vector3d Corner(const Cell& c) const {
-    return grid.origin + grid.voxel_size * Eigen::Vector3d(c.x, c.y, c.z);
-  }
-  bool Inside(const Cell& c) const {
-    return c.x + c.size <= grid.dims.x() && c.y + c.size <= grid.dims.y() &&
-           c.z + c.size <= grid.dims.z();
-  }
-  bool Outside(const Cell& c) const {
-    return c.x >= grid.dims.x() || c.y >= grid.dims.y() || c.z >= grid.dims.z();
+class BlockCarver {
+ public:
+  BlockCarver(const std::vector<CarvingView>& views, const Impl& grid, int num_levels,
+              LevelCounts* counts)
+      : views_(views),
+        grid_(grid),
+        counts_(counts),
+        lists_(num_levels + 1),
+        starts_(num_levels + 1, 0) {
+    for (auto& l : lists_) l.resize(views.size());
   }
 
-  Verdict Test(const Cell& c, int level) {
-    CarveLevelStats& st = counts->levels[level];
+  // Tests a cell at `level` with the views in[0..n); the undecided views are left in the list of
+  // level `level` (ListOf(level), *n_out).
+  Verdict Test(const Cell& c, int level, const uint16_t* in, int n, int* n_out) {
+    CarveLevelStats& st = counts_->levels[level];
     ++st.tested;
-    Verdict v = TestCell(views, Corner(c), grid.voxel_size * c.size, &hint);
+    Verdict v = TestCell(views_, in, n, Corner(c), grid_.voxel_size * c.size, lists_[level].data(),
+                         n_out, &starts_[level]);
     if (v == Verdict::kFull && !Inside(c)) v = Verdict::kSplit;  // reaches beyond the grid
     if (v == Verdict::kEmpty) ++st.empty;
     if (v == Verdict::kFull) ++st.full;
     if (v == Verdict::kSplit) ++st.split;
     return v;
   }
+  const uint16_t* ListOf(int level) const { return lists_[level].data(); }
 
-  void Fill(const Cell& c, const Cell& block, uint8_t value, std::vector<uint8_t>* states) {
-    for (int z = c.z; z < c.z + c.size; ++z)
-      for (int y = c.y; y < c.y + c.size; ++y)
-        for (int x = c.x; x < c.x + c.size; ++x)
-          (*states)[Impl::LocalIndex(x - block.x, y - block.y, z - block.z)] = value;
-  }
-
-  // The cell has been split: visits its children.
-  void Descend(const Cell& c, int level, const Cell& block, std::vector<uint8_t>* states) {
+  // The cell (already split, with the undecided views in[0..n)) visits its children.
+  void Descend(const Cell& c, int level, const uint16_t* in, int n, const Cell& block,
+               std::vector<uint8_t>* states) {
     const int h = c.size / 2;
     for (int k = 0; k < 8; ++k) {
       const Cell child{c.x + ((k & 1) ? h : 0), c.y + ((k & 2) ? h : 0), c.z + ((k & 4) ? h : 0),
                        h};
       if (Outside(child)) continue;  // stays EMPTY
-      const Verdict v = Test(child, level + 1);
+      int n_child = 0;
+      const Verdict v = Test(child, level + 1, in, n, &n_child);
       if (v == Verdict::kEmpty) continue;
       if (v == Verdict::kFull) {
         Fill(child, block, static_cast<uint8_t>(State::kFull), states);
@@ -225,11 +221,70 @@ struct BlockCarver {
         (*states)[Impl::LocalIndex(child.x - block.x, child.y - block.y, child.z - block.z)] =
             static_cast<uint8_t>(State::kSurface);
       } else {
-        Descend(child, level + 1, block, states);
+        Descend(child, level + 1, ListOf(level + 1), n_child, block, states);
       }
     }
   }
+
+ private:
+  Eigen::Vector3d Corner(const Cell& c) const {
+    return grid_.origin + grid_.voxel_size * Eigen::Vector3d(c.x, c.y, c.z);
+  }
+  bool Inside(const Cell& c) const {
+    return c.x + c.size <= grid_.dims.x() && c.y + c.size <= grid_.dims.y() &&
+           c.z + c.size <= grid_.dims.z();
+  }
+  bool Outside(const Cell& c) const {
+    return c.x >= grid_.dims.x() || c.y >= grid_.dims.y() || c.z >= grid_.dims.z();
+  }
+  void Fill(const Cell& c, const Cell& block, uint8_t value, std::vector<uint8_t>* states) {
+    for (int z = c.z; z < c.z + c.size; ++z)
+      for (int y = c.y; y < c.y + c.size; ++y)
+        for (int x = c.x; x < c.x + c.size; ++x)
+          (*states)[Impl::LocalIndex(x - block.x, y - block.y, z - block.z)] = value;
+  }
+
+  const std::vector<CarvingView>& views_;
+  const Impl& grid_;
+  LevelCounts* counts_;
+  std::vector<std::vector<uint16_t>>
+      lists_;  // undecided views of the cell being visited, per level
+  std::vector<int> starts_;
 };
+
+// States of the block at `base` (voxel coordinates) and of a one-voxel halo around it, into
+// out[(z * E + y) * E + x] with E = kBlock + 2 (x = 0 is base.x() - 1).
+void GatherStates(const Impl& g, const Eigen::Vector3i& base, uint8_t* out) {
+  constexpr int B = Impl::kBlock, E = B + 2;
+  const Eigen::Vector3i b0 = base / B;
+  for (int dz = -1; dz <= 1; ++dz) {
+    for (int dy = -1; dy <= 1; ++dy) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int bx = b0.x() + dx, by = b0.y() + dy, bz = b0.z() + dz;
+        // The part of the extended block [-1, B] covered by this neighbour, in local coordinates.
+        const int x0 = dx < 0 ? 0 : (dx == 0 ? 1 : B + 1), x1 = dx < 0 ? 1 : (dx == 0 ? B + 1 : E);
+        const int y0 = dy < 0 ? 0 : (dy == 0 ? 1 : B + 1), y1 = dy < 0 ? 1 : (dy == 0 ? B + 1 : E);
+        const int z0 = dz < 0 ? 0 : (dz == 0 ? 1 : B + 1), z1 = dz < 0 ? 1 : (dz == 0 ? B + 1 : E);
+        int32_t s = Impl::kUniformEmpty;
+        if (g.BlockInRange(bx, by, bz)) s = g.block_state[g.BlockIndex(bx, by, bz)];
+        for (int z = z0; z < z1; ++z) {
+          for (int y = y0; y < y1; ++y) {
+            uint8_t* row = out + (z * E + y) * E;
+            if (s < 0) {
+              const uint8_t u =
+                  static_cast<uint8_t>(s == Impl::kUniformFull ? State::kFull : State::kEmpty);
+              for (int x = x0; x < x1; ++x) row[x] = u;
+            } else {
+              const uint8_t* src = g.mixed[s].data();
+              const int lz = (z - 1 + B) % B, ly = (y - 1 + B) % B;
+              for (int x = x0; x < x1; ++x) row[x] = src[Impl::LocalIndex((x - 1 + B) % B, ly, lz)];
+            }
+          }
+        }
+      }
+    }
+  }
+}
 
 }  // namespace
 
@@ -250,6 +305,7 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
     warn("no views: the hull is empty");
     return hull;
   }
+  MVR_CHECK_MSG(views.size() <= 65535, "visual hull: at most 65535 views");
   const int threads = options.num_threads;
 
   // --- views ---------------------------------------------------------------------------------
@@ -268,6 +324,8 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
       return hull;
     }
   }
+  std::vector<uint16_t> all_views(cviews.size());
+  for (size_t i = 0; i < cviews.size(); ++i) all_views[i] = static_cast<uint16_t>(i);
 
   // --- bounding box --------------------------------------------------------------------------
   timer.Restart();
@@ -299,7 +357,9 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
     g.dims[a] = std::max(1, static_cast<int>(std::ceil(box.sizes()[a] / h - 1e-9)));
     g.num_blocks[a] = g.dims[a] / B + 1;
   }
-  g.truncation = static_cast<float>(2.0 * h);
+  // On a marching-cubes edge with a crossing both samples lie within about one voxel of the
+  // surface (the field is close to 1-Lipschitz), so values beyond 1.5 voxels are never needed.
+  g.truncation = static_cast<float>(1.5 * h);
   report.voxel_size = h;
   report.dims = g.dims;
   const size_t num_blocks_total =
@@ -311,6 +371,7 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
   while (S < g.num_blocks.maxCoeff() * B) S *= 2;
   std::vector<int> level_sizes;
   for (int s = S; s >= 1; s /= 2) level_sizes.push_back(s);
+  const int num_levels = static_cast<int>(level_sizes.size());
   const int block_level =
       static_cast<int>(std::find(level_sizes.begin(), level_sizes.end(), B) - level_sizes.begin());
   LevelCounts counts;
@@ -329,21 +390,31 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
     return c.x + c.size <= g.dims.x() && c.y + c.size <= g.dims.y() && c.z + c.size <= g.dims.z();
   };
   std::vector<Cell> frontier = {{0, 0, 0, S}};
+  std::vector<std::vector<uint16_t>> frontier_views = {all_views};
   for (int level = 0; level < block_level; ++level) {
     std::vector<Verdict> verdicts(frontier.size());
+    std::vector<std::vector<uint16_t>> undecided(frontier.size());
     ParallelForRange(
         0, static_cast<int64_t>(frontier.size()), 16,
         [&](int64_t b, int64_t e) {
-          int hint = 0;
+          int start = 0;
+          std::vector<uint16_t> out(cviews.size());
           for (int64_t i = b; i < e; ++i) {
             const Cell& c = frontier[i];
-            verdicts[i] =
-                TestCell(cviews, g.origin + h * Eigen::Vector3d(c.x, c.y, c.z), h * c.size, &hint);
-            if (verdicts[i] == Verdict::kFull && !inside_grid(c)) verdicts[i] = Verdict::kSplit;
+            int n_out = 0;
+            verdicts[i] = TestCell(cviews, frontier_views[i].data(),
+                                   static_cast<int>(frontier_views[i].size()),
+                                   g.origin + h * Eigen::Vector3d(c.x, c.y, c.z), h * c.size,
+                                   out.data(), &n_out, &start);
+            if (verdicts[i] == Verdict::kFull && !inside_grid(c)) {
+              verdicts[i] = Verdict::kSplit;  // n_out may be 0: children are tested for the grid
+            }
+            undecided[i].assign(out.begin(), out.begin() + n_out);
           }
         },
         threads);
     std::vector<Cell> next;
+    std::vector<std::vector<uint16_t>> next_views;
     CarveLevelStats& st = counts.levels[level];
     for (size_t i = 0; i < frontier.size(); ++i) {
       const Cell& c = frontier[i];
@@ -362,11 +433,14 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
         for (int k = 0; k < 8; ++k) {
           const Cell child{c.x + ((k & 1) ? hs : 0), c.y + ((k & 2) ? hs : 0),
                            c.z + ((k & 4) ? hs : 0), hs};
-          if (!outside_grid(child)) next.push_back(child);
+          if (outside_grid(child)) continue;
+          next.push_back(child);
+          next_views.push_back(undecided[i]);
         }
       }
     }
     frontier = std::move(next);
+    frontier_views = std::move(next_views);
   }
 
   // Blocks.
@@ -382,24 +456,22 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
   ParallelFor(
       0, num_tasks,
       [&](int64_t task) {
-        BlockCarver carver{cviews, g, block_level, &task_counts[task]};
+        BlockCarver carver(cviews, g, num_levels, &task_counts[task]);
         const int64_t b0 = frontier.size() * task / num_tasks;
         const int64_t b1 = frontier.size() * (task + 1) / num_tasks;
         for (int64_t i = b0; i < b1; ++i) {
           const Cell& c = frontier[i];
           BlockResult& r = results[i];
-          const Verdict v = carver.Test(c, block_level);
+          int n = 0;
+          const Verdict v = carver.Test(c, block_level, frontier_views[i].data(),
+                                        static_cast<int>(frontier_views[i].size()), &n);
           if (v == Verdict::kEmpty) continue;
           if (v == Verdict::kFull) {
             r.uniform = Impl::kUniformFull;
             continue;
           }
-          if (c.size == 1) {  // blocks of one voxel: cannot happen with kBlock > 1
-            r.states.assign(Impl::kBlockVoxels, static_cast<uint8_t>(State::kSurface));
-            continue;
-          }
           r.states.assign(Impl::kBlockVoxels, static_cast<uint8_t>(State::kEmpty));
-          carver.Descend(c, block_level, c, &r.states);
+          carver.Descend(c, block_level, carver.ListOf(block_level), n, c, &r.states);
           // A split block whose voxels all agree is stored as uniform.
           const uint8_t first = r.states[0];
           if (first != static_cast<uint8_t>(State::kSurface) &&
@@ -463,53 +535,90 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
   ParallelForRange(
       0, static_cast<int64_t>(field_blocks.size()), 4,
       [&](int64_t b0, int64_t b1) {
-        int hint = 0;
         size_t samples = 0;
         constexpr int E = B + 2;  // block with a one-voxel halo
-        std::vector<uint8_t> surf(E * E * E), near(B * B * B);
+        std::vector<uint8_t> ext(E * E * E), surf(E * E * E), surf_x(E * E * E), surf_xy(E * E * E);
+        std::vector<uint16_t> relevant(cviews.size());
+        std::vector<int> near_index(Impl::kBlockVoxels);
+        std::vector<Eigen::Vector3d> near_point(Impl::kBlockVoxels);
+        std::vector<double> near_value(Impl::kBlockVoxels);
+        int n_near = 0;
         for (int64_t fb = b0; fb < b1; ++fb) {
-          const Eigen::Vector3i blk = field_blocks[fb];
-          const Eigen::Vector3i base = blk * B;
-          // Surface voxels in the halo-extended block, then their 3x3x3 dilation.
+          const Eigen::Vector3i base = field_blocks[fb] * B;
+          // The views that can bring a sample of the block below `trunc`: those in which the
+          // block grown by trunc + one voxel (and its footprint by 2 pixels) is not entirely
+          // inside the silhouette. A view in which it is entirely outside sets all samples to
+          // -trunc.
+          const double grow = trunc + h;
+          const Eigen::Vector3d corner =
+              g.origin + h * base.cast<double>() - Eigen::Vector3d::Constant(grow);
+          int n_relevant = 0;
+          bool all_outside = false;
+          for (size_t vi = 0; vi < cviews.size() && !all_outside; ++vi) {
+            const ViewVerdict r = TestView(cviews[vi], corner, B * h + 2 * grow, 2);
+            if (r == ViewVerdict::kOutside) all_outside = true;
+            if (r == ViewVerdict::kAmbiguous) relevant[n_relevant++] = static_cast<uint16_t>(vi);
+          }
+          // Surface voxels within one voxel (3x3x3) of each voxel of the block.
+          GatherStates(g, base, ext.data());
+          for (size_t i = 0; i < ext.size(); ++i)
+            surf[i] = ext[i] == static_cast<uint8_t>(State::kSurface);
           for (int z = 0; z < E; ++z)
             for (int y = 0; y < E; ++y)
-              for (int x = 0; x < E; ++x)
-                surf[(z * E + y) * E + x] = g.StateAt(base.x() + x - 1, base.y() + y - 1,
-                                                      base.z() + z - 1) == State::kSurface;
+              for (int x = 1; x < E - 1; ++x) {
+                const int i = (z * E + y) * E + x;
+                surf_x[i] = surf[i - 1] | surf[i] | surf[i + 1];
+              }
+          for (int z = 0; z < E; ++z)
+            for (int y = 1; y < E - 1; ++y)
+              for (int x = 1; x < E - 1; ++x) {
+                const int i = (z * E + y) * E + x;
+                surf_xy[i] = surf_x[i - E] | surf_x[i] | surf_x[i + E];
+              }
+          // Samples near the surface, then the field view by view (one view's distance map at a
+          // time stays in cache).
+          n_near = 0;
           for (int z = 0; z < B; ++z)
             for (int y = 0; y < B; ++y)
               for (int x = 0; x < B; ++x) {
-                bool any = false;
-                for (int dz = 0; dz < 3 && !any; ++dz)
-                  for (int dy = 0; dy < 3 && !any; ++dy)
-                    for (int dx = 0; dx < 3 && !any; ++dx)
-                      any = surf[((z + dz) * E + (y + dy)) * E + (x + dx)];
-                near[Impl::LocalIndex(x, y, z)] = any;
-              }
-          std::vector<float> values(Impl::kBlockVoxels);
-          for (int z = 0; z < B; ++z) {
-            for (int y = 0; y < B; ++y) {
-              for (int x = 0; x < B; ++x) {
-                const int li = Impl::LocalIndex(x, y, z);
+                const int ei = ((z + 1) * E + (y + 1)) * E + (x + 1);
                 const int i = base.x() + x, j = base.y() + y, k = base.z() + z;
-                const State s = g.StateAt(i, j, k);
-                float f;
-                if (near[li] && i < g.dims.x() && j < g.dims.y() && k < g.dims.z()) {
-                  f = EvaluateField(cviews,
-                                    g.origin + h * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5),
-                                    trunc, &hint);
-                  ++samples;
-                } else {
-                  f = s == State::kEmpty ? -trunc : trunc;
+                if (!all_outside && (surf_xy[ei - E * E] | surf_xy[ei] | surf_xy[ei + E * E]) &&
+                    i < g.dims.x() && j < g.dims.y() && k < g.dims.z()) {
+                  near_index[n_near] = Impl::LocalIndex(x, y, z);
+                  near_point[n_near] = g.origin + h * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+                  near_value[n_near] = std::numeric_limits<double>::infinity();
+                  ++n_near;
                 }
-                // The carving's proof wins over the field's estimate.
+              }
+          for (int r = 0; r < n_relevant; ++r)
+            AccumulateView(cviews[relevant[r]], near_point.data(), n_near, near_value.data());
+          samples += n_near;
+          std::vector<float> values(Impl::kBlockVoxels);
+          for (int z = 0; z < B; ++z)
+            for (int y = 0; y < B; ++y)
+              for (int x = 0; x < B; ++x) {
+                const int ei = ((z + 1) * E + (y + 1)) * E + (x + 1);
+                const State s = static_cast<State>(ext[ei]);
+                values[Impl::LocalIndex(x, y, z)] =
+                    all_outside ? -trunc : (s == State::kEmpty ? -trunc : trunc);
+              }
+          for (int n = 0; n < n_near; ++n) {
+            const double f = near_value[n];
+            values[near_index[n]] =
+                f >= trunc ? trunc : (f <= -trunc ? -trunc : static_cast<float>(f));
+          }
+          // The carving's proof wins over the field's estimate.
+          for (int z = 0; z < B; ++z)
+            for (int y = 0; y < B; ++y)
+              for (int x = 0; x < B; ++x) {
+                const int ei = ((z + 1) * E + (y + 1)) * E + (x + 1);
+                const State s = static_cast<State>(ext[ei]);
+                float& f = values[Impl::LocalIndex(x, y, z)];
                 if (s == State::kEmpty) f = std::min(f, -eps);
                 if (s == State::kFull) f = std::max(f, eps);
                 if (s == State::kSurface && std::abs(f) < eps) f = eps;
-                values[li] = f;
               }
-            }
-          }
           g.fields[fb] = std::move(values);
         }
         num_samples += samples;

@@ -17,7 +17,7 @@
 //
 // Surface field. At the voxels next to undecided ones the hull stores a signed distance estimate
 // f = min over views of (signed pixel distance to the silhouette outline) * depth / focal, positive
-// inside, truncated to +-2 voxels and forced to the sign the carving proved (negative in EMPTY
+// inside, truncated to +-1.5 voxels and forced to the sign the carving proved (negative in EMPTY
 // voxels, positive in FULL ones). Marching cubes on f gives a surface that follows the
 // silhouettes to sub-voxel precision.
 #pragma once
