@@ -14,6 +14,7 @@ RunFn AddHull(CLI::App* sub) {
     std::string outside_image = "unknown";
     std::vector<double> bbox;
     bool no_color = false;
+    bool no_check = false;
   };
   auto a = std::make_shared<Args>();
   HullRunOptions& o = a->options;
@@ -53,6 +54,10 @@ RunFn AddHull(CLI::App* sub) {
                   "Margin around the silhouettes' box, fraction of its longest side")
       ->capture_default_str();
   sub->add_flag("--no-color", a->no_color, "Do not colour the mesh from the images");
+  sub->add_flag("--no-check", a->no_check,
+                "Do not compare the rasterised hull with the silhouettes");
+  sub->add_flag("--write-projections", o.write_projections,
+                "Write OUT/projections/NAME.png: mask (red) against the rasterised hull (green)");
   sub->add_option("--truth", o.truth_mesh, "True closed mesh (PLY): scores go into hull.json");
   sub->add_option("--samples", o.evaluation.num_samples, "Surface samples per mesh for --truth")
       ->capture_default_str();
@@ -70,6 +75,7 @@ RunFn AddHull(CLI::App* sub) {
                               Eigen::Vector3d(a->bbox[3], a->bbox[4], a->bbox[5]));
     }
     o.color = !a->no_color;
+    o.check_silhouettes = !a->no_check || o.write_projections;
     const HullRunSummary s = RunHull(o);
     WriteOutput("-", FormatHullRunSummary(s));
     LogInfo("wrote {} and {}", s.ply_path, s.json_path);

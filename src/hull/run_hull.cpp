@@ -82,6 +82,28 @@ HullRunSummary RunHull(const HullRunOptions& options) {
     s.time_color_s = timer.ElapsedSeconds();
   }
 
+  if (options.check_silhouettes && !mesh.faces.empty()) {
+    timer.Restart();
+    std::vector<BitmapU8> projections;
+    s.silhouettes = CompareWithSilhouettes(mesh, views, options.carving.num_threads,
+                                           options.write_projections ? &projections : nullptr);
+    s.silhouette_min_iou = 1.0;
+    for (const auto& a : s.silhouettes) {
+      s.silhouette_mean_iou += a.iou / s.silhouettes.size();
+      s.silhouette_min_iou = std::min(s.silhouette_min_iou, a.iou);
+    }
+    for (size_t i = 0; i < projections.size(); ++i) {
+      BitmapU8 overlay(views[i].camera.width, views[i].camera.height, 3, 0);
+      for (size_t p = 0; p < projections[i].data.size(); ++p) {
+        overlay.data[3 * p] = views[i].silhouette.data[p] ? 255 : 0;
+        overlay.data[3 * p + 1] = projections[i].data[p];
+      }
+      WriteBitmap((fs::path(options.out_dir) / "projections" / (views[i].name + ".png")).string(),
+                  overlay);
+    }
+    s.time_check_s = timer.ElapsedSeconds();
+  }
+
   s.ply_path = (fs::path(options.out_dir) / "hull.ply").string();
   s.json_path = (fs::path(options.out_dir) / "hull.json").string();
   fs::create_directories(options.out_dir);
@@ -142,6 +164,18 @@ std::string HullRunSummaryToJson(const HullRunSummary& s, const HullRunOptions& 
   j["mesh_volume"] = s.topology.signed_volume;
   j["mesh"] = nlohmann::json::parse(MeshTopologyToJson(s.topology));
   if (s.colored) j["unseen_vertices"] = s.num_unseen_vertices;
+  if (!s.silhouettes.empty()) {
+    nlohmann::json per_view = nlohmann::json::array();
+    for (const auto& a : s.silhouettes) {
+      per_view.push_back({{"name", a.name},
+                          {"iou", a.iou},
+                          {"projection_outside", a.projection_outside},
+                          {"mask_uncovered", a.mask_uncovered}});
+    }
+    j["silhouettes"] = {{"mean_iou", s.silhouette_mean_iou},
+                        {"min_iou", s.silhouette_min_iou},
+                        {"per_view", per_view}};
+  }
   j["time_s"] = {{"load", s.time_load_s},
                  {"prepare_views", c.time_prepare_s},
                  {"bounding_box", c.time_bounding_box_s},
@@ -150,6 +184,7 @@ std::string HullRunSummaryToJson(const HullRunSummary& s, const HullRunOptions& 
                  {"hull", s.time_hull_s},
                  {"surface", s.time_surface_s},
                  {"color", s.time_color_s},
+                 {"silhouette_check", s.time_check_s},
                  {"evaluation", s.time_evaluation_s},
                  {"total", s.time_total_s}};
   j["warnings"] = s.warnings;

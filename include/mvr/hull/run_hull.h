@@ -10,6 +10,7 @@
 #include "mvr/hull/marching_cubes.h"
 #include "mvr/hull/mesh_color.h"
 #include "mvr/hull/silhouette.h"
+#include "mvr/hull/silhouette_check.h"
 #include "mvr/hull/visual_hull.h"
 
 namespace mvr {
@@ -21,6 +22,10 @@ struct HullRunOptions {
   std::string out_dir;     // receives hull.ply and hull.json
   std::string truth_mesh;  // optional closed true mesh: scores go into hull.json
   bool color = true;       // colour the vertices from the images (when images_dir is set)
+  // Rasterise the mesh into every view and compare with the silhouettes (silhouette_check.h);
+  // write_projections also writes out_dir/projections/NAME.png (red: mask, green: mesh).
+  bool check_silhouettes = true;
+  bool write_projections = false;
   SilhouetteOptions silhouettes;
   VisualHullOptions carving;
   SurfaceOptions surface;
@@ -36,7 +41,9 @@ struct HullRunSummary {
   size_t num_views = 0;   // of those, with a silhouette
   VisualHullReport carving;
   MeshTopology topology;
-  size_t num_unseen_vertices = 0;  // when coloured
+  size_t num_unseen_vertices = 0;                // when coloured
+  std::vector<SilhouetteAgreement> silhouettes;  // when checked
+  double silhouette_mean_iou = 0, silhouette_min_iou = 0;
   bool colored = false;
   bool evaluated = false;
   MeshComparison evaluation;
@@ -45,6 +52,7 @@ struct HullRunSummary {
   double time_hull_s = 0;  // carving + field (what the benchmark measures, with the surface)
   double time_surface_s = 0;
   double time_color_s = 0;
+  double time_check_s = 0;
   double time_evaluation_s = 0;
   double time_total_s = 0;
   std::string ply_path, json_path;
