@@ -71,6 +71,31 @@ inline int64_t FloorToInt(double x) {
   return i - (x < static_cast<double>(i));
 }
 
+// What one view says about a footprint with bounding box [xmin, xmax] x [ymin, ymax] (canvas
+// pixels), grown by margin_px pixels on every side.
+inline ViewVerdict FootprintVerdict(const CarvingView& v, double xmin, double xmax, double ymin,
+                                    double ymax, int margin_px) {
+  // Pixels touched by the footprint's bounding box (pixel i covers [i, i + 1)).
+  constexpr double kLimit = 1e9;
+  const int64_t ix0 = FloorToInt(std::max(xmin, -kLimit)) - margin_px;
+  const int64_t ix1 = FloorToInt(std::min(xmax, kLimit)) + margin_px;
+  const int64_t iy0 = FloorToInt(std::max(ymin, -kLimit)) - margin_px;
+  const int64_t iy1 = FloorToInt(std::min(ymax, kLimit)) + margin_px;
+  const int64_t area = (ix1 - ix0 + 1) * (iy1 - iy0 + 1);
+  const int64_t cx0 = std::max<int64_t>(ix0, 0), cx1 = std::min<int64_t>(ix1, v.width - 1);
+  const int64_t cy0 = std::max<int64_t>(iy0, 0), cy1 = std::min<int64_t>(iy1, v.height - 1);
+  int64_t area_in = 0, background = 0;
+  if (cx0 <= cx1 && cy0 <= cy1) {
+    area_in = (cx1 - cx0 + 1) * (cy1 - cy0 + 1);
+    background = v.BackgroundCount(static_cast<int>(cx0), static_cast<int>(cy0),
+                                   static_cast<int>(cx1), static_cast<int>(cy1));
+  }
+  if (v.outside_image == OutsideImage::kBackground) background += area - area_in;
+  if (background == area) return ViewVerdict::kOutside;
+  if (background == 0) return ViewVerdict::kInside;
+  return ViewVerdict::kAmbiguous;
+}
+
 // What one view says about the cube [c, c + s]^3 (world coordinates). The footprint is the
 // bounding box of the projected corners, grown by margin_px pixels on every side.
 ViewVerdict TestView(const CarvingView& v, const Eigen::Vector3d& c, double s, int margin_px = 0) {
@@ -94,25 +119,7 @@ ViewVerdict TestView(const CarvingView& v, const Eigen::Vector3d& c, double s, i
     ymin = std::min(ymin, y);
     ymax = std::max(ymax, y);
   }
-  // Pixels touched by the footprint's bounding box (pixel i covers [i, i + 1)).
-  constexpr double kLimit = 1e9;
-  const int64_t ix0 = FloorToInt(std::max(xmin, -kLimit)) - margin_px;
-  const int64_t ix1 = FloorToInt(std::min(xmax, kLimit)) + margin_px;
-  const int64_t iy0 = FloorToInt(std::max(ymin, -kLimit)) - margin_px;
-  const int64_t iy1 = FloorToInt(std::min(ymax, kLimit)) + margin_px;
-  const int64_t area = (ix1 - ix0 + 1) * (iy1 - iy0 + 1);
-  const int64_t cx0 = std::max<int64_t>(ix0, 0), cx1 = std::min<int64_t>(ix1, v.width - 1);
-  const int64_t cy0 = std::max<int64_t>(iy0, 0), cy1 = std::min<int64_t>(iy1, v.height - 1);
-  int64_t area_in = 0, background = 0;
-  if (cx0 <= cx1 && cy0 <= cy1) {
-    area_in = (cx1 - cx0 + 1) * (cy1 - cy0 + 1);
-    background = v.BackgroundCount(static_cast<int>(cx0), static_cast<int>(cy0),
-                                   static_cast<int>(cx1), static_cast<int>(cy1));
-  }
-  if (v.outside_image == OutsideImage::kBackground) background += area - area_in;
-  if (background == area) return ViewVerdict::kOutside;
-  if (background == 0) return ViewVerdict::kInside;
-  return ViewVerdict::kAmbiguous;
+  return FootprintVerdict(v, xmin, xmax, ymin, ymax, margin_px);
 }
 
 // Tests the cube in the views in[0..n_in) - the views still undecided for its parent: a view in
@@ -186,7 +193,7 @@ class BlockCarver {
         counts_(counts),
         lists_(num_levels + 1),
         starts_(num_levels + 1, 0) {
-    for (auto& l : lists_) l.resize(views.size());
+    for (auto& l : lists_) l.resize(8 * views.size());
   }
 
   // Tests a cell at `level` with the views in[0..n); the undecided views are left in the list of
@@ -204,24 +211,88 @@ class BlockCarver {
   }
   const uint16_t* ListOf(int level) const { return lists_[level].data(); }
 
-  // The cell (already split, with the undecided views in[0..n)) visits its children.
+  // The cell (already split, with the undecided views in[0..n)) tests its 8 children together,
+  // view by view, projecting the 27 corners they share once per view, and descends into the
+  // undecided ones.
   void Descend(const Cell& c, int level, const uint16_t* in, int n, const Cell& block,
                std::vector<uint8_t>* states) {
     const int h = c.size / 2;
+    const int cl = level + 1;
+    const size_t V = views_.size();
+    uint16_t* lists = lists_[cl].data();  // 8 lists of up to V views
+    Cell child[8];
+    bool alive[8];
+    int n_out[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    int num_alive = 0;
     for (int k = 0; k < 8; ++k) {
-      const Cell child{c.x + ((k & 1) ? h : 0), c.y + ((k & 2) ? h : 0), c.z + ((k & 4) ? h : 0),
-                       h};
-      if (Outside(child)) continue;  // stays EMPTY
-      int n_child = 0;
-      const Verdict v = Test(child, level + 1, in, n, &n_child);
-      if (v == Verdict::kEmpty) continue;
-      if (v == Verdict::kFull) {
-        Fill(child, block, static_cast<uint8_t>(State::kFull), states);
-      } else if (h == 1) {
-        (*states)[Impl::LocalIndex(child.x - block.x, child.y - block.y, child.z - block.z)] =
-            static_cast<uint8_t>(State::kSurface);
+      child[k] = {c.x + ((k & 1) ? h : 0), c.y + ((k & 2) ? h : 0), c.z + ((k & 4) ? h : 0), h};
+      alive[k] = !Outside(child[k]);  // outside the grid: stays EMPTY, not tested
+      num_alive += alive[k];
+    }
+    CarveLevelStats& st = counts_->levels[cl];
+    st.tested += num_alive;
+    const Eigen::Vector3d o = Corner(c);
+    const double s = grid_.voxel_size * h;
+    int& start = starts_[cl];
+    const int first = n > 0 ? start % n : 0;
+    for (int t = 0; t < n && num_alive > 0; ++t) {
+      int idx = first + t;
+      if (idx >= n) idx -= n;
+      const CarvingView& v = views_[in[idx]];
+      const double* P = v.P;
+      // Homogeneous projections of the 3x3x3 lattice of the children's corners.
+      const double bx = P[0] * o.x() + P[1] * o.y() + P[2] * o.z() + P[3];
+      const double by = P[4] * o.x() + P[5] * o.y() + P[6] * o.z() + P[7];
+      const double bw = P[8] * o.x() + P[9] * o.y() + P[10] * o.z() + P[11];
+      double px[27], py[27];
+      bool behind[27];
+      for (int l = 0; l < 27; ++l) {
+        const double a = s * (l % 3), b = s * ((l / 3) % 3), d = s * (l / 9);
+        const double w = bw + P[8] * a + P[9] * b + P[10] * d;
+        behind[l] = !(w > 1e-12);
+        const double iw = behind[l] ? 0.0 : 1.0 / w;
+        px[l] = (bx + P[0] * a + P[1] * b + P[2] * d) * iw;
+        py[l] = (by + P[4] * a + P[5] * b + P[6] * d) * iw;
+      }
+      for (int k = 0; k < 8; ++k) {
+        if (!alive[k]) continue;
+        const int l0 = (k & 1) + 3 * ((k >> 1) & 1) + 9 * ((k >> 2) & 1);
+        double xmin = std::numeric_limits<double>::max(), xmax = -xmin, ymin = xmin, ymax = -xmin;
+        bool any_behind = false;
+        for (int q = 0; q < 8; ++q) {
+          const int l = l0 + (q & 1) + 3 * ((q >> 1) & 1) + 9 * ((q >> 2) & 1);
+          any_behind |= behind[l];
+          xmin = std::min(xmin, px[l]);
+          xmax = std::max(xmax, px[l]);
+          ymin = std::min(ymin, py[l]);
+          ymax = std::max(ymax, py[l]);
+        }
+        const ViewVerdict r =
+            any_behind ? ViewVerdict::kAmbiguous : FootprintVerdict(v, xmin, xmax, ymin, ymax, 0);
+        if (r == ViewVerdict::kOutside) {
+          alive[k] = false;
+          --num_alive;
+          ++st.empty;
+          start = idx;
+        } else if (r == ViewVerdict::kAmbiguous) {
+          lists[k * V + n_out[k]++] = in[idx];
+        }
+      }
+    }
+    for (int k = 0; k < 8; ++k) {
+      if (!alive[k]) continue;
+      const bool full = n_out[k] == 0 && Inside(child[k]);
+      if (full) {
+        ++st.full;
+        Fill(child[k], block, static_cast<uint8_t>(State::kFull), states);
+        continue;
+      }
+      ++st.split;
+      if (h == 1) {
+        (*states)[Impl::LocalIndex(child[k].x - block.x, child[k].y - block.y,
+                                   child[k].z - block.z)] = static_cast<uint8_t>(State::kSurface);
       } else {
-        Descend(child, level + 1, ListOf(level + 1), n_child, block, states);
+        Descend(child[k], cl, lists + k * V, n_out[k], block, states);
       }
     }
   }
