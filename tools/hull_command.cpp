@@ -29,6 +29,9 @@ RunFn AddHull(CLI::App* sub) {
       "--images", o.images_dir,
       "Images: vertex colours, and silhouettes with --silhouettes threshold|background");
   sub->add_option("--threads", o.carving.num_threads, "Threads (<= 0: all)");
+  sub->add_option("--max-views", o.max_views,
+                  "Use at most N views, evenly spread over the images (0: all)")
+      ->capture_default_str();
   sub->add_option("--silhouettes", a->silhouettes, "Where silhouettes come from")
       ->check(CLI::IsMember({"masks", "threshold", "background"}))
       ->capture_default_str();

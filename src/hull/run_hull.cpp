@@ -27,6 +27,7 @@ void HullRunOptions::Check() const {
   evaluation.Check();
   MVR_CHECK_OPTION(color_depth_tolerance_voxels > 0, "color_depth_tolerance_voxels", "must be > 0");
   MVR_CHECK_OPTION(color_splat_voxels >= 0, "color_splat_voxels", "must be >= 0");
+  MVR_CHECK_OPTION(max_views >= 0, "max_views", "must be >= 0");
 }
 
 HullRunSummary RunHull(const HullRunOptions& options) {
@@ -39,6 +40,12 @@ HullRunSummary RunHull(const HullRunOptions& options) {
   std::vector<HullView> views =
       LoadHullViews(model, options.masks_dir, options.images_dir, options.silhouettes, &s.warnings,
                     options.carving.num_threads);
+  if (options.max_views > 0 && static_cast<int>(views.size()) > options.max_views) {
+    std::vector<HullView> subset;
+    for (int i = 0; i < options.max_views; ++i)
+      subset.push_back(std::move(views[i * views.size() / options.max_views]));
+    views = std::move(subset);
+  }
   s.num_views = views.size();
   s.time_load_s = timer.ElapsedSeconds();
   LogInfo("hull: {} of {} registered images have a silhouette", s.num_views, s.num_images);
@@ -138,6 +145,7 @@ std::string HullRunSummaryToJson(const HullRunSummary& s, const HullRunOptions& 
   j["model"] = options.model_dir;
   j["num_images"] = s.num_images;
   j["num_views"] = s.num_views;
+  if (options.max_views > 0) j["max_views"] = options.max_views;
   j["resolution"] = options.carving.resolution;
   j["empty"] = c.empty;
   j["voxel_size"] = c.voxel_size;

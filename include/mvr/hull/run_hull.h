@@ -22,6 +22,9 @@ struct HullRunOptions {
   std::string out_dir;     // receives hull.ply and hull.json
   std::string truth_mesh;  // optional closed true mesh: scores go into hull.json
   bool color = true;       // colour the vertices from the images (when images_dir is set)
+  // Use at most this many views (0: all), evenly spread over the images in id order: for
+  // studies of how the hull converges with the number of views.
+  int max_views = 0;
   // Rasterise the mesh into every view and compare with the silhouettes (silhouette_check.h);
   // write_projections also writes out_dir/projections/NAME.png (red: mask, green: mesh).
   bool check_silhouettes = true;

@@ -11,6 +11,9 @@
 //   * EMPTY if its footprint is all background in one view,
 //   * FULL if its footprint holds no background pixel in any view,
 //   * split into 8 otherwise, down to single voxels, which are KEPT when still undecided.
+// Children are only tested in the views that left their parent undecided (a view that sees the
+// parent inside the silhouette sees every child inside), and the 8 children of a cell share the
+// projections of their 27 corners, so that the work per level follows the surface, not the volume.
 // Every test is conservative: a cell is removed only when one view proves it lies outside the
 // silhouette cone, so the hull contains every object point whose projections fall inside all
 // silhouettes (pixels are counted whole: the hull may be up to a pixel fatter, never thinner).
