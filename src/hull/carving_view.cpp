@@ -171,13 +171,43 @@ CarvingView PrepareCarvingView(const HullView& view, OutsideImage outside_image)
     }
   }
 
-  // Signed distance to the outline: distance to the nearest pixel centre of the other side, less
-  // half a pixel (the outline runs between the two centres).
-  cv::Mat inside(H, W, CV_8U), outside(H, W, CV_8U);
+  return v;
+}
+
+void ComputeSignedDistance(double max_distance_px, CarvingView* v) {
+  const int W = v->width, H = v->height;
+  const bool unknown_is_background = v->outside_image == OutsideImage::kBackground;
+  auto inside_at = [&](size_t i) {
+    const uint8_t lab = v->labels[i];
+    return lab == kObject || (lab == kUnknown && !unknown_is_background);
+  };
+  // Only the rectangle around the inside pixels grown by max_distance_px matters: every pixel
+  // outside it is farther than that from the inside.
+  int x0 = W, x1 = -1, y0 = H, y1 = -1;
   for (int y = 0; y < H; ++y) {
     for (int x = 0; x < W; ++x) {
-      const uint8_t lab = v.labels[static_cast<size_t>(y) * W + x];
-      const bool in = lab == kObject || (lab == kUnknown && !unknown_is_background);
+      if (!inside_at(static_cast<size_t>(y) * W + x)) continue;
+      x0 = std::min(x0, x);
+      x1 = std::max(x1, x);
+      y0 = std::min(y0, y);
+      y1 = std::max(y1, y);
+    }
+  }
+  const float far = static_cast<float>(std::min(max_distance_px, 1e6));
+  v->signed_distance.assign(static_cast<size_t>(W) * H, -far);
+  if (x1 < 0) return;  // no inside pixel
+  const int m = static_cast<int>(std::ceil(std::min(max_distance_px, 1e6))) + 1;
+  x0 = std::max(0, x0 - m);
+  y0 = std::max(0, y0 - m);
+  x1 = std::min(W - 1, x1 + m);
+  y1 = std::min(H - 1, y1 + m);
+  const int RW = x1 - x0 + 1, RH = y1 - y0 + 1;
+  // Distance to the nearest pixel centre of the other side, less half a pixel (the outline runs
+  // between the two centres), clamped to +-far.
+  cv::Mat inside(RH, RW, CV_8U), outside(RH, RW, CV_8U);
+  for (int y = 0; y < RH; ++y) {
+    for (int x = 0; x < RW; ++x) {
+      const bool in = inside_at(static_cast<size_t>(y + y0) * W + (x + x0));
       inside.at<uint8_t>(y, x) = in ? 255 : 0;
       outside.at<uint8_t>(y, x) = in ? 0 : 255;
     }
@@ -185,17 +215,15 @@ CarvingView PrepareCarvingView(const HullView& view, OutsideImage outside_image)
   cv::Mat dist_in, dist_out;
   cv::distanceTransform(inside, dist_in, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
   cv::distanceTransform(outside, dist_out, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-  constexpr float kFar = 1e6f;  // no pixel of the other side at all
-  v.signed_distance.resize(static_cast<size_t>(W) * H);
-  for (int y = 0; y < H; ++y) {
-    for (int x = 0; x < W; ++x) {
+  for (int y = 0; y < RH; ++y) {
+    float* out = v->signed_distance.data() + static_cast<size_t>(y + y0) * W + x0;
+    for (int x = 0; x < RW; ++x) {
       const bool in = inside.at<uint8_t>(y, x) != 0;
-      const float d = in ? dist_in.at<float>(y, x) : dist_out.at<float>(y, x);
-      const float s = std::min(d, kFar) - 0.5f;
-      v.signed_distance[static_cast<size_t>(y) * W + x] = in ? s : -s;
+      const float d =
+          std::min((in ? dist_in.at<float>(y, x) : dist_out.at<float>(y, x)) - 0.5f, far);
+      out[x] = in ? d : -d;
     }
   }
-  return v;
 }
 
 namespace {

@@ -35,7 +35,8 @@ struct CarvingView {
   // pixels count as background only when outside_image is kBackground.
   std::vector<uint32_t> background_integral;
   // Signed distance in canvas pixels from each pixel centre to the silhouette outline (> 0 inside;
-  // unknown pixels are inside unless outside_image is kBackground).
+  // unknown pixels are inside unless outside_image is kBackground), clamped to +-max_distance_px;
+  // filled by ComputeSignedDistance.
   std::vector<float> signed_distance;
   size_t num_object_pixels = 0;
   // Bounding rectangle of the object pixels, in canvas pixel indices [x0, x1] x [y0, y1], and
@@ -54,8 +55,12 @@ struct CarvingView {
   float SignedDistanceAt(double x, double y) const;
 };
 
-// Prepares a view (throws InternalError if the silhouette size differs from the camera's).
+// Prepares a view (throws InternalError if the silhouette size differs from the camera's), without
+// its signed distance.
 CarvingView PrepareCarvingView(const HullView& view, OutsideImage outside_image);
+// Fills v->signed_distance, exact up to max_distance_px and clamped there (the distance transform
+// runs only on the rectangle where it can be smaller).
+void ComputeSignedDistance(double max_distance_px, CarvingView* v);
 
 // The box of the intersection of the prepared views' silhouette frusta (see visual_hull.h).
 bool SilhouetteBoundingBox(const std::vector<CarvingView>& views, Eigen::AlignedBox3d* box,

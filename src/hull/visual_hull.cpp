@@ -576,6 +576,25 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
 
   // --- signed field near the surface ---------------------------------------------------------
   timer.Restart();
+  // Distance maps, exact as far as the field can need them: trunc + one voxel (the relevance
+  // margin below) projected at the grid's nearest depth in each view, plus 3 pixels.
+  ParallelFor(
+      0, static_cast<int64_t>(cviews.size()),
+      [&](int64_t vi) {
+        CarvingView& v = cviews[vi];
+        const Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>> P(v.P);
+        double z_min = std::numeric_limits<double>::infinity();
+        const Eigen::Vector3d lo = g.origin, hi = g.origin + h * g.dims.cast<double>();
+        for (int k = 0; k < 8; ++k) {
+          const Eigen::Vector4d X((k & 1) ? hi.x() : lo.x(), (k & 2) ? hi.y() : lo.y(),
+                                  (k & 4) ? hi.z() : lo.z(), 1.0);
+          z_min = std::min(z_min, P.row(2).dot(X));
+        }
+        const double max_px =
+            z_min > 0 ? (2.5 * h) * v.focal / z_min + 3.0 : std::numeric_limits<double>::infinity();
+        hull_internal::ComputeSignedDistance(max_px, &v);
+      },
+      threads);
   const Eigen::Vector3i nb = g.num_blocks;
   std::vector<uint8_t> block_has_surface(num_blocks_total, 0);
   for (size_t b = 0; b < num_blocks_total; ++b) {
