@@ -105,6 +105,26 @@ TEST(HullCli, CarvesScoresAndWritesOutputs) {
   EXPECT_NEAR(e["grid"]["voxel_size"].get<double>(), j["voxel_size"].get<double>(), 1e-12);
 }
 
+TEST(HullCli, SilhouettesByBackgroundSubtraction) {
+  test::TempDir dir;
+  WriteScene(dir.path(), 10);
+  WriteBitmap(dir.File("background.png"), BitmapU8(160, 160, 3, 90));
+  std::string out;
+  ASSERT_EQ(test::RunCommand(
+                Mvrecon("hull --model " + dir.File("model") + " --images " + dir.File("images") +
+                        " --silhouettes background --background " + dir.File("background.png") +
+                        " --threshold 0.2 --out " + dir.File("hull") + " --resolution 48 --truth " +
+                        dir.File("object_mesh.ply") + " --samples 20000 --no-check"),
+                &out),
+            0)
+      << out;
+  const nlohmann::json j = nlohmann::json::parse(ReadFileToString(dir.File("hull/hull.json")));
+  EXPECT_EQ(j["num_views"], 10);
+  EXPECT_FALSE(j.contains("silhouettes"));
+  EXPECT_GE(j["evaluation"]["containment"].get<double>(), 0.999);
+  EXPECT_GT(j["evaluation"]["iou"].get<double>(), 0.85);
+}
+
 TEST(HullCli, WrongSizeMaskFailsNamingTheFile) {
   test::TempDir dir;
   WriteScene(dir.path(), 4);

@@ -187,6 +187,33 @@ TEST(VisualHull, DistortedCamerasAreHandled) {
   EXPECT_LT(c.chamfer_mean_rel, 0.01);
 }
 
+TEST(VisualHull, ObjectCutByTheImageBorderIsKeptWhenOutsideIsUnknown) {
+  // Narrow cameras close to the sphere: in every view the sphere fills the image and overflows
+  // it. Treating the outside of the images as unknown (the default) keeps the sphere; treating it
+  // as background carves away whatever some image does not show.
+  const Camera narrow = TestCamera(120, 150);  // half-angle 21.8 deg < the sphere's 30 deg at 2.0
+  const std::vector<HullView> views = MakeViews(16, 2.0, SphereShape(1.0), narrow);
+  VisualHullOptions options;
+  options.resolution = 48;
+  options.use_bounding_box = true;
+  options.bounding_box =
+      Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-1.1), Eigen::Vector3d::Constant(1.1));
+  const VisualHull unknown = CarveVisualHull(views, options);
+  options.outside_image = OutsideImage::kBackground;
+  const VisualHull background = CarveVisualHull(views, options);
+  size_t inside = 0, kept_unknown = 0, kept_background = 0;
+  for (int k = 0; k < unknown.dims().z(); ++k)
+    for (int j = 0; j < unknown.dims().y(); ++j)
+      for (int i = 0; i < unknown.dims().x(); ++i) {
+        if (unknown.VoxelCenter(i, j, k).norm() >= 1.0) continue;
+        ++inside;
+        kept_unknown += unknown.VoxelState(i, j, k) != VisualHull::State::kEmpty;
+        kept_background += background.VoxelState(i, j, k) != VisualHull::State::kEmpty;
+      }
+  EXPECT_EQ(kept_unknown, inside);
+  EXPECT_LT(kept_background, inside * 9 / 10);
+}
+
 TEST(VisualHull, BoundingBoxFromSilhouettesContainsTheObject) {
   const std::vector<HullView> views = MakeViews(12, 4.0, SphereShape(1.0), TestCamera());
   Eigen::AlignedBox3d box;
