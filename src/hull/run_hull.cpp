@@ -222,10 +222,16 @@ std::string FormatHullRunSummary(const HullRunSummary& s) {
                   s.topology.IsWatertight() ? "yes" : "no", s.topology.IsManifold() ? "yes" : "no");
   out += fmt::format("volume                {:.6g} (mesh), {:.6g} (voxels)\n",
                      s.topology.signed_volume, c.volume);
+  if (!s.silhouettes.empty()) {
+    out += fmt::format(
+        "silhouette agreement  IoU of the rasterised hull with the masks: mean {:.4f}, "
+        "worst {:.4f}\n",
+        s.silhouette_mean_iou, s.silhouette_min_iou);
+  }
   out += fmt::format(
-      "time                  {:.3f} s hull, {:.3f} s surface, {:.3f} s colour, "
+      "time                  {:.3f} s hull, {:.3f} s surface, {:.3f} s colour, {:.3f} s check, "
       "{:.3f} s total\n",
-      s.time_hull_s, s.time_surface_s, s.time_color_s, s.time_total_s);
+      s.time_hull_s, s.time_surface_s, s.time_color_s, s.time_check_s, s.time_total_s);
   if (s.evaluated) out += FormatMeshComparison(s.evaluation);
   for (const auto& w : s.warnings) out += "warning: " + w + "\n";
   return out;

@@ -29,24 +29,39 @@ std::vector<SilhouetteAgreement> CompareWithSilhouettes(const PlyData& mesh,
         for (const auto& f : mesh.faces) {
           if (!ok[f[0]] || !ok[f[1]] || !ok[f[2]]) continue;
           const Eigen::Vector2d &a = px[f[0]], &b = px[f[1]], &c = px[f[2]];
-          const double area = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+          // Pixel centres (x + 0.5, y + 0.5) inside the triangle's bounding box.
+          const double xmin = std::min({a.x(), b.x(), c.x()}),
+                       xmax = std::max({a.x(), b.x(), c.x()});
+          const double ymin = std::min({a.y(), b.y(), c.y()}),
+                       ymax = std::max({a.y(), b.y(), c.y()});
+          if (!(xmax >= 0.5 && ymax >= 0.5 && xmin < W && ymin < H)) continue;
+          const int x0 = std::max(0, static_cast<int>(std::ceil(xmin - 0.5)));
+          const int x1 = std::min(W - 1, static_cast<int>(std::floor(xmax - 0.5)));
+          const int y0 = std::max(0, static_cast<int>(std::ceil(ymin - 0.5)));
+          const int y1 = std::min(H - 1, static_cast<int>(std::floor(ymax - 0.5)));
+          if (x0 > x1 || y0 > y1) continue;  // covers no pixel centre
+          const double area = (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
           if (area == 0) continue;
-          const int x0 =
-              std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}) - 0.5)));
-          const int x1 =
-              std::min(W - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}) - 0.5)));
-          const int y0 =
-              std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}) - 0.5)));
-          const int y1 =
-              std::min(H - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}) - 0.5)));
           const double s = area > 0 ? 1.0 : -1.0;
+          // Edge functions e(p) = s * cross(v - u, p - u), stepped along x.
+          auto coeffs = [&](const Eigen::Vector2d& u, const Eigen::Vector2d& v, double* A,
+                            double* B, double* C) {
+            *A = -s * (v.y() - u.y());
+            *B = s * (v.x() - u.x());
+            *C = -(*A) * u.x() - (*B) * u.y();
+          };
+          double A0, B0, C0, A1, B1, C1, A2, B2, C2;
+          coeffs(a, b, &A0, &B0, &C0);
+          coeffs(b, c, &A1, &B1, &C1);
+          coeffs(c, a, &A2, &B2, &C2);
           for (int y = y0; y <= y1; ++y) {
+            const double py = y + 0.5;
+            uint8_t* row = cover.Row(y);
             for (int x = x0; x <= x1; ++x) {
-              const Eigen::Vector2d p(x + 0.5, y + 0.5);
-              auto edge = [&](const Eigen::Vector2d& u, const Eigen::Vector2d& v) {
-                return s * ((v - u).x() * (p - u).y() - (v - u).y() * (p - u).x());
-              };
-              if (edge(a, b) >= 0 && edge(b, c) >= 0 && edge(c, a) >= 0) cover(x, y) = 255;
+              const double pxc = x + 0.5;
+              if (A0 * pxc + B0 * py + C0 >= 0 && A1 * pxc + B1 * py + C1 >= 0 &&
+                  A2 * pxc + B2 * py + C2 >= 0)
+                row[x] = 255;
             }
           }
         }

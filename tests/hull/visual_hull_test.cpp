@@ -7,6 +7,7 @@
 #include "analytic_scenes.h"
 #include "mvr/eval/mesh_metrics.h"
 #include "mvr/hull/marching_cubes.h"
+#include "mvr/hull/silhouette_check.h"
 
 namespace mvr {
 namespace {
@@ -87,6 +88,40 @@ TEST(VisualHull, ContainsTheSphere) {
   // sphere by up to half a pixel (here 0.4 voxel) where it touches it: measured 99.74% of the
   // sphere's voxels inside the hull mesh.
   EXPECT_GT(r.cmp.truth_volume_covered, 0.995);
+}
+
+TEST(VisualHull, ProjectsOntoItsSilhouettes) {
+  // Consistent silhouettes: the rasterised hull covers each mask and barely leaves it.
+  const std::vector<HullView> views = MakeViews(12, 4.0, SphereShape(1.0), TestCamera());
+  VisualHullOptions options;
+  options.resolution = 96;
+  const PlyData mesh = ExtractHullSurface(CarveVisualHull(views, options));
+  std::vector<BitmapU8> projections;
+  const auto agreement = CompareWithSilhouettes(mesh, views, -1, &projections);
+  ASSERT_EQ(agreement.size(), views.size());
+  ASSERT_EQ(projections.size(), views.size());
+  for (const auto& a : agreement) {
+    EXPECT_GT(a.iou, 0.97) << a.name;
+    EXPECT_LT(a.projection_outside, 0.02) << a.name;
+    EXPECT_LT(a.mask_uncovered, 0.02) << a.name;
+  }
+  // A silhouette that disagrees (the sphere's mask of one view shrunk by a ring of pixels, so
+  // the others cannot carve the ring away from the rest) shows up as mask_uncovered elsewhere.
+  std::vector<HullView> shrunk = views;
+  BitmapU8& m = shrunk[0].silhouette;
+  BitmapU8 eroded = m;
+  for (int y = 1; y + 1 < m.height; ++y)
+    for (int x = 1; x + 1 < m.width; ++x)
+      for (int d = 1; d <= 6 && eroded(x, y); ++d)
+        if (!m(std::max(0, x - d), y) || !m(std::min(m.width - 1, x + d), y) ||
+            !m(x, std::max(0, y - d)) || !m(x, std::min(m.height - 1, y + d)))
+          eroded(x, y) = 0;
+  m = eroded;
+  const auto bad =
+      CompareWithSilhouettes(ExtractHullSurface(CarveVisualHull(shrunk, options)), views);
+  double worst = 1.0;
+  for (const auto& a : bad) worst = std::min(worst, a.iou);
+  EXPECT_LT(worst, 0.95);
 }
 
 TEST(VisualHull, CarvingNeverRemovesTheObject) {
