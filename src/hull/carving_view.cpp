@@ -101,20 +101,22 @@ void BuildUndistortedCanvas(const HullView& view, CarvingView* v) {
 }  // namespace
 
 float CarvingView::SignedDistanceAt(double x, double y) const {
-  // Sample positions are pixel centres: (i + 0.5, j + 0.5).
-  double u = x - 0.5, w = y - 0.5;
-  u = std::min(std::max(u, 0.0), width - 1.0);
-  w = std::min(std::max(w, 0.0), height - 1.0);
-  int i0 = static_cast<int>(u), j0 = static_cast<int>(w);
-  i0 = std::min(i0, std::max(width - 2, 0));
-  j0 = std::min(j0, std::max(height - 2, 0));
-  const int i1 = std::min(i0 + 1, width - 1), j1 = std::min(j0 + 1, height - 1);
-  const double a = u - i0, b = w - j0;
-  const float* row0 = signed_distance.data() + static_cast<size_t>(j0) * width;
-  const float* row1 = signed_distance.data() + static_cast<size_t>(j1) * width;
-  const double top = (1 - a) * row0[i0] + a * row0[i1];
-  const double bottom = (1 - a) * row1[i0] + a * row1[i1];
-  return static_cast<float>((1 - b) * top + b * bottom);
+  // Sample positions are pixel centres (i + 0.5, j + 0.5); clamped to the outermost ones.
+  if (width < 2 || height < 2) {
+    const int i = std::clamp(static_cast<int>(x), 0, width - 1);
+    const int j = std::clamp(static_cast<int>(y), 0, height - 1);
+    return signed_distance[static_cast<size_t>(j) * width + i];
+  }
+  const float u = std::clamp(static_cast<float>(x) - 0.5f, 0.0f, width - 1.0f);
+  const float w = std::clamp(static_cast<float>(y) - 0.5f, 0.0f, height - 1.0f);
+  const int i0 = std::min(static_cast<int>(u), width - 2);
+  const int j0 = std::min(static_cast<int>(w), height - 2);
+  const float a = u - i0, b = w - j0;
+  const float* row0 = signed_distance.data() + static_cast<size_t>(j0) * width + i0;
+  const float* row1 = row0 + width;
+  const float top = row0[0] + a * (row0[1] - row0[0]);
+  const float bottom = row1[0] + a * (row1[1] - row1[0]);
+  return top + b * (bottom - top);
 }
 
 CarvingView PrepareCarvingView(const HullView& view, OutsideImage outside_image) {

@@ -346,9 +346,10 @@ void GatherStates(const Impl& g, const Eigen::Vector3i& base, uint8_t* out) {
                   static_cast<uint8_t>(s == Impl::kUniformFull ? State::kFull : State::kEmpty);
               for (int x = x0; x < x1; ++x) row[x] = u;
             } else {
-              const uint8_t* src = g.mixed[s].data();
-              const int lz = (z - 1 + B) % B, ly = (y - 1 + B) % B;
-              for (int x = x0; x < x1; ++x) row[x] = src[Impl::LocalIndex((x - 1 + B) % B, ly, lz)];
+              // Local coordinates in the neighbour: x - 1 - dx * B (and so on).
+              const uint8_t* src =
+                  g.mixed[s].data() + Impl::LocalIndex(-1 - dx * B, y - 1 - dy * B, z - 1 - dz * B);
+              for (int x = x0; x < x1; ++x) row[x] = src[x];
             }
           }
         }
@@ -632,7 +633,6 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
         std::vector<int> near_index(Impl::kBlockVoxels);
         std::vector<Eigen::Vector3d> near_point(Impl::kBlockVoxels);
         std::vector<double> near_value(Impl::kBlockVoxels);
-        int n_near = 0;
         for (int64_t fb = b0; fb < b1; ++fb) {
           const Eigen::Vector3i base = field_blocks[fb] * B;
           // The views that can bring a sample of the block below `trunc`: those in which the
@@ -665,9 +665,11 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
                 const int i = (z * E + y) * E + x;
                 surf_xy[i] = surf_x[i - E] | surf_x[i] | surf_x[i + E];
               }
-          // Samples near the surface, then the field view by view (one view's distance map at a
-          // time stays in cache).
-          n_near = 0;
+          // Samples near the surface, bucketed by octant (sub-block of (B/2)^3 voxels); each octant
+          // keeps the block's relevant views that are still relevant for it, and the field is
+          // accumulated view by view (one view's distance map at a time stays in cache).
+          constexpr int HB = B / 2;
+          int n_oct[8] = {0, 0, 0, 0, 0, 0, 0, 0};
           for (int z = 0; z < B; ++z)
             for (int y = 0; y < B; ++y)
               for (int x = 0; x < B; ++x) {
@@ -675,15 +677,25 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
                 const int i = base.x() + x, j = base.y() + y, k = base.z() + z;
                 if (!all_outside && (surf_xy[ei - E * E] | surf_xy[ei] | surf_xy[ei + E * E]) &&
                     i < g.dims.x() && j < g.dims.y() && k < g.dims.z()) {
-                  near_index[n_near] = Impl::LocalIndex(x, y, z);
-                  near_point[n_near] = g.origin + h * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
-                  near_value[n_near] = std::numeric_limits<double>::infinity();
-                  ++n_near;
+                  const int oct = (x >= HB) + 2 * (y >= HB) + 4 * (z >= HB);
+                  const int n = oct * (HB * HB * HB) + n_oct[oct]++;
+                  near_index[n] = Impl::LocalIndex(x, y, z);
+                  near_point[n] = g.origin + h * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+                  near_value[n] = std::numeric_limits<double>::infinity();
                 }
               }
-          for (int r = 0; r < n_relevant; ++r)
-            AccumulateView(cviews[relevant[r]], near_point.data(), n_near, near_value.data());
-          samples += n_near;
+          for (int oct = 0; oct < 8; ++oct) {
+            if (n_oct[oct] == 0) continue;
+            const Eigen::Vector3d oct_corner =
+                corner + h * HB * Eigen::Vector3d(oct & 1, (oct >> 1) & 1, (oct >> 2) & 1);
+            const int off = oct * (HB * HB * HB);
+            for (int r = 0; r < n_relevant; ++r) {
+              const CarvingView& v = cviews[relevant[r]];
+              if (TestView(v, oct_corner, HB * h + 2 * grow, 2) == ViewVerdict::kInside) continue;
+              AccumulateView(v, near_point.data() + off, n_oct[oct], near_value.data() + off);
+            }
+            samples += n_oct[oct];
+          }
           std::vector<float> values(Impl::kBlockVoxels);
           for (int z = 0; z < B; ++z)
             for (int y = 0; y < B; ++y)
@@ -693,10 +705,12 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
                 values[Impl::LocalIndex(x, y, z)] =
                     all_outside ? -trunc : (s == State::kEmpty ? -trunc : trunc);
               }
-          for (int n = 0; n < n_near; ++n) {
-            const double f = near_value[n];
-            values[near_index[n]] =
-                f >= trunc ? trunc : (f <= -trunc ? -trunc : static_cast<float>(f));
+          for (int oct = 0; oct < 8; ++oct) {
+            for (int n = oct * (HB * HB * HB); n < oct * (HB * HB * HB) + n_oct[oct]; ++n) {
+              const double f = near_value[n];
+              values[near_index[n]] =
+                  f >= trunc ? trunc : (f <= -trunc ? -trunc : static_cast<float>(f));
+            }
           }
           // The carving's proof wins over the field's estimate.
           for (int z = 0; z < B; ++z)
