@@ -124,9 +124,8 @@ CaseTable BuildCaseTable() {
         next[e1] = e2;
       }
     }
-    // Loops, triangulated by ear clipping with "safe" diagonals only (between edges that share
-    // no cube face), trying the best-shaped ear first and backtracking if stuck.
     std::array<bool, 12> used{};
+    std::vector<std::vector<int>> loops;
     for (int start = 0; start < 12; ++start) {
       if (next[start] < 0 || used[start]) continue;
       std::vector<int> loop;
@@ -135,6 +134,46 @@ CaseTable BuildCaseTable() {
         loop.push_back(e);
         MVR_CHECK(next[e] >= 0);
       }
+      loops.push_back(loop);
+    }
+    // Two inside corners at the ends of a body diagonal are the only inside corners that no face
+    // connects: join them through the cube by a tube (the same "inside connected" rule as on the
+    // faces), so that an inside sample linked to the others only diagonally does not become a
+    // bubble of its own. The tube joins the two loops with opposite traversal, so every loop
+    // segment keeps its direction; its edges join cube edges that share no face.
+    const bool diagonal_pair = __builtin_popcount(config) == 2 && loops.size() == 2 && [&] {
+      int a = -1, b = -1;
+      for (int k = 0; k < 8; ++k)
+        if (inside(k)) (a < 0 ? a : b) = k;
+      return (a ^ b) == 7;
+    }();
+    if (diagonal_pair) {
+      const std::vector<int>& A = loops[0];
+      std::vector<int> Bp(loops[1].rbegin(), loops[1].rend());  // B reversed
+      MVR_CHECK(A.size() == 3 && Bp.size() == 3);
+      int best_shift = 0;
+      double best_length = std::numeric_limits<double>::max();
+      for (int shift = 0; shift < 3; ++shift) {
+        double length = 0;
+        for (int i = 0; i < 3; ++i)
+          length += (midpoint(A[i]) - midpoint(Bp[(i + shift) % 3])).norm();
+        if (length < best_length) {
+          best_length = length;
+          best_shift = shift;
+        }
+      }
+      auto b = [&](int i) { return static_cast<int8_t>(Bp[(i + best_shift) % 3]); };
+      for (int i = 0; i < 3; ++i) {
+        const int8_t a0 = static_cast<int8_t>(A[i]), a1 = static_cast<int8_t>(A[(i + 1) % 3]);
+        MVR_CHECK(!(edge_faces[A[(i + 1) % 3]] & edge_faces[b(i)]));
+        t.triangles[config].push_back({a0, a1, b(i)});
+        t.triangles[config].push_back({a1, b(i + 1), b(i)});
+      }
+      continue;
+    }
+    // Loops, triangulated by ear clipping with "safe" diagonals only (between edges that share
+    // no cube face), trying the best-shaped ear first and backtracking if stuck.
+    for (const std::vector<int>& loop : loops) {
       std::vector<std::array<int8_t, 3>> tris;
       std::function<bool(std::vector<int>)> clip = [&](std::vector<int> poly) -> bool {
         const size_t n = poly.size();

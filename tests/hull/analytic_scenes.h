@@ -96,6 +96,27 @@ inline RayHit PittedBoxShape() {
   };
 }
 
+// A torus around the z axis (major radius R, minor radius r), by sphere tracing its distance
+// function; rays that graze the surface and exhaust the steps count as hits when they came
+// within 1e-6 of it.
+inline double TorusDistance(const Eigen::Vector3d& p, double R, double r) {
+  const double q = std::hypot(p.x(), p.y()) - R;
+  return std::hypot(q, p.z()) - r;
+}
+inline RayHit TorusShape(double R, double r) {
+  return [R, r](const Eigen::Vector3d& o, const Eigen::Vector3d& d) {
+    double t = 0, closest = 1e300;
+    for (int i = 0; i < 5000; ++i) {
+      const double dist = TorusDistance(o + t * d, R, r);
+      if (dist < 1e-8) return true;
+      closest = std::min(closest, dist);
+      t += dist;
+      if (t > 100) return false;
+    }
+    return closest < 1e-6;
+  };
+}
+
 inline bool InsidePittedBox(const Eigen::Vector3d& p) {
   const bool in_box = (p.array().abs() <= 1).all();
   const bool in_pit = (p.array() >= kPitLo.array()).all() && (p.array() <= kPitHi.array()).all();

@@ -53,6 +53,27 @@ TEST(MarchingCubes, EverySinglePatternIsClosed) {
   }
 }
 
+TEST(MarchingCubes, DiagonalInsideSamplesAreJoined) {
+  // Two inside samples that touch only along a cube's body diagonal form one surface (a tube),
+  // not two bubbles; the same on all four diagonals.
+  const int diagonals[4][2][3] = {{{1, 1, 1}, {2, 2, 2}},
+                                  {{2, 1, 1}, {1, 2, 2}},
+                                  {{1, 2, 1}, {2, 1, 2}},
+                                  {{1, 1, 2}, {2, 2, 1}}};
+  for (const auto& d : diagonals) {
+    std::vector<float> values(64, -1.0f);
+    for (const auto& p : d) values[(p[2] * 4 + p[1]) * 4 + p[0]] = 1.0f;
+    const MeshTopology t = AnalyzeMeshTopology(
+        MarchingCubes(values, Eigen::Vector3i(4, 4, 4), Eigen::Vector3d::Zero(), 1.0));
+    EXPECT_TRUE(t.IsWatertight());
+    EXPECT_TRUE(t.IsManifold());
+    EXPECT_TRUE(t.IsConsistentlyOriented());
+    EXPECT_EQ(t.num_components, 1u);
+    EXPECT_EQ(t.euler_characteristic, 2);
+    EXPECT_GT(t.signed_volume, 0);
+  }
+}
+
 TEST(MarchingCubes, SphereFieldGivesTheSphere) {
   const int n = 48;
   const double spacing = 2.6 / (n - 1);

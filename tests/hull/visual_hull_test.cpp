@@ -175,6 +175,27 @@ TEST(VisualHull, ConcavityStaysFilled) {
   EXPECT_NEAR(topo.signed_volume, report.volume, 0.02 * report.volume);
 }
 
+TEST(VisualHull, TorusKeepsItsHole) {
+  // Views from all around see through the hole: the hull is a single closed surface of genus 1
+  // (Euler characteristic 0) and the hole's centre stays empty.
+  const std::vector<HullView> views = MakeViews(24, 4.0, test::TorusShape(1.0, 0.35), TestCamera());
+  VisualHullOptions options;
+  options.resolution = 80;
+  const VisualHull hull = CarveVisualHull(views, options);
+  EXPECT_FALSE(hull.Contains(Eigen::Vector3d::Zero()));
+  EXPECT_FALSE(hull.Contains(Eigen::Vector3d(0.4, 0.0, 0.0)));
+  EXPECT_TRUE(hull.Contains(Eigen::Vector3d(1.0, 0.0, 0.0)));
+  EXPECT_TRUE(hull.Contains(Eigen::Vector3d(0.0, -1.2, 0.1)));
+  const MeshTopology t = AnalyzeMeshTopology(ExtractHullSurface(hull));
+  EXPECT_TRUE(t.IsWatertight());
+  EXPECT_TRUE(t.IsManifold());
+  EXPECT_EQ(t.num_components, 1u);
+  EXPECT_EQ(t.euler_characteristic, 0);
+  // Volume of the torus: 2 pi^2 R r^2 = 2.418; the hull is a little larger.
+  EXPECT_GT(t.signed_volume, 2.0 * M_PI * M_PI * 0.35 * 0.35);
+  EXPECT_LT(t.signed_volume, 1.25 * 2.0 * M_PI * M_PI * 0.35 * 0.35);
+}
+
 TEST(VisualHull, EmptyMaskGivesEmptyHullWithWarning) {
   std::vector<HullView> views = MakeViews(8, 4.0, SphereShape(1.0), TestCamera(120, 150));
   std::fill(views[3].silhouette.data.begin(), views[3].silhouette.data.end(), 0);
