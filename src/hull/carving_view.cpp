@@ -31,6 +31,7 @@ void SetProjection(const Rigid3d& cam_from_world, double fx, double fy, double c
 // Labels of the undistorted canvas: each canvas pixel is object if its centre or one of its
 // corners lands on an object pixel of the original mask (so thin parts are not lost in the
 // resampling), unknown if its centre lands outside the original image, background otherwise.
+// certain_labels: object only if the centre and all four corners land on object pixels.
 void BuildUndistortedCanvas(const HullView& view, CarvingView* v) {
   const Camera& cam = view.camera;
   const int W = cam.width, H = cam.height;
@@ -83,16 +84,18 @@ void BuildUndistortedCanvas(const HullView& view, CarvingView* v) {
   std::vector<uint8_t> corner_above(CW + 1), corner_below(CW + 1);
   for (int x = 0; x <= CW; ++x) corner_above[x] = is_object(source_pixel(x, 0));
   v->labels.assign(static_cast<size_t>(CW) * CH, kBackground);
+  v->certain_labels.assign(static_cast<size_t>(CW) * CH, kBackground);
   for (int y = 0; y < CH; ++y) {
     for (int x = 0; x <= CW; ++x) corner_below[x] = is_object(source_pixel(x, y + 1));
     for (int x = 0; x < CW; ++x) {
       const int centre = source_pixel(x + 0.5, y + 0.5);
-      uint8_t label = centre < 0 ? kUnknown : kBackground;
-      if (is_object(centre) || corner_above[x] || corner_above[x + 1] || corner_below[x] ||
-          corner_below[x + 1]) {
-        label = kObject;
-      }
-      v->labels[static_cast<size_t>(y) * CW + x] = label;
+      const bool c = is_object(centre);
+      const int corners =
+          corner_above[x] + corner_above[x + 1] + corner_below[x] + corner_below[x + 1];
+      const uint8_t other = centre < 0 ? kUnknown : kBackground;
+      const size_t i = static_cast<size_t>(y) * CW + x;
+      v->labels[i] = c || corners > 0 ? kObject : other;           // possibly object
+      v->certain_labels[i] = c && corners == 4 ? kObject : other;  // certainly object
     }
     std::swap(corner_above, corner_below);
   }
@@ -102,18 +105,18 @@ void BuildUndistortedCanvas(const HullView& view, CarvingView* v) {
 
 float CarvingView::SignedDistanceAt(double x, double y) const {
   // Sample positions are pixel centres (i + 0.5, j + 0.5); clamped to the outermost ones.
-  if (width < 2 || height < 2) {
-    const int i = std::clamp(static_cast<int>(x), 0, width - 1);
-    const int j = std::clamp(static_cast<int>(y), 0, height - 1);
-    return signed_distance[static_cast<size_t>(j) * width + i];
+  if (field_width < 2 || field_height < 2) {
+    const int i = std::clamp(static_cast<int>(x), 0, field_width - 1);
+    const int j = std::clamp(static_cast<int>(y), 0, field_height - 1);
+    return signed_distance[static_cast<size_t>(j) * field_width + i];
   }
-  const float u = std::clamp(static_cast<float>(x) - 0.5f, 0.0f, width - 1.0f);
-  const float w = std::clamp(static_cast<float>(y) - 0.5f, 0.0f, height - 1.0f);
-  const int i0 = std::min(static_cast<int>(u), width - 2);
-  const int j0 = std::min(static_cast<int>(w), height - 2);
+  const float u = std::clamp(static_cast<float>(x) - 0.5f, 0.0f, field_width - 1.0f);
+  const float w = std::clamp(static_cast<float>(y) - 0.5f, 0.0f, field_height - 1.0f);
+  const int i0 = std::min(static_cast<int>(u), field_width - 2);
+  const int j0 = std::min(static_cast<int>(w), field_height - 2);
   const float a = u - i0, b = w - j0;
-  const float* row0 = signed_distance.data() + static_cast<size_t>(j0) * width + i0;
-  const float* row1 = row0 + width;
+  const float* row0 = signed_distance.data() + static_cast<size_t>(j0) * field_width + i0;
+  const float* row1 = row0 + field_width;
   const float top = row0[0] + a * (row0[1] - row0[0]);
   const float bottom = row1[0] + a * (row1[1] - row1[0]);
   return top + b * (bottom - top);
@@ -131,6 +134,13 @@ CarvingView PrepareCarvingView(const HullView& view, OutsideImage outside_image)
   v.has_distortion = cam.HasDistortion();
   if (v.has_distortion) {
     BuildUndistortedCanvas(view, &v);
+    v.field_width = cam.width;
+    v.field_height = cam.height;
+    v.camera = cam;
+    v.cam_from_world = view.cam_from_world;
+    v.field_labels.resize(view.silhouette.data.size());
+    for (size_t i = 0; i < v.field_labels.size(); ++i)
+      v.field_labels[i] = view.silhouette.data[i] != 0 ? kObject : kBackground;
   } else {
     v.width = cam.width;
     v.height = cam.height;
@@ -139,21 +149,31 @@ CarvingView PrepareCarvingView(const HullView& view, OutsideImage outside_image)
     v.labels.resize(view.silhouette.data.size());
     for (size_t i = 0; i < v.labels.size(); ++i)
       v.labels[i] = view.silhouette.data[i] != 0 ? kObject : kBackground;
+    v.field_width = v.width;
+    v.field_height = v.height;
   }
   const int W = v.width, H = v.height;
   const bool unknown_is_background = outside_image == OutsideImage::kBackground;
 
-  // Integral image of background pixels, object statistics.
-  v.background_integral.assign(static_cast<size_t>(W + 1) * (H + 1), 0);
-  for (int y = 0; y < H; ++y) {
-    uint32_t row_sum = 0;
-    const uint8_t* lab = v.labels.data() + static_cast<size_t>(y) * W;
-    const uint32_t* above = v.background_integral.data() + static_cast<size_t>(y) * (W + 1);
-    uint32_t* out = v.background_integral.data() + static_cast<size_t>(y + 1) * (W + 1);
-    for (int x = 0; x < W; ++x) {
-      row_sum += lab[x] == kBackground || (unknown_is_background && lab[x] == kUnknown);
-      out[x + 1] = above[x + 1] + row_sum;
+  // Integral images of background pixels, object statistics.
+  auto integrate = [&](const std::vector<uint8_t>& labels, std::vector<uint32_t>* integral) {
+    integral->assign(static_cast<size_t>(W + 1) * (H + 1), 0);
+    for (int y = 0; y < H; ++y) {
+      uint32_t row_sum = 0;
+      const uint8_t* lab = labels.data() + static_cast<size_t>(y) * W;
+      const uint32_t* above = integral->data() + static_cast<size_t>(y) * (W + 1);
+      uint32_t* out = integral->data() + static_cast<size_t>(y + 1) * (W + 1);
+      for (int x = 0; x < W; ++x) {
+        row_sum += lab[x] == kBackground || (unknown_is_background && lab[x] == kUnknown);
+        out[x + 1] = above[x + 1] + row_sum;
+      }
     }
+  };
+  integrate(v.labels, &v.background_integral);
+  if (!v.certain_labels.empty()) {
+    integrate(v.certain_labels, &v.uncertain_integral);
+    v.certain_labels.clear();
+    v.certain_labels.shrink_to_fit();
   }
   for (int y = 0; y < H; ++y) {
     for (int x = 0; x < W; ++x) {
@@ -177,10 +197,11 @@ CarvingView PrepareCarvingView(const HullView& view, OutsideImage outside_image)
 }
 
 void ComputeSignedDistance(double max_distance_px, CarvingView* v) {
-  const int W = v->width, H = v->height;
+  const int W = v->field_width, H = v->field_height;
+  const std::vector<uint8_t>& labels = v->has_distortion ? v->field_labels : v->labels;
   const bool unknown_is_background = v->outside_image == OutsideImage::kBackground;
   auto inside_at = [&](size_t i) {
-    const uint8_t lab = v->labels[i];
+    const uint8_t lab = labels[i];
     return lab == kObject || (lab == kUnknown && !unknown_is_background);
   };
   // Only the rectangle around the inside pixels grown by max_distance_px matters: every pixel

@@ -11,6 +11,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "mvr/core/camera.h"
+#include "mvr/core/rigid3.h"
 #include "mvr/hull/visual_hull.h"
 
 namespace mvr::hull_internal {
@@ -30,13 +32,26 @@ struct CarvingView {
   double focal = 1;  // mean focal length of the canvas, pixels
   bool has_distortion = false;
   OutsideImage outside_image = OutsideImage::kUnknown;
-  std::vector<uint8_t> labels;  // width * height, kBackground / kObject / kUnknown
+  // width * height, kBackground / kObject / kUnknown; on a resampled canvas, object where the
+  // object is possible (any part of the pixel), certain_labels where it is certain (all of it).
+  std::vector<uint8_t> labels;
+  std::vector<uint8_t> certain_labels;  // distorted cameras, while preparing
   // Integral image of the pixels that count as background ((width + 1) x (height + 1)); unknown
-  // pixels count as background only when outside_image is kBackground.
+  // pixels count as background only when outside_image is kBackground. The emptiness test uses
+  // it; the fullness test uses uncertain_integral (the same from certain_labels) when there is
+  // one, so that the resampling never makes a cell look inside or outside when it is not.
   std::vector<uint32_t> background_integral;
-  // Signed distance in canvas pixels from each pixel centre to the silhouette outline (> 0 inside;
-  // unknown pixels are inside unless outside_image is kBackground), clamped to +-max_distance_px;
-  // filled by ComputeSignedDistance.
+  std::vector<uint32_t> uncertain_integral;
+  // The signed distance lives on the "field image": the canvas for cameras without distortion;
+  // for distorted cameras the original image, into which points are projected through the camera
+  // model (exact, and free of the canvas resampling's conservative dilation).
+  int field_width = 0, field_height = 0;
+  std::vector<uint8_t> field_labels;  // distorted cameras only: the original mask's labels
+  Camera camera;                      // distorted cameras only
+  Rigid3d cam_from_world;             //
+  // Signed distance in pixels from each field-image pixel centre to the silhouette outline (> 0
+  // inside; unknown pixels are inside unless outside_image is kBackground), clamped to
+  // +-max_distance_px; filled by ComputeSignedDistance.
   std::vector<float> signed_distance;
   size_t num_object_pixels = 0;
   // Bounding rectangle of the object pixels, in canvas pixel indices [x0, x1] x [y0, y1], and
@@ -47,11 +62,19 @@ struct CarvingView {
 
   // Background pixels in the inclusive pixel rectangle (clipped to the canvas by the caller).
   uint32_t BackgroundCount(int x0, int y0, int x1, int y1) const {
-    const size_t W = width + 1;
-    return background_integral[(y1 + 1) * W + (x1 + 1)] - background_integral[y0 * W + (x1 + 1)] -
-           background_integral[(y1 + 1) * W + x0] + background_integral[y0 * W + x0];
+    return Count(background_integral, x0, y0, x1, y1);
   }
-  // Bilinear interpolation of signed_distance at a canvas position (pixel centres at +0.5).
+  // Pixels that are not certainly object in the rectangle.
+  uint32_t UncertainCount(int x0, int y0, int x1, int y1) const {
+    return uncertain_integral.empty() ? BackgroundCount(x0, y0, x1, y1)
+                                      : Count(uncertain_integral, x0, y0, x1, y1);
+  }
+  uint32_t Count(const std::vector<uint32_t>& integral, int x0, int y0, int x1, int y1) const {
+    const size_t W = width + 1;
+    return integral[(y1 + 1) * W + (x1 + 1)] - integral[y0 * W + (x1 + 1)] -
+           integral[(y1 + 1) * W + x0] + integral[y0 * W + x0];
+  }
+  // Bilinear interpolation of signed_distance at a field-image position (pixel centres at +0.5).
   float SignedDistanceAt(double x, double y) const;
 };
 

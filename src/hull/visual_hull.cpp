@@ -90,9 +90,14 @@ inline ViewVerdict FootprintVerdict(const CarvingView& v, double xmin, double xm
     background = v.BackgroundCount(static_cast<int>(cx0), static_cast<int>(cy0),
                                    static_cast<int>(cx1), static_cast<int>(cy1));
   }
-  if (v.outside_image == OutsideImage::kBackground) background += area - area_in;
-  if (background == area) return ViewVerdict::kOutside;
-  if (background == 0) return ViewVerdict::kInside;
+  const int64_t beyond = v.outside_image == OutsideImage::kBackground ? area - area_in : 0;
+  if (background + beyond == area) return ViewVerdict::kOutside;
+  int64_t uncertain = background;
+  if (!v.uncertain_integral.empty() && area_in > 0) {
+    uncertain = v.UncertainCount(static_cast<int>(cx0), static_cast<int>(cy0),
+                                 static_cast<int>(cx1), static_cast<int>(cy1));
+  }
+  if (uncertain + beyond == 0) return ViewVerdict::kInside;
   return ViewVerdict::kAmbiguous;
 }
 
@@ -146,24 +151,37 @@ Verdict TestCell(const std::vector<CarvingView>& views, const uint16_t* in, int 
 }
 
 // f[i] = min(f[i], the silhouette's signed distance at points[i] scaled to world units at the
-// point's depth) for one view. Points behind the camera or outside the canvas are left alone
+// point's depth) for one view. Points behind the camera or outside the image are left alone
 // (the view knows nothing there), unless outside_image is kBackground (then -infinity).
 void AccumulateView(const CarvingView& v, const Eigen::Vector3d* points, int n, double* f) {
-  const double* P = v.P;
   const double inv_focal = 1.0 / v.focal;
+  const double W = v.field_width, H = v.field_height;
+  auto accumulate = [&](int i, double x, double y, double w) {
+    if (!(x >= 0 && y >= 0 && x < W && y < H)) {
+      if (v.outside_image == OutsideImage::kBackground)
+        f[i] = -std::numeric_limits<double>::infinity();
+      return;
+    }
+    f[i] = std::min(f[i], v.SignedDistanceAt(x, y) * w * inv_focal);
+  };
+  if (v.has_distortion) {
+    // Through the camera model into the original image.
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d Xc = v.cam_from_world * points[i];
+      if (!(Xc.z() > 1e-12)) continue;
+      const Eigen::Vector2d p = v.camera.ImgFromCam(Xc);
+      accumulate(i, p.x(), p.y(), Xc.z());
+    }
+    return;
+  }
+  const double* P = v.P;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d& X = points[i];
     const double w = P[8] * X.x() + P[9] * X.y() + P[10] * X.z() + P[11];
     if (!(w > 1e-12)) continue;
     const double iw = 1.0 / w;
-    const double x = (P[0] * X.x() + P[1] * X.y() + P[2] * X.z() + P[3]) * iw;
-    const double y = (P[4] * X.x() + P[5] * X.y() + P[6] * X.z() + P[7]) * iw;
-    if (!(x >= 0 && y >= 0 && x < v.width && y < v.height)) {
-      if (v.outside_image == OutsideImage::kBackground)
-        f[i] = -std::numeric_limits<double>::infinity();
-      continue;
-    }
-    f[i] = std::min(f[i], v.SignedDistanceAt(x, y) * w * inv_focal);
+    accumulate(i, (P[0] * X.x() + P[1] * X.y() + P[2] * X.z() + P[3]) * iw,
+               (P[4] * X.x() + P[5] * X.y() + P[6] * X.z() + P[7]) * iw, w);
   }
 }
 
@@ -591,8 +609,10 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
                                   (k & 4) ? hi.z() : lo.z(), 1.0);
           z_min = std::min(z_min, P.row(2).dot(X));
         }
-        const double max_px =
-            z_min > 0 ? (2.5 * h) * v.focal / z_min + 3.0 : std::numeric_limits<double>::infinity();
+        // (Distortion changes the local scale of the original image: 50% more margin there.)
+        const double scale = v.has_distortion ? 1.5 : 1.0;
+        const double max_px = z_min > 0 ? scale * (2.5 * h) * v.focal / z_min + 3.0
+                                        : std::numeric_limits<double>::infinity();
         hull_internal::ComputeSignedDistance(max_px, &v);
       },
       threads);
@@ -645,7 +665,8 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
           int n_relevant = 0;
           bool all_outside = false;
           for (size_t vi = 0; vi < cviews.size() && !all_outside; ++vi) {
-            const ViewVerdict r = TestView(cviews[vi], corner, B * h + 2 * grow, 2);
+            const ViewVerdict r =
+                TestView(cviews[vi], corner, B * h + 2 * grow, cviews[vi].has_distortion ? 3 : 2);
             if (r == ViewVerdict::kOutside) all_outside = true;
             if (r == ViewVerdict::kAmbiguous) relevant[n_relevant++] = static_cast<uint16_t>(vi);
           }
@@ -691,7 +712,9 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
             const int off = oct * (HB * HB * HB);
             for (int r = 0; r < n_relevant; ++r) {
               const CarvingView& v = cviews[relevant[r]];
-              if (TestView(v, oct_corner, HB * h + 2 * grow, 2) == ViewVerdict::kInside) continue;
+              if (TestView(v, oct_corner, HB * h + 2 * grow, v.has_distortion ? 3 : 2) ==
+                  ViewVerdict::kInside)
+                continue;
               AccumulateView(v, near_point.data() + off, n_oct[oct], near_value.data() + off);
             }
             samples += n_oct[oct];
