@@ -80,7 +80,7 @@ DistanceStats Stats(const std::vector<double>& d) {
 // distance is taken over the faces of the k nearest of these proxies.
 class MeshDistance {
  public:
-  MeshDistance(const PlyData& mesh, const SurfaceSamples& samples) : mesh_(mesh) {
+  MeshDistance(const PlyData& mesh, const SurfaceSamples& samples) : mesh_(mesh), tree_(false) {
     // Vertex -> faces (CSR).
     const size_t nv = mesh.vertices.size();
     std::vector<int> count(nv + 1, 0);
