@@ -8,6 +8,9 @@ namespace mvr::tools {
 RunFn AddCompareModels(CLI::App* sub);
 RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);
+RunFn AddFeatures(CLI::App* sub);
+RunFn AddEvalFeatures(CLI::App* sub);
+RunFn AddRender(CLI::App* sub);
 RunFn AddHull(CLI::App* sub);
 RunFn AddEvalHull(CLI::App* sub);
 
