@@ -77,29 +77,6 @@ TEST(MeshTopology, FindsDefects) {
   EXPECT_EQ(AnalyzeMeshTopology(m).duplicate_vertices, 1u);
 }
 
-TEST(PointTriangleDistance, MatchesDenseSampling) {
-  Rng rng(3);
-  for (int trial = 0; trial < 200; ++trial) {
-    Eigen::Vector3d a, b, c, p;
-    for (int i = 0; i < 3; ++i) {
-      a[i] = rng.Uniform(-1, 1);
-      b[i] = rng.Uniform(-1, 1);
-      c[i] = rng.Uniform(-1, 1);
-      p[i] = rng.Uniform(-2, 2);
-    }
-    double brute = 1e9;
-    const int n = 200;
-    for (int i = 0; i <= n; ++i)
-      for (int j = 0; i + j <= n; ++j) {
-        const Eigen::Vector3d q = a + (b - a) * (double(i) / n) + (c - a) * (double(j) / n);
-        brute = std::min(brute, (p - q).norm());
-      }
-    const double d = PointTriangleDistance(p, a, b, c);
-    EXPECT_LE(d, brute + 1e-12);
-    EXPECT_NEAR(d, brute, 0.02);
-  }
-}
-
 TEST(VoxelizeMesh, VolumesOfSphereAndBox) {
   const VoxelGridSpec grid = VoxelGridSpec::Covering(
       Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-1.2), Eigen::Vector3d::Constant(1.2)), 96);

@@ -120,8 +120,4 @@ std::string MeshComparisonToJson(const MeshComparison& c);
 std::string FormatMeshComparison(const MeshComparison& c);
 std::string MeshTopologyToJson(const MeshTopology& t);
 
-// Distance from a point to a triangle.
-double PointTriangleDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                             const Eigen::Vector3d& b, const Eigen::Vector3d& c);
-
 }  // namespace mvr
