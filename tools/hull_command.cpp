@@ -1,4 +1,6 @@
 // hull (shape from silhouette) and eval-hull (a hull mesh against the true mesh).
+#include <cmath>
+#include <limits>
 #include <memory>
 
 #include "commands.h"
@@ -12,7 +14,8 @@ RunFn AddHull(CLI::App* sub) {
     HullRunOptions options;
     std::string silhouettes = "masks";
     std::string outside_image = "unknown";
-    std::vector<double> bbox;
+    std::vector<double> bbox, clip;
+    double ground_z = std::numeric_limits<double>::quiet_NaN();
     bool no_color = false;
     bool no_check = false;
   };
@@ -53,6 +56,11 @@ RunFn AddHull(CLI::App* sub) {
   sub->add_option("--bbox", a->bbox,
                   "Carve this box instead of the silhouettes' one: X0 Y0 Z0 X1 Y1 Z1")
       ->expected(6);
+  sub->add_option("--clip", a->clip,
+                  "Intersect the box with this one: X0 Y0 Z0 X1 Y1 Z1 (e.g. above the ground)")
+      ->expected(6);
+  sub->add_option("--ground-z", a->ground_z,
+                  "The object stands on the plane z = Z: clip the box to z >= Z");
   sub->add_option("--padding", o.carving.bounding_box_padding,
                   "Margin around the silhouettes' box, fraction of its longest side")
       ->capture_default_str();
@@ -76,6 +84,17 @@ RunFn AddHull(CLI::App* sub) {
       o.carving.bounding_box =
           Eigen::AlignedBox3d(Eigen::Vector3d(a->bbox[0], a->bbox[1], a->bbox[2]),
                               Eigen::Vector3d(a->bbox[3], a->bbox[4], a->bbox[5]));
+    }
+    if (!a->clip.empty() || !std::isnan(a->ground_z)) {
+      const double inf = std::numeric_limits<double>::infinity();
+      Eigen::AlignedBox3d clip(Eigen::Vector3d::Constant(-inf), Eigen::Vector3d::Constant(inf));
+      if (!a->clip.empty()) {
+        clip = Eigen::AlignedBox3d(Eigen::Vector3d(a->clip[0], a->clip[1], a->clip[2]),
+                                   Eigen::Vector3d(a->clip[3], a->clip[4], a->clip[5]));
+      }
+      if (!std::isnan(a->ground_z)) clip.min().z() = std::max(clip.min().z(), a->ground_z);
+      o.carving.use_clip_box = true;
+      o.carving.clip_box = clip;
     }
     o.color = !a->no_color;
     o.check_silhouettes = !a->no_check || o.write_projections;

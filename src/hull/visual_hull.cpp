@@ -435,6 +435,13 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
     box.max().array() += options.bounding_box_padding * box.sizes().maxCoeff();
     report.bounding_box_from_silhouettes = true;
   }
+  if (options.use_clip_box) {
+    box = box.intersection(options.clip_box);
+    if (box.isEmpty() || !((box.sizes().array() > 0).all())) {
+      warn("the clip box does not meet the bounding box: the hull is empty");
+      return hull;
+    }
+  }
   report.time_bounding_box_s = timer.ElapsedSeconds();
   report.bounding_box = box;
 

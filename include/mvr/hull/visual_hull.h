@@ -63,6 +63,10 @@ struct VisualHullOptions {
   // Margin added on every side of the derived box, as a fraction of its longest side (so that the
   // hull never touches the grid's border).
   double bounding_box_padding = 0.02;
+  // When set, the (derived or given) box is intersected with this one, e.g. the half-space above
+  // a known ground plane: z_min = ground height, all other bounds infinite.
+  bool use_clip_box = false;
+  Eigen::AlignedBox3d clip_box;
   OutsideImage outside_image = OutsideImage::kUnknown;
   // Threads for the carving and the field (<= 0: all).
   int num_threads = -1;
@@ -81,7 +85,7 @@ struct CarveLevelStats {
 struct VisualHullReport {
   bool empty = true;  // no voxel survived (or the input could not give a hull)
   size_t num_views = 0;
-  Eigen::AlignedBox3d bounding_box;  // the carved box (derived or given)
+  Eigen::AlignedBox3d bounding_box;  // the carved box (derived or given, clipped)
   bool bounding_box_from_silhouettes = false;
   double voxel_size = 0;
   Eigen::Vector3i dims = Eigen::Vector3i::Zero();  // voxels per axis
