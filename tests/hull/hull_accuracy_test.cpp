@@ -61,7 +61,9 @@ TEST_P(HullAccuracy, ContainsTheObjectsAndTightensWithViews) {
     EXPECT_GT(c.truth_volume_covered, 0.99);
     // The rasterised hull matches the masks (not checked for the sparsest subsets, whose boxes
     // are long and whose voxels are coarse: smoke with 2 views gives 0.959).
-    if (n == sc.view_counts.back()) EXPECT_GT(s.silhouette_mean_iou, 0.98);
+    if (n == sc.view_counts.back()) {
+      EXPECT_GT(s.silhouette_mean_iou, 0.98);
+    }
     // Nested view sets: the hull can only shrink towards the objects.
     EXPECT_GE(c.iou, last_iou - 0.002);
     EXPECT_LE(c.chamfer_mean_rel, last_chamfer + 0.0002);
