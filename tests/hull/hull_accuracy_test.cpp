@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <ostream>
 
 #include "mvr/hull/run_hull.h"
 #include "mvr/synth/renderer.h"
@@ -27,6 +28,10 @@ struct SceneCase {
   double min_iou;
   double max_chamfer_rel;
 };
+
+void PrintTo(const SceneCase& c, std::ostream* os) {
+  *os << c.name;
+}
 
 class HullAccuracy : public ::testing::TestWithParam<SceneCase> {};
 
