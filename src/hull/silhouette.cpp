@@ -10,6 +10,7 @@
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/parallel.h"
+#include "mvr/core/progress.h"
 #include "mvr/io/bitmap_io.h"
 
 namespace fs = std::filesystem;
@@ -108,9 +109,14 @@ std::vector<HullView> LoadHullViews(const Reconstruction& model, const std::stri
                                    bitmap.height, name, cam.width, cam.height));
     }
   };
+  Progress progress("silhouettes", ids.size());
   ParallelFor(
       0, static_cast<int64_t>(ids.size()),
       [&](int64_t i) {
+        struct Advance {
+          Progress& p;
+          ~Advance() { p.Advance(); }
+        } advance{progress};
         const Image& image = model.GetImage(ids[i]);
         const Camera& cam = model.GetCamera(image.camera_id);
         HullView& view = views[i];
@@ -153,6 +159,7 @@ std::vector<HullView> LoadHullViews(const Reconstruction& model, const std::stri
         CleanSilhouette(options.dilate_px, options.erode_px, &view.silhouette);
       },
       num_threads);
+  progress.Done();
   std::vector<HullView> out;
   for (size_t i = 0; i < ids.size(); ++i) {
     if (!skipped[i].empty()) {
