@@ -1,4 +1,6 @@
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -137,6 +139,39 @@ TEST(Render, DepthAndMaskMatchTheAnalyticSphereAndPlane) {
   }
 }
 
+TEST(Render, ImageTextureAppearsUprightWithItsColours) {
+  // A four-colour texture on a 1 m plane (uv = metres), seen straight from above under a white ambient
+  // light of intensity 1: every pixel shows its texel's sRGB value.
+  test::TempDir dir;
+  BitmapU8 tex(8, 8, 3);  // four quadrants of 4 x 4 texels
+  const uint8_t colors[4][3] = {{200, 30, 30}, {30, 200, 30}, {30, 30, 200}, {220, 220, 40}};
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x)
+      for (int c = 0; c < 3; ++c) tex(x, y, c) = colors[(x / 4) + 2 * (y / 4)][c];
+  WriteBitmap(dir.File("tex.png"), tex);
+  WriteStringAtomic(dir.File("s.json"), R"({
+    "camera": {"model": "PINHOLE", "width": 100, "height": 100, "focal": 100},
+    "render": {"spp": 1},
+    "lights": [{"type": "ambient", "intensity": 1}],
+    "objects": [{"shape": "plane", "size": [1, 1], "transform": {"translate": [0.5, 0.5, 0]},
+                 "material": {"texture": {"type": "image", "file": "tex.png"}}}],
+    "paths": [{"type": "poses", "poses": [{"center": [0.5, 0.5, 1], "look_at": [0.5, 0.5, 0],
+                                          "up": [0, 1, 0]}]}]
+  })");
+  const SceneDescription s = LoadScene(dir.File("s.json"));
+  const RenderedView v = SceneRenderer(s).RenderView(0, RenderOptions());
+  // With "up" = +y, the image's top shows large y (v = 1: the texture's top row), its left small x.
+  auto expect_texel = [&](int px, int py, int texel) {
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(v.image(px, py, c), colors[texel][c], 1) << px << "," << py;
+  };
+  expect_texel(25, 25, 0);  // top left
+  expect_texel(75, 25, 1);  // top right
+  expect_texel(25, 75, 2);  // bottom left
+  expect_texel(75, 75, 3);  // bottom right
+  EXPECT_NEAR(v.depth(50, 50), 1.0f, 1e-6f);
+}
+
 TEST(Render, ImagesAreDeterministicAndTheSeedChangesOnlyTheNoise) {
   const SceneDescription s = LoadScene(SmokeFile());
   const SceneRenderer renderer(s);
@@ -177,6 +212,7 @@ TEST(Render, SameSceneAndSeedGiveByteIdenticalFolders) {
   const SceneDescription s = LoadScene(SmokeFile());
   RenderOptions o;
   o.seed = 5;
+  o.samples_per_pixel = 2;  // jittered Latin hypercube: still random, but quick
   o.show_progress = false;
   RenderScene(s, o, dir.File("a"));
   o.num_threads = 1;
@@ -332,12 +368,23 @@ TEST(GroundTruth, StereoDisparityIsFocalTimesBaselineOverDepth) {
   }
 }
 
+// A tiny scene for the cache tests (quick even under the sanitizers).
+std::string TinySceneFile(const test::TempDir& dir) {
+  std::string text = ReadFileToString(SmokeFile());
+  text.replace(text.find("\"width\": 320, \"height\": 240, \"focal\": 280"), 41,
+               "\"width\": 80, \"height\": 60, \"focal\": 70");
+  text.replace(text.find("\"num_views\": 8"), 14, "\"num_views\": 3");
+  WriteStringAtomic(dir.File("tiny.json"), text);
+  return dir.File("tiny.json");
+}
+
 TEST(Render, CacheRendersOnceAndSurvivesARace) {
-  test::TempDir cache;
+  test::TempDir cache, scenes;
+  const std::string scene = TinySceneFile(scenes);
   // Two threads race to render the same scene and seed; both get the same folder.
   std::string a, b;
-  std::thread t1([&] { a = EnsureSceneRendered(SmokeFile(), 99, cache.path()); });
-  std::thread t2([&] { b = EnsureSceneRendered(SmokeFile(), 99, cache.path()); });
+  std::thread t1([&] { a = EnsureSceneRendered(scene, 99, cache.path()); });
+  std::thread t2([&] { b = EnsureSceneRendered(scene, 99, cache.path()); });
   t1.join();
   t2.join();
   EXPECT_EQ(a, b);
@@ -349,10 +396,20 @@ TEST(Render, CacheRendersOnceAndSurvivesARace) {
   }
   EXPECT_EQ(entries, 1);
   const auto stamp = fs::last_write_time(a + "/manifest.json");
-  EXPECT_EQ(EnsureSceneRendered(SmokeFile(), 99, cache.path()), a);
+  EXPECT_EQ(EnsureSceneRendered(scene, 99, cache.path()), a);
   EXPECT_EQ(fs::last_write_time(a + "/manifest.json"), stamp);  // not rendered again
   // Another seed is another folder.
-  EXPECT_NE(EnsureSceneRendered(SmokeFile(), 98, cache.path()), a);
+  EXPECT_NE(EnsureSceneRendered(scene, 98, cache.path()), a);
+  // The temporary folder of a killed render (its process is gone) is cleaned up by the next one.
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);
+  const std::string stale = cache.path() + "/." + fs::path(a).filename().string() + ".tmp-" +
+                            std::to_string(child) + "-0";
+  fs::create_directories(stale + "/images");
+  fs::remove_all(a);
+  EXPECT_EQ(EnsureSceneRendered(scene, 99, cache.path()), a);
+  EXPECT_FALSE(fs::exists(stale));
 }
 
 TEST(RenderCli, RendersASceneAndReportsMalformedFiles) {
@@ -366,6 +423,15 @@ TEST(RenderCli, RendersASceneAndReportsMalformedFiles) {
   const nlohmann::json m = nlohmann::json::parse(ReadFileToString(dir.File("r/manifest.json")));
   EXPECT_EQ(m["seed"], 3);
   EXPECT_EQ(m["samples_per_pixel"], 1);
+  // Another process, another thread count: the same bytes.
+  ASSERT_EQ(test::RunCommand(cmd.substr(0, cmd.find(" --out ")) + " --out " + dir.File("r2") +
+                                 " --seed 3 --spp 1 --gt-points 50 --threads 1",
+                             &out),
+            0)
+      << out;
+  const auto first = ReadTree(dir.File("r")), second = ReadTree(dir.File("r2"));
+  ASSERT_EQ(first.size(), second.size());
+  for (const auto& [name, bytes] : first) EXPECT_TRUE(bytes == second.at(name)) << name;
   // A scene by name from datasets-synthetic/ (found beside the binary's source tree).
   ASSERT_EQ(test::RunCommand(test::MvreconBinary() +
                                  " -q render smoke --spp 1 --gt-points 0 --out " + dir.File("n"),
