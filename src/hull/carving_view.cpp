@@ -200,21 +200,24 @@ void ComputeSignedDistance(double max_distance_px, CarvingView* v) {
   const int W = v->field_width, H = v->field_height;
   const std::vector<uint8_t>& labels = v->has_distortion ? v->field_labels : v->labels;
   const bool unknown_is_background = v->outside_image == OutsideImage::kBackground;
-  auto inside_at = [&](size_t i) {
-    const uint8_t lab = labels[i];
-    return lab == kObject || (lab == kUnknown && !unknown_is_background);
-  };
   // Only the rectangle around the inside pixels grown by max_distance_px matters: every pixel
   // outside it is farther than that from the inside.
   int x0 = W, x1 = -1, y0 = H, y1 = -1;
   for (int y = 0; y < H; ++y) {
+    const uint8_t* row = labels.data() + static_cast<size_t>(y) * W;
+    int first = -1, last = -1;
     for (int x = 0; x < W; ++x) {
-      if (!inside_at(static_cast<size_t>(y) * W + x)) continue;
-      x0 = std::min(x0, x);
-      x1 = std::max(x1, x);
-      y0 = std::min(y0, y);
-      y1 = std::max(y1, y);
+      const bool in = row[x] == kObject || (row[x] == kUnknown && !unknown_is_background);
+      if (in) {
+        if (first < 0) first = x;
+        last = x;
+      }
     }
+    if (first < 0) continue;
+    x0 = std::min(x0, first);
+    x1 = std::max(x1, last);
+    y0 = std::min(y0, y);
+    y1 = std::max(y1, y);
   }
   const float far = static_cast<float>(std::min(max_distance_px, 1e6));
   v->signed_distance.assign(static_cast<size_t>(W) * H, -far);
@@ -229,10 +232,13 @@ void ComputeSignedDistance(double max_distance_px, CarvingView* v) {
   // between the two centres), clamped to +-far.
   cv::Mat inside(RH, RW, CV_8U), outside(RH, RW, CV_8U);
   for (int y = 0; y < RH; ++y) {
+    uint8_t* in_row = inside.ptr<uint8_t>(y);
+    uint8_t* out_row = outside.ptr<uint8_t>(y);
+    const uint8_t* lab = labels.data() + static_cast<size_t>(y + y0) * W + x0;
     for (int x = 0; x < RW; ++x) {
-      const bool in = inside_at(static_cast<size_t>(y + y0) * W + (x + x0));
-      inside.at<uint8_t>(y, x) = in ? 255 : 0;
-      outside.at<uint8_t>(y, x) = in ? 0 : 255;
+      const bool in = lab[x] == kObject || (lab[x] == kUnknown && !unknown_is_background);
+      in_row[x] = in ? 255 : 0;
+      out_row[x] = in ? 0 : 255;
     }
   }
   cv::Mat dist_in, dist_out;
@@ -240,10 +246,12 @@ void ComputeSignedDistance(double max_distance_px, CarvingView* v) {
   cv::distanceTransform(outside, dist_out, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
   for (int y = 0; y < RH; ++y) {
     float* out = v->signed_distance.data() + static_cast<size_t>(y + y0) * W + x0;
+    const uint8_t* in_row = inside.ptr<uint8_t>(y);
+    const float* din = dist_in.ptr<float>(y);
+    const float* dout = dist_out.ptr<float>(y);
     for (int x = 0; x < RW; ++x) {
-      const bool in = inside.at<uint8_t>(y, x) != 0;
-      const float d =
-          std::min((in ? dist_in.at<float>(y, x) : dist_out.at<float>(y, x)) - 0.5f, far);
+      const bool in = in_row[x] != 0;
+      const float d = std::min((in ? din[x] : dout[x]) - 0.5f, far);
       out[x] = in ? d : -d;
     }
   }

@@ -266,6 +266,9 @@ PlyData ExtractSurface(const Gather& gather, const Eigen::Vector3i& n,
         constexpr int G = kB + 1;
         float samples[G * G * G];
         gather(base - Eigen::Vector3i::Ones(), samples);
+        int positive = 0;
+        for (int i = 0; i < G * G * G; ++i) positive += samples[i] > 0;
+        if (positive == 0 || positive == G * G * G) return;  // no crossing in this block
         auto visit = [&](int x, int y, int z) {
           const int ci = base.x() + x - 1, cj = base.y() + y - 1, ck = base.z() + z - 1;
           if (ci >= n.x() || cj >= n.y() || ck >= n.z()) return;
