@@ -1,6 +1,7 @@
 #include "mvr/hull/visual_hull.h"
 
 #include <cstdio>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -307,6 +308,34 @@ TEST(VisualHull, GivenBoundingBoxIsUsed) {
   for (const auto& v : mesh.vertices) mbox.extend(v.cast<double>());
   EXPECT_LE(mbox.max().z(), 0.5 + 1e-6);
   EXPECT_GT(mbox.max().z(), 0.35);
+}
+
+TEST(VisualHull, ClipBoxCutsTheDerivedBox) {
+  // A ground plane at z = -0.5: the hull stops there, keeps its resolution along the longest side
+  // of the clipped box, and stays closed.
+  const std::vector<HullView> views = MakeViews(16, 4.0, SphereShape(1.0), TestCamera());
+  VisualHullOptions options;
+  options.resolution = 48;
+  options.use_clip_box = true;
+  const double inf = std::numeric_limits<double>::infinity();
+  options.clip_box =
+      Eigen::AlignedBox3d(Eigen::Vector3d(-inf, -inf, -0.5), Eigen::Vector3d::Constant(inf));
+  VisualHullReport report;
+  const VisualHull hull = CarveVisualHull(views, options, &report);
+  EXPECT_TRUE(report.bounding_box_from_silhouettes);
+  EXPECT_DOUBLE_EQ(report.bounding_box.min().z(), -0.5);
+  EXPECT_GT(report.bounding_box.max().z(), 1.0);
+  const PlyData mesh = ExtractHullSurface(hull);
+  EXPECT_TRUE(AnalyzeMeshTopology(mesh).IsWatertight());
+  float zmin = 1e9f;
+  for (const auto& v : mesh.vertices) zmin = std::min(zmin, v.z());
+  EXPECT_GE(zmin, -0.5f - 1e-5f);
+  EXPECT_LT(zmin, -0.5f + hull.voxel_size());
+  // A clip box that misses the objects gives an empty hull with a warning.
+  options.clip_box = Eigen::AlignedBox3d(Eigen::Vector3d(5, 5, 5), Eigen::Vector3d(6, 6, 6));
+  CarveVisualHull(views, options, &report);
+  EXPECT_TRUE(report.empty);
+  EXPECT_FALSE(report.warnings.empty());
 }
 
 TEST(VisualHull, SameInputSameOutput) {
