@@ -5,3 +5,4 @@ mvr_benchmark(bench_features SOURCES features_bench.cpp DEPS mvr::features mvr::
 mvr_benchmark(bench_synth SOURCES synth_bench.cpp DEPS mvr::synth)
 target_include_directories(bench_synth PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal kernels
 mvr_benchmark(bench_stereo SOURCES stereo_bench.cpp DEPS mvr::stereo mvr::eval mvr::io)
+mvr_benchmark(bench_hull SOURCES hull_bench.cpp DEPS mvr::hull)

@@ -8,4 +8,5 @@ add_subdirectory(synth)       # synthetic scenes and renderer with exact ground 
 add_subdirectory(eval)        # metrics against ground truth
 add_subdirectory(features)    # keypoints and descriptors: sift, harris, opencv-sift
 add_subdirectory(stereo)      # rectification, census/SGM matching, depth, fused clouds
+add_subdirectory(hull)        # visual hull: silhouettes, octree carving, marching cubes
 add_subdirectory(pipeline)    # workspace, stages, planner, reports

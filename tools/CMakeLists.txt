@@ -5,6 +5,7 @@ target_link_libraries(mvrecon PRIVATE
   mvr::pipeline
   mvr::stereo
   mvr::features
+  mvr::hull
   mvr::synth
   mvr::eval
   mvr::io

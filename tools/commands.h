@@ -15,5 +15,7 @@ RunFn AddEvalFeatures(CLI::App* sub);
 RunFn AddRender(CLI::App* sub);
 RunFn AddStereo(CLI::App* sub);
 RunFn AddEvalStereo(CLI::App* sub);
+RunFn AddHull(CLI::App* sub);
+RunFn AddEvalHull(CLI::App* sub);
 
 }  // namespace mvr::tools

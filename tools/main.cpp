@@ -34,6 +34,9 @@ const CommandEntry kCommands[] = {
      AddStereo},
     {"eval-stereo", "Score SGM and the OpenCV stereo matchers against true disparity",
      AddEvalStereo},
+    {"hull", "Visual hull from silhouettes: octree carving, watertight mesh", AddHull},
+    {"eval-hull", "Score a hull mesh against the true mesh: IoU, Chamfer, containment",
+     AddEvalHull},
 };
 
 }  // namespace
