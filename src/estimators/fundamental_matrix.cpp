@@ -1,0 +1,266 @@
+#include "mvr/estimators/fundamental_matrix.h"
+
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Dense>
+
+#include "estimators/geometry_util.h"
+
+namespace mvr {
+namespace {
+
+using internal::HartleyNormalization;
+using internal::InverseNormalization;
+using internal::RotationFromAxisAngle;
+using internal::SkewMatrix;
+
+// Row of the linear system b^T F a = 0 in the entries of F (row-major).
+inline Eigen::Matrix<double, 1, 9> EpipolarRow(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  Eigen::Matrix<double, 1, 9> row;
+  row << b.x() * a.x(), b.x() * a.y(), b.x() * a.z(), b.y() * a.x(), b.y() * a.y(), b.y() * a.z(),
+      b.z() * a.x(), b.z() * a.y(), b.z() * a.z();
+  return row;
+}
+
+inline Eigen::Matrix3d MatrixFromRowMajor(const Eigen::Matrix<double, 9, 1>& v) {
+  Eigen::Matrix3d m;
+  m << v(0), v(1), v(2), v(3), v(4), v(5), v(6), v(7), v(8);
+  return m;
+}
+
+// Signed Sampson distances of all correspondences to x2^T F x1 = 0.
+void SignedSampson(const Eigen::Matrix3d& F, const std::vector<Eigen::Vector2d>& x1,
+                   const std::vector<Eigen::Vector2d>& x2, Eigen::VectorXd* r) {
+  r->resize(x1.size());
+  for (size_t i = 0; i < x1.size(); ++i) {
+    const Eigen::Vector3d a = x1[i].homogeneous(), b = x2[i].homogeneous();
+    const Eigen::Vector3d Fa = F * a, Ftb = F.transpose() * b;
+    const double den = Fa.head<2>().squaredNorm() + Ftb.head<2>().squaredNorm();
+    (*r)[i] = den > 0 ? b.dot(Fa) / std::sqrt(den) : 0.0;
+  }
+}
+
+}  // namespace
+
+void FundamentalMatrixSevenPointEstimator::Estimate(const std::vector<X>& x1,
+                                                    const std::vector<Y>& x2,
+                                                    std::vector<M>* models) {
+  if (x1.size() < 7) return;
+  const Eigen::Matrix3d T1 = HartleyNormalization(x1);
+  const Eigen::Matrix3d T2 = HartleyNormalization(x2);
+  Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Zero();
+  for (size_t i = 0; i < 7; ++i) {
+    A.row(i) = EpipolarRow(T1 * x1[i].homogeneous(), T2 * x2[i].homogeneous());
+  }
+  // The two-dimensional null space of the 7 x 9 system (padded with zero rows).
+  const Eigen::JacobiSVD<Eigen::Matrix<double, 9, 9>> svd(A, Eigen::ComputeFullV);
+  const Eigen::Matrix<double, 9, 1> sv = svd.singularValues();
+  if (!(sv(6) > 1e-10 * sv(0))) return;  // the sample constrains F less than 7 times
+  const Eigen::Matrix3d F1 = MatrixFromRowMajor(svd.matrixV().col(7));
+  const Eigen::Matrix3d F2 = MatrixFromRowMajor(svd.matrixV().col(8));
+  // det(F1 + x (F2 - F1)) = 0: a cubic in x, from its values at 0, 1, -1 and its leading term.
+  const Eigen::Matrix3d D = F2 - F1;
+  const double c0 = F1.determinant();
+  const double c3 = D.determinant();
+  const double p1 = F2.determinant();
+  const double pm1 = (F1 - D).determinant();
+  const double c2 = 0.5 * (p1 + pm1) - c0;
+  const double c1 = 0.5 * (p1 - pm1) - c3;
+  double roots[3];
+  const int num_roots = internal::SolveCubicReal(c3, c2, c1, c0, roots);
+  for (int k = 0; k < num_roots; ++k) {
+    const Eigen::Matrix3d Fn = F1 + roots[k] * D;
+    Eigen::Matrix3d F = T2.transpose() * Fn * T1;
+    const double norm = F.norm();
+    if (!F.allFinite() || !(norm > 0)) continue;
+    models->push_back(F / norm);
+  }
+}
+
+void FundamentalMatrixSevenPointEstimator::Residuals(const std::vector<X>& x1,
+                                                     const std::vector<Y>& x2, const M& F,
+                                                     std::vector<double>* r) {
+  const size_t n = x1.size();
+  r->resize(n);
+  const double f00 = F(0, 0), f01 = F(0, 1), f02 = F(0, 2);
+  const double f10 = F(1, 0), f11 = F(1, 1), f12 = F(1, 2);
+  const double f20 = F(2, 0), f21 = F(2, 1), f22 = F(2, 2);
+  for (size_t i = 0; i < n; ++i) {
+    const double ax = x1[i].x(), ay = x1[i].y();
+    const double bx = x2[i].x(), by = x2[i].y();
+    const double fa0 = f00 * ax + f01 * ay + f02;
+    const double fa1 = f10 * ax + f11 * ay + f12;
+    const double fa2 = f20 * ax + f21 * ay + f22;
+    const double fb0 = f00 * bx + f10 * by + f20;
+    const double fb1 = f01 * bx + f11 * by + f21;
+    const double num = bx * fa0 + by * fa1 + fa2;
+    const double den = fa0 * fa0 + fa1 * fa1 + fb0 * fb0 + fb1 * fb1;
+    (*r)[i] = den > 0 ? num * num / den : std::numeric_limits<double>::max();
+  }
+}
+
+void FundamentalMatrixEightPointEstimator::Estimate(const std::vector<X>& x1,
+                                                    const std::vector<Y>& x2,
+                                                    std::vector<M>* models) {
+  const size_t n = x1.size();
+  if (n < 8) return;
+  const Eigen::Matrix3d T1 = HartleyNormalization(x1);
+  const Eigen::Matrix3d T2 = HartleyNormalization(x2);
+  Eigen::Matrix<double, 9, 9> AtA = Eigen::Matrix<double, 9, 9>::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Matrix<double, 1, 9> row =
+        EpipolarRow(T1 * x1[i].homogeneous(), T2 * x2[i].homogeneous());
+    AtA.selfadjointView<Eigen::Upper>().rankUpdate(row.transpose());
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eig(
+      AtA.selfadjointView<Eigen::Upper>());
+  if (eig.info() != Eigen::Success) return;
+  const Eigen::VectorXd ev = eig.eigenvalues();
+  // A second (near-)null direction means the points do not determine F (e.g. all on a plane).
+  if (!(ev(1) > 1e-12 * ev(8))) return;
+  Eigen::Matrix3d Fn = MatrixFromRowMajor(eig.eigenvectors().col(0));
+  const Eigen::JacobiSVD<Eigen::Matrix3d> s(Fn, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Vector3d d = s.singularValues();
+  d(2) = 0;
+  Fn = s.matrixU() * d.asDiagonal() * s.matrixV().transpose();
+  const Eigen::Matrix3d F = T2.transpose() * Fn * T1;
+  const double norm = F.norm();
+  if (!F.allFinite() || !(norm > 0)) return;
+  models->push_back(F / norm);
+}
+
+bool RefineFundamentalMatrix(const std::vector<Eigen::Vector2d>& x1,
+                             const std::vector<Eigen::Vector2d>& x2, Eigen::Matrix3d* F_inout,
+                             int max_iterations, double cauchy_scale) {
+  const size_t n = x1.size();
+  if (n < 8 || !F_inout->allFinite()) return false;
+  const Eigen::Matrix3d T1 = HartleyNormalization(x1);
+  const Eigen::Matrix3d T2 = HartleyNormalization(x2);
+  // F = T2^T Fn T1; Fn = U diag(1, s, 0) V^T with det(U) = det(V) = 1.
+  const Eigen::Matrix3d Fn0 =
+      InverseNormalization(T2).transpose() * (*F_inout) * InverseNormalization(T1);
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(Fn0, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Vector3d sv = svd.singularValues();
+  if (!(sv(0) > 0) || !(sv(1) > 1e-12 * sv(0))) return false;
+  Eigen::Matrix3d U = svd.matrixU(), V = svd.matrixV();
+  if (U.determinant() < 0) U.col(2) *= -1;  // the third singular value is dropped, so the sign of
+  if (V.determinant() < 0) V.col(2) *= -1;  // the third columns does not matter
+  double s = sv(1) / sv(0);
+
+  auto compose = [&](const Eigen::Matrix3d& u, const Eigen::Matrix3d& v, double ss) {
+    return Eigen::Matrix3d(T2.transpose() * u * Eigen::Vector3d(1, ss, 0).asDiagonal() *
+                           v.transpose() * T1);
+  };
+  const double s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
+  auto robust_cost = [&](const Eigen::VectorXd& res) {
+    if (s2 == 0) return res.squaredNorm();
+    double c = 0;
+    for (int i = 0; i < res.size(); ++i) c += s2 * std::log1p(res[i] * res[i] / s2);
+    return c;
+  };
+
+  Eigen::Matrix3d F = compose(U, V, s);
+  Eigen::VectorXd r, rn;
+  SignedSampson(F, x1, x2, &r);
+  double cost = robust_cost(r);
+  double lambda = 1e-4;
+  for (int iter = 0; iter < max_iterations; ++iter) {
+    // dF/dtheta (9 x 7, row-major entries of F): rotations of U, rotations of V, s.
+    const Eigen::Matrix3d Fn = U * Eigen::Vector3d(1, s, 0).asDiagonal() * V.transpose();
+    Eigen::Matrix<double, 9, 7> G;
+    for (int k = 0; k < 7; ++k) {
+      Eigen::Matrix3d dFn;
+      if (k < 3) {
+        dFn = SkewMatrix(Eigen::Vector3d::Unit(k)) * Fn;
+      } else if (k < 6) {
+        dFn = -Fn * SkewMatrix(Eigen::Vector3d::Unit(k - 3));
+      } else {
+        dFn = U.col(1) * V.col(1).transpose();
+      }
+      const Eigen::Matrix3d dF = T2.transpose() * dFn * T1;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) G(3 * a + b, k) = dF(a, b);
+    }
+    Eigen::Matrix<double, 7, 7> JtJ = Eigen::Matrix<double, 7, 7>::Zero();
+    Eigen::Matrix<double, 7, 1> Jtr = Eigen::Matrix<double, 7, 1>::Zero();
+    for (size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d a = x1[i].homogeneous(), b = x2[i].homogeneous();
+      const Eigen::Vector3d Fa = F * a, Ftb = F.transpose() * b;
+      const double g = Fa.head<2>().squaredNorm() + Ftb.head<2>().squaredNorm();
+      if (!(g > 0)) continue;
+      const double e = b.dot(Fa);
+      const double inv_sqrt_g = 1.0 / std::sqrt(g);
+      const double e_over_g = e / g;
+      // d r / d F_ij = (b_i a_j - (e/g) ([i<2] Fa_i a_j + [j<2] Ftb_j b_i)) / sqrt(g)
+      Eigen::Matrix<double, 1, 9> drdF;
+      for (int ii = 0; ii < 3; ++ii) {
+        for (int jj = 0; jj < 3; ++jj) {
+          double v = b[ii] * a[jj];
+          if (ii < 2) v -= e_over_g * Fa[ii] * a[jj];
+          if (jj < 2) v -= e_over_g * Ftb[jj] * b[ii];
+          drdF(3 * ii + jj) = v * inv_sqrt_g;
+        }
+      }
+      const Eigen::Matrix<double, 1, 7> J = drdF * G;
+      const double w = s2 == 0 ? 1.0 : 1.0 / (1.0 + r[i] * r[i] / s2);
+      JtJ.selfadjointView<Eigen::Upper>().rankUpdate(J.transpose(), w);
+      Jtr += w * r[i] * J.transpose();
+    }
+    JtJ = JtJ.selfadjointView<Eigen::Upper>();
+    bool improved = false;
+    for (int attempt = 0; attempt < 8; ++attempt) {
+      Eigen::Matrix<double, 7, 7> A = JtJ;
+      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
+      const Eigen::Matrix<double, 7, 1> d = -A.ldlt().solve(Jtr);
+      if (!d.allFinite()) return false;
+      const Eigen::Matrix3d Un = RotationFromAxisAngle(d.head<3>()) * U;
+      const Eigen::Matrix3d Vn = RotationFromAxisAngle(d.segment<3>(3)) * V;
+      const double sn = s + d(6);
+      const Eigen::Matrix3d Fnew = compose(Un, Vn, sn);
+      SignedSampson(Fnew, x1, x2, &rn);
+      const double c = robust_cost(rn);
+      if (c < cost) {
+        const double gain = (cost - c) / std::max(cost, 1e-300);
+        U = Un;
+        V = Vn;
+        s = sn;
+        F = Fnew;
+        r = rn;
+        cost = c;
+        lambda = std::max(1e-10, lambda * 0.3);
+        improved = true;
+        if (gain < 1e-10) iter = max_iterations;
+        break;
+      }
+      lambda *= 10;
+    }
+    if (!improved) break;
+  }
+  const double norm = F.norm();
+  if (!F.allFinite() || !(norm > 0)) return false;
+  *F_inout = F / norm;
+  return true;
+}
+
+bool FundamentalMatrixRefineEstimator::Refine(const std::vector<X>& x1, const std::vector<Y>& x2,
+                                              const M& initial, double max_error, M* refined) {
+  *refined = initial;
+  return RefineFundamentalMatrix(x1, x2, refined, 10, 0.5 * max_error);
+}
+
+Eigen::Matrix3d FundamentalFromEssentialMatrix(const Eigen::Matrix3d& E, const Eigen::Matrix3d& K1,
+                                               const Eigen::Matrix3d& K2) {
+  const Eigen::Matrix3d F = K2.inverse().transpose() * E * K1.inverse();
+  const double norm = F.norm();
+  return norm > 0 ? Eigen::Matrix3d(F / norm) : F;
+}
+
+RansacReport<Eigen::Matrix3d> EstimateFundamentalMatrix(const std::vector<Eigen::Vector2d>& x1,
+                                                        const std::vector<Eigen::Vector2d>& x2,
+                                                        const RansacOptions& options) {
+  return Ransac<FundamentalMatrixSevenPointEstimator, FundamentalMatrixRefineEstimator>(options)
+      .Estimate(x1, x2);
+}
+
+}  // namespace mvr
