@@ -1,3 +1,6 @@
 # Google Benchmark kernels (build/benchmarks/). Speed is measured here and by `mvrecon bench`,
 # never by timed tests. Build Release for numbers.
 mvr_benchmark(bench_core SOURCES core_bench.cpp DEPS mvr::core)
+mvr_benchmark(bench_matching SOURCES matching_bench.cpp
+              DEPS mvr::matching mvr::synth opencv_core opencv_features2d)
+target_include_directories(bench_matching PRIVATE ${PROJECT_SOURCE_DIR}/src)

@@ -1,11 +1,13 @@
 # Helpers that make a module, a test or a benchmark one line each.
 #
 #   mvr_module(<name> [DEPS <public deps>...] [PRIVATE_DEPS <private deps>...]
-#              [AVX2_SOURCES <files compiled with -mavx2 -mfma>...])
+#              [AVX2_SOURCES <files compiled with -mavx2 -mfma>...]
+#              [AVX512_SOURCES <files compiled with AVX-512 F/BW/VL/VNNI>...])
 #     Library mvr_<name> (alias mvr::<name>) from src/<name>/*.cpp, public headers in
-#     include/mvr/<name>/. Only the files listed in AVX2_SOURCES get AVX2 code generation; they
-#     must be called through a runtime check (mvr::CpuHasAvx2()) and should not pass Eigen
-#     objects across their interface (so the rest of the program keeps Eigen's default ABI,
+#     include/mvr/<name>/. Only the files listed in AVX2_SOURCES get AVX2 code generation (and
+#     those in AVX512_SOURCES AVX-512 code generation); they must be called through a runtime
+#     check (mvr::CpuHasAvx2(), or a check of the AVX-512 features they use) and should not pass
+#     Eigen objects across their interface (so the rest of the program keeps Eigen's default ABI,
 #     which is the one Debian's Ceres and PCL were built with).
 #
 #   mvr_test(<name> LABELS <labels...> SOURCES <files...> DEPS <targets...> [TIMEOUT <s>])
@@ -41,6 +43,7 @@ macro(mvr_setup_build)
   set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
   set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
   set(MVR_AVX2_FLAGS -mavx2 -mfma -mbmi2 -mpopcnt)
+  set(MVR_AVX512_FLAGS ${MVR_AVX2_FLAGS} -mavx512f -mavx512bw -mavx512vl -mavx512vnni)
 endmacro()
 
 # PCL's variables (include dirs, definitions) are wrapped in one interface target so that only
@@ -53,7 +56,7 @@ macro(mvr_import_pcl)
 endmacro()
 
 function(mvr_module name)
-  cmake_parse_arguments(ARG "" "" "DEPS;PRIVATE_DEPS;AVX2_SOURCES" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "DEPS;PRIVATE_DEPS;AVX2_SOURCES;AVX512_SOURCES" ${ARGN})
   file(GLOB srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
   file(GLOB hdrs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/mvr/${name}/*.h)
   add_library(mvr_${name} STATIC ${srcs} ${hdrs})
@@ -64,6 +67,10 @@ function(mvr_module name)
   foreach(f ${ARG_AVX2_SOURCES})
     set_source_files_properties(${PROJECT_SOURCE_DIR}/src/${name}/${f} PROPERTIES COMPILE_OPTIONS
                                 "${MVR_AVX2_FLAGS}")
+  endforeach()
+  foreach(f ${ARG_AVX512_SOURCES})
+    set_source_files_properties(${PROJECT_SOURCE_DIR}/src/${name}/${f} PROPERTIES COMPILE_OPTIONS
+                                "${MVR_AVX512_FLAGS}")
   endforeach()
 endfunction()
 

@@ -1,0 +1,3 @@
+mvr_test(matching_test LABELS unit DEPS mvr::matching mvr::synth
+         SOURCES descriptor_matcher_test.cpp)
+target_include_directories(matching_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
