@@ -49,16 +49,18 @@ void FundamentalMatrixSevenPointEstimator::Estimate(const std::vector<X>& x1,
   if (x1.size() < 7) return;
   const Eigen::Matrix3d T1 = HartleyNormalization(x1);
   const Eigen::Matrix3d T2 = HartleyNormalization(x2);
-  Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Zero();
-  for (size_t i = 0; i < 7; ++i) {
-    A.row(i) = EpipolarRow(T1 * x1[i].homogeneous(), T2 * x2[i].homogeneous());
+  // The two-dimensional null space of the 7 x 9 system: the orthogonal complement of the row
+  // space, from a column-pivoted QR of its transpose (much cheaper than an SVD).
+  Eigen::Matrix<double, 9, 7> At;
+  for (int i = 0; i < 7; ++i) {
+    At.col(i) = EpipolarRow(T1 * x1[i].homogeneous(), T2 * x2[i].homogeneous()).transpose();
   }
-  // The two-dimensional null space of the 7 x 9 system (padded with zero rows).
-  const Eigen::JacobiSVD<Eigen::Matrix<double, 9, 9>> svd(A, Eigen::ComputeFullV);
-  const Eigen::Matrix<double, 9, 1> sv = svd.singularValues();
-  if (!(sv(6) > 1e-10 * sv(0))) return;  // the sample constrains F less than 7 times
-  const Eigen::Matrix3d F1 = MatrixFromRowMajor(svd.matrixV().col(7));
-  const Eigen::Matrix3d F2 = MatrixFromRowMajor(svd.matrixV().col(8));
+  const Eigen::ColPivHouseholderQR<Eigen::Matrix<double, 9, 7>> qr(At);
+  const auto r = qr.matrixQR().diagonal().cwiseAbs();
+  if (!(r(6) > 1e-10 * r(0))) return;  // the sample constrains F less than 7 times
+  const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
+  const Eigen::Matrix3d F1 = MatrixFromRowMajor(Q.col(7));
+  const Eigen::Matrix3d F2 = MatrixFromRowMajor(Q.col(8));
   // det(F1 + x (F2 - F1)) = 0: a cubic in x, from its values at 0, 1, -1 and its leading term.
   const Eigen::Matrix3d D = F2 - F1;
   const double c0 = F1.determinant();

@@ -58,16 +58,19 @@ void HomographyFourPointEstimator::Estimate(const std::vector<X>& x1, const std:
     *r2 << ah.transpose(), 0, 0, 0, -b[i].x() * ah.transpose();
   };
   if (n == 4) {
-    Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Zero();
+    // Null vector of the 8 x 9 system from a column-pivoted QR of its transpose.
+    Eigen::Matrix<double, 9, 8> At;
     for (size_t i = 0; i < 4; ++i) {
       Eigen::Matrix<double, 1, 9> r1, r2;
       rows(i, &r1, &r2);
-      A.row(2 * i) = r1;
-      A.row(2 * i + 1) = r2;
+      At.col(2 * i) = r1.transpose();
+      At.col(2 * i + 1) = r2.transpose();
     }
-    const Eigen::JacobiSVD<Eigen::Matrix<double, 9, 9>> svd(A, Eigen::ComputeFullV);
-    if (!(svd.singularValues()(7) > 1e-10 * svd.singularValues()(0))) return;
-    h = svd.matrixV().col(8);
+    const Eigen::ColPivHouseholderQR<Eigen::Matrix<double, 9, 8>> qr(At);
+    const auto r = qr.matrixQR().diagonal().cwiseAbs();
+    if (!(r(7) > 1e-10 * r(0))) return;
+    const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
+    h = Q.col(8);
   } else {
     Eigen::Matrix<double, 9, 9> AtA = Eigen::Matrix<double, 9, 9>::Zero();
     for (size_t i = 0; i < n; ++i) {
@@ -257,13 +260,13 @@ bool RefineHomography(const std::vector<Eigen::Vector2d>& x1,
 bool HomographyFourPointEstimator::Refine(const std::vector<X>& x1, const std::vector<Y>& x2,
                                           const M& initial, double max_error, M* refined) {
   *refined = initial;
-  return RefineHomography(x1, x2, refined, false, 10, 0.5 * max_error);
+  return RefineHomography(x1, x2, refined, false, 10, max_error);
 }
 
 bool HomographySymmetricEstimator::Refine(const std::vector<X>& x1, const std::vector<Y>& x2,
                                           const M& initial, double max_error, M* refined) {
   *refined = initial;
-  return RefineHomography(x1, x2, refined, true, 10, 0.5 * max_error);
+  return RefineHomography(x1, x2, refined, true, 10, max_error);
 }
 
 std::vector<HomographyDecomposition> DecomposeHomographyMatrix(const Eigen::Matrix3d& Hn) {

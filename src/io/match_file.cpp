@@ -1,6 +1,7 @@
 #include "mvr/io/match_file.h"
 
 #include <cstring>
+#include <sstream>
 
 #include "mvr/core/error.h"
 #include "mvr/core/hash.h"
@@ -160,6 +161,21 @@ MatchSet ReadMatchFile(const std::string& path) {
     g.inlier_matches = r.GetMatches("inlier_matches");
   }
   return m;
+}
+
+size_t WriteColmapMatchList(const std::string& path, const MatchSet& m, bool verified) {
+  std::ostringstream out;
+  size_t written = 0;
+  for (const ImagePairMatches& p : m.pairs) {
+    const FeatureMatches& list = verified ? p.geometry.inlier_matches : p.raw_matches;
+    if (list.empty()) continue;
+    if (written > 0) out << '\n';
+    out << m.ImageName(p.image_id1) << ' ' << m.ImageName(p.image_id2) << '\n';
+    for (const FeatureMatch& x : list) out << x.idx1 << ' ' << x.idx2 << '\n';
+    ++written;
+  }
+  WriteStringAtomic(path, out.str());
+  return written;
 }
 
 }  // namespace mvr

@@ -22,7 +22,8 @@ struct PixelTwoViewProblem {
 inline Eigen::Matrix3d RandomIntrinsics(Rng* rng) {
   Eigen::Matrix3d K;
   const double f = rng->Uniform(400, 1200);
-  K << f, 0, rng->Uniform(280, 360), 0, f * rng->Uniform(0.95, 1.05), rng->Uniform(200, 280), 0, 0,
+  // Principal point within 12 px of the image centre, near-square pixels: like real cameras.
+  K << f, 0, rng->Uniform(308, 332), 0, f * rng->Uniform(0.98, 1.02), rng->Uniform(228, 252), 0, 0,
       1;
   return K;
 }

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "mvr/core/error.h"
 #include "mvr/io/atomic_file.h"
 #include "test_support.h"
@@ -70,6 +72,30 @@ TEST(MatchFile, CorruptAndTruncatedFilesAreDetected) {
   EXPECT_THROW(ReadMatchFile(dir.File("x.bin")), InputError);
   WriteStringAtomic(dir.File("x.bin"), "MVRFEAT");
   EXPECT_THROW(ReadMatchFile(dir.File("x.bin")), InputError);
+}
+
+}  // namespace
+}  // namespace mvr
+
+namespace mvr {
+namespace {
+
+TEST(MatchFile, ColmapMatchListHasOnePairBlockPerPair) {
+  test::TempDir dir;
+  MatchSet m = MakeMatches();
+  m.pairs[1].geometry.inlier_matches.clear();  // (a.png, c.jpg) not verified
+  EXPECT_EQ(WriteColmapMatchList(dir.File("verified.txt"), m, true), 2u);
+  const std::string text = ReadFileToString(dir.File("verified.txt"));
+  std::string expected = "a.png sub/b.png\n";
+  for (uint32_t k = 0; k < 5; ++k)
+    expected += std::to_string(k) + " " + std::to_string(2 * k + 1) + "\n";
+  expected += "\nsub/b.png c.jpg\n";
+  for (uint32_t k = 0; k < 5; ++k)
+    expected += std::to_string(k) + " " + std::to_string(2 * k + 1) + "\n";
+  EXPECT_EQ(text, expected);
+  EXPECT_EQ(WriteColmapMatchList(dir.File("raw.txt"), m, false), 3u);
+  const std::string raw = ReadFileToString(dir.File("raw.txt"));
+  EXPECT_EQ(std::count(raw.begin(), raw.end(), '\n'), (12 + 13 + 23) + 3 + 2);
 }
 
 }  // namespace

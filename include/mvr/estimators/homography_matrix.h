@@ -26,7 +26,7 @@ struct HomographyFourPointEstimator {
   // Squared one-sided transfer error |x2 - H x1|^2 (pixels^2).
   static void Residuals(const std::vector<X>& x1, const std::vector<Y>& x2, const M& H,
                         std::vector<double>* squared_residuals);
-  // Robust LM on the one-sided transfer error, Cauchy loss of scale max_error / 2.
+  // Robust LM on the one-sided transfer error, Cauchy loss of scale max_error.
   static bool Refine(const std::vector<X>& x1, const std::vector<Y>& x2, const M& initial,
                      double max_error, M* refined);
 };

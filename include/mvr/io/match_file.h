@@ -41,4 +41,10 @@ struct MatchSet {
 void WriteMatchFile(const std::string& path, const MatchSet& matches);  // atomic
 MatchSet ReadMatchFile(const std::string& path);  // throws InputError naming file and field
 
+// COLMAP's raw match list, the input of `colmap matches_importer --match_type raw`: per pair a line
+// "NAME1 NAME2", then one line "IDX1 IDX2" per match (0-based keypoint indices), and a blank line
+// between pairs. verified = the inlier matches of the pairs that have any (pairs without are
+// skipped); otherwise the raw matches. Written atomically; returns the number of pairs written.
+size_t WriteColmapMatchList(const std::string& path, const MatchSet& matches, bool verified);
+
 }  // namespace mvr

@@ -1,0 +1,77 @@
+// The matching stage: select image pairs, match their descriptors and verify them geometrically,
+// threads across pairs. A pair that fails (bad input, an exception) is reported and skipped; it
+// never stops the run. In memory (MatchFeatureSets) or on a workspace (MatchWorkspace: reads
+// WS/features/*.feat, writes WS/matches/matches.bin atomically).
+#pragma once
+
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "mvr/core/camera.h"
+#include "mvr/core/features.h"
+#include "mvr/io/match_file.h"
+#include "mvr/matching/descriptor_matcher.h"
+#include "mvr/matching/pair_selection.h"
+#include "mvr/matching/two_view_geometry.h"
+
+namespace mvr {
+
+struct MatchingOptions {
+  PairSelectionOptions pairs;
+  MatcherOptions matcher;
+  TwoViewGeometryOptions verification;  // its random_seed is mixed with each pair's ids
+  // Known intrinsics: none (unknown: verification assumes GuessCamera(width, height) and estimates
+  // F and H only), one camera shared by every image, or one per image (in image order). With known
+  // intrinsics E is estimated as well.
+  std::vector<Camera> cameras;
+  bool keep_raw_matches = true;  // store the putative matches too (evaluation, COLMAP export)
+  int num_threads = -1;          // -1 = all hardware threads
+  bool show_progress = true;
+  void Check() const;
+};
+
+struct MatchingSummary {
+  int num_images = 0;
+  PairSelectionReport pair_selection;
+  int num_pairs_matched = 0;                       // pairs whose descriptors were matched
+  int num_pairs_verified = 0;                      // pairs with a non-degenerate geometry
+  int num_pairs_failed = 0;                        // pairs that threw (see warnings)
+  std::map<std::string, int> num_pairs_by_config;  // TwoViewConfigName -> count
+  int num_pairs_bruteforce = 0, num_pairs_flann = 0;
+  size_t num_raw_matches = 0, num_inlier_matches = 0;
+  std::string kernel;                 // brute-force kernel instruction set
+  bool calibrated = false;            // intrinsics known
+  double seconds_total = 0.0;         // wall clock
+  double seconds_matching = 0.0;      // summed over threads
+  double seconds_verification = 0.0;  // summed over threads
+  std::vector<std::string> warnings;
+  std::string ToText() const;
+  std::string ToJson() const;
+};
+
+// Matches the images `names` (ids = index + 1) with features[i] belonging to names[i].
+MatchSet MatchFeatureSets(const std::vector<std::string>& names,
+                          const std::vector<FeatureSet>& features, const MatchingOptions& options,
+                          MatchingSummary* summary = nullptr);
+
+struct MatchWorkspaceOptions {
+  MatchingOptions matching;
+  std::string export_colmap_path;      // also write COLMAP's raw match list here ("" = no)
+  bool export_colmap_verified = true;  // the verified inliers (else the putative matches)
+  // Pairs (NAME1, NAME2) to draw into WS/matches/debug/NAME1--NAME2.png (needs WS/images/).
+  std::vector<std::pair<std::string, std::string>> debug_pairs;
+};
+
+// Image names of a workspace: every features/NAME.feat below WS/features, sorted by name.
+std::vector<std::string> ListFeatureImages(const std::string& workspace);
+
+// Runs the stage on a workspace. Throws InputError for an unreadable feature file or a debug pair
+// of unknown images, Error if there are no feature files.
+MatchingSummary MatchWorkspace(const std::string& workspace, const MatchWorkspaceOptions& options);
+
+// WS/matches/matches.bin
+std::string MatchFilePath(const std::string& workspace);
+
+}  // namespace mvr

@@ -1,0 +1,67 @@
+// Which image pairs to match: all of them (exhaustive), neighbours in an ordered sequence
+// (sequential, with a window), the most similar images by retrieval (for unordered sets and long
+// sequences; it also proposes loop-closure candidates: similar pairs far apart in the sequence),
+// or an explicit list ("NAME1 NAME2" per line).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mvr/core/features.h"
+#include "mvr/core/types.h"
+#include "mvr/matching/retrieval.h"
+
+namespace mvr {
+
+enum class PairSelectionMode { kExhaustive, kSequential, kRetrieval, kFile };
+const char* PairSelectionModeName(PairSelectionMode mode);
+
+struct PairSelectionOptions {
+  PairSelectionMode mode = PairSelectionMode::kExhaustive;
+  // kSequential: every image with the next `window` images (images in name order). kRetrieval:
+  // pairs this close in the sequence also count as sequential (not as loop candidates) and, when
+  // retrieval_add_window is set, are always matched.
+  int window = 10;
+  // kSequential: also match the retrieval neighbours (loop closures); kRetrieval: also match the
+  // sequential window.
+  bool sequential_add_retrieval = true;
+  bool retrieval_add_window = false;
+  std::string pair_list_path;  // kFile
+  RetrievalOptions retrieval;
+  void Check() const;
+};
+
+enum class PairSource { kExhaustive, kSequential, kRetrieval, kLoopCandidate, kFile };
+
+struct SelectedPair {
+  ImagePair pair;  // image ids = index + 1 into the image list
+  PairSource source = PairSource::kExhaustive;
+  double retrieval_score = 0.0;  // when found by retrieval
+};
+
+struct PairSelectionReport {
+  PairSelectionMode mode = PairSelectionMode::kExhaustive;
+  int num_images = 0;
+  int num_pairs = 0;
+  int num_exhaustive_pairs = 0;  // n (n - 1) / 2, for comparison
+  int num_sequential = 0;
+  int num_retrieval = 0;
+  int num_loop_candidates = 0;  // retrieval pairs farther apart than `window` in the sequence
+  int num_words = 0;
+  double seconds = 0.0;
+};
+
+// Pairs for the images `names` (sorted; ids = index + 1) with the given features (used by
+// retrieval only). Sorted by (image_id1, image_id2), no duplicates.
+std::vector<SelectedPair> SelectImagePairs(const std::vector<std::string>& names,
+                                           const std::vector<const FeatureDescriptors*>& features,
+                                           const PairSelectionOptions& options,
+                                           PairSelectionReport* report = nullptr);
+
+// Reads "NAME1 NAME2" lines (blank lines and '#' comments skipped). Throws InputError naming the
+// file and line for a malformed line, an unknown image or a pair of an image with itself.
+// Duplicates (in either order) are dropped.
+std::vector<ImagePair> ReadImagePairList(const std::string& path,
+                                         const std::vector<std::string>& names);
+
+}  // namespace mvr

@@ -1,0 +1,325 @@
+#include "mvr/matching/matching.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "mvr/core/error.h"
+#include "mvr/core/logging.h"
+#include "mvr/core/parallel.h"
+#include "mvr/core/progress.h"
+#include "mvr/core/string_util.h"
+#include "mvr/core/timer.h"
+#include "mvr/io/bitmap_io.h"
+#include "mvr/io/feature_file.h"
+#include "mvr/matching/debug_image.h"
+
+namespace mvr {
+namespace {
+
+uint64_t PairSeed(uint64_t seed, image_t a, image_t b) {
+  uint64_t h = seed ^ (0x9E3779B97F4A7C15ull * (static_cast<uint64_t>(a) << 32 | b));
+  h ^= h >> 33;
+  h *= 0xff51afd7ed558ccdull;
+  h ^= h >> 33;
+  return h;
+}
+
+std::string SafeName(const std::string& name) {
+  std::string s = name;
+  std::replace(s.begin(), s.end(), '/', '_');
+  return s;
+}
+
+}  // namespace
+
+void MatchingOptions::Check() const {
+  pairs.Check();
+  matcher.Check();
+  verification.Check();
+  for (const Camera& c : cameras) {
+    std::string why;
+    MVR_CHECK_OPTION(c.VerifyParams(&why), "matching.cameras", "invalid camera: " + why);
+  }
+}
+
+std::string MatchingSummary::ToText() const {
+  std::string s = fmt::format(
+      "images {}, pairs {} ({} selected by {}; exhaustive would be {}), matched {}, verified {}, "
+      "failed {}\n",
+      num_images, pair_selection.num_pairs, pair_selection.num_pairs,
+      PairSelectionModeName(pair_selection.mode), pair_selection.num_exhaustive_pairs,
+      num_pairs_matched, num_pairs_verified, num_pairs_failed);
+  if (pair_selection.mode == PairSelectionMode::kRetrieval ||
+      pair_selection.mode == PairSelectionMode::kSequential) {
+    s += fmt::format("  sequential {}, retrieval {}, loop candidates {}, words {}\n",
+                     pair_selection.num_sequential, pair_selection.num_retrieval,
+                     pair_selection.num_loop_candidates, pair_selection.num_words);
+  }
+  s += "  configurations:";
+  for (const auto& [name, count] : num_pairs_by_config) s += fmt::format(" {} {}", name, count);
+  s += fmt::format(
+      "\n  putative matches {}, verified matches {}; matcher: {} pairs brute force ({}), {} FLANN; "
+      "intrinsics {}\n",
+      num_raw_matches, num_inlier_matches, num_pairs_bruteforce, kernel, num_pairs_flann,
+      calibrated ? "known" : "unknown (F and H only)");
+  s += fmt::format(
+      "  time {:.2f} s (matching {:.2f} s, verification {:.2f} s summed over threads)\n",
+      seconds_total, seconds_matching, seconds_verification);
+  return s;
+}
+
+std::string MatchingSummary::ToJson() const {
+  nlohmann::json j;
+  j["num_images"] = num_images;
+  j["pair_selection"] = {{"mode", PairSelectionModeName(pair_selection.mode)},
+                         {"num_pairs", pair_selection.num_pairs},
+                         {"num_exhaustive_pairs", pair_selection.num_exhaustive_pairs},
+                         {"num_sequential", pair_selection.num_sequential},
+                         {"num_retrieval", pair_selection.num_retrieval},
+                         {"num_loop_candidates", pair_selection.num_loop_candidates},
+                         {"num_words", pair_selection.num_words},
+                         {"seconds", pair_selection.seconds}};
+  j["num_pairs_matched"] = num_pairs_matched;
+  j["num_pairs_verified"] = num_pairs_verified;
+  j["num_pairs_failed"] = num_pairs_failed;
+  j["num_pairs_by_config"] = num_pairs_by_config;
+  j["num_pairs_bruteforce"] = num_pairs_bruteforce;
+  j["num_pairs_flann"] = num_pairs_flann;
+  j["num_raw_matches"] = num_raw_matches;
+  j["num_inlier_matches"] = num_inlier_matches;
+  j["kernel"] = kernel;
+  j["calibrated"] = calibrated;
+  j["seconds_total"] = seconds_total;
+  j["seconds_matching"] = seconds_matching;
+  j["seconds_verification"] = seconds_verification;
+  j["warnings"] = warnings;
+  return j.dump(2) + "\n";
+}
+
+MatchSet MatchFeatureSets(const std::vector<std::string>& names,
+                          const std::vector<FeatureSet>& features, const MatchingOptions& options,
+                          MatchingSummary* summary_out) {
+  options.Check();
+  MVR_CHECK(names.size() == features.size());
+  Timer timer;
+  const int n = static_cast<int>(names.size());
+  MatchingSummary summary;
+  summary.num_images = n;
+  summary.kernel = BruteForceKernelName();
+  const bool calibrated = !options.cameras.empty();
+  summary.calibrated = calibrated;
+  if (calibrated && options.cameras.size() != 1 && static_cast<int>(options.cameras.size()) != n) {
+    throw OptionError(
+        "matching.cameras",
+        fmt::format("expected 1 camera or one per image ({}), got {}", n, options.cameras.size()));
+  }
+  std::vector<Camera> cameras(n);
+  for (int i = 0; i < n; ++i) {
+    if (calibrated) {
+      cameras[i] = options.cameras[options.cameras.size() == 1 ? 0 : i];
+    } else {
+      int w = features[i].image_width, h = features[i].image_height;
+      if (w <= 0 || h <= 0) {  // unknown size: the keypoints' extent
+        float mx = 1, my = 1;
+        for (const Keypoint& k : features[i].keypoints)
+          mx = std::max(mx, k.x), my = std::max(my, k.y);
+        w = static_cast<int>(std::ceil(mx)), h = static_cast<int>(std::ceil(my));
+      }
+      cameras[i] = GuessCamera(w, h);
+    }
+  }
+
+  std::vector<const FeatureDescriptors*> descriptors(n);
+  for (int i = 0; i < n; ++i) descriptors[i] = &features[i].descriptors;
+  const std::vector<SelectedPair> pairs =
+      SelectImagePairs(names, descriptors, options.pairs, &summary.pair_selection);
+
+  // FLANN forests are built once per image, on first use.
+  std::vector<std::unique_ptr<FlannDescriptorIndex>> flann(n);
+  std::unique_ptr<std::once_flag[]> flann_once(new std::once_flag[n]);
+  auto flann_index = [&](int i) {
+    std::call_once(flann_once[i], [&] {
+      flann[i] = std::make_unique<FlannDescriptorIndex>(features[i].descriptors, options.matcher);
+    });
+    return flann[i].get();
+  };
+
+  const int num_pairs = static_cast<int>(pairs.size());
+  MatchSet result;
+  result.image_names = names;
+  result.pairs.resize(num_pairs);
+  std::vector<char> ok(num_pairs, 0);
+  std::vector<std::string> errors(num_pairs);
+  std::vector<double> t_match(num_pairs, 0.0), t_verify(num_pairs, 0.0);
+  std::vector<MatcherType> used(num_pairs, MatcherType::kBruteForce);
+  std::unique_ptr<Progress> progress;
+  if (options.show_progress) progress = std::make_unique<Progress>("matching", num_pairs);
+  ParallelFor(
+      0, num_pairs,
+      [&](int64_t p) {
+        const ImagePair ids = pairs[p].pair;
+        const int i = static_cast<int>(ids.image_id1) - 1, j = static_cast<int>(ids.image_id2) - 1;
+        try {
+          Timer t;
+          const FeatureSet& a = features[i];
+          const FeatureSet& b = features[j];
+          if (a.descriptors.rows() != static_cast<Eigen::Index>(a.keypoints.size()) ||
+              b.descriptors.rows() != static_cast<Eigen::Index>(b.keypoints.size())) {
+            throw InputError(
+                names[a.descriptors.rows() != Eigen::Index(a.keypoints.size()) ? i : j],
+                "number of descriptors differs from the number of keypoints");
+          }
+          if (a.descriptors.rows() > 0 && b.descriptors.rows() > 0 &&
+              a.descriptors.cols() != b.descriptors.cols()) {
+            throw InputError(names[j],
+                             fmt::format("descriptor length {} differs from {}'s {}",
+                                         b.descriptors.cols(), names[i], a.descriptors.cols()));
+          }
+          const MatcherType type =
+              ResolveMatcherType(options.matcher, static_cast<int>(a.keypoints.size()),
+                                 static_cast<int>(b.keypoints.size()));
+          const FlannDescriptorIndex* fi = nullptr;
+          const FlannDescriptorIndex* fj = nullptr;
+          if (type == MatcherType::kFlann) {
+            fj = flann_index(j);
+            if (options.matcher.cross_check) fi = flann_index(i);
+          }
+          FeatureMatches raw =
+              MatchDescriptors(a.descriptors, b.descriptors, options.matcher, fi, fj, &used[p]);
+          t_match[p] = t.ElapsedSeconds();
+          t.Restart();
+          TwoViewGeometryOptions vo = options.verification;
+          vo.random_seed = PairSeed(options.verification.random_seed, ids.image_id1, ids.image_id2);
+          ImagePairMatches& out = result.pairs[p];
+          out.image_id1 = ids.image_id1;
+          out.image_id2 = ids.image_id2;
+          out.geometry = EstimateTwoViewGeometry(cameras[i], cameras[j], calibrated, a.keypoints,
+                                                 b.keypoints, raw, vo);
+          if (options.keep_raw_matches) out.raw_matches = std::move(raw);
+          t_verify[p] = t.ElapsedSeconds();
+          ok[p] = 1;
+        } catch (const std::exception& e) {
+          errors[p] = e.what();
+        }
+        if (progress) progress->Advance();
+      },
+      options.num_threads);
+  if (progress) progress->Done();
+
+  MatchSet kept;
+  kept.image_names = names;
+  for (int p = 0; p < num_pairs; ++p) {
+    summary.seconds_matching += t_match[p];
+    summary.seconds_verification += t_verify[p];
+    if (!ok[p]) {
+      ++summary.num_pairs_failed;
+      const std::string msg =
+          fmt::format("pair {} {} failed: {}", names[pairs[p].pair.image_id1 - 1],
+                      names[pairs[p].pair.image_id2 - 1], errors[p]);
+      LogWarning("{}", msg);
+      summary.warnings.push_back(msg);
+      continue;
+    }
+    ImagePairMatches& m = result.pairs[p];
+    ++summary.num_pairs_matched;
+    (used[p] == MatcherType::kFlann ? summary.num_pairs_flann : summary.num_pairs_bruteforce)++;
+    ++summary.num_pairs_by_config[TwoViewConfigName(m.geometry.config)];
+    if (m.geometry.config != TwoViewConfig::kDegenerate) ++summary.num_pairs_verified;
+    summary.num_raw_matches += m.geometry.num_raw_matches;
+    summary.num_inlier_matches += m.geometry.inlier_matches.size();
+    kept.pairs.push_back(std::move(m));
+  }
+  summary.seconds_total = timer.ElapsedSeconds();
+  if (summary_out) *summary_out = summary;
+  return kept;
+}
+
+std::string MatchFilePath(const std::string& workspace) {
+  return (std::filesystem::path(workspace) / "matches" / "matches.bin").string();
+}
+
+std::vector<std::string> ListFeatureImages(const std::string& workspace) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::path(workspace) / "features";
+  std::vector<std::string> names;
+  if (!fs::is_directory(dir)) return names;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = fs::relative(e.path(), dir).generic_string();
+    if (EndsWith(rel, ".feat")) names.push_back(rel.substr(0, rel.size() - 5));
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+MatchingSummary MatchWorkspace(const std::string& workspace, const MatchWorkspaceOptions& options) {
+  namespace fs = std::filesystem;
+  options.matching.Check();
+  const std::vector<std::string> names = ListFeatureImages(workspace);
+  if (names.empty()) {
+    throw Error("no feature files in " + (fs::path(workspace) / "features").string() +
+                " (run the feature stage first)");
+  }
+  for (const auto& [a, b] : options.debug_pairs) {
+    for (const std::string& name : {a, b}) {
+      if (!std::binary_search(names.begin(), names.end(), name)) {
+        throw InputError("--debug-pair", 0, "NAME", "unknown image \"" + name + "\"");
+      }
+    }
+  }
+  std::vector<FeatureSet> features(names.size());
+  ParallelFor(
+      0, static_cast<int64_t>(names.size()),
+      [&](int64_t i) {
+        features[i] =
+            ReadFeatureFile((fs::path(workspace) / "features" / (names[i] + ".feat")).string());
+      },
+      options.matching.num_threads);
+  LogInfo("matching {} images ({} brute-force kernel)", names.size(), BruteForceKernelName());
+  MatchingSummary summary;
+  const MatchSet matches = MatchFeatureSets(names, features, options.matching, &summary);
+  WriteMatchFile(MatchFilePath(workspace), matches);
+  if (!options.export_colmap_path.empty()) {
+    const size_t n =
+        WriteColmapMatchList(options.export_colmap_path, matches, options.export_colmap_verified);
+    LogInfo("wrote {} pairs to {}", n, options.export_colmap_path);
+  }
+  for (const auto& [a, b] : options.debug_pairs) {
+    const image_t ia =
+        static_cast<image_t>(std::lower_bound(names.begin(), names.end(), a) - names.begin() + 1);
+    const image_t ib =
+        static_cast<image_t>(std::lower_bound(names.begin(), names.end(), b) - names.begin() + 1);
+    const ImagePair p = ImagePair::Ordered(ia, ib);
+    const auto it = std::find_if(matches.pairs.begin(), matches.pairs.end(), [&](const auto& m) {
+      return m.image_id1 == p.image_id1 && m.image_id2 == p.image_id2;
+    });
+    if (it == matches.pairs.end()) {
+      LogWarning("debug pair {} {} was not matched (not selected, or it failed)", a, b);
+      continue;
+    }
+    const std::string n1 = names[p.image_id1 - 1], n2 = names[p.image_id2 - 1];
+    try {
+      const BitmapU8 img1 = ReadBitmap((fs::path(workspace) / "images" / n1).string());
+      const BitmapU8 img2 = ReadBitmap((fs::path(workspace) / "images" / n2).string());
+      const std::string path = (fs::path(workspace) / "matches" / "debug" /
+                                (SafeName(n1) + "--" + SafeName(n2) + ".png"))
+                                   .string();
+      WriteBitmap(path, DrawMatches(img1, img2, features[p.image_id1 - 1].keypoints,
+                                    features[p.image_id2 - 1].keypoints, it->raw_matches,
+                                    it->geometry.inlier_matches));
+      LogInfo("debug picture of {} {}: {} ({} inliers of {} matches, {})", n1, n2, path,
+              it->geometry.inlier_matches.size(), it->geometry.num_raw_matches,
+              TwoViewConfigName(it->geometry.config));
+    } catch (const Error& e) {
+      LogWarning("debug picture of {} {} not written: {}", n1, n2, e.what());
+    }
+  }
+  return summary;
+}
+
+}  // namespace mvr

@@ -1,0 +1,134 @@
+#include "mvr/matching/pair_selection.h"
+
+#include <algorithm>
+#include <map>
+#include <unordered_map>
+
+#include "mvr/core/error.h"
+#include "mvr/core/string_util.h"
+#include "mvr/core/timer.h"
+#include "mvr/io/line_reader.h"
+
+namespace mvr {
+
+const char* PairSelectionModeName(PairSelectionMode mode) {
+  switch (mode) {
+    case PairSelectionMode::kExhaustive:
+      return "exhaustive";
+    case PairSelectionMode::kSequential:
+      return "sequential";
+    case PairSelectionMode::kRetrieval:
+      return "retrieval";
+    case PairSelectionMode::kFile:
+      return "file";
+  }
+  return "unknown";
+}
+
+void PairSelectionOptions::Check() const {
+  MVR_CHECK_OPTION(window >= 1, "pairs.window", "must be >= 1");
+  MVR_CHECK_OPTION(mode != PairSelectionMode::kFile || !pair_list_path.empty(),
+                   "pairs.pair_list_path", "a pair list file is required");
+  retrieval.Check();
+}
+
+std::vector<ImagePair> ReadImagePairList(const std::string& path,
+                                         const std::vector<std::string>& names) {
+  std::unordered_map<std::string, image_t> ids;
+  for (size_t i = 0; i < names.size(); ++i) ids[names[i]] = static_cast<image_t>(i + 1);
+  LineReader reader(path);
+  std::string line;
+  std::vector<ImagePair> pairs;
+  while (reader.NextData(&line)) {
+    const std::vector<std::string> tokens = Split(line, " \t");
+    if (tokens.size() != 2) {
+      reader.Fail("pair", "expected two image names \"NAME1 NAME2\", got " +
+                              std::to_string(tokens.size()) + " tokens");
+    }
+    image_t id[2];
+    for (int k = 0; k < 2; ++k) {
+      const auto it = ids.find(tokens[k]);
+      if (it == ids.end()) {
+        reader.Fail(k == 0 ? "NAME1" : "NAME2", "unknown image \"" + tokens[k] + "\"");
+      }
+      id[k] = it->second;
+    }
+    if (id[0] == id[1]) reader.Fail("pair", "an image paired with itself: " + tokens[0]);
+    pairs.push_back(ImagePair::Ordered(id[0], id[1]));
+  }
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  return pairs;
+}
+
+std::vector<SelectedPair> SelectImagePairs(const std::vector<std::string>& names,
+                                           const std::vector<const FeatureDescriptors*>& features,
+                                           const PairSelectionOptions& options,
+                                           PairSelectionReport* report_out) {
+  options.Check();
+  Timer timer;
+  PairSelectionReport report;
+  report.mode = options.mode;
+  const int n = static_cast<int>(names.size());
+  report.num_images = n;
+  report.num_exhaustive_pairs = n * (n - 1) / 2;
+  std::map<ImagePair, SelectedPair> selected;
+  auto add = [&](int i, int j, PairSource source, double score) {
+    if (i == j) return;
+    const ImagePair p = ImagePair::Ordered(i + 1, j + 1);
+    auto it = selected.find(p);
+    if (it == selected.end()) {
+      selected[p] = SelectedPair{p, source, score};
+    } else {
+      it->second.retrieval_score = std::max(it->second.retrieval_score, score);
+    }
+  };
+  auto add_window = [&]() {
+    for (int i = 0; i < n; ++i)
+      for (int j = i + 1; j < n && j <= i + options.window; ++j)
+        add(i, j, PairSource::kSequential, 0.0);
+  };
+  auto add_retrieval = [&]() {
+    MVR_CHECK(static_cast<int>(features.size()) == n);
+    const RetrievalResult r = RetrieveSimilarImages(features, options.retrieval);
+    report.num_words = r.num_words;
+    for (int i = 0; i < n; ++i) {
+      for (const RetrievalNeighbor& nb : r.neighbors[i]) {
+        const bool far = std::abs(nb.image - i) > options.window;
+        add(i, nb.image, far ? PairSource::kLoopCandidate : PairSource::kRetrieval, nb.score);
+      }
+    }
+  };
+  switch (options.mode) {
+    case PairSelectionMode::kExhaustive:
+      for (int i = 0; i < n; ++i)
+        for (int j = i + 1; j < n; ++j) add(i, j, PairSource::kExhaustive, 0.0);
+      break;
+    case PairSelectionMode::kSequential:
+      add_window();
+      if (options.sequential_add_retrieval) add_retrieval();
+      break;
+    case PairSelectionMode::kRetrieval:
+      if (options.retrieval_add_window) add_window();
+      add_retrieval();
+      break;
+    case PairSelectionMode::kFile:
+      for (const ImagePair& p : ReadImagePairList(options.pair_list_path, names)) {
+        add(p.image_id1 - 1, p.image_id2 - 1, PairSource::kFile, 0.0);
+      }
+      break;
+  }
+  std::vector<SelectedPair> out;
+  for (const auto& [p, s] : selected) {
+    out.push_back(s);
+    report.num_sequential += s.source == PairSource::kSequential;
+    report.num_retrieval += s.source == PairSource::kRetrieval;
+    report.num_loop_candidates += s.source == PairSource::kLoopCandidate;
+  }
+  report.num_pairs = static_cast<int>(out.size());
+  report.seconds = timer.ElapsedSeconds();
+  if (report_out) *report_out = report;
+  return out;
+}
+
+}  // namespace mvr

@@ -1,0 +1,334 @@
+#include "mvr/matching/two_view_geometry.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Dense>
+
+#include "mvr/core/error.h"
+#include "mvr/estimators/essential_matrix.h"
+#include "mvr/estimators/fundamental_matrix.h"
+#include "mvr/estimators/homography_matrix.h"
+#include "mvr/estimators/triangulation.h"
+
+namespace mvr {
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  const size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  return v[mid];
+}
+
+template <typename T>
+std::vector<T> Select(const std::vector<T>& v, const std::vector<char>& mask) {
+  std::vector<T> out;
+  for (size_t i = 0; i < v.size(); ++i)
+    if (mask[i]) out.push_back(v[i]);
+  return out;
+}
+
+enum class Model { kNone, kF, kE, kH };
+
+// (s1 - s3) / s2 of the singular values of a calibrated homography: 0 when it is induced by a pure
+// rotation, about the translation in plane-distance units (the parallax) otherwise.
+double RotationSpread(const Eigen::Matrix3d& Hn) {
+  const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(Hn).singularValues();
+  return sv(1) > 0 ? (sv(0) - sv(2)) / sv(1) : std::numeric_limits<double>::infinity();
+}
+
+Eigen::Matrix3d ScaledK(const Camera& camera, double scale) {
+  Eigen::Matrix3d K = camera.CalibrationMatrix();
+  K(0, 0) *= scale;
+  K(1, 1) *= scale;
+  return K;
+}
+
+// The smallest rotation spread of K2(s2)^-1 H K1(s1) over focal-length scales s1, s2 in [1/3, 3]
+// of the (guessed) cameras: with unknown intrinsics, a homography is panoramic if some plausible
+// focal lengths make it a rotation. Returns the spread and the best scales.
+double MinRotationSpread(const Eigen::Matrix3d& H, const Camera& c1, const Camera& c2,
+                         double* best_s1, double* best_s2) {
+  const double lo = std::log(1.0 / 3.0), hi = std::log(3.0);
+  const int steps = 13;
+  double best = std::numeric_limits<double>::infinity(), b1 = 0, b2 = 0;
+  auto cost = [&](double l1, double l2) {
+    return RotationSpread(ScaledK(c2, std::exp(l2)).inverse() * H * ScaledK(c1, std::exp(l1)));
+  };
+  for (int i = 0; i < steps; ++i) {
+    for (int j = 0; j < steps; ++j) {
+      const double l1 = lo + (hi - lo) * i / (steps - 1), l2 = lo + (hi - lo) * j / (steps - 1);
+      const double c = cost(l1, l2);
+      if (c < best) best = c, b1 = l1, b2 = l2;
+    }
+  }
+  // Pattern search around the best grid point.
+  double step = (hi - lo) / (steps - 1);
+  for (int iter = 0; iter < 30 && step > 1e-4; ++iter) {
+    bool moved = false;
+    for (const auto& d : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+      const double l1 = std::clamp(b1 + d.first * step, lo, hi);
+      const double l2 = std::clamp(b2 + d.second * step, lo, hi);
+      const double c = cost(l1, l2);
+      if (c < best) best = c, b1 = l1, b2 = l2, moved = true;
+    }
+    if (!moved) step *= 0.5;
+  }
+  *best_s1 = std::exp(b1);
+  *best_s2 = std::exp(b2);
+  return best;
+}
+
+// The rotation closest to a homography normalised by the calibration (sign fixed by det > 0).
+Eigen::Quaterniond ClosestRotation(const Eigen::Matrix3d& Hn) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(Hn, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d R = svd.matrixU() * svd.matrixV().transpose();
+  if (R.determinant() < 0) R = -R;
+  return Eigen::Quaterniond(R).normalized();
+}
+
+}  // namespace
+
+void TwoViewGeometryOptions::Check() const {
+  MVR_CHECK_OPTION(min_num_inliers >= 8, "verification.min_num_inliers", "must be >= 8");
+  MVR_CHECK_OPTION(max_error_px > 0, "verification.max_error_px", "must be > 0");
+  MVR_CHECK_OPTION(inlier_max_error_px > 0, "verification.inlier_max_error_px", "must be > 0");
+  MVR_CHECK_OPTION(chance_inlier_share >= 0 && chance_inlier_share < 1,
+                   "verification.chance_inlier_share", "must be in [0, 1)");
+  MVR_CHECK_OPTION(significance_sigmas >= 0, "verification.significance_sigmas", "must be >= 0");
+  MVR_CHECK_OPTION(confidence > 0 && confidence < 1, "verification.confidence",
+                   "must be in (0, 1)");
+  MVR_CHECK_OPTION(max_num_trials >= 1, "verification.max_num_trials", "must be >= 1");
+  MVR_CHECK_OPTION(min_E_F_inlier_ratio > 0 && min_E_F_inlier_ratio <= 1,
+                   "verification.min_E_F_inlier_ratio", "must be in (0, 1]");
+  MVR_CHECK_OPTION(max_H_inlier_ratio > 0 && max_H_inlier_ratio <= 1,
+                   "verification.max_H_inlier_ratio", "must be in (0, 1]");
+  MVR_CHECK_OPTION(min_planar_parallax >= 0, "verification.min_planar_parallax", "must be >= 0");
+  MVR_CHECK_OPTION(min_planar_parallax_uncalibrated >= 0,
+                   "verification.min_planar_parallax_uncalibrated", "must be >= 0");
+}
+
+int MinSignificantInliers(int n, int s, const TwoViewGeometryOptions& o) {
+  const double c = o.chance_inlier_share;
+  const double m = std::max(0, n - s);
+  const double k = s + c * m + o.significance_sigmas * std::sqrt(c * (1 - c) * m);
+  return std::max(o.min_num_inliers, static_cast<int>(std::ceil(k)));
+}
+
+Camera GuessCamera(int width, int height) {
+  return Camera::Create(1, CameraModelId::kSimplePinhole, 1.2 * std::max(width, height), width,
+                        height);
+}
+
+double MedianTriangulationAngleDeg(const Rigid3d& cam2_from_cam1,
+                                   const std::vector<Eigen::Vector2d>& x1,
+                                   const std::vector<Eigen::Vector2d>& x2) {
+  if (!(cam2_from_cam1.translation.norm() > 0)) return 0.0;
+  std::vector<Matrix3x4d> poses(2);
+  poses[0] = Matrix3x4d::Zero();
+  poses[0].leftCols<3>().setIdentity();
+  poses[1] = cam2_from_cam1.ToMatrix();
+  const Eigen::Vector3d c1 = Eigen::Vector3d::Zero(), c2 = cam2_from_cam1.Center();
+  std::vector<double> angles;
+  std::vector<Eigen::Vector2d> obs(2);
+  for (size_t i = 0; i < x1.size(); ++i) {
+    obs[0] = x1[i];
+    obs[1] = x2[i];
+    Eigen::Vector3d X;
+    if (!TriangulatePointDLT(poses, obs, &X)) continue;
+    if (!(PointDepth(poses[0], X) > 0) || !(PointDepth(poses[1], X) > 0)) continue;
+    angles.push_back(TriangulationAngle(c1, c2, X) * 180.0 / M_PI);
+  }
+  return Median(angles);
+}
+
+TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& camera2,
+                                        bool calibrated, const std::vector<Keypoint>& keypoints1,
+                                        const std::vector<Keypoint>& keypoints2,
+                                        const FeatureMatches& matches,
+                                        const TwoViewGeometryOptions& options,
+                                        TwoViewGeometryReport* report_out) {
+  options.Check();
+  TwoViewGeometryReport report;
+  TwoViewGeometry g;
+  g.config = TwoViewConfig::kDegenerate;
+  const int n = static_cast<int>(matches.size());
+  g.num_raw_matches = n;
+  report.num_matches = n;
+  auto finish = [&]() {
+    if (report_out) *report_out = report;
+    return g;
+  };
+  if (n < options.min_num_inliers) return finish();
+
+  std::vector<Eigen::Vector2d> x1(n), x2(n);
+  for (int i = 0; i < n; ++i) {
+    MVR_CHECK(matches[i].idx1 < keypoints1.size() && matches[i].idx2 < keypoints2.size());
+    const Keypoint& a = keypoints1[matches[i].idx1];
+    const Keypoint& b = keypoints2[matches[i].idx2];
+    x1[i] = Eigen::Vector2d(a.x, a.y);
+    x2[i] = Eigen::Vector2d(b.x, b.y);
+  }
+
+  RansacOptions ro;
+  ro.max_error = options.max_error_px;
+  ro.confidence = options.confidence;
+  ro.max_num_trials = options.max_num_trials;
+  ro.random_seed = options.random_seed;
+
+  // F first: when even F (7 degrees of freedom, which also fits planar and rotational
+  // configurations) finds too few inliers, the pair is degenerate and E, H are not tried.
+  const RansacReport<Eigen::Matrix3d> F = EstimateFundamentalMatrix(x1, x2, ro);
+  const int nF = F.success ? static_cast<int>(F.num_inliers) : 0;
+  report.num_inliers_F = nF;
+  report.num_trials_F = F.num_trials;
+  if (nF < MinSignificantInliers(n, 7, options)) return finish();
+  g.F = F.model;
+
+  ro.random_seed = options.random_seed + 1;
+  const RansacReport<Eigen::Matrix3d> H =
+      EstimateHomography(x1, x2, ro, options.symmetric_homography_error);
+  const int nH = H.success ? static_cast<int>(H.num_inliers) : 0;
+  report.num_inliers_H = nH;
+  report.num_trials_H = H.num_trials;
+  if (H.success) g.H = H.model;
+
+  std::vector<Eigen::Vector2d> n1(n), n2(n);
+  for (int i = 0; i < n; ++i) {
+    n1[i] = camera1.CamFromImg(x1[i]);
+    n2[i] = camera2.CamFromImg(x2[i]);
+  }
+  const double focal = 0.5 * (camera1.MeanFocalLength() + camera2.MeanFocalLength());
+  RansacReport<Eigen::Matrix3d> E;
+  int nE = 0;
+  if (calibrated) {
+    ro.random_seed = options.random_seed + 2;
+    ro.max_error = options.max_error_px / focal;
+    E = EstimateEssentialMatrix(n1, n2, ro);
+    nE = E.success ? static_cast<int>(E.num_inliers) : 0;
+    report.num_inliers_E = nE;
+    report.num_trials_E = E.num_trials;
+    if (E.success) g.E = E.model;
+  }
+
+  // Classification by the models' support (COLMAP's rules, with planar / panoramic resolved by
+  // the parallax of the homography's decomposition).
+  Model model = Model::kNone;
+  bool planar_or_panoramic = false;
+  if (calibrated && nE >= MinSignificantInliers(n, 5, options) &&
+      nE >= options.min_E_F_inlier_ratio * nF) {
+    model = Model::kE;
+    g.config = TwoViewConfig::kCalibrated;
+    if (nH > options.max_H_inlier_ratio * nE) {
+      planar_or_panoramic = true;
+      if (nH > nE) model = Model::kH;
+    }
+  } else {
+    model = Model::kF;
+    g.config = TwoViewConfig::kUncalibrated;
+    if (nH > options.max_H_inlier_ratio * nF) {
+      planar_or_panoramic = true;
+      if (nH > nF) model = Model::kH;
+    }
+  }
+
+  // Residuals of the winning model in pixels, and the inliers kept: below the RANSAC threshold
+  // and below max(inlier_max_error_px, 3 sigma), sigma estimated from the inliers' residuals.
+  std::vector<double> r2;
+  const std::vector<char>* mask = nullptr;
+  if (model == Model::kE) {
+    EssentialMatrixFivePointEstimator::Residuals(n1, n2, E.model, &r2);
+    for (double& v : r2) v *= focal * focal;
+    mask = &E.inlier_mask;
+  } else if (model == Model::kF) {
+    FundamentalMatrixSevenPointEstimator::Residuals(x1, x2, F.model, &r2);
+    mask = &F.inlier_mask;
+  } else {
+    if (options.symmetric_homography_error) {
+      HomographySymmetricEstimator::Residuals(x1, x2, H.model, &r2);
+    } else {
+      HomographyFourPointEstimator::Residuals(x1, x2, H.model, &r2);
+    }
+    mask = &H.inlier_mask;
+  }
+  std::vector<double> abs_res;
+  for (int i = 0; i < n; ++i)
+    if ((*mask)[i]) abs_res.push_back(std::sqrt(r2[i]));
+  const double sigma = 1.4826 * Median(abs_res);
+  const double keep =
+      std::min(options.max_error_px, std::max(options.inlier_max_error_px, 3 * sigma));
+  std::vector<char> inlier(n, 0);
+  for (int i = 0; i < n; ++i) inlier[i] = (*mask)[i] && r2[i] <= keep * keep;
+
+  if (options.compute_relative_pose || planar_or_panoramic) {
+    const std::vector<Eigen::Vector2d> i1 = Select(n1, inlier), i2 = Select(n2, inlier);
+    if (planar_or_panoramic) {
+      // Panoramic when (plausible) intrinsics make H a rotation; planar otherwise.
+      double spread = std::numeric_limits<double>::infinity();
+      Eigen::Matrix3d Hn_rot;
+      if (H.success) {
+        if (calibrated) {
+          Hn_rot = camera2.CalibrationMatrix().inverse() * H.model * camera1.CalibrationMatrix();
+          spread = RotationSpread(Hn_rot);
+        } else {
+          double s1 = 1, s2 = 1;
+          spread = MinRotationSpread(H.model, camera1, camera2, &s1, &s2);
+          Hn_rot = ScaledK(camera2, s2).inverse() * H.model * ScaledK(camera1, s1);
+        }
+      }
+      report.planar_parallax = spread;
+      const Eigen::Matrix3d Hn =
+          camera2.CalibrationMatrix().inverse() * H.model * camera1.CalibrationMatrix();
+      Rigid3d pose;
+      if (!H.success) {
+        g.config = TwoViewConfig::kPlanarOrPanoramic;
+      } else if (spread < (calibrated ? options.min_planar_parallax
+                                      : options.min_planar_parallax_uncalibrated)) {
+        g.config = TwoViewConfig::kPanoramic;
+        g.cam2_from_cam1 = Rigid3d(ClosestRotation(Hn_rot), Eigen::Vector3d::Zero());
+        g.tri_angle_deg = 0.0;
+      } else if (PoseFromHomographyMatrix(Hn, i1, i2, &pose) > 0 && pose.translation.norm() > 0) {
+        g.config = TwoViewConfig::kPlanar;
+        g.cam2_from_cam1 = Rigid3d(pose.rotation, pose.translation.normalized());
+        g.tri_angle_deg = MedianTriangulationAngleDeg(g.cam2_from_cam1, i1, i2);
+      } else {
+        g.config = TwoViewConfig::kPlanarOrPanoramic;
+      }
+    } else {
+      Eigen::Matrix3d Ep = model == Model::kE
+                               ? E.model
+                               : Eigen::Matrix3d(camera2.CalibrationMatrix().transpose() * F.model *
+                                                 camera1.CalibrationMatrix());
+      Rigid3d pose;
+      std::vector<char> in_front;
+      if (PoseFromEssentialMatrix(Ep, i1, i2, &pose, &in_front) >= 5) {
+        if (model == Model::kE) {
+          // Polish on the inliers in front of both cameras (those behind are wrong matches) by
+          // plain least squares: the inliers are already filtered, so it is the efficient choice.
+          const std::vector<Eigen::Vector2d> f1 = Select(i1, in_front), f2 = Select(i2, in_front);
+          Rigid3d refined = pose;
+          if (RefineRelativePose(f1, f2, &refined, 20)) pose = refined;
+          g.E = EssentialMatrixFromPose(pose);
+          size_t k = 0;
+          for (int i = 0; i < n; ++i) {
+            if (inlier[i]) inlier[i] = in_front[k++];
+          }
+        }
+        g.cam2_from_cam1 = pose;
+        g.tri_angle_deg = MedianTriangulationAngleDeg(pose, Select(n1, inlier), Select(n2, inlier));
+      }
+    }
+  }
+
+  for (int i = 0; i < n; ++i)
+    if (inlier[i]) g.inlier_matches.push_back(matches[i]);
+  if (static_cast<int>(g.inlier_matches.size()) < options.min_num_inliers) {
+    g.config = TwoViewConfig::kDegenerate;
+    g.inlier_matches.clear();
+  }
+  return finish();
+}
+
+}  // namespace mvr

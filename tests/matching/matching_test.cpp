@@ -1,0 +1,239 @@
+// End to end on synthetic features with known correspondences: pair selection, matching,
+// verification and classification.
+#include "mvr/matching/matching.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "mvr/core/error.h"
+#include "mvr/estimators/essential_matrix.h"
+#include "mvr/io/feature_file.h"
+#include "mvr/matching/synthetic_features.h"
+#include "mvr/synth/random_model.h"
+#include "test_support.h"
+
+namespace mvr {
+namespace {
+
+struct Scene {
+  Reconstruction model;
+  SyntheticFeatures features;
+};
+
+Scene MakeScene(int num_images, int num_points, uint64_t seed, double keypoint_noise = 0.5) {
+  RandomModelOptions ro;
+  ro.num_images = num_images;
+  ro.num_points3D = num_points;
+  ro.camera_model = CameraModelId::kSimplePinhole;
+  ro.random_seed = seed;
+  Scene s;
+  s.model = SynthesizeRandomModel(ro);
+  SyntheticFeatureOptions fo;
+  fo.keypoint_noise_px = keypoint_noise;
+  fo.random_seed = seed;
+  s.features = SynthesizeFeatures(s.model, fo);
+  return s;
+}
+
+struct Score {
+  size_t correct = 0, wrong = 0, true_total = 0;
+};
+
+Score ScoreMatches(const Scene& s, const MatchSet& m) {
+  Score sc;
+  for (const ImagePairMatches& p : m.pairs) {
+    const FeatureMatches truth = TrueMatches(s.features, p.image_id1 - 1, p.image_id2 - 1);
+    sc.true_total += p.geometry.config == TwoViewConfig::kDegenerate ? 0 : truth.size();
+    for (const FeatureMatch& x : p.geometry.inlier_matches) {
+      const bool ok = std::find(truth.begin(), truth.end(), x) != truth.end();
+      (ok ? sc.correct : sc.wrong)++;
+    }
+  }
+  return sc;
+}
+
+TEST(Matching, ExhaustiveOnASyntheticRingIsPreciseAndFindsTheOverlappingPairs) {
+  const Scene s = MakeScene(12, 1500, 1);
+  MatchingOptions o;
+  o.cameras = {s.model.GetCamera(1)};
+  o.show_progress = false;
+  MatchingSummary summary;
+  const MatchSet m = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
+  std::printf("%s", summary.ToText().c_str());
+  EXPECT_EQ(summary.num_pairs_failed, 0);
+  EXPECT_EQ(m.pairs.size(), 66u);
+  const Score sc = ScoreMatches(s, m);
+  const double precision = double(sc.correct) / (sc.correct + sc.wrong);
+  const double recall = double(sc.correct) / sc.true_total;
+  std::printf("precision %.4f recall %.4f (%zu correct, %zu wrong)\n", precision, recall,
+              sc.correct, sc.wrong);
+  EXPECT_GT(precision, 0.99);
+  EXPECT_GT(recall, 0.7);
+  // Every pair with a good share of common points is verified, with a good relative pose.
+  for (const ImagePairMatches& p : m.pairs) {
+    const size_t common = TrueMatches(s.features, p.image_id1 - 1, p.image_id2 - 1).size();
+    const Image& a = s.model.GetImage(p.image_id1);
+    const Image& b = s.model.GetImage(p.image_id2);
+    if (common >= 100) {
+      EXPECT_EQ(p.geometry.config, TwoViewConfig::kCalibrated)
+          << a.name << " " << b.name << " common " << common;
+      // Against the oracle: the Sampson least-squares pose on the true correspondences.
+      const Rigid3d truth = b.cam_from_world * a.cam_from_world.Inverse();
+      const Camera& cam = s.model.GetCamera(1);
+      std::vector<Eigen::Vector2d> n1, n2;
+      for (const FeatureMatch& x : TrueMatches(s.features, p.image_id1 - 1, p.image_id2 - 1)) {
+        const Keypoint& k1 = s.features.features[p.image_id1 - 1].keypoints[x.idx1];
+        const Keypoint& k2 = s.features.features[p.image_id2 - 1].keypoints[x.idx2];
+        n1.push_back(cam.CamFromImg(Eigen::Vector2d(k1.x, k1.y)));
+        n2.push_back(cam.CamFromImg(Eigen::Vector2d(k2.x, k2.y)));
+      }
+      Rigid3d oracle(truth.rotation, truth.translation.normalized());
+      ASSERT_TRUE(RefineRelativePose(n1, n2, &oracle, 50));
+      EXPECT_LT(RotationDistanceDeg(p.geometry.cam2_from_cam1.rotation, truth.rotation),
+                2.5 * RotationDistanceDeg(oracle.rotation, truth.rotation) + 0.15);
+    }
+    if (common == 0) {
+      EXPECT_EQ(p.geometry.config, TwoViewConfig::kDegenerate);
+    }
+  }
+}
+
+TEST(Matching, DeterministicAndIndependentOfTheThreadCount) {
+  const Scene s = MakeScene(6, 800, 2);
+  MatchingOptions o;
+  o.show_progress = false;
+  o.num_threads = 1;
+  const MatchSet a = MatchFeatureSets(s.features.names, s.features.features, o);
+  o.num_threads = 2;
+  const MatchSet b = MatchFeatureSets(s.features.names, s.features.features, o);
+  ASSERT_EQ(a.pairs.size(), b.pairs.size());
+  for (size_t i = 0; i < a.pairs.size(); ++i) {
+    EXPECT_EQ(a.pairs[i].raw_matches, b.pairs[i].raw_matches);
+    EXPECT_EQ(a.pairs[i].geometry.inlier_matches, b.pairs[i].geometry.inlier_matches);
+    EXPECT_EQ(a.pairs[i].geometry.F, b.pairs[i].geometry.F);
+    EXPECT_EQ(a.pairs[i].geometry.config, b.pairs[i].geometry.config);
+  }
+}
+
+TEST(Matching, UnknownIntrinsicsVerifyWithTheFundamentalMatrix) {
+  const Scene s = MakeScene(5, 800, 3);
+  MatchingOptions o;
+  o.show_progress = false;
+  MatchingSummary summary;
+  const MatchSet m = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
+  EXPECT_FALSE(summary.calibrated);
+  int uncalibrated = 0;
+  for (const auto& p : m.pairs) {
+    uncalibrated += p.geometry.config == TwoViewConfig::kUncalibrated;
+    EXPECT_NE(p.geometry.config, TwoViewConfig::kCalibrated);
+  }
+  EXPECT_GT(uncalibrated, 4);
+  const Score sc = ScoreMatches(s, m);
+  EXPECT_GT(double(sc.correct) / (sc.correct + sc.wrong), 0.99);
+}
+
+TEST(Matching, ABadPairIsReportedAndTheRunGoesOn) {
+  Scene s = MakeScene(4, 600, 4);
+  // Image 2's descriptors have the wrong length: its pairs fail, the others are matched.
+  s.features.features[2].descriptors = FeatureDescriptors::Constant(
+      static_cast<Eigen::Index>(s.features.features[2].keypoints.size()), 64, 3);
+  MatchingOptions o;
+  o.show_progress = false;
+  MatchingSummary summary;
+  const MatchSet m = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
+  EXPECT_EQ(summary.num_pairs_failed, 3);
+  EXPECT_EQ(m.pairs.size(), 3u);
+  ASSERT_EQ(summary.warnings.size(), 3u);
+  EXPECT_NE(summary.warnings[0].find("descriptor length"), std::string::npos);
+}
+
+TEST(Matching, SequentialAndRetrievalSelectFewerPairs) {
+  const Scene s = MakeScene(24, 1500, 5);
+  MatchingOptions o;
+  o.show_progress = false;
+  o.cameras = {s.model.GetCamera(1)};
+  o.pairs.mode = PairSelectionMode::kSequential;
+  o.pairs.window = 3;
+  o.pairs.sequential_add_retrieval = false;
+  MatchingSummary summary;
+  MatchSet m = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
+  EXPECT_EQ(m.pairs.size(), 21u + 22u + 23u);
+  // Retrieval: each image's most similar images share points with it.
+  o.pairs.mode = PairSelectionMode::kRetrieval;
+  o.pairs.retrieval.num_neighbors = 5;
+  m = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
+  std::printf("%s", summary.ToText().c_str());
+  EXPECT_LE(m.pairs.size(), 24u * 5u);
+  EXPECT_GE(m.pairs.size(), 24u * 5u / 2);
+  int verified = 0;
+  for (const auto& p : m.pairs) verified += p.geometry.config != TwoViewConfig::kDegenerate;
+  EXPECT_GT(verified, 0.9 * m.pairs.size());
+  // The ring closes: the first and the last image are neighbours.
+  bool loop = false;
+  for (const auto& p : m.pairs) loop |= p.image_id1 == 1 && p.image_id2 == 24;
+  EXPECT_TRUE(loop);
+  EXPECT_GT(summary.pair_selection.num_loop_candidates, 0);
+}
+
+TEST(Matching, PairListFileNamesTheBadLine) {
+  test::TempDir dir;
+  const std::vector<std::string> names = {"a.png", "b.png", "c.png"};
+  {
+    std::ofstream f(dir.File("pairs.txt"));
+    f << "# comment\na.png b.png\n\nc.png a.png\nb.png a.png\n";
+  }
+  const std::vector<ImagePair> pairs = ReadImagePairList(dir.File("pairs.txt"), names);
+  ASSERT_EQ(pairs.size(), 2u);
+  EXPECT_EQ(pairs[0], (ImagePair{1, 2}));
+  EXPECT_EQ(pairs[1], (ImagePair{1, 3}));
+  {
+    std::ofstream f(dir.File("bad.txt"));
+    f << "a.png b.png\na.png d.png\n";
+  }
+  try {
+    ReadImagePairList(dir.File("bad.txt"), names);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.line(), 2);
+    EXPECT_EQ(e.field(), "NAME2");
+    EXPECT_NE(std::string(e.what()).find("d.png"), std::string::npos);
+  }
+  {
+    std::ofstream f(dir.File("bad2.txt"));
+    f << "a.png\n";
+  }
+  EXPECT_THROW(ReadImagePairList(dir.File("bad2.txt"), names), InputError);
+  {
+    std::ofstream f(dir.File("bad3.txt"));
+    f << "a.png a.png\n";
+  }
+  EXPECT_THROW(ReadImagePairList(dir.File("bad3.txt"), names), InputError);
+}
+
+TEST(Matching, WorkspaceRoundTripAndColmapExport) {
+  const Scene s = MakeScene(4, 600, 6);
+  test::TempDir dir;
+  for (size_t i = 0; i < s.features.names.size(); ++i) {
+    WriteFeatureFile(dir.File("features/" + s.features.names[i] + ".feat"), s.features.features[i]);
+  }
+  EXPECT_EQ(ListFeatureImages(dir.path()), s.features.names);
+  MatchWorkspaceOptions o;
+  o.matching.show_progress = false;
+  o.export_colmap_path = dir.File("colmap_matches.txt");
+  const MatchingSummary summary = MatchWorkspace(dir.path(), o);
+  EXPECT_EQ(summary.num_pairs_matched, 6);
+  const MatchSet m = ReadMatchFile(MatchFilePath(dir.path()));
+  EXPECT_EQ(m.image_names, s.features.names);
+  EXPECT_EQ(m.pairs.size(), 6u);
+  EXPECT_TRUE(std::filesystem::exists(dir.File("colmap_matches.txt")));
+  // Unknown debug pair names are an input error; no feature files are an error too.
+  o.debug_pairs = {{"nope.png", s.features.names[0]}};
+  EXPECT_THROW(MatchWorkspace(dir.path(), o), InputError);
+  test::TempDir empty;
+  EXPECT_THROW(MatchWorkspace(empty.path(), MatchWorkspaceOptions()), Error);
+}
+
+}  // namespace
+}  // namespace mvr
