@@ -10,5 +10,7 @@ RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);
 RunFn AddFeatures(CLI::App* sub);
 RunFn AddEvalFeatures(CLI::App* sub);
+RunFn AddMatch(CLI::App* sub);
+RunFn AddEvalMatches(CLI::App* sub);
 
 }  // namespace mvr::tools

@@ -27,6 +27,9 @@ const CommandEntry kCommands[] = {
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
     {"features", "Extract keypoints and descriptors of a folder of images", AddFeatures},
     {"eval-features", "Score feature backends side by side on a rendered dataset", AddEvalFeatures},
+    {"match", "Match and verify image pairs of a workspace", AddMatch},
+    {"eval-matches", "Score a workspace's matches (and COLMAP's) against ground truth",
+     AddEvalMatches},
 };
 
 }  // namespace

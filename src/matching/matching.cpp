@@ -14,6 +14,7 @@
 #include "mvr/core/progress.h"
 #include "mvr/core/string_util.h"
 #include "mvr/core/timer.h"
+#include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/feature_file.h"
 #include "mvr/matching/debug_image.h"
@@ -41,7 +42,8 @@ void MatchingOptions::Check() const {
   pairs.Check();
   matcher.Check();
   verification.Check();
-  for (const Camera& c : cameras) {
+  for (Camera c : cameras) {
+    if (c.width <= 0 || c.height <= 0) c.width = c.height = 1;  // size taken from the features
     std::string why;
     MVR_CHECK_OPTION(c.VerifyParams(&why), "matching.cameras", "invalid camera: " + why);
   }
@@ -122,6 +124,10 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
   for (int i = 0; i < n; ++i) {
     if (calibrated) {
       cameras[i] = options.cameras[options.cameras.size() == 1 ? 0 : i];
+      if (cameras[i].width <= 0 || cameras[i].height <= 0) {  // size from the features
+        cameras[i].width = features[i].image_width;
+        cameras[i].height = features[i].image_height;
+      }
     } else {
       int w = features[i].image_width, h = features[i].image_height;
       if (w <= 0 || h <= 0) {  // unknown size: the keypoints' extent
@@ -198,8 +204,16 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
           ImagePairMatches& out = result.pairs[p];
           out.image_id1 = ids.image_id1;
           out.image_id2 = ids.image_id2;
+          TwoViewGeometryReport report;
           out.geometry = EstimateTwoViewGeometry(cameras[i], cameras[j], calibrated, a.keypoints,
-                                                 b.keypoints, raw, vo);
+                                                 b.keypoints, raw, vo, &report);
+          LogDebug(
+              "{} {}: {} matches, inliers F {} E {} H {} (trials {} {} {}), parallax {:.4f} -> "
+              "{} with {} inliers",
+              names[i], names[j], raw.size(), report.num_inliers_F, report.num_inliers_E,
+              report.num_inliers_H, report.num_trials_F, report.num_trials_E, report.num_trials_H,
+              report.planar_parallax, TwoViewConfigName(out.geometry.config),
+              out.geometry.inlier_matches.size());
           if (options.keep_raw_matches) out.raw_matches = std::move(raw);
           t_verify[p] = t.ElapsedSeconds();
           ok[p] = 1;
@@ -284,6 +298,7 @@ MatchingSummary MatchWorkspace(const std::string& workspace, const MatchWorkspac
   MatchingSummary summary;
   const MatchSet matches = MatchFeatureSets(names, features, options.matching, &summary);
   WriteMatchFile(MatchFilePath(workspace), matches);
+  WriteStringAtomic((fs::path(workspace) / "matches" / "summary.json").string(), summary.ToJson());
   if (!options.export_colmap_path.empty()) {
     const size_t n =
         WriteColmapMatchList(options.export_colmap_path, matches, options.export_colmap_verified);

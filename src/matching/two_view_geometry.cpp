@@ -81,6 +81,46 @@ double MinRotationSpread(const Eigen::Matrix3d& H, const Camera& c1, const Camer
   return best;
 }
 
+// The noise sigma of residuals |r| (1-D Gaussian) truncated at t, from their median: solves
+// erf(m / (sigma sqrt 2)) = erf(t / (sigma sqrt 2)) / 2. +inf when the residuals look uniform
+// (m >= t / 2).
+double SigmaFromTruncatedMedian(double m, double t) {
+  if (!(m > 0)) return 0.0;
+  if (m >= 0.5 * t) return std::numeric_limits<double>::infinity();
+  double lo = 1e-6 * t, hi = 1e3 * t;
+  for (int it = 0; it < 100; ++it) {
+    const double s = std::sqrt(lo * hi);
+    const double f = std::erf(m / (s * M_SQRT2)) - 0.5 * std::erf(t / (s * M_SQRT2));
+    (f > 0 ? lo : hi) = s;  // f decreases with s
+  }
+  return std::sqrt(lo * hi);
+}
+
+// Share of correct matches within threshold t for Gaussian keypoint noise sigma: Sampson distance
+// (1-D, sigma) ...
+double ShareWithinSampson(double t, double sigma) {
+  return sigma > 0 ? std::erf(t / (sigma * M_SQRT2)) : 1.0;
+}
+// ... and the squared Mahalanobis transfer error (2-D, unit variance per axis after whitening).
+double ShareWithinMahalanobis2(double t, double sigma) {
+  return sigma > 0 ? 1 - std::exp(-t * t / (2 * sigma * sigma)) : 1.0;
+}
+
+// Squared first-order transfer error of a homography: e = x2 - H(x1) whitened by the covariance
+// I + J J^T of equal isotropic noise in both images (J = dH(x)/dx at x1), in pixels^2.
+double HomographyMahalanobis2(const Eigen::Matrix3d& H, const Eigen::Vector2d& x1,
+                              const Eigen::Vector2d& x2) {
+  const Eigen::Vector3d p = H * x1.homogeneous();
+  if (!(std::abs(p.z()) > 0)) return std::numeric_limits<double>::infinity();
+  const double u = p.x() / p.z(), v = p.y() / p.z();
+  Eigen::Matrix2d J;
+  J << (H(0, 0) - u * H(2, 0)) / p.z(), (H(0, 1) - u * H(2, 1)) / p.z(),
+      (H(1, 0) - v * H(2, 0)) / p.z(), (H(1, 1) - v * H(2, 1)) / p.z();
+  const Eigen::Matrix2d C = Eigen::Matrix2d::Identity() + J * J.transpose();
+  const Eigen::Vector2d e(x2.x() - u, x2.y() - v);
+  return e.dot(C.inverse() * e);
+}
+
 // The rotation closest to a homography normalised by the calibration (sign fixed by det > 0).
 Eigen::Quaterniond ClosestRotation(const Eigen::Matrix3d& Hn) {
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(Hn, Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -106,6 +146,8 @@ void TwoViewGeometryOptions::Check() const {
   MVR_CHECK_OPTION(max_H_inlier_ratio > 0 && max_H_inlier_ratio <= 1,
                    "verification.max_H_inlier_ratio", "must be in (0, 1]");
   MVR_CHECK_OPTION(min_planar_parallax >= 0, "verification.min_planar_parallax", "must be >= 0");
+  MVR_CHECK_OPTION(epipolar_chance_share >= 0 && epipolar_chance_share < 1,
+                   "verification.epipolar_chance_share", "must be in [0, 1)");
   MVR_CHECK_OPTION(min_planar_parallax_uncalibrated >= 0,
                    "verification.min_planar_parallax_uncalibrated", "must be >= 0");
 }
@@ -163,13 +205,22 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
   };
   if (n < options.min_num_inliers) return finish();
 
-  std::vector<Eigen::Vector2d> x1(n), x2(n);
+  // Pixels for F and H (undistorted when the intrinsics are known and have distortion), and
+  // normalised coordinates for E and the poses.
+  std::vector<Eigen::Vector2d> x1(n), x2(n), n1(n), n2(n);
+  const bool undistort1 = calibrated && camera1.HasDistortion();
+  const bool undistort2 = calibrated && camera2.HasDistortion();
+  const Eigen::Matrix3d K1 = camera1.CalibrationMatrix(), K2 = camera2.CalibrationMatrix();
   for (int i = 0; i < n; ++i) {
     MVR_CHECK(matches[i].idx1 < keypoints1.size() && matches[i].idx2 < keypoints2.size());
     const Keypoint& a = keypoints1[matches[i].idx1];
     const Keypoint& b = keypoints2[matches[i].idx2];
-    x1[i] = Eigen::Vector2d(a.x, a.y);
-    x2[i] = Eigen::Vector2d(b.x, b.y);
+    n1[i] = camera1.CamFromImg(Eigen::Vector2d(a.x, a.y));
+    n2[i] = camera2.CamFromImg(Eigen::Vector2d(b.x, b.y));
+    x1[i] = undistort1 ? Eigen::Vector2d((K1 * n1[i].homogeneous()).hnormalized())
+                       : Eigen::Vector2d(a.x, a.y);
+    x2[i] = undistort2 ? Eigen::Vector2d((K2 * n2[i].homogeneous()).hnormalized())
+                       : Eigen::Vector2d(b.x, b.y);
   }
 
   RansacOptions ro;
@@ -195,17 +246,18 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
   report.num_trials_H = H.num_trials;
   if (H.success) g.H = H.model;
 
-  std::vector<Eigen::Vector2d> n1(n), n2(n);
-  for (int i = 0; i < n; ++i) {
-    n1[i] = camera1.CamFromImg(x1[i]);
-    n2[i] = camera2.CamFromImg(x2[i]);
-  }
   const double focal = 0.5 * (camera1.MeanFocalLength() + camera2.MeanFocalLength());
   RansacReport<Eigen::Matrix3d> E;
   int nE = 0;
   if (calibrated) {
     ro.random_seed = options.random_seed + 2;
     ro.max_error = options.max_error_px / focal;
+    // F's support tells how many trials the 5-point sample needs: allow up to 5 times the budget
+    // for pairs that passed F's significance test with a low inlier ratio.
+    ro.max_num_trials =
+        std::clamp(RansacRequiredTrials(static_cast<double>(nF) / n, 5, options.confidence,
+                                        5 * options.max_num_trials),
+                   options.max_num_trials, 5 * options.max_num_trials);
     E = EstimateEssentialMatrix(n1, n2, ro);
     nE = E.success ? static_cast<int>(E.num_inliers) : 0;
     report.num_inliers_E = nE;
@@ -215,22 +267,62 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
 
   // Classification by the models' support (COLMAP's rules, with planar / panoramic resolved by
   // the parallax of the homography's decomposition).
+  // Support of H against E / F, compared fairly (COLMAP compares the raw inlier counts, which at
+  // low noise and few outliers is the same):
+  //  * H's matches are recounted with the first-order (Mahalanobis) transfer error, which
+  //    accounts for the noise of both images through H's local Jacobian, so that the count does
+  //    not depend on how H scales image 1;
+  //  * both counts are divided by the share of correct matches their residual keeps at the noise
+  //    level estimated from the epipolar inliers (1-D Sampson distances vs 2-D transfer errors);
+  //  * the epipolar count loses the matches it is expected to absorb by chance from the others
+  //    (a band around each epipolar line), which H hardly does.
+  double nH_fair = nH, nE_fair = nE, nF_fair = nF;
+  if (H.success) {
+    std::vector<double> r2;
+    const bool use_e = calibrated && E.success;
+    if (use_e) {
+      EssentialMatrixFivePointEstimator::Residuals(n1, n2, E.model, &r2);
+    } else {
+      FundamentalMatrixSevenPointEstimator::Residuals(x1, x2, F.model, &r2);
+    }
+    const std::vector<char>& m = use_e ? E.inlier_mask : F.inlier_mask;
+    std::vector<double> res;
+    for (int i = 0; i < n; ++i)
+      if (m[i]) res.push_back(std::sqrt(r2[i]) * (use_e ? focal : 1.0));
+    const double t = options.max_error_px;
+    const double sigma = SigmaFromTruncatedMedian(Median(res), t);
+    const double pe = std::isfinite(sigma) ? ShareWithinSampson(t, sigma) : 1.0;
+    const double ph = std::isfinite(sigma) ? ShareWithinMahalanobis2(t, sigma) : 1.0;
+    int count = 0;
+    for (int i = 0; i < n; ++i) count += HomographyMahalanobis2(H.model, x1[i], x2[i]) <= t * t;
+    nH_fair = count / std::max(ph, 1e-3);
+    const double chance = options.epipolar_chance_share;
+    nE_fair = std::max(0.0, nE - chance * (n - nE)) / std::max(pe, 1e-3);
+    nF_fair = std::max(0.0, nF - chance * (n - nF)) / std::max(pe, 1e-3);
+    report.h_support_correction = nH > 0 ? nH_fair / nH : 1.0;
+  }
+
   Model model = Model::kNone;
   bool planar_or_panoramic = false;
-  if (calibrated && nE >= MinSignificantInliers(n, 5, options) &&
-      nE >= options.min_E_F_inlier_ratio * nF) {
+  const bool e_significant = calibrated && nE >= MinSignificantInliers(n, 5, options);
+  if (calibrated && options.trust_intrinsics && !e_significant) {
+    // Known intrinsics and no essential matrix: whatever F fits is chance or lens trouble.
+    return finish();
+  }
+  if (e_significant && (options.trust_intrinsics || nE >= options.min_E_F_inlier_ratio * nF)) {
     model = Model::kE;
     g.config = TwoViewConfig::kCalibrated;
-    if (nH > options.max_H_inlier_ratio * nE) {
+    if (nH_fair > options.max_H_inlier_ratio * nE_fair) {
       planar_or_panoramic = true;
-      if (nH > nE) model = Model::kH;
+      // The homography's inliers unless E (fairly counted) explains more: off-plane points.
+      if (nH_fair >= nE_fair) model = Model::kH;
     }
   } else {
     model = Model::kF;
     g.config = TwoViewConfig::kUncalibrated;
-    if (nH > options.max_H_inlier_ratio * nF) {
+    if (nH_fair > options.max_H_inlier_ratio * nF_fair) {
       planar_or_panoramic = true;
-      if (nH > nF) model = Model::kH;
+      if (nH_fair >= nF_fair) model = Model::kH;
     }
   }
 
@@ -292,6 +384,27 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
       } else if (PoseFromHomographyMatrix(Hn, i1, i2, &pose) > 0 && pose.translation.norm() > 0) {
         g.config = TwoViewConfig::kPlanar;
         g.cam2_from_cam1 = Rigid3d(pose.rotation, pose.translation.normalized());
+        if (calibrated && E.success) {
+          // Off-plane points make the essential matrix the better reading of the pose (the
+          // homography has a twofold ambiguity): keep whichever pose explains the inliers best.
+          Rigid3d e_pose;
+          if (PoseFromEssentialMatrix(E.model, i1, i2, &e_pose) >= 5) {
+            RefineRelativePose(i1, i2, &e_pose, 20);
+            const double t2 = std::pow(keep / focal, 2);
+            auto cost = [&](const Rigid3d& p) {
+              const Eigen::Matrix3d Ep = EssentialMatrixFromPose(p);
+              double c = 0;
+              for (size_t k = 0; k < i1.size(); ++k) {
+                c += std::min(t2, SquaredSampsonError(Ep, i1[k], i2[k]));
+              }
+              return c;
+            };
+            if (cost(e_pose) < cost(g.cam2_from_cam1)) {
+              g.cam2_from_cam1 = e_pose;
+              g.E = EssentialMatrixFromPose(e_pose);
+            }
+          }
+        }
         g.tri_angle_deg = MedianTriangulationAngleDeg(g.cam2_from_cam1, i1, i2);
       } else {
         g.config = TwoViewConfig::kPlanarOrPanoramic;

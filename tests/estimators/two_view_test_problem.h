@@ -1,6 +1,7 @@
 // Random two-view problems with exact ground truth for the F / H / E estimator tests.
 #pragma once
 
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
@@ -38,6 +39,10 @@ inline PixelTwoViewProblem MakePixelProblem(Rng* rng, int n, SceneKind kind, dou
   PixelTwoViewProblem p;
   p.K1 = RandomIntrinsics(rng);
   p.K2 = RandomIntrinsics(rng);
+  // Focal lengths of the two views within a factor 1.5 of each other (zoom, or another camera).
+  const double ratio = std::exp(rng->Uniform(std::log(1 / 1.5), std::log(1.5)));
+  p.K2(0, 0) = p.K1(0, 0) * ratio;
+  p.K2(1, 1) = p.K1(1, 1) * ratio;
   const Eigen::Vector3d axis =
       Eigen::Vector3d(rng->Normal(), rng->Normal(), rng->Normal()).normalized();
   p.cam2_from_cam1.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(rng->Uniform(-0.3, 0.3), axis));

@@ -24,7 +24,8 @@ struct MatchingOptions {
   TwoViewGeometryOptions verification;  // its random_seed is mixed with each pair's ids
   // Known intrinsics: none (unknown: verification assumes GuessCamera(width, height) and estimates
   // F and H only), one camera shared by every image, or one per image (in image order). With known
-  // intrinsics E is estimated as well.
+  // intrinsics E is estimated as well. A camera without a size (width or height 0) takes the image
+  // size of the feature file.
   std::vector<Camera> cameras;
   bool keep_raw_matches = true;  // store the putative matches too (evaluation, COLMAP export)
   int num_threads = -1;          // -1 = all hardware threads
@@ -67,7 +68,8 @@ struct MatchWorkspaceOptions {
 // Image names of a workspace: every features/NAME.feat below WS/features, sorted by name.
 std::vector<std::string> ListFeatureImages(const std::string& workspace);
 
-// Runs the stage on a workspace. Throws InputError for an unreadable feature file or a debug pair
+// Runs the stage on a workspace: WS/matches/matches.bin and WS/matches/summary.json (the summary
+// as JSON). Throws InputError for an unreadable feature file or a debug pair
 // of unknown images, Error if there are no feature files.
 MatchingSummary MatchWorkspace(const std::string& workspace, const MatchWorkspaceOptions& options);
 

@@ -3,11 +3,14 @@
 // intrinsics are known, an essential matrix (5-point, normalised coordinates), each by LO-RANSAC
 // (estimators/ransac.h). Comparing the models' support classifies the pair:
 //   kDegenerate      fewer than min_num_inliers matches fit any model;
-//   kCalibrated      E explains (almost) as many matches as F, and H clearly fewer;
+//   kCalibrated      E explains the matches (with known intrinsics; see trust_intrinsics), and
+//                    H clearly fewer;
 //   kUncalibrated    intrinsics unknown, F explains the matches, H clearly fewer;
 //   kPlanar          H explains (almost) all of the matches and its decomposition has parallax;
 //   kPanoramic       H explains them and there is (next to) no parallax: pure rotation, or a
 //                    baseline too small to triangulate from.
+// F and H relate undistorted pixels when the intrinsics are known (the distortion is removed
+// first), the keypoints as they are otherwise.
 // The pair keeps the inliers of the winning model, F / E / H, cam2_from_cam1 (from E, refined on
 // the inliers; from H for kPlanar / kPanoramic; for kUncalibrated from F and the guessed
 // intrinsics, a rough estimate only) and the median triangulation angle of the inliers.
@@ -26,7 +29,7 @@ struct TwoViewGeometryOptions {
   double max_error_px = 4.0;  // RANSAC threshold (Sampson distance for F and E, transfer for H)
   // Inliers kept in the result: residual of the final model below this (pixels). Tighter than
   // the RANSAC threshold, so that wrong matches lying near an epipolar line are dropped.
-  double inlier_max_error_px = 1.5;
+  double inlier_max_error_px = 1.0;
   // Significance of the support: RANSAC on n random matches still finds a model that fits its
   // sample plus a share of the others by chance (about 6 to 10% for F and E at 4 px after local
   // optimisation). A pair is verified only if its inliers exceed
@@ -38,11 +41,19 @@ struct TwoViewGeometryOptions {
   double significance_sigmas = 3.0;
   double confidence = 0.9999;  // RANSAC confidence
   int max_num_trials = 2000;   // per model; LO-RANSAC rarely needs more after the ratio test
-  // E is preferred (kCalibrated) when it keeps at least this share of F's inliers.
+  // With known intrinsics, trust them: a pair needs a significant essential matrix (else it is
+  // kDegenerate, not kUncalibrated), and its E inliers are kept even where F fits more matches
+  // (F's two extra degrees of freedom also absorb more chance matches). Off: COLMAP's rule, E
+  // only if it keeps min_E_F_inlier_ratio of F's inliers, else kUncalibrated.
+  bool trust_intrinsics = true;
   double min_E_F_inlier_ratio = 0.95;
   // H explains the pair (planar or panoramic) when it keeps more than this share of the inliers
-  // of E (calibrated) or F (uncalibrated).
+  // of E (calibrated) or F (uncalibrated). The counts are compared fairly: H's with the
+  // first-order transfer error, both divided by the share of correct matches their residual keeps
+  // at the estimated noise, and E's / F's less the matches a correct epipolar geometry absorbs by
+  // chance (epipolar_chance_share of the others: a band around each epipolar line).
   double max_H_inlier_ratio = 0.8;
+  double epipolar_chance_share = 0.05;
   // Planar versus panoramic: the parallax of the homography, (s1 - s3) / s2 of the singular values
   // of K2^-1 H K1 (0 for a pure rotation, about the translation in units of the plane's distance
   // otherwise); below this the pair is panoramic.
@@ -62,6 +73,8 @@ struct TwoViewGeometryReport {
   int num_inliers_F = 0, num_inliers_E = 0, num_inliers_H = 0;
   int num_trials_F = 0, num_trials_E = 0, num_trials_H = 0;
   double planar_parallax = 0.0;  // of the homography (see min_planar_parallax), when computed
+  // H's support as compared with E's / F's, over its RANSAC inlier count (see max_H_inlier_ratio).
+  double h_support_correction = 1.0;
 };
 
 // The camera that verification assumes when the intrinsics are unknown: SIMPLE_PINHOLE with focal

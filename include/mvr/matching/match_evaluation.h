@@ -1,0 +1,77 @@
+// Scores the matches of a run (ours, or COLMAP's matcher on the same features) against a
+// rendered dataset's ground truth: per pair and in total, precision (epipolar and depth), recall
+// and relative-pose errors (eval/match_metrics.h), and how well the pair selection covered the
+// truly overlapping pairs and the loop-closure pairs of a closed sequence.
+//
+// Dataset layout: DATASET/gt/{cameras,images,points3D}.txt (true cameras, poses and the tracks of
+// sampled visible points), DATASET/gt/depth/STEM.pfm (optional: without it only the epipolar
+// precision and pose errors are computed).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mvr/core/features.h"
+#include "mvr/eval/match_metrics.h"
+#include "mvr/io/match_file.h"
+
+namespace mvr {
+
+struct MatchEvaluationOptions {
+  MatchMetricsOptions metrics;
+  // A pair truly overlaps when the ground-truth tracks (gt/points3D.txt) put at least this many
+  // points in both images.
+  int min_common_points = 30;
+  // Overlapping pairs farther apart than this in name order are loop pairs (closed sequences).
+  int loop_min_gap = 10;
+  int num_threads = -1;
+  void Check() const;
+};
+
+struct MatchPairEvaluation {
+  std::string name1, name2;
+  TwoViewConfig config = TwoViewConfig::kUndefined;
+  int num_raw_matches = 0;
+  int num_common_points = 0;  // ground truth
+  MatchPairMetrics metrics;
+};
+
+struct MatchEvaluation {
+  std::string method;    // e.g. "mvrecon", "colmap"
+  double seconds = 0.0;  // matching + verification wall time, when known (0 = unknown)
+  int num_images = 0;
+  int num_pairs_exhaustive = 0;
+  int num_pairs_selected = 0;  // pairs in the match set
+  int num_pairs_verified = 0;  // non-degenerate
+  int num_overlapping = 0;     // truly overlapping pairs (ground truth)
+  int num_overlapping_selected = 0, num_overlapping_verified = 0;
+  int num_loop_pairs = 0, num_loop_selected = 0, num_loop_verified = 0;
+  int num_verified_not_overlapping = 0;  // verified pairs that share no ground-truth point
+  size_t num_verified_matches = 0, num_epipolar_correct = 0;
+  size_t num_depth_evaluable = 0, num_depth_correct = 0;
+  size_t num_true_correspondences = 0, num_true_recovered = 0;
+  double precision_epipolar = 0, precision_depth = 0, recall = 0;  // over all matches
+  int num_poses = 0;  // verified pairs with a relative pose
+  double rotation_error_median_deg = 0, rotation_error_p90_deg = 0;
+  double translation_error_median_deg = 0, translation_error_p90_deg = 0;
+  std::vector<MatchPairEvaluation> pairs;
+};
+
+// features[i] belongs to matches.image_names[i]. Images missing from the ground truth are an
+// InputError.
+MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet& matches,
+                                 const std::vector<FeatureSet>& features,
+                                 const MatchEvaluationOptions& options, const std::string& method);
+
+// Reads WS/matches/matches.bin and WS/features/*.feat.
+MatchEvaluation EvaluateWorkspaceMatches(const std::string& dataset_dir,
+                                         const std::string& workspace,
+                                         const MatchEvaluationOptions& options);
+
+// Side-by-side table of the totals (one column per evaluation) and, with per_pair, one line per
+// pair of the first; JSON with every field.
+std::string FormatMatchEvaluations(const std::vector<MatchEvaluation>& evaluations,
+                                   bool per_pair = false);
+std::string MatchEvaluationsToJson(const std::vector<MatchEvaluation>& evaluations);
+
+}  // namespace mvr
