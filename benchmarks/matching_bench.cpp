@@ -9,11 +9,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
+#include "../tests/estimators/two_view_test_problem.h"
 #include "matching/bruteforce_kernels.h"
 #include "mvr/core/cpu.h"
 #include "mvr/core/random.h"
+#include "mvr/io/feature_file.h"
 #include "mvr/matching/descriptor_matcher.h"
+#include "mvr/matching/matching.h"
+#include "mvr/matching/synthetic_features.h"
+#include "mvr/matching/two_view_geometry.h"
+#include "mvr/synth/random_model.h"
 
 namespace mvr {
 namespace {
@@ -128,6 +135,127 @@ void BM_OpenCvBFMatcherKnn(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_OpenCvBFMatcherKnn)->Arg(2000)->Unit(benchmark::kMillisecond);
+
+// Verification of one pair: 1,000 putative matches, 30% outliers, 0.5 px noise.
+void BM_VerifyPair(benchmark::State& state) {
+  const bool calibrated = state.range(0) != 0;
+  Rng rng(3);
+  const test::PixelTwoViewProblem p =
+      test::MakePixelProblem(&rng, 1000, test::SceneKind::kGeneral, 0.5, 0.3);
+  std::vector<Keypoint> k1(p.x1.size()), k2(p.x1.size());
+  FeatureMatches matches;
+  for (size_t i = 0; i < p.x1.size(); ++i) {
+    k1[i].x = static_cast<float>(p.x1[i].x()), k1[i].y = static_cast<float>(p.x1[i].y());
+    k2[i].x = static_cast<float>(p.x2[i].x()), k2[i].y = static_cast<float>(p.x2[i].y());
+    matches.push_back({static_cast<point2D_t>(i), static_cast<point2D_t>(i)});
+  }
+  Camera c1 = Camera::Create(1, CameraModelId::kPinhole, p.K1(0, 0), 640, 480);
+  c1.params = {p.K1(0, 0), p.K1(1, 1), p.K1(0, 2), p.K1(1, 2)};
+  Camera c2 = c1;
+  c2.params = {p.K2(0, 0), p.K2(1, 1), p.K2(0, 2), p.K2(1, 2)};
+  if (!calibrated) c1 = c2 = GuessCamera(640, 480);
+  size_t inliers = 0;
+  for (auto _ : state) {
+    const TwoViewGeometry g =
+        EstimateTwoViewGeometry(c1, c2, calibrated, k1, k2, matches, TwoViewGeometryOptions());
+    inliers = g.inlier_matches.size();
+  }
+  state.counters["inliers"] = static_cast<double>(inliers);
+}
+BENCHMARK(BM_VerifyPair)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+// The whole stage on 36 images of a synthetic ring (about 2,000 features each, a point seen only
+// from the side it faces), exhaustive pairs, known intrinsics, threads = range(0). Wall time.
+void BM_Exhaustive36(benchmark::State& state) {
+  RandomModelOptions ro;
+  ro.num_images = 36;
+  ro.num_points3D = 5000;
+  ro.camera_model = CameraModelId::kSimplePinhole;
+  ro.random_seed = 1;
+  const Reconstruction model = SynthesizeRandomModel(ro);
+  SyntheticFeatureOptions fo;
+  fo.keypoint_noise_px = 0.5;
+  fo.random_seed = 1;
+  const SyntheticFeatures f = SynthesizeFeatures(model, fo);
+  size_t total = 0;
+  for (const FeatureSet& s : f.features) total += s.keypoints.size();
+  MatchingOptions o;
+  o.cameras = {model.GetCamera(1)};
+  o.num_threads = static_cast<int>(state.range(0));
+  o.show_progress = false;
+  MatchingSummary summary;
+  for (auto _ : state) {
+    const MatchSet m = MatchFeatureSets(f.names, f.features, o, &summary);
+    benchmark::DoNotOptimize(m.pairs.data());
+  }
+  state.counters["features/image"] = static_cast<double>(total) / f.features.size();
+  state.counters["verified_pairs"] = summary.num_pairs_verified;
+  state.counters["matching_s"] = summary.seconds_matching;
+  state.counters["verification_s"] = summary.seconds_verification;
+}
+BENCHMARK(BM_Exhaustive36)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+
+// The same on a real workspace when MVR_BENCH_WORKSPACE names one (features of a rendered
+// scene), with MVR_BENCH_CAMERA "MODEL:P1,P2,..." as the known intrinsics and
+// MVR_BENCH_MAX_FEATURES keeping the strongest N features per image (by response; 0 = all).
+void BM_ExhaustiveWorkspace(benchmark::State& state) {
+  const char* ws = std::getenv("MVR_BENCH_WORKSPACE");
+  if (ws == nullptr) {
+    state.SkipWithError("set MVR_BENCH_WORKSPACE to a workspace with features/");
+    return;
+  }
+  const std::vector<std::string> names = ListFeatureImages(ws);
+  std::vector<FeatureSet> features;
+  const char* maxf = std::getenv("MVR_BENCH_MAX_FEATURES");
+  const int max_features = maxf ? std::atoi(maxf) : 0;
+  size_t total = 0;
+  for (const std::string& n : names) {
+    FeatureSet s = ReadFeatureFile(std::string(ws) + "/features/" + n + ".feat");
+    if (max_features > 0 && static_cast<int>(s.keypoints.size()) > max_features) {
+      std::vector<int> order(s.keypoints.size());
+      for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+      std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+        return s.keypoints[a].response > s.keypoints[b].response;
+      });
+      FeatureSet t = s;
+      t.keypoints.clear();
+      t.descriptors.resize(max_features, s.descriptors.cols());
+      for (int k = 0; k < max_features; ++k) {
+        t.keypoints.push_back(s.keypoints[order[k]]);
+        t.descriptors.row(k) = s.descriptors.row(order[k]);
+      }
+      s = std::move(t);
+    }
+    total += s.keypoints.size();
+    features.push_back(std::move(s));
+  }
+  MatchingOptions o;
+  if (const char* cam = std::getenv("MVR_BENCH_CAMERA")) {
+    const std::string spec(cam);
+    Camera c;
+    c.camera_id = 1;
+    c.model_id = CameraModelIdFromName(spec.substr(0, spec.find(':')));
+    c.SetParamsFromString(spec.substr(spec.find(':') + 1));
+    o.cameras = {c};
+  }
+  o.num_threads = static_cast<int>(state.range(0));
+  o.show_progress = false;
+  MatchingSummary summary;
+  for (auto _ : state) {
+    const MatchSet m = MatchFeatureSets(names, features, o, &summary);
+    benchmark::DoNotOptimize(m.pairs.data());
+  }
+  state.counters["images"] = static_cast<double>(names.size());
+  state.counters["features/image"] = static_cast<double>(total) / std::max<size_t>(1, names.size());
+  state.counters["verified_pairs"] = summary.num_pairs_verified;
+  state.counters["matching_s"] = summary.seconds_matching;
+  state.counters["verification_s"] = summary.seconds_verification;
+}
+BENCHMARK(BM_ExhaustiveWorkspace)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
 
 }  // namespace
 }  // namespace mvr

@@ -129,7 +129,7 @@ MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet&
   for (size_t k = 0; k < e.pairs.size(); ++k) {
     selected[{matches.pairs[k].image_id1 - 1, matches.pairs[k].image_id2 - 1}] = &e.pairs[k];
   }
-  std::vector<double> rot, trans;
+  std::vector<double> rot, trans, crot, ctrans;
   for (const MatchPairEvaluation& pe : e.pairs) {
     const bool verified =
         pe.config != TwoViewConfig::kDegenerate && pe.config != TwoViewConfig::kUndefined;
@@ -143,6 +143,10 @@ MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet&
     if (m.has_pose) {
       rot.push_back(m.rotation_error_deg);
       if (m.translation_error_deg >= 0) trans.push_back(m.translation_error_deg);
+      if (pe.config == TwoViewConfig::kCalibrated) {
+        crot.push_back(m.rotation_error_deg);
+        if (m.translation_error_deg >= 0) ctrans.push_back(m.translation_error_deg);
+      }
     }
   }
   for (int i = 0; i < n; ++i) {
@@ -182,6 +186,11 @@ MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet&
   e.rotation_error_p90_deg = Quantile(rot, 0.9);
   e.translation_error_median_deg = Quantile(trans, 0.5);
   e.translation_error_p90_deg = Quantile(trans, 0.9);
+  e.num_calibrated_poses = static_cast<int>(crot.size());
+  e.calibrated_rotation_error_median_deg = Quantile(crot, 0.5);
+  e.calibrated_rotation_error_p90_deg = Quantile(crot, 0.9);
+  e.calibrated_translation_error_median_deg = Quantile(ctrans, 0.5);
+  e.calibrated_translation_error_p90_deg = Quantile(ctrans, 0.9);
   return e;
 }
 
@@ -245,6 +254,16 @@ std::string FormatMatchEvaluations(const std::vector<MatchEvaluation>& evals, bo
     return fmt::format("{:.2f}/{:.2f}", e.translation_error_median_deg,
                        e.translation_error_p90_deg);
   });
+  row("calibrated pairs with a pose",
+      [](const MatchEvaluation& e) { return std::to_string(e.num_calibrated_poses); });
+  row("  rotation error median / p90", [](const MatchEvaluation& e) {
+    return fmt::format("{:.3f}/{:.3f}", e.calibrated_rotation_error_median_deg,
+                       e.calibrated_rotation_error_p90_deg);
+  });
+  row("  translation error median / p90", [](const MatchEvaluation& e) {
+    return fmt::format("{:.2f}/{:.2f}", e.calibrated_translation_error_median_deg,
+                       e.calibrated_translation_error_p90_deg);
+  });
   if (per_pair && !evals.empty()) {
     s += fmt::format("\n{:<12} {:<12} {:>13} {:>6} {:>7} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7}\n",
                      "image1", "image2", "config", "common", "raw", "verified", "p_epi", "p_depth",
@@ -295,6 +314,11 @@ std::string MatchEvaluationsToJson(const std::vector<MatchEvaluation>& evals) {
     j["rotation_error_p90_deg"] = e.rotation_error_p90_deg;
     j["translation_error_median_deg"] = e.translation_error_median_deg;
     j["translation_error_p90_deg"] = e.translation_error_p90_deg;
+    j["num_calibrated_poses"] = e.num_calibrated_poses;
+    j["calibrated_rotation_error_median_deg"] = e.calibrated_rotation_error_median_deg;
+    j["calibrated_rotation_error_p90_deg"] = e.calibrated_rotation_error_p90_deg;
+    j["calibrated_translation_error_median_deg"] = e.calibrated_translation_error_median_deg;
+    j["calibrated_translation_error_p90_deg"] = e.calibrated_translation_error_p90_deg;
     nlohmann::json pairs = nlohmann::json::array();
     for (const MatchPairEvaluation& p : e.pairs) {
       const MatchPairMetrics& m = p.metrics;

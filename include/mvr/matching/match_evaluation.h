@@ -54,6 +54,11 @@ struct MatchEvaluation {
   int num_poses = 0;  // verified pairs with a relative pose
   double rotation_error_median_deg = 0, rotation_error_p90_deg = 0;
   double translation_error_median_deg = 0, translation_error_p90_deg = 0;
+  // The same over the kCalibrated pairs only (planar pairs carry the homography's twofold
+  // ambiguity, uncalibrated ones a guessed focal length).
+  int num_calibrated_poses = 0;
+  double calibrated_rotation_error_median_deg = 0, calibrated_rotation_error_p90_deg = 0;
+  double calibrated_translation_error_median_deg = 0, calibrated_translation_error_p90_deg = 0;
   std::vector<MatchPairEvaluation> pairs;
 };
 
