@@ -348,9 +348,15 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
   std::vector<double> abs_res;
   for (int i = 0; i < n; ++i)
     if ((*mask)[i]) abs_res.push_back(std::sqrt(r2[i]));
-  const double sigma = 1.4826 * Median(abs_res);
+  // The 99.7% quantile of the residuals of correct matches at the noise estimated from the
+  // median: Sampson distances are 1-D Gaussian (3 sigma, sigma = 1.4826 median), transfer errors
+  // 2-D with the noise of both images (Rayleigh: 3.41 s, s = median / 1.1774); the floor
+  // inlier_max_error_px is for Sampson distances and scaled alike for transfer errors.
+  const double median = Median(abs_res);
+  const bool transfer = model == Model::kH;
+  const double floor = options.inlier_max_error_px * (transfer ? 1.67 : 1.0);
   const double keep =
-      std::min(options.max_error_px, std::max(options.inlier_max_error_px, 3 * sigma));
+      std::min(options.max_error_px, std::max(floor, (transfer ? 2.9 : 4.45) * median));
   std::vector<char> inlier(n, 0);
   for (int i = 0; i < n; ++i) inlier[i] = (*mask)[i] && r2[i] <= keep * keep;
 

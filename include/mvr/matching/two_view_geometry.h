@@ -25,10 +25,12 @@
 namespace mvr {
 
 struct TwoViewGeometryOptions {
-  int min_num_inliers = 15;   // fewer inliers for every model: kDegenerate
+  int min_num_inliers = 20;   // fewer inliers for every model: kDegenerate (COLMAP: 15)
   double max_error_px = 4.0;  // RANSAC threshold (Sampson distance for F and E, transfer for H)
-  // Inliers kept in the result: residual of the final model below this (pixels). Tighter than
-  // the RANSAC threshold, so that wrong matches lying near an epipolar line are dropped.
+  // Inliers kept in the result: residual of the final model below the 99.7% quantile of correct
+  // matches at the noise estimated from the model's inliers, but at least this (Sampson distance,
+  // pixels; 1.67 times this for a homography's transfer error) and at most max_error_px. Tighter
+  // than the RANSAC threshold, so that wrong matches lying near an epipolar line are dropped.
   double inlier_max_error_px = 1.0;
   // Significance of the support: RANSAC on n random matches still finds a model that fits its
   // sample plus a share of the others by chance (about 6 to 10% for F and E at 4 px after local
