@@ -69,6 +69,9 @@ RunFn AddMatch(CLI::App* sub) {
                 "retrieval: also match the sequential window");
   sub->add_flag("!--no-loop-retrieval", m.pairs.sequential_add_retrieval,
                 "sequential: do not add the retrieval neighbours (loop closures)");
+  sub->add_flag("!--no-loop-expansion", m.pairs.expand_loops,
+                "sequential / retrieval: do not match the sequence neighbours of verified loop "
+                "pairs");
   sub->add_option("--matcher", a->matcher, "auto, bruteforce or flann")
       ->check(CLI::IsMember({"auto", "bruteforce", "flann"}))
       ->capture_default_str();
@@ -159,8 +162,12 @@ RunFn AddEvalMatches(CLI::App* sub) {
   sub->add_option("--min-common", a->options.min_common_points,
                   "A pair overlaps if its ground-truth tracks share this many points")
       ->capture_default_str();
+  sub->add_option("--max-view-angle", a->options.max_view_angle_deg,
+                  "...and the cameras look within this angle (degrees) of each other")
+      ->capture_default_str();
   sub->add_option("--loop-gap", a->options.loop_min_gap,
-                  "Overlapping pairs farther apart than this in the sequence are loop pairs")
+                  "Overlapping pairs farther apart than this in the sequence are loop pairs "
+                  "(0: half the sequence)")
       ->capture_default_str();
   sub->add_flag("--per-pair", a->per_pair, "Also print one line per pair");
   sub->add_flag("--colmap", a->colmap,

@@ -1,6 +1,7 @@
 #include "mvr/matching/match_evaluation.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -35,7 +36,9 @@ std::string Stem(const std::string& name) {
 void MatchEvaluationOptions::Check() const {
   metrics.Check();
   MVR_CHECK_OPTION(min_common_points >= 1, "evaluation.min_common_points", "must be >= 1");
-  MVR_CHECK_OPTION(loop_min_gap >= 1, "evaluation.loop_min_gap", "must be >= 1");
+  MVR_CHECK_OPTION(loop_min_gap >= 0, "evaluation.loop_min_gap", "must be >= 0");
+  MVR_CHECK_OPTION(max_view_angle_deg > 0 && max_view_angle_deg <= 180,
+                   "evaluation.max_view_angle_deg", "must be in (0, 180]");
 }
 
 MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet& matches,
@@ -149,10 +152,14 @@ MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet&
       }
     }
   }
+  const double cos_max = std::cos(options.max_view_angle_deg * M_PI / 180.0);
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       if (common(i, j) < options.min_common_points) continue;
-      const bool loop = j - i > options.loop_min_gap && n - (j - i) > options.loop_min_gap;
+      if (gt_images[i]->ViewingDirection().dot(gt_images[j]->ViewingDirection()) < cos_max) {
+        continue;
+      }
+      const bool loop = j - i > (options.loop_min_gap > 0 ? options.loop_min_gap : n / 2);
       const auto it = selected.find({i, j});
       const bool sel = it != selected.end();
       const bool ver = sel && it->second->config != TwoViewConfig::kDegenerate &&
@@ -164,6 +171,7 @@ MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet&
         ++e.num_loop_pairs;
         e.num_loop_selected += sel;
         e.num_loop_verified += ver;
+        if (!sel) e.missed_loop_pairs.emplace_back(matches.image_names[i], matches.image_names[j]);
       }
       if (sel) {
         // Recall counts the true correspondences of every truly overlapping pair that was
@@ -300,6 +308,7 @@ std::string MatchEvaluationsToJson(const std::vector<MatchEvaluation>& evals) {
     j["num_loop_selected"] = e.num_loop_selected;
     j["num_loop_verified"] = e.num_loop_verified;
     j["num_verified_not_overlapping"] = e.num_verified_not_overlapping;
+    j["missed_loop_pairs"] = e.missed_loop_pairs;
     j["num_verified_matches"] = e.num_verified_matches;
     j["num_epipolar_correct"] = e.num_epipolar_correct;
     j["num_depth_evaluable"] = e.num_depth_evaluable;

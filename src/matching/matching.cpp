@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <set>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -58,9 +59,10 @@ std::string MatchingSummary::ToText() const {
       num_pairs_matched, num_pairs_verified, num_pairs_failed);
   if (pair_selection.mode == PairSelectionMode::kRetrieval ||
       pair_selection.mode == PairSelectionMode::kSequential) {
-    s += fmt::format("  sequential {}, retrieval {}, loop candidates {}, words {}\n",
-                     pair_selection.num_sequential, pair_selection.num_retrieval,
-                     pair_selection.num_loop_candidates, pair_selection.num_words);
+    s += fmt::format(
+        "  sequential {}, retrieval {}, loop candidates {}, loop expansion {}, words {}\n",
+        pair_selection.num_sequential, pair_selection.num_retrieval,
+        pair_selection.num_loop_candidates, pair_selection.num_expanded, pair_selection.num_words);
   }
   s += "  configurations:";
   for (const auto& [name, count] : num_pairs_by_config) s += fmt::format(" {} {}", name, count);
@@ -84,6 +86,7 @@ std::string MatchingSummary::ToJson() const {
                          {"num_sequential", pair_selection.num_sequential},
                          {"num_retrieval", pair_selection.num_retrieval},
                          {"num_loop_candidates", pair_selection.num_loop_candidates},
+                         {"num_expanded", pair_selection.num_expanded},
                          {"num_words", pair_selection.num_words},
                          {"seconds", pair_selection.seconds}};
   j["num_pairs_matched"] = num_pairs_matched;
@@ -155,75 +158,119 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
     return flann[i].get();
   };
 
-  const int num_pairs = static_cast<int>(pairs.size());
+  // Rounds: the selected pairs, then (with expand_loops) the neighbours in the sequence of every
+  // verified pair farther apart than the window, until no new pair verifies.
+  std::vector<SelectedPair> all_pairs = pairs;
+  std::set<ImagePair> tested;
+  for (const SelectedPair& sp : all_pairs) tested.insert(sp.pair);
   MatchSet result;
   result.image_names = names;
-  result.pairs.resize(num_pairs);
-  std::vector<char> ok(num_pairs, 0);
-  std::vector<std::string> errors(num_pairs);
-  std::vector<double> t_match(num_pairs, 0.0), t_verify(num_pairs, 0.0);
-  std::vector<MatcherType> used(num_pairs, MatcherType::kBruteForce);
+  std::vector<char> ok;
+  std::vector<std::string> errors;
+  std::vector<double> t_match, t_verify;
+  std::vector<MatcherType> used;
   std::unique_ptr<Progress> progress;
-  if (options.show_progress) progress = std::make_unique<Progress>("matching", num_pairs);
-  ParallelFor(
-      0, num_pairs,
-      [&](int64_t p) {
-        const ImagePair ids = pairs[p].pair;
-        const int i = static_cast<int>(ids.image_id1) - 1, j = static_cast<int>(ids.image_id2) - 1;
-        try {
-          Timer t;
-          const FeatureSet& a = features[i];
-          const FeatureSet& b = features[j];
-          if (a.descriptors.rows() != static_cast<Eigen::Index>(a.keypoints.size()) ||
-              b.descriptors.rows() != static_cast<Eigen::Index>(b.keypoints.size())) {
-            throw InputError(
-                names[a.descriptors.rows() != Eigen::Index(a.keypoints.size()) ? i : j],
-                "number of descriptors differs from the number of keypoints");
+  if (options.show_progress) progress = std::make_unique<Progress>("matching", all_pairs.size());
+  size_t round_begin = 0;
+  while (round_begin < all_pairs.size()) {
+    const size_t begin = round_begin, round_end = all_pairs.size();
+    result.pairs.resize(round_end);
+    ok.resize(round_end, 0);
+    errors.resize(round_end);
+    t_match.resize(round_end, 0.0);
+    t_verify.resize(round_end, 0.0);
+    used.resize(round_end, MatcherType::kBruteForce);
+    ParallelFor(
+        static_cast<int64_t>(round_begin), static_cast<int64_t>(round_end),
+        [&](int64_t p) {
+          const ImagePair ids = all_pairs[p].pair;
+          const int i = static_cast<int>(ids.image_id1) - 1,
+                    j = static_cast<int>(ids.image_id2) - 1;
+          try {
+            Timer t;
+            const FeatureSet& a = features[i];
+            const FeatureSet& b = features[j];
+            if (a.descriptors.rows() != static_cast<Eigen::Index>(a.keypoints.size()) ||
+                b.descriptors.rows() != static_cast<Eigen::Index>(b.keypoints.size())) {
+              throw InputError(
+                  names[a.descriptors.rows() != Eigen::Index(a.keypoints.size()) ? i : j],
+                  "number of descriptors differs from the number of keypoints");
+            }
+            if (a.descriptors.rows() > 0 && b.descriptors.rows() > 0 &&
+                a.descriptors.cols() != b.descriptors.cols()) {
+              throw InputError(names[j],
+                               fmt::format("descriptor length {} differs from {}'s {}",
+                                           b.descriptors.cols(), names[i], a.descriptors.cols()));
+            }
+            const MatcherType type =
+                ResolveMatcherType(options.matcher, static_cast<int>(a.keypoints.size()),
+                                   static_cast<int>(b.keypoints.size()));
+            const FlannDescriptorIndex* fi = nullptr;
+            const FlannDescriptorIndex* fj = nullptr;
+            if (type == MatcherType::kFlann) {
+              fj = flann_index(j);
+              if (options.matcher.cross_check) fi = flann_index(i);
+            }
+            FeatureMatches raw =
+                MatchDescriptors(a.descriptors, b.descriptors, options.matcher, fi, fj, &used[p]);
+            t_match[p] = t.ElapsedSeconds();
+            t.Restart();
+            TwoViewGeometryOptions vo = options.verification;
+            vo.random_seed =
+                PairSeed(options.verification.random_seed, ids.image_id1, ids.image_id2);
+            ImagePairMatches& out = result.pairs[p];
+            out.image_id1 = ids.image_id1;
+            out.image_id2 = ids.image_id2;
+            TwoViewGeometryReport report;
+            out.geometry = EstimateTwoViewGeometry(cameras[i], cameras[j], calibrated, a.keypoints,
+                                                   b.keypoints, raw, vo, &report);
+            LogDebug(
+                "{} {}: {} matches, inliers F {} E {} H {} (trials {} {} {}), parallax {:.4f} -> "
+                "{} with {} inliers",
+                names[i], names[j], raw.size(), report.num_inliers_F, report.num_inliers_E,
+                report.num_inliers_H, report.num_trials_F, report.num_trials_E, report.num_trials_H,
+                report.planar_parallax, TwoViewConfigName(out.geometry.config),
+                out.geometry.inlier_matches.size());
+            if (options.keep_raw_matches) out.raw_matches = std::move(raw);
+            t_verify[p] = t.ElapsedSeconds();
+            ok[p] = 1;
+          } catch (const std::exception& e) {
+            errors[p] = e.what();
           }
-          if (a.descriptors.rows() > 0 && b.descriptors.rows() > 0 &&
-              a.descriptors.cols() != b.descriptors.cols()) {
-            throw InputError(names[j],
-                             fmt::format("descriptor length {} differs from {}'s {}",
-                                         b.descriptors.cols(), names[i], a.descriptors.cols()));
-          }
-          const MatcherType type =
-              ResolveMatcherType(options.matcher, static_cast<int>(a.keypoints.size()),
-                                 static_cast<int>(b.keypoints.size()));
-          const FlannDescriptorIndex* fi = nullptr;
-          const FlannDescriptorIndex* fj = nullptr;
-          if (type == MatcherType::kFlann) {
-            fj = flann_index(j);
-            if (options.matcher.cross_check) fi = flann_index(i);
-          }
-          FeatureMatches raw =
-              MatchDescriptors(a.descriptors, b.descriptors, options.matcher, fi, fj, &used[p]);
-          t_match[p] = t.ElapsedSeconds();
-          t.Restart();
-          TwoViewGeometryOptions vo = options.verification;
-          vo.random_seed = PairSeed(options.verification.random_seed, ids.image_id1, ids.image_id2);
-          ImagePairMatches& out = result.pairs[p];
-          out.image_id1 = ids.image_id1;
-          out.image_id2 = ids.image_id2;
-          TwoViewGeometryReport report;
-          out.geometry = EstimateTwoViewGeometry(cameras[i], cameras[j], calibrated, a.keypoints,
-                                                 b.keypoints, raw, vo, &report);
-          LogDebug(
-              "{} {}: {} matches, inliers F {} E {} H {} (trials {} {} {}), parallax {:.4f} -> "
-              "{} with {} inliers",
-              names[i], names[j], raw.size(), report.num_inliers_F, report.num_inliers_E,
-              report.num_inliers_H, report.num_trials_F, report.num_trials_E, report.num_trials_H,
-              report.planar_parallax, TwoViewConfigName(out.geometry.config),
-              out.geometry.inlier_matches.size());
-          if (options.keep_raw_matches) out.raw_matches = std::move(raw);
-          t_verify[p] = t.ElapsedSeconds();
-          ok[p] = 1;
-        } catch (const std::exception& e) {
-          errors[p] = e.what();
-        }
-        if (progress) progress->Advance();
-      },
-      options.num_threads);
+          if (progress) progress->Advance();
+        },
+        options.num_threads);
+    round_begin = round_end;
+    if (!options.pairs.expand_loops || options.pairs.mode == PairSelectionMode::kExhaustive ||
+        options.pairs.mode == PairSelectionMode::kFile) {
+      break;
+    }
+    // Verified loop pairs (farther apart than the window) propose their neighbours.
+    std::vector<ImagePair> next;
+    for (size_t p = begin; p < round_end; ++p) {
+      if (!ok[p] || result.pairs[p].geometry.config == TwoViewConfig::kDegenerate) continue;
+      const int i = static_cast<int>(all_pairs[p].pair.image_id1) - 1;
+      const int j = static_cast<int>(all_pairs[p].pair.image_id2) - 1;
+      if (j - i <= options.pairs.window) continue;
+      for (const auto& [di, dj] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
+        const int a = i + di, b = j + dj;
+        if (a < 0 || b >= n || b - a <= options.pairs.window) continue;
+        const ImagePair q = ImagePair::Ordered(a + 1, b + 1);
+        if (tested.insert(q).second) next.push_back(q);
+      }
+    }
+    std::sort(next.begin(), next.end());
+    for (const ImagePair& q : next)
+      all_pairs.push_back(SelectedPair{q, PairSource::kExpansion, 0.0});
+    summary.pair_selection.num_expanded += static_cast<int>(next.size());
+    if (progress && !next.empty()) {
+      progress->Done();
+      progress = std::make_unique<Progress>("matching (loop expansion)", next.size());
+    }
+  }
   if (progress) progress->Done();
+  const int num_pairs = static_cast<int>(all_pairs.size());
+  summary.pair_selection.num_pairs = num_pairs;
 
   MatchSet kept;
   kept.image_names = names;

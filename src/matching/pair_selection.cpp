@@ -88,13 +88,20 @@ std::vector<SelectedPair> SelectImagePairs(const std::vector<std::string>& names
       for (int j = i + 1; j < n && j <= i + options.window; ++j)
         add(i, j, PairSource::kSequential, 0.0);
   };
-  auto add_retrieval = [&]() {
+  // skip_window: the window is matched anyway, so each image's neighbours are taken from the
+  // images outside it (where the loop closures are).
+  auto add_retrieval = [&](bool skip_window) {
     MVR_CHECK(static_cast<int>(features.size()) == n);
-    const RetrievalResult r = RetrieveSimilarImages(features, options.retrieval);
+    RetrievalOptions ro = options.retrieval;
+    if (skip_window) ro.num_neighbors += 2 * options.window;
+    const RetrievalResult r = RetrieveSimilarImages(features, ro);
     report.num_words = r.num_words;
     for (int i = 0; i < n; ++i) {
+      int kept = 0;
       for (const RetrievalNeighbor& nb : r.neighbors[i]) {
         const bool far = std::abs(nb.image - i) > options.window;
+        if (skip_window && !far) continue;
+        if (kept++ == options.retrieval.num_neighbors) break;
         add(i, nb.image, far ? PairSource::kLoopCandidate : PairSource::kRetrieval, nb.score);
       }
     }
@@ -106,11 +113,11 @@ std::vector<SelectedPair> SelectImagePairs(const std::vector<std::string>& names
       break;
     case PairSelectionMode::kSequential:
       add_window();
-      if (options.sequential_add_retrieval) add_retrieval();
+      if (options.sequential_add_retrieval) add_retrieval(true);
       break;
     case PairSelectionMode::kRetrieval:
       if (options.retrieval_add_window) add_window();
-      add_retrieval();
+      add_retrieval(options.retrieval_add_window);
       break;
     case PairSelectionMode::kFile:
       for (const ImagePair& p : ReadImagePairList(options.pair_list_path, names)) {

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "mvr/core/error.h"
 #include "mvr/estimators/essential_matrix.h"
@@ -163,6 +164,7 @@ TEST(Matching, SequentialAndRetrievalSelectFewerPairs) {
   // Retrieval: each image's most similar images share points with it.
   o.pairs.mode = PairSelectionMode::kRetrieval;
   o.pairs.retrieval.num_neighbors = 5;
+  o.pairs.expand_loops = false;
   m = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
   std::printf("%s", summary.ToText().c_str());
   EXPECT_LE(m.pairs.size(), 24u * 5u);
@@ -175,6 +177,26 @@ TEST(Matching, SequentialAndRetrievalSelectFewerPairs) {
   for (const auto& p : m.pairs) loop |= p.image_id1 == 1 && p.image_id2 == 24;
   EXPECT_TRUE(loop);
   EXPECT_GT(summary.pair_selection.num_loop_candidates, 0);
+  // Loop expansion: from the retrieved pairs, every pair farther apart than the window that
+  // shares many points is reached.
+  o.pairs.expand_loops = true;
+  o.pairs.window = 2;
+  m = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
+  std::printf("%s", summary.ToText().c_str());
+  EXPECT_GT(summary.pair_selection.num_expanded, 0);
+  EXPECT_EQ(summary.pair_selection.num_pairs, static_cast<int>(m.pairs.size()));
+  std::set<ImagePair> tested;
+  for (const auto& p : m.pairs) tested.insert({p.image_id1, p.image_id2});
+  int strong = 0, found = 0;
+  for (int i = 0; i < 24; ++i) {
+    for (int j = i + 1; j < 24; ++j) {
+      if (j - i <= o.pairs.window || TrueMatches(s.features, i, j).size() < 150) continue;
+      ++strong;
+      found += tested.count({static_cast<image_t>(i + 1), static_cast<image_t>(j + 1)});
+    }
+  }
+  EXPECT_EQ(found, strong);
+  EXPECT_LT(m.pairs.size(), 276u);
 }
 
 TEST(Matching, PairListFileNamesTheBadLine) {

@@ -20,10 +20,13 @@ namespace mvr {
 struct MatchEvaluationOptions {
   MatchMetricsOptions metrics;
   // A pair truly overlaps when the ground-truth tracks (gt/points3D.txt) put at least this many
-  // points in both images.
+  // points in both images and the cameras look within max_view_angle_deg of each other (points
+  // seen from opposite sides are not matchable by local descriptors).
   int min_common_points = 30;
-  // Overlapping pairs farther apart than this in name order are loop pairs (closed sequences).
-  int loop_min_gap = 10;
+  double max_view_angle_deg = 60.0;
+  // Overlapping pairs farther apart than this in name order are loop pairs: in a closed sequence,
+  // where the end returns to the start, the pairs that close the loop. 0 = half the sequence.
+  int loop_min_gap = 0;
   int num_threads = -1;
   void Check() const;
 };
@@ -47,6 +50,7 @@ struct MatchEvaluation {
   int num_overlapping_selected = 0, num_overlapping_verified = 0;
   int num_loop_pairs = 0, num_loop_selected = 0, num_loop_verified = 0;
   int num_verified_not_overlapping = 0;  // verified pairs that share no ground-truth point
+  std::vector<std::pair<std::string, std::string>> missed_loop_pairs;  // not selected
   size_t num_verified_matches = 0, num_epipolar_correct = 0;
   size_t num_depth_evaluable = 0, num_depth_correct = 0;
   size_t num_true_correspondences = 0, num_true_recovered = 0;

@@ -26,12 +26,17 @@ struct PairSelectionOptions {
   // sequential window.
   bool sequential_add_retrieval = true;
   bool retrieval_add_window = false;
+  // kSequential / kRetrieval: every verified pair farther apart than `window` (a loop closure)
+  // proposes its neighbours in the sequence, (i +- 1, j) and (i, j +- 1), which are matched in a
+  // further round, until no new pair verifies: the whole overlapping stretch of a loop is found
+  // from one retrieved pair, at the cost of the pairs along its border. Done by MatchFeatureSets.
+  bool expand_loops = true;
   std::string pair_list_path;  // kFile
   RetrievalOptions retrieval;
   void Check() const;
 };
 
-enum class PairSource { kExhaustive, kSequential, kRetrieval, kLoopCandidate, kFile };
+enum class PairSource { kExhaustive, kSequential, kRetrieval, kLoopCandidate, kFile, kExpansion };
 
 struct SelectedPair {
   ImagePair pair;  // image ids = index + 1 into the image list
@@ -47,6 +52,7 @@ struct PairSelectionReport {
   int num_sequential = 0;
   int num_retrieval = 0;
   int num_loop_candidates = 0;  // retrieval pairs farther apart than `window` in the sequence
+  int num_expanded = 0;         // pairs added by expand_loops (filled by MatchFeatureSets)
   int num_words = 0;
   double seconds = 0.0;
 };
