@@ -22,11 +22,18 @@ void WriteOutput(const std::string& path, const std::string& text) {
 namespace {
 
 const CommandEntry kCommands[] = {
+    {"reconstruct", "Run the whole pipeline on a scene or a folder of images", AddReconstruct},
+    {"plan", "Print the stages reconstruct would run, skip or reuse, and why", AddPlan},
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
     {"features", "Extract keypoints and descriptors of a folder of images", AddFeatures},
     {"eval-features", "Score feature backends side by side on a rendered dataset", AddEvalFeatures},
+    {"render", "Render a synthetic scene with complete ground truth", AddRender},
+    {"stereo", "Dense disparity, depth and points of rectified pairs or a workspace (SGM)",
+     AddStereo},
+    {"eval-stereo", "Score SGM and the OpenCV stereo matchers against true disparity",
+     AddEvalStereo},
     {"match", "Match and verify image pairs of a workspace", AddMatch},
     {"eval-matches", "Score a workspace's matches (and COLMAP's) against ground truth",
      AddEvalMatches},
