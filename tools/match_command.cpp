@@ -145,7 +145,7 @@ RunFn AddEvalMatches(CLI::App* sub) {
   struct Args {
     std::string dataset, workspace, json_out, camera_model, camera_params;
     bool json = false, per_pair = false, colmap = false;
-    std::string colmap_matcher = "exhaustive";
+    std::string colmap_matcher = "exhaustive", colmap_database;
     int colmap_threads = 2;
     MatchEvaluationOptions options;
   };
@@ -175,6 +175,8 @@ RunFn AddEvalMatches(CLI::App* sub) {
   sub->add_option("--colmap-matcher", a->colmap_matcher, "exhaustive or sequential")
       ->check(CLI::IsMember({"exhaustive", "sequential"}))
       ->capture_default_str();
+  sub->add_option("--colmap-database", a->colmap_database,
+                  "Also score the matches of this COLMAP database (e.g. of an earlier --colmap run)");
   sub->add_option("--colmap-threads", a->colmap_threads, "SiftMatching.num_threads")
       ->capture_default_str();
   sub->add_option("--camera-model", a->camera_model, "Intrinsics given to COLMAP (with params)");
@@ -211,6 +213,16 @@ RunFn AddEvalMatches(CLI::App* sub) {
       MatchEvaluation e = EvaluateMatchSet(a->dataset, run.matches, features, a->options, "colmap");
       e.seconds = run.seconds;
       evals.push_back(std::move(e));
+    }
+    if (!a->colmap_database.empty()) {
+      const std::vector<std::string> names = ListFeatureImages(a->workspace);
+      std::vector<FeatureSet> features;
+      for (const std::string& n : names) {
+        features.push_back(
+            ReadFeatureFile((fs::path(a->workspace) / "features" / (n + ".feat")).string()));
+      }
+      evals.push_back(EvaluateMatchSet(a->dataset, ReadColmapDatabaseMatches(a->colmap_database, names),
+                                       features, a->options, "colmap-db"));
     }
     const std::string json = MatchEvaluationsToJson(evals);
     WriteOutput("-", a->json ? json : FormatMatchEvaluations(evals, a->per_pair));

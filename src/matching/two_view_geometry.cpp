@@ -121,6 +121,37 @@ double HomographyMahalanobis2(const Eigen::Matrix3d& H, const Eigen::Vector2d& x
   return e.dot(C.inverse() * e);
 }
 
+// One robust non-linear polish of RANSAC's essential matrix (EssentialMatrixRefineEstimator on
+// the points within 3 thresholds), kept if its MSAC score is better; the inlier mask follows.
+void PolishEssentialMatrix(const std::vector<Eigen::Vector2d>& n1,
+                           const std::vector<Eigen::Vector2d>& n2, double max_error,
+                           RansacReport<Eigen::Matrix3d>* E) {
+  const double t2 = max_error * max_error;
+  std::vector<double> r2;
+  auto score = [&](const Eigen::Matrix3d& M) {
+    EssentialMatrixFivePointEstimator::Residuals(n1, n2, M, &r2);
+    double c = 0;
+    for (double v : r2) c += std::min(v, t2);
+    return c;
+  };
+  const double before = score(E->model);
+  std::vector<Eigen::Vector2d> w1, w2;
+  for (size_t i = 0; i < n1.size(); ++i) {
+    if (r2[i] <= 9 * t2) w1.push_back(n1[i]), w2.push_back(n2[i]);
+  }
+  Eigen::Matrix3d refined;
+  if (w1.size() < 6 || !EssentialMatrixRefineEstimator::Refine(w1, w2, E->model, max_error, &refined)) {
+    return;
+  }
+  if (!(score(refined) < before)) return;
+  E->model = refined;
+  E->num_inliers = 0;
+  for (size_t i = 0; i < n1.size(); ++i) {
+    E->inlier_mask[i] = r2[i] <= t2;
+    E->num_inliers += E->inlier_mask[i];
+  }
+}
+
 // The rotation closest to a homography normalised by the calibration (sign fixed by det > 0).
 Eigen::Quaterniond ClosestRotation(const Eigen::Matrix3d& Hn) {
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(Hn, Eigen::ComputeFullU | Eigen::ComputeFullV);
@@ -239,6 +270,11 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
   g.F = F.model;
 
   ro.random_seed = options.random_seed + 1;
+  // H matters only if it explains max_H_inlier_ratio of F's inliers: if it did, this many trials
+  // would find it with the requested confidence.
+  ro.max_num_trials = RansacRequiredTrials(
+      options.max_H_inlier_ratio * static_cast<double>(nF) / n, 4, options.confidence,
+      options.max_num_trials);
   const RansacReport<Eigen::Matrix3d> H =
       EstimateHomography(x1, x2, ro, options.symmetric_homography_error);
   const int nH = H.success ? static_cast<int>(H.num_inliers) : 0;
@@ -258,7 +294,12 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
         std::clamp(RansacRequiredTrials(static_cast<double>(nF) / n, 5, options.confidence,
                                         5 * options.max_num_trials),
                    options.max_num_trials, 5 * options.max_num_trials);
-    E = EstimateEssentialMatrix(n1, n2, ro);
+    // Local optimisation by the linear eight-point fit on the inliers: the non-linear polish
+    // (RefineRelativePose) runs once on the final inliers below, instead of at every new best
+    // model inside RANSAC, which is where most of the time went.
+    E = Ransac<EssentialMatrixFivePointEstimator, EssentialMatrixEightPointEstimator>(ro).Estimate(
+        n1, n2);
+    if (E.success) PolishEssentialMatrix(n1, n2, ro.max_error, &E);
     nE = E.success ? static_cast<int>(E.num_inliers) : 0;
     report.num_inliers_E = nE;
     report.num_trials_E = E.num_trials;
