@@ -306,9 +306,8 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
     if (E.success) g.E = E.model;
   }
 
-  // Classification by the models' support (COLMAP's rules, with planar / panoramic resolved by
-  // the parallax of the homography's decomposition).
-  // Support of H against E / F, compared fairly (COLMAP compares the raw inlier counts, which at
+  // Classification by the models' support (COLMAP's rules; planar vs panoramic is resolved below
+  // by the rotation spread of the calibrated homography). Support of H against E / F, compared fairly (COLMAP compares the raw inlier counts, which at
   // low noise and few outliers is the same):
   //  * H's matches are recounted with the first-order (Mahalanobis) transfer error, which
   //    accounts for the noise of both images through H's local Jacobian, so that the count does
