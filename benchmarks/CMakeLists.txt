@@ -6,3 +6,6 @@ mvr_benchmark(bench_synth SOURCES synth_bench.cpp DEPS mvr::synth)
 target_include_directories(bench_synth PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal kernels
 mvr_benchmark(bench_stereo SOURCES stereo_bench.cpp DEPS mvr::stereo mvr::eval mvr::io)
 mvr_benchmark(bench_hull SOURCES hull_bench.cpp DEPS mvr::hull)
+mvr_benchmark(bench_matching SOURCES matching_bench.cpp
+              DEPS mvr::matching mvr::synth opencv_core opencv_features2d)
+target_include_directories(bench_matching PRIVATE ${PROJECT_SOURCE_DIR}/src)

@@ -4,6 +4,7 @@ add_executable(mvrecon ${MVR_TOOL_SOURCES})
 target_link_libraries(mvrecon PRIVATE
   mvr::pipeline
   mvr::stereo
+  mvr::matching
   mvr::features
   mvr::hull
   mvr::synth
@@ -11,5 +12,6 @@ target_link_libraries(mvrecon PRIVATE
   mvr::io
   mvr::core
   CLI11::CLI11
+  nlohmann_json::nlohmann_json
   mvr_build_flags)
 set_target_properties(mvrecon PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

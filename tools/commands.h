@@ -17,5 +17,7 @@ RunFn AddStereo(CLI::App* sub);
 RunFn AddEvalStereo(CLI::App* sub);
 RunFn AddHull(CLI::App* sub);
 RunFn AddEvalHull(CLI::App* sub);
+RunFn AddMatch(CLI::App* sub);
+RunFn AddEvalMatches(CLI::App* sub);
 
 }  // namespace mvr::tools

@@ -37,6 +37,9 @@ const CommandEntry kCommands[] = {
     {"hull", "Visual hull from silhouettes: octree carving, watertight mesh", AddHull},
     {"eval-hull", "Score a hull mesh against the true mesh: IoU, Chamfer, containment",
      AddEvalHull},
+    {"match", "Match and verify image pairs of a workspace", AddMatch},
+    {"eval-matches", "Score a workspace's matches (and COLMAP's) against ground truth",
+     AddEvalMatches},
 };
 
 }  // namespace
