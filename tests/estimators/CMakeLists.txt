@@ -1,2 +1,2 @@
 mvr_test(estimators_test LABELS unit DEPS mvr::estimators SOURCES ransac_test.cpp similarity_test.cpp
-         essential_matrix_test.cpp triangulation_test.cpp)
+         essential_matrix_test.cpp triangulation_test.cpp absolute_pose_test.cpp)
