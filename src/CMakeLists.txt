@@ -6,4 +6,5 @@ add_subdirectory(io)          # COLMAP models, PLY, PFM, images, feature/match f
 add_subdirectory(estimators)  # RANSAC driver, minimal solvers, triangulation, alignment
 add_subdirectory(synth)       # synthetic scenes and renderer with exact ground truth
 add_subdirectory(eval)        # metrics against ground truth
+add_subdirectory(sfm)         # tracks, incremental mapper, bundle adjustment, loop closing
 add_subdirectory(pipeline)    # workspace, stages, planner, reports

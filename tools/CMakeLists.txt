@@ -1,6 +1,6 @@
 # The mvrecon binary: option parsing and one library call per subcommand.
 file(GLOB MVR_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(mvrecon ${MVR_TOOL_SOURCES})
-target_link_libraries(mvrecon PRIVATE mvr::pipeline mvr::eval mvr::io mvr::core CLI11::CLI11
+target_link_libraries(mvrecon PRIVATE mvr::sfm mvr::pipeline mvr::eval mvr::io mvr::core CLI11::CLI11
                                       mvr_build_flags)
 set_target_properties(mvrecon PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -8,5 +8,6 @@ namespace mvr::tools {
 RunFn AddCompareModels(CLI::App* sub);
 RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);
+RunFn AddMap(CLI::App* sub);
 
 }  // namespace mvr::tools

@@ -25,6 +25,7 @@ const CommandEntry kCommands[] = {
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
+    {"map", "Structure from motion: features + matches -> sparse models (sparse/)", AddMap},
 };
 
 }  // namespace

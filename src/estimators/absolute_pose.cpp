@@ -158,7 +158,7 @@ bool RefineAbsolutePose(const std::vector<Eigen::Vector2d>& points2D,
         cost = c;
         lambda = std::max(1e-10, lambda * 0.3);
         stepped = true;
-        if (rel < 1e-12) iter = max_iterations;
+        if (rel < 1e-9) iter = max_iterations;  // converged
         break;
       }
       lambda *= 10;
@@ -174,7 +174,8 @@ bool AbsolutePoseRefineEstimator::Refine(const std::vector<X>& points2D,
                                          const std::vector<Y>& points3D, const M& initial,
                                          double max_error, M* refined) {
   *refined = initial;
-  return RefineAbsolutePose(points2D, points3D, refined, 15, 0.5 * max_error);
+  // A few iterations suffice inside RANSAC: the final polish runs to convergence.
+  return RefineAbsolutePose(points2D, points3D, refined, 5, 0.5 * max_error);
 }
 
 RansacReport<Rigid3d> EstimateAbsolutePose(const std::vector<Eigen::Vector2d>& points2D,

@@ -1,0 +1,99 @@
+// The sfm stage as one call: from a workspace's features and matches (or the same data in memory)
+// and the camera options to sparse models.
+//
+//   MapWorkspace(ws, options)    reads WS/features/NAME.feat and WS/matches/matches.bin, writes
+//                                WS/sparse/0, 1, ... (COLMAP text models, largest first),
+//                                WS/sparse/points.ply (model 0, coloured from WS/images/ when
+//                                present; each model also gets its own points.ply) and
+//                                WS/sparse/summary.json.
+//   RunMapping(matches, features, options)   the same in memory: models + summary, nothing
+//                                written.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mvr/core/features.h"
+#include "mvr/core/reconstruction.h"
+#include "mvr/io/match_file.h"
+#include "mvr/sfm/incremental_mapper.h"
+
+namespace mvr {
+
+struct CameraOptions {
+  std::string model = "SIMPLE_RADIAL";  // COLMAP model name
+  // COLMAP parameter order of the model; empty: estimated from the image size (focal
+  // 1.2 * max(width, height), principal point at the centre, no distortion) and refined.
+  std::vector<double> params;
+  bool single_camera = true;  // one camera shared by all images of one size
+  // Refine the given intrinsics too (focal length and distortion); estimated ones always are.
+  bool refine_intrinsics = false;
+  bool refine_principal_point = false;  // also refine the principal point when refining
+  void Check() const;
+};
+
+struct MappingOptions {
+  CameraOptions camera;
+  IncrementalMapperOptions mapper;
+  bool loop_closing = true;  // false: loop pairs are ignored (a purely sequential mapper)
+  int num_threads = -1;      // <= 0: all hardware threads
+  uint64_t random_seed = 0;
+  bool color_points = true;  // MapWorkspace: colours from WS/images/ when present
+  void Check() const;
+};
+
+struct MappingModelSummary {
+  size_t num_registered = 0;
+  std::vector<std::string> registered;  // image names
+  size_t num_points = 0;
+  size_t num_observations = 0;
+  double mean_track_length = 0;
+  double mean_reprojection_error = 0;  // pixels
+  std::vector<Camera> cameras;         // the refined intrinsics
+};
+
+struct MappingSummary {
+  bool success = false;  // at least one model
+  size_t num_images = 0;
+  std::vector<MappingModelSummary> models;
+  std::vector<std::string> unregistered;  // in no model
+  MapperReport mapper;
+  double seconds_reading = 0;  // MapWorkspace: features and matches
+  double seconds_mapping = 0;
+  double seconds_writing = 0;
+  std::vector<std::string> messages;
+  std::string ToJson() const;
+  std::string Brief() const;
+};
+
+struct MappingResult {
+  std::vector<Reconstruction> models;  // largest first; only registered images carry poses
+  MappingSummary summary;
+};
+
+// features[i] belongs to matches.image_names[i] (image id i + 1); only keypoints and image sizes
+// are used. Throws InputError for inconsistent input (counts, sizes, camera parameters).
+MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>& features,
+                         const MappingOptions& options);
+
+// The cameras and unregistered images (keypoints as points2D) the mapper starts from.
+Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<FeatureSet>& features,
+                                const CameraOptions& camera);
+
+// Reads the workspace, maps, writes WS/sparse/ (see the file comment) and returns the summary.
+// Degenerate input (no initial pair, images that never register, several pieces) is reported in
+// the summary and written as far as it got; it is not an exception.
+MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptions& options);
+
+// Writes models as DIR/0, DIR/1, ... (COLMAP text), DIR/points.ply and DIR/N/points.ply
+// (coloured from images_dir when it is not empty and holds the images) and DIR/summary.json,
+// replacing what DIR held.
+void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction>* models,
+                       const MappingSummary& summary, const std::string& images_dir);
+
+// Point colours: the mean of the image pixels at each point's observations. Images that cannot
+// be read are skipped (LogWarning). Returns the number of images read.
+size_t ColorPointsFromImages(const std::string& images_dir, Reconstruction* reconstruction,
+                             int num_threads = -1);
+
+}  // namespace mvr

@@ -1,0 +1,460 @@
+#include "mvr/sfm/mapping.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "mvr/core/error.h"
+#include "mvr/core/logging.h"
+#include "mvr/core/parallel.h"
+#include "mvr/core/timer.h"
+#include "mvr/io/atomic_file.h"
+#include "mvr/io/bitmap_io.h"
+#include "mvr/io/colmap_model.h"
+#include "mvr/io/feature_file.h"
+#include "mvr/io/ply.h"
+
+namespace fs = std::filesystem;
+
+namespace mvr {
+
+void CameraOptions::Check() const {
+  const CameraModelId id = CameraModelIdFromName(model);
+  MVR_CHECK_OPTION(id != CameraModelId::kInvalid, "camera.model",
+                   "unknown camera model '" + model +
+                       "' (SIMPLE_PINHOLE, PINHOLE, SIMPLE_RADIAL, RADIAL, OPENCV)");
+  if (!params.empty()) {
+    const int n = CameraModelNumParams(id);
+    MVR_CHECK_OPTION(
+        static_cast<int>(params.size()) == n, "camera.params",
+        fmt::format("{} takes {} parameters ({}), got {}", model, n,
+                    VisitCameraModel(id, [](auto m) { return decltype(m)::kParamsInfo; }),
+                    params.size()));
+    for (double p : params) {
+      MVR_CHECK_OPTION(std::isfinite(p), "camera.params", "parameters must be finite");
+    }
+  }
+}
+
+void MappingOptions::Check() const {
+  camera.Check();
+  mapper.Check();
+}
+
+Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<FeatureSet>& features,
+                                const CameraOptions& options) {
+  options.Check();
+  if (features.size() != matches.image_names.size()) {
+    throw InputError("features", 0, "count",
+                     fmt::format("{} feature sets for {} images in the match file", features.size(),
+                                 matches.image_names.size()));
+  }
+  const CameraModelId model = CameraModelIdFromName(options.model);
+  Reconstruction rec;
+  std::map<std::pair<int, int>, camera_t> camera_of_size;
+  for (size_t i = 0; i < features.size(); ++i) {
+    const FeatureSet& f = features[i];
+    const std::string& name = matches.image_names[i];
+    if (f.image_width <= 0 || f.image_height <= 0) {
+      throw InputError(name, 0, "image_width/image_height",
+                       "the feature set does not record the image size");
+    }
+    camera_t camera_id = kInvalidCameraId;
+    const auto key = std::make_pair(f.image_width, f.image_height);
+    if (options.single_camera) {
+      auto it = camera_of_size.find(key);
+      if (it != camera_of_size.end()) camera_id = it->second;
+    }
+    if (camera_id == kInvalidCameraId) {
+      camera_id = static_cast<camera_t>(rec.NumCameras() + 1);
+      Camera camera =
+          Camera::Create(camera_id, model, 1.2 * std::max(f.image_width, f.image_height),
+                         f.image_width, f.image_height);
+      if (!options.params.empty()) {
+        camera.params = options.params;
+        camera.has_prior_focal_length = true;
+      }
+      std::string why;
+      if (!camera.VerifyParams(&why)) throw OptionError("camera.params", why);
+      rec.AddCamera(camera);
+      camera_of_size[key] = camera_id;
+    }
+    Image image;
+    image.image_id = static_cast<image_t>(i + 1);
+    image.camera_id = camera_id;
+    image.name = name;
+    image.points2D.resize(f.keypoints.size());
+    for (size_t k = 0; k < f.keypoints.size(); ++k) {
+      image.points2D[k].xy = Eigen::Vector2d(f.keypoints[k].x, f.keypoints[k].y);
+    }
+    rec.AddImage(std::move(image));
+  }
+  return rec;
+}
+
+namespace {
+
+IncrementalMapperOptions ResolveMapperOptions(const MappingOptions& options) {
+  IncrementalMapperOptions m = options.mapper;
+  m.num_threads = options.num_threads;
+  m.random_seed = options.random_seed;
+  m.loop.enabled = options.loop_closing && m.loop.enabled;
+  m.graph.ignore_loop_pairs = m.graph.ignore_loop_pairs || !options.loop_closing;
+  const bool refine = options.camera.params.empty() || options.camera.refine_intrinsics;
+  for (BundleAdjustmentOptions* ba : {&m.global_ba, &m.final_ba}) {
+    ba->refine_focal_length = refine;
+    ba->refine_extra_params = refine;
+    ba->refine_principal_point = refine && options.camera.refine_principal_point;
+  }
+  m.local_ba.refine_focal_length = false;
+  m.local_ba.refine_extra_params = false;
+  m.local_ba.refine_principal_point = false;
+  return m;
+}
+
+MappingModelSummary SummarizeModel(const Reconstruction& model) {
+  MappingModelSummary s;
+  for (image_t id : model.RegImageIds()) s.registered.push_back(model.GetImage(id).name);
+  std::sort(s.registered.begin(), s.registered.end());
+  s.num_registered = s.registered.size();
+  s.num_points = model.NumPoints3D();
+  s.num_observations = model.ComputeNumObservations();
+  s.mean_track_length = model.ComputeMeanTrackLength();
+  s.mean_reprojection_error = model.ComputeMeanReprojectionError();
+  for (const auto& [id, camera] : model.Cameras()) s.cameras.push_back(camera);
+  return s;
+}
+
+nlohmann::json BAJson(const MapperBAEntry& e) {
+  const BundleAdjustmentSummary& s = e.summary;
+  return {{"kind", e.kind},
+          {"model", e.model},
+          {"registered_images", e.num_registered},
+          {"success", s.success},
+          {"iterations", s.num_iterations},
+          {"seconds", s.seconds},
+          {"seconds_per_iteration", s.SecondsPerIteration()},
+          {"initial_cost", s.initial_cost},
+          {"final_cost", s.final_cost},
+          {"residuals", s.num_residuals},
+          {"variable_images", s.num_variable_images},
+          {"constant_images", s.num_constant_images},
+          {"points", s.num_points},
+          {"linear_solver", s.linear_solver}};
+}
+
+}  // namespace
+
+MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>& features,
+                         const MappingOptions& options) {
+  options.Check();
+  Timer timer;
+  MappingResult result;
+  const Reconstruction input = MakeMappingInput(matches, features, options.camera);
+  MapperResult mapped = RunIncrementalMapper(input, matches.pairs, ResolveMapperOptions(options));
+  result.models = std::move(mapped.models);
+  MappingSummary& summary = result.summary;
+  summary.mapper = std::move(mapped.report);
+  summary.messages = summary.mapper.messages;
+  summary.num_images = input.NumImages();
+  std::vector<char> registered(input.NumImages() + 1, 0);
+  for (const Reconstruction& model : result.models) {
+    for (image_t id : model.RegImageIds()) registered[id] = 1;
+    summary.models.push_back(SummarizeModel(model));
+  }
+  for (const auto& [id, image] : input.Images()) {
+    if (!registered[id]) summary.unregistered.push_back(image.name);
+  }
+  summary.success = !result.models.empty();
+  if (!summary.unregistered.empty() && summary.success) {
+    summary.messages.push_back(fmt::format("{} of {} images not registered",
+                                           summary.unregistered.size(), summary.num_images));
+  }
+  summary.seconds_mapping = timer.ElapsedSeconds();
+  return result;
+}
+
+std::string MappingSummary::Brief() const {
+  std::string s;
+  if (!success) {
+    s = "mapping failed";
+    for (const std::string& m : messages) s += ": " + m;
+    return s;
+  }
+  s = fmt::format(
+      "{} model(s); model 0: {} of {} images, {} points, mean track length {:.2f}, "
+      "mean reprojection error {:.3f} px; mapping {:.2f} s",
+      models.size(), models[0].num_registered, num_images, models[0].num_points,
+      models[0].mean_track_length, models[0].mean_reprojection_error, seconds_mapping);
+  if (!unregistered.empty()) s += fmt::format("; {} image(s) unregistered", unregistered.size());
+  return s;
+}
+
+std::string MappingSummary::ToJson() const {
+  nlohmann::json j;
+  j["success"] = success;
+  j["num_images"] = num_images;
+  j["unregistered"] = unregistered;
+  j["messages"] = messages;
+  nlohmann::json models_json = nlohmann::json::array();
+  for (const MappingModelSummary& m : models) {
+    nlohmann::json cams = nlohmann::json::array();
+    for (const Camera& c : m.cameras) {
+      cams.push_back({{"camera_id", c.camera_id},
+                      {"model", c.ModelName()},
+                      {"width", c.width},
+                      {"height", c.height},
+                      {"params", c.params}});
+    }
+    models_json.push_back({{"num_registered", m.num_registered},
+                           {"registered", m.registered},
+                           {"num_points", m.num_points},
+                           {"num_observations", m.num_observations},
+                           {"mean_track_length", m.mean_track_length},
+                           {"mean_reprojection_error_px", m.mean_reprojection_error},
+                           {"cameras", cams}});
+  }
+  j["models"] = models_json;
+  const MapperStageTimes& t = mapper.times;
+  j["seconds"] = {{"reading", seconds_reading},
+                  {"mapping", seconds_mapping},
+                  {"writing", seconds_writing},
+                  {"graph", t.graph},
+                  {"initialization", t.initialization},
+                  {"next_view", t.next_view},
+                  {"registration", t.registration},
+                  {"triangulation", t.triangulation},
+                  {"local_ba", t.local_ba},
+                  {"global_ba", t.global_ba},
+                  {"filtering", t.filtering},
+                  {"retriangulation", t.retriangulation},
+                  {"loop_closure", t.loop_closure},
+                  {"mapper_total", t.total}};
+  const CorrespondenceGraphStatistics& g = mapper.graph;
+  j["graph"] = {{"input_pairs", g.num_input_pairs},
+                {"pairs", g.num_pairs},
+                {"weak_pairs", g.num_weak_pairs},
+                {"loop_candidates", g.num_loop_candidates},
+                {"ignored_loop_pairs", g.num_ignored_loop_pairs},
+                {"tracks", g.tracks.num_tracks},
+                {"mean_track_length", g.tracks.mean_length},
+                {"max_track_length", g.tracks.max_length},
+                {"refused_matches", g.tracks.num_refused_matches},
+                {"dropped_tracks", g.tracks.num_dropped_tracks}};
+  j["registration"] = {{"attempts", mapper.num_registration_attempts},
+                       {"failures", mapper.num_registration_failures}};
+  j["triangulation"] = {{"continued", mapper.triangulation.num_continued},
+                        {"created", mapper.triangulation.num_created},
+                        {"completed", mapper.triangulation.num_completed},
+                        {"merged", mapper.triangulation.num_merged}};
+  j["filtering"] = {{"observations_removed", mapper.filtering.num_observations_removed},
+                    {"points_removed", mapper.filtering.num_points_removed}};
+  nlohmann::json init = nlohmann::json::array();
+  for (const InitialPairReport& r : mapper.initial_pairs) {
+    init.push_back({{"image_id1", r.image_id1},
+                    {"image_id2", r.image_id2},
+                    {"success", r.success},
+                    {"reason", r.reason},
+                    {"points", r.num_points},
+                    {"median_tri_angle_deg", r.median_tri_angle_deg},
+                    {"pose_reestimated", r.pose_reestimated}});
+  }
+  j["initial_pairs"] = init;
+  nlohmann::json loops = nlohmann::json::array();
+  for (const LoopClosureReport& l : mapper.loop_closures) {
+    loops.push_back({{"image_id", l.image_id},
+                     {"loop_image_id", l.loop_image_id},
+                     {"closed", l.closed},
+                     {"corrected", l.corrected},
+                     {"reason", l.reason},
+                     {"duplicates", l.num_duplicates},
+                     {"sim3_inliers", l.num_sim3_inliers},
+                     {"reprojection_inliers", l.num_reproj_inliers},
+                     {"correction_rotation_deg", l.correction_rotation_deg},
+                     {"correction_scale", l.correction_scale},
+                     {"correction_translation_rel", l.correction_translation},
+                     {"merged", l.num_merged},
+                     {"pose_graph_iterations", l.pose_graph.num_iterations},
+                     {"seconds", l.seconds}});
+  }
+  j["loop_closures"] = loops;
+  nlohmann::json bas = nlohmann::json::array();
+  size_t total_iterations = 0;
+  double total_ba_seconds = 0;
+  for (const MapperBAEntry& e : mapper.bundle_adjustments) {
+    bas.push_back(BAJson(e));
+    total_iterations += e.summary.num_iterations;
+    total_ba_seconds += e.summary.seconds;
+  }
+  j["bundle_adjustment"] = {
+      {"count", mapper.bundle_adjustments.size()},
+      {"iterations", total_iterations},
+      {"seconds", total_ba_seconds},
+      {"seconds_per_iteration", total_iterations ? total_ba_seconds / total_iterations : 0.0},
+      {"runs", bas}};
+  return j.dump(2) + "\n";
+}
+
+size_t ColorPointsFromImages(const std::string& images_dir, Reconstruction* rec, int num_threads) {
+  const std::vector<image_t> ids = rec->RegImageIds();
+  std::vector<BitmapU8> bitmaps(ids.size());
+  std::vector<char> ok(ids.size(), 0);
+  ParallelFor(
+      0, static_cast<int64_t>(ids.size()),
+      [&](int64_t k) {
+        const std::string path = (fs::path(images_dir) / rec->GetImage(ids[k]).name).string();
+        try {
+          bitmaps[k] = ReadBitmap(path, 3);
+          ok[k] = 1;
+        } catch (const Error& e) {
+          LogWarning("point colours: {}", e.what());
+        }
+      },
+      num_threads);
+  std::map<image_t, size_t> index;
+  for (size_t k = 0; k < ids.size(); ++k) index[ids[k]] = k;
+  size_t num_read = 0;
+  for (char c : ok) num_read += c;
+  if (num_read == 0) return 0;
+  std::vector<point3D_t> pids;
+  for (const auto& [pid, p] : rec->Points3D()) pids.push_back(pid);
+  for (point3D_t pid : pids) {
+    Point3D& point = rec->GetPoint3D(pid);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (const TrackElement& el : point.track) {
+      const auto it = index.find(el.image_id);
+      if (it == index.end() || !ok[it->second]) continue;
+      const BitmapU8& bmp = bitmaps[it->second];
+      const Eigen::Vector2d& xy = rec->GetImage(el.image_id).points2D[el.point2D_idx].xy;
+      const int x = static_cast<int>(std::floor(xy.x())), y = static_cast<int>(std::floor(xy.y()));
+      if (x < 0 || y < 0 || x >= bmp.width || y >= bmp.height) continue;
+      for (int c = 0; c < 3; ++c) sum[c] += bmp(x, y, c);
+      ++n;
+    }
+    if (n > 0) point.color = (sum / n).array().round().cast<uint8_t>();
+  }
+  return num_read;
+}
+
+namespace {
+
+PlyData PointsToPly(const Reconstruction& rec) {
+  PlyData ply;
+  ply.vertices.reserve(rec.NumPoints3D());
+  ply.colors.reserve(rec.NumPoints3D());
+  for (const auto& [id, p] : rec.Points3D()) {
+    ply.vertices.push_back(p.xyz.cast<float>());
+    ply.colors.push_back(p.color);
+  }
+  return ply;
+}
+
+}  // namespace
+
+void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction>* models,
+                       const MappingSummary& summary, const std::string& images_dir) {
+  const std::string temp = TempDirFor(sparse_dir);
+  std::error_code ec;
+  fs::remove_all(temp, ec);
+  fs::create_directories(temp);
+  const bool have_images = !images_dir.empty() && fs::is_directory(images_dir);
+  for (size_t k = 0; k < models->size(); ++k) {
+    Reconstruction& model = (*models)[k];
+    if (have_images) ColorPointsFromImages(images_dir, &model);
+    const std::string dir = (fs::path(temp) / std::to_string(k)).string();
+    fs::create_directories(dir);
+    WriteColmapText(dir, model);
+    const PlyData ply = PointsToPly(model);
+    WritePly((fs::path(dir) / "points.ply").string(), ply);
+    if (k == 0) WritePly((fs::path(temp) / "points.ply").string(), ply);
+  }
+  WriteStringAtomic((fs::path(temp) / "summary.json").string(), summary.ToJson());
+  CommitDir(temp, sparse_dir);
+}
+
+MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptions& options) {
+  options.Check();
+  Timer read_timer;
+  const fs::path ws(workspace_dir);
+  const std::string match_path = (ws / "matches" / "matches.bin").string();
+  if (!fs::exists(match_path)) {
+    throw InputError(match_path, "no match file: run the matching stage first");
+  }
+  MatchSet matches = ReadMatchFile(match_path);
+  std::vector<FeatureSet> features(matches.image_names.size());
+  std::vector<std::string> errors(features.size());
+  ParallelFor(
+      0, static_cast<int64_t>(features.size()),
+      [&](int64_t i) {
+        const std::string path = (ws / "features" / (matches.image_names[i] + ".feat")).string();
+        try {
+          features[i] = ReadFeatureFile(path);
+          features[i].descriptors.resize(0, 0);  // not needed here
+        } catch (const Error& e) {
+          errors[i] = e.what();
+        }
+      },
+      options.num_threads);
+  std::vector<std::string> messages;
+  // An image whose features cannot be read is left out of every pair (it stays unregistered),
+  // with the size of another image so that it still has a camera.
+  std::vector<char> bad(features.size() + 1, 0);
+  int ref = -1;
+  for (size_t i = 0; i < features.size(); ++i) {
+    if (errors[i].empty() && features[i].image_width > 0) {
+      ref = static_cast<int>(i);
+      break;
+    }
+  }
+  for (size_t i = 0; i < features.size(); ++i) {
+    const bool size_missing = features[i].image_width <= 0 || features[i].image_height <= 0;
+    if (errors[i].empty() && !size_missing) continue;
+    const std::string why =
+        errors[i].empty() ? "the feature file records no image size" : errors[i];
+    messages.push_back(
+        fmt::format("{}: features unusable, image left out: {}", matches.image_names[i], why));
+    LogWarning("{}", messages.back());
+    bad[i + 1] = 1;
+    features[i] = FeatureSet();
+    if (ref >= 0) {
+      features[i].image_width = features[ref].image_width;
+      features[i].image_height = features[ref].image_height;
+    }
+  }
+  if (ref < 0) {
+    throw InputError((ws / "features").string(), "no readable feature file");
+  }
+  for (ImagePairMatches& p : matches.pairs) {
+    if (p.image_id1 < bad.size() && p.image_id2 < bad.size() &&
+        (bad[p.image_id1] || bad[p.image_id2])) {
+      p.geometry.config = TwoViewConfig::kDegenerate;
+      p.geometry.inlier_matches.clear();
+    }
+  }
+  const double seconds_reading = read_timer.ElapsedSeconds();
+
+  MappingResult result = RunMapping(matches, features, options);
+  MappingSummary& summary = result.summary;
+  summary.seconds_reading = seconds_reading;
+  summary.messages.insert(summary.messages.begin(), messages.begin(), messages.end());
+
+  Timer write_timer;
+  const std::string images_dir = options.color_points ? (ws / "images").string() : std::string();
+  // Written twice: the summary's write time is only known afterwards (the second write is cheap).
+  WriteSparseModels((ws / "sparse").string(), &result.models, summary, images_dir);
+  summary.seconds_writing = write_timer.ElapsedSeconds();
+  WriteStringAtomic((ws / "sparse" / "summary.json").string(), summary.ToJson());
+  if (summary.success) {
+    LogInfo("{}", summary.Brief());
+  } else {
+    LogWarning("{}", summary.Brief());
+  }
+  for (const std::string& u : summary.unregistered) LogInfo("not registered: {}", u);
+  return summary;
+}
+
+}  // namespace mvr
