@@ -59,7 +59,7 @@ TrajectoryDrift ComputeTrajectoryDrift(const Reconstruction& gt, const Reconstru
   const double scale = std::sqrt(sg / se);
   // gt_world_from_est_world rotation of each anchor: R_gt^T R_est; averaged as quaternions.
   Eigen::Vector4d acc = Eigen::Vector4d::Zero();
-  Eigen::Quaterniond first;
+  Eigen::Quaterniond first = Eigen::Quaterniond::Identity();
   for (size_t i = 0; i < k; ++i) {
     const Eigen::Quaterniond q = (common[i].first->cam_from_world.rotation.conjugate() *
                                   common[i].second->cam_from_world.rotation)
