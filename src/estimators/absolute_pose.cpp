@@ -121,18 +121,18 @@ bool RefineAbsolutePose(const std::vector<Eigen::Vector2d>& points2D,
   if (!std::isfinite(cost)) return false;
   double lambda = 1e-4;
   for (int iter = 0; iter < max_iterations; ++iter) {
-    // Gauss-Newton normal equations with IRLS weights; left perturbation R <- exp(w) R.
+    // Gauss-Newton normal equations with IRLS weights; left perturbation of the pose:
+    // (R, t) <- (exp(w) R, exp(w) t + dt), so that p = R X + t moves by -[p]x w + dt.
     Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
     for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d RX = R * points3D[i];
-      const Eigen::Vector3d p = RX + t;
+      const Eigen::Vector3d p = R * points3D[i] + t;
       const double iz = 1.0 / p.z();
       const Eigen::Vector2d r = p.head<2>() * iz - points2D[i];
       Eigen::Matrix<double, 2, 3> Jp;
       Jp << iz, 0, -p.x() * iz * iz, 0, iz, -p.y() * iz * iz;
       Eigen::Matrix<double, 2, 6> J;
-      J.leftCols<3>() = -Jp * Skew(RX);
+      J.leftCols<3>() = -Jp * Skew(p);
       J.rightCols<3>() = Jp;
       const double w = s2 > 0 ? 1.0 / (1.0 + r.squaredNorm() / s2) : 1.0;
       H.noalias() += w * J.transpose() * J;

@@ -150,44 +150,84 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
     point_ids.erase(std::unique(point_ids.begin(), point_ids.end()), point_ids.end());
   }
 
-  // Poses are copied into 7-vectors (quaternion, translation): one parameter block per camera
-  // keeps Ceres' Schur eliminator on its fixed-size code path.
+  // Parameters are copied into two contiguous buffers, in image / camera / point id order: poses
+  // as 7-vectors (quaternion, translation; one block per camera keeps Ceres' Schur eliminator on
+  // its fixed-size code path) followed by the intrinsics, and the points. Ceres orders parameter
+  // blocks within an elimination group by address, so this also makes the solve independent of
+  // where the model happens to live in memory (same input, same result, bit for bit).
   struct PoseEntry {
     Image* image = nullptr;
     bool variable = false;
-    std::array<double, internal::kPoseSize> pose;
+    size_t offset = 0;  // into camera_storage
   };
-  std::unordered_map<image_t, size_t> pose_index;
+  std::vector<image_t> image_ids;
+  for (point3D_t pid : point_ids) {
+    if (!rec->HasPoint3D(pid)) continue;
+    for (const TrackElement& el : rec->GetPoint3D(pid).track) {
+      if (rec->GetImage(el.image_id).registered) image_ids.push_back(el.image_id);
+    }
+  }
+  std::sort(image_ids.begin(), image_ids.end());
+  image_ids.erase(std::unique(image_ids.begin(), image_ids.end()), image_ids.end());
+  std::vector<camera_t> camera_ids;
+  for (image_t id : image_ids) camera_ids.push_back(rec->GetImage(id).camera_id);
+  std::sort(camera_ids.begin(), camera_ids.end());
+  camera_ids.erase(std::unique(camera_ids.begin(), camera_ids.end()), camera_ids.end());
+
+  std::vector<double> camera_storage;
   std::vector<PoseEntry> poses;
-  poses.reserve(rec->NumRegImages());
-  std::unordered_map<camera_t, Camera*> used_cameras;
-  std::unordered_map<camera_t, bool> camera_sees_variable;
-  auto pose_of = [&](image_t id) -> PoseEntry& {
-    auto it = pose_index.find(id);
-    if (it != pose_index.end()) return poses[it->second];
+  std::unordered_map<image_t, size_t> pose_index;
+  poses.reserve(image_ids.size());
+  size_t storage_size = internal::kPoseSize * image_ids.size();
+  for (camera_t id : camera_ids) storage_size += rec->GetCamera(id).params.size();
+  camera_storage.reserve(storage_size);
+  for (image_t id : image_ids) {
     PoseEntry e;
     e.image = &rec->GetImage(id);
     e.variable = config.images.count(id) > 0 && config.constant_poses.count(id) == 0;
+    e.offset = camera_storage.size();
     const Rigid3d& T = e.image->cam_from_world;
-    e.pose = {T.rotation.x(),    T.rotation.y(),    T.rotation.z(),   T.rotation.w(),
-              T.translation.x(), T.translation.y(), T.translation.z()};
+    for (double v : {T.rotation.x(), T.rotation.y(), T.rotation.z(), T.rotation.w(),
+                     T.translation.x(), T.translation.y(), T.translation.z()}) {
+      camera_storage.push_back(v);
+    }
     pose_index.emplace(id, poses.size());
     poses.push_back(e);
-    return poses.back();
+  }
+  struct CameraEntry {
+    Camera* camera = nullptr;
+    size_t offset = 0;
+    bool sees_variable = false;
   };
-  // Poses must not move in memory once Ceres holds pointers to them: size the vector first.
-  {
-    std::vector<image_t> ids;
-    for (point3D_t pid : point_ids) {
-      if (!rec->HasPoint3D(pid)) continue;
-      for (const TrackElement& el : rec->GetPoint3D(pid).track) ids.push_back(el.image_id);
-    }
-    std::sort(ids.begin(), ids.end());
-    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
-    poses.reserve(ids.size());
-    for (image_t id : ids) {
-      if (rec->GetImage(id).registered) pose_of(id);
-    }
+  std::vector<CameraEntry> cameras;
+  std::unordered_map<camera_t, size_t> camera_index;
+  for (camera_t id : camera_ids) {
+    CameraEntry c;
+    c.camera = &rec->GetCamera(id);
+    c.offset = camera_storage.size();
+    camera_storage.insert(camera_storage.end(), c.camera->params.begin(), c.camera->params.end());
+    camera_index.emplace(id, cameras.size());
+    cameras.push_back(c);
+  }
+  MVR_CHECK(camera_storage.size() == storage_size);  // no reallocation: pointers stay valid
+  auto pose_data = [&](const PoseEntry& e) { return camera_storage.data() + e.offset; };
+  for (const PoseEntry& e : poses)
+    cameras[camera_index.at(e.image->camera_id)].sees_variable |= e.variable;
+
+  std::vector<Point3D*> points;
+  std::vector<point3D_t> used_point_ids;
+  std::vector<double> point_storage;
+  points.reserve(point_ids.size());
+  point_storage.reserve(3 * point_ids.size());
+  for (point3D_t pid : point_ids) {
+    if (!rec->HasPoint3D(pid)) continue;
+    Point3D& point = rec->GetPoint3D(pid);
+    bool any = false;
+    for (const TrackElement& el : point.track) any |= pose_index.count(el.image_id) > 0;
+    if (!any) continue;
+    points.push_back(&point);
+    used_point_ids.push_back(pid);
+    point_storage.insert(point_storage.end(), point.xyz.data(), point.xyz.data() + 3);
   }
 
   internal::ReprojectionCostStore costs;  // outlive the problem (declared first)
@@ -202,41 +242,38 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
   std::unique_ptr<ceres::LossFunction> loss(MakeLoss(options.loss, options.loss_scale));
   ceres::Problem problem(problem_options);
 
-  std::vector<Point3D*> points;
-  points.reserve(point_ids.size());
-  for (point3D_t pid : point_ids) {
-    if (!rec->HasPoint3D(pid)) continue;
-    Point3D& point = rec->GetPoint3D(pid);
-    bool any = false;
+  for (size_t k = 0; k < points.size(); ++k) {
+    Point3D& point = *points[k];
+    double* xyz = point_storage.data() + 3 * k;
     for (const TrackElement& el : point.track) {
       auto it = pose_index.find(el.image_id);
       if (it == pose_index.end()) continue;  // unregistered
-      PoseEntry& e = poses[it->second];
-      Camera*& camera = used_cameras[e.image->camera_id];
-      if (!camera) camera = &rec->GetCamera(e.image->camera_id);
-      camera_sees_variable[e.image->camera_id] |= e.variable;
-      problem.AddResidualBlock(costs.Create(camera->model_id, e.image->points2D[el.point2D_idx].xy),
-                               loss.get(), e.pose.data(), point.xyz.data(), camera->params.data());
+      const PoseEntry& e = poses[it->second];
+      CameraEntry& c = cameras[camera_index.at(e.image->camera_id)];
+      problem.AddResidualBlock(
+          costs.Create(c.camera->model_id, e.image->points2D[el.point2D_idx].xy), loss.get(),
+          pose_data(e), xyz, camera_storage.data() + c.offset);
       summary.num_residuals += 2;
-      any = true;
     }
-    if (!any) continue;
-    points.push_back(&point);
-    if (config.constant_points.count(pid)) problem.SetParameterBlockConstant(point.xyz.data());
+  }
+  for (size_t k = 0; k < points.size(); ++k) {
+    if (config.constant_points.count(used_point_ids[k])) {
+      problem.SetParameterBlockConstant(point_storage.data() + 3 * k);
+    }
   }
   summary.num_points = points.size();
 
   // --- poses, gauge, intrinsics ----------------------------------------------------------------
-  for (PoseEntry& e : poses) {
-    if (!problem.HasParameterBlock(e.pose.data())) continue;
+  for (const PoseEntry& e : poses) {
+    if (!problem.HasParameterBlock(pose_data(e))) continue;
     if (e.variable) {
       ++summary.num_variable_images;
       problem.SetManifold(
-          e.pose.data(),
+          pose_data(e),
           new ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>>);
     } else {
       ++summary.num_constant_images;
-      problem.SetParameterBlockConstant(e.pose.data());
+      problem.SetParameterBlockConstant(pose_data(e));
     }
   }
   // Scale gauge: a residual on the distance between two camera centres.
@@ -245,41 +282,37 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
       config.scale_fixed_image != config.scale_reference_image &&
       pose_index.count(config.scale_fixed_image) && rec->HasImage(config.scale_reference_image) &&
       rec->GetImage(config.scale_reference_image).registered) {
-    PoseEntry& e = poses[pose_index.at(config.scale_fixed_image)];
+    const PoseEntry& e = poses[pose_index.at(config.scale_fixed_image)];
     const Eigen::Vector3d ref = rec->GetImage(config.scale_reference_image).ProjectionCenter();
     const double d0 = (e.image->ProjectionCenter() - ref).norm();
-    if (e.variable && d0 > 0 && problem.HasParameterBlock(e.pose.data())) {
+    if (e.variable && d0 > 0 && problem.HasParameterBlock(pose_data(e))) {
       // Its weight only has to make the scale direction well-conditioned (the reprojection costs
       // do not depend on it); about the size of the reprojection curvature of a pose.
       const double weight = 10.0 * std::sqrt(std::max<double>(1.0, summary.num_residuals));
       gauge_cost.reset(
           new ceres::AutoDiffCostFunction<internal::ScaleGaugeCost, 1, internal::kPoseSize>(
               new internal::ScaleGaugeCost(ref, d0, weight)));
-      problem.AddResidualBlock(gauge_cost.get(), nullptr, e.pose.data());
+      problem.AddResidualBlock(gauge_cost.get(), nullptr, pose_data(e));
     }
   }
-  for (auto& [id, camera] : used_cameras) {
-    const std::vector<int> constant = ConstantIntrinsics(*camera, options);
-    const int n = static_cast<int>(camera->params.size());
-    if (!camera_sees_variable[id] || static_cast<int>(constant.size()) == n) {
-      problem.SetParameterBlockConstant(camera->params.data());
+  for (const CameraEntry& c : cameras) {
+    double* params = camera_storage.data() + c.offset;
+    if (!problem.HasParameterBlock(params)) continue;
+    const std::vector<int> constant = ConstantIntrinsics(*c.camera, options);
+    const int n = static_cast<int>(c.camera->params.size());
+    if (!c.sees_variable || static_cast<int>(constant.size()) == n) {
+      problem.SetParameterBlockConstant(params);
     } else if (!constant.empty()) {
-      problem.SetManifold(camera->params.data(), new ceres::SubsetManifold(n, constant));
+      problem.SetManifold(params, new ceres::SubsetManifold(n, constant));
     }
   }
+
   if (summary.num_residuals == 0 || summary.num_variable_images + summary.num_points == 0) {
     summary.success = true;
     summary.message = "nothing to adjust";
     summary.seconds = timer.ElapsedSeconds();
     return summary;
   }
-
-  // --- backup, so that a failed solve leaves the model as it was -------------------------------
-  // (poses live in the entries and are only copied back on success).
-  std::vector<std::pair<double*, std::vector<double>>> backup;
-  auto save = [&](double* p, int n) { backup.emplace_back(p, std::vector<double>(p, p + n)); };
-  for (Point3D* p : points) save(p->xyz.data(), 3);
-  for (auto& [id, camera] : used_cameras) save(camera->params.data(), camera->params.size());
 
   // --- solve ------------------------------------------------------------------------------------
   ceres::Solver::Options solver_options;
@@ -306,11 +339,16 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
   }
   // Points first in the elimination order (the Schur complement is over the cameras).
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (Point3D* p : points) ordering->AddElementToGroup(p->xyz.data(), 0);
-  for (PoseEntry& e : poses) {
-    if (problem.HasParameterBlock(e.pose.data())) ordering->AddElementToGroup(e.pose.data(), 1);
+  for (size_t k = 0; k < points.size(); ++k) {
+    ordering->AddElementToGroup(point_storage.data() + 3 * k, 0);
   }
-  for (auto& [id, camera] : used_cameras) ordering->AddElementToGroup(camera->params.data(), 1);
+  for (const PoseEntry& e : poses) {
+    if (problem.HasParameterBlock(pose_data(e))) ordering->AddElementToGroup(pose_data(e), 1);
+  }
+  for (const CameraEntry& c : cameras) {
+    double* params = camera_storage.data() + c.offset;
+    if (problem.HasParameterBlock(params)) ordering->AddElementToGroup(params, 1);
+  }
   solver_options.linear_solver_ordering = ordering;
 
   summary.seconds_setup = timer.ElapsedSeconds();
@@ -327,21 +365,30 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
   summary.initial_cost = ceres_summary.initial_cost;
   summary.final_cost = ceres_summary.final_cost;
   summary.message = ceres_summary.message;
-  bool finite = true;
-  for (const auto& [p, values] : backup) finite &= AllFinite(p, static_cast<int>(values.size()));
-  for (const PoseEntry& e : poses) finite &= !e.variable || AllFinite(e.pose.data(), 7);
+  // The model is only written when the solve is usable and finite: a failed adjustment leaves it
+  // exactly as it was.
+  const bool finite = AllFinite(camera_storage.data(), static_cast<int>(camera_storage.size())) &&
+                      AllFinite(point_storage.data(), static_cast<int>(point_storage.size()));
   summary.success =
       ceres_summary.IsSolutionUsable() && finite && std::isfinite(ceres_summary.final_cost);
   if (!summary.success) {
-    for (const auto& [p, values] : backup) std::copy(values.begin(), values.end(), p);
-    if (!finite) summary.message = "non-finite parameters after the solve; restored";
-    LogWarning("bundle adjustment failed ({}); parameters restored", summary.message);
+    if (!finite) summary.message = "non-finite parameters after the solve; model unchanged";
+    LogWarning("bundle adjustment failed ({}); model unchanged", summary.message);
   } else {
     for (const PoseEntry& e : poses) {
       if (!e.variable) continue;
-      const double* p = e.pose.data();
+      const double* p = pose_data(e);
       e.image->cam_from_world.rotation = Eigen::Quaterniond(p[3], p[0], p[1], p[2]).normalized();
       e.image->cam_from_world.translation = Eigen::Vector3d(p[4], p[5], p[6]);
+    }
+    for (const CameraEntry& c : cameras) {
+      std::copy(camera_storage.begin() + c.offset,
+                camera_storage.begin() + c.offset + c.camera->params.size(),
+                c.camera->params.begin());
+    }
+    for (size_t k = 0; k < points.size(); ++k) {
+      points[k]->xyz =
+          Eigen::Vector3d(point_storage[3 * k], point_storage[3 * k + 1], point_storage[3 * k + 2]);
     }
   }
   summary.seconds = timer.ElapsedSeconds();

@@ -25,6 +25,7 @@ void LoopClosureOptions::Check() const {
                    "must be in (0, 1]");
   MVR_CHECK_OPTION(min_covisibility >= 1, "loop.min_covisibility", "must be >= 1");
   MVR_CHECK_OPTION(loop_edge_weight > 0, "loop.loop_edge_weight", "must be > 0");
+  MVR_CHECK_OPTION(merge_max_error > 0, "loop.merge_max_error", "must be > 0");
   pose_graph.Check();
 }
 
@@ -164,74 +165,128 @@ LoopClosureReport DetectAndCloseLoop(const CorrespondenceGraph& graph, image_t i
     return report;
   }
 
-  // --- Sim(3) pose graph -------------------------------------------------------------------------
-  std::map<image_t, Sim3d> poses;
-  for (const image_t id : rec->RegImageIds()) poses[id] = ToSim3(rec->GetImage(id).cam_from_world);
-  std::unordered_map<uint64_t, int> covisibility;
-  std::vector<image_t> observers;
-  for (const auto& [pid, point] : rec->Points3D()) {
-    observers.clear();
-    for (const TrackElement& el : point.track) {
-      if (rec->GetImage(el.image_id).registered) observers.push_back(el.image_id);
-    }
-    for (size_t a = 0; a < observers.size(); ++a) {
-      for (size_t b = a + 1; b < observers.size(); ++b) {
-        const ImagePair p = ImagePair::Ordered(observers[a], observers[b]);
-        ++covisibility[(static_cast<uint64_t>(p.image_id1) << 32) | p.image_id2];
+  // --- 1. correct the current end: the image and its covisible images take the similarity ----
+  auto covisibility_of = [&]() {
+    std::unordered_map<uint64_t, int> covisibility;
+    std::vector<image_t> observers;
+    for (const auto& [pid, point] : rec->Points3D()) {
+      observers.clear();
+      for (const TrackElement& el : point.track) {
+        if (rec->GetImage(el.image_id).registered) observers.push_back(el.image_id);
+      }
+      for (size_t a = 0; a < observers.size(); ++a) {
+        for (size_t b = a + 1; b < observers.size(); ++b) {
+          const ImagePair p = ImagePair::Ordered(observers[a], observers[b]);
+          ++covisibility[(static_cast<uint64_t>(p.image_id1) << 32) | p.image_id2];
+        }
       }
     }
+    return covisibility;
+  };
+  auto key_of = [](image_t a, image_t b) {
+    const ImagePair p = ImagePair::Ordered(a, b);
+    return (static_cast<uint64_t>(p.image_id1) << 32) | p.image_id2;
+  };
+  // The older end: the images observing the older duplicates.
+  std::set<image_t> older_end;
+  for (size_t k = 0; k < dups.size(); ++k) {
+    if (!sim.inlier_mask[k]) continue;
+    for (const TrackElement& el : rec->GetPoint3D(dups[k].other).track)
+      older_end.insert(el.image_id);
   }
-  std::vector<PoseGraphEdge> edges;
-  for (const auto& [key, count] : covisibility) {
-    if (count < options.min_covisibility) continue;
-    const image_t a = static_cast<image_t>(key >> 32), b = static_cast<image_t>(key & 0xffffffffu);
-    PoseGraphEdge e;
-    e.image_id_a = a;
-    e.image_id_b = b;
-    e.a_from_b = poses.at(a) * poses.at(b).Inverse();
-    edges.push_back(e);
+  older_end.erase(image_id);
+  const std::unordered_map<uint64_t, int> covisibility = covisibility_of();
+  std::set<image_t> current_end = {image_id};
+  for (const image_t id : rec->RegImageIds()) {
+    if (id == image_id || older_end.count(id)) continue;
+    const auto it = covisibility.find(key_of(id, image_id));
+    if (it != covisibility.end() && it->second >= options.min_covisibility) current_end.insert(id);
   }
-  std::sort(edges.begin(), edges.end(), [](const PoseGraphEdge& x, const PoseGraphEdge& y) {
-    return x.image_id_a != y.image_id_a ? x.image_id_a < y.image_id_a : x.image_id_b < y.image_id_b;
-  });
-  PoseGraphEdge loop;
-  loop.image_id_a = image_id;
-  loop.image_id_b = report.loop_image_id;
-  loop.a_from_b = corrected_sim * poses.at(report.loop_image_id).Inverse();
-  loop.weight = options.loop_edge_weight;
-  edges.push_back(loop);
-  std::set<image_t> fixed;
-  fixed.insert(gauge_image != image_id && poses.count(gauge_image) ? gauge_image
-                                                                   : report.loop_image_id);
-  std::map<image_t, Sim3d> optimized = poses;
-  report.pose_graph = OptimizeSim3PoseGraph(edges, fixed, options.pose_graph, &optimized);
-  if (!report.pose_graph.success) {
-    report.reason = "pose graph failed: " + report.pose_graph.message;
-    report.seconds = timer.ElapsedSeconds();
-    return report;
-  }
-
-  // --- apply: points with their reference image, then the poses --------------------------------
+  std::map<image_t, Sim3d> original;
+  for (const image_t id : rec->RegImageIds())
+    original[id] = ToSim3(rec->GetImage(id).cam_from_world);
+  std::map<image_t, Sim3d> corrected_poses = original;
+  const Sim3d current_from_older = older_from_current.Inverse();
+  for (image_t id : current_end) corrected_poses[id] = original[id] * current_from_older;
+  // Points move with their reference image (their first registered observer).
+  auto reference_of = [&](const Point3D& point) {
+    for (const TrackElement& el : point.track) {
+      if (original.count(el.image_id)) return el.image_id;
+    }
+    return kInvalidImageId;
+  };
   std::vector<point3D_t> point_ids;
   point_ids.reserve(rec->NumPoints3D());
   for (const auto& [pid, point] : rec->Points3D()) point_ids.push_back(pid);
   for (point3D_t pid : point_ids) {
     Point3D& point = rec->GetPoint3D(pid);
-    image_t ref = kInvalidImageId;
-    for (const TrackElement& el : point.track) {
-      if (poses.count(el.image_id)) {
-        ref = el.image_id;
-        break;
-      }
-    }
-    if (ref == kInvalidImageId) continue;
-    point.xyz = optimized.at(ref).Inverse() * (poses.at(ref) * point.xyz);
+    if (current_end.count(reference_of(point))) point.xyz = older_from_current * point.xyz;
   }
-  for (const auto& [id, s] : optimized) rec->GetImage(id).cam_from_world = ToRigid(s);
+  for (image_t id : current_end) rec->GetImage(id).cam_from_world = ToRigid(corrected_poses[id]);
 
-  for (const Dup& d : dups) {
-    report.num_merged +=
-        triangulator->TryMerge(d.mine, d.other, options.max_reproj_error) != kInvalidPoint3DId;
+  // --- 2. merge the duplicates, which now nearly coincide ---------------------------------------
+  for (size_t k = 0; k < dups.size(); ++k) {
+    if (!sim.inlier_mask[k]) continue;
+    report.num_merged += triangulator->TryMerge(dups[k].mine, dups[k].other,
+                                                options.merge_max_error) != kInvalidPoint3DId;
+  }
+
+  // --- 3. Sim(3) pose graph: spread the correction over the images between the two ends --------
+  // Edges between covisible images, measured by the model before the correction (the chain as it
+  // was), except the loop edges between the corrected end and the older end (measured after it).
+  const std::unordered_map<uint64_t, int> loop_covisibility = covisibility_of();
+  std::vector<PoseGraphEdge> edges;
+  for (const auto& [key, count] : loop_covisibility) {
+    if (count < options.min_covisibility) continue;
+    const image_t a = static_cast<image_t>(key >> 32), b = static_cast<image_t>(key & 0xffffffffu);
+    const bool loop_edge = (current_end.count(a) && older_end.count(b)) ||
+                           (current_end.count(b) && older_end.count(a));
+    const bool cross = current_end.count(a) != current_end.count(b);
+    PoseGraphEdge e;
+    e.image_id_a = a;
+    e.image_id_b = b;
+    if (loop_edge) {
+      e.a_from_b = corrected_poses.at(a) * corrected_poses.at(b).Inverse();
+      e.weight = options.loop_edge_weight;
+    } else if (cross || !covisibility.count(key)) {
+      e.a_from_b = original.at(a) * original.at(b).Inverse();
+    } else {
+      e.a_from_b = corrected_poses.at(a) * corrected_poses.at(b).Inverse();
+    }
+    edges.push_back(e);
+  }
+  std::sort(edges.begin(), edges.end(), [](const PoseGraphEdge& x, const PoseGraphEdge& y) {
+    return x.image_id_a != y.image_id_a ? x.image_id_a < y.image_id_a : x.image_id_b < y.image_id_b;
+  });
+  std::set<image_t> fixed;
+  fixed.insert(original.count(gauge_image) && !current_end.count(gauge_image)
+                   ? gauge_image
+                   : report.loop_image_id);
+  std::map<image_t, Sim3d> optimized = corrected_poses;
+  report.pose_graph = OptimizeSim3PoseGraph(edges, fixed, options.pose_graph, &optimized);
+  if (!report.pose_graph.success) {
+    // The correction of the current end and the merges stand; the global BA that follows
+    // spreads the rest.
+    LogWarning("loop closing: pose graph failed ({}); keeping the local correction",
+               report.pose_graph.message);
+    optimized = corrected_poses;
+  }
+
+  // --- 4. apply: points with their reference image, then the poses -------------------------------
+  point_ids.clear();
+  for (const auto& [pid, point] : rec->Points3D()) point_ids.push_back(pid);
+  for (point3D_t pid : point_ids) {
+    Point3D& point = rec->GetPoint3D(pid);
+    const image_t ref = reference_of(point);
+    if (ref == kInvalidImageId) continue;
+    point.xyz = optimized.at(ref).Inverse() * (corrected_poses.at(ref) * point.xyz);
+  }
+  for (const auto& [id, pose] : optimized) rec->GetImage(id).cam_from_world = ToRigid(pose);
+  // Duplicates the first pass could not merge may fit now.
+  for (size_t k = 0; k < dups.size(); ++k) {
+    if (!sim.inlier_mask[k]) continue;
+    report.num_merged += triangulator->TryMerge(dups[k].mine, dups[k].other,
+                                                options.merge_max_error) != kInvalidPoint3DId;
   }
   report.closed = report.corrected = true;
   report.seconds = timer.ElapsedSeconds();

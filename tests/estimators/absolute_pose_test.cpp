@@ -127,6 +127,25 @@ TEST(AbsolutePose, RefinementReachesTheLeastSquaresOptimum) {
   EXPECT_LT(refined_err, 0.01 * start_err);
 }
 
+TEST(AbsolutePose, RefinementConvergesInAFewIterationsWithARobustLoss) {
+  // Gauss-Newton with the exact Jacobian converges fast; a wrong Jacobian (e.g. one that ignores
+  // how a rotation step moves the translation) crawls and fails this.
+  Rng rng(7);
+  for (int t = 0; t < 20; ++t) {
+    const PnPProblem p = MakeProblem(&rng, 300, 1e-3);
+    Rigid3d start = p.cam_from_world;
+    start.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(1.0 * M_PI / 180,
+                                                          Eigen::Vector3d(1, 1, 0).normalized())) *
+                     start.rotation;
+    start.translation += 0.03 * Eigen::Vector3d(-1, 0.5, 0.2);
+    Rigid3d refined = start;
+    ASSERT_TRUE(RefineAbsolutePose(p.x, p.X, &refined, 6, 4e-3));
+    // The noise (1e-3) limits the accuracy to about 1e-4 rad.
+    EXPECT_LT(RotationDistanceDeg(refined.rotation, p.cam_from_world.rotation), 0.02);
+    EXPECT_LT((refined.Center() - p.cam_from_world.Center()).norm(), 2e-3);
+  }
+}
+
 TEST(AbsolutePose, RansacFindsThePoseAmongOutliers) {
   Rng rng(6);
   for (const P3PSolver solver : {P3PSolver::kKneip, P3PSolver::kGao}) {

@@ -206,3 +206,58 @@ TEST(Debug, WalkPairCost) {
   }
 }
 }  // namespace mvr
+#include "mvr/sfm/image_registration.h"
+#include "mvr/sfm/triangulator.h"
+#include "sfm_test_util.h"
+namespace mvr {
+TEST(Debug, Reg) {
+  test::GraphFixture f(test::MakeOrbitGroundTruth(12, 3000, 500, 640, 480, 1));
+  Triangulator triangulator(f.graph, &f.rec, {});
+  for (image_t id = 1; id < 12; ++id) {
+    f.RegisterAtTruth(id);
+    triangulator.TriangulateImage(id);
+  }
+  std::printf("points %zu reproj %.3f\n", f.rec.NumPoints3D(),
+              f.rec.ComputeMeanReprojectionError());
+  // point accuracy: distance to surface
+  const RegistrationReport r = RegisterImage(f.graph, 12, {}, 0, &f.rec);
+  const Image& image = f.rec.GetImage(12);
+  const Image& truth = f.input.gt.GetImage(12);
+  std::printf("corr %zu inl %zu trials %d rot %.3f\n", r.num_correspondences, r.num_inliers,
+              r.num_trials,
+              RotationDistanceDeg(image.cam_from_world.rotation, truth.cam_from_world.rotation));
+  // reprojection error of image 12 observations under the truth vs estimate
+  double e_est = 0, e_true = 0;
+  int n = 0;
+  for (point2D_t i = 0; i < image.points2D.size(); ++i) {
+    if (!image.points2D[i].HasPoint3D()) continue;
+    const auto& X = f.rec.GetPoint3D(image.points2D[i].point3D_id).xyz;
+    e_est +=
+        (f.rec.GetCamera(1).ImgFromCam(image.cam_from_world * X) - image.points2D[i].xy).norm();
+    e_true +=
+        (f.rec.GetCamera(1).ImgFromCam(truth.cam_from_world * X) - image.points2D[i].xy).norm();
+    ++n;
+  }
+  std::printf("n %d mean err est %.3f truth %.3f\n", n, e_est / n, e_true / n);
+}
+}  // namespace mvr
+namespace mvr {
+TEST(Debug, OrbitPairs) {
+  const Reconstruction gt = test::MakeOrbitGroundTruth(12, 3000, 500, 640, 480, 5);
+  test::SceneNoiseOptions noise;
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+  int bad = 0;
+  for (const auto& p : input.matches.pairs) {
+    const Rigid3d rel =
+        gt.GetImage(p.image_id2).cam_from_world * gt.GetImage(p.image_id1).cam_from_world.Inverse();
+    const double rot = RotationDistanceDeg(rel.rotation, p.geometry.cam2_from_cam1.rotation);
+    if (rot > 1) {
+      ++bad;
+      std::printf("pair %u-%u inliers %zu raw %zu angle %.1f: rot err %.2f\n", p.image_id1,
+                  p.image_id2, p.geometry.inlier_matches.size(), p.raw_matches.size(),
+                  p.geometry.tri_angle_deg, rot);
+    }
+  }
+  std::printf("%d bad of %zu\n", bad, input.matches.pairs.size());
+}
+}  // namespace mvr

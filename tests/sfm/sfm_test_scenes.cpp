@@ -11,6 +11,7 @@
 #include "mvr/estimators/triangulation.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/feature_file.h"
+#include "mvr/sfm/bundle_adjustment.h"
 
 namespace fs = std::filesystem;
 
@@ -194,6 +195,9 @@ SyntheticSfmInput MakeSfmInput(const Reconstruction& gt, const SceneNoiseOptions
     std::vector<size_t> perm(kps.size());
     std::iota(perm.begin(), perm.end(), 0);
     std::shuffle(perm.begin(), perm.end(), rng.engine());
+    std::vector<point3D_t> owners(perm.size());
+    for (size_t k = 0; k < perm.size(); ++k) owners[k] = owner[perm[k]];
+    input.keypoint_points.push_back(std::move(owners));
     FeatureSet f;
     f.detector = "synthetic";
     f.image_width = camera.width;
@@ -263,7 +267,8 @@ SyntheticSfmInput MakeSfmInput(const Reconstruction& gt, const SceneNoiseOptions
       PoseFromEssentialMatrix(r.model, in1, in2, &g.cam2_from_cam1);
       std::vector<double> angles;
       const Matrix3x4d P1 = Rigid3d().ToMatrix(), P2 = g.cam2_from_cam1.ToMatrix();
-      for (size_t k = 0; k < in1.size(); ++k) {
+      const size_t stride = std::max<size_t>(1, in1.size() / 200);  // a sample is enough
+      for (size_t k = 0; k < in1.size(); k += stride) {
         Eigen::Vector3d X;
         if (TriangulatePointDLT({P1, P2}, {in1[k], in2[k]}, &X)) {
           angles.push_back(
@@ -279,6 +284,78 @@ SyntheticSfmInput MakeSfmInput(const Reconstruction& gt, const SceneNoiseOptions
     }
   }
   return input;
+}
+
+Reconstruction OracleAdjustment(const SyntheticSfmInput& input) {
+  Reconstruction rec;
+  for (const auto& [id, camera] : input.gt.Cameras()) rec.AddCamera(camera);
+  for (const auto& [id, g] : input.gt.Images()) {
+    Image image;
+    image.image_id = id;
+    image.camera_id = g.camera_id;
+    image.name = g.name;
+    image.registered = true;
+    image.cam_from_world = g.cam_from_world;
+    const FeatureSet& f = input.features[id - 1];
+    image.points2D.resize(f.keypoints.size());
+    for (size_t k = 0; k < f.keypoints.size(); ++k) {
+      image.points2D[k].xy = Eigen::Vector2d(f.keypoints[k].x, f.keypoints[k].y);
+    }
+    rec.AddImage(image);
+  }
+  std::unordered_map<point3D_t, Track> tracks;
+  for (size_t i = 0; i < input.keypoint_points.size(); ++i) {
+    for (size_t k = 0; k < input.keypoint_points[i].size(); ++k) {
+      const point3D_t pid = input.keypoint_points[i][k];
+      if (pid != kInvalidPoint3DId) {
+        tracks[pid].push_back({static_cast<image_t>(i + 1), static_cast<point2D_t>(k)});
+      }
+    }
+  }
+  for (auto& [pid, track] : tracks) {
+    if (track.size() >= 2) rec.AddPoint3D(input.gt.GetPoint3D(pid).xyz, std::move(track));
+  }
+  BundleAdjustmentOptions o;
+  o.max_num_iterations = 100;
+  o.function_tolerance = 1e-10;
+  BundleAdjustmentConfig c;
+  for (image_t id : rec.RegImageIds()) c.images.insert(id);
+  c.constant_poses.insert(1);
+  c.scale_fixed_image = 2;
+  c.scale_reference_image = 1;
+  RunBundleAdjustment(o, c, &rec);
+  return rec;
+}
+
+SyntheticSfmInput ConcatenateInputs(const SyntheticSfmInput& a, const SyntheticSfmInput& b) {
+  SyntheticSfmInput out = a;
+  const image_t offset = static_cast<image_t>(a.matches.image_names.size());
+  camera_t camera_offset = 0;
+  for (const auto& [id, c] : out.gt.Cameras()) camera_offset = std::max(camera_offset, id);
+  for (const auto& [id, c] : b.gt.Cameras()) {
+    Camera camera = c;
+    camera.camera_id += camera_offset;
+    out.gt.AddCamera(camera);
+  }
+  for (const auto& [id, g] : b.gt.Images()) {
+    Image image;
+    image.image_id = id + offset;
+    image.camera_id = g.camera_id + camera_offset;
+    image.name = "b_" + g.name;
+    image.registered = g.registered;
+    image.cam_from_world = g.cam_from_world;
+    out.gt.AddImage(image);  // poses only: the two scenes have unrelated frames
+  }
+  for (const std::string& name : b.matches.image_names)
+    out.matches.image_names.push_back("b_" + name);
+  for (ImagePairMatches p : b.matches.pairs) {
+    p.image_id1 += offset;
+    p.image_id2 += offset;
+    out.matches.pairs.push_back(std::move(p));
+  }
+  out.features.insert(out.features.end(), b.features.begin(), b.features.end());
+  out.keypoint_points.clear();  // point ids would collide; not needed for two-scene tests
+  return out;
 }
 
 void WriteSfmWorkspace(const SyntheticSfmInput& input, const std::string& workspace) {

@@ -28,7 +28,19 @@ struct SyntheticSfmInput {
   Reconstruction gt;  // true cameras and poses (all registered), points with true tracks
   MatchSet matches;
   std::vector<FeatureSet> features;  // one per matches.image_names entry
+  // Per image (index = image id - 1), per keypoint: the ground-truth point it observes, or
+  // kInvalidPoint3DId for clutter.
+  std::vector<std::vector<point3D_t>> keypoint_points;
 };
+
+// The best any mapper can do with these keypoints: bundle adjustment started at the true poses
+// and points, with the true tracks of the detected keypoints (first pose and the distance to
+// the second held). Returns the adjusted model.
+Reconstruction OracleAdjustment(const SyntheticSfmInput& input);
+
+// Two inputs side by side (b's images renumbered after a's, names prefixed "b_"): no pair joins
+// them, so a mapper must return two models.
+SyntheticSfmInput ConcatenateInputs(const SyntheticSfmInput& a, const SyntheticSfmInput& b);
 
 // Cameras on a horizontal ring (radius 5, heights +-0.5) looking at a bumpy ball of radius 1.5
 // whose surface points are visible only from the side they face (within 75 degrees of the normal),

@@ -34,7 +34,11 @@ struct LoopClosureOptions {
   // correct: the duplicates are merged without a pose graph.
   double consistent_ratio = 0.7;
   int min_covisibility = 15;  // pose-graph edges join images sharing at least this many points
-  double loop_edge_weight = 10.0;
+  double loop_edge_weight =
+      100.0;  // relative to a covisibility edge: the loop holds, the chain bends
+  // Duplicates are merged after the correction when one point fits all their observations within
+  // this many pixels (looser than max_reproj_error: the global BA that follows settles them).
+  double merge_max_error = 8.0;
   PoseGraphOptions pose_graph;
   void Check() const;
 };
