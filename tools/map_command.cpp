@@ -13,6 +13,7 @@ RunFn AddMap(CLI::App* sub) {
     MappingOptions options;
     bool no_loop_closing = false;
     bool multiple_cameras = false;
+    std::string local_ba = "new-image";
   };
   auto a = std::make_shared<Args>();
   sub->add_option("--workspace", a->workspace,
@@ -35,6 +36,11 @@ RunFn AddMap(CLI::App* sub) {
   sub->add_option("--loop-min-gap", a->options.mapper.graph.loop_min_sequence_gap,
                   "Pairs whose images are at least this far apart in sequence are loop pairs")
       ->capture_default_str();
+  sub->add_option("--local-ba", a->local_ba,
+                  "Local bundle adjustment after each image: local-images (the new image and its "
+                  "neighbours with all their points) or new-image (the new image and its points)")
+      ->check(CLI::IsMember({"local-images", "new-image"}))
+      ->capture_default_str();
   sub->add_option("--threads", a->options.num_threads, "Threads (<= 0: all)")
       ->capture_default_str();
   sub->add_option("--seed", a->options.random_seed, "Random seed")->capture_default_str();
@@ -50,6 +56,9 @@ RunFn AddMap(CLI::App* sub) {
     }
     a->options.camera.single_camera = !a->multiple_cameras;
     a->options.loop_closing = !a->no_loop_closing;
+    a->options.mapper.local_ba_mode = a->local_ba == "new-image"
+                                          ? IncrementalMapperOptions::LocalBAMode::kNewImage
+                                          : IncrementalMapperOptions::LocalBAMode::kLocalImages;
     const MappingSummary summary = MapWorkspace(a->workspace, a->options);
     return summary.success ? kExitOk : kExitFailed;
   };

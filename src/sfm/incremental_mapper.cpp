@@ -259,22 +259,26 @@ class ModelBuilder {
     });
     BundleAdjustmentConfig config;
     config.images.insert(image_id);
-    for (size_t k = 0;
-         k < ranked.size() && config.images.size() < static_cast<size_t>(o_.local_ba_num_images);
-         ++k) {
-      config.images.insert(ranked[k].second);
-    }
-    if (o_.local_ba_new_image_points_only) {
+    if (o_.local_ba_mode == IncrementalMapperOptions::LocalBAMode::kLocalImages) {
+      for (size_t k = 0;
+           k < ranked.size() && config.images.size() < static_cast<size_t>(o_.local_ba_num_images);
+           ++k) {
+        config.images.insert(ranked[k].second);
+      }
+    } else {
       for (const Point2D& p : image.points2D) {
         if (p.HasPoint3D()) config.points.insert(p.point3D_id);
       }
     }
-    // Gauge: the images outside the local set that observe the points are held; if fewer than
-    // two are, hold what the global adjustment holds.
+    // Gauge: the images outside the local set that observe the points are held. With fewer than
+    // two of them, hold the pose of the best neighbour in the set and the distance to the next
+    // (or what the global adjustment holds when the set is the whole model).
     std::set<image_t> observers;
     auto note_observers = [&](point3D_t pid) {
       for (const TrackElement& el : rec_.GetPoint3D(pid).track) {
-        if (!config.images.count(el.image_id)) observers.insert(el.image_id);
+        if (!config.images.count(el.image_id) && rec_.GetImage(el.image_id).registered) {
+          observers.insert(el.image_id);
+        }
       }
       return observers.size() >= 2;
     };
@@ -291,11 +295,24 @@ class ModelBuilder {
         if (done) break;
       }
     }
-    if (observers.empty()) {
-      SetGlobalGauge(&config);
-    } else if (observers.size() == 1) {
+    if (observers.size() == 1) {
       config.scale_reference_image = *observers.begin();
-      config.scale_fixed_image = ranked.empty() ? image_id : ranked[0].second;
+      config.scale_fixed_image = image_id;
+    } else if (observers.empty()) {
+      if (config.images.size() >= rec_.NumRegImages()) {
+        SetGlobalGauge(&config);
+      } else {
+        // The set's own best neighbour anchors it.
+        std::vector<image_t> members;
+        for (const auto& [count, id] : ranked) {
+          if (config.images.count(id)) members.push_back(id);
+        }
+        if (!members.empty()) {
+          config.constant_poses.insert(members[0]);
+          config.scale_reference_image = members[0];
+          config.scale_fixed_image = members.size() > 1 ? members[1] : image_id;
+        }
+      }
     }
     const BundleAdjustmentSummary s = RunBundleAdjustment(o_.local_ba, config, &rec_);
     report_.bundle_adjustments.push_back({"local", model_, rec_.NumRegImages(), s});

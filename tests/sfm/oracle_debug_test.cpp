@@ -261,3 +261,10 @@ TEST(Debug, OrbitPairs) {
   std::printf("%d bad of %zu\n", bad, input.matches.pairs.size());
 }
 }  // namespace mvr
+namespace mvr {
+TEST(Debug, Ws10) {
+  const Reconstruction gt = test::MakeOrbitGroundTruth(10, 3000, 500, 640, 480, 11);
+  test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
+  test::WriteSfmWorkspace(input, "/tmp/ws10");
+}
+}  // namespace mvr

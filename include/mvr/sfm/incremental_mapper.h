@@ -38,10 +38,12 @@ struct IncrementalMapperOptions {
   BundleAdjustmentOptions local_ba = DefaultLocalBA();
   BundleAdjustmentOptions global_ba = DefaultGlobalBA();
   BundleAdjustmentOptions final_ba = DefaultFinalBA();  // the last global BA of each model
-  int local_ba_num_images = 6;  // the new image and its most covisible neighbours
-  // Local BA adjusts only the points the new image observes (true) or every point of the local
-  // images (false, as COLMAP).
-  bool local_ba_new_image_points_only = true;
+  // Local BA after each registration: kLocalImages adjusts the new image and its
+  // local_ba_num_images - 1 most covisible neighbours with every point they see (as COLMAP);
+  // kNewImage adjusts the new image and the points it sees, its neighbours held.
+  enum class LocalBAMode { kLocalImages, kNewImage };
+  LocalBAMode local_ba_mode = LocalBAMode::kNewImage;
+  int local_ba_num_images = 6;
   double global_ba_images_ratio = 1.4;  // global BA when the model has grown by this factor
   int global_ba_min_new_images = 1;     // ... and by at least this many images
   // An image that failed to register is tried again once it sees this factor more points.

@@ -1,0 +1,155 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "mvr/io/atomic_file.h"
+#include "mvr/io/bitmap_io.h"
+#include "mvr/io/colmap_model.h"
+#include "mvr/io/ply.h"
+#include "mvr/sfm/mapping.h"
+#include "sfm_test_scenes.h"
+#include "test_support.h"
+
+namespace fs = std::filesystem;
+
+namespace mvr {
+namespace {
+
+MappingOptions Known() {
+  MappingOptions o;
+  o.camera.model = "SIMPLE_RADIAL";
+  o.camera.params = {500, 320, 240, 0};
+  o.num_threads = 2;
+  return o;
+}
+
+// A workspace of a small orbit, with plain-coloured images (image k has colour (10k, 100, 200)).
+test::SyntheticSfmInput MakeWorkspace(const std::string& ws, bool with_images) {
+  const Reconstruction gt = test::MakeOrbitGroundTruth(10, 3000, 500, 640, 480, 11);
+  test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
+  test::WriteSfmWorkspace(input, ws);
+  if (with_images) {
+    for (size_t k = 0; k < input.matches.image_names.size(); ++k) {
+      BitmapU8 image(640, 480, 3);
+      for (int y = 0; y < 480; ++y) {
+        for (int x = 0; x < 640; ++x) {
+          image(x, y, 0) = static_cast<uint8_t>(10 * k);
+          image(x, y, 1) = 100;
+          image(x, y, 2) = 200;
+        }
+      }
+      WriteBitmap(ws + "/images/" + input.matches.image_names[k], image);
+    }
+  }
+  return input;
+}
+
+TEST(MapWorkspace, WritesModelsPointsAndSummary) {
+  test::TempDir dir;
+  const std::string ws = dir.path();
+  MakeWorkspace(ws, true);
+  // A stale model from an earlier run must not survive.
+  fs::create_directories(ws + "/sparse/7");
+  const MappingSummary s = MapWorkspace(ws, Known());
+  ASSERT_TRUE(s.success) << s.Brief();
+  EXPECT_FALSE(fs::exists(ws + "/sparse/7"));
+  const Reconstruction model = ReadColmapText(ws + "/sparse/0");
+  EXPECT_EQ(model.NumRegImages(), 10u);
+  EXPECT_GT(model.NumPoints3D(), 1000u);
+  model.Validate();
+  // Coloured points: every image has green 100 and blue 200.
+  const PlyData ply = ReadPly(ws + "/sparse/points.ply");
+  ASSERT_TRUE(ply.HasColors());
+  EXPECT_EQ(ply.vertices.size(), model.NumPoints3D());
+  for (const auto& c : ply.colors) {
+    EXPECT_EQ(c[1], 100);
+    EXPECT_EQ(c[2], 200);
+  }
+  EXPECT_TRUE(fs::exists(ws + "/sparse/0/points.ply"));
+  // The summary.
+  const nlohmann::json j = nlohmann::json::parse(ReadFileToString(ws + "/sparse/summary.json"));
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_EQ(j["models"][0]["num_registered"].get<int>(), 10);
+  EXPECT_EQ(j["models"][0]["registered"].size(), 10u);
+  EXPECT_EQ(j["unregistered"].size(), 0u);
+  EXPECT_GT(j["models"][0]["num_points"].get<int>(), 1000);
+  EXPECT_GT(j["models"][0]["mean_track_length"].get<double>(), 2.0);
+  EXPECT_LT(j["models"][0]["mean_reprojection_error_px"].get<double>(), 0.5);
+  EXPECT_GT(j["seconds"]["mapping"].get<double>(), 0.0);
+  EXPECT_GT(j["seconds"]["global_ba"].get<double>(), 0.0);
+  EXPECT_GT(j["bundle_adjustment"]["runs"].size(), 5u);
+  EXPECT_GT(j["bundle_adjustment"]["seconds_per_iteration"].get<double>(), 0.0);
+  EXPECT_EQ(j["models"][0]["cameras"][0]["model"].get<std::string>(), "SIMPLE_RADIAL");
+}
+
+TEST(MapWorkspace, AnUnreadableFeatureFileLeavesThatImageOut) {
+  test::TempDir dir;
+  const std::string ws = dir.path();
+  const test::SyntheticSfmInput input = MakeWorkspace(ws, false);
+  const std::string victim = input.matches.image_names[4];
+  WriteStringAtomic(ws + "/features/" + victim + ".feat", "not a feature file");
+  const MappingSummary s = MapWorkspace(ws, Known());
+  ASSERT_TRUE(s.success) << s.Brief();
+  ASSERT_EQ(s.unregistered.size(), 1u);
+  EXPECT_EQ(s.unregistered[0], victim);
+  EXPECT_EQ(s.models[0].num_registered, 9u);
+  bool mentioned = false;
+  for (const std::string& m : s.messages) mentioned |= m.find(victim) != std::string::npos;
+  EXPECT_TRUE(mentioned);
+  // No images folder: points are written uncoloured.
+  EXPECT_TRUE(fs::exists(ws + "/sparse/points.ply"));
+}
+
+TEST(MapWorkspace, MissingMatchesIsAnInputError) {
+  test::TempDir dir;
+  try {
+    MapWorkspace(dir.path(), Known());
+    FAIL() << "no exception";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("matches.bin"), std::string::npos);
+  }
+}
+
+TEST(MapCommand, RunsOnAWorkspaceAndReportsErrors) {
+  test::TempDir dir;
+  const std::string ws = dir.path();
+  MakeWorkspace(ws, false);
+  std::string out;
+  const std::string bin = test::MvreconBinary();
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws +
+                                 " --camera-model SIMPLE_RADIAL --camera-params 500,320,240,0 "
+                                 "--threads 2 --seed 3",
+                             &out),
+            0)
+      << out;
+  EXPECT_TRUE(fs::exists(ws + "/sparse/0/images.txt"));
+  EXPECT_NE(out.find("10 of 10 images"), std::string::npos) << out;
+  // Loop closing off and intrinsics estimated also run.
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws + " --no-loop-closing -q", &out), 0)
+      << out;
+  // Usage errors: a wrong parameter count, a malformed number, an unknown model.
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws + " --camera-params 500,320", &out), 2);
+  EXPECT_NE(out.find("camera.params"), std::string::npos) << out;
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws + " --camera-params 500,x,1,0", &out),
+            2);
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws + " --camera-model FOO", &out), 2);
+  // An empty workspace: a failure with a message, not a crash.
+  test::TempDir empty;
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + empty.path(), &out), 1);
+  EXPECT_NE(out.find("matches.bin"), std::string::npos) << out;
+  // A workspace where nothing can be mapped: exit 1, the summary still written.
+  test::TempDir none;
+  test::SyntheticSfmInput input =
+      test::MakeSfmInput(test::MakeOrbitGroundTruth(4, 300, 500, 640, 480, 1), {});
+  input.matches.pairs.clear();
+  test::WriteSfmWorkspace(input, none.path());
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + none.path(), &out), 1);
+  EXPECT_TRUE(fs::exists(none.path() + "/sparse/summary.json"));
+  EXPECT_NE(out.find("no verified image pair"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace mvr
