@@ -5,9 +5,14 @@
 
 namespace mvr::tools {
 
+RunFn AddReconstruct(CLI::App* sub);
+RunFn AddPlan(CLI::App* sub);
 RunFn AddCompareModels(CLI::App* sub);
 RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);
+RunFn AddFeatures(CLI::App* sub);
+RunFn AddEvalFeatures(CLI::App* sub);
+RunFn AddRender(CLI::App* sub);
 RunFn AddMap(CLI::App* sub);
 
 }  // namespace mvr::tools
