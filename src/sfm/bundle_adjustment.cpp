@@ -198,6 +198,7 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
     Camera* camera = nullptr;
     size_t offset = 0;
     bool sees_variable = false;
+    bool refined = false;
   };
   std::vector<CameraEntry> cameras;
   std::unordered_map<camera_t, size_t> camera_index;
@@ -242,26 +243,39 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
   std::unique_ptr<ceres::LossFunction> loss(MakeLoss(options.loss, options.loss_scale));
   ceres::Problem problem(problem_options);
 
+  // Whether the intrinsics of a camera are refined in this adjustment.
+  for (CameraEntry& c : cameras) {
+    c.refined =
+        c.sees_variable && ConstantIntrinsics(*c.camera, options).size() < c.camera->params.size();
+  }
   for (size_t k = 0; k < points.size(); ++k) {
     Point3D& point = *points[k];
     double* xyz = point_storage.data() + 3 * k;
+    const bool constant_point = config.constant_points.count(used_point_ids[k]) > 0;
     for (const TrackElement& el : point.track) {
       auto it = pose_index.find(el.image_id);
       if (it == pose_index.end()) continue;  // unregistered
       const PoseEntry& e = poses[it->second];
       CameraEntry& c = cameras[camera_index.at(e.image->camera_id)];
+      // A residual of constant blocks only would change nothing: leave it out.
+      if (constant_point && !e.variable && !c.refined) continue;
       problem.AddResidualBlock(
           costs.Create(c.camera->model_id, e.image->points2D[el.point2D_idx].xy), loss.get(),
           pose_data(e), xyz, camera_storage.data() + c.offset);
       summary.num_residuals += 2;
     }
   }
+  size_t num_variable_points = 0;
   for (size_t k = 0; k < points.size(); ++k) {
+    double* xyz = point_storage.data() + 3 * k;
+    if (!problem.HasParameterBlock(xyz)) continue;
+    ++summary.num_points;
     if (config.constant_points.count(used_point_ids[k])) {
-      problem.SetParameterBlockConstant(point_storage.data() + 3 * k);
+      problem.SetParameterBlockConstant(xyz);
+    } else {
+      ++num_variable_points;
     }
   }
-  summary.num_points = points.size();
 
   // --- poses, gauge, intrinsics ----------------------------------------------------------------
   for (const PoseEntry& e : poses) {
@@ -337,19 +351,25 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
       solver_options.preconditioner_type = ceres::SCHUR_JACOBI;
       break;
   }
-  // Points first in the elimination order (the Schur complement is over the cameras).
-  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (size_t k = 0; k < points.size(); ++k) {
-    ordering->AddElementToGroup(point_storage.data() + 3 * k, 0);
+  if (num_variable_points == 0) {
+    // Poses (and intrinsics) only: a small dense problem without a Schur structure.
+    solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  } else {
+    // Points first in the elimination order (the Schur complement is over the cameras).
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (size_t k = 0; k < points.size(); ++k) {
+      double* xyz = point_storage.data() + 3 * k;
+      if (problem.HasParameterBlock(xyz)) ordering->AddElementToGroup(xyz, 0);
+    }
+    for (const PoseEntry& e : poses) {
+      if (problem.HasParameterBlock(pose_data(e))) ordering->AddElementToGroup(pose_data(e), 1);
+    }
+    for (const CameraEntry& c : cameras) {
+      double* params = camera_storage.data() + c.offset;
+      if (problem.HasParameterBlock(params)) ordering->AddElementToGroup(params, 1);
+    }
+    solver_options.linear_solver_ordering = ordering;
   }
-  for (const PoseEntry& e : poses) {
-    if (problem.HasParameterBlock(pose_data(e))) ordering->AddElementToGroup(pose_data(e), 1);
-  }
-  for (const CameraEntry& c : cameras) {
-    double* params = camera_storage.data() + c.offset;
-    if (problem.HasParameterBlock(params)) ordering->AddElementToGroup(params, 1);
-  }
-  solver_options.linear_solver_ordering = ordering;
 
   summary.seconds_setup = timer.ElapsedSeconds();
   ceres::Solver::Summary ceres_summary;

@@ -52,6 +52,8 @@ void IncrementalMapperOptions::Check() const {
   global_ba.Check();
   final_ba.Check();
   MVR_CHECK_OPTION(local_ba_num_images >= 1, "mapper.local_ba_num_images", "must be >= 1");
+  MVR_CHECK_OPTION(local_ba_young_track_length >= 2, "mapper.local_ba_young_track_length",
+                   "must be >= 2");
   MVR_CHECK_OPTION(global_ba_images_ratio > 1, "mapper.global_ba_images_ratio", "must be > 1");
   MVR_CHECK_OPTION(global_ba_min_new_images >= 1, "mapper.global_ba_min_new_images",
                    "must be >= 1");
@@ -183,14 +185,9 @@ class ModelBuilder {
       }
       if (!registered) break;
     }
-    // Final adjustment: (a robust global BA unless the last one saw this model), clean-up,
-    // re-triangulation, the final BA, and once more if the clean-up changed much.
-    if (last_global_ba_images_ != rec_.NumRegImages()) {
-      RunGlobalBA("global", o_.global_ba);
-      FilterAll();
-      Retriangulate();
-    }
-    RunGlobalBA("final", o_.final_ba);
+    // Final adjustment (unless the last global one saw this very model), clean-up and
+    // re-triangulation, and the adjustment once more if those changed much.
+    if (last_global_ba_images_ != rec_.NumRegImages()) RunGlobalBA("final", o_.final_ba);
     const size_t before = rec_.ComputeNumObservations();
     const size_t changed = FilterAll() + Retriangulate();
     if (changed > o_.final_ba_repeat_change * before) {
@@ -267,7 +264,12 @@ class ModelBuilder {
       }
     } else {
       for (const Point2D& p : image.points2D) {
-        if (p.HasPoint3D()) config.points.insert(p.point3D_id);
+        if (!p.HasPoint3D()) continue;
+        config.points.insert(p.point3D_id);
+        if (rec_.GetPoint3D(p.point3D_id).track.size() >
+            static_cast<size_t>(o_.local_ba_young_track_length)) {
+          config.constant_points.insert(p.point3D_id);
+        }
       }
     }
     // Gauge: the images outside the local set that observe the points are held. With fewer than

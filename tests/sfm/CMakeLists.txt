@@ -5,3 +5,5 @@ mvr_test(sfm_test LABELS unit DEPS mvr::sfm mvr::synth Ceres::ceres nlohmann_jso
 # The cost-function tests include the module's private Ceres header.
 target_include_directories(sfm_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 add_dependencies(sfm_test mvrecon)
+mvr_test(sfm_accuracy_test LABELS accuracy DEPS mvr::sfm mvr::synth Ceres::ceres TIMEOUT 1800
+         SOURCES sfm_test_scenes.cpp sfm_accuracy_test.cpp)

@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <filesystem>
 #include "mvr/core/random.h"
 #include "mvr/eval/pose_metrics.h"
 #include "mvr/sfm/bundle_adjustment.h"
@@ -266,5 +267,24 @@ TEST(Debug, Ws10) {
   const Reconstruction gt = test::MakeOrbitGroundTruth(10, 3000, 500, 640, 480, 11);
   test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
   test::WriteSfmWorkspace(input, "/tmp/ws10");
+}
+}  // namespace mvr
+
+namespace mvr {
+TEST(Debug, WriteRendered) {
+  for (std::string scene : {"orbit", "turntable", "walk"}) {
+    const std::string dir = "/tmp/sfm_scenes/" + scene;
+    if (!std::filesystem::exists(dir + "/gt/points3D.txt")) continue;
+    const Reconstruction gt = ReadColmapText(dir + "/gt");
+    test::SceneNoiseOptions noise;
+    noise.random_seed = 7;
+    noise.point_keep_ratio = 0.25;
+    const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+    size_t kp = 0;
+    for (auto& f : input.features) kp += f.keypoints.size();
+    std::printf("%s: keypoints/image %.0f pairs %zu\n", scene.c_str(),
+                kp / double(input.features.size()), input.matches.pairs.size());
+    test::WriteSfmWorkspace(input, "/tmp/sfm_ws_" + scene);
+  }
 }
 }  // namespace mvr

@@ -165,6 +165,10 @@ SyntheticSfmInput MakeSfmInput(const Reconstruction& gt, const SceneNoiseOptions
   SyntheticSfmInput input;
   input.gt = gt;
   const double sigma = o.pixel_noise / std::sqrt(2.0);
+  std::unordered_map<point3D_t, char> kept;
+  if (o.point_keep_ratio < 1.0) {
+    for (const auto& [pid, p] : gt.Points3D()) kept[pid] = rng.Uniform() < o.point_keep_ratio;
+  }
   // Per image: the keypoint index of each detected point.
   std::vector<std::unordered_map<point3D_t, point2D_t>> keypoint_of(gt.NumImages() + 1);
   for (const auto& [id, image] : gt.Images()) {
@@ -173,6 +177,7 @@ SyntheticSfmInput MakeSfmInput(const Reconstruction& gt, const SceneNoiseOptions
     std::vector<point3D_t> owner;
     for (const Point2D& p : image.points2D) {
       if (!p.HasPoint3D() || rng.Uniform() >= o.detection_rate) continue;
+      if (!kept.empty() && !kept.at(p.point3D_id)) continue;
       Keypoint kp;
       kp.x = static_cast<float>(p.xy.x() + rng.Normal(0, sigma));
       kp.y = static_cast<float>(p.xy.y() + rng.Normal(0, sigma));

@@ -21,6 +21,7 @@ struct SceneNoiseOptions {
   int num_clutter_keypoints = 100;  // keypoints per image that see no point
   int min_pair_matches = 20;        // pairs sharing fewer points are not matched
   double verify_max_error = 2.0;    // pixels: the matching stage's RANSAC threshold
+  double point_keep_ratio = 1.0;    // keep this share of the ground-truth points (thins dense gt)
   uint64_t random_seed = 0;
 };
 

@@ -40,10 +40,13 @@ struct IncrementalMapperOptions {
   BundleAdjustmentOptions final_ba = DefaultFinalBA();  // the last global BA of each model
   // Local BA after each registration: kLocalImages adjusts the new image and its
   // local_ba_num_images - 1 most covisible neighbours with every point they see (as COLMAP);
-  // kNewImage adjusts the new image and the points it sees, its neighbours held.
+  // kNewImage adjusts the new image and the young points it sees (seen by fewer than
+  // local_ba_young_track_length other images), its neighbours and the older points held. The
+  // global adjustments refine everything.
   enum class LocalBAMode { kLocalImages, kNewImage };
   LocalBAMode local_ba_mode = LocalBAMode::kNewImage;
   int local_ba_num_images = 6;
+  int local_ba_young_track_length = 3;
   double global_ba_images_ratio = 1.4;  // global BA when the model has grown by this factor
   int global_ba_min_new_images = 1;     // ... and by at least this many images
   // An image that failed to register is tried again once it sees this factor more points.

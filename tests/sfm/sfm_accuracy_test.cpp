@@ -1,0 +1,121 @@
+// End-to-end accuracy of the mapper against ground truth (ctest label accuracy).
+//
+// Inputs are made the way the features and matching stages make them (sfm_test_scenes.h):
+// keypoints with 0.5 px RMS noise and clutter, verified pairs with injected outlier matches. The
+// scenes are synthetic (an orbit around an object, a walk around a closed loop) and the rendered
+// scenes of the synth module (orbit, turntable, walk; their ground-truth points carry the true
+// visibility, occlusions included).
+#include <gtest/gtest.h>
+
+#include "mvr/eval/pose_metrics.h"
+#include "mvr/eval/sfm_metrics.h"
+#include "mvr/io/colmap_model.h"
+#include "mvr/sfm/mapping.h"
+#include "mvr/synth/renderer.h"
+#include "sfm_test_scenes.h"
+#include "test_support.h"
+
+namespace mvr {
+namespace {
+
+MappingOptions KnownIntrinsics(const Reconstruction& gt) {
+  MappingOptions o;
+  const Camera& c = gt.Cameras().begin()->second;
+  o.camera.model = c.ModelName();
+  o.camera.params = c.params;
+  o.num_threads = 2;
+  return o;
+}
+
+// The acceptance thresholds: every image registered; after Sim(3) alignment median
+// rotation error <= 0.05 deg and median centre error <= 0.1% of the scene extent; mean
+// reprojection error <= 0.5 px.
+void ExpectAccurate(const Reconstruction& gt, const MappingResult& result,
+                    const std::string& what) {
+  ASSERT_TRUE(result.summary.success) << what << ": " << result.summary.Brief();
+  ASSERT_EQ(result.models.size(), 1u) << what << ": " << result.summary.Brief();
+  const Reconstruction& model = result.models[0];
+  const ModelComparison c = CompareModels(gt, model);
+  EXPECT_EQ(c.num_registered, c.num_gt_images) << what;
+  EXPECT_LE(c.rotation_error_deg.median, 0.05) << what << "\n" << FormatModelComparison(c, false);
+  EXPECT_LE(c.center_error_rel.median, 1e-3) << what << "\n" << FormatModelComparison(c, false);
+  EXPECT_LE(model.ComputeMeanReprojectionError(), 0.5) << what;
+  std::printf("[ accuracy ] %s: %s\n%s\n", what.c_str(), result.summary.Brief().c_str(),
+              FormatModelComparison(c, false).c_str());
+}
+
+TEST(SfmAccuracy, Orbit36) {
+  // 36 views, about 2,000 keypoints each.
+  const Reconstruction gt = test::MakeOrbitGroundTruth(36, 9000, 500, 640, 480, 3);
+  test::SceneNoiseOptions noise;
+  noise.random_seed = 4;
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+  ExpectAccurate(gt, RunMapping(input.matches, input.features, KnownIntrinsics(gt)),
+                 "orbit36 known intrinsics");
+  MappingOptions estimated;
+  estimated.num_threads = 2;
+  ExpectAccurate(gt, RunMapping(input.matches, input.features, estimated),
+                 "orbit36 estimated intrinsics");
+}
+
+TEST(SfmAccuracy, WalkLoopClosingRemovesTheDrift) {
+  const Reconstruction gt = test::MakeWalkGroundTruth(60, 20000, 500, 640, 480, 5);
+  test::SceneNoiseOptions noise;
+  noise.random_seed = 6;
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+  MappingOptions o = KnownIntrinsics(gt);
+  o.loop_closing = false;
+  const MappingResult open = RunMapping(input.matches, input.features, o);
+  o.loop_closing = true;
+  const MappingResult closed = RunMapping(input.matches, input.features, o);
+  ASSERT_TRUE(open.summary.success && closed.summary.success);
+  EXPECT_EQ(open.models[0].NumRegImages(), 60u);
+  ExpectAccurate(gt, closed, "walk60 with loop closing");
+  const TrajectoryDrift without = ComputeTrajectoryDrift(gt, open.models[0]);
+  const TrajectoryDrift with = ComputeTrajectoryDrift(gt, closed.models[0]);
+  ASSERT_TRUE(without.valid && with.valid);
+  EXPECT_LE(with.final_center_error_rel, 0.2 * without.final_center_error_rel)
+      << "without: " << FormatTrajectoryDrift(without) << "\nwith: " << FormatTrajectoryDrift(with);
+  std::printf("[ accuracy ] walk60 without loop closing: %s\n[ accuracy ] walk60 with: %s\n",
+              FormatTrajectoryDrift(without).c_str(), FormatTrajectoryDrift(with).c_str());
+}
+
+// The rendered scenes of the synth module: their ground-truth tracks turned into keypoints and
+// verified matches (until the matching stage's own output is used).
+void CheckRenderedScene(const std::string& scene, bool walk) {
+  const std::string dir =
+      EnsureSceneRendered(ResolveSceneFile(scene), 0, test::FixtureCacheDir() + "/synth");
+  const Reconstruction gt = ReadColmapText(dir + "/gt");
+  test::SceneNoiseOptions noise;
+  noise.random_seed = 7;
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+  const MappingResult result = RunMapping(input.matches, input.features, KnownIntrinsics(gt));
+  ExpectAccurate(gt, result, "rendered " + scene);
+  if (walk) {
+    MappingOptions o = KnownIntrinsics(gt);
+    o.loop_closing = false;
+    const MappingResult open = RunMapping(input.matches, input.features, o);
+    ASSERT_TRUE(open.summary.success);
+    const TrajectoryDrift without = ComputeTrajectoryDrift(gt, open.models[0]);
+    const TrajectoryDrift with = ComputeTrajectoryDrift(gt, result.models[0]);
+    EXPECT_LE(with.final_center_error_rel, 0.2 * without.final_center_error_rel)
+        << "without: " << FormatTrajectoryDrift(without)
+        << "\nwith: " << FormatTrajectoryDrift(with);
+    std::printf("[ accuracy ] rendered %s without loop closing: %s\n[ accuracy ] with: %s\n",
+                scene.c_str(), FormatTrajectoryDrift(without).c_str(),
+                FormatTrajectoryDrift(with).c_str());
+  }
+}
+
+TEST(SfmAccuracy, RenderedOrbit) {
+  CheckRenderedScene("orbit", false);
+}
+TEST(SfmAccuracy, RenderedTurntable) {
+  CheckRenderedScene("turntable", false);
+}
+TEST(SfmAccuracy, RenderedWalk) {
+  CheckRenderedScene("walk", true);
+}
+
+}  // namespace
+}  // namespace mvr
