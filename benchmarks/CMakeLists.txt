@@ -4,3 +4,5 @@ mvr_benchmark(bench_core SOURCES core_bench.cpp DEPS mvr::core)
 mvr_benchmark(bench_features SOURCES features_bench.cpp DEPS mvr::features mvr::io)
 mvr_benchmark(bench_synth SOURCES synth_bench.cpp DEPS mvr::synth)
 target_include_directories(bench_synth PRIVATE ${PROJECT_SOURCE_DIR}/src)  # internal kernels
+mvr_benchmark(bench_sfm SOURCES sfm_bench.cpp ../tests/sfm/sfm_test_scenes.cpp
+              DEPS mvr::sfm mvr::synth mvr::eval)

@@ -16,6 +16,8 @@ namespace mvr {
 void LoopClosureOptions::Check() const {
   MVR_CHECK_OPTION(min_num_duplicates >= 3, "loop.min_num_duplicates", "must be >= 3");
   MVR_CHECK_OPTION(min_num_inliers >= 3, "loop.min_num_inliers", "must be >= 3");
+  MVR_CHECK_OPTION(min_inlier_ratio >= 0 && min_inlier_ratio <= 1, "loop.min_inlier_ratio",
+                   "must be in [0, 1]");
   MVR_CHECK_OPTION(min_duplicate_ratio >= 0 && min_duplicate_ratio <= 1, "loop.min_duplicate_ratio",
                    "must be in [0, 1]");
   MVR_CHECK_OPTION(sim3_max_num_trials >= 1, "loop.sim3_max_num_trials", "must be >= 1");
@@ -140,7 +142,8 @@ LoopClosureReport DetectAndCloseLoop(const CorrespondenceGraph& graph, image_t i
   ro.max_num_trials = options.sim3_max_num_trials;
   const RansacReport<Sim3d> sim = EstimateSim3Robust(mine, other, ro);
   report.num_sim3_inliers = sim.num_inliers;
-  if (!sim.success || sim.num_inliers < static_cast<size_t>(options.min_num_inliers)) {
+  if (!sim.success || sim.num_inliers < static_cast<size_t>(options.min_num_inliers) ||
+      sim.num_inliers < options.min_inlier_ratio * dups.size()) {
     report.reason = fmt::format("Sim(3) with {} inliers of {}", sim.num_inliers, dups.size());
     report.seconds = timer.ElapsedSeconds();
     return report;

@@ -7,3 +7,6 @@ target_include_directories(sfm_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 add_dependencies(sfm_test mvrecon)
 mvr_test(sfm_accuracy_test LABELS accuracy DEPS mvr::sfm mvr::synth Ceres::ceres TIMEOUT 1800
          SOURCES sfm_test_scenes.cpp sfm_accuracy_test.cpp)
+mvr_test(sfm_colmap_test LABELS colmap DEPS mvr::sfm mvr::synth Ceres::ceres
+         SOURCES sfm_test_scenes.cpp sfm_colmap_test.cpp)
+add_dependencies(sfm_colmap_test mvrecon)

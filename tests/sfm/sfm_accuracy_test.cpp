@@ -82,12 +82,14 @@ TEST(SfmAccuracy, WalkLoopClosingRemovesTheDrift) {
 
 // The rendered scenes of the synth module: their ground-truth tracks turned into keypoints and
 // verified matches (until the matching stage's own output is used).
-void CheckRenderedScene(const std::string& scene, bool walk) {
+// Dense ground truth (orbit, walk) is thinned to about 2,000 keypoints per image.
+void CheckRenderedScene(const std::string& scene, bool walk, double keep_ratio) {
   const std::string dir =
       EnsureSceneRendered(ResolveSceneFile(scene), 0, test::FixtureCacheDir() + "/synth");
   const Reconstruction gt = ReadColmapText(dir + "/gt");
   test::SceneNoiseOptions noise;
   noise.random_seed = 7;
+  noise.point_keep_ratio = keep_ratio;
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
   const MappingResult result = RunMapping(input.matches, input.features, KnownIntrinsics(gt));
   ExpectAccurate(gt, result, "rendered " + scene);

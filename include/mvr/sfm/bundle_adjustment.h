@@ -37,7 +37,7 @@ struct BundleAdjustmentOptions {
   BALinearSolver linear_solver = BALinearSolver::kAuto;
   // kAuto: DENSE_SCHUR up to this many variable images, SPARSE_SCHUR up to the next, then
   // ITERATIVE_SCHUR (with the SCHUR_JACOBI preconditioner).
-  int max_images_dense_schur = 80;
+  int max_images_dense_schur = 150;
   int max_images_sparse_schur = 1500;
   int num_threads = -1;  // <= 0: all hardware threads
   void Check() const;

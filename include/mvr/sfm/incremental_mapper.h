@@ -47,7 +47,7 @@ struct IncrementalMapperOptions {
   LocalBAMode local_ba_mode = LocalBAMode::kNewImage;
   int local_ba_num_images = 6;
   int local_ba_young_track_length = 3;
-  double global_ba_images_ratio = 1.4;  // global BA when the model has grown by this factor
+  double global_ba_images_ratio = 1.5;  // global BA when the model has grown by this factor
   int global_ba_min_new_images = 1;     // ... and by at least this many images
   // An image that failed to register is tried again once it sees this factor more points.
   double retry_visible_ratio = 1.2;

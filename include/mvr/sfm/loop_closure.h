@@ -27,7 +27,10 @@ struct LoopClosureOptions {
   // different points through a wrong match give a few duplicates everywhere).
   double min_duplicate_ratio = 0.1;
   int sim3_max_num_trials = 500;
-  int min_num_inliers = 25;       // 3-D inliers of the Sim(3) and 2-D inliers of the check
+  int min_num_inliers = 25;  // 3-D inliers of the Sim(3) and 2-D inliers of the check
+  // ... and this share of the duplicates: a real loop's duplicates mostly agree on one
+  // similarity; tracks that join different points through wrong matches do not.
+  double min_inlier_ratio = 0.3;
   double sim3_max_error = 0.03;   // RANSAC threshold, fraction of the image's median depth
   double max_reproj_error = 4.0;  // pixels: 2-D check, and "no drift" test
   // If this fraction of the duplicates already reprojects into the image, there is no drift to
