@@ -110,13 +110,13 @@ void CheckRenderedScene(const std::string& scene, bool walk, double keep_ratio) 
 }
 
 TEST(SfmAccuracy, RenderedOrbit) {
-  CheckRenderedScene("orbit", false);
+  CheckRenderedScene("orbit", false, 0.25);
 }
 TEST(SfmAccuracy, RenderedTurntable) {
-  CheckRenderedScene("turntable", false);
+  CheckRenderedScene("turntable", false, 1.0);
 }
 TEST(SfmAccuracy, RenderedWalk) {
-  CheckRenderedScene("walk", true);
+  CheckRenderedScene("walk", true, 0.25);
 }
 
 }  // namespace
