@@ -80,7 +80,7 @@ std::vector<uint32_t> RankInitialPairs(const CorrespondenceGraph& graph,
     const int triplet_rank = consistent > 0 && consistent >= inconsistent ? 0
                              : consistent + inconsistent == 0             ? 1
                                                                           : 2;
-    const int rank = 4 * triplet_rank + (wide ? 0 : 2) + (calibrated ? 0 : 1);
+    const int rank = 4 * triplet_rank + (calibrated ? 0 : 2) + (wide ? 0 : 1);
     entries.push_back({i, rank, p.inlier_matches.size()});
   }
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {

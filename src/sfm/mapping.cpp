@@ -11,6 +11,8 @@
 #include "mvr/core/logging.h"
 #include "mvr/core/parallel.h"
 #include "mvr/core/timer.h"
+#include "mvr/eval/pose_metrics.h"
+#include "mvr/eval/sfm_metrics.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
@@ -218,6 +220,15 @@ std::string MappingSummary::ToJson() const {
                            {"cameras", cams}});
   }
   j["models"] = models_json;
+  if (ground_truth.available) {
+    j["ground_truth"] = {{"num_gt_images", ground_truth.num_gt_images},
+                         {"num_registered", ground_truth.num_registered},
+                         {"rotation_error_deg_median", ground_truth.rotation_error_deg_median},
+                         {"center_error_rel_median", ground_truth.center_error_rel_median},
+                         {"auc_3deg", ground_truth.auc_3deg},
+                         {"final_drift_rel", ground_truth.final_drift_rel},
+                         {"final_drift_rotation_deg", ground_truth.final_drift_rotation_deg}};
+  }
   const MapperStageTimes& t = mapper.times;
   j["seconds"] = {{"reading", seconds_reading},
                   {"mapping", seconds_mapping},
@@ -441,6 +452,37 @@ MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptio
   MappingSummary& summary = result.summary;
   summary.seconds_reading = seconds_reading;
   summary.messages.insert(summary.messages.begin(), messages.begin(), messages.end());
+
+  // Ground truth, when the workspace has it (rendered scenes): scored before writing, so that the
+  // summary carries it.
+  const std::string gt_dir = (ws / "gt").string();
+  if (summary.success && fs::exists(gt_dir + "/images.txt")) {
+    try {
+      const Reconstruction gt = ReadColmapText(gt_dir);
+      ModelComparisonOptions co;
+      co.auc_thresholds_deg = {3.0};
+      const ModelComparison c = CompareModels(gt, result.models[0], co);
+      MappingGroundTruthScores& g = summary.ground_truth;
+      g.available = true;
+      g.num_gt_images = c.num_gt_images;
+      g.num_registered = c.num_registered;
+      g.rotation_error_deg_median = c.rotation_error_deg.median;
+      g.center_error_rel_median = c.center_error_rel.median;
+      g.auc_3deg = c.auc.empty() ? 0.0 : c.auc[0];
+      const TrajectoryDrift d = ComputeTrajectoryDrift(gt, result.models[0]);
+      if (d.valid) {
+        g.final_drift_rel = d.final_center_error_rel;
+        g.final_drift_rotation_deg = d.final_rotation_error_deg;
+      }
+      LogInfo(
+          "against ground truth: {} of {} images, median rotation error {:.4f} deg, median "
+          "centre error {:.4f}% of the extent; {}",
+          g.num_registered, g.num_gt_images, g.rotation_error_deg_median,
+          100 * g.center_error_rel_median, FormatTrajectoryDrift(d));
+    } catch (const Error& e) {
+      LogWarning("ground truth in {} not used: {}", gt_dir, e.what());
+    }
+  }
 
   Timer write_timer;
   const std::string images_dir = options.color_points ? (ws / "images").string() : std::string();

@@ -83,6 +83,10 @@ TEST(MapWorkspace, WritesModelsPointsAndSummary) {
   EXPECT_GT(j["bundle_adjustment"]["runs"].size(), 5u);
   EXPECT_GT(j["bundle_adjustment"]["seconds_per_iteration"].get<double>(), 0.0);
   EXPECT_EQ(j["models"][0]["cameras"][0]["model"].get<std::string>(), "SIMPLE_RADIAL");
+  // The workspace has ground truth (gt/): scored in the summary.
+  ASSERT_TRUE(j.contains("ground_truth"));
+  EXPECT_EQ(j["ground_truth"]["num_registered"].get<int>(), 10);
+  EXPECT_LT(j["ground_truth"]["rotation_error_deg_median"].get<double>(), 0.1);
 }
 
 TEST(MapWorkspace, AnUnreadableFeatureFileLeavesThatImageOut) {

@@ -32,8 +32,9 @@ struct InitialPairOptions {
 
 // Candidate pairs (indices into graph.pairs()), best first: usable geometry (not panoramic),
 // both images allowed (allowed[image_id] != 0), at least min_num_inliers; ordered by the triplet
-// check (confirmed, then unchecked, then contradicted), the stored triangulation angle reaching
-// min_tri_angle_deg, calibrated before planar geometry, then by inlier count.
+// check (confirmed, then unchecked, then contradicted), calibrated before planar geometry (tried
+// only when no calibrated pair works), the stored triangulation angle reaching
+// min_tri_angle_deg, then by inlier count.
 std::vector<uint32_t> RankInitialPairs(const CorrespondenceGraph& graph,
                                        const std::vector<char>& allowed,
                                        const InitialPairOptions& options, double min_tri_angle_deg);

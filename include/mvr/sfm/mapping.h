@@ -5,7 +5,8 @@
 //                                WS/sparse/0, 1, ... (COLMAP text models, largest first),
 //                                WS/sparse/points.ply (model 0, coloured from WS/images/ when
 //                                present; each model also gets its own points.ply) and
-//                                WS/sparse/summary.json.
+//                                WS/sparse/summary.json (with errors against WS/gt/ when the
+//                                workspace has ground truth).
 //   RunMapping(matches, features, options)   the same in memory: models + summary, nothing
 //                                written.
 #pragma once
@@ -52,6 +53,20 @@ struct MappingModelSummary {
   std::vector<Camera> cameras;         // the refined intrinsics
 };
 
+// Scores against WS/gt/ when the workspace has ground truth (rendered scenes).
+struct MappingGroundTruthScores {
+  bool available = false;
+  size_t num_gt_images = 0;
+  size_t num_registered = 0;  // of the ground-truth images, in model 0
+  double rotation_error_deg_median = 0;
+  double center_error_rel_median = 0;  // fraction of the scene extent
+  double auc_3deg = 0;
+  // Ordered sequences: the last image's centre error after aligning on the first five, as a
+  // fraction of the path length.
+  double final_drift_rel = 0;
+  double final_drift_rotation_deg = 0;
+};
+
 struct MappingSummary {
   bool success = false;  // at least one model
   size_t num_images = 0;
@@ -61,6 +76,7 @@ struct MappingSummary {
   double seconds_reading = 0;  // MapWorkspace: features and matches
   double seconds_mapping = 0;
   double seconds_writing = 0;
+  MappingGroundTruthScores ground_truth;  // MapWorkspace, when WS/gt/ exists
   std::vector<std::string> messages;
   std::string ToJson() const;
   std::string Brief() const;
