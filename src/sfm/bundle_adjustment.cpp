@@ -1,6 +1,7 @@
 #include "mvr/sfm/bundle_adjustment.h"
 
 #include <ceres/ceres.h>
+#include <glog/logging.h>
 
 #include <algorithm>
 #include <array>
@@ -121,7 +122,13 @@ bool AllFinite(const double* p, int n) {
 
 ceres::Context* SharedContext() {
   // One thread pool for every adjustment of the process (creating threads per solve is slow).
-  static ceres::Context* context = ceres::Context::Create();
+  static ceres::Context* context = [] {
+    // Ceres reports recoverable events (a failed Cholesky that Levenberg-Marquardt answers with
+    // more damping) through glog warnings on stderr; the summary says what matters, so glog shows
+    // errors only unless mvrecon logs at debug level.
+    if (!LogEnabled(LogLevel::kDebug)) FLAGS_minloglevel = google::GLOG_ERROR;
+    return ceres::Context::Create();
+  }();
   return context;
 }
 

@@ -48,6 +48,10 @@ TEST(Mapper, SmallOrbitIsAsAccurateAsTheOracle) {
       << FormatModelComparison(oracle, false);
   EXPECT_LT(c.center_error_rel.median, 1.3 * oracle.center_error_rel.median + 1e-5);
   EXPECT_LT(model.ComputeMeanReprojectionError(), 0.5);
+  std::printf(
+      "[   info   ] median rotation error %.4f deg (oracle %.4f), centre %.4f%% (oracle %.4f%%)\n",
+      c.rotation_error_deg.median, oracle.rotation_error_deg.median,
+      100 * c.center_error_rel.median, 100 * oracle.center_error_rel.median);
   // The report adds up.
   const MapperReport& r = result.summary.mapper;
   EXPECT_GT(r.bundle_adjustments.size(), 10u);

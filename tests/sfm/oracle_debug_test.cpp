@@ -272,13 +272,13 @@ TEST(Debug, Ws10) {
 
 namespace mvr {
 TEST(Debug, WriteRendered) {
-  for (std::string scene : {"orbit", "turntable", "walk"}) {
+  for (std::string scene : {"turntable"}) {
     const std::string dir = "/tmp/sfm_scenes/" + scene;
     if (!std::filesystem::exists(dir + "/gt/points3D.txt")) continue;
     const Reconstruction gt = ReadColmapText(dir + "/gt");
     test::SceneNoiseOptions noise;
     noise.random_seed = 7;
-    noise.point_keep_ratio = 0.25;
+    noise.point_keep_ratio = scene == "turntable" ? 1.0 : 0.25;
     const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
     size_t kp = 0;
     for (auto& f : input.features) kp += f.keypoints.size();
@@ -288,3 +288,15 @@ TEST(Debug, WriteRendered) {
   }
 }
 }  // namespace mvr
+namespace mvr {
+TEST(Debug, WriteHardWalk) {
+  const Reconstruction gt = test::MakeWalkGroundTruth(100, 14000, 500, 640, 480, 15);
+  test::SceneNoiseOptions noise;
+  noise.random_seed = 16;
+  noise.pixel_noise = 1.0;
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+  size_t kp = 0; for (auto& f : input.features) kp += f.keypoints.size();
+  std::printf("keypoints/image %.0f pairs %zu\n", kp / 100.0, input.matches.pairs.size());
+  test::WriteSfmWorkspace(input, "/tmp/wswalk_hard");
+}
+}
