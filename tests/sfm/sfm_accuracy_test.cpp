@@ -82,14 +82,18 @@ TEST(SfmAccuracy, WalkLoopClosingRemovesTheDrift) {
 
 // The rendered scenes of the synth module: their ground-truth tracks turned into keypoints and
 // verified matches (until the matching stage's own output is used).
-// Dense ground truth (orbit, walk) is thinned to about 2,000 keypoints per image.
-void CheckRenderedScene(const std::string& scene, bool walk, double keep_ratio) {
+// Dense ground truth (orbit, walk) is thinned to about 2,000 keypoints per image; in the walk,
+// features live for at most max_track_run consecutive views (the ground truth follows a facade
+// point along the whole street, no detector does).
+void CheckRenderedScene(const std::string& scene, bool walk, double keep_ratio,
+                        int max_track_run = 0) {
   const std::string dir =
       EnsureSceneRendered(ResolveSceneFile(scene), 0, test::FixtureCacheDir() + "/synth");
   const Reconstruction gt = ReadColmapText(dir + "/gt");
   test::SceneNoiseOptions noise;
   noise.random_seed = 7;
   noise.point_keep_ratio = keep_ratio;
+  noise.max_track_run = max_track_run;
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
   const MappingResult result = RunMapping(input.matches, input.features, KnownIntrinsics(gt));
   ExpectAccurate(gt, result, "rendered " + scene);
@@ -116,7 +120,7 @@ TEST(SfmAccuracy, RenderedTurntable) {
   CheckRenderedScene("turntable", false, 1.0);
 }
 TEST(SfmAccuracy, RenderedWalk) {
-  CheckRenderedScene("walk", true, 0.25);
+  CheckRenderedScene("walk", true, 0.5, 6);
 }
 
 }  // namespace

@@ -169,6 +169,30 @@ SyntheticSfmInput MakeSfmInput(const Reconstruction& gt, const SceneNoiseOptions
   if (o.point_keep_ratio < 1.0) {
     for (const auto& [pid, p] : gt.Points3D()) kept[pid] = rng.Uniform() < o.point_keep_ratio;
   }
+  // Feature lifetime: per point, the observations (image ids) allowed by max_track_run.
+  std::unordered_map<point3D_t, std::vector<image_t>> allowed;
+  if (o.max_track_run > 0) {
+    for (const auto& [pid, p] : gt.Points3D()) {
+      std::vector<image_t> ids;
+      for (const TrackElement& el : p.track) ids.push_back(el.image_id);
+      std::sort(ids.begin(), ids.end());
+      std::vector<image_t>& keep = allowed[pid];
+      for (size_t a = 0; a < ids.size();) {
+        size_t b = a + 1;
+        while (b < ids.size() && ids[b] == ids[b - 1] + 1) ++b;  // [a, b): consecutive images
+        const size_t run = b - a;
+        const size_t len = std::min<size_t>(run, o.max_track_run);
+        const size_t start = a + static_cast<size_t>(rng.UniformInt(0, run - len));
+        keep.insert(keep.end(), ids.begin() + start, ids.begin() + start + len);
+        a = b;
+      }
+    }
+  }
+  auto observation_allowed = [&](point3D_t pid, image_t id) {
+    if (o.max_track_run <= 0) return true;
+    const std::vector<image_t>& keep = allowed.at(pid);
+    return std::binary_search(keep.begin(), keep.end(), id);
+  };
   // Per image: the keypoint index of each detected point.
   std::vector<std::unordered_map<point3D_t, point2D_t>> keypoint_of(gt.NumImages() + 1);
   for (const auto& [id, image] : gt.Images()) {
@@ -178,6 +202,7 @@ SyntheticSfmInput MakeSfmInput(const Reconstruction& gt, const SceneNoiseOptions
     for (const Point2D& p : image.points2D) {
       if (!p.HasPoint3D() || rng.Uniform() >= o.detection_rate) continue;
       if (!kept.empty() && !kept.at(p.point3D_id)) continue;
+      if (!observation_allowed(p.point3D_id, id)) continue;
       Keypoint kp;
       kp.x = static_cast<float>(p.xy.x() + rng.Normal(0, sigma));
       kp.y = static_cast<float>(p.xy.y() + rng.Normal(0, sigma));

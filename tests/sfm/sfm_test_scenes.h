@@ -22,6 +22,10 @@ struct SceneNoiseOptions {
   int min_pair_matches = 20;        // pairs sharing fewer points are not matched
   double verify_max_error = 2.0;    // pixels: the matching stage's RANSAC threshold
   double point_keep_ratio = 1.0;    // keep this share of the ground-truth points (thins dense gt)
+  // Feature lifetime in ordered sequences: a point seen by a run of consecutive images longer than
+  // this is detected only in a random window of this many of them (0 = seen as long as
+  // visible). Real features are lost after some change of viewpoint; the ground truth is not.
+  int max_track_run = 0;
   uint64_t random_seed = 0;
 };
 
