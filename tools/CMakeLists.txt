@@ -4,6 +4,7 @@ add_executable(mvrecon ${MVR_TOOL_SOURCES})
 target_link_libraries(mvrecon PRIVATE
   mvr::pipeline
   mvr::stereo
+  mvr::sfm
   mvr::matching
   mvr::features
   mvr::hull

@@ -19,5 +19,6 @@ RunFn AddHull(CLI::App* sub);
 RunFn AddEvalHull(CLI::App* sub);
 RunFn AddMatch(CLI::App* sub);
 RunFn AddEvalMatches(CLI::App* sub);
+RunFn AddMap(CLI::App* sub);
 
 }  // namespace mvr::tools

@@ -40,6 +40,7 @@ const CommandEntry kCommands[] = {
     {"match", "Match and verify image pairs of a workspace", AddMatch},
     {"eval-matches", "Score a workspace's matches (and COLMAP's) against ground truth",
      AddEvalMatches},
+    {"map", "Structure from motion: features + matches -> sparse models (sparse/)", AddMap},
 };
 
 }  // namespace
