@@ -175,8 +175,9 @@ RunFn AddEvalMatches(CLI::App* sub) {
   sub->add_option("--colmap-matcher", a->colmap_matcher, "exhaustive or sequential")
       ->check(CLI::IsMember({"exhaustive", "sequential"}))
       ->capture_default_str();
-  sub->add_option("--colmap-database", a->colmap_database,
-                  "Also score the matches of this COLMAP database (e.g. of an earlier --colmap run)");
+  sub->add_option(
+      "--colmap-database", a->colmap_database,
+      "Also score the matches of this COLMAP database (e.g. of an earlier --colmap run)");
   sub->add_option("--colmap-threads", a->colmap_threads, "SiftMatching.num_threads")
       ->capture_default_str();
   sub->add_option("--camera-model", a->camera_model, "Intrinsics given to COLMAP (with params)");
@@ -221,7 +222,8 @@ RunFn AddEvalMatches(CLI::App* sub) {
         features.push_back(
             ReadFeatureFile((fs::path(a->workspace) / "features" / (n + ".feat")).string()));
       }
-      evals.push_back(EvaluateMatchSet(a->dataset, ReadColmapDatabaseMatches(a->colmap_database, names),
+      evals.push_back(EvaluateMatchSet(a->dataset,
+                                       ReadColmapDatabaseMatches(a->colmap_database, names),
                                        features, a->options, "colmap-db"));
     }
     const std::string json = MatchEvaluationsToJson(evals);

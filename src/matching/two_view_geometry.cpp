@@ -140,7 +140,8 @@ void PolishEssentialMatrix(const std::vector<Eigen::Vector2d>& n1,
     if (r2[i] <= 9 * t2) w1.push_back(n1[i]), w2.push_back(n2[i]);
   }
   Eigen::Matrix3d refined;
-  if (w1.size() < 6 || !EssentialMatrixRefineEstimator::Refine(w1, w2, E->model, max_error, &refined)) {
+  if (w1.size() < 6 ||
+      !EssentialMatrixRefineEstimator::Refine(w1, w2, E->model, max_error, &refined)) {
     return;
   }
   if (!(score(refined) < before)) return;
@@ -272,9 +273,8 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
   ro.random_seed = options.random_seed + 1;
   // H matters only if it explains max_H_inlier_ratio of F's inliers: if it did, this many trials
   // would find it with the requested confidence.
-  ro.max_num_trials = RansacRequiredTrials(
-      options.max_H_inlier_ratio * static_cast<double>(nF) / n, 4, options.confidence,
-      options.max_num_trials);
+  ro.max_num_trials = RansacRequiredTrials(options.max_H_inlier_ratio * static_cast<double>(nF) / n,
+                                           4, options.confidence, options.max_num_trials);
   const RansacReport<Eigen::Matrix3d> H =
       EstimateHomography(x1, x2, ro, options.symmetric_homography_error);
   const int nH = H.success ? static_cast<int>(H.num_inliers) : 0;
@@ -307,8 +307,9 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
   }
 
   // Classification by the models' support (COLMAP's rules; planar vs panoramic is resolved below
-  // by the rotation spread of the calibrated homography). Support of H against E / F, compared fairly (COLMAP compares the raw inlier counts, which at
-  // low noise and few outliers is the same):
+  // by the rotation spread of the calibrated homography). Support of H against E / F, compared
+  // fairly (COLMAP compares the raw inlier counts, which at low noise and few outliers is the
+  // same):
   //  * H's matches are recounted with the first-order (Mahalanobis) transfer error, which
   //    accounts for the noise of both images through H's local Jacobian, so that the count does
   //    not depend on how H scales image 1;
