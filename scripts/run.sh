@@ -4,4 +4,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh
 ./scripts/build.sh build -DMVR_BUILD_TESTS=OFF
-exec ./build/bin/mvrecon reconstruct datasets-synthetic/default.json --out out/default "$@"
+exec ./build/bin/mvrecon reconstruct datasets-synthetic/default.json --out out/default \
+  --config datasets-synthetic/default.config.json "$@"

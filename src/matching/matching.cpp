@@ -366,8 +366,10 @@ MatchingSummary MatchWorkspace(const std::string& workspace, const MatchWorkspac
     }
     const std::string n1 = names[p.image_id1 - 1], n2 = names[p.image_id2 - 1];
     try {
-      const BitmapU8 img1 = ReadBitmap((fs::path(workspace) / "images" / n1).string());
-      const BitmapU8 img2 = ReadBitmap((fs::path(workspace) / "images" / n2).string());
+      const fs::path images = options.images_dir.empty() ? fs::path(workspace) / "images"
+                                                         : fs::path(options.images_dir);
+      const BitmapU8 img1 = ReadBitmap((images / n1).string());
+      const BitmapU8 img2 = ReadBitmap((images / n2).string());
       const std::string path = (fs::path(workspace) / "matches" / "debug" /
                                 (SafeName(n1) + "--" + SafeName(n2) + ".png"))
                                    .string();

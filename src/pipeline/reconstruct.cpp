@@ -37,6 +37,10 @@ Pipeline BuildPipeline(const ReconstructOptions& options) {
   Pipeline pipeline;
   pipeline.AddStage(internal::MakeRenderStage(context));
   pipeline.AddStage(internal::MakeFeaturesStage(context));
+  pipeline.AddStage(internal::MakeMatchingStage(context));
+  pipeline.AddStage(internal::MakeSparseStage(context));
+  pipeline.AddStage(internal::MakeStereoStage(context));
+  pipeline.AddStage(internal::MakeHullStage(context));
   const std::vector<std::string> names = pipeline.StageNames();
   for (auto it = context.config.begin(); it != context.config.end(); ++it) {
     if (std::find(names.begin(), names.end(), it.key()) == names.end()) {
@@ -120,6 +124,11 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
   result.reports = pipeline.Run(ws, po);
   result.seconds = timer.ElapsedSeconds();
   WriteReportJson(ws, result.reports, result.seconds);
+  try {
+    internal::WriteReportHtml(ws, result.reports, result.seconds);
+  } catch (const std::exception& e) {
+    LogWarning("report.html not written: {}", e.what());
+  }
   return result;
 }
 

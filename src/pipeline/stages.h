@@ -3,9 +3,11 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "mvr/core/camera.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage.h"
 
@@ -22,6 +24,19 @@ struct StageContext {
 
 std::unique_ptr<Stage> MakeRenderStage(const StageContext& context);
 std::unique_ptr<Stage> MakeFeaturesStage(const StageContext& context);
+std::unique_ptr<Stage> MakeMatchingStage(const StageContext& context);
+std::unique_ptr<Stage> MakeSparseStage(const StageContext& context);
+std::unique_ptr<Stage> MakeStereoStage(const StageContext& context);
+std::unique_ptr<Stage> MakeHullStage(const StageContext& context);
+
+// The input's manifest.json (an empty object when there is none); InputError when malformed.
+nlohmann::json ReadManifest(const Workspace& ws);
+// Known intrinsics: --camera-model/--camera-params, else the manifest's (known_intrinsics).
+bool KnownCamera(const Workspace& ws, const ReconstructOptions& options, Camera* camera,
+                 std::string* source);
+bool HasGroundTruthModel(const Workspace& ws);
+// WS/report.html and its pictures in WS/report/ (report_html.cpp).
+void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& reports, double seconds);
 
 // Hashes the names and bytes of the image files below dir (cache keys of stages reading images).
 void HashImageFolder(const std::string& dir, Hasher* hasher);

@@ -387,11 +387,25 @@ void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction
   CommitDir(temp, sparse_dir);
 }
 
+MapWorkspaceLayout MapWorkspaceLayout::Below(const std::string& workspace) {
+  const fs::path ws(workspace);
+  MapWorkspaceLayout l;
+  l.features_dir = (ws / "features").string();
+  l.matches_path = (ws / "matches" / "matches.bin").string();
+  l.images_dir = (ws / "images").string();
+  l.gt_dir = (ws / "gt").string();
+  l.sparse_dir = (ws / "sparse").string();
+  return l;
+}
+
 MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptions& options) {
+  return MapWorkspace(MapWorkspaceLayout::Below(workspace_dir), options);
+}
+
+MappingSummary MapWorkspace(const MapWorkspaceLayout& layout, const MappingOptions& options) {
   options.Check();
   Timer read_timer;
-  const fs::path ws(workspace_dir);
-  const std::string match_path = (ws / "matches" / "matches.bin").string();
+  const std::string& match_path = layout.matches_path;
   if (!fs::exists(match_path)) {
     throw InputError(match_path, "no match file: run the matching stage first");
   }
@@ -401,7 +415,8 @@ MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptio
   ParallelFor(
       0, static_cast<int64_t>(features.size()),
       [&](int64_t i) {
-        const std::string path = (ws / "features" / (matches.image_names[i] + ".feat")).string();
+        const std::string path =
+            (fs::path(layout.features_dir) / (matches.image_names[i] + ".feat")).string();
         try {
           features[i] = ReadFeatureFile(path);
           features[i].descriptors.resize(0, 0);  // not needed here
@@ -437,7 +452,7 @@ MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptio
     }
   }
   if (ref < 0) {
-    throw InputError((ws / "features").string(), "no readable feature file");
+    throw InputError(layout.features_dir, "no readable feature file");
   }
   for (ImagePairMatches& p : matches.pairs) {
     if (p.image_id1 < bad.size() && p.image_id2 < bad.size() &&
@@ -455,7 +470,7 @@ MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptio
 
   // Ground truth, when the workspace has it (rendered scenes): scored before writing, so that the
   // summary carries it.
-  const std::string gt_dir = (ws / "gt").string();
+  const std::string& gt_dir = layout.gt_dir;
   if (summary.success && fs::exists(gt_dir + "/images.txt")) {
     try {
       const Reconstruction gt = ReadColmapText(gt_dir);
@@ -485,11 +500,11 @@ MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptio
   }
 
   Timer write_timer;
-  const std::string images_dir = options.color_points ? (ws / "images").string() : std::string();
+  const std::string images_dir = options.color_points ? layout.images_dir : std::string();
   // Written twice: the summary's write time is only known afterwards (the second write is cheap).
-  WriteSparseModels((ws / "sparse").string(), &result.models, summary, images_dir);
+  WriteSparseModels(layout.sparse_dir, &result.models, summary, images_dir);
   summary.seconds_writing = write_timer.ElapsedSeconds();
-  WriteStringAtomic((ws / "sparse" / "summary.json").string(), summary.ToJson());
+  WriteStringAtomic((fs::path(layout.sparse_dir) / "summary.json").string(), summary.ToJson());
   if (summary.success) {
     LogInfo("{}", summary.Brief());
   } else {

@@ -1,1 +1,4 @@
 mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline SOURCES pipeline_test.cpp report_graphics_test.cpp)
+mvr_test(reconstruct_test LABELS accuracy DEPS mvr::pipeline mvr::io nlohmann_json::nlohmann_json
+         SOURCES reconstruct_test.cpp TIMEOUT 900)
+add_dependencies(reconstruct_test mvrecon)

@@ -63,6 +63,7 @@ struct MatchWorkspaceOptions {
   bool export_colmap_verified = true;  // the verified inliers (else the putative matches)
   // Pairs (NAME1, NAME2) to draw into WS/matches/debug/NAME1--NAME2.png (needs WS/images/).
   std::vector<std::pair<std::string, std::string>> debug_pairs;
+  std::string images_dir;  // where the debug pictures' images are ("" = WS/images)
 };
 
 // Image names of a workspace: every features/NAME.feat below WS/features, sorted by name.

@@ -101,6 +101,17 @@ Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<Featu
 // the summary and written as far as it got; it is not an exception.
 MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptions& options);
 
+// Where MapWorkspace reads and writes, for workspaces whose input lives elsewhere.
+struct MapWorkspaceLayout {
+  std::string features_dir;  // WS/features (NAME.feat)
+  std::string matches_path;  // WS/matches/matches.bin
+  std::string images_dir;    // WS/images (point colours; may not exist)
+  std::string gt_dir;        // WS/gt (scores against the true cameras; may not exist)
+  std::string sparse_dir;    // WS/sparse (output)
+  static MapWorkspaceLayout Below(const std::string& workspace);
+};
+MappingSummary MapWorkspace(const MapWorkspaceLayout& layout, const MappingOptions& options);
+
 // Writes models as DIR/0, DIR/1, ... (COLMAP text), DIR/points.ply and DIR/N/points.ply
 // (coloured from images_dir when it is not empty and holds the images) and DIR/summary.json,
 // replacing what DIR held.

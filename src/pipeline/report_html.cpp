@@ -1,0 +1,235 @@
+// report.html: the run for people. Pictures are PNG files in WS/report/ (relative links), charts
+// are inline SVG; no scripts, no network.
+#include <algorithm>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "mvr/core/error.h"
+#include "mvr/core/logging.h"
+#include "mvr/eval/pose_metrics.h"
+#include "mvr/io/atomic_file.h"
+#include "mvr/io/bitmap_io.h"
+#include "mvr/io/colmap_model.h"
+#include "mvr/io/ply.h"
+#include "mvr/pipeline/report.h"
+#include "stages.h"
+
+namespace fs = std::filesystem;
+
+namespace mvr::internal {
+namespace {
+
+std::string Relative(const Workspace& ws, const fs::path& p) {
+  return fs::relative(p, ws.root()).generic_string();
+}
+
+std::string Img(const Workspace& ws, const fs::path& p, const std::string& caption,
+                int width = 480) {
+  return fmt::format("<figure><img src=\"{}\" width=\"{}\"><figcaption>{}</figcaption></figure>\n",
+                     HtmlEscape(Relative(ws, p)), width, HtmlEscape(caption));
+}
+
+std::vector<fs::path> PngsBelow(const fs::path& dir, const std::string& file_name,
+                                size_t max_count) {
+  std::vector<fs::path> out;
+  if (!fs::is_directory(dir)) return out;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file() || e.path().extension() != ".png") continue;
+    if (!file_name.empty() && e.path().filename() != file_name) continue;
+    out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());
+  if (out.size() > max_count) out.resize(max_count);
+  return out;
+}
+
+// A camera for pictures of clouds: 640x480, 60 degrees field of view.
+Camera PictureCamera() {
+  Camera c;
+  c.camera_id = 1;
+  c.model_id = CameraModelId::kPinhole;
+  c.width = 640;
+  c.height = 480;
+  c.params = {554.0, 554.0, 320.0, 240.0};
+  return c;
+}
+
+// Renders points (with colours, grey when absent) from a new viewpoint into WS/report/NAME.png.
+bool RenderCloudPicture(const std::vector<Eigen::Vector3d>& points,
+                        std::vector<Eigen::Matrix<uint8_t, 3, 1>> colors, const fs::path& out,
+                        int splat) {
+  if (points.size() < 4) return false;
+  if (colors.size() != points.size()) colors.assign(points.size(), {200, 200, 200});
+  const Camera camera = PictureCamera();
+  // The up direction: the SfM frame has no known up, so take the mean of the cameras' -y axes
+  // where known (passed as a hint by the caller through the point layout); default +z.
+  const Rigid3d view = ViewpointForPoints(points, camera, Eigen::Vector3d::UnitZ());
+  WriteBitmap(out.string(), RenderPointCloud(points, colors, camera, view, splat));
+  return true;
+}
+
+std::string StageTable(const std::vector<StageReport>& reports) {
+  std::string s =
+      "<table><tr><th>stage</th><th>status</th><th>time [s]</th><th>peak memory "
+      "[MB]</th><th>counts</th><th>errors against ground truth</th></tr>\n";
+  for (const StageReport& r : reports) {
+    std::string counts, errors;
+    for (const auto& [k, v] : r.counts) counts += fmt::format("{}={:.4g}<br>", HtmlEscape(k), v);
+    for (const auto& [k, v] : r.errors) errors += fmt::format("{}={:.4g}<br>", HtmlEscape(k), v);
+    std::string status = HtmlEscape(r.status);
+    if (r.status != "ran") status += "<br><small>" + HtmlEscape(r.reason) + "</small>";
+    if (!r.warnings.empty()) {
+      status += fmt::format("<br><small>{} warning(s): {}</small>", r.warnings.size(),
+                            HtmlEscape(r.warnings.front()));
+    }
+    s += fmt::format(
+        "<tr><td>{}</td><td>{}</td><td>{:.2f}</td><td>{:.0f}</td><td>{}</td><td>{}</td></tr>\n",
+        HtmlEscape(r.name), status, r.seconds, r.peak_memory_mb, counts, errors);
+  }
+  return s + "</table>\n";
+}
+
+// Estimated against true camera centres (top-down) and per-image errors.
+std::string SparseSection(const Workspace& ws, const fs::path& pictures) {
+  const fs::path model_dir = fs::path(ws.SparseDir()) / "0";
+  if (!fs::exists(model_dir / "images.txt")) return "";
+  std::string s = "<h2>Sparse model</h2>\n";
+  const Reconstruction est = ReadColmapModel(model_dir.string());
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Matrix<uint8_t, 3, 1>> colors;
+  for (const auto& [id, p] : est.Points3D()) {
+    points.push_back(p.xyz);
+    colors.push_back(p.color);
+  }
+  Sim3d gt_from_est;
+  bool aligned = false;
+  if (HasGroundTruthModel(ws)) {
+    const Reconstruction gt = ReadColmapModel(ws.GtDir());
+    const ModelComparison c = CompareModels(gt, est);
+    if (c.aligned) {
+      aligned = true;
+      gt_from_est = c.gt_from_est;
+      std::vector<Eigen::Vector3d> true_centers, est_centers;
+      for (const auto& [id, im] : gt.Images()) {
+        if (!im.registered) continue;
+        true_centers.push_back(im.cam_from_world.Inverse().translation);
+        const Image* e = est.FindImageWithName(im.name);
+        if (e && e->registered) {
+          est_centers.push_back(gt_from_est * e->cam_from_world.Inverse().translation);
+        }
+      }
+      s += "<h3>Camera paths, top-down: estimated (aligned by a similarity) against true</h3>\n";
+      s += SvgCameraPaths(true_centers, est_centers);
+      s += fmt::format(
+          "<p>{} of {} images registered; median rotation error {:.4f}&deg;, median centre "
+          "error {:.4f}% of the scene extent.</p>\n",
+          c.num_registered, c.num_gt_images, c.rotation_error_deg.median,
+          100 * c.center_error_rel.median);
+    }
+  }
+  // The cloud in the true frame when aligned (its up axis is known: +z in the synthetic scenes).
+  if (aligned) {
+    for (Eigen::Vector3d& p : points) p = gt_from_est * p;
+  }
+  if (RenderCloudPicture(points, colors, pictures / "sparse_cloud.png", 2)) {
+    s += Img(ws, pictures / "sparse_cloud.png",
+             fmt::format("the sparse cloud ({} points) from a new viewpoint", points.size()), 640);
+  }
+  return s;
+}
+
+std::string HullSection(const Workspace& ws, const fs::path& pictures) {
+  const fs::path ply = fs::path(ws.HullDir()) / "hull.ply";
+  if (!fs::exists(ply)) return "";
+  const PlyData mesh = ReadPly(ply.string());
+  std::vector<Eigen::Vector3d> points;
+  for (const Eigen::Vector3f& v : mesh.vertices) points.push_back(v.cast<double>());
+  // Frame of the SfM model: aligned to the truth for the picture when possible.
+  if (HasGroundTruthModel(ws) && fs::exists(fs::path(ws.SparseDir()) / "0" / "images.txt")) {
+    const ModelComparison c =
+        CompareModels(ReadColmapModel(ws.GtDir()), ReadColmapModel(ws.SparseDir() + "/0"));
+    if (c.aligned) {
+      for (Eigen::Vector3d& p : points) p = c.gt_from_est * p;
+    }
+  }
+  std::string s = "<h2>Visual hull</h2>\n";
+  if (RenderCloudPicture(points, mesh.colors, pictures / "hull.png", 1)) {
+    s += Img(ws, pictures / "hull.png",
+             fmt::format("hull mesh vertices ({} triangles), coloured from the views",
+                         mesh.faces.size()),
+             640);
+  }
+  return s;
+}
+
+std::string TimeChart(const std::vector<StageReport>& reports) {
+  ChartSeries series;
+  series.label = "cumulative time";
+  series.color = "#1f77b4";
+  double t = 0;
+  int i = 0;
+  for (const StageReport& r : reports) {
+    t += r.seconds;
+    series.points.emplace_back(i++, t);
+    series.point_labels.push_back(r.name);
+  }
+  ChartOptions o;
+  o.title = "Cumulative time over the stages (stage index; labels name the stage)";
+  o.x_label = "stage";
+  o.y_label = "seconds";
+  return SvgChart({series}, o);
+}
+
+}  // namespace
+
+void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& reports, double seconds) {
+  const fs::path pictures = fs::path(ws.root()) / "report";
+  fs::create_directories(pictures);
+  std::string body;
+  body += fmt::format("<h1>mvrecon report</h1>\n<p>input: {} ({}); total {:.2f} s</p>\n",
+                      HtmlEscape(ws.input().source), HtmlEscape(ws.input().kind), seconds);
+  body += StageTable(reports);
+  body += TimeChart(reports);
+  // Each section on its own: one that cannot be drawn (missing or unreadable output) is left out.
+  const auto section = [&](const char* what, auto&& fn) {
+    try {
+      body += fn();
+    } catch (const std::exception& e) {
+      LogWarning("report.html: {} left out: {}", what, e.what());
+    }
+  };
+  section("keypoints and matches", [&] {
+    std::string s;
+    for (const fs::path& p : PngsBelow(fs::path(ws.FeaturesDir()) / "debug", "", 1)) {
+      s += Img(ws, p, "keypoints of " + p.stem().string());
+    }
+    for (const fs::path& p : PngsBelow(fs::path(ws.MatchesDir()) / "debug", "", 1)) {
+      s += Img(ws, p, "verified matches of " + p.stem().string(), 800);
+    }
+    return s.empty() ? s : "<h2>Keypoints and matches</h2>\n" + s;
+  });
+  section("sparse model", [&] { return SparseSection(ws, pictures); });
+  section("depth maps", [&] {
+    std::string s;
+    for (const fs::path& p : PngsBelow(ws.StereoDir(), "depth.png", 4)) {
+      s += Img(ws, p, "depth of pair " + p.parent_path().filename().string(), 320);
+    }
+    if (s.empty()) {
+      for (const fs::path& p : PngsBelow(ws.StereoDir(), "disparity.png", 4)) {
+        s += Img(ws, p, "disparity of pair " + p.parent_path().filename().string(), 320);
+      }
+    }
+    return s.empty() ? s : "<h2>Depth maps</h2>\n" + s;
+  });
+  section("hull", [&] { return HullSection(ws, pictures); });
+  const std::string html =
+      "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>mvrecon report</title>\n"
+      "<style>body{font-family:sans-serif;margin:2em;max-width:1100px}table{border-collapse:"
+      "collapse}td,th{border:1px solid #ccc;padding:4px 8px;vertical-align:top;font-size:90%}"
+      "figure{display:inline-block;margin:0.5em}</style></head><body>\n" +
+      body + "</body></html>\n";
+  WriteStringAtomic(ws.ReportHtmlPath(), html);
+}
+
+}  // namespace mvr::internal

@@ -1,0 +1,98 @@
+// End to end: the README's main job, `mvrecon reconstruct default` (render, features, matching,
+// SfM, stereo on pairs of the model, hull), scored against the scene's ground truth, then re-run
+// (nothing recomputed) and re-planned after an option change.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
+#include "mvr/io/atomic_file.h"
+#include "mvr/io/colmap_model.h"
+#include "test_support.h"
+
+namespace fs = std::filesystem;
+
+namespace mvr {
+namespace {
+
+nlohmann::json StageOf(const nlohmann::json& report, const std::string& name) {
+  for (const auto& s : report.at("stages")) {
+    if (s.at("name") == name) return s;
+  }
+  ADD_FAILURE() << "no stage " << name << " in report.json";
+  return nlohmann::json::object();
+}
+
+TEST(Reconstruct, DefaultSceneEndToEnd) {
+  test::TempDir dir;
+  const std::string ws = dir.File("ws");
+  std::string out;
+  const std::string cmd = test::MvreconBinary() + " -q reconstruct default --out " + ws +
+                          " --config " MVR_SOURCE_DIR "/datasets-synthetic/default.config.json" +
+                          " --threads 2 2>&1";
+  ASSERT_EQ(test::RunCommand(cmd, &out), 0) << out;
+  const nlohmann::json report = nlohmann::json::parse(ReadFileToString(ws + "/report.json"));
+  const char* kStages[] = {"render", "features", "matching", "sparse", "stereo", "hull"};
+  for (const char* s : kStages) {
+    EXPECT_EQ(StageOf(report, s).at("status"), "ran") << s << "\n" << out;
+  }
+  const nlohmann::json sparse = StageOf(report, "sparse");
+  EXPECT_EQ(sparse.at("errors").at("registered_share").get<double>(), 1.0);
+  EXPECT_LT(sparse.at("errors").at("rotation_error_deg_median").get<double>(), 0.1);
+  EXPECT_LT(sparse.at("errors").at("center_error_rel_median").get<double>(), 0.001);
+  const nlohmann::json stereo = StageOf(report, "stereo");
+  EXPECT_EQ(stereo.at("counts").at("failed_pairs").get<double>(), 0.0);
+  EXPECT_GT(stereo.at("counts").at("valid_fraction").get<double>(), 0.5);
+  EXPECT_GT(stereo.at("counts").at("fused_points").get<double>(), 1e5);
+  const nlohmann::json hull = StageOf(report, "hull");
+  EXPECT_GT(hull.at("errors").at("containment").get<double>(), 0.999);
+  EXPECT_GT(hull.at("errors").at("iou").get<double>(), 0.5);
+  EXPECT_LT(hull.at("errors").at("chamfer_mean_rel").get<double>(), 0.02);
+  EXPECT_EQ(hull.at("counts").at("watertight").get<double>(), 1.0);
+  // The outputs: a COLMAP model, the hull mesh, report.html with its pictures.
+  const Reconstruction model = ReadColmapText(ws + "/sparse/0");
+  EXPECT_EQ(model.NumRegImages(), 24u);
+  EXPECT_TRUE(fs::exists(ws + "/stereo/fused.ply"));
+  EXPECT_TRUE(fs::exists(ws + "/hull/hull.ply"));
+  const std::string html = ReadFileToString(ws + "/report.html");
+  EXPECT_NE(html.find("<svg"), std::string::npos);
+  EXPECT_NE(html.find("report/sparse_cloud.png"), std::string::npos);
+  EXPECT_TRUE(fs::exists(ws + "/report/sparse_cloud.png"));
+
+  // A second run finds everything up to date.
+  ASSERT_EQ(test::RunCommand(cmd, &out), 0) << out;
+  const nlohmann::json again = nlohmann::json::parse(ReadFileToString(ws + "/report.json"));
+  for (const char* s : kStages) {
+    EXPECT_EQ(StageOf(again, s).at("status"), "cached") << s;
+  }
+  // A changed hull option re-runs the hull only.
+  const std::string config = dir.File("c.json");
+  std::ofstream(config) << R"({"stereo": {"pairs": "model", "max_pairs": 6},
+                               "hull": {"resolution": 96}})";
+  ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " -q plan default --out " + ws + " --config " +
+                                 config + " 2>&1",
+                             &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("hull         run"), std::string::npos) << out;
+  EXPECT_NE(out.find("sparse       cached"), std::string::npos) << out;
+  EXPECT_NE(out.find("stereo       cached"), std::string::npos) << out;
+}
+
+TEST(Reconstruct, UnknownConfigFieldIsNamed) {
+  test::TempDir dir;
+  const std::string config = dir.File("c.json");
+  std::ofstream(config) << R"({"matching": {"max_ratioo": 0.8}})";
+  std::string out;
+  EXPECT_NE(test::RunCommand(test::MvreconBinary() + " plan smoke --out " + dir.File("ws") +
+                                 " --config " + config + " 2>&1",
+                             &out),
+            0);
+  EXPECT_NE(out.find("matching.max_ratioo"), std::string::npos) << out;
+  EXPECT_NE(out.find(config), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace mvr
