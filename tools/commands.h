@@ -7,6 +7,8 @@ namespace mvr::tools {
 
 RunFn AddReconstruct(CLI::App* sub);
 RunFn AddPlan(CLI::App* sub);
+RunFn AddColmapCompare(CLI::App* sub);
+RunFn AddBench(CLI::App* sub);
 RunFn AddCompareModels(CLI::App* sub);
 RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);

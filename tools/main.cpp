@@ -24,6 +24,10 @@ namespace {
 const CommandEntry kCommands[] = {
     {"reconstruct", "Run the whole pipeline on a scene or a folder of images", AddReconstruct},
     {"plan", "Print the stages reconstruct would run, skip or reuse, and why", AddPlan},
+    {"colmap-compare", "Run mvrecon and COLMAP 3.8 on the same images, score both, side by side",
+     AddColmapCompare},
+    {"bench", "Time against error over the scene suite, with OpenCV and COLMAP in the same run",
+     AddBench},
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},

@@ -2,7 +2,10 @@
 #include <memory>
 
 #include "commands.h"
+#include "mvr/core/logging.h"
 #include "mvr/core/string_util.h"
+#include "mvr/pipeline/bench.h"
+#include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/reconstruct.h"
 
 namespace mvr::tools {
@@ -23,6 +26,9 @@ void AddCommonOptions(CLI::App* sub, ReconstructOptions* o) {
   sub->add_option("--only", o->pipeline.only, "Run only these stages (comma-separated)")
       ->delimiter(',');
   sub->add_option("--from", o->pipeline.from, "Run this stage and all later ones");
+  sub->add_option("--skip", o->pipeline.skip,
+                  "Never run these stages nor those that need them (comma-separated)")
+      ->delimiter(',');
   sub->add_flag("--force", o->pipeline.force, "Run every needed stage, even if up to date");
 }
 
@@ -46,6 +52,53 @@ RunFn AddPlan(CLI::App* sub) {
   AddCommonOptions(sub, o.get());
   return [o] {
     WriteOutput("-", FormatPlan(PlanReconstruction(*o)));
+    return kExitOk;
+  };
+}
+
+RunFn AddColmapCompare(CLI::App* sub) {
+  auto o = std::make_shared<ColmapCompareOptions>();
+  ReconstructOptions* r = &o->reconstruct;
+  sub->add_option("INPUT", r->input,
+                  "A scene of datasets-synthetic/ (name or .json file) or a folder of images")
+      ->required();
+  sub->add_option("--out", o->out_dir, "Output folder (mvrecon/, colmap/, comparison.md/.json)")
+      ->required();
+  sub->add_option("--config", r->config_file, "JSON file with per-stage options (mvrecon side)");
+  sub->add_option("--camera-model", r->camera_model, "COLMAP camera model, e.g. SIMPLE_RADIAL");
+  sub->add_option("--camera-params", r->camera_params,
+                  "Intrinsics in COLMAP's order, comma-separated (both sides)");
+  sub->add_option("--threads", r->num_threads, "Threads of both sides (<= 0: all)");
+  sub->add_option("--seed", r->seed, "Seed of every random choice (mvrecon side)");
+  sub->add_option("--colmap", o->colmap_path, "The COLMAP executable")->capture_default_str();
+  sub->add_option("--exhaustive-max-images", o->exhaustive_max_images,
+                  "COLMAP: exhaustive matching up to this many images, sequential beyond")
+      ->capture_default_str();
+  return [o] {
+    o->reconstruct.workspace = o->out_dir + "/mvrecon";
+    const ColmapComparison c = CompareWithColmap(*o);
+    WriteOutput("-", FormatColmapComparison(c));
+    LogInfo("wrote {} and {}", c.markdown_path, c.json_path);
+    return c.ours.success && c.colmap.success ? kExitOk : kExitFailed;
+  };
+}
+
+RunFn AddBench(CLI::App* sub) {
+  auto o = std::make_shared<BenchOptions>();
+  sub->add_option("--scenes", o->scenes, "Scenes of datasets-synthetic/ (comma-separated)")
+      ->delimiter(',')
+      ->capture_default_str();
+  sub->add_option("--out", o->out_dir, "Output folder (bench.json, bench.md, bench.html)")
+      ->required();
+  sub->add_flag("!--no-colmap", o->colmap, "Leave COLMAP out");
+  sub->add_option("--colmap", o->colmap_path, "The COLMAP executable")->capture_default_str();
+  sub->add_flag("--quick", o->quick, "Fewer settings (a smoke run of the benchmark)");
+  sub->add_option("--threads", o->num_threads, "Threads (<= 0: all)");
+  sub->add_option("--seed", o->seed, "Seed of the renders and of every random choice");
+  return [o] {
+    const BenchResult r = RunBench(*o);
+    WriteOutput("-", FormatBenchTable(r.rows));
+    LogInfo("wrote {}, {} and {}", r.json_path, r.markdown_path, r.html_path);
     return kExitOk;
   };
 }

@@ -22,6 +22,9 @@ void PipelineOptions::Check(const std::vector<std::string>& names) const {
   for (const std::string& n : only) {
     MVR_CHECK_OPTION(known(n), "only", "unknown stage '" + n + "' (stages: " + list + ")");
   }
+  for (const std::string& n : skip) {
+    MVR_CHECK_OPTION(known(n), "skip", "unknown stage '" + n + "' (stages: " + list + ")");
+  }
   MVR_CHECK_OPTION(from.empty() || known(from), "from",
                    "unknown stage '" + from + "' (stages: " + list + ")");
   MVR_CHECK_OPTION(from.empty() || only.empty(), "from", "use either --only or --from, not both");
@@ -60,10 +63,26 @@ PlannedStage Decide(const Stage& stage, const Workspace& ws, const PipelineOptio
   Hasher h;
   h.Add(p.name).Add(stage.OptionsKey());
   for (const std::string& dep : stage.DependsOn()) h.Add(dep).Add((*keys)[dep]);
-  const StageDecision needed = stage.Needed(ws);
+  // Stages skipped by --skip, and those that need them, carry the key "--skip".
+  StageDecision needed;
+  std::string skipped_dep;
+  for (const std::string& dep : stage.DependsOn()) {
+    if ((*keys)[dep] == "--skip") skipped_dep = dep;
+  }
+  const bool skip_option =
+      std::find(options.skip.begin(), options.skip.end(), p.name) != options.skip.end();
+  if (skip_option) {
+    needed = {false, "--skip"};
+  } else if (!skipped_dep.empty()) {
+    needed = {false, "needs " + skipped_dep + " (--skip)"};
+  } else {
+    needed = stage.Needed(ws);
+  }
   if (needed.needed) stage.HashInputs(ws, &h);
   p.key = h.HexDigest();
-  (*keys)[p.name] = needed.needed ? p.key : "skipped";
+  (*keys)[p.name] = needed.needed                           ? p.key
+                    : (skip_option || !skipped_dep.empty()) ? "--skip"
+                                                            : "skipped";
   const std::string stamp = ReadStageStamp(stage.OutputDir(ws));
   const bool selected =
       std::find(options.only.begin(), options.only.end(), p.name) != options.only.end();

@@ -180,11 +180,27 @@ class SparseStage : public Stage {
  public:
   explicit SparseStage(const StageContext& c) : context_(c) {
     options_.num_threads = c.options->num_threads;
+    IncrementalMapperOptions& m = options_.mapper;
+    m.random_seed = c.options->seed;
+    m.num_threads = c.options->num_threads;
     table_.Bind("loop_closing", &loop_closing_)
         .Bind("refine_intrinsics", &options_.camera.refine_intrinsics)
         .Bind("single_camera", &options_.camera.single_camera)
-        .Bind("camera_model", &options_.camera.model);
+        .Bind("camera_model", &options_.camera.model)
+        .Bind("local_ba", &local_ba_)
+        .Bind("local_ba_num_images", &m.local_ba_num_images)
+        .Bind("global_ba_images_ratio", &m.global_ba_images_ratio)
+        .Bind("multiple_models", &m.multiple_models);
     table_.Read(c.Section(Name()), c.config_file, Name());
+    if (local_ba_ == "new_image") {
+      m.local_ba_mode = IncrementalMapperOptions::LocalBAMode::kNewImage;
+    } else if (local_ba_ == "local_images") {
+      m.local_ba_mode = IncrementalMapperOptions::LocalBAMode::kLocalImages;
+    } else {
+      throw InputError(c.config_file, 0, "sparse.local_ba",
+                       "expected new_image or local_images, got \"" + local_ba_ + "\"");
+    }
+    m.Check();
     if (loop_closing_ != "auto" && loop_closing_ != "on" && loop_closing_ != "off") {
       throw InputError(c.config_file, 0, "sparse.loop_closing",
                        "expected auto, on or off, got \"" + loop_closing_ + "\"");
@@ -194,8 +210,8 @@ class SparseStage : public Stage {
   std::vector<std::string> DependsOn() const override { return {"matching"}; }
   std::string OutputDir(const Workspace& ws) const override { return ws.SparseDir(); }
   std::string OptionsKey() const override {
-    return table_.Key() + "camera=" + context_.options->camera_model +
-           context_.options->camera_params;
+    return table_.Key() + "seed=" + std::to_string(context_.options->seed) +
+           ";camera=" + context_.options->camera_model + context_.options->camera_params;
   }
   void HashInputs(const Workspace& ws, Hasher* h) const override {
     if (fs::exists(ws.ManifestPath())) h->AddFile(ws.ManifestPath());
@@ -256,6 +272,7 @@ class SparseStage : public Stage {
   StageContext context_;
   MappingOptions options_;
   std::string loop_closing_ = "auto";
+  std::string local_ba_ = "new_image";  // the new image with its young points; or COLMAP-style
   OptionTable table_;
 };
 

@@ -2,7 +2,7 @@
 // not need it or when its output is up to date.
 //
 // Planning, for every stage in order:
-//   * not needed by the scene (Stage::Needed)           -> "skipped", with the stage's reason;
+//   * listed in --skip, or not needed by the scene (Stage::Needed) -> "skipped", with the reason;
 //   * --only given and the stage not in it, or before --from -> "kept" (its existing output is
 //     used as it is, stamped or not);
 //   * --force, listed in --only, or at/after --from     -> "run";
@@ -25,9 +25,10 @@ namespace mvr {
 
 struct PipelineOptions {
   std::vector<std::string>
-      only;            // run just these stages (the others' outputs are used as they are)
-  std::string from;    // run this stage and every later one, unconditionally
-  bool force = false;  // run every needed stage even if up to date
+      only;          // run just these stages (the others' outputs are used as they are)
+  std::string from;  // run this stage and every later one, unconditionally
+  std::vector<std::string> skip;  // never run these (nor what depends on them)
+  bool force = false;             // run every needed stage even if up to date
   // Called after every stage with the reports so far (e.g. to rewrite report.json): a run killed
   // half-way still leaves a report of what finished.
   std::function<void(const std::vector<StageReport>&)> on_stage_done;

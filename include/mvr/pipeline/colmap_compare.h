@@ -1,0 +1,47 @@
+// `mvrecon colmap-compare`: the same images through mvrecon (features, matching, SfM) and through
+// COLMAP 3.8 (CPU, matched settings: the same camera model, known intrinsics when we have them,
+// the same feature budget, exhaustive matching up to the same image count and sequential beyond),
+// both models scored against the ground truth with the same metrics (eval/pose_metrics.h), and a
+// side-by-side table with times, as DIR/comparison.md and DIR/comparison.json.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mvr/pipeline/colmap_runner.h"
+#include "mvr/pipeline/reconstruct.h"
+
+namespace mvr {
+
+struct ColmapCompareOptions {
+  ReconstructOptions reconstruct;  // input and workspace (= DIR/mvrecon), config, threads, seed
+  std::string out_dir;             // DIR
+  std::string colmap_path = "colmap";
+  int exhaustive_max_images = 40;  // COLMAP: exhaustive matching up to this many images
+  void Check() const;
+};
+
+// One side of the table.
+struct ComparedRun {
+  std::string name;  // "mvrecon" or "colmap"
+  bool success = false;
+  std::string error;
+  double feature_seconds = 0, matching_seconds = 0, mapping_seconds = 0, total_seconds = 0;
+  size_t num_images = 0, num_registered = 0, num_points = 0, num_models = 0;
+  double mean_track_length = 0, mean_reprojection_error = 0;
+  bool scored = false;  // against ground truth
+  double rotation_error_deg_median = 0, center_error_rel_median = 0, auc_3deg = 0, auc_5deg = 0;
+  std::string model_dir;
+};
+
+struct ColmapComparison {
+  ComparedRun ours, colmap;
+  double speedup = 0;  // colmap total / ours total (same machine, same run)
+  std::string markdown_path, json_path;
+};
+
+// Throws Error when COLMAP cannot be run at all; a failing COLMAP step is reported in the table.
+ColmapComparison CompareWithColmap(const ColmapCompareOptions& options);
+std::string FormatColmapComparison(const ColmapComparison& c);  // the markdown table
+
+}  // namespace mvr
