@@ -2,3 +2,6 @@ mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline SOURCES pipeline_test.cpp 
 mvr_test(reconstruct_test LABELS accuracy DEPS mvr::pipeline mvr::io nlohmann_json::nlohmann_json
          SOURCES reconstruct_test.cpp TIMEOUT 900)
 add_dependencies(reconstruct_test mvrecon)
+mvr_test(colmap_compare_test LABELS colmap DEPS mvr::pipeline mvr::io nlohmann_json::nlohmann_json
+         SOURCES colmap_compare_test.cpp TIMEOUT 900)
+add_dependencies(colmap_compare_test mvrecon)

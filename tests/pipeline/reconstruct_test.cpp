@@ -81,6 +81,57 @@ TEST(Reconstruct, DefaultSceneEndToEnd) {
   EXPECT_NE(out.find("stereo       cached"), std::string::npos) << out;
 }
 
+// A folder of the user's images (no ground truth, no manifest) with one corrupt file and
+// intrinsics given on the command line: the corrupt image is reported and left out, the rest is
+// reconstructed.
+TEST(Reconstruct, FolderWithACorruptImage) {
+  test::TempDir dir;
+  nlohmann::json scene = nlohmann::json::parse(
+      ReadFileToString(MVR_SOURCE_DIR "/datasets-synthetic/smoke.json"), nullptr, true, true);
+  scene["paths"] = nlohmann::json::parse(
+      R"([{"type": "orbit", "num_views": 10, "arc_deg": 120, "radius": 3.2, "height": 1.6,
+           "look_at": [0, 0.2, 0.4], "height_variation": 0.1}])");
+  const std::string scene_file = dir.File("arc.json");
+  std::ofstream(scene_file) << scene.dump(2);
+  std::string out;
+  ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " -q render " + scene_file + " --out " +
+                                 dir.File("render") + " 2>&1",
+                             &out),
+            0)
+      << out;
+  const std::string photos = dir.File("photos");
+  fs::create_directories(photos);
+  for (const auto& e : fs::directory_iterator(dir.File("render/images"))) {
+    fs::copy_file(e.path(), photos + "/" + e.path().filename().string());
+  }
+  std::ofstream(photos + "/0004b.png") << "not a PNG at all";
+  const std::string ws = dir.File("ws");
+  const int rc =
+      test::RunCommand(test::MvreconBinary() + " reconstruct " + photos + " --out " + ws +
+                           " --camera-model SIMPLE_RADIAL --camera-params "
+                           "280,160,120,-0.02 --threads 2 2>&1",
+                       &out);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("0004b.png"), std::string::npos) << "the corrupt file is named\n" << out;
+  const nlohmann::json report = nlohmann::json::parse(ReadFileToString(ws + "/report.json"));
+  const nlohmann::json features = StageOf(report, "features");
+  EXPECT_EQ(features.at("counts").at("failed_images").get<double>(), 1.0);
+  EXPECT_EQ(features.at("counts").at("images").get<double>(), 10.0);
+  EXPECT_EQ(StageOf(report, "sparse").at("status"), "ran");
+  EXPECT_EQ(StageOf(report, "render").at("status"), "skipped");
+  EXPECT_EQ(StageOf(report, "hull").at("status"), "skipped");
+  const Reconstruction model = ReadColmapText(ws + "/sparse/0");
+  EXPECT_EQ(model.NumRegImages(), 10u);
+  // Scored afterwards against the true cameras of the render (any frame, any scale).
+  ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " compare-models " + dir.File("render/gt") +
+                                 " " + ws + "/sparse/0 --json 2>&1",
+                             &out),
+            0)
+      << out;
+  const nlohmann::json c = nlohmann::json::parse(out.substr(out.find('{')));
+  EXPECT_LT(c.at("rotation_error_deg").at("median").get<double>(), 0.2) << out;
+}
+
 TEST(Reconstruct, UnknownConfigFieldIsNamed) {
   test::TempDir dir;
   const std::string config = dir.File("c.json");
