@@ -9,6 +9,7 @@ RunFn AddReconstruct(CLI::App* sub);
 RunFn AddPlan(CLI::App* sub);
 RunFn AddColmapCompare(CLI::App* sub);
 RunFn AddBench(CLI::App* sub);
+RunFn AddStress(CLI::App* sub);
 RunFn AddCompareModels(CLI::App* sub);
 RunFn AddModelConvert(CLI::App* sub);
 RunFn AddModelTransform(CLI::App* sub);

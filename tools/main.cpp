@@ -28,6 +28,8 @@ const CommandEntry kCommands[] = {
      AddColmapCompare},
     {"bench", "Time against error over the scene suite, with OpenCV and COLMAP in the same run",
      AddBench},
+    {"stress", "Numerical stability sweeps: noise, outliers, degenerate pairs, scale, focal length",
+     AddStress},
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},

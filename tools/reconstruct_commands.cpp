@@ -7,6 +7,7 @@
 #include "mvr/pipeline/bench.h"
 #include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/reconstruct.h"
+#include "mvr/pipeline/stress.h"
 
 namespace mvr::tools {
 namespace {
@@ -100,6 +101,22 @@ RunFn AddBench(CLI::App* sub) {
     WriteOutput("-", FormatBenchTable(r.rows));
     LogInfo("wrote {}, {} and {}", r.json_path, r.markdown_path, r.html_path);
     return kExitOk;
+  };
+}
+
+RunFn AddStress(CLI::App* sub) {
+  auto o = std::make_shared<StressOptions>();
+  auto json_out = std::make_shared<std::string>();
+  sub->add_option("--trials", o->trials, "Trials per cell")->capture_default_str();
+  sub->add_flag("--quick", o->quick, "Fewer cells");
+  sub->add_option("--seed", o->seed, "Seed of every random choice");
+  sub->add_option("--threads", o->num_threads, "Threads (<= 0: all)");
+  sub->add_option("--json-out", *json_out, "Also write the cells as JSON here");
+  return [o, json_out] {
+    const StressReport r = RunStress(*o);
+    WriteOutput("-", FormatStressReport(r));
+    if (!json_out->empty()) WriteOutput(*json_out, StressReportToJson(r));
+    return r.total_non_finite == 0 ? kExitOk : kExitFailed;
   };
 }
 

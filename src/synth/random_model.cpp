@@ -36,8 +36,8 @@ Reconstruction SynthesizeRandomModel(const RandomModelOptions& o) {
     const Eigen::Vector3d center(o.ring_radius * std::cos(phi), o.ring_radius * std::sin(phi),
                                  rng.Uniform(-o.ring_height_jitter, o.ring_height_jitter));
     // Look at the origin (with a little jitter) with the camera's y axis pointing down (-z world).
-    const Eigen::Vector3d target(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2),
-                                 rng.Uniform(-0.2, 0.2));
+    const double j = o.ring_radius / 25.0;  // 0.2 at the default radius; any coordinate scale
+    const Eigen::Vector3d target(rng.Uniform(-j, j), rng.Uniform(-j, j), rng.Uniform(-j, j));
     const Eigen::Vector3d z = (target - center).normalized();
     Eigen::Vector3d x = z.cross(Eigen::Vector3d(0, 0, -1));
     if (x.norm() < 1e-6) x = Eigen::Vector3d::UnitX();
@@ -66,7 +66,7 @@ Reconstruction SynthesizeRandomModel(const RandomModelOptions& o) {
     std::vector<Eigen::Vector2d> obs;
     for (const auto& [id, image] : rec.Images()) {
       const Eigen::Vector3d pc = image.cam_from_world * X;
-      if (pc.z() < 0.1) continue;
+      if (pc.z() < 0.02 * o.ring_radius) continue;  // near plane, relative: any coordinate scale
       const Camera& camera = rec.GetCamera(image.camera_id);
       Eigen::Vector2d xy = camera.ImgFromCam(pc);
       if (o.pixel_noise > 0)

@@ -5,3 +5,4 @@ add_dependencies(reconstruct_test mvrecon)
 mvr_test(colmap_compare_test LABELS colmap DEPS mvr::pipeline mvr::io nlohmann_json::nlohmann_json
          SOURCES colmap_compare_test.cpp TIMEOUT 900)
 add_dependencies(colmap_compare_test mvrecon)
+mvr_test(stress_test LABELS stress DEPS mvr::pipeline SOURCES stress_test.cpp TIMEOUT 900)
