@@ -182,8 +182,10 @@ class SparseStage : public Stage {
     options_.num_threads = c.options->num_threads;
     IncrementalMapperOptions& m = options_.mapper;
     m.random_seed = c.options->seed;
+    options_.random_seed = c.options->seed;
     m.num_threads = c.options->num_threads;
-    table_.Bind("loop_closing", &loop_closing_)
+    table_.Bind("known_poses", &known_poses_)
+        .Bind("loop_closing", &loop_closing_)
         .Bind("refine_intrinsics", &options_.camera.refine_intrinsics)
         .Bind("single_camera", &options_.camera.single_camera)
         .Bind("camera_model", &options_.camera.model)
@@ -213,8 +215,26 @@ class SparseStage : public Stage {
     return table_.Key() + "seed=" + std::to_string(context_.options->seed) +
            ";camera=" + context_.options->camera_model + context_.options->camera_params;
   }
+  std::string KnownPosesDir(const Workspace& ws) const {
+    if (known_poses_ == "off") return "";
+    if (known_poses_ == "gt") return ws.GtDir();
+    if (known_poses_ == "auto") {
+      // A dataset layout given by the user: FOLDER/images/, FOLDER/known_poses/.
+      const fs::path dir = fs::path(ws.input().source) / "known_poses";
+      const bool layout = fs::path(ws.ImagesDir()) == fs::path(ws.input().source) / "images";
+      return ws.input().kind == "folder" && layout && IsColmapModelDir(dir.string()) ? dir.string()
+                                                                                     : "";
+    }
+    return known_poses_;
+  }
   void HashInputs(const Workspace& ws, Hasher* h) const override {
     if (fs::exists(ws.ManifestPath())) h->AddFile(ws.ManifestPath());
+    const std::string known = KnownPosesDir(ws);
+    h->Add("known_poses=" + known);
+    for (const char* f : {"cameras.txt", "images.txt"}) {
+      const fs::path p = fs::path(known) / f;
+      if (!known.empty() && fs::exists(p)) h->AddFile(p.string());
+    }
     for (const char* f : {"cameras.txt", "images.txt"}) {
       const fs::path p = fs::path(ws.GtDir()) / f;
       if (fs::exists(p)) h->AddFile(p.string());
@@ -241,7 +261,13 @@ class SparseStage : public Stage {
     MapWorkspaceLayout layout = MapWorkspaceLayout::Below(ws.root());
     layout.images_dir = ws.ImagesDir();
     layout.gt_dir = ws.GtDir();
+    layout.known_poses_dir = KnownPosesDir(ws);
+    if (!layout.known_poses_dir.empty()) {
+      LogInfo("sparse: known poses in {}: triangulating instead of mapping",
+              layout.known_poses_dir);
+    }
     const MappingSummary s = MapWorkspace(layout, o);
+    report->counts["known_poses"] = !layout.known_poses_dir.empty();
     report->counts["images"] = static_cast<double>(s.num_images);
     report->counts["models"] = static_cast<double>(s.models.size());
     report->counts["loop_closing"] = o.loop_closing;
@@ -272,6 +298,9 @@ class SparseStage : public Stage {
   StageContext context_;
   MappingOptions options_;
   std::string loop_closing_ = "auto";
+  // "auto": the input's known_poses/ folder (a COLMAP model) when it has one; "gt": the ground
+  // truth's poses (a check of triangulation alone); "off": always map; or a model folder.
+  std::string known_poses_ = "auto";
   std::string local_ba_ = "new_image";  // the new image with its young points; or COLMAP-style
   OptionTable table_;
 };

@@ -18,6 +18,10 @@
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/feature_file.h"
 #include "mvr/io/ply.h"
+#include "mvr/sfm/bundle_adjustment.h"
+#include "mvr/sfm/correspondence_graph.h"
+#include "mvr/sfm/observation_filter.h"
+#include "mvr/sfm/triangulator.h"
 
 namespace fs = std::filesystem;
 
@@ -175,6 +179,71 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
     summary.messages.push_back(fmt::format("{} of {} images not registered",
                                            summary.unregistered.size(), summary.num_images));
   }
+  summary.seconds_mapping = timer.ElapsedSeconds();
+  return result;
+}
+
+MappingResult TriangulateWithKnownPoses(const MatchSet& matches,
+                                        const std::vector<FeatureSet>& features,
+                                        const Reconstruction& known,
+                                        const MappingOptions& options) {
+  options.Check();
+  Timer timer;
+  MappingResult result;
+  Reconstruction rec = MakeMappingInput(matches, features, options.camera);
+  MappingSummary& summary = result.summary;
+  summary.num_images = rec.NumImages();
+  // Cameras and poses of the known model, matched by image name.
+  std::map<camera_t, camera_t> camera_of_known;
+  std::vector<std::pair<image_t, Rigid3d>> poses;
+  for (const auto& [id, image] : rec.Images()) {
+    const Image* k = known.FindImageWithName(image.name);
+    if (!k || !k->registered) {
+      summary.unregistered.push_back(image.name);
+      continue;
+    }
+    Camera camera = known.GetCamera(k->camera_id);
+    auto it = camera_of_known.find(k->camera_id);
+    if (it == camera_of_known.end()) {
+      camera.camera_id = static_cast<camera_t>(1000000 + k->camera_id);
+      rec.AddCamera(camera);
+      it = camera_of_known.emplace(k->camera_id, camera.camera_id).first;
+    }
+    rec.GetImage(id).camera_id = it->second;
+    poses.emplace_back(id, k->cam_from_world);
+  }
+  for (const auto& [id, pose] : poses) rec.RegisterImage(id, pose);
+  if (poses.size() < 2) {
+    summary.messages.push_back("fewer than two images have a known pose");
+    return result;
+  }
+  const IncrementalMapperOptions m = ResolveMapperOptions(options);
+  std::vector<uint32_t> num_points2D(matches.image_names.size(), 0);
+  for (const auto& [id, image] : rec.Images()) {
+    num_points2D[id - 1] = static_cast<uint32_t>(image.points2D.size());
+  }
+  CorrespondenceGraph graph;
+  graph.Build(num_points2D, matches.pairs, m.graph);
+  Triangulator triangulator(graph, &rec, m.triangulation);
+  for (const auto& [id, pose] : poses) triangulator.TriangulateImage(id);
+  triangulator.Retriangulate();
+  // Points only: every pose (and the intrinsics) held.
+  BundleAdjustmentOptions ba = m.final_ba;
+  ba.refine_focal_length = ba.refine_principal_point = ba.refine_extra_params = false;
+  BundleAdjustmentConfig config;
+  for (const auto& [id, pose] : poses) {
+    config.images.insert(id);
+    config.constant_poses.insert(id);
+  }
+  for (int round = 0; round < 2; ++round) {
+    const BundleAdjustmentSummary b = RunBundleAdjustment(ba, config, &rec);
+    LogInfo("known poses: points-only BA {}", b.Brief());
+    FilterObservations(m.filter, {}, &rec);
+  }
+  // Unused cameras (the feature sizes' guesses) are left in; only registered images matter.
+  summary.models.push_back(SummarizeModel(rec));
+  result.models.push_back(std::move(rec));
+  summary.success = result.models[0].NumPoints3D() > 0;
   summary.seconds_mapping = timer.ElapsedSeconds();
   return result;
 }
@@ -463,7 +532,11 @@ MappingSummary MapWorkspace(const MapWorkspaceLayout& layout, const MappingOptio
   }
   const double seconds_reading = read_timer.ElapsedSeconds();
 
-  MappingResult result = RunMapping(matches, features, options);
+  MappingResult result =
+      layout.known_poses_dir.empty()
+          ? RunMapping(matches, features, options)
+          : TriangulateWithKnownPoses(matches, features, ReadColmapModel(layout.known_poses_dir),
+                                      options);
   MappingSummary& summary = result.summary;
   summary.seconds_reading = seconds_reading;
   summary.messages.insert(summary.messages.begin(), messages.begin(), messages.end());

@@ -6,3 +6,5 @@ mvr_test(colmap_compare_test LABELS colmap DEPS mvr::pipeline mvr::io nlohmann_j
          SOURCES colmap_compare_test.cpp TIMEOUT 900)
 add_dependencies(colmap_compare_test mvrecon)
 mvr_test(stress_test LABELS stress DEPS mvr::pipeline SOURCES stress_test.cpp TIMEOUT 900)
+mvr_test(known_poses_test LABELS unit DEPS mvr::sfm mvr::matching mvr::synth mvr::eval
+         SOURCES known_poses_test.cpp)

@@ -92,6 +92,14 @@ struct MappingResult {
 MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>& features,
                          const MappingOptions& options);
 
+// Known poses (e.g. from a calibrated rig or a motion-capture system): instead of mapping, the
+// images of `known` (matched by name; its cameras and cam_from_world are used as they are) are
+// registered, the verified tracks triangulated against them and the points refined with every
+// pose held. Images without a known pose are listed as unregistered.
+MappingResult TriangulateWithKnownPoses(const MatchSet& matches,
+                                        const std::vector<FeatureSet>& features,
+                                        const Reconstruction& known, const MappingOptions& options);
+
 // The cameras and unregistered images (keypoints as points2D) the mapper starts from.
 Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<FeatureSet>& features,
                                 const CameraOptions& camera);
@@ -108,6 +116,8 @@ struct MapWorkspaceLayout {
   std::string images_dir;    // WS/images (point colours; may not exist)
   std::string gt_dir;        // WS/gt (scores against the true cameras; may not exist)
   std::string sparse_dir;    // WS/sparse (output)
+  // A COLMAP model of known poses: triangulate against them instead of mapping ("" = map).
+  std::string known_poses_dir;
   static MapWorkspaceLayout Below(const std::string& workspace);
 };
 MappingSummary MapWorkspace(const MapWorkspaceLayout& layout, const MappingOptions& options);
