@@ -6,6 +6,15 @@
 // Stages, in order (each skipped when not needed; see `mvrecon plan`):
 //   render     a scene file -> WORKSPACE/scene/ (images, masks, ground truth, manifest)
 //   features   images -> features/NAME.feat
+//   matching   features -> matches/matches.bin (pairs: exhaustive up to 40 images, else
+//              sequential + retrieval for ordered input, retrieval otherwise; known intrinsics
+//              from --camera-model or the scene's manifest)
+//   sparse     matches -> sparse/0, 1, ... (incremental SfM with loop closing unless the manifest
+//              says the path is open; triangulation only when known poses are given)
+//   stereo     rectified pairs (stereo_pairs.txt) or, with {"stereo": {"pairs": "model"}}, pairs of
+//              the SfM model -> stereo/<pair>/, stereo/fused.ply
+//   hull       masks + sparse/0 -> hull/hull.ply, scored against gt/object_mesh.ply
+// After the run: report.json (after every stage) and report.html with pictures in report/.
 // Each stage reads its options from its section of the --config JSON file, e.g.
 //   {"features": {"detector": "sift", "max_features": 4000}}
 // Unknown sections or fields are errors naming the file and the field.

@@ -8,6 +8,8 @@
 //     gt/                optional ground truth: COLMAP text model of the true cameras
 //                        (cameras.txt, images.txt, points3D.txt), depth/NAME.pfm, mesh.ply,
 //                        stereo_pairs.txt, disparity/NAME.pfm
+//     known_poses/       optional COLMAP model of known camera poses (folder input): the sparse
+//                        stage triangulates against them instead of mapping
 //     manifest.json      what the input provides (masks, stereo pairs, closed loop, known
 //                        intrinsics, ordered sequence): read by the planner
 //     features/NAME.feat per-image keypoints and descriptors (io/feature_file.h)
