@@ -46,7 +46,7 @@ std::vector<std::string> ListImageFiles(const std::string& dir) {
     if (!e.is_regular_file()) continue;
     const std::string ext = ToLower(e.path().extension().string());
     if (std::find(std::begin(kExt), std::end(kExt), ext) == std::end(kExt)) continue;
-    names.push_back(fs::relative(e.path(), dir).generic_string());
+    names.push_back(e.path().lexically_relative(dir).generic_string());
   }
   std::sort(names.begin(), names.end());
   return names;

@@ -311,7 +311,7 @@ std::vector<std::string> ListFeatureImages(const std::string& workspace) {
   if (!fs::is_directory(dir)) return names;
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     if (!e.is_regular_file()) continue;
-    const std::string rel = fs::relative(e.path(), dir).generic_string();
+    const std::string rel = e.path().lexically_relative(dir).generic_string();
     if (EndsWith(rel, ".feat")) names.push_back(rel.substr(0, rel.size() - 5));
   }
   std::sort(names.begin(), names.end());

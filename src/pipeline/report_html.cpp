@@ -21,7 +21,7 @@ namespace mvr::internal {
 namespace {
 
 std::string Relative(const Workspace& ws, const fs::path& p) {
-  return fs::relative(p, ws.root()).generic_string();
+  return p.lexically_relative(ws.root()).generic_string();
 }
 
 std::string Img(const Workspace& ws, const fs::path& p, const std::string& caption,

@@ -101,8 +101,16 @@ TEST(Reconstruct, FolderWithACorruptImage) {
       << out;
   const std::string photos = dir.File("photos");
   fs::create_directories(photos);
+  // Half of the images are symbolic links (to files outside the folder): their names must stay
+  // the link names, and nothing may be written beside their targets.
+  int k = 0;
   for (const auto& e : fs::directory_iterator(dir.File("render/images"))) {
-    fs::copy_file(e.path(), photos + "/" + e.path().filename().string());
+    const std::string to = photos + "/" + e.path().filename().string();
+    if (k++ % 2) {
+      fs::create_symlink(fs::absolute(e.path()), to);
+    } else {
+      fs::copy_file(e.path(), to);
+    }
   }
   std::ofstream(photos + "/0004b.png") << "not a PNG at all";
   const std::string ws = dir.File("ws");
@@ -122,6 +130,12 @@ TEST(Reconstruct, FolderWithACorruptImage) {
   EXPECT_EQ(StageOf(report, "hull").at("status"), "skipped");
   const Reconstruction model = ReadColmapText(ws + "/sparse/0");
   EXPECT_EQ(model.NumRegImages(), 10u);
+  for (const auto& e : fs::directory_iterator(dir.File("render/images"))) {
+    EXPECT_EQ(e.path().extension(), ".png") << "written beside a link target: " << e.path();
+  }
+  for (const auto& [id, image] : model.Images()) {
+    EXPECT_EQ(image.name.find('/'), std::string::npos) << image.name;
+  }
   // Scored afterwards against the true cameras of the render (any frame, any scale).
   ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " compare-models " + dir.File("render/gt") +
                                  " " + ws + "/sparse/0 --json 2>&1",
