@@ -157,16 +157,20 @@ std::string FormatColmapComparison(const ColmapComparison& c) {
     s += "| " + name + " | " + x + " | " + y + " |\n";
   };
   auto f = [](double v, const char* spec) { return fmt::format(fmt::runtime(spec), v); };
+  // Scores of a side that has no aligned model are shown as "-".
+  auto g = [&](const ComparedRun& r, double v, const char* spec) {
+    return r.scored ? f(v, spec) : std::string("-");
+  };
   row("registered images", fmt::format("{} / {}", a.num_registered, a.num_images),
       fmt::format("{} / {}", b.num_registered, b.num_images));
   row("models", std::to_string(a.num_models), std::to_string(b.num_models));
   if (a.scored || b.scored) {
-    row("rotation error, median [deg]", f(a.rotation_error_deg_median, "{:.4f}"),
-        f(b.rotation_error_deg_median, "{:.4f}"));
-    row("centre error, median [% of extent]", f(100 * a.center_error_rel_median, "{:.4f}"),
-        f(100 * b.center_error_rel_median, "{:.4f}"));
-    row("relative pose AUC@3deg", f(a.auc_3deg, "{:.4f}"), f(b.auc_3deg, "{:.4f}"));
-    row("relative pose AUC@5deg", f(a.auc_5deg, "{:.4f}"), f(b.auc_5deg, "{:.4f}"));
+    row("rotation error, median [deg]", g(a, a.rotation_error_deg_median, "{:.4f}"),
+        g(b, b.rotation_error_deg_median, "{:.4f}"));
+    row("centre error, median [% of extent]", g(a, 100 * a.center_error_rel_median, "{:.4f}"),
+        g(b, 100 * b.center_error_rel_median, "{:.4f}"));
+    row("relative pose AUC@3deg", g(a, a.auc_3deg, "{:.4f}"), g(b, b.auc_3deg, "{:.4f}"));
+    row("relative pose AUC@5deg", g(a, a.auc_5deg, "{:.4f}"), g(b, b.auc_5deg, "{:.4f}"));
   }
   row("3-D points", std::to_string(a.num_points), std::to_string(b.num_points));
   row("mean track length", f(a.mean_track_length, "{:.2f}"), f(b.mean_track_length, "{:.2f}"));
@@ -177,7 +181,11 @@ std::string FormatColmapComparison(const ColmapComparison& c) {
       f(b.matching_seconds, "{:.2f}"));
   row("mapping [s]", f(a.mapping_seconds, "{:.2f}"), f(b.mapping_seconds, "{:.2f}"));
   row("total [s]", f(a.total_seconds, "{:.2f}"), f(b.total_seconds, "{:.2f}"));
-  s += fmt::format("\nmvrecon is {:.1f}x as fast as COLMAP on this run.\n", c.speedup);
+  if (a.success && b.success) {
+    s += fmt::format("\nmvrecon is {:.1f}x as fast as COLMAP on this run.\n", c.speedup);
+  } else {
+    s += "\nNo speed ratio: a side did not produce a model.\n";
+  }
   if (!a.error.empty()) s += "\nmvrecon: " + a.error + "\n";
   if (!b.error.empty()) s += "\nCOLMAP: " + b.error + "\n";
   return s;
