@@ -6,7 +6,7 @@
 add_library(mvr_test_support STATIC support/test_support.cpp)
 target_include_directories(mvr_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(mvr_test_support PUBLIC mvr::core GTest::gtest PRIVATE mvr_build_flags)
-target_compile_definitions(mvr_test_support PUBLIC
+target_compile_definitions(mvr_test_support PRIVATE
   MVR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MVR_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
 # Every folder with a CMakeLists.txt is a module's tests (one binary per module and label).

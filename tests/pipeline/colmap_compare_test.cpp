@@ -17,7 +17,7 @@ namespace {
 TEST(ColmapCompare, SmallArcBothSidesScoredAndOursAtLeastAsAccurate) {
   test::TempDir dir;
   nlohmann::json scene = nlohmann::json::parse(
-      ReadFileToString(MVR_SOURCE_DIR "/datasets-synthetic/smoke.json"), nullptr, true, true);
+      ReadFileToString(test::SourceDir() + "/datasets-synthetic/smoke.json"), nullptr, true, true);
   scene["name"] = "smoke-arc";
   scene["paths"] = nlohmann::json::parse(
       R"([{"type": "orbit", "num_views": 10, "arc_deg": 120, "radius": 3.2, "height": 1.6,

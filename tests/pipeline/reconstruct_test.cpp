@@ -30,8 +30,8 @@ TEST(Reconstruct, DefaultSceneEndToEnd) {
   const std::string ws = dir.File("ws");
   std::string out;
   const std::string cmd = test::MvreconBinary() + " -q reconstruct default --out " + ws +
-                          " --config " MVR_SOURCE_DIR "/datasets-synthetic/default.config.json" +
-                          " --threads 2 2>&1";
+                          " --config " + test::SourceDir() +
+                          "/datasets-synthetic/default.config.json" + " --threads 2 2>&1";
   ASSERT_EQ(test::RunCommand(cmd, &out), 0) << out;
   const nlohmann::json report = nlohmann::json::parse(ReadFileToString(ws + "/report.json"));
   const char* kStages[] = {"render", "features", "matching", "sparse", "stereo", "hull"};
@@ -87,7 +87,7 @@ TEST(Reconstruct, DefaultSceneEndToEnd) {
 TEST(Reconstruct, FolderWithACorruptImage) {
   test::TempDir dir;
   nlohmann::json scene = nlohmann::json::parse(
-      ReadFileToString(MVR_SOURCE_DIR "/datasets-synthetic/smoke.json"), nullptr, true, true);
+      ReadFileToString(test::SourceDir() + "/datasets-synthetic/smoke.json"), nullptr, true, true);
   scene["paths"] = nlohmann::json::parse(
       R"([{"type": "orbit", "num_views": 10, "arc_deg": 120, "radius": 3.2, "height": 1.6,
            "look_at": [0, 0.2, 0.4], "height_variation": 0.1}])");

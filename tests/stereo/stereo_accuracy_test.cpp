@@ -18,7 +18,7 @@ namespace mvr {
 namespace {
 
 std::string StereoScene() {
-  return EnsureSceneRendered(std::string(MVR_SOURCE_DIR) + "/datasets-synthetic/stereo.json", 0,
+  return EnsureSceneRendered(test::SourceDir() + "/datasets-synthetic/stereo.json", 0,
                              test::FixtureCacheDir() + "/synth");
 }
 

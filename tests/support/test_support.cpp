@@ -41,6 +41,13 @@ Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen:
   return J;
 }
 
+std::string SourceDir() {
+  return MVR_SOURCE_DIR;
+}
+std::string BinaryDir() {
+  return MVR_BINARY_DIR;
+}
+
 std::string MvreconBinary() {
   return (fs::path(MVR_BINARY_DIR) / "bin" / "mvrecon").string();
 }

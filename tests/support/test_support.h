@@ -30,6 +30,10 @@ Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen:
 // Path of the built mvrecon binary, and a helper that runs a shell command, capturing stdout and
 // stderr together; returns the exit status.
 std::string MvreconBinary();
+// The source tree (datasets-synthetic/ lives there) and the build tree. Functions, not macros:
+// a path baked into every test file would defeat ccache across clones.
+std::string SourceDir();
+std::string BinaryDir();
 int RunCommand(const std::string& command, std::string* output);
 
 // Folder for cached rendered scenes and other expensive fixtures shared between tests.

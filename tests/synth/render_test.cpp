@@ -25,7 +25,7 @@ namespace mvr {
 namespace {
 
 std::string SmokeFile() {
-  return std::string(MVR_SOURCE_DIR) + "/datasets-synthetic/smoke.json";
+  return test::SourceDir() + "/datasets-synthetic/smoke.json";
 }
 
 // The smoke scene rendered once (seed 0) in the fixture cache, shared by the tests.

@@ -14,8 +14,8 @@ namespace mvr {
 namespace {
 
 std::string Rendered(const std::string& name) {
-  return EnsureSceneRendered(std::string(MVR_SOURCE_DIR) + "/datasets-synthetic/" + name + ".json",
-                             0, test::FixtureCacheDir() + "/synth");
+  return EnsureSceneRendered(test::SourceDir() + "/datasets-synthetic/" + name + ".json", 0,
+                             test::FixtureCacheDir() + "/synth");
 }
 
 nlohmann::json Manifest(const std::string& dir) {

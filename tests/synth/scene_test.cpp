@@ -310,7 +310,7 @@ TEST(SceneFile, ImageTexturesAndMeshFilesResolveRelativeToTheScene) {
 TEST(SceneFile, SuiteFilesParse) {
   for (const char* name : {"smoke", "orbit", "turntable", "walk", "stereo", "hard", "default"}) {
     SCOPED_TRACE(name);
-    const std::string file = std::string(MVR_SOURCE_DIR) + "/datasets-synthetic/" + name + ".json";
+    const std::string file = test::SourceDir() + "/datasets-synthetic/" + name + ".json";
     const SceneDescription s = LoadScene(file);
     EXPECT_EQ(s.name, name);
     EXPECT_GT(s.views.size(), 0u);
