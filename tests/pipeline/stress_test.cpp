@@ -24,7 +24,9 @@ TEST(Stress, QuickSweepHasNoNaNAndTheEasyCellsSucceed) {
   EXPECT_GE(easy, 6);
   // Every two-view cell classifies sensibly most of the time, hard ones included.
   for (const StressCell& c : r.cells) {
-    if (c.sweep == "two-view") EXPECT_GE(2 * c.sensible, c.trials) << c.name;
+    if (c.sweep == "two-view") {
+      EXPECT_GE(2 * c.sensible, c.trials) << c.name;
+    }
   }
 }
 
