@@ -13,6 +13,7 @@ endif()
 
 option(MVR_BUILD_TESTS "Build the GoogleTest suites (ctest labels unit, accuracy, colmap, stress)" ON)
 option(MVR_BUILD_BENCHMARKS "Build the Google Benchmark kernels" ON)
+option(MVR_UNIT_TESTS_ONLY "Build only the tests labelled unit (the sanitizer build)" OFF)
 option(MVR_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(MVR_WERROR "Treat compiler warnings as errors" OFF)
 option(MVR_CCACHE "Use ccache when it is installed" ON)

@@ -76,6 +76,10 @@ endfunction()
 
 function(mvr_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "LABELS;SOURCES;DEPS" ${ARGN})
+  # The sanitizer build runs the unit tests only: it need not compile the others.
+  if(MVR_UNIT_TESTS_ONLY AND NOT "unit" IN_LIST ARG_LABELS)
+    return()
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} mvr_test_support GTest::gtest GTest::gmock
                                         mvr_build_flags)

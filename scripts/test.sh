@@ -28,7 +28,8 @@ echo "== tests (all labels)"
 
 if [ "$SANITIZE" = 1 ]; then
   echo "== sanitizer build (ASan + UBSan)"
-  MVR_BUILD_TYPE=RelWithDebInfo ./scripts/build.sh build-asan -DMVR_SANITIZE=ON -DMVR_BUILD_BENCHMARKS=OFF
+  MVR_BUILD_TYPE=RelWithDebInfo ./scripts/build.sh build-asan -DMVR_SANITIZE=ON -DMVR_BUILD_BENCHMARKS=OFF \
+     -DMVR_UNIT_TESTS_ONLY=ON
   echo "== unit tests under sanitizers"
   (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
      ctest -j "$JOBS" -L unit --output-on-failure --timeout 900)

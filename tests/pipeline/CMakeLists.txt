@@ -1,10 +1,14 @@
 mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline SOURCES pipeline_test.cpp report_graphics_test.cpp)
 mvr_test(reconstruct_test LABELS accuracy DEPS mvr::pipeline mvr::io nlohmann_json::nlohmann_json
          SOURCES reconstruct_test.cpp TIMEOUT 900)
-add_dependencies(reconstruct_test mvrecon)
+if(TARGET reconstruct_test)
+  add_dependencies(reconstruct_test mvrecon)
+endif()
 mvr_test(colmap_compare_test LABELS colmap DEPS mvr::pipeline mvr::io nlohmann_json::nlohmann_json
          SOURCES colmap_compare_test.cpp TIMEOUT 900)
-add_dependencies(colmap_compare_test mvrecon)
+if(TARGET colmap_compare_test)
+  add_dependencies(colmap_compare_test mvrecon)
+endif()
 mvr_test(stress_test LABELS stress DEPS mvr::pipeline SOURCES stress_test.cpp TIMEOUT 900)
 mvr_test(known_poses_test LABELS unit DEPS mvr::sfm mvr::matching mvr::synth mvr::eval
          SOURCES known_poses_test.cpp)

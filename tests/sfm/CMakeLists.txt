@@ -8,4 +8,6 @@ mvr_test(sfm_accuracy_test LABELS accuracy DEPS mvr::sfm mvr::synth Ceres::ceres
          SOURCES sfm_test_scenes.cpp sfm_accuracy_test.cpp)
 mvr_test(sfm_colmap_test LABELS colmap DEPS mvr::sfm mvr::synth Ceres::ceres
          SOURCES sfm_test_scenes.cpp sfm_colmap_test.cpp)
-add_dependencies(sfm_colmap_test mvrecon)
+if(TARGET sfm_colmap_test)
+  add_dependencies(sfm_colmap_test mvrecon)
+endif()
