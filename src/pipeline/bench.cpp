@@ -305,6 +305,17 @@ BenchResult RunBench(const BenchOptions& o) {
   return result;
 }
 
+namespace {
+// One table cell: no line breaks, no column separators.
+std::string Cell(std::string s) {
+  for (char& c : s) {
+    if (c == '\n' || c == '\r' || c == '|') c = ' ';
+  }
+  if (s.size() > 160) s = s.substr(0, 157) + "...";
+  return s;
+}
+}  // namespace
+
 std::string FormatBenchTable(const std::vector<BenchRow>& rows) {
   std::string s =
       "| scene | task | method | setting | ok | time [s] | error | value | notes |\n"
@@ -312,7 +323,7 @@ std::string FormatBenchTable(const std::vector<BenchRow>& rows) {
   for (const BenchRow& r : rows) {
     s += fmt::format("| {} | {} | {} | {} | {} | {:.3f} | {} | {:.4g} | {} |\n", r.scene, r.task,
                      r.method, r.setting, r.ok ? "yes" : "NO", r.seconds, r.error_name, r.error,
-                     r.notes);
+                     Cell(r.notes));
   }
   return s;
 }
