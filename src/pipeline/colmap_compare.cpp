@@ -146,6 +146,12 @@ ColmapComparison CompareWithColmap(const ColmapCompareOptions& options) {
                         {"max_num_features", co.max_num_features}}}};
   WriteStringAtomic(c.json_path, j.dump(2) + "\n");
   WriteStringAtomic(c.markdown_path, FormatColmapComparison(c));
+  // The workspace's report again, now with COLMAP's point in its time-vs-error chart.
+  try {
+    internal::WriteReportHtml(ws, rr.reports, rr.seconds);
+  } catch (const std::exception& e) {
+    LogWarning("report.html not rewritten: {}", e.what());
+  }
   return c;
 }
 

@@ -2,6 +2,9 @@
 // are inline SVG; no scripts, no network.
 #include <algorithm>
 #include <filesystem>
+#include <map>
+
+#include <nlohmann/json.hpp>
 
 #include <fmt/format.h>
 
@@ -181,6 +184,80 @@ std::string TimeChart(const std::vector<StageReport>& reports) {
   return SvgChart({series}, o);
 }
 
+// Time against error: the scored result of each stage as a point (its time up to and including
+// the stage's own inputs, log-log), COLMAP's beside ours when `mvrecon colmap-compare` wrote
+// comparison.json next to the workspace.
+std::string TimeErrorCharts(const Workspace& ws, const std::vector<StageReport>& reports) {
+  std::map<std::string, const StageReport*> by_name;
+  for (const StageReport& r : reports) by_name[r.name] = &r;
+  const auto seconds = [&](std::initializer_list<const char*> names) {
+    double t = 0;
+    for (const char* n : names) {
+      if (by_name.count(n)) t += by_name.at(n)->seconds;
+    }
+    return t;
+  };
+  struct Spec {
+    const char* stage;
+    const char* error;
+    const char* label;
+    std::initializer_list<const char*> timed;
+  };
+  const Spec specs[] = {
+      {"sparse",
+       "rotation_error_deg_median",
+       "median rotation error [deg]",
+       {"features", "matching", "sparse"}},
+      {"stereo", "bad2", "bad-2 (non-occluded)", {"stereo"}},
+      {"hull", "iou", "1 - IoU", {"hull"}},
+  };
+  nlohmann::json colmap;
+  const fs::path cmp = fs::path(ws.root()).parent_path() / "comparison.json";
+  if (fs::exists(cmp)) {
+    try {
+      colmap = nlohmann::json::parse(ReadFileToString(cmp.string())).at("colmap");
+    } catch (const std::exception&) {
+      colmap = nlohmann::json();
+    }
+  }
+  std::string s;
+  for (const Spec& spec : specs) {
+    if (!by_name.count(spec.stage)) continue;
+    const StageReport& r = *by_name.at(spec.stage);
+    if (r.status != "ran" || !r.errors.count(spec.error)) continue;
+    double e = r.errors.at(spec.error);
+    if (std::string(spec.error) == "iou") e = 1.0 - e;
+    std::vector<ChartSeries> series(1);
+    series[0].label = "mvrecon";
+    series[0].color = "#1f77b4";
+    series[0].connect = false;
+    series[0].points.emplace_back(std::max(seconds(spec.timed), 1e-3), std::max(e, 1e-6));
+    if (std::string(spec.stage) == "sparse" && colmap.is_object() &&
+        colmap.value("success", false) && colmap.value("scored", false)) {
+      ChartSeries c;
+      c.label = "COLMAP 3.8";
+      c.color = "#d62728";
+      c.connect = false;
+      c.points.emplace_back(colmap.at("seconds").at("total").get<double>(),
+                            std::max(colmap.at("rotation_error_deg_median").get<double>(), 1e-6));
+      series.push_back(c);
+    }
+    ChartOptions o;
+    o.title = std::string("Time against error: ") + spec.stage;
+    o.x_label = "seconds (log)";
+    o.y_label = std::string(spec.label) + " (log)";
+    o.log_x = o.log_y = true;
+    o.width = 420;
+    o.height = 300;
+    s += SvgChart(series, o);
+  }
+  if (s.empty()) return s;
+  return "<h2>Time against error</h2>\n<p>Each scored stage of this run (SfM timed from features "
+         "on); <code>mvrecon colmap-compare</code> adds COLMAP's point, <code>mvrecon "
+         "bench</code> sweeps the settings into Pareto fronts.</p>\n" +
+         s;
+}
+
 }  // namespace
 
 void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& reports, double seconds) {
@@ -191,6 +268,11 @@ void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& report
                       HtmlEscape(ws.input().source), HtmlEscape(ws.input().kind), seconds);
   body += StageTable(reports);
   body += TimeChart(reports);
+  try {
+    body += TimeErrorCharts(ws, reports);
+  } catch (const std::exception& e) {
+    LogWarning("report.html: time-vs-error charts left out: {}", e.what());
+  }
   // Each section on its own: one that cannot be drawn (missing or unreadable output) is left out.
   const auto section = [&](const char* what, auto&& fn) {
     try {

@@ -50,6 +50,10 @@ TEST(ColmapCompare, SmallArcBothSidesScoredAndOursAtLeastAsAccurate) {
   EXPECT_GT(colmap.at("seconds").at("total").get<double>(), 0.0);
   EXPECT_NE(ReadFileToString(cc + "/comparison.md").find("| registered images | 10 / 10 |"),
             std::string::npos);
+  // The workspace's report now plots COLMAP's time and error beside ours.
+  const std::string html = ReadFileToString(cc + "/mvrecon/report.html");
+  EXPECT_NE(html.find("Time against error: sparse"), std::string::npos);
+  EXPECT_NE(html.find("COLMAP 3.8"), std::string::npos);
 }
 
 }  // namespace

@@ -59,6 +59,8 @@ TEST(Reconstruct, DefaultSceneEndToEnd) {
   const std::string html = ReadFileToString(ws + "/report.html");
   EXPECT_NE(html.find("<svg"), std::string::npos);
   EXPECT_NE(html.find("report/sparse_cloud.png"), std::string::npos);
+  EXPECT_NE(html.find("Time against error: sparse"), std::string::npos);
+  EXPECT_NE(html.find("Time against error: hull"), std::string::npos);
   EXPECT_TRUE(fs::exists(ws + "/report/sparse_cloud.png"));
 
   // A second run finds everything up to date.
