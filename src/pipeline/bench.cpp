@@ -19,6 +19,7 @@
 #include "mvr/pipeline/report.h"
 #include "mvr/stereo/stereo_evaluation.h"
 #include "mvr/synth/renderer.h"
+#include "stages.h"
 
 namespace fs = std::filesystem;
 
@@ -106,14 +107,12 @@ void RunSfmSweep(const std::string& scene, const std::string& dataset, const Ben
   ColmapOptions co;
   co.colmap_path = o.colmap_path;
   co.num_threads = o.num_threads > 0 ? o.num_threads : 2;
-  if (manifest.value("known_intrinsics", false)) {
-    co.camera_model = manifest.at("camera_model").get<std::string>();
-    std::string params;
-    for (const auto& v : manifest.at("camera_params")) {
-      params += fmt::format("{:.17g},", v.get<double>());
-    }
-    params.pop_back();
-    co.camera_params = params;
+  Camera camera;
+  std::string source;
+  const Workspace ws(runs.string(), WorkspaceInput::Below(dataset));
+  if (internal::KnownCamera(ws, ReconstructOptions(), &camera, &source)) {
+    co.camera_model = camera.ModelName();
+    co.camera_params = camera.ParamsToString();
     co.refine_intrinsics = false;
   }
   const int n = manifest.value("num_images", 0);
@@ -123,8 +122,7 @@ void RunSfmSweep(const std::string& scene, const std::string& dataset, const Ben
   const ColmapRun run = RunColmap(dataset + "/images", (runs / "colmap").string(), co);
   row.seconds = run.total_seconds();
   if (run.success) {
-    const ModelComparisonOptions mo{};
-    ModelComparisonOptions cmp = mo;
+    ModelComparisonOptions cmp;
     cmp.auc_thresholds_deg = {3.0};
     const ModelComparison c =
         CompareModels(ReadColmapModel(dataset + "/gt"), ReadColmapModel(run.model_dir), cmp);
@@ -280,16 +278,18 @@ BenchResult RunBench(const BenchOptions& o) {
   BenchResult result;
   Progress progress("bench", o.scenes.size());
   for (const std::string& scene : o.scenes) {
+    // A scene name or a scene file: rows and run folders are labelled by the file's stem.
+    const std::string name = fs::path(scene).stem().string();
     const std::string dataset = EnsureSceneRendered(ResolveSceneFile(scene), o.seed,
                                                     (fs::path(o.out_dir) / "scenes").string());
     const nlohmann::json manifest = ReadJsonFile(dataset + "/manifest.json");
     if (manifest.value("has_stereo_pairs", false)) {
-      RunStereoSweep(scene, dataset, opts, &result.rows);
+      RunStereoSweep(name, dataset, opts, &result.rows);
     } else {
-      RunSfmSweep(scene, dataset, opts, &result.rows);
+      RunSfmSweep(name, dataset, opts, &result.rows);
     }
     if (manifest.value("has_masks", false) && fs::exists(dataset + "/gt/object_mesh.ply")) {
-      RunHullSweep(scene, dataset, opts, &result.rows);
+      RunHullSweep(name, dataset, opts, &result.rows);
     }
     // Written after every scene: a killed run keeps what it measured.
     nlohmann::json j = nlohmann::json::array();

@@ -12,3 +12,8 @@ endif()
 mvr_test(stress_test LABELS stress DEPS mvr::pipeline SOURCES stress_test.cpp TIMEOUT 900)
 mvr_test(known_poses_test LABELS unit DEPS mvr::sfm mvr::matching mvr::synth mvr::eval
          SOURCES known_poses_test.cpp)
+mvr_test(bench_test LABELS accuracy DEPS mvr::io nlohmann_json::nlohmann_json
+         SOURCES bench_test.cpp TIMEOUT 900)
+if(TARGET bench_test)
+  add_dependencies(bench_test mvrecon)
+endif()

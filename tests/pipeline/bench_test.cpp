@@ -1,0 +1,61 @@
+// `mvrecon bench --quick` on the stereo scene (SGM against the OpenCV matchers) and the smoke scene
+// (its SfM sweep fails on 45-degree baselines and is reported as failed; its hull sweep runs):
+// the table, JSON and Pareto page are written and hold the measured outcomes.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "mvr/io/atomic_file.h"
+#include "test_support.h"
+
+namespace mvr {
+namespace {
+
+TEST(Bench, QuickRunWritesTableJsonAndParetoCharts) {
+  test::TempDir dir;
+  std::string out;
+  ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " -q bench --scenes stereo,smoke --quick " +
+                                 "--no-colmap --threads 2 --out " + dir.File("b") + " 2>&1",
+                             &out),
+            0)
+      << out;
+  const nlohmann::json rows = nlohmann::json::parse(ReadFileToString(dir.File("b/bench.json")));
+  int sgm = 0, sgbm = 0, hull = 0, sfm = 0;
+  double sgm_bad2 = 1, sgbm_bad2 = 0;
+  for (const auto& r : rows) {
+    const std::string task = r.at("task"), method = r.at("method"), scene = r.at("scene");
+    if (task == "stereo" && method == "mvrecon sgm") {
+      ++sgm;
+      EXPECT_TRUE(r.at("ok").get<bool>());
+      sgm_bad2 = std::min(sgm_bad2, r.at("error").get<double>());
+    }
+    if (task == "stereo" && method == "opencv-sgbm") {
+      ++sgbm;
+      sgbm_bad2 = r.at("error").get<double>();
+    }
+    if (task == "hull") {
+      ++hull;
+      EXPECT_EQ(scene, "smoke");
+      EXPECT_TRUE(r.at("ok").get<bool>()) << r.dump();
+      EXPECT_LT(r.at("error").get<double>(), 0.5) << "1 - IoU";
+    }
+    if (task == "sfm") {
+      ++sfm;
+      EXPECT_FALSE(r.at("ok").get<bool>()) << "smoke is not expected to reconstruct";
+    }
+  }
+  EXPECT_GE(sgm, 2);
+  EXPECT_EQ(sgbm, 1);
+  EXPECT_GE(hull, 1);
+  EXPECT_EQ(sfm, 2);
+  EXPECT_LT(sgm_bad2, 0.05);
+  EXPECT_LT(sgm_bad2, sgbm_bad2);
+  const std::string md = ReadFileToString(dir.File("b/bench.md"));
+  EXPECT_NE(md.find("| stereo | stereo | opencv-sgbm |"), std::string::npos) << md;
+  const std::string html = ReadFileToString(dir.File("b/bench.html"));
+  EXPECT_NE(html.find("<svg"), std::string::npos);
+  EXPECT_NE(html.find("Pareto front"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mvr
