@@ -14,6 +14,7 @@
 #include "mvr/hull/run_hull.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/colmap_model.h"
+#include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/colmap_runner.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/report.h"
@@ -104,32 +105,23 @@ void RunSfmSweep(const std::string& scene, const std::string& dataset, const Ben
   row.method = "colmap";
   row.error_name = "rotation error median [deg]";
   const nlohmann::json manifest = ReadJsonFile(dataset + "/manifest.json");
-  ColmapOptions co;
-  co.colmap_path = o.colmap_path;
-  co.num_threads = o.num_threads > 0 ? o.num_threads : 2;
-  Camera camera;
-  std::string source;
+  const size_t n = manifest.value("num_images", 0);
+  ReconstructOptions ro;
+  ro.num_threads = o.num_threads;
   const Workspace ws(runs.string(), WorkspaceInput::Below(dataset));
-  if (internal::KnownCamera(ws, ReconstructOptions(), &camera, &source)) {
-    co.camera_model = camera.ModelName();
-    co.camera_params = camera.ParamsToString();
-    co.refine_intrinsics = false;
-  }
-  const int n = manifest.value("num_images", 0);
-  co.matcher = n <= 40 ? "exhaustive" : "sequential";
+  const ColmapOptions co = MatchedColmapOptions(ws, ro, n, 40, o.colmap_path);
   row.setting = fmt::format("CPU SIFT 8192, {} matching", co.matcher);
   LogInfo("bench {} sfm: colmap ({})", scene, row.setting);
   const ColmapRun run = RunColmap(dataset + "/images", (runs / "colmap").string(), co);
   row.seconds = run.total_seconds();
   if (run.success) {
-    ModelComparisonOptions cmp;
-    cmp.auc_thresholds_deg = {3.0};
-    const ModelComparison c =
-        CompareModels(ReadColmapModel(dataset + "/gt"), ReadColmapModel(run.model_dir), cmp);
-    row.error = c.rotation_error_deg.median;
-    row.ok = c.aligned && c.registration_rate >= 1.0;
+    ComparedRun scored;
+    ScoreComparedRun(ws, ReadColmapModel(run.model_dir), &scored);
+    row.error = scored.rotation_error_deg_median;
+    row.ok = scored.scored && scored.num_registered == n;
     row.notes = fmt::format("registered {:.0f}%, AUC@3deg {:.3f}, centre error {:.4f}%",
-                            100 * c.registration_rate, c.auc[0], 100 * c.center_error_rel.median);
+                            100.0 * scored.num_registered / std::max<size_t>(n, 1), scored.auc_3deg,
+                            100 * scored.center_error_rel_median);
   } else {
     row.notes = run.error.substr(0, 200);
   }

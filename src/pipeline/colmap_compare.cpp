@@ -18,22 +18,6 @@ namespace fs = std::filesystem;
 namespace mvr {
 namespace {
 
-void Score(const Workspace& ws, const Reconstruction& model, ComparedRun* run) {
-  run->num_registered = model.NumRegImages();
-  run->num_points = model.NumPoints3D();
-  run->mean_track_length = model.ComputeMeanTrackLength();
-  run->mean_reprojection_error = model.ComputeMeanReprojectionError();
-  if (!internal::HasGroundTruthModel(ws)) return;
-  ModelComparisonOptions co;
-  co.auc_thresholds_deg = {3.0, 5.0};
-  const ModelComparison c = CompareModels(ReadColmapModel(ws.GtDir()), model, co);
-  run->scored = c.aligned;
-  run->rotation_error_deg_median = c.rotation_error_deg.median;
-  run->center_error_rel_median = c.center_error_rel.median;
-  run->auc_3deg = c.auc[0];
-  run->auc_5deg = c.auc[1];
-}
-
 nlohmann::json RunToJson(const ComparedRun& r) {
   return {{"name", r.name},
           {"success", r.success},
@@ -58,6 +42,39 @@ nlohmann::json RunToJson(const ComparedRun& r) {
 }
 
 }  // namespace
+
+void ScoreComparedRun(const Workspace& ws, const Reconstruction& model, ComparedRun* run) {
+  run->num_registered = model.NumRegImages();
+  run->num_points = model.NumPoints3D();
+  run->mean_track_length = model.ComputeMeanTrackLength();
+  run->mean_reprojection_error = model.ComputeMeanReprojectionError();
+  if (!internal::HasGroundTruthModel(ws)) return;
+  ModelComparisonOptions co;
+  co.auc_thresholds_deg = {3.0, 5.0};
+  const ModelComparison c = CompareModels(ReadColmapModel(ws.GtDir()), model, co);
+  run->scored = c.aligned;
+  run->rotation_error_deg_median = c.rotation_error_deg.median;
+  run->center_error_rel_median = c.center_error_rel.median;
+  run->auc_3deg = c.auc[0];
+  run->auc_5deg = c.auc[1];
+}
+
+ColmapOptions MatchedColmapOptions(const Workspace& ws, const ReconstructOptions& options,
+                                   size_t num_images, int exhaustive_max_images,
+                                   const std::string& colmap_path) {
+  ColmapOptions co;
+  co.colmap_path = colmap_path;
+  co.num_threads = options.num_threads > 0 ? options.num_threads : 2;
+  Camera camera;
+  std::string source;
+  if (internal::KnownCamera(ws, options, &camera, &source)) {
+    co.camera_model = camera.ModelName();
+    co.camera_params = camera.ParamsToString();
+    co.refine_intrinsics = false;  // as ours with known intrinsics
+  }
+  co.matcher = static_cast<int>(num_images) <= exhaustive_max_images ? "exhaustive" : "sequential";
+  return co;
+}
 
 void ColmapCompareOptions::Check() const {
   MVR_CHECK_OPTION(!out_dir.empty(), "out", "give the output folder");
@@ -101,22 +118,12 @@ ColmapComparison CompareWithColmap(const ColmapCompareOptions& options) {
     for (const auto& e : fs::directory_iterator(ws.SparseDir())) {
       c.ours.num_models += e.is_directory() && IsColmapModelDir(e.path().string());
     }
-    Score(ws, ReadColmapModel(our_model.string()), &c.ours);
+    ScoreComparedRun(ws, ReadColmapModel(our_model.string()), &c.ours);
   }
 
   // COLMAP with matched settings.
-  ColmapOptions co;
-  co.colmap_path = options.colmap_path;
-  co.num_threads = ro.num_threads > 0 ? ro.num_threads : 2;
-  Camera camera;
-  std::string source;
-  if (internal::KnownCamera(ws, ro, &camera, &source)) {
-    co.camera_model = camera.ModelName();
-    co.camera_params = camera.ParamsToString();
-    co.refine_intrinsics = false;  // as ours with known intrinsics
-  }
-  co.matcher = static_cast<int>(images.size()) <= options.exhaustive_max_images ? "exhaustive"
-                                                                                : "sequential";
+  const ColmapOptions co = MatchedColmapOptions(ws, ro, images.size(),
+                                                options.exhaustive_max_images, options.colmap_path);
   LogInfo("colmap-compare: running COLMAP ({} matching, {} threads)", co.matcher, co.num_threads);
   const ColmapRun run =
       RunColmap(ws.ImagesDir(), (fs::path(options.out_dir) / "colmap").string(), co);
@@ -129,7 +136,7 @@ ColmapComparison CompareWithColmap(const ColmapCompareOptions& options) {
   c.colmap.total_seconds = run.total_seconds();
   c.colmap.num_models = run.num_models;
   c.colmap.model_dir = run.model_dir;
-  if (run.success) Score(ws, ReadColmapModel(run.model_dir), &c.colmap);
+  if (run.success) ScoreComparedRun(ws, ReadColmapModel(run.model_dir), &c.colmap);
   if (c.ours.total_seconds > 0) c.speedup = c.colmap.total_seconds / c.ours.total_seconds;
 
   c.markdown_path = (fs::path(options.out_dir) / "comparison.md").string();

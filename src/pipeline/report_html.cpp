@@ -93,46 +93,65 @@ std::string StageTable(const std::vector<StageReport>& reports) {
   return s + "</table>\n";
 }
 
-// Estimated against true camera centres (top-down) and per-image errors.
-std::string SparseSection(const Workspace& ws, const fs::path& pictures) {
+// The SfM model and its alignment to the ground truth, read and computed once for every section.
+struct SparseModelView {
+  bool has_model = false;
+  Reconstruction est;
+  bool has_gt = false;
+  Reconstruction gt;
+  ModelComparison comparison;  // valid when has_gt
+  bool aligned() const { return has_gt && comparison.aligned; }
+};
+
+SparseModelView LoadSparseModelView(const Workspace& ws) {
+  SparseModelView v;
   const fs::path model_dir = fs::path(ws.SparseDir()) / "0";
-  if (!fs::exists(model_dir / "images.txt")) return "";
+  if (!fs::exists(model_dir / "images.txt")) return v;
+  v.est = ReadColmapModel(model_dir.string());
+  v.has_model = true;
+  if (HasGroundTruthModel(ws)) {
+    v.gt = ReadColmapModel(ws.GtDir());
+    v.comparison = CompareModels(v.gt, v.est);
+    v.has_gt = true;
+  }
+  return v;
+}
+
+// Estimated against true camera centres (top-down) and the cloud from a new viewpoint.
+std::string SparseSection(const Workspace& ws, const fs::path& pictures,
+                          const SparseModelView& view) {
+  if (!view.has_model) return "";
   std::string s = "<h2>Sparse model</h2>\n";
-  const Reconstruction est = ReadColmapModel(model_dir.string());
+  const Reconstruction& est = view.est;
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Matrix<uint8_t, 3, 1>> colors;
   for (const auto& [id, p] : est.Points3D()) {
     points.push_back(p.xyz);
     colors.push_back(p.color);
   }
-  Sim3d gt_from_est;
-  bool aligned = false;
-  if (HasGroundTruthModel(ws)) {
-    const Reconstruction gt = ReadColmapModel(ws.GtDir());
-    const ModelComparison c = CompareModels(gt, est);
-    if (c.aligned) {
-      aligned = true;
-      gt_from_est = c.gt_from_est;
-      std::vector<Eigen::Vector3d> true_centers, est_centers;
-      for (const auto& [id, im] : gt.Images()) {
-        if (!im.registered) continue;
-        true_centers.push_back(im.cam_from_world.Inverse().translation);
-        const Image* e = est.FindImageWithName(im.name);
-        if (e && e->registered) {
-          est_centers.push_back(gt_from_est * e->cam_from_world.Inverse().translation);
-        }
+  const Sim3d& gt_from_est = view.comparison.gt_from_est;
+  if (view.aligned()) {
+    const Reconstruction& gt = view.gt;
+    const ModelComparison& c = view.comparison;
+    std::vector<Eigen::Vector3d> true_centers, est_centers;
+    for (const auto& [id, im] : gt.Images()) {
+      if (!im.registered) continue;
+      true_centers.push_back(im.cam_from_world.Inverse().translation);
+      const Image* e = est.FindImageWithName(im.name);
+      if (e && e->registered) {
+        est_centers.push_back(gt_from_est * e->cam_from_world.Inverse().translation);
       }
-      s += "<h3>Camera paths, top-down: estimated (aligned by a similarity) against true</h3>\n";
-      s += SvgCameraPaths(true_centers, est_centers);
-      s += fmt::format(
-          "<p>{} of {} images registered; median rotation error {:.4f}&deg;, median centre "
-          "error {:.4f}% of the scene extent.</p>\n",
-          c.num_registered, c.num_gt_images, c.rotation_error_deg.median,
-          100 * c.center_error_rel.median);
     }
+    s += "<h3>Camera paths, top-down: estimated (aligned by a similarity) against true</h3>\n";
+    s += SvgCameraPaths(true_centers, est_centers);
+    s += fmt::format(
+        "<p>{} of {} images registered; median rotation error {:.4f}&deg;, median centre "
+        "error {:.4f}% of the scene extent.</p>\n",
+        c.num_registered, c.num_gt_images, c.rotation_error_deg.median,
+        100 * c.center_error_rel.median);
   }
   // The cloud in the true frame when aligned (its up axis is known: +z in the synthetic scenes).
-  if (aligned) {
+  if (view.aligned()) {
     for (Eigen::Vector3d& p : points) p = gt_from_est * p;
   }
   if (RenderCloudPicture(points, colors, pictures / "sparse_cloud.png", 2)) {
@@ -142,19 +161,16 @@ std::string SparseSection(const Workspace& ws, const fs::path& pictures) {
   return s;
 }
 
-std::string HullSection(const Workspace& ws, const fs::path& pictures) {
+std::string HullSection(const Workspace& ws, const fs::path& pictures,
+                        const SparseModelView& view) {
   const fs::path ply = fs::path(ws.HullDir()) / "hull.ply";
   if (!fs::exists(ply)) return "";
   const PlyData mesh = ReadPly(ply.string());
   std::vector<Eigen::Vector3d> points;
   for (const Eigen::Vector3f& v : mesh.vertices) points.push_back(v.cast<double>());
   // Frame of the SfM model: aligned to the truth for the picture when possible.
-  if (HasGroundTruthModel(ws) && fs::exists(fs::path(ws.SparseDir()) / "0" / "images.txt")) {
-    const ModelComparison c =
-        CompareModels(ReadColmapModel(ws.GtDir()), ReadColmapModel(ws.SparseDir() + "/0"));
-    if (c.aligned) {
-      for (Eigen::Vector3d& p : points) p = c.gt_from_est * p;
-    }
+  if (view.aligned()) {
+    for (Eigen::Vector3d& p : points) p = view.comparison.gt_from_est * p;
   }
   std::string s = "<h2>Visual hull</h2>\n";
   if (RenderCloudPicture(points, mesh.colors, pictures / "hull.png", 1)) {
@@ -291,7 +307,11 @@ void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& report
     }
     return s.empty() ? s : "<h2>Keypoints and matches</h2>\n" + s;
   });
-  section("sparse model", [&] { return SparseSection(ws, pictures); });
+  SparseModelView view;
+  section("sparse model", [&] {
+    view = LoadSparseModelView(ws);
+    return SparseSection(ws, pictures, view);
+  });
   section("depth maps", [&] {
     std::string s;
     for (const fs::path& p : PngsBelow(ws.StereoDir(), "depth.png", 4)) {
@@ -304,7 +324,7 @@ void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& report
     }
     return s.empty() ? s : "<h2>Depth maps</h2>\n" + s;
   });
-  section("hull", [&] { return HullSection(ws, pictures); });
+  section("hull", [&] { return HullSection(ws, pictures, view); });
   const std::string html =
       "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>mvrecon report</title>\n"
       "<style>body{font-family:sans-serif;margin:2em;max-width:1100px}table{border-collapse:"

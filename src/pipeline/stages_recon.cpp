@@ -131,7 +131,8 @@ class MatchingStage : public Stage {
   void Run(const Workspace& ws, StageReport* report) override {
     MatchWorkspaceOptions o = options_;
     MatchingOptions& m = o.matching;
-    const size_t n = ListFeatureImages(ws.root()).size();
+    const std::vector<std::string> names = ListFeatureImages(ws.root());
+    const size_t n = names.size();
     const bool ordered = ReadManifest(ws).value("ordered_sequence", false);
     std::string mode = pairs_;
     if (mode == "auto") {
@@ -154,7 +155,6 @@ class MatchingStage : public Stage {
     Camera camera;
     std::string source;
     if (KnownCamera(ws, *context_.options, &camera, &source)) m.cameras = {camera};
-    const std::vector<std::string> names = ListFeatureImages(ws.root());
     if (names.size() >= 2) o.debug_pairs = {{names[0], names[1]}};
     o.images_dir = ws.ImagesDir();
     const MatchingSummary s = MatchWorkspace(ws.root(), o);

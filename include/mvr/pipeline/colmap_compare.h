@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "mvr/core/reconstruction.h"
 #include "mvr/pipeline/colmap_runner.h"
 #include "mvr/pipeline/reconstruct.h"
 
@@ -39,6 +40,14 @@ struct ColmapComparison {
   double speedup = 0;  // colmap total / ours total (same machine, same run)
   std::string markdown_path, json_path;
 };
+
+// COLMAP with settings matched to ours for a workspace's input: the known intrinsics (held, as
+// ours are), exhaustive matching up to exhaustive_max_images images and sequential beyond.
+ColmapOptions MatchedColmapOptions(const Workspace& ws, const ReconstructOptions& options,
+                                   size_t num_images, int exhaustive_max_images,
+                                   const std::string& colmap_path);
+// A model's counts and, when the workspace has a ground-truth model, its scores (scored = aligned).
+void ScoreComparedRun(const Workspace& ws, const Reconstruction& model, ComparedRun* run);
 
 // Throws Error when COLMAP cannot be run at all; a failing COLMAP step is reported in the table.
 ColmapComparison CompareWithColmap(const ColmapCompareOptions& options);
