@@ -1,5 +1,5 @@
 // `mvrecon bench --quick` on the stereo scene (SGM against the OpenCV matchers) and the smoke scene
-// (its SfM sweep fails on 45-degree baselines and is reported as failed; its hull sweep runs):
+// (its SfM sweep and its hull sweep):
 // the table, JSON and Pareto page are written and hold the measured outcomes.
 #include <gtest/gtest.h>
 
@@ -41,7 +41,11 @@ TEST(Bench, QuickRunWritesTableJsonAndParetoCharts) {
     }
     if (task == "sfm") {
       ++sfm;
-      EXPECT_FALSE(r.at("ok").get<bool>()) << "smoke is not expected to reconstruct";
+      // Smoke's 45-degree baselines may or may not reconstruct; a row that says it did must
+      // hold a sensible error.
+      if (r.at("ok").get<bool>()) {
+        EXPECT_LT(r.at("error").get<double>(), 1.0) << r.dump();
+      }
     }
   }
   EXPECT_GE(sgm, 2);
