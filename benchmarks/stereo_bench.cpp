@@ -71,6 +71,7 @@ void BM_Stereo(benchmark::State& state) {
     o.sgm.num_paths = static_cast<int>(state.range(3));
     if (state.range(4) == 1) o.sgm.cost = mvr::StereoCost::kCensus9x7;
     o.sgm.store_cost_volume = state.range(5) == 1;
+    o.sgm.use_avx512 = state.range(6) == 0;
   }
   mvr::StereoMatcher matcher(o);
   mvr::BitmapF d;
@@ -86,23 +87,26 @@ void BM_Stereo(benchmark::State& state) {
       benchmark::Counter::kIsIterationInvariantRate);
   state.SetLabel(
       std::string(mvr::StereoMethodName(o.method)) +
-      (o.method == mvr::StereoMethod::kSgm ? "/" + std::to_string(o.sgm.num_paths) + "paths" : "") +
+      (o.method == mvr::StereoMethod::kSgm
+           ? "/" + std::to_string(o.sgm.num_paths) + "paths" + (o.sgm.use_avx512 ? "" : "/avx2")
+           : "") +
       " " + pair.name);
 }
 
 void StereoArgs(benchmark::internal::Benchmark* b) {
   using M = mvr::StereoMethod;
   for (int threads : {1, 2}) {
-    b->Args({static_cast<int>(M::kSgm), threads, 128, 4, 0, 0});  // the defaults
-    b->Args({static_cast<int>(M::kSgm), threads, 128, 4, 0, 1});  // cost rows made once
-    b->Args({static_cast<int>(M::kSgm), threads, 128, 8, 0, 0});
-    b->Args({static_cast<int>(M::kSgm), threads, 128, 4, 1, 0});  // full 62-bit census
-    b->Args({static_cast<int>(M::kOpenCvSgbm3Way), threads, 128, 0, 0, 0});
-    b->Args({static_cast<int>(M::kOpenCvSgbm), threads, 128, 0, 0, 0});
-    b->Args({static_cast<int>(M::kOpenCvSgbmHH), threads, 128, 0, 0, 0});
-    b->Args({static_cast<int>(M::kOpenCvBm), threads, 128, 0, 0, 0});
+    b->Args({static_cast<int>(M::kSgm), threads, 128, 4, 0, 0, 0});  // the defaults
+    b->Args({static_cast<int>(M::kSgm), threads, 128, 4, 0, 0, 1});  // AVX2 kernels only
+    b->Args({static_cast<int>(M::kSgm), threads, 128, 4, 0, 1, 0});  // cost rows made once
+    b->Args({static_cast<int>(M::kSgm), threads, 128, 8, 0, 0, 0});
+    b->Args({static_cast<int>(M::kSgm), threads, 128, 4, 1, 0, 0});  // full 62-bit census
+    b->Args({static_cast<int>(M::kOpenCvSgbm3Way), threads, 128, 0, 0, 0, 0});
+    b->Args({static_cast<int>(M::kOpenCvSgbm), threads, 128, 0, 0, 0, 0});
+    b->Args({static_cast<int>(M::kOpenCvSgbmHH), threads, 128, 0, 0, 0, 0});
+    b->Args({static_cast<int>(M::kOpenCvBm), threads, 128, 0, 0, 0, 0});
   }
-  b->ArgNames({"method", "threads", "disp", "paths", "census64", "stored"});
+  b->ArgNames({"method", "threads", "disp", "paths", "census64", "stored", "avx2only"});
 }
 
 BENCHMARK(BM_Stereo)

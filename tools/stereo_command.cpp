@@ -58,6 +58,9 @@ void AddMatchOptions(CLI::App* sub, MatchArgs* a, bool with_method) {
   sub->add_flag(
       "--no-simd", [g = &g](int64_t) { g->use_simd = false; },
       "Use the scalar kernels (identical results, slower)");
+  sub->add_flag(
+      "--no-avx512", [g = &g](int64_t) { g->use_avx512 = false; },
+      "Use the AVX2 kernels where the CPU has AVX-512 (identical results)");
 }
 
 void FinishMatchOptions(MatchArgs* a) {

@@ -99,6 +99,12 @@ bool CpuHasAvx512bw() {
   return has;
 }
 
+bool CpuHasAvx512Popcnt() {
+  static const bool has = CpuHasAvx2() && CpuHasAvx512bw() && __builtin_cpu_supports("avx512vl") &&
+                          __builtin_cpu_supports("avx512vpopcntdq");
+  return has;
+}
+
 const char* TwoViewConfigName(TwoViewConfig config) {
   switch (config) {
     case TwoViewConfig::kUndefined:

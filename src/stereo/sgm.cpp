@@ -281,8 +281,11 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
   stats.num_disparities = num_d;
 
   const bool avx2 = options.use_simd && CpuHasAvx2();
-  const sgm::Kernels& kernels = avx2 ? sgm::Avx2Kernels() : sgm::ScalarKernels();
-  stats.used_avx2 = avx2;
+  const bool avx512 = avx2 && options.use_avx512 && CpuHasAvx512Popcnt();
+  const sgm::Kernels& kernels = avx512 ? sgm::Avx512Kernels()
+                                : avx2 ? sgm::Avx2Kernels()
+                                       : sgm::ScalarKernels();
+  stats.simd = avx512 ? "avx512" : avx2 ? "avx2" : "scalar";
   const int threads = ResolveNumThreads(options.num_threads);
   stats.num_threads = threads;
   const CostSetup setup = SetupFor(options.cost);

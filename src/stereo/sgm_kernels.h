@@ -124,7 +124,8 @@ struct Kernels {
 };
 
 const Kernels& ScalarKernels();
-const Kernels& Avx2Kernels();  // only valid to call when CpuHasAvx2()
+const Kernels& Avx2Kernels();    // only valid to call when CpuHasAvx2()
+const Kernels& Avx512Kernels();  // only valid to call when CpuHasAvx512Popcnt()
 
 // --- pieces shared by both implementations -------------------------------------------------
 

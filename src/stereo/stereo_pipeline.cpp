@@ -84,7 +84,7 @@ nlohmann::json PairJson(const StereoPairSummary& s) {
   if (s.has_depth) j["calibration"] = CalibrationJson(s.calibration);
   if (st.method == StereoMethod::kSgm) {
     const SgmStats& g = st.sgm;
-    j["sgm"] = {{"avx2", g.used_avx2},
+    j["sgm"] = {{"simd", g.simd},
                 {"census_ms", g.census_ms},
                 {"cost_ms", g.cost_ms},
                 {"aggregation_ms", g.aggregation_ms},

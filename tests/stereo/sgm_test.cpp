@@ -269,13 +269,18 @@ TEST(Sgm, SimdScalarAndThreadCountsGiveIdenticalResults) {
         o.use_simd = false;
         const BitmapF scalar = ComputeSgmDisparity(p.left, p.right, o);
         o.use_simd = true;
+        o.use_avx512 = false;
+        const BitmapF avx2 = ComputeSgmDisparity(p.left, p.right, o);
+        o.use_avx512 = true;  // where the CPU has it
         const BitmapF simd = ComputeSgmDisparity(p.left, p.right, o);
         o.num_threads = 2;
         o.store_cost_volume = min_d != 0;  // both ways of getting the second sweep's costs
         const BitmapF simd2 = ComputeSgmDisparity(p.left, p.right, o);
         std::string why;
-        EXPECT_TRUE(SameMaps(scalar, simd, &why))
+        EXPECT_TRUE(SameMaps(scalar, avx2, &why))
             << StereoCostName(cost) << " " << paths << " " << min_d << ": " << why;
+        EXPECT_TRUE(SameMaps(scalar, simd, &why))
+            << StereoCostName(cost) << " " << paths << " " << min_d << " avx512: " << why;
         EXPECT_TRUE(SameMaps(simd, simd2, &why))
             << StereoCostName(cost) << " " << paths << ": " << why;
         size_t valid = 0;

@@ -5,5 +5,6 @@ namespace mvr {
 // Runtime CPU feature checks, for dispatching to the AVX2 kernels (see cmake/MvrHelpers.cmake).
 bool CpuHasAvx2();  // AVX2 + FMA + BMI2 + POPCNT
 bool CpuHasAvx512bw();
+bool CpuHasAvx512Popcnt();  // AVX-512 F/BW/VL + VPOPCNTDQ (and CpuHasAvx2())
 
 }  // namespace mvr

@@ -89,16 +89,17 @@ struct SgmOptions {
   // Keep the cost rows the first sweep makes for the second one (one more byte per pixel and
   // disparity of memory) instead of making them twice. Same results either way.
   bool store_cost_volume = false;
-  int num_threads = -1;  // <= 0: all hardware threads
-  bool use_simd = true;  // false forces the scalar kernels (they give identical results)
-  void Check() const;    // throws OptionError naming the field
+  int num_threads = -1;    // <= 0: all hardware threads
+  bool use_simd = true;    // false forces the scalar kernels (they give identical results)
+  bool use_avx512 = true;  // false keeps the AVX2 kernels where AVX-512 exists (same results)
+  void Check() const;      // throws OptionError naming the field
 };
 
 struct SgmStats {
   int width = 0, height = 0;
   int min_disparity = 0;
-  int num_disparities = 0;  // after clipping to the image width
-  bool used_avx2 = false;
+  int num_disparities = 0;      // after clipping to the image width
+  const char* simd = "scalar";  // the kernels used: "scalar", "avx2" or "avx512"
   int num_threads = 1;
   double census_ms = 0;       // census / gradients
   double cost_ms = 0;         // cost rows (summed over both sweeps, which may run in parallel)

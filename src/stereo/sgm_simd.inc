@@ -1,0 +1,692 @@
+// The SIMD kernels of semi-global matching, included by sgm_avx2.cpp (compiled with -mavx2 -mfma
+// -mbmi2 -mpopcnt; called only when CpuHasAvx2()) and by sgm_avx512.cpp (also AVX-512 F/BW/VL and
+// VPOPCNTDQ; called only when CpuHasAvx512Popcnt()). The includer defines MVR_SGM_KERNELS, the name
+// of the function returning the kernel table. Both produce exactly the results of the scalar
+// kernels in sgm_scalar.cpp. The AVX-512 build differs only in the Hamming weights (vpopcnt on
+// 16 words at a time instead of the nibble table) and in what the compiler makes of the rest with
+// 32 vector registers and masked instructions.
+//
+//  * census: 32 pixels at a time, one compare per neighbour, bits collected in 8 byte planes and
+//    transposed into 64-bit words with unpack instructions;
+//  * costs: 16 disparities at a time; Hamming weights by the nibble-table popcount (pshufb) and
+//    psadbw;
+//  * aggregation: path costs as uint16, 16 disparities per register, saturating adds; the
+//    horizontal path shifts its previous costs in registers (the previous pixel's stores are still
+//    in flight), the row-to-row paths load them shifted from the previous row;
+//  * winner-take-all: vector minimum, minpos, and the right view's best match kept in an array
+//    indexed by right pixel (reversed, so that a left pixel's disparities are consecutive).
+#include <immintrin.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "stereo/sgm_kernels.h"
+
+namespace mvr::sgm {
+namespace {
+
+inline int Clamp(int v, int lo, int hi) {
+  return v < lo ? lo : (v > hi ? hi : v);
+}
+
+// Scalar census of one pixel (borders), identical to the scalar kernel.
+template <int RX, int RY, typename Word, bool kSparse = false>
+inline Word CensusPixel(const uint8_t* const* rows, int width, int x) {
+  const uint8_t c = rows[RY][x];
+  Word bits = 0;
+  int bit = 0;
+  for (int dy = 0; dy < 2 * RY + 1; ++dy) {
+    for (int dx = -RX; dx <= RX; ++dx) {
+      if (dy == RY && dx == 0) continue;
+      if (kSparse && !InSparse9x7(dx, dy - RY)) continue;
+      if (rows[dy][Clamp(x + dx, 0, width - 1)] < c) bits |= Word{1} << bit;
+      ++bit;
+    }
+  }
+  return bits;
+}
+
+// Collects the census bits of 32 pixels starting at x into byte planes: plane[b] holds bits
+// 8b..8b+7 of each pixel.
+template <int RX, int RY, int NPlanes, bool kSparse = false>
+inline void CensusPlanes(const uint8_t* const* rows, int x, __m256i* planes) {
+  const __m256i flip = _mm256_set1_epi8(static_cast<char>(0x80));
+  const __m256i c =
+      _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[RY] + x)), flip);
+  for (int p = 0; p < NPlanes; ++p) planes[p] = _mm256_setzero_si256();
+  int bit = 0;
+  for (int dy = 0; dy < 2 * RY + 1; ++dy) {
+    for (int dx = -RX; dx <= RX; ++dx) {
+      if (dy == RY && dx == 0) continue;
+      if (kSparse && !InSparse9x7(dx, dy - RY)) continue;
+      const __m256i n = _mm256_xor_si256(
+          _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rows[dy] + x + dx)), flip);
+      // neighbour < centre  <=>  centre > neighbour (signed, after flipping the top bit)
+      const __m256i lt = _mm256_cmpgt_epi8(c, n);
+      planes[bit >> 3] = _mm256_or_si256(
+          planes[bit >> 3],
+          _mm256_and_si256(lt, _mm256_set1_epi8(static_cast<char>(1 << (bit & 7)))));
+      ++bit;
+    }
+  }
+}
+
+void Census9x7Row(const uint8_t* image, int width, int height, int y, uint64_t* out) {
+  const uint8_t* rows[7];
+  for (int dy = -3; dy <= 3; ++dy) {
+    rows[dy + 3] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
+  }
+  int x = 0;
+  for (; x < std::min(4, width); ++x) out[x] = CensusPixel<4, 3, uint64_t>(rows, width, x);
+  // 32 pixels at a time; the last block overlaps the previous one instead of a scalar tail.
+  auto block = [&](int bx) {
+    __m256i p[8];
+    CensusPlanes<4, 3, 8>(rows, bx, p);
+    const __m256i a0 = _mm256_unpacklo_epi8(p[0], p[1]), a1 = _mm256_unpackhi_epi8(p[0], p[1]);
+    const __m256i b0 = _mm256_unpacklo_epi8(p[2], p[3]), b1 = _mm256_unpackhi_epi8(p[2], p[3]);
+    const __m256i c0 = _mm256_unpacklo_epi8(p[4], p[5]), c1 = _mm256_unpackhi_epi8(p[4], p[5]);
+    const __m256i e0 = _mm256_unpacklo_epi8(p[6], p[7]), e1 = _mm256_unpackhi_epi8(p[6], p[7]);
+    __m256i o[8];
+    {
+      const __m256i f0 = _mm256_unpacklo_epi16(a0, b0), f1 = _mm256_unpackhi_epi16(a0, b0);
+      const __m256i g0 = _mm256_unpacklo_epi16(c0, e0), g1 = _mm256_unpackhi_epi16(c0, e0);
+      o[0] = _mm256_unpacklo_epi32(f0, g0);  // pixels 0,1 | 16,17
+      o[1] = _mm256_unpackhi_epi32(f0, g0);  // 2,3 | 18,19
+      o[2] = _mm256_unpacklo_epi32(f1, g1);  // 4,5 | 20,21
+      o[3] = _mm256_unpackhi_epi32(f1, g1);  // 6,7 | 22,23
+    }
+    {
+      const __m256i f0 = _mm256_unpacklo_epi16(a1, b1), f1 = _mm256_unpackhi_epi16(a1, b1);
+      const __m256i g0 = _mm256_unpacklo_epi16(c1, e1), g1 = _mm256_unpackhi_epi16(c1, e1);
+      o[4] = _mm256_unpacklo_epi32(f0, g0);  // 8,9 | 24,25
+      o[5] = _mm256_unpackhi_epi32(f0, g0);
+      o[6] = _mm256_unpacklo_epi32(f1, g1);
+      o[7] = _mm256_unpackhi_epi32(f1, g1);
+    }
+    __m256i* dst = reinterpret_cast<__m256i*>(out + bx);
+    for (int i = 0; i < 4; ++i) {
+      _mm256_storeu_si256(dst + i, _mm256_permute2x128_si256(o[2 * i], o[2 * i + 1], 0x20));
+      _mm256_storeu_si256(dst + 4 + i, _mm256_permute2x128_si256(o[2 * i], o[2 * i + 1], 0x31));
+    }
+  };
+  for (; x + 32 + 4 <= width; x += 32) block(x);
+  if (x < width - 4 && width >= 32 + 2 * 4) {
+    block(width - 4 - 32);
+    x = width - 4;
+  }
+  for (; x < width; ++x) out[x] = CensusPixel<4, 3, uint64_t>(rows, width, x);
+}
+
+void Census5x5Row(const uint8_t* image, int width, int height, int y, uint32_t* out) {
+  const uint8_t* rows[5];
+  for (int dy = -2; dy <= 2; ++dy) {
+    rows[dy + 2] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
+  }
+  int x = 0;
+  for (; x < std::min(2, width); ++x) out[x] = CensusPixel<2, 2, uint32_t>(rows, width, x);
+  const __m256i zero = _mm256_setzero_si256();
+  // 32 pixels at a time; the last block overlaps the previous one instead of a scalar tail.
+  auto block = [&](int bx) {
+    __m256i p[3];
+    CensusPlanes<2, 2, 3>(rows, bx, p);
+    const __m256i a0 = _mm256_unpacklo_epi8(p[0], p[1]), a1 = _mm256_unpackhi_epi8(p[0], p[1]);
+    const __m256i b0 = _mm256_unpacklo_epi8(p[2], zero), b1 = _mm256_unpackhi_epi8(p[2], zero);
+    const __m256i f0 = _mm256_unpacklo_epi16(a0, b0);  // pixels 0..3 | 16..19
+    const __m256i f1 = _mm256_unpackhi_epi16(a0, b0);  // 4..7 | 20..23
+    const __m256i f2 = _mm256_unpacklo_epi16(a1, b1);  // 8..11 | 24..27
+    const __m256i f3 = _mm256_unpackhi_epi16(a1, b1);  // 12..15 | 28..31
+    __m256i* dst = reinterpret_cast<__m256i*>(out + bx);
+    _mm256_storeu_si256(dst + 0, _mm256_permute2x128_si256(f0, f1, 0x20));
+    _mm256_storeu_si256(dst + 1, _mm256_permute2x128_si256(f2, f3, 0x20));
+    _mm256_storeu_si256(dst + 2, _mm256_permute2x128_si256(f0, f1, 0x31));
+    _mm256_storeu_si256(dst + 3, _mm256_permute2x128_si256(f2, f3, 0x31));
+  };
+  for (; x + 32 + 2 <= width; x += 32) block(x);
+  if (x < width - 2 && width >= 32 + 2 * 2) {
+    block(width - 2 - 32);
+    x = width - 2;
+  }
+  for (; x < width; ++x) out[x] = CensusPixel<2, 2, uint32_t>(rows, width, x);
+}
+
+void Census9x7SparseRow(const uint8_t* image, int width, int height, int y, uint32_t* out) {
+  const uint8_t* rows[7];
+  for (int dy = -3; dy <= 3; ++dy) {
+    rows[dy + 3] = image + static_cast<size_t>(Clamp(y + dy, 0, height - 1)) * width;
+  }
+  int x = 0;
+  for (; x < std::min(4, width); ++x) out[x] = CensusPixel<4, 3, uint32_t, true>(rows, width, x);
+  // 32 pixels at a time; the last block overlaps the previous one instead of a scalar tail.
+  auto block = [&](int bx) {
+    __m256i p[4];
+    CensusPlanes<4, 3, 4, true>(rows, bx, p);
+    const __m256i a0 = _mm256_unpacklo_epi8(p[0], p[1]), a1 = _mm256_unpackhi_epi8(p[0], p[1]);
+    const __m256i b0 = _mm256_unpacklo_epi8(p[2], p[3]), b1 = _mm256_unpackhi_epi8(p[2], p[3]);
+    const __m256i f0 = _mm256_unpacklo_epi16(a0, b0);  // pixels 0..3 | 16..19
+    const __m256i f1 = _mm256_unpackhi_epi16(a0, b0);  // 4..7 | 20..23
+    const __m256i f2 = _mm256_unpacklo_epi16(a1, b1);  // 8..11 | 24..27
+    const __m256i f3 = _mm256_unpackhi_epi16(a1, b1);  // 12..15 | 28..31
+    __m256i* dst = reinterpret_cast<__m256i*>(out + bx);
+    _mm256_storeu_si256(dst + 0, _mm256_permute2x128_si256(f0, f1, 0x20));
+    _mm256_storeu_si256(dst + 1, _mm256_permute2x128_si256(f2, f3, 0x20));
+    _mm256_storeu_si256(dst + 2, _mm256_permute2x128_si256(f0, f1, 0x31));
+    _mm256_storeu_si256(dst + 3, _mm256_permute2x128_si256(f2, f3, 0x31));
+  };
+  for (; x + 32 + 4 <= width; x += 32) block(x);
+  if (x < width - 4 && width >= 32 + 2 * 4) {
+    block(width - 4 - 32);
+    x = width - 4;
+  }
+  for (; x < width; ++x) out[x] = CensusPixel<4, 3, uint32_t, true>(rows, width, x);
+}
+
+// Byte-wise popcount of v (each byte's count in that byte).
+inline __m256i PopcountBytes(__m256i v) {
+  const __m256i lut = _mm256_setr_epi8(0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2,
+                                       1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4);
+  const __m256i low = _mm256_set1_epi8(0x0F);
+  const __m256i lo = _mm256_and_si256(v, low);
+  const __m256i hi = _mm256_and_si256(_mm256_srli_epi16(v, 4), low);
+  return _mm256_add_epi8(_mm256_shuffle_epi8(lut, lo), _mm256_shuffle_epi8(lut, hi));
+}
+
+#if defined(__AVX512VPOPCNTDQ__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+// Hamming weights of 16 consecutive 64-bit words xor cl, as 16 bytes in order.
+inline __m128i Hamming64x16(const uint64_t* r, __m256i cl) {
+  const __m512i c = _mm512_broadcast_i64x4(cl);
+  const __m512i a = _mm512_popcnt_epi64(_mm512_xor_si512(_mm512_loadu_si512(r), c));
+  const __m512i b = _mm512_popcnt_epi64(_mm512_xor_si512(_mm512_loadu_si512(r + 8), c));
+  return _mm_unpacklo_epi64(_mm512_cvtepi64_epi8(a), _mm512_cvtepi64_epi8(b));
+}
+
+// Hamming weights (x2) of 16 consecutive 32-bit words xor cl, as 16 bytes in order.
+inline __m128i Hamming32x16(const uint32_t* r, __m256i cl) {
+  const __m512i v = _mm512_xor_si512(_mm512_loadu_si512(r), _mm512_broadcast_i64x4(cl));
+  const __m128i b = _mm512_cvtepi32_epi8(_mm512_popcnt_epi32(v));
+  return _mm_add_epi8(b, b);
+}
+#else
+// Hamming weights of 16 consecutive 64-bit words xor cl, as 16 bytes in order.
+inline __m128i Hamming64x16(const uint64_t* r, __m256i cl) {
+  const __m256i zero = _mm256_setzero_si256();
+  __m256i s[4];
+  for (int i = 0; i < 4; ++i) {
+    const __m256i v =
+        _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(r + 4 * i)), cl);
+    s[i] = _mm256_sad_epu8(PopcountBytes(v), zero);  // 4 x u64 counts
+  }
+  // lane 0: c0 c1 c4 c5 | c8 c9 c12 c13 ; lane 1: c2 c3 c6 c7 | c10 c11 c14 c15 (as u16 / u8)
+  const __m256i p01 = _mm256_packus_epi32(s[0], s[1]);
+  const __m256i p23 = _mm256_packus_epi32(s[2], s[3]);
+  const __m256i q = _mm256_packus_epi16(p01, p23);
+  const __m256i compact = _mm256_shuffle_epi8(
+      q, _mm256_setr_epi8(0, 2, 4, 6, 8, 10, 12, 14, -1, -1, -1, -1, -1, -1, -1, -1, 0, 2, 4, 6, 8,
+                          10, 12, 14, -1, -1, -1, -1, -1, -1, -1, -1));
+  // lane 0 low 8 bytes: pairs (c0c1)(c4c5)(c8c9)(c12c13); lane 1: (c2c3)(c6c7)(c10c11)(c14c15)
+  return _mm_unpacklo_epi16(_mm256_castsi256_si128(compact), _mm256_extracti128_si256(compact, 1));
+}
+
+// Hamming weights (x2) of 16 consecutive 32-bit words xor cl, as 16 bytes in order.
+inline __m128i Hamming32x16(const uint32_t* r, __m256i cl) {
+  const __m256i ones8 = _mm256_set1_epi8(1);
+  const __m256i ones16 = _mm256_set1_epi16(1);
+  __m256i s[2];
+  for (int i = 0; i < 2; ++i) {
+    const __m256i v =
+        _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(r + 8 * i)), cl);
+    s[i] = _mm256_madd_epi16(_mm256_maddubs_epi16(PopcountBytes(v), ones8), ones16);
+  }
+  // u16: lane 0 = c0..c3 c8..c11, lane 1 = c4..c7 c12..c15
+  const __m256i p = _mm256_permute4x64_epi64(_mm256_packus_epi32(s[0], s[1]), 0xD8);
+  const __m128i b = _mm_packus_epi16(_mm256_castsi256_si128(p), _mm256_extracti128_si256(p, 1));
+  return _mm_add_epi8(b, b);
+}
+
+#endif
+
+inline __m128i AbsDiffU8(__m128i a, __m128i b) {
+  return _mm_or_si128(_mm_subs_epu8(a, b), _mm_subs_epu8(b, a));
+}
+
+inline __m128i AdGradient16(const CostRowArgs& a, int x, int j) {
+  const __m128i il = _mm_set1_epi8(static_cast<char>(a.grey_left[x]));
+  const __m128i gl = _mm_set1_epi8(static_cast<char>(a.grad_left[x]));
+  const __m128i ir = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a.grey_right_rev + j));
+  const __m128i gr = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a.grad_right_rev + j));
+  const __m128i ci = _mm_min_epu8(AbsDiffU8(il, ir), _mm_set1_epi8(20));
+  const __m128i dg = AbsDiffU8(gl, gr);
+  const __m128i cg = _mm_min_epu8(_mm_adds_epu8(dg, dg), _mm_set1_epi8(42));
+  return _mm_add_epi8(ci, cg);
+}
+
+template <CostKind kKind>
+inline __m128i Cost16(const CostRowArgs& a, int x, int j, __m256i cl) {
+  if constexpr (kKind == CostKind::kCensus9x7) {
+    return Hamming64x16(a.census64_right_rev + j, cl);
+  } else if constexpr (kKind == CostKind::kCensus9x7Sparse || kKind == CostKind::kCensus5x5) {
+    return Hamming32x16(a.census32_right_rev + j, cl);
+  } else if constexpr (kKind == CostKind::kAdGradient) {
+    return AdGradient16(a, x, j);
+  } else {
+    const __m128i h = Hamming64x16(a.census64_right_rev + j, cl);
+    const __m128i ad = AdGradient16(a, x, j);
+    return _mm_adds_epu8(h, _mm_and_si128(_mm_srli_epi16(ad, 1), _mm_set1_epi8(0x7F)));
+  }
+}
+
+template <CostKind kKind>
+void CostRowT(const CostRowArgs& a) {
+  const int w = a.width, dp = a.dp;
+  const __m128i lane = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m128i invalid = _mm_set1_epi8(static_cast<char>(a.invalid_cost));
+  for (int x = 0; x < w; ++x) {
+    uint8_t* out = a.out + static_cast<size_t>(x) * dp;
+    const int base = w - 1 - x + a.min_disparity + a.rev_pad;
+    __m256i cl;
+    if constexpr (kKind == CostKind::kCensus9x7 || kKind == CostKind::kCensusAdGradient) {
+      cl = _mm256_set1_epi64x(static_cast<long long>(a.census64_left[x]));
+    } else if constexpr (kKind == CostKind::kAdGradient) {
+      cl = _mm256_setzero_si256();
+    } else {
+      cl = _mm256_set1_epi32(static_cast<int>(a.census32_left[x]));
+    }
+    const int lo = KLo(x, w, a.min_disparity);
+    const int hi = KHi(x, a.min_disparity, a.num_disparities);
+    if (lo == 0 && hi == dp - 1) {
+      for (int k = 0; k < dp; k += 16) {
+        _mm_store_si128(reinterpret_cast<__m128i*>(out + k), Cost16<kKind>(a, x, base + k, cl));
+      }
+      continue;
+    }
+    // Lanes whose right pixel is outside the image (or beyond the real range) get invalid_cost.
+    // Indices compared as signed bytes after offsetting into [-128, 127].
+    for (int k = 0; k < dp; k += 16) {
+      const int first = lo - k, last = hi - k;  // valid lanes of this block: [first, last]
+      __m128i c;
+      if (first > 15 || last < 0) {
+        c = invalid;
+      } else {
+        c = Cost16<kKind>(a, x, base + k, cl);
+        if (first > 0 || last < 15) {
+          const __m128i f = _mm_set1_epi8(static_cast<char>(std::max(first, 0)));
+          const __m128i l = _mm_set1_epi8(static_cast<char>(std::min(last, 15)));
+          const __m128i outside = _mm_or_si128(_mm_cmplt_epi8(lane, f), _mm_cmpgt_epi8(lane, l));
+          c = _mm_blendv_epi8(c, invalid, outside);
+        }
+      }
+      _mm_store_si128(reinterpret_cast<__m128i*>(out + k), c);
+    }
+  }
+}
+
+void CostRow(const CostRowArgs& a) {
+  switch (a.kind) {
+    case CostKind::kCensus9x7:
+      return CostRowT<CostKind::kCensus9x7>(a);
+    case CostKind::kCensus9x7Sparse:
+      return CostRowT<CostKind::kCensus9x7Sparse>(a);
+    case CostKind::kCensus5x5:
+      return CostRowT<CostKind::kCensus5x5>(a);
+    case CostKind::kAdGradient:
+      return CostRowT<CostKind::kAdGradient>(a);
+    case CostKind::kCensusAdGradient:
+      return CostRowT<CostKind::kCensusAdGradient>(a);
+  }
+}
+
+inline uint16_t HorizontalMin(__m256i v) {
+  const __m128i m = _mm_min_epu16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+  return static_cast<uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(m)) & 0xFFFF);
+}
+
+// One path update of 16 disparities given the previous values at k-1, k, k+1.
+inline __m256i PathUpdate(__m256i pm, __m256i p0, __m256i pp, __m256i p1v, __m256i jump,
+                          __m256i prev_min, __m256i cost) {
+  // No saturation needed: the guards are kPathInf (0x7FFF), far above any path cost.
+  __m256i t = _mm256_add_epi16(_mm256_min_epu16(pm, pp), p1v);
+  t = _mm256_min_epu16(t, p0);
+  t = _mm256_min_epu16(t, jump);
+  return _mm256_add_epi16(_mm256_sub_epi16(t, prev_min), cost);
+}
+
+inline __m256i Load(const uint16_t* p) {
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+}
+inline void Store(uint16_t* p, __m256i v) {
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), v);
+}
+
+inline int AbsDiff(uint8_t a, uint8_t b) {
+  return a > b ? a - b : b - a;
+}
+
+inline __m256i LoadCost(const uint8_t* cost, int k) {
+  return _mm256_cvtepu8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(cost + k)));
+}
+
+// A horizontal path whose previous pixel's values `prev` (dense, dp of them) were just stored:
+// loaded aligned to those stores and shifted in registers (an unaligned load across two recent
+// stores would stall on store forwarding). Call Begin once per pixel, then Step for k = 0, 16, ..
+struct HorizontalState {
+  const uint16_t* prev;
+  int dp;
+  __m256i left, mid, minv, jump, best;
+  void Begin(const uint16_t* p, int dp_, uint16_t prev_min, uint32_t p2) {
+    prev = p;
+    dp = dp_;
+    left = _mm256_set1_epi16(static_cast<short>(kPathInf));
+    mid = Load(p);
+    minv = _mm256_set1_epi16(static_cast<short>(prev_min));
+    jump = _mm256_set1_epi16(static_cast<short>(prev_min + p2));
+    best = _mm256_set1_epi16(-1);
+  }
+  inline __m256i Step(int k, __m256i p1v, __m256i cost) {
+    const __m256i right =
+        k + 16 < dp ? Load(prev + k + 16) : _mm256_set1_epi16(static_cast<short>(kPathInf));
+    const __m256i m1 = _mm256_alignr_epi8(mid, _mm256_permute2x128_si256(left, mid, 0x21), 14);
+    const __m256i p1 = _mm256_alignr_epi8(_mm256_permute2x128_si256(mid, right, 0x21), mid, 2);
+    const __m256i v = PathUpdate(m1, mid, p1, p1v, jump, minv, cost);
+    best = _mm256_min_epu16(best, v);
+    left = mid;
+    mid = right;
+    return v;
+  }
+};
+
+// A row-to-row path at one pixel: previous values loaded (shifted) from the previous row.
+struct RowPathState {
+  const uint16_t* prev;
+  uint16_t* cur;
+  __m256i minv, jump, best;
+  void Begin(const SweepRowArgs& a, int p, int x) {
+    const int stride = PathStride(a.dp), s = a.step, w = a.width;
+    const int xp = p == 0 ? x - s : (p == 1 ? x : x + s);
+    const bool inside = a.grey_prev != nullptr && xp >= 0 && xp < w;
+    prev = inside ? a.prev[p] + static_cast<size_t>(xp) * stride + kPathGuard
+                  : a.zero_block + kPathGuard;
+    const uint16_t pmin = inside ? a.prev_min[p][xp] : 0;
+    const uint32_t p2 = inside ? a.p2_lut[AbsDiff(a.grey[x], a.grey_prev[xp])] : 0;
+    minv = _mm256_set1_epi16(static_cast<short>(pmin));
+    jump = _mm256_set1_epi16(static_cast<short>(pmin + p2));
+    cur = a.cur[p] + static_cast<size_t>(x) * stride + kPathGuard;
+    best = _mm256_set1_epi16(-1);
+  }
+  inline __m256i Step(int k, __m256i p1v, __m256i cost) {
+    const uint16_t* q = prev + k;
+    const __m256i v = PathUpdate(Load(q - 1), Load(q), Load(q + 1), p1v, jump, minv, cost);
+    Store(cur + k, v);
+    best = _mm256_min_epu16(best, v);
+    return v;
+  }
+};
+
+inline uint32_t P2Between(const SweepRowArgs& a, int x, int xp) {
+  return a.p2_lut[AbsDiff(a.grey[x], a.grey[xp])];
+}
+
+// 8 paths, first arriver: the horizontal path (from x - step) and the three row-to-row paths,
+// their sum streamed to stored16.
+void FirstRow8(const SweepRowArgs& a) {
+  const int w = a.width, dp = a.dp, s = a.step;
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
+  uint16_t h_min = 0;
+  for (int i = 0; i < w; ++i) {
+    const int x = s > 0 ? i : w - 1 - i;
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    uint16_t* out = a.stored16 + static_cast<size_t>(x) * dp;
+    uint16_t* h_cur = a.horizontal + (i & 1) * dp;
+    HorizontalState h;
+    if (i == 0) {
+      h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
+    } else {
+      h.Begin(a.horizontal + ((i - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - s));
+    }
+    RowPathState r[3];
+    for (int p = 0; p < 3; ++p) r[p].Begin(a, p, x);
+    for (int k = 0; k < dp; k += 16) {
+      const __m256i c = LoadCost(cost, k);
+      const __m256i hv = h.Step(k, p1v, c);
+      Store(h_cur + k, hv);
+      __m256i sum = hv;
+      for (int p = 0; p < 3; ++p) sum = _mm256_add_epi16(sum, r[p].Step(k, p1v, c));
+      _mm256_stream_si256(reinterpret_cast<__m256i*>(out + k), sum);
+    }
+    h_min = HorizontalMin(h.best);
+    for (int p = 0; p < 3; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
+  }
+  _mm_sfence();  // streaming stores are weakly ordered: publish them before the row is handed over
+}
+
+// 4 paths, first arriver: the vertical path, saturated to uint8 (a path cost is at most the largest
+// matching cost + P2, so this is exact while that is below 256).
+void FirstRow4(const SweepRowArgs& a) {
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
+  for (int x = 0; x < w; ++x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    uint8_t* out = a.stored8 + static_cast<size_t>(x) * dp;
+    RowPathState r;
+    r.Begin(a, 1, x);
+    for (int k = 0; k < dp; k += 16) {
+      const __m256i v = r.Step(k, p1v, LoadCost(cost, k));
+      _mm_stream_si128(reinterpret_cast<__m128i*>(out + k),
+                       _mm_packus_epi16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1)));
+    }
+    a.cur_min[1][x] = HorizontalMin(r.best);
+  }
+  _mm_sfence();
+}
+
+// The horizontal path coming from the right (x + 1) for the whole row, into a.hrow [W][dp].
+void HorizontalFromRight(const SweepRowArgs& a) {
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
+  uint16_t h_min = 0;
+  for (int x = w - 1; x >= 0; --x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    uint16_t* out = a.hrow + static_cast<size_t>(x) * dp;
+    HorizontalState h;
+    if (x == w - 1) {
+      h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
+    } else {
+      h.Begin(a.hrow + static_cast<size_t>(x + 1) * dp, dp, h_min, P2Between(a, x, x + 1));
+    }
+    for (int k = 0; k < dp; k += 16) Store(out + k, h.Step(k, p1v, LoadCost(cost, k)));
+    h_min = HorizontalMin(h.best);
+  }
+}
+
+// Second arriver: runs the remaining paths left to right, adds the stored part and picks the
+// disparities on the fly.
+//   kDiag:     the three row-to-row paths (else the vertical one only)
+//   kInlineH:  the horizontal path from x - 1, computed here
+//   kHrow:     a precomputed horizontal path in a.hrow
+//   kStored8:  the stored part is uint8 (4 paths) instead of uint16 (8 paths)
+template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8, bool kUnique>
+void SecondRowT(const SweepRowArgs& a) {
+  const int w = a.width, dp = a.dp;
+  constexpr short kInf = 0x7FFF;
+  const __m256i inf = _mm256_set1_epi16(kInf);
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
+  const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m256i sixteen = _mm256_set1_epi16(16);
+  const int ratio = a.uniqueness_ratio;
+  uint16_t h_min = 0;
+  constexpr int kFirst = kDiag ? 0 : 1;
+  constexpr int kLast = kDiag ? 2 : 1;
+  for (int x = 0; x < w; ++x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    const int lo = KLo(x, w, a.min_disparity);
+    const int hi = KHi(x, a.min_disparity, a.num_disparities);
+    const bool partial = lo > 0 || hi < dp - 1;
+    const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
+    const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
+    HorizontalState h;
+    uint16_t* h_cur = a.horizontal + (x & 1) * dp;
+    if (kInlineH) {
+      if (x == 0) {
+        h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
+      } else {
+        h.Begin(a.horizontal + ((x - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - 1));
+      }
+    }
+    RowPathState r[3];
+    for (int p = kFirst; p <= kLast; ++p) r[p].Begin(a, p, x);
+    // The row's S goes to a.hrow (over the horizontal path it replaces, if that is where it was):
+    // the right view's best matches are found in a second pass over it.
+    uint16_t* total = a.hrow + static_cast<size_t>(x) * dp;
+    const uint16_t* st16 = kStored8 ? nullptr : a.stored16 + static_cast<size_t>(x) * dp;
+    const uint8_t* st8 = kStored8 ? a.stored8 + static_cast<size_t>(x) * dp : nullptr;
+    // Lane-wise minimum, second minimum and the k of the (first) minimum over the vectors.
+    __m256i vmin = inf, vmin2 = inf, vidx = inf;
+    __m256i kv = lane;
+    for (int k = 0; k < dp; k += 16, kv = _mm256_add_epi16(kv, sixteen)) {
+      const __m256i c = LoadCost(cost, k);
+      __m256i t = kStored8 ? LoadCost(st8, k)
+                           : _mm256_load_si256(reinterpret_cast<const __m256i*>(st16 + k));
+      if (kInlineH) {
+        const __m256i hv = h.Step(k, p1v, c);
+        Store(h_cur + k, hv);
+        t = _mm256_add_epi16(t, hv);
+      }
+      if (kHrow)
+        t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k)));
+      for (int p = kFirst; p <= kLast; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
+      Store(total + k, t);
+      if (partial) {
+        const __m256i out =
+            _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v));
+        t = _mm256_or_si256(_mm256_andnot_si256(out, t), _mm256_and_si256(out, inf));
+      }
+      const __m256i lt = _mm256_cmpgt_epi16(vmin, t);
+      if (kUnique) vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
+      vmin = _mm256_min_epi16(vmin, t);
+      vidx = _mm256_blendv_epi8(vidx, kv, lt);
+    }
+    if (kInlineH) h_min = HorizontalMin(h.best);
+    for (int p = kFirst; p <= kLast; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
+
+    a.left_best[x] = -1;
+    a.disparity[x] = std::numeric_limits<float>::quiet_NaN();
+    if (lo > hi) continue;
+    const int sb = HorizontalMin(vmin);
+    // The smallest k holding the minimum: the smallest first-minimum index over the lanes whose
+    // minimum is sb.
+    const __m256i at_min = _mm256_cmpeq_epi16(vmin, _mm256_set1_epi16(static_cast<short>(sb)));
+    const int best = HorizontalMin(_mm256_blendv_epi8(inf, vidx, at_min));
+    if (kUnique) {
+      // Second best more than one disparity away: per lane the minimum without the excluded
+      // k - 1, k, k + 1 (each in a different lane), i.e. the lane's second minimum where the
+      // excluded value is the lane's minimum.
+      // (In registers: patching lanes through memory would stall on store forwarding.)
+      __m256i take2 = _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(best & 15)));
+      for (int ke : {best - 1, best + 1}) {
+        if (ke < 0 || ke >= dp) continue;
+        const int value = (ke >= lo && ke <= hi) ? total[ke] : kInf;
+        take2 = _mm256_or_si256(
+            take2, _mm256_and_si256(
+                       _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(ke & 15))),
+                       _mm256_cmpeq_epi16(vmin, _mm256_set1_epi16(static_cast<short>(value)))));
+      }
+      const int s2 = HorizontalMin(_mm256_blendv_epi8(vmin, vmin2, take2));
+      if (s2 != kInf && s2 * (100 - ratio) < sb * 100) continue;
+    }
+    a.left_best[x] = static_cast<int16_t>(best);
+    float offset = 0.0f;
+    if (best > lo && best < hi) {
+      offset = SubpixelOffset(a.subpixel, total[best - 1], sb, total[best + 1], a.subpixel_bias);
+    }
+    a.disparity[x] = static_cast<float>(a.min_disparity + best) + offset;
+  }
+  if (a.lr_max_diff < 0) return;
+  // Right view: right pixel r = x - min_disparity - k keeps the smallest S (smallest k among
+  // equals, as x and so k grow) in arrays indexed by j = W - 1 - x + k. A pass of its own: each
+  // pixel's loads overlap the previous pixel's stores, which would hold up the main loop.
+  std::fill(a.right_min, a.right_min + w + dp, static_cast<uint16_t>(kInf));
+  std::fill(a.right_best, a.right_best + w + dp, int16_t{-1});
+  for (int x = 0; x < w; ++x) {
+    const int lo = KLo(x, w, a.min_disparity);
+    const int hi = KHi(x, a.min_disparity, a.num_disparities);
+    if (lo > hi) continue;
+    const bool partial = lo > 0 || hi < dp - 1;
+    const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
+    const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
+    const uint16_t* total = a.hrow + static_cast<size_t>(x) * dp;
+    uint16_t* rmin = a.right_min + (w - 1 - x);
+    int16_t* rbest = a.right_best + (w - 1 - x);
+    __m256i kv = lane;
+    for (int k = 0; k < dp; k += 16, kv = _mm256_add_epi16(kv, sixteen)) {
+      __m256i t = _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k));
+      if (partial) {
+        const __m256i out =
+            _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v));
+        t = _mm256_or_si256(_mm256_andnot_si256(out, t), _mm256_and_si256(out, inf));
+      }
+      const __m256i rm = Load(rmin + k);
+      const __m256i better = _mm256_cmpgt_epi16(rm, t);
+      Store(rmin + k, _mm256_min_epi16(rm, t));
+      const __m256i rb = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rbest + k));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(rbest + k),
+                          _mm256_blendv_epi8(rb, kv, better));
+    }
+  }
+  for (int x = 0; x < w; ++x) {
+    const int k = a.left_best[x];
+    if (k < 0) continue;
+    const int kr = a.right_best[w - 1 - x + k];
+    if (kr < 0 || std::abs(kr - k) > a.lr_max_diff) {
+      a.disparity[x] = std::numeric_limits<float>::quiet_NaN();
+    }
+  }
+}
+
+void FirstRow(const SweepRowArgs& a) {
+  if (a.diagonals) {
+    FirstRow8(a);
+  } else {
+    FirstRow4(a);
+  }
+}
+
+template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8>
+void SecondRowU(const SweepRowArgs& a) {
+  if (a.uniqueness_ratio > 0) {
+    SecondRowT<kDiag, kInlineH, kHrow, kStored8, true>(a);
+  } else {
+    SecondRowT<kDiag, kInlineH, kHrow, kStored8, false>(a);
+  }
+}
+
+void SecondRow(const SweepRowArgs& a) {
+  if (a.diagonals) {
+    if (a.step > 0) {
+      SecondRowU<true, true, false, false>(a);
+    } else {
+      HorizontalFromRight(a);
+      SecondRowU<true, false, true, false>(a);
+    }
+  } else {
+    HorizontalFromRight(a);
+    SecondRowU<false, true, true, true>(a);
+  }
+}
+
+void StreamCopy(const uint8_t* src, size_t n, uint8_t* dst) {
+  for (size_t i = 0; i < n; i += 16) {
+    _mm_stream_si128(reinterpret_cast<__m128i*>(dst + i),
+                     _mm_load_si128(reinterpret_cast<const __m128i*>(src + i)));
+  }
+  _mm_sfence();
+}
+
+}  // namespace
+
+const Kernels& MVR_SGM_KERNELS() {
+  static const Kernels k{Census5x5Row, Census9x7Row, Census9x7SparseRow, CostRow,
+                         FirstRow,     SecondRow,    StreamCopy};
+  return k;
+}
+
+}  // namespace mvr::sgm
