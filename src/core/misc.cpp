@@ -99,9 +99,13 @@ bool CpuHasAvx512bw() {
   return has;
 }
 
+bool CpuHasAvx512() {
+  static const bool has = CpuHasAvx2() && CpuHasAvx512bw() && __builtin_cpu_supports("avx512vl");
+  return has;
+}
+
 bool CpuHasAvx512Popcnt() {
-  static const bool has = CpuHasAvx2() && CpuHasAvx512bw() && __builtin_cpu_supports("avx512vl") &&
-                          __builtin_cpu_supports("avx512vpopcntdq");
+  static const bool has = CpuHasAvx512() && __builtin_cpu_supports("avx512vpopcntdq");
   return has;
 }
 

@@ -5,6 +5,10 @@
 // 5x5-cell square (4x4 cells plus half a cell of interpolation support on each side) adds its
 // Gaussian-weighted gradient magnitude to the two nearest orientation bins of the four nearest
 // cells (trilinear interpolation). Cells are 3 sigma wide; the Gaussian has a sigma of 2 cells.
+//
+// The includer defines kHistCopies: RowSamples may spread the samples over that many copies of
+// the histogram (neighbouring samples add to the same cells; in different copies those adds do
+// not wait for each other's stores), which are summed at the end.
 
 constexpr float kTwoPi = 6.28318530717958647692f;
 constexpr int kHistCells = 6;  // 4 cells + one of padding on each side
@@ -64,8 +68,8 @@ inline void RowSamples(const GradientView& g, int yy, int xs, int xe, const Desc
 
 inline void DescriptorHistImpl(const GradientView& g, float x, float y, float sigma, float angle,
                                float* out) {
-  float h[kHistSize];
-  for (int i = 0; i < kHistSize; ++i) h[i] = 0.f;
+  alignas(32) float h[kHistCopies * kHistSize];
+  for (int i = 0; i < kHistCopies * kHistSize; ++i) h[i] = 0.f;
   DescriptorContext k;
   k.x = x;
   k.y = y;
@@ -92,6 +96,9 @@ inline void DescriptorHistImpl(const GradientView& g, float x, float y, float si
     if (xe > g.width - 2) xe = g.width - 2;
     if (xs > xe) continue;
     RowSamples(g, yy, xs, xe, k, h);
+  }
+  for (int c = 1; c < kHistCopies; ++c) {
+    for (int i = 0; i < kHistSize; ++i) h[i] += h[c * kHistSize + i];
   }
   for (int r = 0; r < 4; ++r) {
     for (int c = 0; c < 4; ++c) {

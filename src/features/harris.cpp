@@ -21,59 +21,68 @@ struct Corner {
   float response;
 };
 
-// Structure-tensor response of one pyramid level (smoothed image `img`).
+// Structure-tensor response of one pyramid level (smoothed image `img`), in one pass over the
+// rows per vertical strip of the image: the gradient products of a row are filtered horizontally
+// into a ring of 2r + 1 rows per product, the vertical filter of the ring gives the smoothed
+// tensor of the row r rows up, and its response is written straight away. Strips keep the three
+// rings in the L1 cache. The products are zero on the image border, so the replicated padding of
+// the blur is zero padding.
 void CornerResponse(const FloatImage& img, const FeatureOptions& o, const Kernels& kern,
                     FloatImage* response) {
+  constexpr int kStrip = 160;
   const int w = img.width, h = img.height;
-  thread_local FloatImage ixx, iyy, ixy, sxx, syy, sxy;
-  ixx.Resize(w, h);
-  iyy.Resize(w, h);
-  ixy.Resize(w, h);
-  std::fill(ixx.data.begin(), ixx.data.end(), 0.f);
-  std::fill(iyy.data.begin(), iyy.data.end(), 0.f);
-  std::fill(ixy.data.begin(), ixy.data.end(), 0.f);  // borders stay zero
-  for (int y = 1; y < h - 1; ++y) {
-    const float* __restrict up = img.Row(y - 1);
-    const float* __restrict mid = img.Row(y);
-    const float* __restrict down = img.Row(y + 1);
-    float* __restrict a = ixx.Row(y);
-    float* __restrict b = iyy.Row(y);
-    float* __restrict c = ixy.Row(y);
-    for (int x = 1; x < w - 1; ++x) {
-      const float gx = 0.5f * (mid[x + 1] - mid[x - 1]);
-      const float gy = 0.5f * (down[x] - up[x]);
-      a[x] = gx * gx;
-      b[x] = gy * gy;
-      c[x] = gx * gy;
-    }
-  }
+  response->Resize(w, h);
   int r = 0;
   const std::vector<float> kernel = GaussianKernel(o.harris_integration_sigma, &r);
-  SeparableBlur(ixx, kernel, r, kern, &sxx);
-  SeparableBlur(iyy, kernel, r, kern, &syy);
-  SeparableBlur(ixy, kernel, r, kern, &sxy);
-  response->Resize(w, h);
+  const int taps = 2 * r + 1;
+  // One product row of a strip: columns [a - r - 1, b + r + 1) (one spare column on each side
+  // for the zeros structure_products writes at its ends).
+  const size_t padded = static_cast<size_t>(kStrip) + 2 * r + 2;
+  thread_local std::vector<float> pad, ring, smoothed;
+  pad.resize(3 * padded);
+  ring.resize(3 * static_cast<size_t>(taps) * kStrip);
+  smoothed.resize(3 * static_cast<size_t>(kStrip));
+  std::vector<const float*> rows(taps);
   const float k = static_cast<float>(o.harris_k);
   const bool harris = o.harris_response == "harris";
-  const size_t n = static_cast<size_t>(w) * h;
-  const float* __restrict A = sxx.data.data();
-  const float* __restrict B = syy.data.data();
-  const float* __restrict C = sxy.data.data();
-  float* __restrict R = response->data.data();
-  if (harris) {
-    for (size_t i = 0; i < n; ++i) {
-      const float tr = A[i] + B[i];
-      R[i] = A[i] * B[i] - C[i] * C[i] - k * tr * tr;
-    }
-  } else {
-    for (size_t i = 0; i < n; ++i) {
-      const float d = A[i] - B[i];
-      R[i] = 0.5f * (A[i] + B[i] - std::sqrt(d * d + 4.f * C[i] * C[i]));
+  for (int a = 0; a < w; a += kStrip) {
+    const int b = std::min(w, a + kStrip), sw = b - a;
+    // Columns of the image interior the strip's horizontal filter reads: [lo, hi).
+    const int lo = std::max(a - r, 1), hi = std::min(b + r, w - 1);
+    float* px[3];
+    for (int c = 0; c < 3; ++c) px[c] = pad.data() + c * padded + 1;  // column a - r
+    auto slot = [&](int c, int s) {
+      return ring.data() +
+             (static_cast<size_t>(c) * taps + static_cast<size_t>((s + taps) % taps)) * kStrip;
+    };
+    std::fill(pad.begin(), pad.end(), 0.f);
+    // Horizontal filter of the products of row s (zero outside [1, h - 2]) into its ring slots.
+    auto filter_row = [&](int s) {
+      if (s >= 1 && s < h - 1 && lo < hi) {
+        const int off = lo - 1 - (a - r);  // pad index of column lo - 1
+        kern.structure_products(img.Row(s - 1) + lo - 1, img.Row(s) + lo - 1,
+                                img.Row(s + 1) + lo - 1, hi - lo + 2, px[0] + off, px[1] + off,
+                                px[2] + off);
+      } else {
+        std::fill(pad.begin(), pad.end(), 0.f);
+      }
+      for (int c = 0; c < 3; ++c) kern.convolve_row(px[c], sw, kernel.data(), r, slot(c, s));
+    };
+    for (int s = -r; s < r; ++s) filter_row(s);
+    for (int y = 0; y < h; ++y) {
+      filter_row(y + r);
+      for (int c = 0; c < 3; ++c) {
+        for (int t = 0; t < taps; ++t) rows[t] = slot(c, y - r + t);
+        kern.convolve_cols(rows.data(), sw, kernel.data(), r, smoothed.data() + c * kStrip);
+      }
+      kern.corner_response(smoothed.data(), smoothed.data() + kStrip, smoothed.data() + 2 * kStrip,
+                           sw, k, harris, response->Row(y) + a);
     }
   }
 }
 
-void FindCorners(const FloatImage& R, int level, float threshold_rel, std::vector<Corner>* out) {
+void FindCorners(const FloatImage& R, int level, float threshold_rel, const Kernels& kern,
+                 std::vector<Corner>* out) {
   const int w = R.width, h = R.height;
   float rmax = 0.f;
   for (int y = kBorder; y < h - kBorder; ++y) {
@@ -88,22 +97,16 @@ void FindCorners(const FloatImage& R, int level, float threshold_rel, std::vecto
   }
   if (!(rmax > 1e-12f)) return;
   const float thr = std::max(threshold_rel * rmax, 1e-12f);
+  thread_local std::vector<int> xs;
+  xs.resize(std::max(w, 1));
   for (int y = kBorder; y < h - kBorder; ++y) {
     const float* up = R.Row(y - 1);
     const float* mid = R.Row(y);
     const float* down = R.Row(y + 1);
-    const __m128 vthr = _mm_set1_ps(thr);
-    for (int x = kBorder; x < w - kBorder; ++x) {
-      if (x + 4 <= w - kBorder && _mm_movemask_ps(_mm_cmpge_ps(_mm_loadu_ps(mid + x), vthr)) == 0) {
-        x += 3;
-        continue;
-      }
+    const int count = kern.local_max_row(up, mid, down, kBorder, w - kBorder, thr, xs.data());
+    for (int i = 0; i < count; ++i) {
+      const int x = xs[i];
       const float v = mid[x];
-      if (v < thr) continue;
-      if (!(v > mid[x - 1] && v >= mid[x + 1] && v > up[x - 1] && v > up[x] && v > up[x + 1] &&
-            v >= down[x - 1] && v >= down[x] && v >= down[x + 1])) {
-        continue;
-      }
       // Sub-pixel peak of the quadratic through the 3x3 neighbourhood.
       const float dx = 0.5f * (mid[x + 1] - mid[x - 1]);
       const float dy = 0.5f * (down[x] - up[x]);
@@ -125,7 +128,7 @@ void FindCorners(const FloatImage& R, int level, float threshold_rel, std::vecto
 }  // namespace
 
 FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
-  const Kernels& kern = GetKernels(opt.use_simd);
+  const Kernels& kern = GetKernels(opt.use_simd, opt.use_avx512);
   FeatureSet result;
   result.detector = "harris";
   result.image_width = gray.width;
@@ -156,7 +159,7 @@ FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
   for (size_t l = 0; l < levels.size(); ++l) {
     FloatImage R;
     CornerResponse(levels[l], opt, kern, &R);
-    FindCorners(R, static_cast<int>(l), static_cast<float>(opt.harris_threshold), &corners);
+    FindCorners(R, static_cast<int>(l), static_cast<float>(opt.harris_threshold), kern, &corners);
   }
   {
     std::vector<float> x(corners.size()), y(corners.size()), r(corners.size());
@@ -176,31 +179,37 @@ FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
 
   // Orientation and descriptor of a corner of level l are computed on level l + 1 (where it
   // exists) with half the sigma: the same window in image terms, a quarter of the samples, on
-  // gradients that are smoothed a little more.
+  // gradients that are smoothed a little more. Orientations first (a corner may get several), then
+  // the budget, then descriptors of the keypoints it keeps only.
   const float sigma = static_cast<float>(opt.harris_descriptor_scale);
   const int max_ori = opt.upright ? 1 : opt.max_orientations;
   const int num_levels = static_cast<int>(levels.size());
-  float hist[128];
+  thread_local std::vector<GradientMaps> grads;
+  grads.resize(num_levels);
+  std::vector<bool> have_grad(num_levels, false);
+  struct Sample {
+    int grad_level;
+    float x, y, sigma, angle;  // in the gradient level's pixels
+  };
   std::vector<Keypoint> keypoints;
-  std::vector<uint8_t> desc;
-  thread_local GradientMaps grad;
+  std::vector<Sample> samples;
   for (int l = 0; l < num_levels; ++l) {
     bool any = false;
     for (const Corner& c : corners) any = any || c.level == l;
     if (!any) continue;
     const int dl = std::min(l + 1, num_levels - 1);
     const float down = std::ldexp(1.f, l - dl);  // level l -> level dl coordinates
-    ComputeGradients(levels[dl], kern, &grad);
-    const GradientView view = grad.View();
+    if (!have_grad[dl]) ComputeGradients(levels[dl], kern, &grads[dl]);
+    have_grad[dl] = true;
+    const GradientView view = grads[dl].View();
     const float f = std::ldexp(1.f, l);
     for (const Corner& c : corners) {
       if (c.level != l) continue;
       const float dx = c.x * down, dy = c.y * down, ds = sigma * down;
       float angles[4] = {0.f, 0.f, 0.f, 0.f};
       int n = 1;
-      if (!opt.upright) n = ComputeOrientations(view, dx, dy, ds, max_ori, angles);
+      if (!opt.upright) n = ComputeOrientations(kern, view, dx, dy, ds, max_ori, angles);
       for (int a = 0; a < n; ++a) {
-        kern.descriptor_hist(view, dx, dy, ds, angles[a], hist);
         Keypoint kp;
         kp.x = c.x * f + 0.5f;
         kp.y = c.y * f + 0.5f;
@@ -208,16 +217,21 @@ FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
         kp.orientation = angles[a];
         kp.response = c.response * f * f * f * f;
         keypoints.push_back(kp);
-        desc.resize(desc.size() + 128);
-        FinalizeDescriptor(hist, opt.root_sift, desc.data() + desc.size() - 128);
+        samples.push_back({dl, dx, dy, ds, angles[a]});
       }
     }
   }
-  const int n = static_cast<int>(keypoints.size());
   result.keypoints = std::move(keypoints);
+  const std::vector<int> kept = ApplyBudget(opt.max_features, &result);
+  const int n = static_cast<int>(result.keypoints.size());
   result.descriptors.resize(n, 128);
-  std::copy(desc.begin(), desc.end(), result.descriptors.data());
-  ApplyBudget(opt.max_features, &result);
+  float hist[128];
+  for (int i = 0; i < n; ++i) {
+    const Sample& sm = samples[kept[i]];
+    kern.descriptor_hist(grads[sm.grad_level].View(), sm.x, sm.y, sm.sigma, sm.angle, hist);
+    FinalizeDescriptor(hist, opt.root_sift,
+                       result.descriptors.data() + static_cast<size_t>(i) * 128);
+  }
   return result;
 }
 

@@ -37,15 +37,40 @@ struct Kernels {
   // orientation angle (radians, y down).
   void (*descriptor_hist)(const GradientView& g, float x, float y, float sigma, float angle,
                           float* hist128);
+  // Structure-tensor products of row `mid` from central differences (gx = (mid[x+1] - mid[x-1])
+  // / 2, gy = (down[x] - up[x]) / 2): xx = gx^2, yy = gy^2, xy = gx gy for x in [1, n-1), zero
+  // at x = 0 and n - 1.
+  void (*structure_products)(const float* up, const float* mid, const float* down, int n, float* xx,
+                             float* yy, float* xy);
+  // Corner response of the smoothed tensor (a, b; b, c): a b - c^2 - k (a + b)^2 when harris,
+  // else the smaller eigenvalue (a + b - sqrt((a - b)^2 + 4 c^2)) / 2.
+  void (*corner_response)(const float* a, const float* b, const float* c, int n, float k,
+                          bool harris, float* out);
+  // 3x3 maxima of the middle row for x in [x0, x1): v = mid[x] >= threshold, larger than the
+  // neighbours before it in scan order (the row above and mid[x - 1]) and not smaller than those
+  // after it (so a plateau gives exactly its first pixel). Writes their x to out (room for
+  // x1 - x0) and returns how many.
+  int (*local_max_row)(const float* up, const float* mid, const float* down, int x0, int x1,
+                       float threshold, int* out);
+  // Raw orientation histogram (kOrientationBins bins over [0, 2 pi), linear interpolation between
+  // neighbouring bins, plus one wrap-around bin at the end) of the gradients within 3 * 1.5 sigma
+  // of (x, y), Gaussian-weighted with sigma 1.5 sigma.
+  void (*orientation_hist)(const GradientView& g, float x, float y, float sigma, float* hist);
 };
 
-// The AVX2 kernels when use_simd and the CPU has AVX2 + FMA, the scalar ones otherwise.
-const Kernels& GetKernels(bool use_simd);
+constexpr int kOrientationBins = 36;
+
+// The AVX2 kernels when use_simd and the CPU has AVX2 + FMA (with the AVX-512 convolutions when
+// use_avx512 and the CPU has AVX-512 F/BW/VL), the scalar ones otherwise.
+const Kernels& GetKernels(bool use_simd, bool use_avx512 = true);
 
 namespace scalar {
 const Kernels& GetKernels();
 }
 namespace avx2 {
+const Kernels& GetKernels();
+}
+namespace avx512 {
 const Kernels& GetKernels();
 }
 

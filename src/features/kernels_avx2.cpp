@@ -3,6 +3,7 @@
 // rounding (and the exp approximation of the descriptor weights, relative error < 1e-6).
 #include <immintrin.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "features/kernels.h"
@@ -10,6 +11,7 @@
 namespace mvr::features_internal::avx2 {
 namespace {
 
+constexpr int kHistCopies = 2;
 #include "features/descriptor_impl.inc"
 
 // Symmetric kernels (w[r - k] == w[r + k]): fold the two taps before the multiply.
@@ -160,6 +162,60 @@ void GradientPolar(const float* up, const float* mid, const float* down, int n, 
   }
 }
 
+void StructureProducts(const float* up, const float* mid, const float* down, int n, float* xx,
+                       float* yy, float* xy) {
+  xx[0] = yy[0] = xy[0] = 0.f;
+  int x = 1;
+  const __m256 half = _mm256_set1_ps(0.5f);
+  for (; x + 8 <= n - 1; x += 8) {
+    const __m256 gx = _mm256_mul_ps(
+        half, _mm256_sub_ps(_mm256_loadu_ps(mid + x + 1), _mm256_loadu_ps(mid + x - 1)));
+    const __m256 gy =
+        _mm256_mul_ps(half, _mm256_sub_ps(_mm256_loadu_ps(down + x), _mm256_loadu_ps(up + x)));
+    _mm256_storeu_ps(xx + x, _mm256_mul_ps(gx, gx));
+    _mm256_storeu_ps(yy + x, _mm256_mul_ps(gy, gy));
+    _mm256_storeu_ps(xy + x, _mm256_mul_ps(gx, gy));
+  }
+  for (; x < n - 1; ++x) {
+    const float gx = 0.5f * (mid[x + 1] - mid[x - 1]);
+    const float gy = 0.5f * (down[x] - up[x]);
+    xx[x] = gx * gx;
+    yy[x] = gy * gy;
+    xy[x] = gx * gy;
+  }
+  if (n > 1) xx[n - 1] = yy[n - 1] = xy[n - 1] = 0.f;
+}
+
+void CornerResponse(const float* a, const float* b, const float* c, int n, float k, bool harris,
+                    float* out) {
+  int x = 0;
+  const __m256 vk = _mm256_set1_ps(k), half = _mm256_set1_ps(0.5f), four = _mm256_set1_ps(4.f);
+  for (; x + 8 <= n; x += 8) {
+    const __m256 va = _mm256_loadu_ps(a + x), vb = _mm256_loadu_ps(b + x),
+                 vc = _mm256_loadu_ps(c + x);
+    const __m256 tr = _mm256_add_ps(va, vb);
+    __m256 r;
+    if (harris) {
+      r = _mm256_fmsub_ps(va, vb, _mm256_mul_ps(vc, vc));
+      r = _mm256_fnmadd_ps(_mm256_mul_ps(vk, tr), tr, r);
+    } else {
+      const __m256 d = _mm256_sub_ps(va, vb);
+      const __m256 disc = _mm256_fmadd_ps(d, d, _mm256_mul_ps(four, _mm256_mul_ps(vc, vc)));
+      r = _mm256_mul_ps(half, _mm256_sub_ps(tr, _mm256_sqrt_ps(disc)));
+    }
+    _mm256_storeu_ps(out + x, r);
+  }
+  for (; x < n; ++x) {
+    if (harris) {
+      const float tr = a[x] + b[x];
+      out[x] = a[x] * b[x] - c[x] * c[x] - k * tr * tr;
+    } else {
+      const float d = a[x] - b[x];
+      out[x] = 0.5f * (a[x] + b[x] - sqrtf(d * d + 4.f * c[x] * c[x]));
+    }
+  }
+}
+
 inline __m256 Max3(const float* p) {
   return _mm256_max_ps(_mm256_max_ps(_mm256_loadu_ps(p - 1), _mm256_loadu_ps(p)),
                        _mm256_loadu_ps(p + 1));
@@ -167,6 +223,101 @@ inline __m256 Max3(const float* p) {
 inline __m256 Min3(const float* p) {
   return _mm256_min_ps(_mm256_min_ps(_mm256_loadu_ps(p - 1), _mm256_loadu_ps(p)),
                        _mm256_loadu_ps(p + 1));
+}
+
+void OrientationHist(const GradientView& g, float x, float y, float sigma, float* hist) {
+  for (int i = 0; i <= kOrientationBins; ++i) hist[i] = 0.f;
+  const float sw = 1.5f * sigma;
+  const int radius = std::max(1, static_cast<int>(std::lround(3.f * sw)));
+  const int ix = static_cast<int>(std::lround(x)), iy = static_cast<int>(std::lround(y));
+  const int x0 = std::max(1, ix - radius), x1 = std::min(g.width - 2, ix + radius);
+  const int y0 = std::max(1, iy - radius), y1 = std::min(g.height - 2, iy + radius);
+  if (x0 > x1 || y0 > y1) return;
+  const float inv2s2 = 1.f / (2.f * sw * sw);
+  const float r2max = static_cast<float>(radius * radius) + 0.5f;
+  alignas(32) float wx[128 + 8], wy[128];
+  const int nx = std::min(128, x1 - x0 + 1), ny = std::min(128, y1 - y0 + 1);
+  for (int i = 0; i < nx; ++i) {
+    const float f = x0 + i - x;
+    wx[i] = std::exp(-f * f * inv2s2);
+  }
+  for (int i = nx; i < nx + 8; ++i) wx[i] = 0.f;
+  for (int i = 0; i < ny; ++i) {
+    const float f = y0 + i - y;
+    wy[i] = std::exp(-f * f * inv2s2);
+  }
+  const float bin_scale = kOrientationBins / kTwoPi;
+  const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256 vr2 = _mm256_set1_ps(r2max), vscale = _mm256_set1_ps(bin_scale);
+  const __m256i last = _mm256_set1_epi32(kOrientationBins - 1);
+  alignas(32) float lo_a[8], hi_a[8];
+  alignas(32) int bin_a[8];
+  for (int j = 0; j < ny; ++j) {
+    const int yy = y0 + j;
+    const float fy = yy - y;
+    const float* mag = g.mag + static_cast<size_t>(yy) * g.width;
+    const float* ang = g.ang + static_cast<size_t>(yy) * g.width;
+    const __m256 fy2 = _mm256_set1_ps(fy * fy), wyj = _mm256_set1_ps(wy[j]);
+    for (int i = 0; i < nx; i += 8) {
+      const int xx = x0 + i;
+      const __m256 fx = _mm256_add_ps(_mm256_set1_ps(static_cast<float>(xx) - x), lane);
+      __m256 inside = _mm256_cmp_ps(_mm256_fmadd_ps(fx, fx, fy2), vr2, _CMP_LE_OQ);
+      if (nx - i < 8) {
+        inside = _mm256_and_ps(
+            inside, _mm256_cmp_ps(lane, _mm256_set1_ps(static_cast<float>(nx - i)), _CMP_LT_OQ));
+      }
+      int mask = _mm256_movemask_ps(inside);
+      if (mask == 0) continue;
+      // Loads past the window stay inside the row (x1 <= width - 2; masked lanes are not used).
+      const __m256 w =
+          _mm256_mul_ps(_mm256_mul_ps(_mm256_load_ps(wx + i), wyj), _mm256_loadu_ps(mag + xx));
+      const __m256 fb = _mm256_mul_ps(_mm256_loadu_ps(ang + xx), vscale);
+      const __m256i b0 = _mm256_min_epi32(_mm256_cvttps_epi32(fb), last);
+      const __m256 frac = _mm256_sub_ps(fb, _mm256_cvtepi32_ps(b0));
+      const __m256 hi = _mm256_mul_ps(w, frac);
+      _mm256_store_ps(lo_a, _mm256_sub_ps(w, hi));
+      _mm256_store_ps(hi_a, hi);
+      _mm256_store_si256(reinterpret_cast<__m256i*>(bin_a), b0);
+      while (mask) {
+        const int b = __builtin_ctz(mask);
+        mask &= mask - 1;
+        hist[bin_a[b]] += lo_a[b];
+        hist[bin_a[b] + 1] += hi_a[b];
+      }
+    }
+  }
+}
+
+inline bool IsLocalMax(const float* up, const float* mid, const float* down, int x, float thr) {
+  const float v = mid[x];
+  return v >= thr && v > mid[x - 1] && v >= mid[x + 1] && v > up[x - 1] && v > up[x] &&
+         v > up[x + 1] && v >= down[x - 1] && v >= down[x] && v >= down[x + 1];
+}
+
+int LocalMaxRow(const float* up, const float* mid, const float* down, int x0, int x1,
+                float threshold, int* out) {
+  int count = 0;
+  int x = x0;
+  const __m256 thr = _mm256_set1_ps(threshold);
+  for (; x + 8 <= x1; x += 8) {
+    const __m256 v = _mm256_loadu_ps(mid + x);
+    const __m256 above = _mm256_cmp_ps(v, thr, _CMP_GE_OQ);
+    if (_mm256_movemask_ps(above) == 0) continue;
+    // Strictly above what comes before in scan order, at least what comes after.
+    const __m256 before = _mm256_max_ps(_mm256_loadu_ps(mid + x - 1), Max3(up + x));
+    const __m256 after = _mm256_max_ps(_mm256_loadu_ps(mid + x + 1), Max3(down + x));
+    const __m256 ok = _mm256_and_ps(_mm256_and_ps(above, _mm256_cmp_ps(v, before, _CMP_GT_OQ)),
+                                    _mm256_cmp_ps(v, after, _CMP_GE_OQ));
+    int mask = _mm256_movemask_ps(ok);
+    while (mask) {
+      out[count++] = x + __builtin_ctz(mask);
+      mask &= mask - 1;
+    }
+  }
+  for (; x < x1; ++x) {
+    if (IsLocalMax(up, mid, down, x, threshold)) out[count++] = x;
+  }
+  return count;
 }
 
 bool IsExtremumScalar(const float* const* rows, int x, float threshold) {
@@ -251,27 +402,12 @@ inline __m256 FastExp(__m256 x) {
 
 namespace {
 
-// AccumulateSample with the 8 orientation bins of a cell as one vector: the two bins next to ob
-// get the linear weights (circularly), the four cells the bilinear ones.
-inline void AccumulateSampleVec(float* h, float rb, float cb, float ob, float w) {
-  int r0 = static_cast<int>(rb + 1.f) - 1;
-  int c0 = static_cast<int>(cb + 1.f) - 1;
-  r0 = r0 > 3 ? 3 : r0;
-  c0 = c0 > 3 ? 3 : c0;
-  const float fr = rb - r0, fc = cb - c0;
-  const __m256 lane = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
-  __m256 d = Abs(_mm256_sub_ps(lane, _mm256_set1_ps(ob)));
-  d = _mm256_min_ps(d, _mm256_sub_ps(_mm256_set1_ps(8.f), d));
-  const __m256 t = _mm256_max_ps(_mm256_setzero_ps(), _mm256_sub_ps(_mm256_set1_ps(1.f), d));
-  const __m256 v = _mm256_mul_ps(t, _mm256_set1_ps(w));
-  const float w1 = fr, w0 = 1.f - fr;
-  float* p = h + ((r0 + 1) * kHistCells + (c0 + 1)) * 8;
-  float* q = p + kHistCells * 8;
-  _mm256_storeu_ps(p, _mm256_fmadd_ps(v, _mm256_set1_ps(w0 - w0 * fc), _mm256_loadu_ps(p)));
-  _mm256_storeu_ps(p + 8, _mm256_fmadd_ps(v, _mm256_set1_ps(w0 * fc), _mm256_loadu_ps(p + 8)));
-  _mm256_storeu_ps(q, _mm256_fmadd_ps(v, _mm256_set1_ps(w1 - w1 * fc), _mm256_loadu_ps(q)));
-  _mm256_storeu_ps(q + 8, _mm256_fmadd_ps(v, _mm256_set1_ps(w1 * fc), _mm256_loadu_ps(q + 8)));
-}
+// kBinSpread[o]: the permutation putting lane 0 of a vector at bin o, lane 1 at bin (o + 1) % 8
+// and lane 2 (zero) everywhere else.
+alignas(32) constexpr int kBinSpread[8][8] = {{0, 1, 2, 2, 2, 2, 2, 2}, {2, 0, 1, 2, 2, 2, 2, 2},
+                                              {2, 2, 0, 1, 2, 2, 2, 2}, {2, 2, 2, 0, 1, 2, 2, 2},
+                                              {2, 2, 2, 2, 0, 1, 2, 2}, {2, 2, 2, 2, 2, 0, 1, 2},
+                                              {2, 2, 2, 2, 2, 2, 0, 1}, {1, 2, 2, 2, 2, 2, 2, 0}};
 
 inline void RowSamples(const GradientView& g, int yy, int xs, int xe, const DescriptorContext& k,
                        float* h) {
@@ -284,7 +420,6 @@ inline void RowSamples(const GradientView& g, int yy, int xs, int xe, const Desc
   const __m256 off = _mm256_set1_ps(1.5f), lo = _mm256_set1_ps(-1.f), hi = _mm256_set1_ps(4.f);
   const __m256 ori_scale = _mm256_set1_ps(8.f / kTwoPi), eight = _mm256_set1_ps(8.f);
   const __m256 angle = _mm256_set1_ps(k.angle);
-  alignas(32) float rb_a[8], cb_a[8], ob_a[8], w_a[8];
   for (int xx = xs; xx <= xe; xx += 8) {
     const __m256 fx = _mm256_add_ps(_mm256_set1_ps(static_cast<float>(xx) - k.x), lane);
     const __m256 rx = _mm256_fmadd_ps(vc, fx, sfy);
@@ -312,14 +447,50 @@ inline void RowSamples(const GradientView& g, int yy, int xs, int xe, const Desc
     ob =
         _mm256_add_ps(ob, _mm256_and_ps(eight, _mm256_cmp_ps(ob, _mm256_setzero_ps(), _CMP_LT_OQ)));
     ob = _mm256_sub_ps(ob, _mm256_and_ps(eight, _mm256_cmp_ps(ob, eight, _CMP_GE_OQ)));
-    _mm256_store_ps(rb_a, rb);
-    _mm256_store_ps(cb_a, cb);
-    _mm256_store_ps(ob_a, ob);
-    _mm256_store_ps(w_a, w);
+    // Everything but the adds for the 8 lanes at once: the cell (r0, c0) in [-1, 3] (rb, cb in
+    // (-1, 4)), the bilinear cell weights, the orientation bin o0 and the two bin weights.
+    const __m256 three = _mm256_set1_ps(3.f), one = _mm256_set1_ps(1.f);
+    const __m256 r0 = _mm256_min_ps(_mm256_floor_ps(rb), three);
+    const __m256 c0 = _mm256_min_ps(_mm256_floor_ps(cb), three);
+    const __m256 fr = _mm256_sub_ps(rb, r0), fc = _mm256_sub_ps(cb, c0);
+    const __m256 o0 = _mm256_floor_ps(ob);
+    const __m256 fo = _mm256_sub_ps(ob, o0);
+    const __m256 wb = _mm256_mul_ps(w, fo);
+    const __m256 w1 = _mm256_mul_ps(fr, fc),
+                 w0 = _mm256_sub_ps(fc, w1);                      // (r0+1, c0+1), (r0, c0+1)
+    const __m256 w2 = _mm256_sub_ps(fr, w1);                      // (r0+1, c0)
+    const __m256 w3 = _mm256_sub_ps(_mm256_sub_ps(one, fr), w0);  // (r0, c0)
+    const __m256i base = _mm256_slli_epi32(
+        _mm256_cvtps_epi32(_mm256_fmadd_ps(_mm256_add_ps(r0, one), _mm256_set1_ps(kHistCells),
+                                           _mm256_add_ps(c0, one))),
+        3);
+    alignas(32) float wa_a[8], wb_a[8], w00[8], w01[8], w10[8], w11[8];
+    alignas(32) int base_a[8], o_a[8];
+    _mm256_store_ps(wa_a, _mm256_sub_ps(w, wb));
+    _mm256_store_ps(wb_a, wb);
+    _mm256_store_ps(w00, w3);
+    _mm256_store_ps(w01, w0);
+    _mm256_store_ps(w10, w2);
+    _mm256_store_ps(w11, w1);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(base_a), base);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(o_a),
+                       _mm256_and_si256(_mm256_cvtps_epi32(o0), _mm256_set1_epi32(7)));
     while (mask) {
       const int b = __builtin_ctz(mask);
-      AccumulateSampleVec(h, rb_a[b], cb_a[b], ob_a[b], w_a[b]);
       mask &= mask - 1;
+      // The 8 bins of the sample: wa at o0, wb at o0 + 1 (circularly), zero elsewhere.
+      const __m256 pair =
+          _mm256_zextps128_ps256(_mm_unpacklo_ps(_mm_load_ss(wa_a + b), _mm_load_ss(wb_a + b)));
+      const __m256 v = _mm256_permutevar8x32_ps(
+          pair, _mm256_load_si256(reinterpret_cast<const __m256i*>(kBinSpread[o_a[b]])));
+      float* p = h + (b & (kHistCopies - 1)) * kHistSize + base_a[b];
+      float* q = p + kHistCells * 8;
+      _mm256_storeu_ps(p, _mm256_fmadd_ps(v, _mm256_broadcast_ss(w00 + b), _mm256_loadu_ps(p)));
+      _mm256_storeu_ps(p + 8,
+                       _mm256_fmadd_ps(v, _mm256_broadcast_ss(w01 + b), _mm256_loadu_ps(p + 8)));
+      _mm256_storeu_ps(q, _mm256_fmadd_ps(v, _mm256_broadcast_ss(w10 + b), _mm256_loadu_ps(q)));
+      _mm256_storeu_ps(q + 8,
+                       _mm256_fmadd_ps(v, _mm256_broadcast_ss(w11 + b), _mm256_loadu_ps(q + 8)));
     }
   }
 }
@@ -332,8 +503,9 @@ void DescriptorHist(const GradientView& g, float x, float y, float sigma, float 
 }  // namespace
 
 const Kernels& GetKernels() {
-  static const Kernels k{ConvolveRow,   ConvolveCols, Subtract,
-                         GradientPolar, ExtremaRow,   DescriptorHist};
+  static const Kernels k{ConvolveRow, ConvolveCols,   Subtract,          GradientPolar,
+                         ExtremaRow,  DescriptorHist, StructureProducts, CornerResponse,
+                         LocalMaxRow, OrientationHist};
   return k;
 }
 

@@ -1,4 +1,5 @@
 // Scalar (baseline x86-64) kernels; the reference the AVX2 kernels are tested against.
+#include <algorithm>
 #include <cmath>
 
 #include "features/kernels.h"
@@ -6,6 +7,7 @@
 namespace mvr::features_internal::scalar {
 namespace {
 
+constexpr int kHistCopies = 1;
 #include "features/descriptor_impl.inc"
 
 void ConvolveRow(const float* in, int n, const float* w, int r, float* out) {
@@ -54,6 +56,88 @@ void GradientPolar(const float* up, const float* mid, const float* down, int n, 
     mag[x] = std::sqrt(gx * gx + gy * gy);
     ang[x] = FastAtan2(gy, gx);
   }
+}
+
+void StructureProducts(const float* up, const float* mid, const float* down, int n, float* xx,
+                       float* yy, float* xy) {
+  xx[0] = yy[0] = xy[0] = 0.f;
+  for (int x = 1; x < n - 1; ++x) {
+    const float gx = 0.5f * (mid[x + 1] - mid[x - 1]);
+    const float gy = 0.5f * (down[x] - up[x]);
+    xx[x] = gx * gx;
+    yy[x] = gy * gy;
+    xy[x] = gx * gy;
+  }
+  if (n > 1) xx[n - 1] = yy[n - 1] = xy[n - 1] = 0.f;
+}
+
+void CornerResponse(const float* a, const float* b, const float* c, int n, float k, bool harris,
+                    float* out) {
+  for (int x = 0; x < n; ++x) {
+    if (harris) {
+      const float tr = a[x] + b[x];
+      out[x] = a[x] * b[x] - c[x] * c[x] - k * tr * tr;
+    } else {
+      const float d = a[x] - b[x];
+      out[x] = 0.5f * (a[x] + b[x] - std::sqrt(d * d + 4.f * c[x] * c[x]));
+    }
+  }
+}
+
+void OrientationHist(const GradientView& g, float x, float y, float sigma, float* hist) {
+  for (int i = 0; i <= kOrientationBins; ++i) hist[i] = 0.f;
+  const float sw = 1.5f * sigma;
+  const int radius = std::max(1, static_cast<int>(std::lround(3.f * sw)));
+  const int ix = static_cast<int>(std::lround(x)), iy = static_cast<int>(std::lround(y));
+  const int x0 = std::max(1, ix - radius), x1 = std::min(g.width - 2, ix + radius);
+  const int y0 = std::max(1, iy - radius), y1 = std::min(g.height - 2, iy + radius);
+  if (x0 > x1 || y0 > y1) return;
+  const float inv2s2 = 1.f / (2.f * sw * sw);
+  const float r2max = static_cast<float>(radius * radius) + 0.5f;
+  alignas(32) float wx[128 + 8], wy[128];
+  const int nx = std::min(128, x1 - x0 + 1), ny = std::min(128, y1 - y0 + 1);
+  for (int i = 0; i < nx; ++i) {
+    const float f = x0 + i - x;
+    wx[i] = std::exp(-f * f * inv2s2);
+  }
+  for (int i = nx; i < nx + 8; ++i) wx[i] = 0.f;
+  for (int i = 0; i < ny; ++i) {
+    const float f = y0 + i - y;
+    wy[i] = std::exp(-f * f * inv2s2);
+  }
+  const float bin_scale = kOrientationBins / kTwoPi;
+  for (int j = 0; j < ny; ++j) {
+    const int yy = y0 + j;
+    const float fy = yy - y;
+    const float* mag = g.mag + static_cast<size_t>(yy) * g.width;
+    const float* ang = g.ang + static_cast<size_t>(yy) * g.width;
+    for (int i = 0; i < nx; ++i) {
+      const int xx = x0 + i;
+      const float fx = xx - x;
+      if (fx * fx + fy * fy > r2max) continue;
+      const float w = wx[i] * wy[j] * mag[xx];
+      const float fb = ang[xx] * bin_scale;
+      const int b0 = std::min(static_cast<int>(fb), kOrientationBins - 1);
+      const float frac = fb - b0;
+      hist[b0] += w - w * frac;
+      hist[b0 + 1] += w * frac;
+    }
+  }
+}
+
+inline bool IsLocalMax(const float* up, const float* mid, const float* down, int x, float thr) {
+  const float v = mid[x];
+  return v >= thr && v > mid[x - 1] && v >= mid[x + 1] && v > up[x - 1] && v > up[x] &&
+         v > up[x + 1] && v >= down[x - 1] && v >= down[x] && v >= down[x + 1];
+}
+
+int LocalMaxRow(const float* up, const float* mid, const float* down, int x0, int x1,
+                float threshold, int* out) {
+  int count = 0;
+  for (int x = x0; x < x1; ++x) {
+    if (IsLocalMax(up, mid, down, x, threshold)) out[count++] = x;
+  }
+  return count;
 }
 
 int ExtremaRow(const float* const* rows, int x0, int x1, float threshold, int* out) {
@@ -119,8 +203,9 @@ void DescriptorHist(const GradientView& g, float x, float y, float sigma, float 
 }  // namespace
 
 const Kernels& GetKernels() {
-  static const Kernels k{ConvolveRow,   ConvolveCols, Subtract,
-                         GradientPolar, ExtremaRow,   DescriptorHist};
+  static const Kernels k{ConvolveRow, ConvolveCols,   Subtract,          GradientPolar,
+                         ExtremaRow,  DescriptorHist, StructureProducts, CornerResponse,
+                         LocalMaxRow, OrientationHist};
   return k;
 }
 

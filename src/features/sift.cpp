@@ -95,7 +95,7 @@ int DefaultNumOctaves(int width, int height, int first_octave) {
 }
 
 FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
-  const Kernels& kern = GetKernels(opt.use_simd);
+  const Kernels& kern = GetKernels(opt.use_simd, opt.use_avx512);
   FeatureSet result;
   result.detector = "sift";
   result.image_width = gray.width;
@@ -237,7 +237,8 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
       const Detection& det = detections[d];
       float angles[4] = {0.f, 0.f, 0.f, 0.f};
       int n = 1;
-      if (!opt.upright) n = ComputeOrientations(view, det.x, det.y, det.sigma, max_ori, angles);
+      if (!opt.upright)
+        n = ComputeOrientations(kern, view, det.x, det.y, det.sigma, max_ori, angles);
       for (int a = 0; a < n; ++a) {
         Keypoint kp;
         kp.x = det.x * f + 0.5f;

@@ -7,75 +7,55 @@
 namespace mvr::features_internal {
 namespace {
 constexpr float kTwoPiF = 6.28318530717958647692f;
-constexpr int kOriBins = 36;
+constexpr int kOriBins = kOrientationBins;
 }  // namespace
 
-int ComputeOrientations(const GradientView& g, float x, float y, float sigma, int max_orientations,
-                        float* angles) {
-  const float sw = 1.5f * sigma;
-  const int radius = std::max(1, static_cast<int>(std::lround(3.f * sw)));
-  const int ix = static_cast<int>(std::lround(x)), iy = static_cast<int>(std::lround(y));
-  const int x0 = std::max(1, ix - radius), x1 = std::min(g.width - 2, ix + radius);
-  const int y0 = std::max(1, iy - radius), y1 = std::min(g.height - 2, iy + radius);
-  if (x0 > x1 || y0 > y1) return 0;
-  const float inv2s2 = 1.f / (2.f * sw * sw);
-  const float r2max = static_cast<float>(radius * radius) + 0.5f;
-  float wx[128], wy[128];
-  const int nx = std::min(128, x1 - x0 + 1), ny = std::min(128, y1 - y0 + 1);
-  for (int i = 0; i < nx; ++i) {
-    const float f = x0 + i - x;
-    wx[i] = std::exp(-f * f * inv2s2);
-  }
-  for (int i = 0; i < ny; ++i) {
-    const float f = y0 + i - y;
-    wy[i] = std::exp(-f * f * inv2s2);
-  }
-  float hist[kOriBins + 1] = {0};
-  const float bin_scale = kOriBins / kTwoPiF;
-  for (int j = 0; j < ny; ++j) {
-    const int yy = y0 + j;
-    const float fy = yy - y;
-    const float* mag = g.mag + static_cast<size_t>(yy) * g.width;
-    const float* ang = g.ang + static_cast<size_t>(yy) * g.width;
-    for (int i = 0; i < nx; ++i) {
-      const int xx = x0 + i;
-      const float fx = xx - x;
-      if (fx * fx + fy * fy > r2max) continue;
-      const float w = wx[i] * wy[j] * mag[xx];
-      const float fb = ang[xx] * bin_scale;
-      const int b0 = std::min(static_cast<int>(fb), kOriBins - 1);
-      const float frac = fb - b0;
-      hist[b0] += w - w * frac;
-      hist[b0 + 1] += w * frac;
-    }
-  }
+int ComputeOrientations(const Kernels& kernels, const GradientView& g, float x, float y,
+                        float sigma, int max_orientations, float* angles) {
+  float hist[kOriBins + 1];
+  kernels.orientation_hist(g, x, y, sigma, hist);
   hist[0] += hist[kOriBins];
-  float sm[kOriBins];
+  // The histogram with two bins of wrap-around on either side, smoothed by [1 4 6 4 1] / 16; the
+  // smoothed one with one bin of wrap-around on either side.
+  float ext[kOriBins + 4];
+  for (int i = 0; i < kOriBins; ++i) ext[i + 2] = hist[i];
+  ext[0] = hist[kOriBins - 2];
+  ext[1] = hist[kOriBins - 1];
+  ext[kOriBins + 2] = hist[0];
+  ext[kOriBins + 3] = hist[1];
+  float sm[kOriBins + 2];
   float hmax = 0.f;
   for (int i = 0; i < kOriBins; ++i) {
-    auto at = [&](int k) { return hist[(k + kOriBins) % kOriBins]; };
-    sm[i] = (at(i - 2) + at(i + 2)) * (1.f / 16.f) + (at(i - 1) + at(i + 1)) * (4.f / 16.f) +
-            at(i) * (6.f / 16.f);
-    hmax = std::max(hmax, sm[i]);
+    const float* e = ext + i;
+    sm[i + 1] = (e[0] + e[4]) * (1.f / 16.f) + (e[1] + e[3]) * (4.f / 16.f) + e[2] * (6.f / 16.f);
+    hmax = std::max(hmax, sm[i + 1]);
   }
   if (!(hmax > 0.f)) return 0;
+  sm[0] = sm[kOriBins];
+  sm[kOriBins + 1] = sm[1];
   struct Peak {
     float height, angle;
   };
   Peak peaks[kOriBins];
   int n = 0;
+  const float floor_height = 0.8f * hmax;
   for (int i = 0; i < kOriBins; ++i) {
-    const float l = sm[(i + kOriBins - 1) % kOriBins], c = sm[i], r = sm[(i + 1) % kOriBins];
-    if (c > l && c > r && c >= 0.8f * hmax) {
+    const float l = sm[i], c = sm[i + 1], r = sm[i + 2];
+    if (c > l && c > r && c >= floor_height) {
       const float den = l - 2.f * c + r;
       const float d = den != 0.f ? 0.5f * (l - r) / den : 0.f;
       float a = (i + d) * (kTwoPiF / kOriBins);
       if (a < 0.f) a += kTwoPiF;
       if (a >= kTwoPiF) a -= kTwoPiF;
-      peaks[n++] = {c, a};
+      // Insertion by height, highest first (ties keep the order of the bins).
+      int j = n++;
+      while (j > 0 && peaks[j - 1].height < c) {
+        peaks[j] = peaks[j - 1];
+        --j;
+      }
+      peaks[j] = {c, a};
     }
   }
-  std::sort(peaks, peaks + n, [](const Peak& a, const Peak& b) { return a.height > b.height; });
   n = std::min(n, max_orientations);
   for (int i = 0; i < n; ++i) angles[i] = peaks[i].angle;
   return n;
@@ -133,9 +113,13 @@ std::vector<int> SelectSpread(const std::vector<float>& x, const std::vector<flo
   return order;
 }
 
-void ApplyBudget(int max_features, FeatureSet* f) {
+std::vector<int> ApplyBudget(int max_features, FeatureSet* f) {
   const int n = static_cast<int>(f->keypoints.size());
-  if (max_features <= 0 || n <= max_features) return;
+  if (max_features <= 0 || n <= max_features) {
+    std::vector<int> all(n);
+    std::iota(all.begin(), all.end(), 0);
+    return all;
+  }
   std::vector<float> x(n), y(n), r(n);
   for (int i = 0; i < n; ++i) {
     x[i] = f->keypoints[i].x;
@@ -154,6 +138,7 @@ void ApplyBudget(int max_features, FeatureSet* f) {
   }
   f->keypoints = std::move(kps);
   if (f->descriptors.rows() == n) f->descriptors = std::move(d);
+  return keep;
 }
 
 }  // namespace mvr::features_internal

@@ -14,8 +14,8 @@ namespace mvr::features_internal {
 // sigma 1.5 * sigma (radius 3 of those), smoothed by [1 4 6 4 1] / 16, that reach 0.8 of the
 // highest; each refined by a parabola. The strongest max_orientations peaks are written to
 // angles (radians in [0, 2 pi)), their count returned (0 for a window without gradient).
-int ComputeOrientations(const GradientView& g, float x, float y, float sigma, int max_orientations,
-                        float* angles);
+int ComputeOrientations(const Kernels& kernels, const GradientView& g, float x, float y,
+                        float sigma, int max_orientations, float* angles);
 
 // Raw 128-bin histogram -> stored bytes: L2-normalise, clip at 0.2, renormalise (and for
 // RootSIFT: L1-normalise and take square roots), then min(255, round(512 * v)).
@@ -29,7 +29,8 @@ std::vector<int> SelectSpread(const std::vector<float>& x, const std::vector<flo
                               const std::vector<float>& response, int width, int height,
                               int max_features);
 
-// Convenience: applies SelectSpread to a feature set (keypoints and descriptor rows).
-void ApplyBudget(int max_features, FeatureSet* features);
+// Convenience: applies SelectSpread to a feature set (keypoints, and descriptor rows when there
+// is one per keypoint). Returns the indices of the kept keypoints, in their order.
+std::vector<int> ApplyBudget(int max_features, FeatureSet* features);
 
 }  // namespace mvr::features_internal

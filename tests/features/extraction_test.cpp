@@ -141,6 +141,20 @@ TEST(Features, ScalarAndSimdKernelsAgree) {
         << det;
     int correct = 0;
     EXPECT_GT(CorrectShare(a, b, Eigen::Matrix3d::Identity(), 0.05, &correct), 0.97) << det;
+    // The AVX-512 convolutions do per output what the AVX2 vector loops do (only the AVX2
+    // scalar tail of a row may round differently): nearly all features bit-identical.
+    o.use_simd = true;
+    o.use_avx512 = false;
+    const FeatureSet c = ExtractFeatures(img, o);
+    EXPECT_NEAR(static_cast<double>(a.keypoints.size()), static_cast<double>(c.keypoints.size()),
+                0.01 * a.keypoints.size() + 1)
+        << det;
+    size_t same = 0;
+    for (size_t i = 0; i < std::min(a.keypoints.size(), c.keypoints.size()); ++i) {
+      same += a.keypoints[i].x == c.keypoints[i].x && a.keypoints[i].y == c.keypoints[i].y &&
+              a.descriptors.row(i) == c.descriptors.row(i);
+    }
+    EXPECT_GE(same, 0.97 * a.keypoints.size()) << det;
   }
 }
 

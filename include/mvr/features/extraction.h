@@ -56,6 +56,8 @@ struct FeatureOptions {
   int num_threads = 1;
   // Use the AVX2/FMA kernels when the CPU has them (false forces the scalar fallback).
   bool use_simd = true;
+  // With use_simd: the AVX-512 convolutions where the CPU has them (same results as AVX2).
+  bool use_avx512 = true;
 
   // --- SIFT scale space (sift and opencv-sift) ------------------------------------------------
   // Number of octaves; <= 0: as many as OpenCV builds (round(log2(min side of the first octave))
