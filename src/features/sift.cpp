@@ -27,8 +27,11 @@ struct Detection {
   float response = 0;  // |DoG| at the refined extremum
 };
 
-// Refines an extremum at (x, y) in DoG level i by a quadratic fit; false if it moves off, does
-// not converge, or fails the contrast or edge test.
+// Refines an extremum at (x, y) in DoG level i by a quadratic fit in (x, y, s); false if it moves
+// off, does not converge, or fails the contrast or edge test. As VLFeat (COLMAP's SIFT) does, the
+// sample moves by one pixel in x or y while the fitted offset there exceeds 0.6, but never in
+// scale (moving in scale too let points drift to a neighbouring level's fit: on the orbit scene
+// repeatability 0.682 against 0.695 this way).
 bool Refine(const std::vector<FloatImage>& dog, int num_levels, int x, int y, int i,
             const FeatureOptions& o, float* rx, float* ry, float* rs, float* contrast) {
   const int w = dog[0].width, h = dog[0].height;
@@ -53,17 +56,16 @@ bool Refine(const std::vector<FloatImage>& dog, int num_levels, int x, int y, in
     const float det = hess.determinant();
     if (!(std::abs(det) > 1e-20f)) return false;
     delta = -(hess.inverse() * grad);
-    if (std::abs(delta[0]) < 0.5f && std::abs(delta[1]) < 0.5f && std::abs(delta[2]) < 0.5f) {
+    if (std::abs(delta[0]) <= 0.6f && std::abs(delta[1]) <= 0.6f) {
       break;
     }
-    // Like VLFeat: after the last step the point is kept if the offset stays moderate.
+    // After the last step the point is kept if the offset stays moderate.
     if (step + 1 == kMaxRefineSteps) break;
     if (!(std::abs(delta[0]) < 1e3f && std::abs(delta[1]) < 1e3f && std::abs(delta[2]) < 1e3f)) {
       return false;
     }
-    x += static_cast<int>(std::lround(delta[0]));
-    y += static_cast<int>(std::lround(delta[1]));
-    i += static_cast<int>(std::lround(delta[2]));
+    x += delta[0] > 0.6f ? 1 : (delta[0] < -0.6f ? -1 : 0);
+    y += delta[1] > 0.6f ? 1 : (delta[1] < -0.6f ? -1 : 0);
     if (i < 1 || i > num_levels || x < kBorder || x >= w - kBorder || y < kBorder ||
         y >= h - kBorder) {
       return false;
