@@ -136,30 +136,37 @@ FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
   result.descriptors.resize(0, 128);
   if (gray.width < 2 * kBorder + 1 || gray.height < 2 * kBorder + 1) return result;
 
-  // Pyramid of smoothed levels, each with blur harris_derivative_sigma in its own pixels.
-  std::vector<FloatImage> levels;
+  // Pyramid of smoothed levels, each with blur harris_derivative_sigma in its own pixels. The
+  // buffers are kept per thread across calls (no allocation or page faults per image).
+  struct Scratch {
+    FloatImage input, blurred, response;
+    std::vector<FloatImage> levels;
+    std::vector<GradientMaps> grads;
+  };
+  thread_local Scratch scratch;
+  std::vector<FloatImage>& levels = scratch.levels;
+  int num_levels = 0;
   {
-    FloatImage img = ToFloat(gray);
-    FloatImage smooth;
-    GaussianBlur(img, opt.harris_derivative_sigma, kern, &smooth);
-    levels.push_back(std::move(smooth));
+    levels.resize(std::max<size_t>(levels.size(), std::max(opt.harris_num_levels, 1)));
+    ToFloat(gray, &scratch.input);
+    GaussianBlur(scratch.input, opt.harris_derivative_sigma, kern, &levels[0]);
+    num_levels = 1;
     const double sd = opt.harris_derivative_sigma;
     for (int l = 1; l < opt.harris_num_levels; ++l) {
       // Blur to 2 sd in the current level, then take every other pixel: sd in the next level.
-      FloatImage blurred;
-      GaussianBlur(levels.back(), std::sqrt(std::max(4 * sd * sd - sd * sd, 0.25)), kern, &blurred);
-      FloatImage down;
-      Downsample2(blurred, &down);
-      if (down.width < 2 * kBorder + 1 || down.height < 2 * kBorder + 1) break;
-      levels.push_back(std::move(down));
+      GaussianBlur(levels[l - 1], std::sqrt(std::max(4 * sd * sd - sd * sd, 0.25)), kern,
+                   &scratch.blurred);
+      const int w = (scratch.blurred.width + 1) / 2, h = (scratch.blurred.height + 1) / 2;
+      if (w < 2 * kBorder + 1 || h < 2 * kBorder + 1) break;
+      Downsample2(scratch.blurred, &levels[l]);
+      num_levels = l + 1;
     }
   }
 
   std::vector<Corner> corners;
-  for (size_t l = 0; l < levels.size(); ++l) {
-    FloatImage R;
-    CornerResponse(levels[l], opt, kern, &R);
-    FindCorners(R, static_cast<int>(l), static_cast<float>(opt.harris_threshold), kern, &corners);
+  for (int l = 0; l < num_levels; ++l) {
+    CornerResponse(levels[l], opt, kern, &scratch.response);
+    FindCorners(scratch.response, l, static_cast<float>(opt.harris_threshold), kern, &corners);
   }
   {
     std::vector<float> x(corners.size()), y(corners.size()), r(corners.size());
@@ -183,9 +190,8 @@ FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
   // the budget, then descriptors of the keypoints it keeps only.
   const float sigma = static_cast<float>(opt.harris_descriptor_scale);
   const int max_ori = opt.upright ? 1 : opt.max_orientations;
-  const int num_levels = static_cast<int>(levels.size());
-  thread_local std::vector<GradientMaps> grads;
-  grads.resize(num_levels);
+  std::vector<GradientMaps>& grads = scratch.grads;
+  grads.resize(std::max(grads.size(), static_cast<size_t>(num_levels)));
   std::vector<bool> have_grad(num_levels, false);
   struct Sample {
     int grad_level;
@@ -229,8 +235,8 @@ FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& opt) {
   for (int i = 0; i < n; ++i) {
     const Sample& sm = samples[kept[i]];
     kern.descriptor_hist(grads[sm.grad_level].View(), sm.x, sm.y, sm.sigma, sm.angle, hist);
-    FinalizeDescriptor(hist, opt.root_sift,
-                       result.descriptors.data() + static_cast<size_t>(i) * 128);
+    kern.finalize_descriptor(hist, opt.root_sift,
+                             result.descriptors.data() + static_cast<size_t>(i) * 128);
   }
   return result;
 }

@@ -56,6 +56,9 @@ struct Kernels {
   // neighbouring bins, plus one wrap-around bin at the end) of the gradients within 3 * 1.5 sigma
   // of (x, y), Gaussian-weighted with sigma 1.5 sigma.
   void (*orientation_hist)(const GradientView& g, float x, float y, float sigma, float* hist);
+  // Raw 128-bin histogram -> stored bytes: L2-normalise, clip at 0.2, renormalise (and for
+  // RootSIFT: L1-normalise and take square roots), then min(255, round(512 * v)).
+  void (*finalize_descriptor)(const float* hist128, bool root_sift, uint8_t* out);
 };
 
 constexpr int kOrientationBins = 36;

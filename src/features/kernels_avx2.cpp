@@ -288,6 +288,53 @@ void OrientationHist(const GradientView& g, float x, float y, float sigma, float
   }
 }
 
+// FinalizeDescriptor on 16 vectors (sums in a different order than the scalar loop: equal up
+// to float rounding).
+inline float HorizontalSum(__m256 v) {
+  const __m128 s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps(v, 1));
+  const __m128 t = _mm_add_ps(s, _mm_movehl_ps(s, s));
+  return _mm_cvtss_f32(_mm_add_ss(t, _mm_shuffle_ps(t, t, 1)));
+}
+
+inline float SumOfSquares(const __m256* v) {
+  __m256 a = _mm256_mul_ps(v[0], v[0]), b = _mm256_mul_ps(v[1], v[1]);
+  for (int i = 2; i < 16; i += 2) {
+    a = _mm256_fmadd_ps(v[i], v[i], a);
+    b = _mm256_fmadd_ps(v[i + 1], v[i + 1], b);
+  }
+  return HorizontalSum(_mm256_add_ps(a, b));
+}
+
+void FinalizeDescriptorVec(const float* hist, bool root_sift, uint8_t* out) {
+  __m256 v[16];
+  for (int i = 0; i < 16; ++i) v[i] = _mm256_loadu_ps(hist + 8 * i);
+  const __m256 clip = _mm256_set1_ps(0.2f * sqrtf(SumOfSquares(v)));
+  for (int i = 0; i < 16; ++i) v[i] = _mm256_min_ps(v[i], clip);
+  const float n2 = SumOfSquares(v);
+  __m256 scale = _mm256_set1_ps(n2 > 0.f ? 1.f / sqrtf(n2) : 0.f);
+  for (int i = 0; i < 16; ++i) v[i] = _mm256_mul_ps(v[i], scale);
+  if (root_sift) {
+    __m256 a = v[0];
+    for (int i = 1; i < 16; ++i) a = _mm256_add_ps(a, v[i]);
+    const float n1 = HorizontalSum(a);
+    scale = _mm256_set1_ps(n1 > 0.f ? 1.f / n1 : 0.f);
+    for (int i = 0; i < 16; ++i) v[i] = _mm256_sqrt_ps(_mm256_mul_ps(v[i], scale));
+  }
+  const __m256 k512 = _mm256_set1_ps(512.f), half = _mm256_set1_ps(0.5f),
+               max = _mm256_set1_ps(255.f);
+  const __m256i order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+  for (int g = 0; g < 4; ++g) {
+    __m256i q[4];
+    for (int j = 0; j < 4; ++j) {
+      q[j] = _mm256_cvttps_epi32(_mm256_min_ps(max, _mm256_fmadd_ps(k512, v[4 * g + j], half)));
+    }
+    const __m256i p =
+        _mm256_packus_epi16(_mm256_packs_epi32(q[0], q[1]), _mm256_packs_epi32(q[2], q[3]));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + 32 * g),
+                        _mm256_permutevar8x32_epi32(p, order));
+  }
+}
+
 inline bool IsLocalMax(const float* up, const float* mid, const float* down, int x, float thr) {
   const float v = mid[x];
   return v >= thr && v > mid[x - 1] && v >= mid[x + 1] && v > up[x - 1] && v > up[x] &&
@@ -503,9 +550,10 @@ void DescriptorHist(const GradientView& g, float x, float y, float sigma, float 
 }  // namespace
 
 const Kernels& GetKernels() {
-  static const Kernels k{ConvolveRow, ConvolveCols,   Subtract,          GradientPolar,
-                         ExtremaRow,  DescriptorHist, StructureProducts, CornerResponse,
-                         LocalMaxRow, OrientationHist};
+  static const Kernels k{ConvolveRow,       ConvolveCols,         Subtract,
+                         GradientPolar,     ExtremaRow,           DescriptorHist,
+                         StructureProducts, CornerResponse,       LocalMaxRow,
+                         OrientationHist,   FinalizeDescriptorVec};
   return k;
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "features/kernels.h"
+#include "features/sift_descriptor.h"
 
 namespace mvr::features_internal::scalar {
 namespace {
@@ -203,9 +204,17 @@ void DescriptorHist(const GradientView& g, float x, float y, float sigma, float 
 }  // namespace
 
 const Kernels& GetKernels() {
-  static const Kernels k{ConvolveRow, ConvolveCols,   Subtract,          GradientPolar,
-                         ExtremaRow,  DescriptorHist, StructureProducts, CornerResponse,
-                         LocalMaxRow, OrientationHist};
+  static const Kernels k{ConvolveRow,
+                         ConvolveCols,
+                         Subtract,
+                         GradientPolar,
+                         ExtremaRow,
+                         DescriptorHist,
+                         StructureProducts,
+                         CornerResponse,
+                         LocalMaxRow,
+                         OrientationHist,
+                         features_internal::FinalizeDescriptor};
   return k;
 }
 

@@ -271,8 +271,8 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
   const int n = static_cast<int>(result.keypoints.size());
   result.descriptors.resize(n, 128);
   for (int i = 0; i < n; ++i) {
-    FinalizeDescriptor(hists.data() + static_cast<size_t>(i) * 128, opt.root_sift,
-                       result.descriptors.data() + static_cast<size_t>(i) * 128);
+    kern.finalize_descriptor(hists.data() + static_cast<size_t>(i) * 128, opt.root_sift,
+                             result.descriptors.data() + static_cast<size_t>(i) * 128);
   }
   ApplyBudget(opt.max_features, &result);
   return result;

@@ -97,18 +97,46 @@ std::vector<int> SelectSpread(const std::vector<float>& x, const std::vector<flo
   const int gx = std::max(1, static_cast<int>(std::ceil(width / cell)));
   const int gy = std::max(1, static_cast<int>(std::ceil(height / cell)));
   const int share = std::max(1, max_features / (gx * gy));
-  std::stable_sort(order.begin(), order.end(),
-                   [&](int a, int b) { return response[a] > response[b]; });
-  std::vector<int> cell_count(static_cast<size_t>(gx) * gy, 0);
-  std::vector<int> tier(n);
-  for (int i : order) {
+  // "Stronger": higher response, ties by lower index. Each cell's `share` strongest points
+  // (tier 0) come first, then the strongest of the others up to the budget: selected with
+  // partial selections per cell and over the rest, linear in the number of points.
+  auto stronger = [&](int a, int b) {
+    return response[a] > response[b] || (response[a] == response[b] && a < b);
+  };
+  const size_t cells = static_cast<size_t>(gx) * gy;
+  std::vector<int> cell_of(n), start(cells + 1, 0);
+  for (int i = 0; i < n; ++i) {
     const int cx = std::clamp(static_cast<int>(x[i] / cell), 0, gx - 1);
     const int cy = std::clamp(static_cast<int>(y[i] / cell), 0, gy - 1);
-    const int rank = cell_count[static_cast<size_t>(cy) * gx + cx]++;
-    tier[i] = rank < share ? 0 : 1;
+    cell_of[i] = cy * gx + cx;
+    ++start[cell_of[i] + 1];
   }
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return tier[a] < tier[b]; });
-  order.resize(max_features);
+  for (size_t c = 0; c < cells; ++c) start[c + 1] += start[c];
+  std::vector<int> bucket(n), fill(start.begin(), start.end() - 1);
+  for (int i = 0; i < n; ++i) bucket[fill[cell_of[i]]++] = i;
+  order.clear();
+  std::vector<int> rest;
+  for (size_t c = 0; c < cells; ++c) {
+    const auto b = bucket.begin() + start[c], e = bucket.begin() + start[c + 1];
+    if (e - b > share) {
+      std::nth_element(b, b + share, e, stronger);
+      order.insert(order.end(), b, b + share);
+      rest.insert(rest.end(), b + share, e);
+    } else {
+      order.insert(order.end(), b, e);
+    }
+  }
+  const size_t budget = static_cast<size_t>(max_features);
+  if (order.size() > budget) {  // more cells than the budget (very elongated images)
+    std::nth_element(order.begin(), order.begin() + budget, order.end(), stronger);
+    order.resize(budget);
+  }
+  const size_t more = budget - order.size();
+  if (rest.size() > more) {
+    std::nth_element(rest.begin(), rest.begin() + more, rest.end(), stronger);
+    rest.resize(more);
+  }
+  order.insert(order.end(), rest.begin(), rest.end());
   std::sort(order.begin(), order.end());
   return order;
 }

@@ -17,8 +17,7 @@ namespace mvr::features_internal {
 int ComputeOrientations(const Kernels& kernels, const GradientView& g, float x, float y,
                         float sigma, int max_orientations, float* angles);
 
-// Raw 128-bin histogram -> stored bytes: L2-normalise, clip at 0.2, renormalise (and for
-// RootSIFT: L1-normalise and take square roots), then min(255, round(512 * v)).
+// Raw 128-bin histogram -> stored bytes: the scalar build of Kernels::finalize_descriptor.
 void FinalizeDescriptor(const float* hist128, bool root_sift, uint8_t* out);
 
 // The feature budget: indices of at most max_features of the points, the strongest spread over
