@@ -47,6 +47,7 @@ Reconstruction Perturbed(const Reconstruction& gt, uint64_t seed) {
 void RunBA(benchmark::State& state, const Reconstruction& start) {
   BundleAdjustmentOptions o;
   o.num_threads = static_cast<int>(state.range(0));
+  o.min_residuals_per_thread = 1;  // the threads asked for, whatever the size
   o.max_num_iterations = 10;
   o.function_tolerance = 0;
   o.gradient_tolerance = 0;

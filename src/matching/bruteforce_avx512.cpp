@@ -108,3 +108,32 @@ void NearestTwoU8Avx512Vnni(const U8KernelArgs& g) {
 }
 
 }  // namespace mvr::internal
+
+namespace mvr::internal {
+
+void DotsU8S8Avx512Vnni(const uint8_t* q, const int8_t* b_s8, int dim, const int32_t* cand, int n,
+                        int32_t* out) {
+  // dim is a multiple of 64 (checked by the caller).
+  const int blocks = dim / 64;
+  if (blocks == 2) {
+    const __m512i q0 = _mm512_loadu_si512(q), q1 = _mm512_loadu_si512(q + 64);
+    for (int c = 0; c < n; ++c) {
+      const int8_t* b = b_s8 + static_cast<size_t>(cand[c]) * dim;
+      __m512i acc = _mm512_dpbusd_epi32(_mm512_setzero_si512(), q0, _mm512_loadu_si512(b));
+      acc = _mm512_dpbusd_epi32(acc, q1, _mm512_loadu_si512(b + 64));
+      out[c] = _mm512_reduce_add_epi32(acc);
+    }
+    return;
+  }
+  for (int c = 0; c < n; ++c) {
+    const int8_t* b = b_s8 + static_cast<size_t>(cand[c]) * dim;
+    __m512i acc = _mm512_setzero_si512();
+    for (int k = 0; k < blocks; ++k) {
+      acc =
+          _mm512_dpbusd_epi32(acc, _mm512_loadu_si512(q + 64 * k), _mm512_loadu_si512(b + 64 * k));
+    }
+    out[c] = _mm512_reduce_add_epi32(acc);
+  }
+}
+
+}  // namespace mvr::internal

@@ -70,6 +70,10 @@ struct U8KernelArgs {
   int32_t* col_idx;
 };
 void NearestTwoU8Avx512Vnni(const U8KernelArgs& args);
+// out[c] = sum_k q[k] * b_s8[cand[c] * dim + k] (uint8 query, int8 rows) for c < n; dim a multiple
+// of 64. The guided matcher's candidate distances (b_s8 = descriptor - 128).
+void DotsU8S8Avx512Vnni(const uint8_t* q, const int8_t* b_s8, int dim, const int32_t* cand, int n,
+                        int32_t* out);
 void NearestTwoU8Avx2(const U8KernelArgs& args);
 
 struct F32KernelArgs {

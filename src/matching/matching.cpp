@@ -1,20 +1,24 @@
 #include "mvr/matching/matching.h"
 
 #include <algorithm>
+#include <atomic>
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <numeric>
 #include <set>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "matching/guided_matching.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/parallel.h"
 #include "mvr/core/progress.h"
 #include "mvr/core/string_util.h"
 #include "mvr/core/timer.h"
+#include "mvr/estimators/essential_matrix.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/feature_file.h"
@@ -29,6 +33,23 @@ uint64_t PairSeed(uint64_t seed, image_t a, image_t b) {
   h *= 0xff51afd7ed558ccdull;
   h ^= h >> 33;
   return h;
+}
+
+// Whether guided matching can follow the prescreen's geometry: an essential matrix (known
+// intrinsics; for a planar pair the one of its relative pose when RANSAC gave none) or a
+// fundamental matrix, of an epipolar or planar configuration. Panoramic pairs have no epipolar
+// lines to follow.
+bool GuidableGeometry(bool calibrated, TwoViewGeometry* g) {
+  const bool epipolar =
+      g->config == (calibrated ? TwoViewConfig::kCalibrated : TwoViewConfig::kUncalibrated);
+  if (!epipolar && g->config != TwoViewConfig::kPlanar) return false;
+  if (calibrated) {
+    if (g->E.isZero() && g->config == TwoViewConfig::kPlanar) {
+      g->E = EssentialMatrixFromPose(g->cam2_from_cam1);
+    }
+    return !g->E.isZero();
+  }
+  return !g->F.isZero();
 }
 
 std::string SafeName(const std::string& name) {
@@ -48,6 +69,9 @@ void MatchingOptions::Check() const {
     std::string why;
     MVR_CHECK_OPTION(c.VerifyParams(&why), "matching.cameras", "invalid camera: " + why);
   }
+  MVR_CHECK_OPTION(guided_prescreen_features >= 0, "matching.guided_prescreen_features",
+                   "must be >= 0 (0: off)");
+  MVR_CHECK_OPTION(guided_band_px > 0, "matching.guided_band_px", "must be > 0");
 }
 
 std::string MatchingSummary::ToText() const {
@@ -95,6 +119,9 @@ std::string MatchingSummary::ToJson() const {
   j["num_pairs_by_config"] = num_pairs_by_config;
   j["num_pairs_bruteforce"] = num_pairs_bruteforce;
   j["num_pairs_flann"] = num_pairs_flann;
+  j["num_pairs_prescreened"] = num_pairs_prescreened;
+  j["num_pairs_prescreen_failed"] = num_pairs_prescreen_failed;
+  j["num_pairs_guided"] = num_pairs_guided;
   j["num_raw_matches"] = num_raw_matches;
   j["num_inlier_matches"] = num_inlier_matches;
   j["kernel"] = kernel;
@@ -158,6 +185,40 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
     return flann[i].get();
   };
 
+  // Guided matching: per image (on first use) the prescreen subset, its largest-scale features
+  // (ties: stronger first, then by index), and the descriptors in the guided matcher's form.
+  const int prescreen = options.guided_prescreen_features;
+  struct Prescreen {
+    std::vector<int> index;  // into the image's features, ascending
+    FeatureDescriptors descriptors;
+    std::unique_ptr<internal::GuidedDescriptors> guided;
+  };
+  std::vector<Prescreen> pre(n);
+  std::unique_ptr<std::once_flag[]> pre_once(new std::once_flag[n]);
+  auto prescreen_of = [&](int i) -> const Prescreen& {
+    std::call_once(pre_once[i], [&] {
+      const FeatureSet& f = features[i];
+      std::vector<int> idx(f.keypoints.size());
+      std::iota(idx.begin(), idx.end(), 0);
+      const size_t k = std::min(idx.size(), static_cast<size_t>(prescreen));
+      std::partial_sort(idx.begin(), idx.begin() + k, idx.end(), [&](int x, int y) {
+        const Keypoint &a = f.keypoints[x], &b = f.keypoints[y];
+        if (a.response != b.response) return a.response > b.response;
+        return x < y;
+      });
+      idx.resize(k);
+      std::sort(idx.begin(), idx.end());
+      pre[i].descriptors.resize(static_cast<Eigen::Index>(k), f.descriptors.cols());
+      for (size_t r = 0; r < k; ++r) {
+        pre[i].descriptors.row(static_cast<Eigen::Index>(r)) = f.descriptors.row(idx[r]);
+      }
+      pre[i].index = std::move(idx);
+      pre[i].guided = std::make_unique<internal::GuidedDescriptors>(f.descriptors);
+    });
+    return pre[i];
+  };
+  std::atomic<int> num_prescreened{0}, num_prescreen_failed{0}, num_guided{0};
+
   // Rounds: the selected pairs, then (with expand_loops) the neighbours in the sequence of every
   // verified pair farther apart than the window, until no new pair verifies.
   std::vector<SelectedPair> all_pairs = pairs;
@@ -202,19 +263,6 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
                                fmt::format("descriptor length {} differs from {}'s {}",
                                            b.descriptors.cols(), names[i], a.descriptors.cols()));
             }
-            const MatcherType type =
-                ResolveMatcherType(options.matcher, static_cast<int>(a.keypoints.size()),
-                                   static_cast<int>(b.keypoints.size()));
-            const FlannDescriptorIndex* fi = nullptr;
-            const FlannDescriptorIndex* fj = nullptr;
-            if (type == MatcherType::kFlann) {
-              fj = flann_index(j);
-              if (options.matcher.cross_check) fi = flann_index(i);
-            }
-            FeatureMatches raw =
-                MatchDescriptors(a.descriptors, b.descriptors, options.matcher, fi, fj, &used[p]);
-            t_match[p] = t.ElapsedSeconds();
-            t.Restart();
             TwoViewGeometryOptions vo = options.verification;
             vo.random_seed =
                 PairSeed(options.verification.random_seed, ids.image_id1, ids.image_id2);
@@ -222,8 +270,73 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
             out.image_id1 = ids.image_id1;
             out.image_id2 = ids.image_id2;
             TwoViewGeometryReport report;
-            out.geometry = EstimateTwoViewGeometry(cameras[i], cameras[j], calibrated, a.keypoints,
-                                                   b.keypoints, raw, vo, &report);
+            // With guided matching: prescreen first; `done` when it settles the pair,
+            // `have_raw` when the guided matcher gave the putative matches.
+            FeatureMatches raw;
+            bool done = false, have_raw = false;
+            const bool guided = prescreen > 0 &&
+                                a.keypoints.size() > 2 * static_cast<size_t>(prescreen) &&
+                                b.keypoints.size() > 2 * static_cast<size_t>(prescreen);
+            if (guided) {
+              ++num_prescreened;
+              const Prescreen& pa = prescreen_of(i);
+              const Prescreen& pb = prescreen_of(j);
+              FeatureMatches small =
+                  MatchDescriptors(pa.descriptors, pb.descriptors, options.matcher);
+              for (FeatureMatch& m : small) {
+                m.idx1 = static_cast<point2D_t>(pa.index[m.idx1]);
+                m.idx2 = static_cast<point2D_t>(pb.index[m.idx2]);
+              }
+              t_match[p] += t.ElapsedSeconds();
+              t.Restart();
+              // A lenient test: the pair only gets a guided matching, which the full
+              // verification below then judges.
+              TwoViewGeometryOptions pvo = vo;
+              pvo.min_num_inliers = std::min(vo.min_num_inliers, options.guided_min_inliers);
+              pvo.significance_sigmas =
+                  std::min(vo.significance_sigmas, options.guided_significance_sigmas);
+              pvo.compute_relative_pose = true;
+              pvo.max_num_trials = std::min(vo.max_num_trials, options.guided_max_trials);
+              TwoViewGeometry g =
+                  EstimateTwoViewGeometry(cameras[i], cameras[j], calibrated, a.keypoints,
+                                          b.keypoints, small, pvo, &report);
+              t_verify[p] += t.ElapsedSeconds();
+              t.Restart();
+              if (g.config == TwoViewConfig::kDegenerate) {
+                ++num_prescreen_failed;
+                out.geometry = std::move(g);
+                raw = std::move(small);
+                done = true;
+              } else if (GuidableGeometry(calibrated, &g)) {
+                ++num_guided;
+                MatcherOptions gm = options.matcher;
+                gm.max_ratio = std::min(gm.max_ratio, options.guided_max_ratio);
+                raw = internal::GuidedMatch(a, *pa.guided, cameras[i], b, *pb.guided, cameras[j],
+                                            calibrated, g, gm, options.guided_band_px);
+                have_raw = true;
+                t_match[p] += t.ElapsedSeconds();
+                t.Restart();
+              }
+            }
+            if (!done) {
+              if (!have_raw) {
+                const MatcherType type =
+                    ResolveMatcherType(options.matcher, static_cast<int>(a.keypoints.size()),
+                                       static_cast<int>(b.keypoints.size()));
+                const FlannDescriptorIndex* fi = nullptr;
+                const FlannDescriptorIndex* fj = nullptr;
+                if (type == MatcherType::kFlann) {
+                  fj = flann_index(j);
+                  if (options.matcher.cross_check) fi = flann_index(i);
+                }
+                raw = MatchDescriptors(a.descriptors, b.descriptors, options.matcher, fi, fj,
+                                       &used[p]);
+                t_match[p] += t.ElapsedSeconds();
+                t.Restart();
+              }
+              out.geometry = EstimateTwoViewGeometry(cameras[i], cameras[j], calibrated,
+                                                     a.keypoints, b.keypoints, raw, vo, &report);
+            }
             LogDebug(
                 "{} {}: {} matches, inliers F {} E {} H {} (trials {} {} {}), parallax {:.4f} -> "
                 "{} with {} inliers",
@@ -232,7 +345,7 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
                 report.planar_parallax, TwoViewConfigName(out.geometry.config),
                 out.geometry.inlier_matches.size());
             if (options.keep_raw_matches) out.raw_matches = std::move(raw);
-            t_verify[p] = t.ElapsedSeconds();
+            t_verify[p] += t.ElapsedSeconds();
             ok[p] = 1;
           } catch (const std::exception& e) {
             errors[p] = e.what();
@@ -295,6 +408,9 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
     summary.num_inlier_matches += m.geometry.inlier_matches.size();
     kept.pairs.push_back(std::move(m));
   }
+  summary.num_pairs_prescreened = num_prescreened.load();
+  summary.num_pairs_prescreen_failed = num_prescreen_failed.load();
+  summary.num_pairs_guided = num_guided.load();
   summary.seconds_total = timer.ElapsedSeconds();
   if (summary_out) *summary_out = summary;
   return kept;

@@ -343,7 +343,16 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
   solver_options.function_tolerance = options.function_tolerance;
   solver_options.gradient_tolerance = options.gradient_tolerance;
   solver_options.parameter_tolerance = options.parameter_tolerance;
-  solver_options.num_threads = ResolveNumThreads(options.num_threads);
+  // Ceres' threads pay off only for large problems here: on 2 cores a BA of 150k residuals took
+  // 79 ms per iteration on 2 threads against 68 ms on one (bench_sfm), and the orbit's whole
+  // sparse stage 1.75 against 1.56 s of BA. Below options.min_residuals_per_thread residuals per
+  // extra thread, fewer threads.
+  {
+    const int threads = ResolveNumThreads(options.num_threads);
+    const int64_t residuals = problem.NumResiduals();
+    const int64_t useful = 1 + residuals / std::max<int64_t>(1, options.min_residuals_per_thread);
+    solver_options.num_threads = static_cast<int>(std::min<int64_t>(threads, useful));
+  }
   const BALinearSolver solver = ChooseLinearSolver(options, summary.num_variable_images);
   switch (solver) {
     case BALinearSolver::kAuto:

@@ -101,6 +101,47 @@ TEST(Matching, ExhaustiveOnASyntheticRingIsPreciseAndFindsTheOverlappingPairs) {
   }
 }
 
+TEST(Matching, GuidedMatchingKeepsThePrecisionAndRecallOfTheBruteForce) {
+  const Scene s = MakeScene(10, 6000, 4);
+  for (const bool calibrated : {true, false}) {
+    MatchingOptions o;
+    if (calibrated) o.cameras = {s.model.GetCamera(1)};
+    o.show_progress = false;
+    MatchingSummary full_summary, guided_summary;
+    const MatchSet full = MatchFeatureSets(s.features.names, s.features.features, o, &full_summary);
+    // The brute force's ratio, so that the counts compare (the default is stricter).
+    o.guided_prescreen_features = 600;
+    o.guided_max_ratio = o.matcher.max_ratio;
+    ASSERT_GT(s.features.features[0].keypoints.size(), 1200u);
+    const MatchSet guided =
+        MatchFeatureSets(s.features.names, s.features.features, o, &guided_summary);
+    std::printf("%s%s", full_summary.ToText().c_str(), guided_summary.ToText().c_str());
+    EXPECT_EQ(guided_summary.num_pairs_prescreened, 45);
+    EXPECT_GT(guided_summary.num_pairs_guided, 10);
+    EXPECT_GT(guided_summary.num_pairs_prescreen_failed, 0);
+    // The prescreen drops weak pairs (here those with fewer than ~250 common points).
+    EXPECT_GE(guided_summary.num_pairs_verified * 10, full_summary.num_pairs_verified * 6);
+    const Score a = ScoreMatches(s, full), b = ScoreMatches(s, guided);
+    const double pa = double(a.correct) / (a.correct + a.wrong);
+    const double pb = double(b.correct) / (b.correct + b.wrong);
+    std::printf("%s: brute force %zu correct, %zu wrong; guided %zu correct, %zu wrong\n",
+                calibrated ? "E" : "F", a.correct, a.wrong, b.correct, b.wrong);
+    EXPECT_GT(pb, 0.99);
+    EXPECT_GT(pb, pa - 0.005);
+    EXPECT_GT(static_cast<double>(b.correct), 0.8 * static_cast<double>(a.correct));
+    // Pairs with many common points verify either way; pairs with none never do.
+    for (const ImagePairMatches& p : guided.pairs) {
+      const size_t common = TrueMatches(s.features, p.image_id1 - 1, p.image_id2 - 1).size();
+      if (common >= 300) {
+        EXPECT_NE(p.geometry.config, TwoViewConfig::kDegenerate) << common;
+      }
+      if (common == 0) {
+        EXPECT_EQ(p.geometry.config, TwoViewConfig::kDegenerate);
+      }
+    }
+  }
+}
+
 TEST(Matching, DeterministicAndIndependentOfTheThreadCount) {
   const Scene s = MakeScene(6, 800, 2);
   MatchingOptions o;

@@ -27,6 +27,22 @@ struct MatchingOptions {
   // intrinsics E is estimated as well. A camera without a size (width or height 0) takes the image
   // size of the feature file.
   std::vector<Camera> cameras;
+  // Guided matching of large feature sets (0 = off): a pair whose images both have more than
+  // twice this many features is first matched and verified on each image's this many
+  // largest-scale features (the prescreen). A pair that fails there is degenerate without
+  // matching the rest; one that verifies with an epipolar geometry is matched again over all
+  // features, each compared only with the other image's features within guided_band_px of its
+  // epipolar line (E in undistorted coordinates with known intrinsics, F otherwise), and that
+  // set is verified as usual. Planar and panoramic pairs get the full brute force.
+  int guided_prescreen_features = 0;
+  double guided_band_px = 3.0;
+  // Ratio test among the band's candidates (fewer than all features: a second-best farther away
+  // than the global one, so a stricter ratio than matcher.max_ratio keeps the same confidence).
+  double guided_max_ratio = 0.6;
+  // The prescreen's verification: at most these minimum inliers and significance (sigmas).
+  int guided_min_inliers = 10;
+  int guided_max_trials = 500;  // RANSAC trials per model (most prescreened pairs do not overlap)
+  double guided_significance_sigmas = 2.0;
   bool keep_raw_matches = true;  // store the putative matches too (evaluation, COLMAP export)
   int num_threads = -1;          // -1 = all hardware threads
   bool show_progress = true;
@@ -41,6 +57,9 @@ struct MatchingSummary {
   int num_pairs_failed = 0;                        // pairs that threw (see warnings)
   std::map<std::string, int> num_pairs_by_config;  // TwoViewConfigName -> count
   int num_pairs_bruteforce = 0, num_pairs_flann = 0;
+  int num_pairs_prescreened = 0;       // guided matching: pairs matched on the prescreen first
+  int num_pairs_prescreen_failed = 0;  // of those, pairs the prescreen rejected
+  int num_pairs_guided = 0;            // of those, pairs matched along their epipolar lines
   size_t num_raw_matches = 0, num_inlier_matches = 0;
   std::string kernel;                 // brute-force kernel instruction set
   bool calibrated = false;            // intrinsics known

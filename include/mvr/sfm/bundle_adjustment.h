@@ -7,6 +7,7 @@
 // BundleAdjustmentConfig); the linear solver follows the problem size unless forced.
 #pragma once
 
+#include <cstdint>
 #include <set>
 #include <string>
 #include <vector>
@@ -40,6 +41,9 @@ struct BundleAdjustmentOptions {
   int max_images_dense_schur = 150;
   int max_images_sparse_schur = 1500;
   int num_threads = -1;  // <= 0: all hardware threads
+  // A second thread only from this many residuals on (and so on): Ceres' threading costs more
+  // than it gains on smaller problems (measured on 2 cores; see bundle_adjustment.cpp).
+  int64_t min_residuals_per_thread = 400000;
   void Check() const;
 };
 
