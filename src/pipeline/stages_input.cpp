@@ -86,6 +86,9 @@ class FeaturesStage : public Stage {
   explicit FeaturesStage(const StageContext& c) {
     FeatureOptions& f = options_.features;
     options_.num_threads = c.options->num_threads;
+    // RootSIFT, COLMAP's default normalisation: on the real kermit set it registers 11 of 11
+    // photos against 10 with plain SIFT (kermit006's weak pairs verify).
+    f.root_sift = true;
     table_.Bind("detector", &f.detector)
         .Bind("max_features", &f.max_features)
         .Bind("root_sift", &f.root_sift)

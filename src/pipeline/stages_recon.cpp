@@ -90,7 +90,7 @@ class MatchingStage : public Stage {
     m.num_threads = c.options->num_threads;
     m.verification.random_seed = c.options->seed;
     // Guided matching for large feature sets (on the 36-view orbit at ~5,800 features per image:
-    // matching 9.5 -> 2.4 s, median rotation error 0.0128 -> 0.0119 deg).
+    // matching 9.5 -> 2.4 s, median rotation error 0.0128 -> 0.0121 deg).
     m.guided_prescreen_features = 1024;
     table_.Bind("pairs", &pairs_)
         .Bind("exhaustive_max_images", &exhaustive_max_images_)

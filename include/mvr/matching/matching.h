@@ -38,7 +38,7 @@ struct MatchingOptions {
   double guided_band_px = 3.0;
   // Ratio test among the band's candidates (fewer than all features: a second-best farther away
   // than the global one, so a stricter ratio than matcher.max_ratio keeps the same confidence).
-  double guided_max_ratio = 0.6;
+  double guided_max_ratio = 0.65;
   // The prescreen's verification: at most these minimum inliers and significance (sigmas).
   int guided_min_inliers = 10;
   int guided_max_trials = 500;  // RANSAC trials per model (most prescreened pairs do not overlap)
