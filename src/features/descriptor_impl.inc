@@ -1,5 +1,6 @@
 // Shared by kernels_scalar.cpp and kernels_avx2.cpp, included inside each one's namespace (so
-// each gets its own copy, compiled with its own flags). Not a header: include only there.
+// each gets its own copy, compiled with its own flags). Not a header: include only there. Holds
+// the descriptor's sampling, the orientation histogram's window and the scalar 3x3-maximum test.
 //
 // The SIFT descriptor's sampling: every pixel whose centre falls inside the keypoint's rotated
 // 5x5-cell square (4x4 cells plus half a cell of interpolation support on each side) adds its
@@ -107,4 +108,44 @@ inline void DescriptorHistImpl(const GradientView& g, float x, float y, float si
       for (int o = 0; o < 8; ++o) dst[o] = src[o];
     }
   }
+}
+
+// The orientation histogram's window around (x, y): radius 3 * 1.5 sigma, clipped to the pixels
+// that have gradients, and its separable Gaussian weights (sigma 1.5 sigma). wx has 8 zeros past
+// nx for vector loads.
+struct OrientationWindow {
+  int x0 = 0, y0 = 0, nx = 0, ny = 0;
+  float r2max = 0.f;  // squared radius (+ 0.5) of the disc actually sampled
+  alignas(32) float wx[128 + 8];
+  float wy[128];
+  bool Init(const GradientView& g, float x, float y, float sigma) {
+    const float sw = 1.5f * sigma;
+    const int radius = std::max(1, static_cast<int>(std::lround(3.f * sw)));
+    const int ix = static_cast<int>(std::lround(x)), iy = static_cast<int>(std::lround(y));
+    x0 = std::max(1, ix - radius);
+    y0 = std::max(1, iy - radius);
+    const int x1 = std::min(g.width - 2, ix + radius), y1 = std::min(g.height - 2, iy + radius);
+    if (x0 > x1 || y0 > y1) return false;
+    const float inv2s2 = 1.f / (2.f * sw * sw);
+    r2max = static_cast<float>(radius * radius) + 0.5f;
+    nx = std::min(128, x1 - x0 + 1);
+    ny = std::min(128, y1 - y0 + 1);
+    for (int i = 0; i < nx; ++i) {
+      const float f = x0 + i - x;
+      wx[i] = std::exp(-f * f * inv2s2);
+    }
+    for (int i = nx; i < nx + 8; ++i) wx[i] = 0.f;
+    for (int i = 0; i < ny; ++i) {
+      const float f = y0 + i - y;
+      wy[i] = std::exp(-f * f * inv2s2);
+    }
+    return true;
+  }
+};
+
+// The 3x3 maximum test of Kernels::local_max_row for one pixel.
+inline bool IsLocalMax(const float* up, const float* mid, const float* down, int x, float thr) {
+  const float v = mid[x];
+  return v >= thr && v > mid[x - 1] && v >= mid[x + 1] && v > up[x - 1] && v > up[x] &&
+         v > up[x + 1] && v >= down[x - 1] && v >= down[x] && v >= down[x + 1];
 }

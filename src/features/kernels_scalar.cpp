@@ -87,25 +87,12 @@ void CornerResponse(const float* a, const float* b, const float* c, int n, float
 
 void OrientationHist(const GradientView& g, float x, float y, float sigma, float* hist) {
   for (int i = 0; i <= kOrientationBins; ++i) hist[i] = 0.f;
-  const float sw = 1.5f * sigma;
-  const int radius = std::max(1, static_cast<int>(std::lround(3.f * sw)));
-  const int ix = static_cast<int>(std::lround(x)), iy = static_cast<int>(std::lround(y));
-  const int x0 = std::max(1, ix - radius), x1 = std::min(g.width - 2, ix + radius);
-  const int y0 = std::max(1, iy - radius), y1 = std::min(g.height - 2, iy + radius);
-  if (x0 > x1 || y0 > y1) return;
-  const float inv2s2 = 1.f / (2.f * sw * sw);
-  const float r2max = static_cast<float>(radius * radius) + 0.5f;
-  alignas(32) float wx[128 + 8], wy[128];
-  const int nx = std::min(128, x1 - x0 + 1), ny = std::min(128, y1 - y0 + 1);
-  for (int i = 0; i < nx; ++i) {
-    const float f = x0 + i - x;
-    wx[i] = std::exp(-f * f * inv2s2);
-  }
-  for (int i = nx; i < nx + 8; ++i) wx[i] = 0.f;
-  for (int i = 0; i < ny; ++i) {
-    const float f = y0 + i - y;
-    wy[i] = std::exp(-f * f * inv2s2);
-  }
+  OrientationWindow win;
+  if (!win.Init(g, x, y, sigma)) return;
+  const int x0 = win.x0, y0 = win.y0, nx = win.nx, ny = win.ny;
+  const float r2max = win.r2max;
+  const float* wx = win.wx;
+  const float* wy = win.wy;
   const float bin_scale = kOrientationBins / kTwoPi;
   for (int j = 0; j < ny; ++j) {
     const int yy = y0 + j;
@@ -124,12 +111,6 @@ void OrientationHist(const GradientView& g, float x, float y, float sigma, float
       hist[b0 + 1] += w * frac;
     }
   }
-}
-
-inline bool IsLocalMax(const float* up, const float* mid, const float* down, int x, float thr) {
-  const float v = mid[x];
-  return v >= thr && v > mid[x - 1] && v >= mid[x + 1] && v > up[x - 1] && v > up[x] &&
-         v > up[x + 1] && v >= down[x - 1] && v >= down[x] && v >= down[x + 1];
 }
 
 int LocalMaxRow(const float* up, const float* mid, const float* down, int x0, int x1,
