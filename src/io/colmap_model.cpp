@@ -66,7 +66,7 @@ void ReadCamerasText(const std::string& path, Reconstruction* rec) {
   }
 }
 
-void ReadImagesText(const std::string& path, Reconstruction* rec) {
+void ReadImagesText(const std::string& path, Reconstruction* rec, bool with_points2D = true) {
   LineReader reader(path);
   std::string line;
   std::vector<std::string> names_seen;
@@ -110,6 +110,10 @@ void ReadImagesText(const std::string& path, Reconstruction* rec) {
 
     std::string points_line;
     if (!reader.Next(&points_line)) points_line.clear();
+    if (!with_points2D) {
+      rec->AddImage(std::move(image));
+      continue;
+    }
     const std::vector<std::string> p = Split(points_line, " \t");
     if (p.size() % 3 != 0) {
       reader.Fail("POINTS2D[] as (X, Y, POINT3D_ID)",
@@ -277,6 +281,17 @@ Reconstruction ReadColmapText(const std::string& dir) {
   ReadImagesText(images, &rec);
   if (fs::exists(points)) ReadPoints3DText(points, &rec);
   CheckPoint2DLinks(images, rec);
+  return rec;
+}
+
+Reconstruction ReadColmapTextPoses(const std::string& dir) {
+  Reconstruction rec;
+  const std::string cameras = Join(dir, "cameras.txt");
+  const std::string images = Join(dir, "images.txt");
+  if (!fs::exists(cameras)) throw InputError(cameras, "missing (not a COLMAP text model folder?)");
+  if (!fs::exists(images)) throw InputError(images, "missing (not a COLMAP text model folder?)");
+  ReadCamerasText(cameras, &rec);
+  ReadImagesText(images, &rec, /*with_points2D=*/false);
   return rec;
 }
 

@@ -546,7 +546,7 @@ MappingSummary MapWorkspace(const MapWorkspaceLayout& layout, const MappingOptio
   const std::string& gt_dir = layout.gt_dir;
   if (summary.success && fs::exists(gt_dir + "/images.txt")) {
     try {
-      const Reconstruction gt = ReadColmapText(gt_dir);
+      const Reconstruction gt = ReadColmapTextPoses(gt_dir);
       ModelComparisonOptions co;
       co.auc_thresholds_deg = {3.0};
       const ModelComparison c = CompareModels(gt, result.models[0], co);

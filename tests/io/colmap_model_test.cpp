@@ -65,6 +65,25 @@ TEST(ColmapText, RoundTripIsExact) {
   }
 }
 
+TEST(ColmapText, PosesOnlyReadsCamerasAndPosesExactly) {
+  test::TempDir dir;
+  const Reconstruction rec = test::MakeTestModel();
+  WriteColmapText(dir.path(), rec);
+  const Reconstruction poses = ReadColmapTextPoses(dir.path());
+  EXPECT_EQ(poses.NumPoints3D(), 0u);
+  ASSERT_EQ(poses.NumImages(), rec.NumRegImages());
+  for (const image_t id : rec.RegImageIds()) {
+    const Image& a = rec.GetImage(id);
+    const Image& b = poses.GetImage(id);
+    EXPECT_EQ(a.name, b.name);
+    EXPECT_EQ(a.camera_id, b.camera_id);
+    EXPECT_TRUE(b.points2D.empty());
+    EXPECT_EQ(a.cam_from_world.translation, b.cam_from_world.translation);
+    EXPECT_EQ(a.cam_from_world.rotation.coeffs(), b.cam_from_world.rotation.coeffs());
+    EXPECT_EQ(poses.GetCamera(b.camera_id).params, rec.GetCamera(a.camera_id).params);
+  }
+}
+
 TEST(ColmapBinary, RoundTripIsExact) {
   test::TempDir dir;
   const Reconstruction rec = test::MakeTestModel();

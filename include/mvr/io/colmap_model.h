@@ -13,6 +13,9 @@ namespace mvr {
 // of cameras only). Images listed in images.txt are registered. Throws InputError naming the file,
 // line and field of the first malformed entry, or of a broken reference between the files.
 Reconstruction ReadColmapText(const std::string& dir);
+// Cameras and image poses only (the POINTS2D lines of images.txt skipped, points3D.txt not read):
+// what pose scoring needs, a fraction of the time on models with long observation lists.
+Reconstruction ReadColmapTextPoses(const std::string& dir);
 // Writes the three text files atomically (each through a temporary file). Only registered images
 // are written, as COLMAP does.
 void WriteColmapText(const std::string& dir, const Reconstruction& reconstruction);
