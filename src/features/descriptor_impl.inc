@@ -1,6 +1,7 @@
 // Shared by kernels_scalar.cpp and kernels_avx2.cpp, included inside each one's namespace (so
 // each gets its own copy, compiled with its own flags). Not a header: include only there. Holds
-// the descriptor's sampling, the orientation histogram's window and the scalar 3x3-maximum test.
+// the descriptor's sampling, the orientation histogram's window and the scalar forms of the
+// Harris kernels (the whole scalar kernel, and the tail of a row in the AVX2 one).
 //
 // The SIFT descriptor's sampling: every pixel whose centre falls inside the keypoint's rotated
 // 5x5-cell square (4x4 cells plus half a cell of interpolation support on each side) adds its
@@ -148,4 +149,32 @@ inline bool IsLocalMax(const float* up, const float* mid, const float* down, int
   const float v = mid[x];
   return v >= thr && v > mid[x - 1] && v >= mid[x + 1] && v > up[x - 1] && v > up[x] &&
          v > up[x + 1] && v >= down[x - 1] && v >= down[x] && v >= down[x + 1];
+}
+
+// Kernels::structure_products for x in [x_begin, n - 1) (x_begin >= 1), with the zero borders.
+inline void StructureProductsFrom(const float* up, const float* mid, const float* down, int x_begin,
+                                  int n, float* xx, float* yy, float* xy) {
+  xx[0] = yy[0] = xy[0] = 0.f;
+  for (int x = x_begin; x < n - 1; ++x) {
+    const float gx = 0.5f * (mid[x + 1] - mid[x - 1]);
+    const float gy = 0.5f * (down[x] - up[x]);
+    xx[x] = gx * gx;
+    yy[x] = gy * gy;
+    xy[x] = gx * gy;
+  }
+  if (n > 1) xx[n - 1] = yy[n - 1] = xy[n - 1] = 0.f;
+}
+
+// Kernels::corner_response for x in [x_begin, n).
+inline void CornerResponseFrom(const float* a, const float* b, const float* c, int x_begin, int n,
+                               float k, bool harris, float* out) {
+  for (int x = x_begin; x < n; ++x) {
+    if (harris) {
+      const float tr = a[x] + b[x];
+      out[x] = a[x] * b[x] - c[x] * c[x] - k * tr * tr;
+    } else {
+      const float d = a[x] - b[x];
+      out[x] = 0.5f * (a[x] + b[x] - std::sqrt(d * d + 4.f * c[x] * c[x]));
+    }
+  }
 }

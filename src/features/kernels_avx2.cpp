@@ -142,15 +142,21 @@ inline float FastAtan2Scalar(float y, float x) {
   return r;
 }
 
+// Central differences of 8 pixels from x on: gx = (mid[x+1] - mid[x-1]) / 2, gy = (down - up) / 2.
+inline void CentralGradient(const float* up, const float* mid, const float* down, int x, __m256* gx,
+                            __m256* gy) {
+  const __m256 half = _mm256_set1_ps(0.5f);
+  *gx = _mm256_mul_ps(half,
+                      _mm256_sub_ps(_mm256_loadu_ps(mid + x + 1), _mm256_loadu_ps(mid + x - 1)));
+  *gy = _mm256_mul_ps(half, _mm256_sub_ps(_mm256_loadu_ps(down + x), _mm256_loadu_ps(up + x)));
+}
+
 void GradientPolar(const float* up, const float* mid, const float* down, int n, float* mag,
                    float* ang) {
   int x = 1;
-  const __m256 half = _mm256_set1_ps(0.5f);
   for (; x + 8 <= n - 1; x += 8) {
-    const __m256 gx = _mm256_mul_ps(
-        half, _mm256_sub_ps(_mm256_loadu_ps(mid + x + 1), _mm256_loadu_ps(mid + x - 1)));
-    const __m256 gy =
-        _mm256_mul_ps(half, _mm256_sub_ps(_mm256_loadu_ps(down + x), _mm256_loadu_ps(up + x)));
+    __m256 gx, gy;
+    CentralGradient(up, mid, down, x, &gx, &gy);
     _mm256_storeu_ps(mag + x, _mm256_sqrt_ps(_mm256_fmadd_ps(gx, gx, _mm256_mul_ps(gy, gy))));
     _mm256_storeu_ps(ang + x, FastAtan2(gy, gx));
   }
@@ -164,26 +170,15 @@ void GradientPolar(const float* up, const float* mid, const float* down, int n, 
 
 void StructureProducts(const float* up, const float* mid, const float* down, int n, float* xx,
                        float* yy, float* xy) {
-  xx[0] = yy[0] = xy[0] = 0.f;
   int x = 1;
-  const __m256 half = _mm256_set1_ps(0.5f);
   for (; x + 8 <= n - 1; x += 8) {
-    const __m256 gx = _mm256_mul_ps(
-        half, _mm256_sub_ps(_mm256_loadu_ps(mid + x + 1), _mm256_loadu_ps(mid + x - 1)));
-    const __m256 gy =
-        _mm256_mul_ps(half, _mm256_sub_ps(_mm256_loadu_ps(down + x), _mm256_loadu_ps(up + x)));
+    __m256 gx, gy;
+    CentralGradient(up, mid, down, x, &gx, &gy);
     _mm256_storeu_ps(xx + x, _mm256_mul_ps(gx, gx));
     _mm256_storeu_ps(yy + x, _mm256_mul_ps(gy, gy));
     _mm256_storeu_ps(xy + x, _mm256_mul_ps(gx, gy));
   }
-  for (; x < n - 1; ++x) {
-    const float gx = 0.5f * (mid[x + 1] - mid[x - 1]);
-    const float gy = 0.5f * (down[x] - up[x]);
-    xx[x] = gx * gx;
-    yy[x] = gy * gy;
-    xy[x] = gx * gy;
-  }
-  if (n > 1) xx[n - 1] = yy[n - 1] = xy[n - 1] = 0.f;
+  StructureProductsFrom(up, mid, down, x, n, xx, yy, xy);  // the tail and the zero borders
 }
 
 void CornerResponse(const float* a, const float* b, const float* c, int n, float k, bool harris,
@@ -205,15 +200,7 @@ void CornerResponse(const float* a, const float* b, const float* c, int n, float
     }
     _mm256_storeu_ps(out + x, r);
   }
-  for (; x < n; ++x) {
-    if (harris) {
-      const float tr = a[x] + b[x];
-      out[x] = a[x] * b[x] - c[x] * c[x] - k * tr * tr;
-    } else {
-      const float d = a[x] - b[x];
-      out[x] = 0.5f * (a[x] + b[x] - sqrtf(d * d + 4.f * c[x] * c[x]));
-    }
-  }
+  CornerResponseFrom(a, b, c, x, n, k, harris, out);
 }
 
 inline __m256 Max3(const float* p) {

@@ -61,28 +61,12 @@ void GradientPolar(const float* up, const float* mid, const float* down, int n, 
 
 void StructureProducts(const float* up, const float* mid, const float* down, int n, float* xx,
                        float* yy, float* xy) {
-  xx[0] = yy[0] = xy[0] = 0.f;
-  for (int x = 1; x < n - 1; ++x) {
-    const float gx = 0.5f * (mid[x + 1] - mid[x - 1]);
-    const float gy = 0.5f * (down[x] - up[x]);
-    xx[x] = gx * gx;
-    yy[x] = gy * gy;
-    xy[x] = gx * gy;
-  }
-  if (n > 1) xx[n - 1] = yy[n - 1] = xy[n - 1] = 0.f;
+  StructureProductsFrom(up, mid, down, 1, n, xx, yy, xy);
 }
 
 void CornerResponse(const float* a, const float* b, const float* c, int n, float k, bool harris,
                     float* out) {
-  for (int x = 0; x < n; ++x) {
-    if (harris) {
-      const float tr = a[x] + b[x];
-      out[x] = a[x] * b[x] - c[x] * c[x] - k * tr * tr;
-    } else {
-      const float d = a[x] - b[x];
-      out[x] = 0.5f * (a[x] + b[x] - std::sqrt(d * d + 4.f * c[x] * c[x]));
-    }
-  }
+  CornerResponseFrom(a, b, c, 0, n, k, harris, out);
 }
 
 void OrientationHist(const GradientView& g, float x, float y, float sigma, float* hist) {

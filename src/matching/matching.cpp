@@ -72,6 +72,13 @@ void MatchingOptions::Check() const {
   MVR_CHECK_OPTION(guided_prescreen_features >= 0, "matching.guided_prescreen_features",
                    "must be >= 0 (0: off)");
   MVR_CHECK_OPTION(guided_band_px > 0, "matching.guided_band_px", "must be > 0");
+  MVR_CHECK_OPTION(guided_max_ratio > 0 && guided_max_ratio <= 1, "matching.guided_max_ratio",
+                   "must be in (0, 1]");
+  MVR_CHECK_OPTION(guided_min_inliers >= 8, "matching.guided_min_inliers",
+                   "must be >= 8 (as verification.min_num_inliers)");
+  MVR_CHECK_OPTION(guided_max_trials >= 1, "matching.guided_max_trials", "must be >= 1");
+  MVR_CHECK_OPTION(guided_significance_sigmas >= 0, "matching.guided_significance_sigmas",
+                   "must be >= 0");
 }
 
 std::string MatchingSummary::ToText() const {
@@ -185,8 +192,8 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
     return flann[i].get();
   };
 
-  // Guided matching: per image (on first use) the prescreen subset, its largest-scale features
-  // (ties: stronger first, then by index), and the descriptors in the guided matcher's form.
+  // Guided matching: per image (on first use) the prescreen subset, its strongest features (ties
+  // by index), and the descriptors in the guided matcher's form.
   const int prescreen = options.guided_prescreen_features;
   struct Prescreen {
     std::vector<int> index;  // into the image's features, ascending

@@ -29,7 +29,7 @@ struct MatchingOptions {
   std::vector<Camera> cameras;
   // Guided matching of large feature sets (0 = off): a pair whose images both have more than
   // twice this many features is first matched and verified on each image's this many
-  // largest-scale features (the prescreen). A pair that fails there is degenerate without
+  // strongest features (by response; the prescreen). A pair that fails there is degenerate without
   // matching the rest; one that verifies with an epipolar geometry is matched again over all
   // features, each compared only with the other image's features within guided_band_px of its
   // epipolar line (E in undistorted coordinates with known intrinsics, F otherwise), and that
