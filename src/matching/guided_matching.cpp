@@ -250,3 +250,70 @@ FeatureMatches GuidedMatch(const FeatureSet& a, const GuidedDescriptors& da, con
 }
 
 }  // namespace mvr::internal
+
+namespace mvr::internal {
+namespace {
+
+// Nearest two of the listed rows of `from` among all rows of `to`.
+NearestTwo<int32_t> NearestOfRows(const FeatureDescriptors& from, const std::vector<int>& rows,
+                                  const FeatureDescriptors& to) {
+  const int dim = static_cast<int>(from.cols());
+  std::vector<uint8_t> gathered(rows.size() * static_cast<size_t>(dim));
+  for (size_t r = 0; r < rows.size(); ++r) {
+    std::copy_n(from.data() + static_cast<size_t>(rows[r]) * dim, dim, gathered.data() + r * dim);
+  }
+  NearestTwo<int32_t> nearest, unused;
+  NearestTwoU8(gathered.data(), static_cast<int>(rows.size()), to.data(),
+               static_cast<int>(to.rows()), dim, BestKernelIsa(), &nearest, &unused);
+  return nearest;
+}
+
+int32_t Norm2(const FeatureDescriptors& d, int row) {
+  const uint8_t* p = d.data() + static_cast<size_t>(row) * d.cols();
+  int32_t s = 0;
+  for (Eigen::Index k = 0; k < d.cols(); ++k) s += static_cast<int32_t>(p[k]) * p[k];
+  return s;
+}
+
+}  // namespace
+
+FeatureMatches KeepGlobalNearest(const FeatureDescriptors& a, const FeatureDescriptors& b,
+                                 const FeatureMatches& matches, const MatcherOptions& options) {
+  if (matches.empty()) return {};
+  MVR_CHECK(a.cols() == b.cols());
+  std::vector<int> ia, ib;
+  ia.reserve(matches.size());
+  ib.reserve(matches.size());
+  for (const FeatureMatch& m : matches) {
+    ia.push_back(static_cast<int>(m.idx1));
+    ib.push_back(static_cast<int>(m.idx2));
+  }
+  const double ratio2 = options.max_ratio * options.max_ratio;
+  const double maxd2 = options.max_distance * options.max_distance;
+  auto passes = [&](int32_t d1, int32_t d2, int32_t norm_a, int32_t norm_b) {
+    if (norm_a <= 0 || norm_b <= 0) return false;
+    if (options.max_ratio < 1.0 && d2 != std::numeric_limits<int32_t>::max() &&
+        !(static_cast<double>(d1) < ratio2 * static_cast<double>(d2))) {
+      return false;
+    }
+    return options.max_distance >= 2.0 ||
+           static_cast<double>(d1) <=
+               maxd2 * std::sqrt(static_cast<double>(norm_a) * static_cast<double>(norm_b));
+  };
+  const NearestTwo<int32_t> fwd = NearestOfRows(a, ia, b);
+  NearestTwo<int32_t> bwd;
+  if (options.cross_check) bwd = NearestOfRows(b, ib, a);
+  FeatureMatches kept;
+  kept.reserve(matches.size());
+  for (size_t k = 0; k < matches.size(); ++k) {
+    const int32_t na = Norm2(a, ia[k]), nb = Norm2(b, ib[k]);
+    if (fwd.idx[k] != ib[k] || !passes(fwd.d1[k], fwd.d2[k], na, nb)) continue;
+    if (options.cross_check && (bwd.idx[k] != ia[k] || !passes(bwd.d1[k], bwd.d2[k], na, nb))) {
+      continue;
+    }
+    kept.push_back(matches[k]);
+  }
+  return kept;
+}
+
+}  // namespace mvr::internal

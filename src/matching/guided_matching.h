@@ -37,3 +37,15 @@ FeatureMatches GuidedMatch(const FeatureSet& a, const GuidedDescriptors& da, con
                            GuidedMatchStats* stats = nullptr);
 
 }  // namespace mvr::internal
+
+namespace mvr::internal {
+
+// The matches (i, j) that the exhaustive brute force would give as well: j is i's nearest
+// neighbour among all of b's descriptors and passes options' ratio and distance tests there, and
+// (with options.cross_check) i is j's among all of a's. Guided candidates are compared with their
+// own band only, where the second-best is farther than the image's; this restores the image-wide
+// ratio test at the cost of the matched rows and columns alone.
+FeatureMatches KeepGlobalNearest(const FeatureDescriptors& a, const FeatureDescriptors& b,
+                                 const FeatureMatches& matches, const MatcherOptions& options);
+
+}  // namespace mvr::internal

@@ -314,12 +314,16 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
                 out.geometry = std::move(g);
                 raw = std::move(small);
                 done = true;
-              } else if (GuidableGeometry(calibrated, &g)) {
+              } else if (options.guided_epipolar && GuidableGeometry(calibrated, &g)) {
                 ++num_guided;
                 MatcherOptions gm = options.matcher;
                 gm.max_ratio = std::min(gm.max_ratio, options.guided_max_ratio);
                 raw = internal::GuidedMatch(a, *pa.guided, cameras[i], b, *pb.guided, cameras[j],
                                             calibrated, g, gm, options.guided_band_px);
+                if (options.guided_global_check) {
+                  raw = internal::KeepGlobalNearest(a.descriptors, b.descriptors, raw,
+                                                    options.matcher);
+                }
                 have_raw = true;
                 t_match[p] += t.ElapsedSeconds();
                 t.Restart();

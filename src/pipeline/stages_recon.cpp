@@ -103,6 +103,8 @@ class MatchingStage : public Stage {
         .Bind("max_error_px", &m.verification.max_error_px)
         .Bind("min_num_inliers", &m.verification.min_num_inliers)
         .Bind("guided_prescreen_features", &m.guided_prescreen_features)
+        .Bind("guided_epipolar", &m.guided_epipolar)
+        .Bind("guided_global_check", &m.guided_global_check)
         .Bind("guided_band_px", &m.guided_band_px)
         .Bind("guided_max_ratio", &m.guided_max_ratio)
         .Bind("guided_min_inliers", &m.guided_min_inliers)

@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "mvr/core/error.h"
@@ -129,6 +130,26 @@ TEST(Matching, GuidedMatchingKeepsThePrecisionAndRecallOfTheBruteForce) {
     EXPECT_GT(pb, 0.99);
     EXPECT_GT(pb, pa - 0.005);
     EXPECT_GT(static_cast<double>(b.correct), 0.8 * static_cast<double>(a.correct));
+    // With the global check, every putative guided match is one the brute force makes too.
+    std::map<std::pair<image_t, image_t>, const ImagePairMatches*> full_of;
+    for (const ImagePairMatches& p : full.pairs) full_of[{p.image_id1, p.image_id2}] = &p;
+    size_t checked = 0;
+    for (const ImagePairMatches& p : guided.pairs) {
+      const ImagePairMatches* f = full_of.at({p.image_id1, p.image_id2});
+      std::set<std::pair<point2D_t, point2D_t>> bf;
+      for (const FeatureMatch& m : f->raw_matches) bf.insert({m.idx1, m.idx2});
+      // Not guided: the full brute force, or a pair the prescreen settled (its matches are
+      // those of the strongest features only).
+      if (p.raw_matches.size() == f->raw_matches.size() ||
+          p.geometry.config == TwoViewConfig::kDegenerate) {
+        continue;
+      }
+      for (const FeatureMatch& m : p.raw_matches) {
+        EXPECT_TRUE(bf.count({m.idx1, m.idx2})) << m.idx1 << " " << m.idx2;
+        ++checked;
+      }
+    }
+    EXPECT_GT(checked, 200u);
     // Pairs with many common points verify either way; pairs with none never do.
     for (const ImagePairMatches& p : guided.pairs) {
       const size_t common = TrueMatches(s.features, p.image_id1 - 1, p.image_id2 - 1).size();

@@ -35,10 +35,15 @@ struct MatchingOptions {
   // epipolar line (E in undistorted coordinates with known intrinsics, F otherwise), and that
   // set is verified as usual. Planar and panoramic pairs get the full brute force.
   int guided_prescreen_features = 0;
+  // false: the prescreen only rejects the pairs that fail it; the others get the full brute
+  // force (the band's local ratio test lets through wrong matches that lie near the line).
+  bool guided_epipolar = true;
+  // Guided matches are kept only where the exhaustive brute force agrees (KeepGlobalNearest).
+  bool guided_global_check = true;
   double guided_band_px = 3.0;
-  // Ratio test among the band's candidates (fewer than all features: a second-best farther away
-  // than the global one, so a stricter ratio than matcher.max_ratio keeps the same confidence).
-  double guided_max_ratio = 0.65;
+  // Ratio test among the band's candidates (their second-best is farther away than the image's;
+  // guided_global_check then applies matcher.max_ratio against the whole image).
+  double guided_max_ratio = 0.8;
   // The prescreen's verification: at most these minimum inliers and significance (sigmas).
   int guided_min_inliers = 10;
   int guided_max_trials = 500;  // RANSAC trials per model (most prescreened pairs do not overlap)
