@@ -200,6 +200,7 @@ class SparseStage : public Stage {
     options_.random_seed = c.options->seed;
     m.num_threads = c.options->num_threads;
     table_.Bind("known_poses", &known_poses_)
+        .Bind("mapper", &mapper_)
         .Bind("loop_closing", &loop_closing_)
         .Bind("refine_intrinsics", &options_.camera.refine_intrinsics)
         .Bind("single_camera", &options_.camera.single_camera)
@@ -216,6 +217,10 @@ class SparseStage : public Stage {
     } else {
       throw InputError(c.config_file, 0, "sparse.local_ba",
                        "expected new_image or local_images, got \"" + local_ba_ + "\"");
+    }
+    if (!ParseMapperType(mapper_, &options_.mapper_type)) {
+      throw InputError(c.config_file, 0, "sparse.mapper",
+                       "expected incremental, global or auto, got \"" + mapper_ + "\"");
     }
     m.Check();
     if (loop_closing_ != "auto" && loop_closing_ != "on" && loop_closing_ != "off") {
@@ -286,6 +291,9 @@ class SparseStage : public Stage {
     report->counts["images"] = static_cast<double>(s.num_images);
     report->counts["models"] = static_cast<double>(s.models.size());
     report->counts["loop_closing"] = o.loop_closing;
+    report->counts["mapper_global"] = s.mapper_name == "global";
+    report->counts["ran_global_mapper"] = s.ran_global;
+    if (!s.mapper_reason.empty()) LogInfo("sparse: {}", s.mapper_reason);
     if (!s.models.empty()) {
       const MappingModelSummary& m = s.models[0];
       report->counts["registered"] = static_cast<double>(m.num_registered);
@@ -313,6 +321,7 @@ class SparseStage : public Stage {
   StageContext context_;
   MappingOptions options_;
   std::string loop_closing_ = "auto";
+  std::string mapper_ = "auto";
   // "auto": the input's known_poses/ folder (a COLMAP model) when it has one; "gt": the ground
   // truth's poses (a check of triangulation alone); "off": always map; or a model folder.
   std::string known_poses_ = "auto";

@@ -45,9 +45,32 @@ void CameraOptions::Check() const {
   }
 }
 
+const char* MapperTypeName(MapperType type) {
+  switch (type) {
+    case MapperType::kIncremental:
+      return "incremental";
+    case MapperType::kGlobal:
+      return "global";
+    case MapperType::kAuto:
+      return "auto";
+  }
+  return "unknown";
+}
+
+bool ParseMapperType(const std::string& name, MapperType* type) {
+  for (MapperType t : {MapperType::kIncremental, MapperType::kGlobal, MapperType::kAuto}) {
+    if (name == MapperTypeName(t)) {
+      *type = t;
+      return true;
+    }
+  }
+  return false;
+}
+
 void MappingOptions::Check() const {
   camera.Check();
   mapper.Check();
+  global.Check();
 }
 
 Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<FeatureSet>& features,
@@ -121,6 +144,49 @@ IncrementalMapperOptions ResolveMapperOptions(const MappingOptions& options) {
   return m;
 }
 
+// The global mapper shares the incremental one's graph, triangulation, filter and BA settings.
+GlobalMapperOptions ResolveGlobalOptions(const MappingOptions& options,
+                                         const IncrementalMapperOptions& m) {
+  GlobalMapperOptions g = options.global;
+  g.graph = m.graph;
+  g.graph.ignore_loop_pairs = false;  // every pair counts in a global view graph
+  g.triangulation = m.triangulation;
+  g.filter = m.filter;
+  g.ba = m.global_ba;
+  g.final_ba = m.final_ba;
+  g.num_threads = options.num_threads;
+  g.random_seed = options.random_seed;
+  return g;
+}
+
+// Images with at least one usable verified pair: what a mapper can hope to register.
+size_t NumConnectedImages(const std::vector<ImagePairMatches>& pairs, int min_num_inliers) {
+  std::set<image_t> ids;
+  for (const ImagePairMatches& p : pairs) {
+    if (p.geometry.config == TwoViewConfig::kDegenerate ||
+        p.geometry.config == TwoViewConfig::kUndefined ||
+        static_cast<int>(p.geometry.inlier_matches.size()) < min_num_inliers) {
+      continue;
+    }
+    ids.insert(p.image_id1);
+    ids.insert(p.image_id2);
+  }
+  return ids.size();
+}
+
+// Whether the global model beats the incremental models: more registered views than the largest
+// of them, then (against a single model) the lower mean reprojection error. The global mapper
+// returns one component only: incremental models of other components count for them.
+bool GlobalIsBetter(const std::vector<Reconstruction>& global,
+                    const std::vector<Reconstruction>& incremental) {
+  const size_t ng = global.empty() ? 0 : global[0].NumRegImages();
+  const size_t ni = incremental.empty() ? 0 : incremental[0].NumRegImages();
+  if (ng != ni) return ng > ni;
+  if (global.empty() || incremental.size() != 1) return false;
+  return global[0].ComputeMeanReprojectionError() <
+         incremental[0].ComputeMeanReprojectionError();
+}
+
 MappingModelSummary SummarizeModel(const Reconstruction& model) {
   MappingModelSummary s;
   for (image_t id : model.RegImageIds()) s.registered.push_back(model.GetImage(id).name);
@@ -160,9 +226,52 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
   Timer timer;
   MappingResult result;
   const Reconstruction input = MakeMappingInput(matches, features, options.camera);
-  MapperResult mapped = RunIncrementalMapper(input, matches.pairs, ResolveMapperOptions(options));
-  result.models = std::move(mapped.models);
+  const IncrementalMapperOptions m = ResolveMapperOptions(options);
   MappingSummary& summary = result.summary;
+  MapperResult mapped;
+  if (options.mapper_type == MapperType::kGlobal) {
+    mapped =
+        RunGlobalMapper(input, matches.pairs, ResolveGlobalOptions(options, m), &summary.global);
+    summary.mapper_name = "global";
+    summary.ran_global = true;
+    summary.mapper_reason = "sparse.mapper is global";
+  } else {
+    mapped = RunIncrementalMapper(input, matches.pairs, m);
+    summary.mapper_reason = "sparse.mapper is incremental";
+    if (options.mapper_type == MapperType::kAuto) {
+      const size_t connected = NumConnectedImages(matches.pairs, m.graph.min_num_inliers);
+      const size_t registered = mapped.models.empty() ? 0 : mapped.models[0].NumRegImages();
+      if (registered < connected || mapped.models.size() > 1) {
+        const std::string why =
+            mapped.models.size() > 1
+                ? fmt::format("the incremental mapper gave {} models", mapped.models.size())
+                : fmt::format("the incremental mapper registered {} of {} connected views",
+                              registered, connected);
+        LogInfo("mapping: {}: running the global mapper too", why);
+        MapperResult global = RunGlobalMapper(input, matches.pairs,
+                                              ResolveGlobalOptions(options, m), &summary.global);
+        summary.ran_global = true;
+        const bool take = GlobalIsBetter(global.models, mapped.models);
+        summary.mapper_reason =
+            fmt::format("auto: {}; kept the {} model ({} against {} views)", why,
+                        take ? "global" : "incremental",
+                        global.models.empty() ? 0 : global.models[0].NumRegImages(), registered);
+        LogInfo("mapping: {}", summary.mapper_reason);
+        if (take) {
+          std::swap(mapped, global);
+          summary.mapper_name = "global";
+          result.alternative_mapper = "incremental";
+        } else {
+          result.alternative_mapper = "global";
+        }
+        result.alternative_models = std::move(global.models);
+      } else {
+        summary.mapper_reason = fmt::format(
+            "auto: the incremental mapper registered all {} connected views", connected);
+      }
+    }
+  }
+  result.models = std::move(mapped.models);
   summary.mapper = std::move(mapped.report);
   summary.messages = summary.mapper.messages;
   summary.num_images = input.NumImages();
@@ -270,6 +379,18 @@ std::string MappingSummary::ToJson() const {
   j["num_images"] = num_images;
   j["unregistered"] = unregistered;
   j["messages"] = messages;
+  j["mapper"] = {{"kept", mapper_name}, {"reason", mapper_reason}};
+  if (ran_global) {
+    j["global_mapper"] = {{"view_graph_pairs", global.num_view_graph_pairs},
+                          {"component_images", global.num_component_images},
+                          {"rotation_outlier_pairs", global.num_rotation_outliers},
+                          {"triplet_rejected_pairs", global.num_triplet_rejected},
+                          {"rotation_residual_deg_median", global.rotation_residual_deg_median},
+                          {"positioning_tracks", global.num_positioning_tracks},
+                          {"seconds_rotation", global.seconds_rotation},
+                          {"seconds_positioning", global.seconds_positioning},
+                          {"seconds_refinement", global.seconds_refinement}};
+  }
   nlohmann::json models_json = nlohmann::json::array();
   for (const MappingModelSummary& m : models) {
     nlohmann::json cams = nlohmann::json::array();
@@ -456,6 +577,19 @@ void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction
   CommitDir(temp, sparse_dir);
 }
 
+void WriteAlternativeModels(const std::string& sparse_dir, const std::string& name,
+                            const std::vector<Reconstruction>& models) {
+  for (size_t k = 0; k < models.size(); ++k) {
+    const std::string dir = (fs::path(sparse_dir) / name / std::to_string(k)).string();
+    const std::string temp = TempDirFor(dir);
+    std::error_code ec;
+    fs::remove_all(temp, ec);
+    fs::create_directories(temp);
+    WriteColmapText(temp, models[k]);
+    CommitDir(temp, dir);
+  }
+}
+
 MapWorkspaceLayout MapWorkspaceLayout::Below(const std::string& workspace) {
   const fs::path ws(workspace);
   MapWorkspaceLayout l;
@@ -576,6 +710,9 @@ MappingSummary MapWorkspace(const MapWorkspaceLayout& layout, const MappingOptio
   const std::string images_dir = options.color_points ? layout.images_dir : std::string();
   // Written twice: the summary's write time is only known afterwards (the second write is cheap).
   WriteSparseModels(layout.sparse_dir, &result.models, summary, images_dir);
+  if (!result.alternative_mapper.empty()) {
+    WriteAlternativeModels(layout.sparse_dir, result.alternative_mapper, result.alternative_models);
+  }
   summary.seconds_writing = write_timer.ElapsedSeconds();
   WriteStringAtomic((fs::path(layout.sparse_dir) / "summary.json").string(), summary.ToJson());
   if (summary.success) {

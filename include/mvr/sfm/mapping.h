@@ -17,6 +17,7 @@
 #include "mvr/core/features.h"
 #include "mvr/core/reconstruction.h"
 #include "mvr/io/match_file.h"
+#include "mvr/sfm/global_mapper.h"
 #include "mvr/sfm/incremental_mapper.h"
 
 namespace mvr {
@@ -33,11 +34,20 @@ struct CameraOptions {
   void Check() const;
 };
 
+// kAuto: the incremental mapper first; when it leaves views of the view graph unregistered or
+// the scene falls apart into several models, the global mapper on the same matches too, and
+// the better model is kept (more registered views, then the lower mean reprojection error).
+enum class MapperType { kIncremental, kGlobal, kAuto };
+const char* MapperTypeName(MapperType type);
+bool ParseMapperType(const std::string& name, MapperType* type);
+
 struct MappingOptions {
   CameraOptions camera;
+  MapperType mapper_type = MapperType::kAuto;
   IncrementalMapperOptions mapper;
-  bool loop_closing = true;  // false: loop pairs are ignored (a purely sequential mapper)
-  int num_threads = -1;      // <= 0: all hardware threads
+  GlobalMapperOptions global;  // graph, triangulation, filter and BA options follow `mapper`
+  bool loop_closing = true;    // false: loop pairs are ignored (a purely sequential mapper)
+  int num_threads = -1;        // <= 0: all hardware threads
   uint64_t random_seed = 0;
   bool color_points = true;  // MapWorkspace: colours from WS/images/ when present
   void Check() const;
@@ -70,6 +80,10 @@ struct MappingGroundTruthScores {
 struct MappingSummary {
   bool success = false;  // at least one model
   size_t num_images = 0;
+  std::string mapper_name = "incremental";  // the mapper whose models were kept
+  std::string mapper_reason;                // why (kAuto), for plan and the report
+  bool ran_global = false;
+  GlobalMapperReport global;
   std::vector<MappingModelSummary> models;
   std::vector<std::string> unregistered;  // in no model
   MapperReport mapper;
@@ -85,6 +99,9 @@ struct MappingSummary {
 struct MappingResult {
   std::vector<Reconstruction> models;  // largest first; only registered images carry poses
   MappingSummary summary;
+  // kAuto when both mappers ran: the models of the one not kept (WS/sparse/NAME/0, ...).
+  std::string alternative_mapper;
+  std::vector<Reconstruction> alternative_models;
 };
 
 // features[i] belongs to matches.image_names[i] (image id i + 1); only keypoints and image sizes

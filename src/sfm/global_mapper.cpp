@@ -1,0 +1,624 @@
+#include "mvr/sfm/global_mapper.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <queue>
+#include <random>
+#include <unordered_map>
+
+#include <fmt/format.h>
+
+#include "mvr/core/error.h"
+#include "mvr/core/logging.h"
+#include "mvr/core/timer.h"
+
+namespace mvr {
+
+void RotationAveragingOptions::Check() const {
+  MVR_CHECK_OPTION(max_triplet_error_deg > 0, "rotation.max_triplet_error_deg", "must be > 0");
+  MVR_CHECK_OPTION(loss_scale_deg > 0, "rotation.loss_scale_deg", "must be > 0");
+  MVR_CHECK_OPTION(max_residual_deg > 0, "rotation.max_residual_deg", "must be > 0");
+  MVR_CHECK_OPTION(max_num_iterations >= 1, "rotation.max_num_iterations", "must be >= 1");
+}
+
+void GlobalPositioningOptions::Check() const {
+  MVR_CHECK_OPTION(loss_scale > 0, "positioning.loss_scale", "must be > 0");
+  MVR_CHECK_OPTION(max_num_iterations >= 1, "positioning.max_num_iterations", "must be >= 1");
+  MVR_CHECK_OPTION(max_num_tracks >= 1, "positioning.max_num_tracks", "must be >= 1");
+  MVR_CHECK_OPTION(tracks_per_image >= 1, "positioning.tracks_per_image", "must be >= 1");
+}
+
+void GlobalMapperOptions::Check() const {
+  graph.Check();
+  rotation.Check();
+  positioning.Check();
+  triangulation.Check();
+  filter.Check();
+  ba.Check();
+  final_ba.Check();
+  MVR_CHECK_OPTION(num_refinements >= 0, "global.num_refinements", "must be >= 0");
+  MVR_CHECK_OPTION(min_image_points >= 1, "global.min_image_points", "must be >= 1");
+}
+
+namespace {
+
+constexpr double kDegToRad = M_PI / 180.0;
+
+double AngleDeg(const Eigen::Quaterniond& q) {
+  return 2.0 * std::atan2(q.vec().norm(), std::abs(q.w())) / kDegToRad;
+}
+
+// Union-find over image ids.
+struct DisjointSets {
+  std::unordered_map<image_t, image_t> parent;
+  image_t Find(image_t x) {
+    auto it = parent.find(x);
+    if (it == parent.end()) return parent[x] = x;
+    if (it->second == x) return x;
+    const image_t root = Find(it->second);
+    parent[x] = root;
+    return root;
+  }
+  bool Union(image_t a, image_t b) {
+    a = Find(a), b = Find(b);
+    if (a == b) return false;
+    parent[std::max(a, b)] = std::min(a, b);
+    return true;
+  }
+};
+
+// The images of the largest connected component of the given pairs (ties: smallest id).
+std::set<image_t> LargestComponent(const std::vector<RotationAveragingPair>& pairs,
+                                   const std::vector<char>& active) {
+  DisjointSets sets;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    if (active[k]) sets.Union(pairs[k].image_id1, pairs[k].image_id2);
+  }
+  std::map<image_t, std::set<image_t>> components;
+  for (const auto& [id, p] : sets.parent) components[sets.Find(id)].insert(id);
+  std::set<image_t> best;
+  for (const auto& [root, members] : components) {
+    if (members.size() > best.size()) best = members;
+  }
+  return best;
+}
+
+// Drops the pairs all of whose triangles (three images pairwise verified) disagree: the rotation
+// around the triangle should be the identity.
+size_t RejectByTriplets(const std::vector<RotationAveragingPair>& pairs, double max_error_deg,
+                        std::vector<char>* active) {
+  std::map<std::pair<image_t, image_t>, size_t> index;
+  std::map<image_t, std::vector<image_t>> neighbors;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    if (!(*active)[k]) continue;
+    index[{pairs[k].image_id1, pairs[k].image_id2}] = k;
+    neighbors[pairs[k].image_id1].push_back(pairs[k].image_id2);
+    neighbors[pairs[k].image_id2].push_back(pairs[k].image_id1);
+  }
+  // Relative rotation b_from_a of two images of a pair (either order).
+  auto relative = [&](image_t a, image_t b, Eigen::Quaterniond* q) {
+    auto it = index.find({a, b});
+    if (it != index.end()) {
+      *q = pairs[it->second].cam2_from_cam1;
+      return true;
+    }
+    it = index.find({b, a});
+    if (it == index.end()) return false;
+    *q = pairs[it->second].cam2_from_cam1.conjugate();
+    return true;
+  };
+  std::vector<char> keep = *active;
+  size_t rejected = 0;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    if (!(*active)[k]) continue;
+    const image_t a = pairs[k].image_id1, b = pairs[k].image_id2;
+    std::vector<image_t>& na = neighbors[a];
+    int good = 0, bad = 0;
+    for (image_t c : na) {
+      if (c == b) continue;
+      Eigen::Quaterniond ca, bc;
+      if (!relative(a, c, &ca) || !relative(c, b, &bc)) continue;
+      // b_from_a, through c, against the pair's own.
+      const Eigen::Quaterniond loop = pairs[k].cam2_from_cam1.conjugate() * (bc * ca);
+      (AngleDeg(loop) <= max_error_deg ? good : bad)++;
+    }
+    if (good == 0 && bad > 0) {
+      keep[k] = 0;
+      ++rejected;
+    }
+  }
+  *active = keep;
+  return rejected;
+}
+
+// cam_from_world rotations along a maximum spanning tree (weights) from `root`.
+std::map<image_t, Eigen::Quaterniond> SpanningTreeRotations(
+    const std::vector<RotationAveragingPair>& pairs, const std::vector<char>& active,
+    image_t root) {
+  std::vector<size_t> order;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    if (active[k]) order.push_back(k);
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [&](size_t x, size_t y) { return pairs[x].weight > pairs[y].weight; });
+  DisjointSets sets;
+  std::map<image_t, std::vector<std::pair<image_t, Eigen::Quaterniond>>> tree;  // to, to_from_this
+  for (size_t k : order) {
+    const RotationAveragingPair& p = pairs[k];
+    if (!sets.Union(p.image_id1, p.image_id2)) continue;
+    tree[p.image_id1].push_back({p.image_id2, p.cam2_from_cam1});
+    tree[p.image_id2].push_back({p.image_id1, p.cam2_from_cam1.conjugate()});
+  }
+  std::map<image_t, Eigen::Quaterniond> rotations;
+  rotations[root] = Eigen::Quaterniond::Identity();
+  std::queue<image_t> queue;
+  queue.push(root);
+  while (!queue.empty()) {
+    const image_t a = queue.front();
+    queue.pop();
+    for (const auto& [b, b_from_a] : tree[a]) {
+      if (rotations.count(b)) continue;
+      rotations[b] = (b_from_a * rotations[a]).normalized();
+      queue.push(b);
+    }
+  }
+  return rotations;
+}
+
+// Residual of one relative rotation: angle-axis of measured^-1 * R2 * R1^-1.
+struct RelativeRotationCost {
+  explicit RelativeRotationCost(const Eigen::Quaterniond& m) : m_inv(m.conjugate()) {}
+  template <typename T>
+  bool operator()(const T* q1, const T* q2, T* residuals) const {
+    using Quat = Eigen::Quaternion<T>;
+    const Eigen::Map<const Quat> R1(q1), R2(q2);
+    const Quat M(T(m_inv.w()), T(m_inv.x()), T(m_inv.y()), T(m_inv.z()));
+    const Quat E = M * (R2 * R1.conjugate());
+    T q[4] = {E.w(), E.x(), E.y(), E.z()};
+    if (q[0] < T(0)) {
+      for (T& c : q) c = -c;
+    }
+    ceres::QuaternionToAngleAxis(q, residuals);
+    return true;
+  }
+  Eigen::Quaterniond m_inv;
+};
+
+// Robust refinement of the rotations on every active pair; returns each pair's residual (deg).
+std::vector<double> RefineRotations(const std::vector<RotationAveragingPair>& pairs,
+                                    const std::vector<char>& active, image_t root,
+                                    const RotationAveragingOptions& options, int num_threads,
+                                    std::map<image_t, Eigen::Quaterniond>* rotations) {
+  std::map<image_t, std::array<double, 4>> params;  // x, y, z, w (Eigen's order)
+  for (const auto& [id, q] : *rotations) params[id] = {q.x(), q.y(), q.z(), q.w()};
+  ceres::Problem problem;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    if (!active[k]) continue;
+    auto a = params.find(pairs[k].image_id1), b = params.find(pairs[k].image_id2);
+    if (a == params.end() || b == params.end()) continue;
+    auto* cost = new ceres::AutoDiffCostFunction<RelativeRotationCost, 3, 4, 4>(
+        new RelativeRotationCost(pairs[k].cam2_from_cam1));
+    problem.AddResidualBlock(cost, new ceres::CauchyLoss(options.loss_scale_deg * kDegToRad),
+                             a->second.data(), b->second.data());
+  }
+  for (auto& [id, p] : params) {
+    if (!problem.HasParameterBlock(p.data())) continue;
+    problem.SetManifold(p.data(), new ceres::EigenQuaternionManifold);
+  }
+  if (problem.HasParameterBlock(params[root].data())) {
+    problem.SetParameterBlockConstant(params[root].data());
+  }
+  ceres::Solver::Options so;
+  so.logging_type = ceres::SILENT;
+  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  so.max_num_iterations = options.max_num_iterations;
+  so.num_threads = std::max(1, num_threads);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  for (auto& [id, p] : params) {
+    (*rotations)[id] = Eigen::Quaterniond(p[3], p[0], p[1], p[2]).normalized();
+  }
+  std::vector<double> residuals(pairs.size(), 0.0);
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    auto a = rotations->find(pairs[k].image_id1), b = rotations->find(pairs[k].image_id2);
+    if (a == rotations->end() || b == rotations->end()) continue;
+    residuals[k] =
+        AngleDeg(pairs[k].cam2_from_cam1.conjugate() * (b->second * a->second.conjugate()));
+  }
+  return residuals;
+}
+
+}  // namespace
+
+RotationAveragingResult AverageRotations(const std::vector<RotationAveragingPair>& pairs,
+                                         const RotationAveragingOptions& options, int num_threads) {
+  options.Check();
+  RotationAveragingResult result;
+  std::vector<char> active(pairs.size(), 1);
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    const RotationAveragingPair& p = pairs[k];
+    active[k] = p.image_id1 != p.image_id2 && std::isfinite(p.cam2_from_cam1.norm()) &&
+                p.cam2_from_cam1.norm() > 0.5;
+  }
+  result.num_triplet_rejected = RejectByTriplets(pairs, options.max_triplet_error_deg, &active);
+  // Two rounds: fit, drop the pairs far from the fit, fit again from the tree of the rest.
+  for (int round = 0; round < 2; ++round) {
+    const std::set<image_t> component = LargestComponent(pairs, active);
+    if (component.empty()) return result;
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      if (active[k] && !component.count(pairs[k].image_id1)) active[k] = 0;
+    }
+    const image_t root = *component.begin();
+    std::map<image_t, Eigen::Quaterniond> rotations = SpanningTreeRotations(pairs, active, root);
+    const std::vector<double> residuals =
+        RefineRotations(pairs, active, root, options, num_threads, &rotations);
+    result.cam_from_world = rotations;
+    std::vector<double> kept;
+    bool dropped = false;
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      if (!active[k]) continue;
+      if (residuals[k] > options.max_residual_deg) {
+        active[k] = 0;
+        dropped = true;
+      } else {
+        kept.push_back(residuals[k]);
+      }
+    }
+    if (!kept.empty()) {
+      std::nth_element(kept.begin(), kept.begin() + kept.size() / 2, kept.end());
+      result.residual_deg_median = kept[kept.size() / 2];
+    }
+    if (!dropped) break;
+  }
+  // The final component (dropping outliers can split it).
+  const std::set<image_t> component = LargestComponent(pairs, active);
+  for (auto it = result.cam_from_world.begin(); it != result.cam_from_world.end();) {
+    it = component.count(it->first) ? std::next(it) : result.cam_from_world.erase(it);
+  }
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    if (!active[k]) result.outlier_pairs.push_back(k);
+  }
+  return result;
+}
+
+namespace {
+
+// Ray residual of global positioning: direction - scale * (point - centre), scale >= 0. Scaling
+// the whole scene scales the scales inversely: the cost has no pull towards a collapse.
+struct RayCost {
+  explicit RayCost(const Eigen::Vector3d& v) : v(v) {}
+  template <typename T>
+  bool operator()(const T* center, const T* point, const T* scale, T* r) const {
+    for (int k = 0; k < 3; ++k) r[k] = T(v[k]) - scale[0] * (point[k] - center[k]);
+    return true;
+  }
+  Eigen::Vector3d v;
+};
+
+}  // namespace
+
+PositioningResult PositionCamerasAndPoints(const std::vector<PositioningRay>& rays,
+                                           size_t num_points,
+                                           const GlobalPositioningOptions& options, uint64_t seed,
+                                           int num_threads) {
+  options.Check();
+  PositioningResult result;
+  if (rays.empty() || num_points == 0) return result;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  std::map<image_t, std::array<double, 3>> centers;
+  for (const PositioningRay& r : rays) {
+    MVR_CHECK(r.point < num_points);
+    if (!centers.count(r.image_id)) centers[r.image_id] = {0, 0, 0};
+  }
+  for (auto& [id, c] : centers) c = {uniform(rng), uniform(rng), uniform(rng)};
+  std::vector<std::array<double, 3>> points(num_points);
+  for (auto& p : points) p = {uniform(rng), uniform(rng), uniform(rng)};
+  std::vector<double> scales(rays.size(), 1.0);
+
+  ceres::Problem::Options po;
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  ceres::HuberLoss loss(options.loss_scale);
+  for (size_t k = 0; k < rays.size(); ++k) {
+    auto* cost = new ceres::AutoDiffCostFunction<RayCost, 3, 3, 3, 1>(
+        new RayCost(rays[k].direction.normalized()));
+    problem.AddResidualBlock(cost, &loss, centers[rays[k].image_id].data(),
+                             points[rays[k].point].data(), &scales[k]);
+    problem.SetParameterLowerBound(&scales[k], 0, 1e-5);
+  }
+  // Gauge: the first camera's centre is held (the scale is free and harmless).
+  problem.SetParameterBlockConstant(centers.begin()->second.data());
+  ceres::Solver::Options so;
+  so.logging_type = ceres::SILENT;
+  so.linear_solver_type = ceres::SPARSE_SCHUR;
+  if (!ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) &&
+      !ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::EIGEN_SPARSE)) {
+    so.linear_solver_type = ceres::ITERATIVE_SCHUR;
+    so.preconditioner_type = ceres::SCHUR_JACOBI;
+  }
+  so.max_num_iterations = options.max_num_iterations;
+  so.function_tolerance = 1e-6;
+  so.num_threads = std::max(1, num_threads);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  result.num_iterations = static_cast<int>(summary.iterations.size());
+  result.success = summary.IsSolutionUsable();
+  for (const auto& [id, c] : centers) result.centers[id] = Eigen::Vector3d(c[0], c[1], c[2]);
+  result.points.reserve(num_points);
+  for (const auto& p : points) result.points.emplace_back(p[0], p[1], p[2]);
+  for (const auto& [id, c] : result.centers) result.success = result.success && c.allFinite();
+  return result;
+}
+
+namespace {
+
+class GlobalModelBuilder {
+ public:
+  GlobalModelBuilder(const CorrespondenceGraph& graph, const Reconstruction& images,
+                     const GlobalMapperOptions& options, MapperReport* report,
+                     GlobalMapperReport* global)
+      : graph_(graph), o_(options), rec_(images), report_(*report), global_(*global) {
+    for (BundleAdjustmentOptions* ba : {&o_.ba, &o_.final_ba}) ba->num_threads = o_.num_threads;
+  }
+
+  bool Build() {
+    Timer timer;
+    if (!EstimateRotations()) return false;
+    global_.seconds_rotation = timer.ElapsedSeconds();
+    timer.Restart();
+    if (!EstimatePositions()) return false;
+    global_.seconds_positioning = timer.ElapsedSeconds();
+    timer.Restart();
+    Refine();
+    global_.seconds_refinement = timer.ElapsedSeconds();
+    return rec_.NumRegImages() >= 2;
+  }
+
+  Reconstruction& model() { return rec_; }
+
+ private:
+  bool EstimateRotations() {
+    std::vector<RotationAveragingPair> pairs;
+    for (const CorrespondenceGraphPair& p : graph_.pairs()) {
+      if (p.config == TwoViewConfig::kDegenerate || p.config == TwoViewConfig::kUndefined) {
+        continue;
+      }
+      pairs.push_back({p.image_id1, p.image_id2, p.cam2_from_cam1.rotation,
+                       static_cast<double>(p.inlier_matches.size())});
+    }
+    global_.num_view_graph_pairs = pairs.size();
+    const RotationAveragingResult r = AverageRotations(pairs, o_.rotation, o_.num_threads);
+    global_.num_rotation_outliers = r.outlier_pairs.size();
+    global_.num_triplet_rejected = r.num_triplet_rejected;
+    global_.rotation_residual_deg_median = r.residual_deg_median;
+    global_.num_component_images = r.cam_from_world.size();
+    rotations_ = r.cam_from_world;
+    LogInfo(
+        "global mapper: rotations of {} images from {} pairs ({} dropped by triangles, {} "
+        "outliers in all; median residual {:.3f} deg)",
+        rotations_.size(), pairs.size(), r.num_triplet_rejected, r.outlier_pairs.size(),
+        r.residual_deg_median);
+    return rotations_.size() >= 2;
+  }
+
+  bool EstimatePositions() {
+    // Tracks with at least two observations in the component, longest first.
+    const FeatureTracks& tracks = graph_.tracks();
+    std::vector<std::pair<size_t, track_t>> order;
+    for (track_t t = 0; t < tracks.NumTracks(); ++t) {
+      size_t n = 0;
+      for (const TrackElement* el = tracks.TrackBegin(t); el != tracks.TrackEnd(t); ++el) {
+        n += rotations_.count(el->image_id);
+      }
+      if (n >= 2) order.emplace_back(n, t);
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [](const auto& a, const auto& b) { return a.first > b.first; });
+    // The positions need a well-spread sample, not every track: longest first, a track kept
+    // while one of its images has fewer than tracks_per_image kept so far. The refinement
+    // triangulates all of them afterwards.
+    std::unordered_map<image_t, size_t> per_image;
+    std::vector<std::pair<size_t, track_t>> sample;
+    for (const auto& entry : order) {
+      if (sample.size() >= o_.positioning.max_num_tracks) break;
+      bool wanted = false;
+      for (const TrackElement* el = tracks.TrackBegin(entry.second);
+           el != tracks.TrackEnd(entry.second); ++el) {
+        wanted = wanted || (rotations_.count(el->image_id) &&
+                            per_image[el->image_id] < o_.positioning.tracks_per_image);
+      }
+      if (!wanted) continue;
+      for (const TrackElement* el = tracks.TrackBegin(entry.second);
+           el != tracks.TrackEnd(entry.second); ++el) {
+        ++per_image[el->image_id];
+      }
+      sample.push_back(entry);
+    }
+    order = std::move(sample);
+    std::vector<PositioningRay> rays;
+    std::vector<track_t> track_of_point;
+    for (const auto& [n, t] : order) {
+      const uint32_t point = static_cast<uint32_t>(track_of_point.size());
+      track_of_point.push_back(t);
+      for (const TrackElement* el = tracks.TrackBegin(t); el != tracks.TrackEnd(t); ++el) {
+        auto it = rotations_.find(el->image_id);
+        if (it == rotations_.end()) continue;
+        const Image& image = rec_.GetImage(el->image_id);
+        const Camera& camera = rec_.GetCamera(image.camera_id);
+        const Eigen::Vector2d x = camera.CamFromImg(image.points2D[el->point2D_idx].xy);
+        const Eigen::Vector3d ray = it->second.conjugate() * x.homogeneous().normalized();
+        if (!ray.allFinite()) continue;
+        rays.push_back({el->image_id, point, ray});
+      }
+    }
+    global_.num_positioning_tracks = track_of_point.size();
+    const PositioningResult p = PositionCamerasAndPoints(
+        rays, track_of_point.size(), o_.positioning, o_.random_seed, o_.num_threads);
+    LogInfo("global mapper: positions of {} images and {} points ({} rays, {} iterations){}",
+            p.centers.size(), track_of_point.size(), rays.size(), p.num_iterations,
+            p.success ? "" : " failed");
+    if (!p.success) return false;
+    for (const auto& [id, c] : p.centers) {
+      const Eigen::Quaterniond& R = rotations_.at(id);
+      rec_.RegisterImage(id, Rigid3d(R, -(R * c)));
+    }
+    // The positioned points with their observations in registered images.
+    for (size_t k = 0; k < track_of_point.size(); ++k) {
+      const track_t t = track_of_point[k];
+      Track track;
+      for (const TrackElement* el = tracks.TrackBegin(t); el != tracks.TrackEnd(t); ++el) {
+        if (rec_.HasImage(el->image_id) && rec_.GetImage(el->image_id).registered) {
+          track.push_back(*el);
+        }
+      }
+      if (track.size() >= 2 && p.points[k].allFinite()) rec_.AddPoint3D(p.points[k], track);
+    }
+    return rec_.NumRegImages() >= 2;
+  }
+
+  void Refine() {
+    // The positions are good in angle, not in pixels: a loose, robust first adjustment, then
+    // rounds of filtering, re-triangulation and adjustment as after the incremental mapper's
+    // global adjustments.
+    Triangulator triangulator(graph_, &rec_, o_.triangulation);
+    BundleAdjustmentOptions first = o_.ba;
+    first.loss = LossType::kCauchy;
+    first.loss_scale = 4.0;
+    first.max_num_iterations = std::max(first.max_num_iterations, 50);
+    RunBA("global-first", first);
+    ObservationFilterOptions loose = o_.filter;
+    loose.max_reproj_error = 4 * o_.filter.max_reproj_error;
+    Filter(loose);
+    RunBA("global", o_.ba);
+    for (int round = 0; round < o_.num_refinements; ++round) {
+      const size_t before = rec_.ComputeNumObservations();
+      const size_t removed = Filter(o_.filter);
+      report_.triangulation += triangulator.Retriangulate();
+      const size_t after = rec_.ComputeNumObservations();
+      RunBA("global", o_.ba);
+      const size_t changed = removed + (after > before ? after - before : before - after);
+      if (changed < 0.001 * std::max<size_t>(before, 1)) break;
+    }
+    Filter(o_.filter);
+    RunBA("final", o_.final_ba);
+    Filter(o_.filter);
+  }
+
+  size_t Filter(const ObservationFilterOptions& filter) {
+    Timer timer;
+    const ObservationFilterReport f = FilterObservations(filter, {}, &rec_);
+    report_.filtering.num_observations_removed += f.num_observations_removed;
+    report_.filtering.num_points_removed += f.num_points_removed;
+    for (image_t id : rec_.RegImageIds()) {
+      if (rec_.GetImage(id).NumPoints3D() < static_cast<size_t>(o_.min_image_points)) {
+        LogDebug("global mapper: {} deregistered (too few points left)", rec_.GetImage(id).name);
+        DeRegister(id);
+      }
+    }
+    report_.times.filtering += timer.ElapsedSeconds();
+    return f.num_observations_removed;
+  }
+
+  void DeRegister(image_t id) {
+    // Points left with fewer than two observations go with the image.
+    std::vector<point3D_t> touched;
+    for (const Point2D& p : rec_.GetImage(id).points2D) {
+      if (p.HasPoint3D()) touched.push_back(p.point3D_id);
+    }
+    rec_.DeRegisterImage(id);
+    for (point3D_t pid : touched) {
+      if (rec_.HasPoint3D(pid) && rec_.GetPoint3D(pid).track.size() < 2) rec_.DeletePoint3D(pid);
+    }
+  }
+
+  void RunBA(const char* kind, const BundleAdjustmentOptions& options) {
+    Timer timer;
+    const std::vector<image_t> reg = rec_.RegImageIds();
+    if (reg.size() < 2) return;
+    BundleAdjustmentConfig config;
+    for (image_t id : reg) config.images.insert(id);
+    // Gauge: the image with the most points held, the scale to its best-covisible neighbour.
+    image_t fixed = reg[0];
+    for (image_t id : reg) {
+      if (rec_.GetImage(id).NumPoints3D() > rec_.GetImage(fixed).NumPoints3D()) fixed = id;
+    }
+    image_t scale = kInvalidImageId;
+    for (const auto& [nb, pair] : graph_.Neighbors(fixed)) {
+      if (rec_.GetImage(nb).registered &&
+          (scale == kInvalidImageId ||
+           graph_.pairs()[pair].inlier_matches.size() >
+               graph_.pairs()[graph_.PairIndex(fixed, scale)].inlier_matches.size())) {
+        scale = nb;
+      }
+    }
+    if (scale == kInvalidImageId) scale = reg[0] == fixed ? reg[1] : reg[0];
+    config.constant_poses.insert(fixed);
+    config.scale_reference_image = fixed;
+    config.scale_fixed_image = scale;
+    const BundleAdjustmentSummary s = RunBundleAdjustment(options, config, &rec_);
+    report_.bundle_adjustments.push_back({kind, 0, rec_.NumRegImages(), s});
+    report_.times.global_ba += timer.ElapsedSeconds();
+  }
+
+  const CorrespondenceGraph& graph_;
+  GlobalMapperOptions o_;
+  Reconstruction rec_;
+  MapperReport& report_;
+  GlobalMapperReport& global_;
+  std::map<image_t, Eigen::Quaterniond> rotations_;
+};
+
+}  // namespace
+
+MapperResult RunGlobalMapper(const Reconstruction& images,
+                             const std::vector<ImagePairMatches>& pairs,
+                             const GlobalMapperOptions& options,
+                             GlobalMapperReport* global_report) {
+  options.Check();
+  MapperResult result;
+  MapperReport& report = result.report;
+  GlobalMapperReport local;
+  GlobalMapperReport& global = global_report ? *global_report : local;
+  Timer total;
+  image_t max_id = 0;
+  for (const auto& [id, image] : images.Images()) {
+    MVR_CHECK_MSG(id >= 1, "image ids start at 1");
+    MVR_CHECK_MSG(!image.registered, "input images must not be registered");
+    max_id = std::max(max_id, id);
+  }
+  std::vector<uint32_t> num_points2D(max_id, 0);
+  for (const auto& [id, image] : images.Images()) {
+    num_points2D[id - 1] = static_cast<uint32_t>(image.points2D.size());
+  }
+  Timer graph_timer;
+  CorrespondenceGraph graph;
+  graph.Build(num_points2D, pairs, options.graph);
+  report.graph = graph.statistics();
+  report.times.graph = graph_timer.ElapsedSeconds();
+  if (graph.pairs().empty()) {
+    report.messages.push_back("no verified image pair with enough inlier matches");
+    LogWarning("global mapper: {}", report.messages.back());
+    report.times.total = total.ElapsedSeconds();
+    return result;
+  }
+  GlobalModelBuilder builder(graph, images, options, &report, &global);
+  if (builder.Build()) {
+    LogInfo("global mapper: {} images, {} points", builder.model().NumRegImages(),
+            builder.model().NumPoints3D());
+    result.models.push_back(std::move(builder.model()));
+  } else {
+    report.messages.push_back(
+        "global mapper: no model (the view graph gave no usable rotations "
+        "or positions)");
+    LogWarning("{}", report.messages.back());
+  }
+  report.times.total = total.ElapsedSeconds();
+  return result;
+}
+
+}  // namespace mvr
