@@ -15,6 +15,7 @@
 #include "mvr/matching/synthetic_features.h"
 #include "mvr/matching/two_view_geometry.h"
 #include "mvr/sfm/mapping.h"
+#include "mvr/sfm/synthetic_view_graph.h"
 #include "mvr/synth/random_model.h"
 
 namespace mvr {
@@ -208,6 +209,76 @@ void RunChainCell(const RandomModelOptions& model_options, const StressOptions& 
   }
 }
 
+double MedianOf(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// Rotation averaging on a random 30-view graph: success when every image keeps a rotation and
+// the median error stays below the pair noise (averaging must help) or 0.1 deg.
+void RunRotationCell(double noise_deg, double outliers, const StressOptions& o, Rng* rng,
+                     StressCell* cell) {
+  for (int t = 0; t < cell->trials; ++t) {
+    SyntheticViewGraphOptions go;
+    go.num_images = 30;
+    go.ring_degree = 4;
+    go.rotation_noise_deg = noise_deg;
+    go.outlier_ratio = outliers;
+    go.seed = rng->engine()();
+    const SyntheticViewGraph g = MakeSyntheticViewGraph(go);
+    const RotationAveragingResult r = AverageRotations(g.pairs, {}, 1);
+    bool finite = true;
+    for (const auto& [id, q] : r.cam_from_world) finite = finite && q.coeffs().allFinite();
+    if (!finite) {
+      ++cell->non_finite;
+      continue;
+    }
+    const std::vector<double> e = RotationErrorsDeg(g.cam_from_world, r.cam_from_world);
+    const double median = MedianOf(e);
+    if (r.cam_from_world.size() == g.cam_from_world.size() && median <= std::max(0.1, noise_deg)) {
+      ++cell->successes;
+      cell->worst_rotation_error_deg = std::max(cell->worst_rotation_error_deg, median);
+    }
+  }
+}
+
+// Global positioning from rays through rotations with noise and outlier rays: success when the
+// median direction error between camera centres stays below 1 deg + the rotation noise.
+void RunPositioningCell(double noise_deg, double outliers, const StressOptions& o, Rng* rng,
+                        StressCell* cell) {
+  for (int t = 0; t < cell->trials; ++t) {
+    SyntheticViewGraphOptions go;
+    go.num_images = 12;
+    go.num_points = 300;
+    go.ray_outlier_ratio = outliers;
+    go.seed = rng->engine()();
+    SyntheticViewGraph g = MakeSyntheticViewGraph(go);
+    // Rotation noise enters as a rotation error of each camera's rays.
+    std::map<image_t, Eigen::Quaterniond> error;
+    for (const auto& [id, q] : g.cam_from_world) {
+      const Eigen::Vector3d axis =
+          Eigen::Vector3d(rng->Uniform(-1, 1), rng->Uniform(-1, 1), rng->Uniform(-1, 1))
+              .normalized();
+      error[id] = Eigen::Quaterniond(Eigen::AngleAxisd(noise_deg * M_PI / 180, axis));
+    }
+    for (PositioningRay& ray : g.rays) ray.direction = error[ray.image_id] * ray.direction;
+    const PositioningResult r =
+        PositionCamerasAndPoints(g.rays, g.points.size(), {}, rng->engine()(), 1);
+    bool finite = r.success;
+    for (const auto& [id, c] : r.centers) finite = finite && c.allFinite();
+    if (!finite) {
+      cell->non_finite += !r.success ? 0 : 1;
+      continue;
+    }
+    const double median = MedianOf(CenterDirectionErrorsDeg(g.centers, r.centers));
+    if (median <= 1.0 + noise_deg) {
+      ++cell->successes;
+      cell->worst_rotation_error_deg = std::max(cell->worst_rotation_error_deg, median);
+    }
+  }
+}
+
 }  // namespace
 
 void StressOptions::Check() const {
@@ -225,7 +296,12 @@ StressReport RunStress(const StressOptions& o) {
       o.quick ? std::vector<double>{1e-3, 1e6} : std::vector<double>{1e-3, 1e-1, 1, 1e3, 1e6};
   const std::vector<double> focals =
       o.quick ? std::vector<double>{60, 20000} : std::vector<double>{60, 200, 500, 2000, 20000};
-  const size_t total = 4 * noises.size() * outliers.size() + scales.size() + focals.size();
+  const std::vector<double> rotation_noises =
+      o.quick ? std::vector<double>{1.0, 5.0} : std::vector<double>{0.0, 1.0, 2.0, 5.0};
+  const std::vector<double> pair_outliers =
+      o.quick ? std::vector<double>{0.0, 0.4} : std::vector<double>{0.0, 0.1, 0.2, 0.3, 0.4};
+  const size_t total = 4 * noises.size() * outliers.size() + scales.size() + focals.size() +
+                       2 * rotation_noises.size() * pair_outliers.size();
   Progress progress("stress", total);
   Rng rng(o.seed);
   for (TwoViewCase c : {TwoViewCase::kGeneral, TwoViewCase::kPlanar, TwoViewCase::kRotation,
@@ -275,6 +351,32 @@ StressReport RunStress(const StressOptions& o) {
     RunChainCell(mo, o, &cell);
     report.cells.push_back(cell);
     progress.Advance();
+  }
+  // The global mapper's steps: rotation averaging over outlier pairs and rotation noise, and
+  // positioning over outlier rays and the rotation noise that reaches it.
+  for (double noise : rotation_noises) {
+    for (double out : pair_outliers) {
+      StressCell cell;
+      cell.sweep = "rotation-averaging";
+      cell.name = fmt::format("noise {:g} deg, outlier pairs {:.0f}%", noise, 100 * out);
+      cell.trials = o.trials;
+      cell.easy = noise <= 2.0 && out <= 0.3;
+      RunRotationCell(noise, out, o, &rng, &cell);
+      report.cells.push_back(cell);
+      progress.Advance();
+    }
+  }
+  for (double noise : rotation_noises) {
+    for (double out : pair_outliers) {
+      StressCell cell;
+      cell.sweep = "positioning";
+      cell.name = fmt::format("rotation noise {:g} deg, outlier rays {:.0f}%", noise, 100 * out);
+      cell.trials = std::max(1, o.trials / 2);
+      cell.easy = noise <= 2.0 && out <= 0.3;
+      RunPositioningCell(noise, out, o, &rng, &cell);
+      report.cells.push_back(cell);
+      progress.Advance();
+    }
   }
   for (const StressCell& c : report.cells) report.total_non_finite += c.non_finite;
   return report;

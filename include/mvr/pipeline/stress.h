@@ -6,7 +6,10 @@
 //             1e6 units;
 //   focal     the same chain from very wide (f = 60 px at 640x480) to very narrow (f = 20000 px)
 //             cameras;
-//   collinear the same chain with every camera centre on one straight line (a sideways track).
+//   collinear the same chain with every camera centre on one straight line (a sideways track);
+//   rotation-averaging  the global mapper's rotation averaging on random 30-view graphs over
+//             relative-rotation noise (0-5 deg) and outlier pairs (0-40%);
+//   positioning  its global positioning over rotation noise and outlier rays (0-40%).
 // Every output is checked for non-finite values; a crash would end the sweep, a NaN fails it.
 #pragma once
 
@@ -25,7 +28,7 @@ struct StressOptions {
 };
 
 struct StressCell {
-  std::string sweep;  // "two-view", "scale", "focal", "collinear"
+  std::string sweep;  // "two-view", "scale", "focal", "collinear", "rotation-averaging", ...
   std::string name;   // e.g. "planar, noise 1 px, outliers 50%"
   int trials = 0;
   int successes = 0;                    // the right answer to the stated accuracy
