@@ -17,6 +17,9 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # the reference we compare against
   colmap
+  # the virtual environment of COLMAP 4.2 (pycolmap from PyPI, scripts/setup-colmap42.sh):
+  # benchmarks and colmap-labelled tests only
+  python3 python3-venv
 )
 
 missing=()
