@@ -1,8 +1,13 @@
-// Runs COLMAP 3.8 (the reference) on a folder of images with settings matched to ours: CPU SIFT,
-// the same camera model and known intrinsics when we have them, exhaustive or sequential matching,
-// the incremental mapper. Used by `mvrecon colmap-compare`, `mvrecon bench` and the colmap tests.
+// Runs COLMAP on a folder of images with settings matched to ours: CPU SIFT, the same camera model
+// and known intrinsics when we have them, the same feature budget.
+//   * COLMAP 3.8, Debian's `colmap` executable: exhaustive or sequential matching, the incremental
+//     mapper. Used by `mvrecon colmap-compare`, `mvrecon bench` and the colmap tests.
+//   * COLMAP 4.2, pycolmap 4.2.1 in the virtual environment made by scripts/setup-colmap42.sh,
+//     through scripts/colmap42.py: exhaustive matching, the incremental or the global (GLOMAP)
+//     mapper. Used by `mvrecon bench --datasets` and the colmap tests only.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 namespace mvr {
@@ -24,7 +29,7 @@ struct ColmapRun {
   std::string error;  // which step failed, and the tail of its log
   double feature_seconds = 0, matching_seconds = 0, mapping_seconds = 0;
   double total_seconds() const { return feature_seconds + matching_seconds + mapping_seconds; }
-  std::string model_dir;  // the largest model, as COLMAP binary (work_dir/sparse/N)
+  std::string model_dir;  // the largest model (3.8: binary work_dir/sparse/N; 4.2: text sparse/0)
   int num_models = 0;
   std::string log_path;  // work_dir/colmap.log: everything COLMAP printed
 };
@@ -36,5 +41,31 @@ bool ColmapAvailable(const std::string& colmap_path = "colmap");
 // are read in place. Failure of a step is reported (success = false), not thrown.
 ColmapRun RunColmap(const std::string& images_dir, const std::string& work_dir,
                     const ColmapOptions& options);
+
+struct Colmap42Options {
+  // Camera model, known intrinsics (held fixed when given), threads and feature budget; matching
+  // is always exhaustive (settings.matcher must say so).
+  ColmapOptions settings;
+  std::string python_path;             // the venv's python (FindColmap42Python)
+  std::string script_path;             // empty: scripts/colmap42.py of this checkout
+  std::string mapper = "incremental";  // or "global" (GLOMAP)
+  uint64_t seed = 0;
+  void Check() const;
+};
+
+// scripts/NAME of the checkout the running binary was built in (found upwards from the binary,
+// then below the current folder); empty when there is none.
+std::string FindProjectScript(const std::string& name);
+
+// The python of COLMAP 4.2's venv: explicit_path when given (it must import pycolmap 4.2.1), else
+// what `scripts/setup-colmap42.sh --check` prints (it honours MVR_COLMAP42_VENV). Empty when
+// there is none, with the reason in *why.
+std::string FindColmap42Python(const std::string& explicit_path, std::string* why);
+
+// Runs scripts/colmap42.py in work_dir (database.db, models/, sparse/0 as text, timings.json,
+// colmap.log). Step times are those the script measured (python's start-up and import not
+// included). Failure of a step is reported (success = false), not thrown.
+ColmapRun RunColmap42(const std::string& images_dir, const std::string& work_dir,
+                      const Colmap42Options& options);
 
 }  // namespace mvr
