@@ -1,6 +1,7 @@
 #include "mvr/pipeline/colmap_compare.h"
 
 #include <filesystem>
+#include <functional>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -16,10 +17,9 @@
 namespace fs = std::filesystem;
 
 namespace mvr {
-namespace {
-
-nlohmann::json RunToJson(const ComparedRun& r) {
+nlohmann::json internal::ComparedRunToJson(const ComparedRun& r) {
   return {{"name", r.name},
+          {"ran", r.ran},
           {"success", r.success},
           {"error", r.error},
           {"seconds",
@@ -35,13 +35,13 @@ nlohmann::json RunToJson(const ComparedRun& r) {
           {"mean_reprojection_error_px", r.mean_reprojection_error},
           {"scored", r.scored},
           {"rotation_error_deg_median", r.rotation_error_deg_median},
+          {"rotation_error_deg_max", r.rotation_error_deg_max},
           {"center_error_rel_median", r.center_error_rel_median},
+          {"auc_1deg", r.auc_1deg},
           {"auc_3deg", r.auc_3deg},
           {"auc_5deg", r.auc_5deg},
           {"model_dir", r.model_dir}};
 }
-
-}  // namespace
 
 void ScoreComparedRun(const Workspace& ws, const Reconstruction& model, ComparedRun* run) {
   run->num_registered = model.NumRegImages();
@@ -50,13 +50,67 @@ void ScoreComparedRun(const Workspace& ws, const Reconstruction& model, Compared
   run->mean_reprojection_error = model.ComputeMeanReprojectionError();
   if (!internal::HasGroundTruthModel(ws)) return;
   ModelComparisonOptions co;
-  co.auc_thresholds_deg = {3.0, 5.0};
+  co.auc_thresholds_deg = {1.0, 3.0, 5.0};
   const ModelComparison c = CompareModels(ReadColmapModel(ws.GtDir()), model, co);
   run->scored = c.aligned;
   run->rotation_error_deg_median = c.rotation_error_deg.median;
+  run->rotation_error_deg_max = c.rotation_error_deg.max;
   run->center_error_rel_median = c.center_error_rel.median;
-  run->auc_3deg = c.auc[0];
-  run->auc_5deg = c.auc[1];
+  run->auc_1deg = c.auc[0];
+  run->auc_3deg = c.auc[1];
+  run->auc_5deg = c.auc[2];
+}
+
+ComparedRun RunOursToSparse(const ReconstructOptions& options, Workspace* ws_out,
+                            ReconstructResult* result) {
+  ReconstructOptions ro = options;
+  ro.pipeline.only.clear();
+  ro.pipeline.from.clear();
+  ro.pipeline.skip = {"features"};  // first the input: a scene is rendered unless up to date
+  Reconstruct(ro);
+  ro.pipeline.skip = {"stereo", "hull"};
+  ro.pipeline.from = "features";  // then timed afresh
+  const ReconstructResult rr = Reconstruct(ro);
+  const Workspace ws = Workspace::Open(ro.workspace);
+  ComparedRun ours;
+  ours.name = "mvrecon";
+  for (const StageReport& s : rr.reports) {
+    if (s.status == "failed") ours.error += s.name + ": " + s.reason + "; ";
+    if (s.name == "features") ours.feature_seconds = s.seconds;
+    if (s.name == "matching") ours.matching_seconds = s.seconds;
+    if (s.name == "sparse") ours.mapping_seconds = s.seconds;
+  }
+  ours.total_seconds = ours.feature_seconds + ours.matching_seconds + ours.mapping_seconds;
+  ours.num_images = ListImageFiles(ws.ImagesDir()).size();
+  const fs::path our_model = fs::path(ws.SparseDir()) / "0";
+  if (fs::exists(our_model / "images.txt")) {
+    ours.success = true;
+    ours.model_dir = our_model.string();
+    for (const auto& e : fs::directory_iterator(ws.SparseDir())) {
+      ours.num_models += e.is_directory() && IsColmapModelDir(e.path().string());
+    }
+    ScoreComparedRun(ws, ReadColmapModel(our_model.string()), &ours);
+  }
+  if (ws_out != nullptr) *ws_out = ws;
+  if (result != nullptr) *result = rr;
+  return ours;
+}
+
+ComparedRun ScoreColmapRun(const Workspace& ws, const std::string& name, const ColmapRun& run,
+                           size_t num_images) {
+  ComparedRun r;
+  r.name = name;
+  r.success = run.success;
+  r.error = run.error;
+  r.feature_seconds = run.feature_seconds;
+  r.matching_seconds = run.matching_seconds;
+  r.mapping_seconds = run.mapping_seconds;
+  r.total_seconds = run.total_seconds();
+  r.num_images = num_images;
+  r.num_models = run.num_models;
+  r.model_dir = run.model_dir;
+  if (run.success) ScoreComparedRun(ws, ReadColmapModel(run.model_dir), &r);
+  return r;
 }
 
 ColmapOptions MatchedColmapOptions(const Workspace& ws, const ReconstructOptions& options,
@@ -93,57 +147,24 @@ ColmapComparison CompareWithColmap(const ColmapCompareOptions& options) {
   // mvrecon: features, matching, SfM (no dense stages: COLMAP's side has none either).
   ReconstructOptions ro = options.reconstruct;
   ro.workspace = (fs::path(options.out_dir) / "mvrecon").string();
-  ro.pipeline.only.clear();
-  ro.pipeline.from.clear();
-  ro.pipeline.skip = {"features"};  // first the input: a scene is rendered unless up to date
-  Reconstruct(ro);
-  ro.pipeline.skip = {"stereo", "hull"};
-  ro.pipeline.from = "features";  // then timed afresh
-  const ReconstructResult rr = Reconstruct(ro);
-  const Workspace ws = Workspace::Open(ro.workspace);
-  c.ours.name = "mvrecon";
-  for (const StageReport& s : rr.reports) {
-    if (s.status == "failed") c.ours.error += s.name + ": " + s.reason + "; ";
-    if (s.name == "features") c.ours.feature_seconds = s.seconds;
-    if (s.name == "matching") c.ours.matching_seconds = s.seconds;
-    if (s.name == "sparse") c.ours.mapping_seconds = s.seconds;
-  }
-  c.ours.total_seconds = c.ours.feature_seconds + c.ours.matching_seconds + c.ours.mapping_seconds;
-  const std::vector<std::string> images = ListImageFiles(ws.ImagesDir());
-  c.ours.num_images = c.colmap.num_images = images.size();
-  const fs::path our_model = fs::path(ws.SparseDir()) / "0";
-  if (fs::exists(our_model / "images.txt")) {
-    c.ours.success = true;
-    c.ours.model_dir = our_model.string();
-    for (const auto& e : fs::directory_iterator(ws.SparseDir())) {
-      c.ours.num_models += e.is_directory() && IsColmapModelDir(e.path().string());
-    }
-    ScoreComparedRun(ws, ReadColmapModel(our_model.string()), &c.ours);
-  }
+  Workspace ws(ro.workspace);
+  ReconstructResult rr;
+  c.ours = RunOursToSparse(ro, &ws, &rr);
 
   // COLMAP with matched settings.
-  const ColmapOptions co = MatchedColmapOptions(ws, ro, images.size(),
+  const ColmapOptions co = MatchedColmapOptions(ws, ro, c.ours.num_images,
                                                 options.exhaustive_max_images, options.colmap_path);
   LogInfo("colmap-compare: running COLMAP ({} matching, {} threads)", co.matcher, co.num_threads);
   const ColmapRun run =
       RunColmap(ws.ImagesDir(), (fs::path(options.out_dir) / "colmap").string(), co);
-  c.colmap.name = "colmap";
-  c.colmap.success = run.success;
-  c.colmap.error = run.error;
-  c.colmap.feature_seconds = run.feature_seconds;
-  c.colmap.matching_seconds = run.matching_seconds;
-  c.colmap.mapping_seconds = run.mapping_seconds;
-  c.colmap.total_seconds = run.total_seconds();
-  c.colmap.num_models = run.num_models;
-  c.colmap.model_dir = run.model_dir;
-  if (run.success) ScoreComparedRun(ws, ReadColmapModel(run.model_dir), &c.colmap);
+  c.colmap = ScoreColmapRun(ws, "colmap", run, c.ours.num_images);
   if (c.ours.total_seconds > 0) c.speedup = c.colmap.total_seconds / c.ours.total_seconds;
 
   c.markdown_path = (fs::path(options.out_dir) / "comparison.md").string();
   c.json_path = (fs::path(options.out_dir) / "comparison.json").string();
   nlohmann::json j = {{"input", ro.input},
-                      {"mvrecon", RunToJson(c.ours)},
-                      {"colmap", RunToJson(c.colmap)},
+                      {"mvrecon", internal::ComparedRunToJson(c.ours)},
+                      {"colmap", internal::ComparedRunToJson(c.colmap)},
                       {"speedup", c.speedup},
                       {"colmap_settings",
                        {{"camera_model", co.camera_model},
@@ -162,38 +183,72 @@ ColmapComparison CompareWithColmap(const ColmapCompareOptions& options) {
   return c;
 }
 
+std::string FormatComparedRuns(const std::vector<const ComparedRun*>& runs,
+                               const std::vector<std::string>& headers) {
+  MVR_CHECK(runs.size() == headers.size() && !runs.empty());
+  std::string s = "|";
+  std::string rule = "|---|";
+  for (const std::string& h : headers) {
+    s += " | " + h;
+    rule += "---:|";
+  }
+  s += " |\n" + rule + "\n";
+  auto row = [&](const std::string& name, const std::function<std::string(const ComparedRun&)>& f) {
+    s += "| " + name;
+    for (const ComparedRun* r : runs) s += " | " + f(*r);
+    s += " |\n";
+  };
+  auto f = [](double v, const char* spec) { return fmt::format(fmt::runtime(spec), v); };
+  // Scores of a side that has no aligned model are shown as "-", figures of a side that did not
+  // run as "-".
+  auto scored = [&](double ComparedRun::*field, double scale, const char* spec) {
+    return [=](const ComparedRun& r) { return r.scored ? f(scale * (r.*field), spec) : "-"; };
+  };
+  auto ran = [&](double ComparedRun::*field, const char* spec) {
+    return [=](const ComparedRun& r) { return r.ran ? f(r.*field, spec) : "-"; };
+  };
+  row("status", [](const ComparedRun& r) {
+    return std::string(!r.ran ? "not run" : r.success ? "ok" : "failed");
+  });
+  row("registered images", [](const ComparedRun& r) {
+    return r.ran ? fmt::format("{} / {}", r.num_registered, r.num_images) : "-";
+  });
+  row("models", [](const ComparedRun& r) { return r.ran ? std::to_string(r.num_models) : "-"; });
+  bool any_scored = false;
+  for (const ComparedRun* r : runs) any_scored |= r->scored;
+  if (any_scored) {
+    row("rotation error, median [deg]",
+        scored(&ComparedRun::rotation_error_deg_median, 1, "{:.4f}"));
+    row("rotation error, max [deg]", scored(&ComparedRun::rotation_error_deg_max, 1, "{:.4f}"));
+    row("centre error, median [% of extent]",
+        scored(&ComparedRun::center_error_rel_median, 100, "{:.4f}"));
+    row("relative pose AUC@1deg", scored(&ComparedRun::auc_1deg, 1, "{:.4f}"));
+    row("relative pose AUC@3deg", scored(&ComparedRun::auc_3deg, 1, "{:.4f}"));
+    row("relative pose AUC@5deg", scored(&ComparedRun::auc_5deg, 1, "{:.4f}"));
+  }
+  row("3-D points",
+      [](const ComparedRun& r) { return r.ran ? std::to_string(r.num_points) : "-"; });
+  row("mean track length", ran(&ComparedRun::mean_track_length, "{:.2f}"));
+  row("mean reprojection error [px]", ran(&ComparedRun::mean_reprojection_error, "{:.3f}"));
+  row("features [s]", ran(&ComparedRun::feature_seconds, "{:.2f}"));
+  row("matching + verification [s]", ran(&ComparedRun::matching_seconds, "{:.2f}"));
+  row("mapping [s]", ran(&ComparedRun::mapping_seconds, "{:.2f}"));
+  row("total [s]", ran(&ComparedRun::total_seconds, "{:.2f}"));
+  if (runs.size() > 1) {
+    const ComparedRun& first = *runs[0];
+    row("speed ratio " + headers[0] + " / this", [&](const ComparedRun& r) -> std::string {
+      if (&r == &first) return "1";
+      if (!first.success || !r.success || first.total_seconds <= 0) return "-";
+      return f(r.total_seconds / first.total_seconds, "{:.1f}x");
+    });
+  }
+  return s;
+}
+
 std::string FormatColmapComparison(const ColmapComparison& c) {
   const ComparedRun& a = c.ours;
   const ComparedRun& b = c.colmap;
-  std::string s = "| | mvrecon | COLMAP 3.8 |\n|---|---:|---:|\n";
-  auto row = [&](const std::string& name, const std::string& x, const std::string& y) {
-    s += "| " + name + " | " + x + " | " + y + " |\n";
-  };
-  auto f = [](double v, const char* spec) { return fmt::format(fmt::runtime(spec), v); };
-  // Scores of a side that has no aligned model are shown as "-".
-  auto g = [&](const ComparedRun& r, double v, const char* spec) {
-    return r.scored ? f(v, spec) : std::string("-");
-  };
-  row("registered images", fmt::format("{} / {}", a.num_registered, a.num_images),
-      fmt::format("{} / {}", b.num_registered, b.num_images));
-  row("models", std::to_string(a.num_models), std::to_string(b.num_models));
-  if (a.scored || b.scored) {
-    row("rotation error, median [deg]", g(a, a.rotation_error_deg_median, "{:.4f}"),
-        g(b, b.rotation_error_deg_median, "{:.4f}"));
-    row("centre error, median [% of extent]", g(a, 100 * a.center_error_rel_median, "{:.4f}"),
-        g(b, 100 * b.center_error_rel_median, "{:.4f}"));
-    row("relative pose AUC@3deg", g(a, a.auc_3deg, "{:.4f}"), g(b, b.auc_3deg, "{:.4f}"));
-    row("relative pose AUC@5deg", g(a, a.auc_5deg, "{:.4f}"), g(b, b.auc_5deg, "{:.4f}"));
-  }
-  row("3-D points", std::to_string(a.num_points), std::to_string(b.num_points));
-  row("mean track length", f(a.mean_track_length, "{:.2f}"), f(b.mean_track_length, "{:.2f}"));
-  row("mean reprojection error [px]", f(a.mean_reprojection_error, "{:.3f}"),
-      f(b.mean_reprojection_error, "{:.3f}"));
-  row("features [s]", f(a.feature_seconds, "{:.2f}"), f(b.feature_seconds, "{:.2f}"));
-  row("matching + verification [s]", f(a.matching_seconds, "{:.2f}"),
-      f(b.matching_seconds, "{:.2f}"));
-  row("mapping [s]", f(a.mapping_seconds, "{:.2f}"), f(b.mapping_seconds, "{:.2f}"));
-  row("total [s]", f(a.total_seconds, "{:.2f}"), f(b.total_seconds, "{:.2f}"));
+  std::string s = FormatComparedRuns({&a, &b}, {"mvrecon", "COLMAP 3.8"});
   if (a.success && b.success) {
     s += fmt::format("\nmvrecon is {:.1f}x as fast as COLMAP on this run.\n", c.speedup);
   } else {

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/camera.h"
+#include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage.h"
 
@@ -37,6 +38,9 @@ bool KnownCamera(const Workspace& ws, const ReconstructOptions& options, Camera*
 bool HasGroundTruthModel(const Workspace& ws);
 // WS/report.html and its pictures in WS/report/ (report_html.cpp).
 void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& reports, double seconds);
+
+// Every field of one side of a comparison (colmap_compare.cpp; comparison.json, bench.json).
+nlohmann::json ComparedRunToJson(const ComparedRun& run);
 
 // Hashes the names and bytes of the image files below dir (cache keys of stages reading images).
 void HashImageFolder(const std::string& dir, Hasher* hasher);
