@@ -4,6 +4,7 @@
 #include "commands.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/string_util.h"
+#include "mvr/io/atomic_file.h"
 #include "mvr/pipeline/bench.h"
 #include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/reconstruct.h"
@@ -89,15 +90,28 @@ RunFn AddBench(CLI::App* sub) {
   sub->add_option("--scenes", o->scenes, "Scenes of datasets-synthetic/ (comma-separated)")
       ->delimiter(',')
       ->capture_default_str();
+  sub->add_option("--datasets", o->datasets,
+                  "Real-photo mode: dataset folders DIR/images + DIR/gt (comma-separated); "
+                  "mvrecon against COLMAP 4.2 (incremental, global) and 3.8, one table each")
+      ->delimiter(',');
+  sub->add_flag("--unknown-intrinsics", o->unknown_intrinsics,
+                "With --datasets: no side gets the intrinsics of gt/cameras.txt");
+  sub->add_option("--colmap42-python", o->colmap42_python,
+                  "Python of the COLMAP 4.2 venv (default: scripts/setup-colmap42.sh --check)");
   sub->add_option("--out", o->out_dir, "Output folder (bench.json, bench.md, bench.html)")
       ->required();
-  sub->add_flag("!--no-colmap", o->colmap, "Leave COLMAP out");
-  sub->add_option("--colmap", o->colmap_path, "The COLMAP executable")->capture_default_str();
+  sub->add_flag("!--no-colmap", o->colmap, "Leave COLMAP 3.8 out");
+  sub->add_option("--colmap", o->colmap_path, "The COLMAP 3.8 executable")->capture_default_str();
   sub->add_flag("--quick", o->quick, "Fewer settings (a smoke run of the benchmark)");
   sub->add_option("--threads", o->num_threads, "Threads (<= 0: all)");
   sub->add_option("--seed", o->seed, "Seed of the renders and of every random choice");
   return [o] {
     const BenchResult r = RunBench(*o);
+    if (!o->datasets.empty()) {
+      WriteOutput("-", ReadFileToString(r.markdown_path));
+      LogInfo("wrote {} and {}", r.json_path, r.markdown_path);
+      return kExitOk;
+    }
     WriteOutput("-", FormatBenchTable(r.rows));
     LogInfo("wrote {}, {} and {}", r.json_path, r.markdown_path, r.html_path);
     return kExitOk;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -11,6 +12,7 @@
 #include "mvr/core/logging.h"
 #include "mvr/core/progress.h"
 #include "mvr/eval/pose_metrics.h"
+#include "mvr/features/batch.h"
 #include "mvr/hull/run_hull.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/colmap_model.h"
@@ -253,16 +255,227 @@ std::string BenchHtml(const std::vector<BenchRow>& rows) {
          body + "</body></html>\n";
 }
 
+// One table cell: no line breaks, no column separators.
+std::string Cell(std::string s) {
+  for (char& c : s) {
+    if (c == '\n' || c == '\r' || c == '|') c = ' ';
+  }
+  if (s.size() > 160) s = s.substr(0, 157) + "...";
+  return s;
+}
+
+// The first camera line of DIR/gt/cameras.txt: the known intrinsics of a real-photo dataset.
+Camera FirstGroundTruthCamera(const std::string& gt_dir) {
+  const std::string path = (fs::path(gt_dir) / "cameras.txt").string();
+  std::istringstream in(ReadFileToString(path));
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t start = line.find_first_not_of(" \t\r");
+    if (start == std::string::npos || line[start] == '#') continue;
+    std::istringstream fields(line);
+    camera_t id = 0;
+    if (!(fields >> id)) throw InputError(path, 0, "CAMERA_ID", "malformed first camera line");
+    const Reconstruction gt = ReadColmapTextPoses(gt_dir);
+    if (!gt.Cameras().count(id)) throw InputError(path, 0, "CAMERA_ID", "camera not read");
+    return gt.GetCamera(id);
+  }
+  throw InputError(path, 0, "", "no camera line");
+}
+
+std::string DatasetName(const std::string& dir) {
+  fs::path p = fs::path(dir).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  return p.filename().string();
+}
+
+ComparedRun NotRun(const std::string& name, const std::string& why, size_t num_images) {
+  ComparedRun r;
+  r.name = name;
+  r.ran = false;
+  r.error = why;
+  r.num_images = num_images;
+  return r;
+}
+
+void WriteDatasetBench(const BenchOptions& o, const std::string& colmap42,
+                       const std::vector<DatasetBench>& datasets, BenchResult* result) {
+  nlohmann::json list = nlohmann::json::array();
+  for (const DatasetBench& d : datasets) {
+    nlohmann::json runs = nlohmann::json::array();
+    nlohmann::json ratio = nlohmann::json::object();
+    const ComparedRun& ours = d.runs.front();
+    for (const ComparedRun& r : d.runs) {
+      runs.push_back(internal::ComparedRunToJson(r));
+      if (&r != &ours && ours.success && r.success && ours.total_seconds > 0) {
+        ratio[r.name] = r.total_seconds / ours.total_seconds;
+      }
+    }
+    list.push_back({{"name", d.name},
+                    {"path", d.path},
+                    {"num_images", d.num_images},
+                    {"camera", d.camera},
+                    {"runs", runs},
+                    {"speed_ratio_mvrecon_over_peer", ratio},
+                    {"notes", d.notes}});
+  }
+  const nlohmann::json j = {
+      {"mode", "datasets"},           {"intrinsics", o.unknown_intrinsics ? "unknown" : "known"},
+      {"num_threads", o.num_threads}, {"seed", o.seed},
+      {"colmap42", colmap42},         {"datasets", list}};
+  result->json_path = (fs::path(o.out_dir) / "bench.json").string();
+  result->markdown_path = (fs::path(o.out_dir) / "bench.md").string();
+  WriteStringAtomic(result->json_path, j.dump(2) + "\n");
+  WriteStringAtomic(result->markdown_path, FormatDatasetBench(o, colmap42, datasets));
+}
+
+DatasetBench BenchDataset(const std::string& dir, const BenchOptions& o,
+                          const std::string& python42, const std::string& why42, bool colmap38,
+                          Progress* progress) {
+  DatasetBench d;
+  d.path = fs::absolute(dir).string();
+  d.name = DatasetName(dir);
+  const fs::path gt = fs::path(dir) / "gt";
+  if (!fs::is_directory(fs::path(dir) / "images") || !fs::exists(gt / "cameras.txt") ||
+      !fs::exists(gt / "images.txt")) {
+    throw InputError(dir, "a dataset folder needs images/ and gt/ (cameras.txt, images.txt)");
+  }
+  const fs::path runs = fs::path(o.out_dir) / "runs" / d.name;
+  ReconstructOptions ro;
+  ro.input = dir;
+  ro.workspace = (runs / "mvrecon").string();
+  ro.num_threads = o.num_threads;
+  ro.seed = o.seed;
+  d.camera = "unknown";
+  if (!o.unknown_intrinsics) {
+    const Camera c = FirstGroundTruthCamera(gt.string());
+    ro.camera_model = c.ModelName();
+    ro.camera_params = c.ParamsToString();
+    d.camera = fmt::format("{} {}x{} {}", ro.camera_model, c.width, c.height, ro.camera_params);
+  }
+  Workspace ws = ResolveWorkspace(ro);
+  d.num_images = ListImageFiles(ws.ImagesDir()).size();
+  if (o.unknown_intrinsics && internal::ReadManifest(ws).value("known_intrinsics", false)) {
+    d.notes.push_back("the manifest declares known intrinsics: mvrecon reads them from it");
+  }
+
+  LogInfo("bench {}: mvrecon, features -> sparse ({} images, intrinsics {})", d.name, d.num_images,
+          d.camera);
+  ComparedRun ours;
+  try {
+    ours = RunOursToSparse(ro, &ws);
+  } catch (const std::exception& e) {
+    ours = ComparedRun();
+    ours.name = "mvrecon";
+    ours.num_images = d.num_images;
+    ours.error = e.what();
+  }
+  d.runs.push_back(ours);
+  d.headers.push_back("mvrecon");
+  progress->Advance();
+
+  ColmapOptions co = MatchedColmapOptions(ws, ro, d.num_images, 40, o.colmap_path);
+  if (o.unknown_intrinsics) {  // COLMAP's own guess, refined (as without a manifest)
+    co.camera_model = "SIMPLE_RADIAL";
+    co.camera_params.clear();
+    co.refine_intrinsics = true;
+  }
+  for (const std::string mapper : {"incremental", "global"}) {
+    const std::string name = "colmap42-" + mapper;
+    d.headers.push_back("COLMAP 4.2 " + mapper);
+    if (python42.empty()) {
+      d.runs.push_back(NotRun(name, why42, d.num_images));
+    } else if (co.matcher != "exhaustive") {
+      d.runs.push_back(NotRun(name,
+                              "more than 40 images: scripts/colmap42.py matches "
+                              "exhaustively only",
+                              d.num_images));
+    } else {
+      LogInfo("bench {}: COLMAP 4.2 {} ({} threads)", d.name, mapper, co.num_threads);
+      Colmap42Options c42;
+      c42.settings = co;
+      c42.python_path = python42;
+      c42.mapper = mapper;
+      c42.seed = o.seed;
+      const ColmapRun run = RunColmap42(ws.ImagesDir(), (runs / name).string(), c42);
+      d.runs.push_back(ScoreColmapRun(ws, name, run, d.num_images));
+    }
+    progress->Advance();
+  }
+  d.headers.push_back("COLMAP 3.8");
+  if (colmap38) {
+    LogInfo("bench {}: COLMAP 3.8 ({} matching, {} threads)", d.name, co.matcher, co.num_threads);
+    const ColmapRun run = RunColmap(ws.ImagesDir(), (runs / "colmap38").string(), co);
+    d.runs.push_back(ScoreColmapRun(ws, "colmap38", run, d.num_images));
+  } else {
+    d.runs.push_back(NotRun(
+        "colmap38", o.colmap ? "'" + o.colmap_path + " help' failed" : "left out (--no-colmap)",
+        d.num_images));
+  }
+  progress->Advance();
+  for (const ComparedRun& r : d.runs) {
+    if (!r.error.empty()) d.notes.push_back(r.name + ": " + r.error);
+  }
+  return d;
+}
+
+BenchResult RunDatasetBench(const BenchOptions& o) {
+  std::string why42;
+  const std::string python42 = FindColmap42Python(o.colmap42_python, &why42);
+  const std::string colmap42 =
+      python42.empty() ? "absent: " + why42 : "pycolmap 4.2.1, " + python42;
+  if (python42.empty()) LogWarning("bench: COLMAP 4.2 left out: {}", why42);
+  const bool colmap38 = o.colmap && ColmapAvailable(o.colmap_path);
+  if (o.colmap && !colmap38)
+    LogWarning("bench: COLMAP 3.8 ({}) cannot be run; left out", o.colmap_path);
+  BenchResult result;
+  Progress progress("bench datasets (sides)", 4 * o.datasets.size());
+  for (const std::string& dir : o.datasets) {
+    result.datasets.push_back(BenchDataset(dir, o, python42, why42, colmap38, &progress));
+    // Written after every dataset: a killed run keeps what it measured.
+    WriteDatasetBench(o, colmap42, result.datasets, &result);
+  }
+  return result;
+}
+
 }  // namespace
 
 void BenchOptions::Check() const {
   MVR_CHECK_OPTION(!out_dir.empty(), "out", "give the output folder");
-  MVR_CHECK_OPTION(!scenes.empty(), "scenes", "give at least one scene");
+  MVR_CHECK_OPTION(!scenes.empty() || !datasets.empty(), "scenes", "give at least one scene");
+  MVR_CHECK_OPTION(!unknown_intrinsics || !datasets.empty(), "unknown-intrinsics",
+                   "only with --datasets");
+}
+
+std::string FormatDatasetBench(const BenchOptions& o, const std::string& colmap42,
+                               const std::vector<DatasetBench>& datasets) {
+  std::string s = "# mvrecon bench: real photographs against COLMAP\n\n";
+  s += o.unknown_intrinsics
+           ? "Intrinsics: unknown to every side (mvrecon's own guess; COLMAP: SIMPLE_RADIAL from "
+             "its focal-length guess, refined).\n"
+           : "Intrinsics: known, the first camera of gt/cameras.txt, given to every side and held "
+             "fixed.\n";
+  s += fmt::format(
+      "Threads: {}; seed {}; features: SIFT, up to 8192 per image; exhaustive matching up to 40 "
+      "images. Errors after a similarity alignment of the camera centres to gt/ (the same "
+      "scoring for every side). COLMAP 4.2: {}.\n",
+      o.num_threads > 0 ? std::to_string(o.num_threads) : "all", o.seed, colmap42);
+  for (const DatasetBench& d : datasets) {
+    s += fmt::format("\n## {} ({} images; camera {})\n\n", d.name, d.num_images, d.camera);
+    std::vector<const ComparedRun*> runs;
+    for (const ComparedRun& r : d.runs) runs.push_back(&r);
+    s += FormatComparedRuns(runs, d.headers);
+    if (!d.notes.empty()) {
+      s += "\n";
+      for (const std::string& n : d.notes) s += "* " + Cell(n) + "\n";
+    }
+  }
+  return s;
 }
 
 BenchResult RunBench(const BenchOptions& o) {
   o.Check();
   fs::create_directories(o.out_dir);
+  if (!o.datasets.empty()) return RunDatasetBench(o);
   const bool colmap = o.colmap && ColmapAvailable(o.colmap_path);
   if (o.colmap && !colmap) LogWarning("bench: COLMAP ({}) cannot be run; left out", o.colmap_path);
   BenchOptions opts = o;
@@ -296,17 +509,6 @@ BenchResult RunBench(const BenchOptions& o) {
   }
   return result;
 }
-
-namespace {
-// One table cell: no line breaks, no column separators.
-std::string Cell(std::string s) {
-  for (char& c : s) {
-    if (c == '\n' || c == '\r' || c == '|') c = ' ';
-  }
-  if (s.size() > 160) s = s.substr(0, 157) + "...";
-  return s;
-}
-}  // namespace
 
 std::string FormatBenchTable(const std::vector<BenchRow>& rows) {
   std::string s =

@@ -5,11 +5,21 @@
 // scenes with rectified pairs; the hull sweeps resolution and number of views on the scenes with
 // masks. Writes OUT/bench.json, OUT/bench.md (the table) and OUT/bench.html (Pareto charts of time
 // against error). Times are wall clock on this machine, at the given thread count.
+//
+// `mvrecon bench --datasets DIR,DIR,...` benchmarks real photographs instead: a dataset folder is
+// DIR/images + DIR/gt (a COLMAP text model of the surveyed cameras). For each dataset, in one run,
+// on the same images with the same intrinsics (the first camera line of gt/cameras.txt, held
+// fixed; with unknown_intrinsics none, every side guessing its own): mvrecon through the sparse
+// stage, COLMAP 4.2 incremental and global (pycolmap 4.2.1 in the venv of
+// scripts/setup-colmap42.sh; when absent its columns say so and the rest runs) and COLMAP 3.8,
+// each scored by ScoreComparedRun. Writes OUT/bench.md (one table per dataset) and OUT/bench.json.
 #pragma once
 
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include "mvr/pipeline/colmap_compare.h"
 
 namespace mvr {
 
@@ -21,7 +31,22 @@ struct BenchOptions {
   bool quick = false;  // fewer settings (a smoke run of the benchmark itself)
   int num_threads = -1;
   uint64_t seed = 0;
+  // Real-photo mode (instead of scenes): dataset folders (images/ + gt/).
+  std::vector<std::string> datasets;
+  bool unknown_intrinsics = false;  // no side is given the intrinsics of gt/cameras.txt
+  std::string colmap42_python;      // empty: what scripts/setup-colmap42.sh --check prints
   void Check() const;
+};
+
+// One dataset of the real-photo mode: the sides in table order (mvrecon, COLMAP 4.2 incremental,
+// COLMAP 4.2 global, COLMAP 3.8) and their column headers.
+struct DatasetBench {
+  std::string name, path;
+  size_t num_images = 0;
+  std::string camera;  // "PINHOLE 768x512 689.87,..." given to every side, or "unknown"
+  std::vector<ComparedRun> runs;
+  std::vector<std::string> headers;
+  std::vector<std::string> notes;
 };
 
 struct BenchRow {
@@ -37,11 +62,15 @@ struct BenchRow {
 };
 
 struct BenchResult {
-  std::vector<BenchRow> rows;
-  std::string json_path, markdown_path, html_path;
+  std::vector<BenchRow> rows;                       // scene mode
+  std::vector<DatasetBench> datasets;               // real-photo mode
+  std::string json_path, markdown_path, html_path;  // html: scene mode only
 };
 
 BenchResult RunBench(const BenchOptions& options);
 std::string FormatBenchTable(const std::vector<BenchRow>& rows);  // markdown
+// The real-photo mode's bench.md: a header with the settings, then one table per dataset.
+std::string FormatDatasetBench(const BenchOptions& options, const std::string& colmap42,
+                               const std::vector<DatasetBench>& datasets);
 
 }  // namespace mvr
