@@ -17,3 +17,9 @@ mvr_test(bench_test LABELS accuracy DEPS mvr::io nlohmann_json::nlohmann_json
 if(TARGET bench_test)
   add_dependencies(bench_test mvrecon)
 endif()
+# COLMAP 4.2 (pycolmap in the venv of scripts/setup-colmap42.sh): skipped when the venv is absent.
+mvr_test(colmap42_bench_test LABELS colmap DEPS mvr::io nlohmann_json::nlohmann_json
+         SOURCES colmap42_bench_test.cpp TIMEOUT 300)
+if(TARGET colmap42_bench_test)
+  add_dependencies(colmap42_bench_test mvrecon)
+endif()
