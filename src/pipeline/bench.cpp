@@ -269,14 +269,14 @@ Camera FirstGroundTruthCamera(const std::string& gt_dir) {
   const std::string path = (fs::path(gt_dir) / "cameras.txt").string();
   std::istringstream in(ReadFileToString(path));
   std::string line;
-  while (std::getline(in, line)) {
+  for (int line_number = 1; std::getline(in, line); ++line_number) {
     const size_t start = line.find_first_not_of(" \t\r");
     if (start == std::string::npos || line[start] == '#') continue;
     std::istringstream fields(line);
     camera_t id = 0;
-    if (!(fields >> id)) throw InputError(path, 0, "CAMERA_ID", "malformed first camera line");
-    const Reconstruction gt = ReadColmapTextPoses(gt_dir);
-    if (!gt.Cameras().count(id)) throw InputError(path, 0, "CAMERA_ID", "camera not read");
+    if (!(fields >> id)) throw InputError(path, line_number, "CAMERA_ID", "not a camera id");
+    const Reconstruction gt = ReadColmapTextPoses(gt_dir);  // parses and checks every line
+    MVR_CHECK(gt.Cameras().count(id) == 1);
     return gt.GetCamera(id);
   }
   throw InputError(path, 0, "", "no camera line");
@@ -286,6 +286,17 @@ std::string DatasetName(const std::string& dir) {
   fs::path p = fs::path(dir).lexically_normal();
   if (p.filename().empty()) p = p.parent_path();
   return p.filename().string();
+}
+
+// The first line of an error and, when it has more, its last non-empty line (a log's tail ends
+// with the reason).
+std::string BriefError(const std::string& e) {
+  const size_t first_end = e.find('\n');
+  if (first_end == std::string::npos) return e;
+  size_t last_end = e.find_last_not_of("\n\r \t");
+  const size_t last_start = e.rfind('\n', last_end);
+  if (last_end == std::string::npos || last_start < first_end) return e.substr(0, first_end);
+  return e.substr(0, first_end) + " ... " + e.substr(last_start + 1, last_end - last_start);
 }
 
 ComparedRun NotRun(const std::string& name, const std::string& why, size_t num_images) {
@@ -349,8 +360,9 @@ DatasetBench BenchDataset(const std::string& dir, const BenchOptions& o,
   if (!o.unknown_intrinsics) {
     const Camera c = FirstGroundTruthCamera(gt.string());
     ro.camera_model = c.ModelName();
-    ro.camera_params = c.ParamsToString();
-    d.camera = fmt::format("{} {}x{} {}", ro.camera_model, c.width, c.height, ro.camera_params);
+    ro.camera_params = c.ParamsToString();  // every digit
+    d.camera =
+        fmt::format("{} {}x{} {:g}", ro.camera_model, c.width, c.height, fmt::join(c.params, ","));
   }
   Workspace ws = ResolveWorkspace(ro);
   d.num_images = ListImageFiles(ws.ImagesDir()).size();
@@ -413,7 +425,7 @@ DatasetBench BenchDataset(const std::string& dir, const BenchOptions& o,
   }
   progress->Advance();
   for (const ComparedRun& r : d.runs) {
-    if (!r.error.empty()) d.notes.push_back(r.name + ": " + r.error);
+    if (!r.error.empty()) d.notes.push_back(r.name + ": " + BriefError(r.error));
   }
   return d;
 }
