@@ -432,4 +432,52 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
   return summary;
 }
 
+BundleAdjustmentSummary RunFinalBundleAdjustment(const BundleAdjustmentOptions& options,
+                                                 const BundleAdjustmentConfig& config,
+                                                 int min_track_length, Reconstruction* rec) {
+  if (min_track_length <= 2) return RunBundleAdjustment(options, config, rec);
+  // The points the plain adjustment would take, split by track length.
+  std::set<point3D_t> candidates = config.points;
+  if (candidates.empty()) {
+    for (image_t id : config.images) {
+      for (const Point2D& p : rec->GetImage(id).points2D) {
+        if (p.HasPoint3D()) candidates.insert(p.point3D_id);
+      }
+    }
+  }
+  std::set<point3D_t> long_points, short_points;
+  for (point3D_t id : candidates) {
+    const bool is_long = rec->GetPoint3D(id).track.size() >= static_cast<size_t>(min_track_length);
+    (is_long ? long_points : short_points).insert(id);
+  }
+  bool enough = long_points.size() >= 100;
+  for (image_t id : config.images) {
+    if (!enough) break;
+    if (config.constant_poses.count(id)) continue;
+    size_t n = 0;
+    for (const Point2D& p : rec->GetImage(id).points2D)
+      n += p.HasPoint3D() && long_points.count(p.point3D_id);
+    enough = n >= 10;
+  }
+  if (!enough || short_points.empty()) return RunBundleAdjustment(options, config, rec);
+  BundleAdjustmentConfig poses = config;
+  poses.points = long_points;
+  for (point3D_t id : config.constant_points) {
+    if (!long_points.count(id)) poses.constant_points.erase(id);
+  }
+  BundleAdjustmentSummary summary = RunBundleAdjustment(options, poses, rec);
+  BundleAdjustmentConfig points = config;
+  points.points = short_points;
+  points.constant_poses = config.images;
+  points.scale_fixed_image = kInvalidImageId;
+  points.scale_reference_image = kInvalidImageId;
+  BundleAdjustmentOptions points_only = options;
+  points_only.refine_focal_length = points_only.refine_principal_point = false;
+  points_only.refine_extra_params = false;
+  const BundleAdjustmentSummary s2 = RunBundleAdjustment(points_only, points, rec);
+  summary.success = summary.success && s2.success;
+  summary.seconds += s2.seconds;
+  return summary;
+}
+
 }  // namespace mvr

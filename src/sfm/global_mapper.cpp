@@ -42,6 +42,8 @@ void GlobalMapperOptions::Check() const {
   final_ba.Check();
   MVR_CHECK_OPTION(num_refinements >= 0, "global.num_refinements", "must be >= 0");
   MVR_CHECK_OPTION(min_image_points >= 1, "global.min_image_points", "must be >= 1");
+  MVR_CHECK_OPTION(final_ba_min_track_length >= 2, "global.final_ba_min_track_length",
+                   "must be >= 2");
 }
 
 namespace {
@@ -560,7 +562,10 @@ class GlobalModelBuilder {
     config.constant_poses.insert(fixed);
     config.scale_reference_image = fixed;
     config.scale_fixed_image = scale;
-    const BundleAdjustmentSummary s = RunBundleAdjustment(options, config, &rec_);
+    const BundleAdjustmentSummary s =
+        std::string(kind) == "final"
+            ? RunFinalBundleAdjustment(options, config, o_.final_ba_min_track_length, &rec_)
+            : RunBundleAdjustment(options, config, &rec_);
     report_.bundle_adjustments.push_back({kind, 0, rec_.NumRegImages(), s});
     report_.times.global_ba += timer.ElapsedSeconds();
   }

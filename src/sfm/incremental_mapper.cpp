@@ -60,6 +60,8 @@ void IncrementalMapperOptions::Check() const {
   MVR_CHECK_OPTION(retry_visible_ratio >= 1, "mapper.retry_visible_ratio", "must be >= 1");
   MVR_CHECK_OPTION(max_registration_trials >= 1, "mapper.max_registration_trials", "must be >= 1");
   MVR_CHECK_OPTION(min_model_size >= 2, "mapper.min_model_size", "must be >= 2");
+  MVR_CHECK_OPTION(final_ba_min_track_length >= 2, "mapper.final_ba_min_track_length",
+                   "must be >= 2");
   MVR_CHECK_OPTION(max_num_models >= 1, "mapper.max_num_models", "must be >= 1");
 }
 
@@ -361,7 +363,10 @@ class ModelBuilder {
     BundleAdjustmentConfig config;
     for (image_t id : rec_.RegImageIds()) config.images.insert(id);
     SetGlobalGauge(&config);
-    const BundleAdjustmentSummary s = RunBundleAdjustment(options, config, &rec_);
+    const BundleAdjustmentSummary s =
+        std::string(kind) == "final"
+            ? RunFinalBundleAdjustment(options, config, o_.final_ba_min_track_length, &rec_)
+            : RunBundleAdjustment(options, config, &rec_);
     report_.bundle_adjustments.push_back({kind, model_, rec_.NumRegImages(), s});
     report_.times.global_ba += timer.ElapsedSeconds();
   }

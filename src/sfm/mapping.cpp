@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <map>
+#include <numeric>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -144,6 +145,51 @@ IncrementalMapperOptions ResolveMapperOptions(const MappingOptions& options) {
   return m;
 }
 
+// Keypoints of one image at the same position (a SIFT location with several orientations) are
+// one observation: every match to a duplicate is moved to the first keypoint at that position.
+// Without it the copies' matches look like conflicts (two keypoints of one image in a track),
+// the track builder refuses them, and one scene point is split into several short tracks.
+std::vector<ImagePairMatches> MergeDuplicateKeypoints(const Reconstruction& images,
+                                                      const std::vector<ImagePairMatches>& pairs,
+                                                      size_t* num_moved) {
+  std::map<image_t, std::vector<point2D_t>> canonical;
+  for (const auto& [id, image] : images.Images()) {
+    std::vector<point2D_t> order(image.points2D.size());
+    std::iota(order.begin(), order.end(), 0);
+    auto key = [&](point2D_t k) {
+      return std::make_pair(image.points2D[k].xy.x(), image.points2D[k].xy.y());
+    };
+    std::stable_sort(order.begin(), order.end(),
+                     [&](point2D_t a, point2D_t b) { return key(a) < key(b); });
+    std::vector<point2D_t>& c = canonical[id];
+    c.resize(order.size());
+    for (size_t r = 0; r < order.size(); ++r) {
+      c[order[r]] = (r > 0 && key(order[r]) == key(order[r - 1])) ? c[order[r - 1]] : order[r];
+    }
+  }
+  std::vector<ImagePairMatches> out = pairs;
+  *num_moved = 0;
+  for (ImagePairMatches& p : out) {
+    auto c1 = canonical.find(p.image_id1), c2 = canonical.find(p.image_id2);
+    if (c1 == canonical.end() || c2 == canonical.end()) continue;
+    FeatureMatches& m = p.geometry.inlier_matches;
+    std::set<std::pair<point2D_t, point2D_t>> seen;
+    FeatureMatches kept;
+    kept.reserve(m.size());
+    for (FeatureMatch f : m) {
+      if (f.idx1 >= c1->second.size() || f.idx2 >= c2->second.size()) {
+        kept.push_back(f);  // out of range: the graph reports it
+        continue;
+      }
+      const FeatureMatch g{c1->second[f.idx1], c2->second[f.idx2]};
+      *num_moved += g.idx1 != f.idx1 || g.idx2 != f.idx2;
+      if (seen.insert({g.idx1, g.idx2}).second) kept.push_back(g);
+    }
+    m = std::move(kept);
+  }
+  return out;
+}
+
 // The global mapper shares the incremental one's graph, triangulation, filter and BA settings.
 GlobalMapperOptions ResolveGlobalOptions(const MappingOptions& options,
                                          const IncrementalMapperOptions& m) {
@@ -154,6 +200,7 @@ GlobalMapperOptions ResolveGlobalOptions(const MappingOptions& options,
   g.filter = m.filter;
   g.ba = m.global_ba;
   g.final_ba = m.final_ba;
+  g.final_ba_min_track_length = m.final_ba_min_track_length;
   g.num_threads = options.num_threads;
   g.random_seed = options.random_seed;
   return g;
@@ -183,8 +230,7 @@ bool GlobalIsBetter(const std::vector<Reconstruction>& global,
   const size_t ni = incremental.empty() ? 0 : incremental[0].NumRegImages();
   if (ng != ni) return ng > ni;
   if (global.empty() || incremental.size() != 1) return false;
-  return global[0].ComputeMeanReprojectionError() <
-         incremental[0].ComputeMeanReprojectionError();
+  return global[0].ComputeMeanReprojectionError() < incremental[0].ComputeMeanReprojectionError();
 }
 
 MappingModelSummary SummarizeModel(const Reconstruction& model) {
@@ -228,18 +274,21 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
   const Reconstruction input = MakeMappingInput(matches, features, options.camera);
   const IncrementalMapperOptions m = ResolveMapperOptions(options);
   MappingSummary& summary = result.summary;
+  size_t moved = 0;
+  const std::vector<ImagePairMatches> merged =
+      MergeDuplicateKeypoints(input, matches.pairs, &moved);
+  LogDebug("mapping: {} matches moved to the first keypoint at their position", moved);
   MapperResult mapped;
   if (options.mapper_type == MapperType::kGlobal) {
-    mapped =
-        RunGlobalMapper(input, matches.pairs, ResolveGlobalOptions(options, m), &summary.global);
+    mapped = RunGlobalMapper(input, merged, ResolveGlobalOptions(options, m), &summary.global);
     summary.mapper_name = "global";
     summary.ran_global = true;
     summary.mapper_reason = "sparse.mapper is global";
   } else {
-    mapped = RunIncrementalMapper(input, matches.pairs, m);
+    mapped = RunIncrementalMapper(input, merged, m);
     summary.mapper_reason = "sparse.mapper is incremental";
     if (options.mapper_type == MapperType::kAuto) {
-      const size_t connected = NumConnectedImages(matches.pairs, m.graph.min_num_inliers);
+      const size_t connected = NumConnectedImages(merged, m.graph.min_num_inliers);
       const size_t registered = mapped.models.empty() ? 0 : mapped.models[0].NumRegImages();
       if (registered < connected || mapped.models.size() > 1) {
         const std::string why =
@@ -248,8 +297,8 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
                 : fmt::format("the incremental mapper registered {} of {} connected views",
                               registered, connected);
         LogInfo("mapping: {}: running the global mapper too", why);
-        MapperResult global = RunGlobalMapper(input, matches.pairs,
-                                              ResolveGlobalOptions(options, m), &summary.global);
+        MapperResult global =
+            RunGlobalMapper(input, merged, ResolveGlobalOptions(options, m), &summary.global);
         summary.ran_global = true;
         const bool take = GlobalIsBetter(global.models, mapped.models);
         summary.mapper_reason =

@@ -245,6 +245,49 @@ TEST(BundleAdjustment, RecoversPerturbedModelAndHoldsTheGauge) {
   EXPECT_NEAR(d1 / d0, 1.0, 1e-6);
 }
 
+TEST(BundleAdjustment, FinalAdjustmentTakesThePosesFromTheLongTracks) {
+  Problem p = MakeProblem(7, 0.5, 0.5, 0.02);
+  // Cut a third of the points down to two observations: short tracks.
+  size_t k = 0;
+  std::vector<point3D_t> short_ids;
+  for (auto& [id, pt] : p.start.Points3D()) {
+    if (++k % 3 || pt.track.size() < 3) continue;
+    short_ids.push_back(id);
+  }
+  for (point3D_t id : short_ids) {
+    while (p.start.GetPoint3D(id).track.size() > 2) {
+      const TrackElement el = p.start.GetPoint3D(id).track.back();
+      p.start.DeleteObservation(el.image_id, el.point2D_idx);
+    }
+  }
+  ASSERT_GT(short_ids.size(), 50u);
+  // The poses equal those of an adjustment without the short tracks at all.
+  Reconstruction without = p.start;
+  for (point3D_t id : short_ids) without.DeletePoint3D(id);
+  BundleAdjustmentOptions options;
+  options.max_num_iterations = 100;
+  options.function_tolerance = 1e-12;
+  options.num_threads = 1;
+  ASSERT_TRUE(RunBundleAdjustment(options, GlobalConfig(without), &without).success);
+  const BundleAdjustmentSummary s =
+      RunFinalBundleAdjustment(options, GlobalConfig(p.start), 3, &p.start);
+  ASSERT_TRUE(s.success) << s.message;
+  for (image_t id : p.start.RegImageIds()) {
+    EXPECT_LT((p.start.GetImage(id).cam_from_world.translation -
+               without.GetImage(id).cam_from_world.translation)
+                  .norm(),
+              1e-9);
+  }
+  // The short tracks' points were adjusted to the final poses (their perturbation removed).
+  p.start.UpdatePointErrors();
+  for (point3D_t id : short_ids) EXPECT_LT(p.start.GetPoint3D(id).error, 2.0) << id;
+  // min_track_length 2 is the plain adjustment.
+  Reconstruction plain = without;
+  const BundleAdjustmentSummary s2 =
+      RunFinalBundleAdjustment(options, GlobalConfig(plain), 2, &plain);
+  EXPECT_EQ(s2.num_residuals, 2 * plain.ComputeNumObservations());
+}
+
 TEST(BundleAdjustment, EveryLinearSolverReachesTheSameOptimum) {
   Problem p = MakeProblem(2, 0.5, 0.5, 0.02);
   std::vector<Reconstruction> results;

@@ -83,6 +83,43 @@ TEST(Mapper, SameInputAndSeedGiveTheSameModel) {
   }
 }
 
+TEST(Mapper, KeypointsAtOnePositionAreOneObservation) {
+  // Every keypoint twice (as SIFT gives a location with two orientations), the matches spread
+  // over both copies: the tracks must come out as long as without the copies.
+  const Reconstruction gt = test::MakeOrbitGroundTruth(10, 3000, 500, 640, 480, 21);
+  test::SceneNoiseOptions noise;
+  noise.random_seed = 22;
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+  std::vector<FeatureSet> doubled = input.features;
+  for (FeatureSet& f : doubled) {
+    const size_t n = f.keypoints.size();
+    for (size_t k = 0; k < n; ++k) f.keypoints.push_back(f.keypoints[k]);
+    FeatureDescriptors d(2 * n, f.descriptors.cols());
+    d << f.descriptors, f.descriptors;
+    f.descriptors = d;
+  }
+  MatchSet matches = input.matches;
+  uint32_t flip = 0;
+  for (ImagePairMatches& p : matches.pairs) {
+    const uint32_t n1 = input.features[p.image_id1 - 1].keypoints.size();
+    const uint32_t n2 = input.features[p.image_id2 - 1].keypoints.size();
+    for (FeatureMatch& m : p.geometry.inlier_matches) {
+      if (++flip % 3 == 0) m.idx1 += n1;
+      if (flip % 2 == 0) m.idx2 += n2;
+    }
+  }
+  const MappingResult plain = RunMapping(input.matches, input.features, KnownIntrinsics(gt));
+  const MappingResult copies = RunMapping(matches, doubled, KnownIntrinsics(gt));
+  ASSERT_TRUE(plain.summary.success && copies.summary.success);
+  EXPECT_EQ(copies.models[0].NumRegImages(), 10u);
+  EXPECT_EQ(copies.summary.mapper.graph.tracks.num_refused_matches,
+            plain.summary.mapper.graph.tracks.num_refused_matches);
+  EXPECT_NEAR(copies.models[0].ComputeMeanTrackLength(), plain.models[0].ComputeMeanTrackLength(),
+              0.02 * plain.models[0].ComputeMeanTrackLength());
+  EXPECT_LT(CompareModels(gt, copies.models[0]).rotation_error_deg.median,
+            1.2 * CompareModels(gt, plain.models[0]).rotation_error_deg.median + 0.002);
+}
+
 TEST(Mapper, EstimatesUnknownIntrinsics) {
   // Focal 500 while the guess from the image size is 1.2 * 640 = 768: refined in global BA.
   const Reconstruction gt = test::MakeOrbitGroundTruth(16, 4000, 500, 640, 480, 4);

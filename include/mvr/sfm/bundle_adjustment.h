@@ -94,6 +94,18 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
                                             const BundleAdjustmentConfig& config,
                                             Reconstruction* reconstruction);
 
+// The last adjustment of a model: the poses (and intrinsics) from the points seen by at least
+// min_track_length images only, then the points of shorter tracks alone with every pose held.
+// A two-view point constrains its pair no more than the verified two-view geometry did, and on
+// real photographs the short tracks hold most of the wrong matches that survive verification:
+// with them, the adjustment bends the model (measured on the Strecha castle: 0.28 -> 0.13 deg
+// median rotation error with min_track_length 3). Falls back to one plain adjustment when the
+// long tracks are too few (fewer than 100, or fewer than 10 in some variable image).
+BundleAdjustmentSummary RunFinalBundleAdjustment(const BundleAdjustmentOptions& options,
+                                                 const BundleAdjustmentConfig& config,
+                                                 int min_track_length,
+                                                 Reconstruction* reconstruction);
+
 // Picks the linear solver kAuto would pick for this many variable images.
 BALinearSolver ChooseLinearSolver(const BundleAdjustmentOptions& options, size_t num_images);
 

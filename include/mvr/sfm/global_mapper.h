@@ -45,8 +45,9 @@ struct GlobalMapperOptions {
   ObservationFilterOptions filter;
   BundleAdjustmentOptions ba = IncrementalMapperOptions::DefaultGlobalBA();
   BundleAdjustmentOptions final_ba = IncrementalMapperOptions::DefaultFinalBA();
-  int num_refinements = 3;    // (adjust, filter, re-triangulate) rounds before the final BA
-  int min_image_points = 15;  // images left with fewer points are deregistered
+  int num_refinements = 3;            // (adjust, filter, re-triangulate) rounds before the final BA
+  int final_ba_min_track_length = 3;  // as IncrementalMapperOptions
+  int min_image_points = 15;          // images left with fewer points are deregistered
   int num_threads = -1;
   uint64_t random_seed = 0;
   void Check() const;

@@ -55,6 +55,9 @@ struct IncrementalMapperOptions {
   // The final adjustment runs once more when filtering and re-triangulation changed more than
   // this fraction of the observations.
   double final_ba_repeat_change = 0.005;
+  // The final adjustments take the poses from tracks of at least this many images
+  // (RunFinalBundleAdjustment); 2 = every point.
+  int final_ba_min_track_length = 3;
   bool multiple_models = true;  // leftover images may start further models
   int min_model_size = 3;       // smaller models are discarded (their images stay available)
   int max_num_models = 20;
