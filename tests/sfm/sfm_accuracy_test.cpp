@@ -86,7 +86,7 @@ TEST(SfmAccuracy, WalkLoopClosingRemovesTheDrift) {
 // features live for at most max_track_run consecutive views (the ground truth follows a facade
 // point along the whole street, no detector does).
 void CheckRenderedScene(const std::string& scene, bool walk, double keep_ratio,
-                        int max_track_run = 0) {
+                        int max_track_run = 0, MapperType mapper = MapperType::kAuto) {
   const std::string dir =
       EnsureSceneRendered(ResolveSceneFile(scene), 0, test::FixtureCacheDir() + "/synth");
   const Reconstruction gt = ReadColmapText(dir + "/gt");
@@ -95,8 +95,10 @@ void CheckRenderedScene(const std::string& scene, bool walk, double keep_ratio,
   noise.point_keep_ratio = keep_ratio;
   noise.max_track_run = max_track_run;
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
-  const MappingResult result = RunMapping(input.matches, input.features, KnownIntrinsics(gt));
-  ExpectAccurate(gt, result, "rendered " + scene);
+  MappingOptions options = KnownIntrinsics(gt);
+  options.mapper_type = mapper;
+  const MappingResult result = RunMapping(input.matches, input.features, options);
+  ExpectAccurate(gt, result, "rendered " + scene + " (" + MapperTypeName(mapper) + " mapper)");
   if (walk) {
     MappingOptions o = KnownIntrinsics(gt);
     o.loop_closing = false;
@@ -118,6 +120,12 @@ TEST(SfmAccuracy, RenderedOrbit) {
 }
 TEST(SfmAccuracy, RenderedTurntable) {
   CheckRenderedScene("turntable", false, 1.0);
+}
+TEST(SfmAccuracy, RenderedTurntableGlobalMapper) {
+  CheckRenderedScene("turntable", false, 1.0, 0, MapperType::kGlobal);
+}
+TEST(SfmAccuracy, RenderedTurntableFewFeaturesAuto) {
+  CheckRenderedScene("turntable", false, 0.15, 0, MapperType::kAuto);
 }
 TEST(SfmAccuracy, RenderedWalk) {
   CheckRenderedScene("walk", true, 0.5, 6);
