@@ -290,7 +290,16 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
     if (options.mapper_type == MapperType::kAuto) {
       const size_t connected = NumConnectedImages(merged, m.graph.min_num_inliers);
       const size_t registered = mapped.models.empty() ? 0 : mapped.models[0].NumRegImages();
-      if (registered < connected || mapped.models.size() > 1) {
+      const bool incomplete = registered < connected || mapped.models.size() > 1;
+      if (incomplete && options.camera.params.empty()) {
+        // The view graph's relative rotations come from essential matrices of guessed
+        // intrinsics then: on eth3d-pipes (focal guessed 2.2x too long) the global model came
+        // out mirrored. Until focal lengths are estimated from the graph, only on request.
+        summary.mapper_reason = fmt::format(
+            "auto: the incremental mapper registered {} of {} connected views; no global mapper "
+            "with unknown intrinsics (sparse.mapper global forces it)",
+            registered, connected);
+      } else if (incomplete) {
         const std::string why =
             mapped.models.size() > 1
                 ? fmt::format("the incremental mapper gave {} models", mapped.models.size())
