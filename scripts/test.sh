@@ -22,16 +22,20 @@ if [ "$bad" != "0" ]; then
 fi
 
 echo "== release build"
-./scripts/build.sh build
+# Tests and benchmarks are asked for explicitly: scripts/run.sh configures the same build/ with
+# MVR_BUILD_TESTS=OFF, and the CMake cache would otherwise keep that and build no test at all.
+./scripts/build.sh build -DMVR_BUILD_TESTS=ON -DMVR_BUILD_BENCHMARKS=ON
 echo "== tests (all labels)"
-(cd build && ctest -j "$JOBS" --output-on-failure --timeout 900 "$@")
+# --no-tests=error: a build that produced no test (or a label that selects none) is a failure,
+# not a green run.
+(cd build && ctest -j "$JOBS" --no-tests=error --output-on-failure --timeout 900 "$@")
 
 if [ "$SANITIZE" = 1 ]; then
   echo "== sanitizer build (ASan + UBSan)"
-  MVR_BUILD_TYPE=RelWithDebInfo ./scripts/build.sh build-asan -DMVR_SANITIZE=ON -DMVR_BUILD_BENCHMARKS=OFF \
-     -DMVR_UNIT_TESTS_ONLY=ON
+  MVR_BUILD_TYPE=RelWithDebInfo ./scripts/build.sh build-asan -DMVR_SANITIZE=ON -DMVR_BUILD_TESTS=ON \
+     -DMVR_BUILD_BENCHMARKS=OFF -DMVR_UNIT_TESTS_ONLY=ON
   echo "== unit tests under sanitizers"
   (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-     ctest -j "$JOBS" -L unit --output-on-failure --timeout 900)
+     ctest -j "$JOBS" -L unit --no-tests=error --output-on-failure --timeout 900)
 fi
 echo "== all tests passed in $(( $(date +%s) - start )) s"
