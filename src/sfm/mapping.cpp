@@ -445,6 +445,10 @@ void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction
   for (size_t k = 0; k < models->size(); ++k) {
     Reconstruction& model = (*models)[k];
     if (have_images) ColorPointsFromImages(images_dir, &model);
+    // COLMAP's ERROR column is each point's mean reprojection error; readers such as pycolmap
+    // average it into the model's mean reprojection error, so -1 ("not computed") must not reach
+    // the file.
+    model.UpdatePointErrors();
     const std::string dir = (fs::path(temp) / std::to_string(k)).string();
     fs::create_directories(dir);
     WriteColmapText(dir, model);

@@ -60,6 +60,14 @@ TEST(MapWorkspace, WritesModelsPointsAndSummary) {
   EXPECT_EQ(model.NumRegImages(), 10u);
   EXPECT_GT(model.NumPoints3D(), 1000u);
   model.Validate();
+  // The ERROR column holds each point's mean reprojection error (COLMAP's convention), as
+  // recomputed from the model that was read back.
+  Reconstruction recomputed = model;
+  recomputed.UpdatePointErrors();
+  for (const auto& [id, point] : model.Points3D()) {
+    ASSERT_GE(point.error, 0.0) << "point " << id;
+    EXPECT_NEAR(point.error, recomputed.GetPoint3D(id).error, 1e-9) << "point " << id;
+  }
   // Coloured points: every image has green 100 and blue 200.
   const PlyData ply = ReadPly(ws + "/sparse/points.ply");
   ASSERT_TRUE(ply.HasColors());
