@@ -148,7 +148,12 @@ void WriteStereoPairOutputs(const std::string& out_dir, const BitmapF& disparity
     if (depth_out) *depth_out = depth;
   }
   summary->output_dir = out_dir;
-  WriteStringAtomic((dir / "stereo.json").string(), StereoPairSummaryToJson(*summary));
+}
+
+void WriteStereoPairSummary(const StereoPairSummary& summary) {
+  fs::create_directories(summary.output_dir);
+  WriteStringAtomic((fs::path(summary.output_dir) / "stereo.json").string(),
+                    StereoPairSummaryToJson(summary));
 }
 
 StereoPairSummary RunStereoPair(const std::string& left_path, const std::string& right_path,
@@ -178,6 +183,7 @@ StereoPairSummary RunStereoPair(const std::string& left_path, const std::string&
   const BitmapF disparity = matcher.Compute(left, right, &summary.stats);
   WriteStereoPairOutputs(out_dir, disparity, left, options, Rigid3d(), &summary);
   summary.success = true;
+  WriteStereoPairSummary(summary);  // once final: it records the success
   return summary;
 }
 
@@ -424,6 +430,7 @@ StereoWorkspaceSummary RunStereoWorkspace(const StereoWorkspaceLayout& layout,
       PairResult result;
       WriteStereoPairOutputs(out_dir, disparity, left, po, left_from_world, &s, &result.depth);
       s.success = true;
+      WriteStereoPairSummary(s);
       if (s.has_depth && options.fuse) {
         result.colour = left;
         result.calibration = po.calibration;

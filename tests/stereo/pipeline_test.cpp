@@ -129,6 +129,8 @@ TEST(StereoPipeline, PairWritesDisparityDepthPointsAndJson) {
   EXPECT_EQ(j["method"], "sgm");
   EXPECT_EQ(j["max_disparity"], 32);
   EXPECT_GT(j["compute_ms"].get<double>(), 0.0);
+  // Written once the result is final: it records the success.
+  EXPECT_TRUE(j["success"].get<bool>());
 }
 
 TEST(StereoPipeline, ImagesOfDifferentSizesNameBothFiles) {
@@ -193,6 +195,9 @@ TEST(StereoPipeline, WorkspaceWithGivenRectifiedPairs) {
   EXPECT_LT(s.pairs[0].stats.num_disparities, 64);  // from the points, not the default 128
   const BitmapF z = ReadPfm(ws.File("stereo/a_b/depth.pfm"));
   EXPECT_NEAR(z(100, 60), depth, 0.05);
+  const nlohmann::json pair_json =
+      nlohmann::json::parse(ReadFileToString(ws.File("stereo/a_b/stereo.json")));
+  EXPECT_TRUE(pair_json["success"].get<bool>());
   const PlyData fused = ReadPly(ws.File("stereo/fused.ply"));
   ASSERT_GT(fused.vertices.size(), 1000u);
   // Within 2% of the depth (a quarter pixel of disparity).

@@ -43,6 +43,7 @@ TEST(StereoCli, PairModeWritesTheOutputs) {
         << out;
     const nlohmann::json j = nlohmann::json::parse(ReadFileToString(o + "/stereo.json"));
     EXPECT_EQ(j["method"], method);
+    EXPECT_TRUE(j["success"].get<bool>()) << "stereo.json written before the result was final";
     EXPECT_EQ(j["max_disparity"], 32);
     EXPECT_GE(j["compute_ms"].get<double>(), 0.0);
     EXPECT_EQ(ReadPfm(o + "/disparity.pfm").width, 128);

@@ -46,11 +46,15 @@ struct StereoPairSummary {
 StereoPairSummary RunStereoPair(const std::string& left_path, const std::string& right_path,
                                 const std::string& out_dir, const StereoPairOptions& options);
 
-// Writes a pair's output folder from its results; `colour` is the (rectified) left image.
+// Writes a pair's output folder from its results (images, depth, points; not stereo.json);
+// `colour` is the (rectified) left image. Sets summary->output_dir.
 void WriteStereoPairOutputs(const std::string& out_dir, const BitmapF& disparity,
                             const BitmapU8& colour, const StereoPairOptions& options,
                             const Rigid3d& left_from_world, StereoPairSummary* summary,
                             BitmapF* depth_out = nullptr);
+// Writes summary.output_dir/stereo.json. Called once the summary is final (success set), so the
+// file never says a pair failed that succeeded.
+void WriteStereoPairSummary(const StereoPairSummary& summary);
 
 // "LEFT RIGHT [BASELINE]" lines; '#' comments and empty lines are skipped. Throws InputError
 // naming the file and line.
