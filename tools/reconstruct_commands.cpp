@@ -42,7 +42,7 @@ RunFn AddReconstruct(CLI::App* sub) {
     const ReconstructResult r = Reconstruct(*o);
     WriteOutput("-", FormatRunSummary(r.reports, r.seconds));
     for (const StageReport& s : r.reports) {
-      if (s.status == "failed") return kExitFailed;
+      if (s.status == StageStatus::kFailed) return kExitFailed;
     }
     return kExitOk;
   };

@@ -51,7 +51,35 @@ Stage* Pipeline::FindStage(const std::string& name) const {
   return nullptr;
 }
 
+const char* StageActionName(StageAction action) {
+  switch (action) {
+    case StageAction::kRun:
+      return "run";
+    case StageAction::kCached:
+      return "cached";
+    case StageAction::kSkipped:
+      return "skipped";
+    case StageAction::kKept:
+      return "kept";
+  }
+  return "?";
+}
+
 namespace {
+
+// The status of a stage that is not run (a stage to run gets its status from running it).
+StageStatus StatusBeforeRunning(StageAction action) {
+  switch (action) {
+    case StageAction::kCached:
+      return StageStatus::kCached;
+    case StageAction::kKept:
+      return StageStatus::kKept;
+    case StageAction::kRun:
+    case StageAction::kSkipped:
+      break;
+  }
+  return StageStatus::kSkipped;
+}
 
 // Decides what to do with one stage, given the keys of the stages before it. The key is computed
 // now (not up front) because a stage's inputs may only exist once the stages before it have run.
@@ -87,19 +115,19 @@ PlannedStage Decide(const Stage& stage, const Workspace& ws, const PipelineOptio
   const bool selected =
       std::find(options.only.begin(), options.only.end(), p.name) != options.only.end();
   if (!needed.needed) {
-    p.action = "skipped";
+    p.action = StageAction::kSkipped;
     p.reason = needed.reason;
   } else if ((!options.only.empty() && !selected) || !*reached_from) {
-    p.action = "kept";
+    p.action = StageAction::kKept;
     p.reason = !options.only.empty() ? "not in --only" : "before --from " + options.from;
   } else if (options.force || selected || !options.from.empty()) {
-    p.action = "run";
+    p.action = StageAction::kRun;
     p.reason = options.force ? "--force" : selected ? "--only" : "--from " + options.from;
   } else if (stamp == p.key) {
-    p.action = "cached";
+    p.action = StageAction::kCached;
     p.reason = "up to date";
   } else {
-    p.action = "run";
+    p.action = StageAction::kRun;
     p.reason = stamp.empty() ? "not done yet" : "inputs or options changed";
   }
   return p;
@@ -116,7 +144,7 @@ std::vector<PlannedStage> Pipeline::MakePlan(const Workspace& ws,
   for (const auto& stage : stages_) {
     plan.push_back(Decide(*stage, ws, options, &keys, &reached_from));
     // A stage that will run changes its outputs: what depends on it will run too.
-    if (plan.back().action == "run") keys[plan.back().name] += "+rerun";
+    if (plan.back().action == StageAction::kRun) keys[plan.back().name] += "+rerun";
   }
   return plan;
 }
@@ -133,17 +161,17 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
     const PlannedStage p = Decide(*stage, ws, options, &keys, &reached_from);
     StageReport report;
     report.name = p.name;
-    report.status = p.action;
+    report.status = StatusBeforeRunning(p.action);
     report.reason = p.reason;
     std::string blocked_by;
     for (const std::string& dep : stage->DependsOn()) {
       if (failed.count(dep)) blocked_by = dep;
     }
-    if (p.action == "run" && !blocked_by.empty()) {
-      report.status = "skipped";
+    if (p.action == StageAction::kRun && !blocked_by.empty()) {
+      report.status = StageStatus::kSkipped;
       report.reason = "needs " + blocked_by + ", which failed";
       failed.insert(p.name);
-    } else if (p.action == "run") {
+    } else if (p.action == StageAction::kRun) {
       LogInfo("stage {}: {} ({})", p.name, "running", p.reason);
       const std::string out_dir = stage->OutputDir(ws);
       std::error_code ec;
@@ -154,10 +182,10 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
       ResetPeakMemory();
       try {
         stage->Run(ws, &report);
-        report.status = "ran";
+        report.status = StageStatus::kRan;
         WriteStageStamp(out_dir, p.name, p.key);
       } catch (const std::exception& e) {
-        report.status = "failed";
+        report.status = StageStatus::kFailed;
         report.reason = e.what();
         failed.insert(p.name);
         LogError("stage {} failed: {}", p.name, e.what());
@@ -166,7 +194,7 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
       report.peak_memory_mb = PeakMemoryBytes() / (1024.0 * 1024.0);
       report.name = p.name;  // a stage may not rename itself
     } else {
-      LogInfo("stage {}: {} ({})", p.name, p.action, p.reason);
+      LogInfo("stage {}: {} ({})", p.name, StageActionName(p.action), p.reason);
     }
     reports.push_back(report);
     if (options.on_stage_done) options.on_stage_done(reports);
@@ -177,7 +205,7 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
 std::string FormatPlan(const std::vector<PlannedStage>& plan) {
   std::string s = fmt::format("{:<12} {:<8} {}\n", "stage", "action", "why");
   for (const PlannedStage& p : plan)
-    s += fmt::format("{:<12} {:<8} {}\n", p.name, p.action, p.reason);
+    s += fmt::format("{:<12} {:<8} {}\n", p.name, StageActionName(p.action), p.reason);
   return s;
 }
 

@@ -54,7 +54,7 @@ Pipeline BuildPipeline(const ReconstructOptions& options) {
 
 nlohmann::json ReportToJson(const StageReport& r) {
   return {{"name", r.name},
-          {"status", r.status},
+          {"status", StageStatusName(r.status)},
           {"reason", r.reason},
           {"seconds", r.seconds},
           {"peak_memory_mb", r.peak_memory_mb},
@@ -66,7 +66,7 @@ nlohmann::json ReportToJson(const StageReport& r) {
 void WriteReportJson(const Workspace& ws, const std::vector<StageReport>& reports, double seconds) {
   nlohmann::json j;
   j["workspace"] = ws.root();
-  j["input"] = {{"kind", ws.input().kind}, {"source", ws.input().source}};
+  j["input"] = {{"kind", InputKindName(ws.input().kind)}, {"source", ws.input().source}};
   j["seconds"] = seconds;
   j["stages"] = nlohmann::json::array();
   for (const StageReport& r : reports) j["stages"].push_back(ReportToJson(r));
@@ -93,12 +93,12 @@ Workspace ResolveWorkspace(const ReconstructOptions& options) {
       in = WorkspaceInput::Below((fs::path(options.workspace) / "input").string());
       in.images_dir = dir.string();  // a plain folder of images, read in place
     }
-    in.kind = "folder";
+    in.kind = InputKind::kFolder;
     in.source = dir.string();
     if (!options.masks_dir.empty()) in.masks_dir = fs::absolute(options.masks_dir).string();
   } else {
     in = WorkspaceInput::Below((fs::path(options.workspace) / "scene").string());
-    in.kind = "scene";
+    in.kind = InputKind::kScene;
     in.source = fs::absolute(ResolveSceneFile(options.input)).string();
   }
   return Workspace(options.workspace, in);
@@ -139,10 +139,10 @@ std::string FormatRunSummary(const std::vector<StageReport>& reports, double sec
     std::string details;
     for (const auto& [k, v] : r.counts) details += fmt::format("{}={:g} ", k, v);
     for (const auto& [k, v] : r.errors) details += fmt::format("{}={:.4g} ", k, v);
-    if (r.status != "ran") details = r.reason + (details.empty() ? "" : "; " + details);
+    if (r.status != StageStatus::kRan) details = r.reason + (details.empty() ? "" : "; " + details);
     if (!r.warnings.empty()) details += fmt::format("({} warnings)", r.warnings.size());
-    s += fmt::format("{:<10} {:<8} {:>8.2f} {:>8.0f}  {}\n", r.name, r.status, r.seconds,
-                     r.peak_memory_mb, details);
+    s += fmt::format("{:<10} {:<8} {:>8.2f} {:>8.0f}  {}\n", r.name, StageStatusName(r.status),
+                     r.seconds, r.peak_memory_mb, details);
   }
   s += fmt::format("total {:.2f} s\n", seconds);
   return s;

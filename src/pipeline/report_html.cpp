@@ -80,8 +80,8 @@ std::string StageTable(const std::vector<StageReport>& reports) {
     std::string counts, errors;
     for (const auto& [k, v] : r.counts) counts += fmt::format("{}={:.4g}<br>", HtmlEscape(k), v);
     for (const auto& [k, v] : r.errors) errors += fmt::format("{}={:.4g}<br>", HtmlEscape(k), v);
-    std::string status = HtmlEscape(r.status);
-    if (r.status != "ran") status += "<br><small>" + HtmlEscape(r.reason) + "</small>";
+    std::string status = HtmlEscape(StageStatusName(r.status));
+    if (r.status != StageStatus::kRan) status += "<br><small>" + HtmlEscape(r.reason) + "</small>";
     if (!r.warnings.empty()) {
       status += fmt::format("<br><small>{} warning(s): {}</small>", r.warnings.size(),
                             HtmlEscape(r.warnings.front()));
@@ -240,7 +240,7 @@ std::string TimeErrorCharts(const Workspace& ws, const std::vector<StageReport>&
   for (const Spec& spec : specs) {
     if (!by_name.count(spec.stage)) continue;
     const StageReport& r = *by_name.at(spec.stage);
-    if (r.status != "ran" || !r.errors.count(spec.error)) continue;
+    if (r.status != StageStatus::kRan || !r.errors.count(spec.error)) continue;
     double e = r.errors.at(spec.error);
     if (std::string(spec.error) == "iou") e = 1.0 - e;
     std::vector<ChartSeries> series(1);
@@ -281,7 +281,8 @@ void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& report
   fs::create_directories(pictures);
   std::string body;
   body += fmt::format("<h1>mvrecon report</h1>\n<p>input: {} ({}); total {:.2f} s</p>\n",
-                      HtmlEscape(ws.input().source), HtmlEscape(ws.input().kind), seconds);
+                      HtmlEscape(ws.input().source), HtmlEscape(InputKindName(ws.input().kind)),
+                      seconds);
   body += StageTable(reports);
   body += TimeChart(reports);
   try {

@@ -9,6 +9,22 @@
 
 namespace mvr {
 
+const char* StageStatusName(StageStatus status) {
+  switch (status) {
+    case StageStatus::kRan:
+      return "ran";
+    case StageStatus::kCached:
+      return "cached";
+    case StageStatus::kSkipped:
+      return "skipped";
+    case StageStatus::kKept:
+      return "kept";
+    case StageStatus::kFailed:
+      return "failed";
+  }
+  return "?";
+}
+
 std::string ReadStageStamp(const std::string& output_dir) {
   const std::string path = (std::filesystem::path(output_dir) / "stamp.json").string();
   if (!std::filesystem::exists(path)) return "";

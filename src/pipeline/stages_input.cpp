@@ -63,7 +63,7 @@ class RenderStage : public Stage {
     }
   }
   StageDecision Needed(const Workspace& ws) const override {
-    if (ws.input().kind != "scene") return {false, "input is a folder of images"};
+    if (ws.input().kind != InputKind::kScene) return {false, "input is a folder of images"};
     return {true, ""};
   }
   void Run(const Workspace& ws, StageReport* report) override {
@@ -112,7 +112,7 @@ class FeaturesStage : public Stage {
     HashImageFolder(ws.ImagesDir(), h);
   }
   StageDecision Needed(const Workspace& ws) const override {
-    if (ws.input().kind != "scene" && !fs::is_directory(ws.ImagesDir())) {
+    if (ws.input().kind != InputKind::kScene && !fs::is_directory(ws.ImagesDir())) {
       return {false, "no image folder " + ws.ImagesDir()};
     }
     return {true, ""};

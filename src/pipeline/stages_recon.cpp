@@ -133,7 +133,8 @@ class MatchingStage : public Stage {
     if (fs::exists(pairs_)) h->AddFile(pairs_);
   }
   StageDecision Needed(const Workspace& ws) const override {
-    if (ws.input().kind != "scene" && CountImages(ws) < 2) return {false, "fewer than 2 images"};
+    if (ws.input().kind != InputKind::kScene && CountImages(ws) < 2)
+      return {false, "fewer than 2 images"};
     return {true, ""};
   }
   void Run(const Workspace& ws, StageReport* report) override {
@@ -235,8 +236,9 @@ class SparseStage : public Stage {
       // A dataset layout given by the user: FOLDER/images/, FOLDER/known_poses/.
       const fs::path dir = fs::path(ws.input().source) / "known_poses";
       const bool layout = fs::path(ws.ImagesDir()) == fs::path(ws.input().source) / "images";
-      return ws.input().kind == "folder" && layout && IsColmapModelDir(dir.string()) ? dir.string()
-                                                                                     : "";
+      return ws.input().kind == InputKind::kFolder && layout && IsColmapModelDir(dir.string())
+                 ? dir.string()
+                 : "";
     }
     return known_poses_;
   }
@@ -254,7 +256,8 @@ class SparseStage : public Stage {
     }
   }
   StageDecision Needed(const Workspace& ws) const override {
-    if (ws.input().kind != "scene" && CountImages(ws) < 2) return {false, "fewer than 2 images"};
+    if (ws.input().kind != InputKind::kScene && CountImages(ws) < 2)
+      return {false, "fewer than 2 images"};
     return {true, ""};
   }
   void Run(const Workspace& ws, StageReport* report) override {
@@ -347,7 +350,7 @@ class StereoStage : public Stage {
   StageDecision Needed(const Workspace& ws) const override {
     if (pairs_ == "off") return {false, "stereo.pairs is off"};
     if (pairs_ == "model") return {true, "pairs of the SfM model (stereo.pairs = model)"};
-    if (ws.input().kind == "scene") {
+    if (ws.input().kind == InputKind::kScene) {
       if (ReadSceneFacts(ws).has_stereo_pairs) return {true, "the scene has stereo pairs"};
       return {false,
               "the scene has no stereo pairs; set stereo.pairs = model for pairs of the "
@@ -431,7 +434,7 @@ class HullStage : public Stage {
     if (fs::exists(truth)) h->AddFile(truth.string());
   }
   StageDecision Needed(const Workspace& ws) const override {
-    if (ws.input().kind == "scene") {
+    if (ws.input().kind == InputKind::kScene) {
       if (!ReadSceneFacts(ws).has_masks) return {false, "the scene marks no object for masks"};
       return {true, "the scene has object masks"};
     }

@@ -11,6 +11,28 @@ namespace fs = std::filesystem;
 
 namespace mvr {
 
+const char* InputKindName(InputKind kind) {
+  switch (kind) {
+    case InputKind::kScene:
+      return "scene";
+    case InputKind::kFolder:
+      return "folder";
+    case InputKind::kWorkspace:
+      return "workspace";
+  }
+  return "?";
+}
+
+bool InputKindFromName(const std::string& name, InputKind* kind) {
+  for (InputKind k : {InputKind::kScene, InputKind::kFolder, InputKind::kWorkspace}) {
+    if (name == InputKindName(k)) {
+      *kind = k;
+      return true;
+    }
+  }
+  return false;
+}
+
 WorkspaceInput WorkspaceInput::Below(const std::string& dir) {
   WorkspaceInput in;
   const fs::path d(dir);
@@ -44,7 +66,11 @@ Workspace Workspace::Open(const std::string& root) {
     }
     *out = j[field].get<std::string>();
   };
-  get("kind", &in.kind);
+  std::string kind;
+  get("kind", &kind);
+  if (!InputKindFromName(kind, &in.kind)) {
+    throw InputError(path, 0, "kind", "expected scene, folder or workspace, got \"" + kind + "\"");
+  }
   get("source", &in.source);
   get("images_dir", &in.images_dir);
   get("masks_dir", &in.masks_dir);
@@ -55,7 +81,7 @@ Workspace Workspace::Open(const std::string& root) {
 }
 
 void Workspace::SaveInput() const {
-  const nlohmann::json j = {{"kind", input_.kind},
+  const nlohmann::json j = {{"kind", InputKindName(input_.kind)},
                             {"source", input_.source},
                             {"images_dir", input_.images_dir},
                             {"masks_dir", input_.masks_dir},

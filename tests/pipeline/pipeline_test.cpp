@@ -78,7 +78,7 @@ TEST(Pipeline, SecondRunDoesNoStageWork) {
   EXPECT_EQ(f.a + f.b + f.c, 3);
   const auto reports = f.pipeline.Run(ws, {});
   EXPECT_EQ(f.a + f.b + f.c, 3);
-  for (const StageReport& r : reports) EXPECT_NE(r.status, "ran") << r.name;
+  for (const StageReport& r : reports) EXPECT_NE(r.status, StageStatus::kRan) << r.name;
 }
 
 TEST(Pipeline, ChangedOptionRerunsOnlyWhatDependsOnIt) {
@@ -93,10 +93,10 @@ TEST(Pipeline, ChangedOptionRerunsOnlyWhatDependsOnIt) {
   EXPECT_EQ(f.c, 1);
   f.sa->set_option("a2");  // features changes: features and matching rerun
   const auto plan = f.pipeline.MakePlan(ws, {});
-  EXPECT_EQ(plan[0].action, "run");
+  EXPECT_EQ(plan[0].action, StageAction::kRun);
   EXPECT_EQ(plan[0].reason, "inputs or options changed");
-  EXPECT_EQ(plan[1].action, "run");
-  EXPECT_EQ(plan[2].action, "cached");
+  EXPECT_EQ(plan[1].action, StageAction::kRun);
+  EXPECT_EQ(plan[2].action, StageAction::kCached);
   f.pipeline.Run(ws, {});
   EXPECT_EQ(f.a, 2);
   EXPECT_EQ(f.b, 3);
@@ -108,13 +108,13 @@ TEST(Pipeline, SceneWithoutMasksPlansNoHull) {
   Workspace ws(dir.path());
   Fixture f;
   auto plan = f.pipeline.MakePlan(ws, {});
-  EXPECT_EQ(plan[3].action, "skipped");
+  EXPECT_EQ(plan[3].action, StageAction::kSkipped);
   EXPECT_EQ(plan[3].reason, "no masks");
   f.pipeline.Run(ws, {});
   EXPECT_EQ(f.hull, 0);
   std::filesystem::create_directories(ws.Path("masks"));
   plan = f.pipeline.MakePlan(ws, {});
-  EXPECT_EQ(plan[3].action, "run");
+  EXPECT_EQ(plan[3].action, StageAction::kRun);
 }
 
 TEST(Pipeline, OnlyFromAndForceOverrideThePlan) {
@@ -130,9 +130,9 @@ TEST(Pipeline, OnlyFromAndForceOverrideThePlan) {
   PipelineOptions from;
   from.from = "matching";
   const auto plan = f.pipeline.MakePlan(ws, from);
-  EXPECT_EQ(plan[0].action, "kept");
-  EXPECT_EQ(plan[1].action, "run");
-  EXPECT_EQ(plan[2].action, "run");
+  EXPECT_EQ(plan[0].action, StageAction::kKept);
+  EXPECT_EQ(plan[1].action, StageAction::kRun);
+  EXPECT_EQ(plan[2].action, StageAction::kRun);
   PipelineOptions force;
   force.force = true;
   f.pipeline.Run(ws, force);
@@ -148,10 +148,10 @@ TEST(Pipeline, FailedStageStopsItsDependentsOnlyAndIsRetried) {
   Fixture f;
   f.sa->fail = true;
   const auto reports = f.pipeline.Run(ws, {});
-  EXPECT_EQ(reports[0].status, "failed");
+  EXPECT_EQ(reports[0].status, StageStatus::kFailed);
   EXPECT_NE(reports[0].reason.find("on purpose"), std::string::npos);
-  EXPECT_EQ(reports[1].status, "skipped");
-  EXPECT_EQ(reports[2].status, "ran");  // independent
+  EXPECT_EQ(reports[1].status, StageStatus::kSkipped);
+  EXPECT_EQ(reports[2].status, StageStatus::kRan);  // independent
   EXPECT_EQ(f.b, 0);
   f.sa->fail = false;
   f.pipeline.Run(ws, {});  // resumes: features and matching run, stereo is cached

@@ -35,9 +35,13 @@ struct PipelineOptions {
   void Check(const std::vector<std::string>& stage_names) const;
 };
 
+// What the planner decided for a stage (`mvrecon plan` spells them as StageActionName() does).
+enum class StageAction { kRun, kCached, kSkipped, kKept };
+const char* StageActionName(StageAction action);  // "run", "cached", "skipped", "kept"
+
 struct PlannedStage {
   std::string name;
-  std::string action;  // "run", "cached", "skipped", "kept"
+  StageAction action = StageAction::kRun;
   std::string reason;
   std::string key;  // cache key (hex)
 };

@@ -12,6 +12,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "mvr/core/hash.h"
@@ -19,10 +20,28 @@
 
 namespace mvr {
 
+// What became of a stage in a run. report.json spells them as StageStatusName() does.
+enum class StageStatus {
+  kRan,      // it ran and finished
+  kCached,   // up to date: its output was reused
+  kSkipped,  // not needed by the scene, --skip, or a stage it needs failed
+  kKept,     // outside --only / before --from: its output is used as it is
+  kFailed,   // it ran and threw
+};
+const char* StageStatusName(StageStatus status);  // "ran", "cached", "skipped", "kept", "failed"
+// Code that still compares against the names (src/pipeline/bench.cpp, colmap_compare.cpp, which
+// are being changed elsewhere) keeps compiling; new code compares enums.
+inline bool operator==(StageStatus status, std::string_view name) {
+  return name == StageStatusName(status);
+}
+inline bool operator!=(StageStatus status, std::string_view name) {
+  return !(status == name);
+}
+
 // What a stage reports after running (it fills counts and errors; the runner fills the rest).
 struct StageReport {
   std::string name;
-  std::string status;  // "ran", "cached", "skipped" or "failed"
+  StageStatus status = StageStatus::kSkipped;
   std::string reason;  // why it ran or was skipped
   double seconds = 0.0;
   double peak_memory_mb = 0.0;

@@ -31,10 +31,20 @@
 
 namespace mvr {
 
+// What the input of a workspace is; input.json spells it as InputKindName() does.
+enum class InputKind {
+  kScene,      // a scene file, rendered into WORKSPACE/scene/
+  kFolder,     // the user's folder of images (or a dataset layout), read in place
+  kWorkspace,  // the input folders are below the workspace itself
+};
+const char* InputKindName(InputKind kind);  // "scene", "folder", "workspace"
+// false for a name that is none of these
+bool InputKindFromName(const std::string& name, InputKind* kind);
+
 // Where the input of a workspace is.
 struct WorkspaceInput {
-  std::string kind = "workspace";  // "scene" (rendered), "folder" (user's images), "workspace"
-  std::string source;              // the scene file or the folder given by the user
+  InputKind kind = InputKind::kWorkspace;
+  std::string source;  // the scene file or the folder given by the user
   std::string images_dir, masks_dir, gt_dir, manifest_path, stereo_pairs_path;
   // The input layout below `dir`: dir/images, dir/masks, dir/gt, dir/manifest.json,
   // dir/stereo_pairs.txt.
