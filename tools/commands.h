@@ -7,6 +7,7 @@ namespace mvr::tools {
 
 RunFn AddReconstruct(CLI::App* sub);
 RunFn AddPlan(CLI::App* sub);
+RunFn AddHelpConfig(CLI::App* sub);
 RunFn AddColmapCompare(CLI::App* sub);
 RunFn AddBench(CLI::App* sub);
 RunFn AddStress(CLI::App* sub);

@@ -1,4 +1,4 @@
-// features, eval-features.
+// features (the pipeline's features stage), eval-features.
 #include <memory>
 
 #include "commands.h"
@@ -7,6 +7,7 @@
 #include "mvr/features/batch.h"
 #include "mvr/features/evaluation.h"
 #include "mvr/io/line_reader.h"
+#include "stage_command.h"
 
 namespace mvr::tools {
 namespace {
@@ -42,21 +43,18 @@ void AddFeatureOptions(CLI::App* sub, FeatureOptions* o) {
 }  // namespace
 
 RunFn AddFeatures(CLI::App* sub) {
-  auto o = std::make_shared<FeatureExtractionOptions>();
-  sub->add_option("--images", o->images_dir, "Folder of input images")->required();
+  auto o = std::make_shared<ReconstructOptions>();
+  sub->add_option("--images", o->input,
+                  "Folder of input images (or a dataset folder holding images/), as the INPUT of "
+                  "reconstruct")
+      ->required();
   sub->add_option("--out", o->workspace, "Workspace: writes WORKSPACE/features/NAME.feat")
       ->required();
-  AddFeatureOptions(sub, &o->features);
-  sub->add_option("--export-colmap", o->export_colmap_dir,
-                  "Also write COLMAP text features DIR/NAME.txt (for colmap feature_importer)");
-  sub->add_option("--threads", o->num_threads, "Threads across images (<= 0: all)")
-      ->capture_default_str();
-  sub->add_option("--debug-image", o->debug_image,
-                  "Draw the keypoints of this image into WORKSPACE/features/debug/NAME.png");
-  return [o] {
-    const FeatureExtractionReport report = ExtractFeaturesFromFolder(*o);
-    LogInfo("features: {}", report.Summary());
-    return report.num_succeeded > 0 || report.images.empty() ? kExitOk : kExitFailed;
+  AddStageRunOptions(sub, o.get(), /*known_intrinsics=*/false);
+  auto flags = std::make_shared<StageFlags>(sub, "features");
+  return [o, flags] {
+    flags->Finish(o.get());
+    return RunStageCommand(*o, "features");
   };
 }
 

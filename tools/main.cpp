@@ -24,6 +24,9 @@ namespace {
 const CommandEntry kCommands[] = {
     {"reconstruct", "Run the whole pipeline on a scene or a folder of images", AddReconstruct},
     {"plan", "Print the stages reconstruct would run, skip or reuse, and why", AddPlan},
+    {"help-config",
+     "Print every stage option: config section and key, type, default, help (flags: --key-name)",
+     AddHelpConfig},
     {"colmap-compare", "Run mvrecon and COLMAP 3.8 on the same images, score both, side by side",
      AddColmapCompare},
     {"bench", "Time against error over the scene suite, with OpenCV and COLMAP in the same run",
@@ -33,7 +36,7 @@ const CommandEntry kCommands[] = {
     {"compare-models", "Score an estimated COLMAP model against ground truth", AddCompareModels},
     {"model-convert", "Convert a COLMAP model between text and binary", AddModelConvert},
     {"model-transform", "Move a model by a known Sim(3) and perturb its poses", AddModelTransform},
-    {"features", "Extract keypoints and descriptors of a folder of images", AddFeatures},
+    {"features", "The features stage of reconstruct on a folder of images", AddFeatures},
     {"eval-features", "Score feature backends side by side on a rendered dataset", AddEvalFeatures},
     {"render", "Render a synthetic scene with complete ground truth", AddRender},
     {"stereo", "Dense disparity, depth and points of rectified pairs or a workspace (SGM)",
@@ -43,10 +46,12 @@ const CommandEntry kCommands[] = {
     {"hull", "Visual hull from silhouettes: octree carving, watertight mesh", AddHull},
     {"eval-hull", "Score a hull mesh against the true mesh: IoU, Chamfer, containment",
      AddEvalHull},
-    {"match", "Match and verify image pairs of a workspace", AddMatch},
+    {"match", "The matching stage of reconstruct on a workspace (match and verify pairs)",
+     AddMatch},
     {"eval-matches", "Score a workspace's matches (and COLMAP's) against ground truth",
      AddEvalMatches},
-    {"map", "Structure from motion: features + matches -> sparse models (sparse/)", AddMap},
+    {"map", "The sparse stage of reconstruct: features + matches -> sparse models (sparse/)",
+     AddMap},
 };
 
 }  // namespace

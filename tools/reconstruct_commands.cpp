@@ -7,6 +7,7 @@
 #include "mvr/pipeline/bench.h"
 #include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/reconstruct.h"
+#include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/stress.h"
 
 namespace mvr::tools {
@@ -53,6 +54,16 @@ RunFn AddPlan(CLI::App* sub) {
   AddCommonOptions(sub, o.get());
   return [o] {
     WriteOutput("-", FormatPlan(PlanReconstruction(*o)));
+    return kExitOk;
+  };
+}
+
+RunFn AddHelpConfig(CLI::App* sub) {
+  auto stage = std::make_shared<std::string>();
+  sub->add_option("--stage", *stage, "Only this stage's section");
+  return [stage] {
+    WriteOutput("-", FormatOptionReference(stage->empty() ? DescribeStageOptions()
+                                                          : DescribeStageOptions(*stage)));
     return kExitOk;
   };
 }

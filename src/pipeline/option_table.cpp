@@ -1,54 +1,209 @@
 #include "option_table.h"
 
+#include <cerrno>
+#include <cstdlib>
+
 #include "mvr/core/error.h"
 #include "mvr/core/string_util.h"
 
-namespace mvr::internal {
+namespace mvr {
 
-void OptionTable::Read(const nlohmann::json& section, const std::string& file,
-                       const std::string& prefix) const {
+const char* OptionTypeName(OptionType type) {
+  switch (type) {
+    case OptionType::kBool:
+      return "bool";
+    case OptionType::kInt:
+      return "int";
+    case OptionType::kUnsigned:
+      return "unsigned";
+    case OptionType::kDouble:
+      return "double";
+    case OptionType::kString:
+      return "string";
+  }
+  return "?";
+}
+
+std::string FlagName(const std::string& key) {
+  std::string flag = "--" + key;
+  for (char& c : flag) {
+    if (c == '_') c = '-';
+  }
+  return flag;
+}
+
+namespace internal {
+namespace {
+
+nlohmann::json ValueOf(const OptionTable::Ref& ref) {
+  return std::visit([](auto* p) { return nlohmann::json(*p); }, ref);
+}
+
+OptionType TypeOf(const OptionTable::Ref& ref) {
+  return std::visit(
+      [](auto* p) {
+        using T = std::remove_pointer_t<decltype(p)>;
+        if constexpr (std::is_same_v<T, bool>) return OptionType::kBool;
+        if constexpr (std::is_same_v<T, std::string>) return OptionType::kString;
+        if constexpr (std::is_same_v<T, double>) return OptionType::kDouble;
+        if constexpr (std::is_unsigned_v<T>) return OptionType::kUnsigned;
+        return OptionType::kInt;
+      },
+      ref);
+}
+
+std::string JoinChoices(const std::vector<std::string>& choices) {
+  std::string s;
+  for (const std::string& c : choices) s += (s.empty() ? "" : ", ") + c;
+  return s;
+}
+
+// Text of the command line as the JSON value of the option's type; false (with what was
+// expected) when malformed.
+bool ParseText(OptionType type, const std::string& text, nlohmann::json* value,
+               std::string* expected) {
+  switch (type) {
+    case OptionType::kBool:
+      *expected = "true or false";
+      if (text == "true" || text == "false") {
+        *value = text == "true";
+        return true;
+      }
+      return false;
+    case OptionType::kString:
+      *value = text;
+      return true;
+    case OptionType::kDouble: {
+      *expected = "a number";
+      double d = 0;
+      if (!ParseDouble(text, &d)) return false;
+      *value = d;
+      return true;
+    }
+    case OptionType::kInt:
+    case OptionType::kUnsigned: {
+      *expected = type == OptionType::kInt ? "an integer" : "a non-negative integer";
+      if (text.empty()) return false;
+      char* end = nullptr;
+      errno = 0;
+      const long long v = std::strtoll(text.c_str(), &end, 10);
+      if (errno != 0 || *end != '\0') return false;
+      if (type == OptionType::kUnsigned && v < 0) return false;
+      *value = v;
+      return true;
+    }
+  }
+  return false;
+}
+
+// Sets the field from a JSON value; returns what was expected when the type is wrong ("" when
+// set).
+std::string Assign(const OptionTable::Ref& ref, const nlohmann::json& v) {
+  return std::visit(
+      [&](auto* p) -> std::string {
+        using T = std::remove_pointer_t<decltype(p)>;
+        if constexpr (std::is_same_v<T, bool>) {
+          if (!v.is_boolean()) return "true or false";
+          *p = v.get<bool>();
+        } else if constexpr (std::is_same_v<T, std::string>) {
+          if (!v.is_string()) return "a string";
+          *p = v.get<std::string>();
+        } else if constexpr (std::is_same_v<T, double>) {
+          if (!v.is_number()) return "a number";
+          *p = v.get<double>();
+        } else {
+          if (!v.is_number_integer()) return "an integer";
+          if (std::is_unsigned_v<T> && v.get<int64_t>() < 0) return "a non-negative integer";
+          *p = v.get<T>();
+        }
+        return "";
+      },
+      ref);
+}
+
+}  // namespace
+
+OptionTable& OptionTable::Add(const std::string& key, Ref ref, const std::string& help) {
+  MVR_CHECK_MSG(!Find(key), section_ + "." + key + " declared twice");
+  entries_.push_back({key, ref, help, ValueOf(ref).dump(), {}, {}});
+  return *this;
+}
+
+OptionTable& OptionTable::Choices(std::vector<std::string> choices) {
+  MVR_CHECK(!entries_.empty() && TypeOf(entries_.back().ref) == OptionType::kString);
+  entries_.back().choices = std::move(choices);
+  return *this;
+}
+
+OptionTable& OptionTable::Check(std::function<bool()> ok, std::string requirement) {
+  MVR_CHECK(!entries_.empty());
+  entries_.back().checks.emplace_back(std::move(ok), std::move(requirement));
+  return *this;
+}
+
+const OptionTable::Entry* OptionTable::Find(const std::string& key) const {
+  for (const Entry& e : entries_) {
+    if (e.key == key) return &e;
+  }
+  return nullptr;
+}
+
+std::string OptionTable::KnownKeys() const {
+  std::string names;
+  for (const Entry& e : entries_) names += (names.empty() ? "" : ", ") + e.key;
+  return names;
+}
+
+std::string OptionTable::Violation(const Entry& e) const {
+  if (!e.choices.empty()) {
+    const std::string& v = *std::get<std::string*>(e.ref);
+    bool known = false;
+    for (const std::string& c : e.choices) known |= c == v;
+    if (!known) return "one of " + JoinChoices(e.choices) + ", got \"" + v + "\"";
+  }
+  for (const auto& [ok, requirement] : e.checks) {
+    if (!ok()) return requirement + ", got " + ValueOf(e.ref).dump();
+  }
+  return "";
+}
+
+void OptionTable::Read(const nlohmann::json& section, const std::string& file) const {
   if (section.is_null()) return;
-  if (!section.is_object()) throw InputError(file, 0, prefix, "expected an object");
+  if (!section.is_object()) throw InputError(file, 0, section_, "expected an object");
   for (auto it = section.begin(); it != section.end(); ++it) {
-    const std::string field = prefix + "." + it.key();
-    const Entry* entry = nullptr;
-    for (const Entry& e : entries_) {
-      if (e.name == it.key()) entry = &e;
+    const std::string field = section_ + "." + it.key();
+    const Entry* e = Find(it.key());
+    if (!e) throw InputError(file, 0, field, "unknown option (known: " + KnownKeys() + ")");
+    const std::string wrong_type = Assign(e->ref, it.value());
+    if (!wrong_type.empty()) throw InputError(file, 0, field, "expected " + wrong_type);
+    const std::string violation = Violation(*e);
+    if (!violation.empty()) throw InputError(file, 0, field, "expected " + violation);
+  }
+}
+
+void OptionTable::ReadText(const std::map<std::string, std::string>& values) const {
+  for (const auto& [key, text] : values) {
+    const Entry* e = Find(key);
+    if (!e) {
+      throw OptionError(FlagName(key),
+                        "not an option of the " + section_ + " stage (known: " + KnownKeys() + ")");
     }
-    if (!entry) {
-      std::string names;
-      for (const Entry& e : entries_) names += (names.empty() ? "" : ", ") + e.name;
-      throw InputError(file, 0, field, "unknown option (known: " + names + ")");
+    nlohmann::json value;
+    std::string expected;
+    if (!ParseText(TypeOf(e->ref), text, &value, &expected)) {
+      throw OptionError(FlagName(key), "expected " + expected + ", got \"" + text + "\"");
     }
-    const nlohmann::json& v = it.value();
-    std::visit(
-        [&](auto* p) {
-          using T = std::remove_pointer_t<decltype(p)>;
-          if constexpr (std::is_same_v<T, bool>) {
-            if (!v.is_boolean()) throw InputError(file, 0, field, "expected true or false");
-            *p = v.get<bool>();
-          } else if constexpr (std::is_same_v<T, std::string>) {
-            if (!v.is_string()) throw InputError(file, 0, field, "expected a string");
-            *p = v.get<std::string>();
-          } else if constexpr (std::is_same_v<T, double>) {
-            if (!v.is_number()) throw InputError(file, 0, field, "expected a number");
-            *p = v.get<double>();
-          } else {
-            if (!v.is_number_integer()) throw InputError(file, 0, field, "expected an integer");
-            if (std::is_unsigned_v<T> && v.get<int64_t>() < 0) {
-              throw InputError(file, 0, field, "expected a non-negative integer");
-            }
-            *p = v.get<T>();
-          }
-        },
-        entry->ref);
+    const std::string wrong_type = Assign(e->ref, value);
+    MVR_CHECK_MSG(wrong_type.empty(), "parsed " + key + " as the wrong type");
+    const std::string violation = Violation(*e);
+    if (!violation.empty()) throw OptionError(FlagName(key), "expected " + violation);
   }
 }
 
 std::string OptionTable::Key() const {
   std::string key;
   for (const Entry& e : entries_) {
-    key += e.name + "=";
+    key += e.key + "=";
     std::visit(
         [&](auto* p) {
           using T = std::remove_pointer_t<decltype(p)>;
@@ -66,12 +221,13 @@ std::string OptionTable::Key() const {
   return key;
 }
 
-nlohmann::json OptionTable::ToJson() const {
-  nlohmann::json j = nlohmann::json::object();
+std::vector<OptionInfo> OptionTable::Describe() const {
+  std::vector<OptionInfo> infos;
   for (const Entry& e : entries_) {
-    std::visit([&](auto* p) { j[e.name] = *p; }, e.ref);
+    infos.push_back({section_, e.key, TypeOf(e.ref), e.default_value, e.help, e.choices});
   }
-  return j;
+  return infos;
 }
 
-}  // namespace mvr::internal
+}  // namespace internal
+}  // namespace mvr

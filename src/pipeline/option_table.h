@@ -1,38 +1,80 @@
-// Internal: binds the fields of a stage's Options struct to names, so that one table reads the
-// stage's section of a --config file (errors name the file and the field path) and produces the
-// options text of the stage's cache key. Each stage owns and registers its own options.
+// Internal: a stage declares each of its options here once - config key, default, one-line help
+// and check - bound to the field of its Options struct that the option sets. The one table then
+// reads the stage's section of a --config file (errors name the file and the field path), reads
+// values given on the command line (errors name the flag), produces the options text of the
+// stage's cache key, and describes the options for the tools' flags and `mvrecon help-config`
+// (stage_options.h). Each stage owns and registers its own options.
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <map>
 #include <string>
 #include <variant>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "mvr/pipeline/stage_options.h"
+
 namespace mvr::internal {
+
+// Keeps T of OptionTable::Add deduced from the field alone (so that "auto" sets a std::string).
+template <typename T>
+struct NonDeduced {
+  using type = T;
+};
 
 class OptionTable {
  public:
   using Ref = std::variant<int*, int64_t*, uint64_t*, double*, bool*, std::string*>;
 
-  OptionTable& Bind(const std::string& name, Ref ref) {
-    entries_.push_back({name, ref});
-    return *this;
+  explicit OptionTable(std::string section) : section_(std::move(section)) {}
+  const std::string& section() const { return section_; }
+
+  // Declares an option whose default is the field's current value (the library's default: the
+  // stage has no reason to differ).
+  OptionTable& Add(const std::string& key, Ref ref, const std::string& help);
+  // Declares an option with the stage's own default, which is set now. Use it only where the
+  // stage deliberately differs from the library, and say why beside it.
+  template <typename T>
+  OptionTable& Add(const std::string& key, T* field, const typename NonDeduced<T>::type& value,
+                   const std::string& help) {
+    *field = value;
+    return Add(key, Ref(field), help);
   }
-  // Reads `section` (a JSON object; null = nothing to read). Unknown keys and values of the
-  // wrong type throw InputError(file, 0, "<prefix>.<key>", ...).
-  void Read(const nlohmann::json& section, const std::string& file,
-            const std::string& prefix) const;
-  // "name=value;name=value;..." over every bound field, in binding order.
+  // The values allowed for the last string option declared.
+  OptionTable& Choices(std::vector<std::string> choices);
+  // A requirement of the last option declared, checked whenever it is read: `ok` looks at the
+  // bound field; `requirement` completes "expected ..." in the error.
+  OptionTable& Check(std::function<bool()> ok, std::string requirement);
+
+  // Reads `section` of a config file (a JSON object; null = nothing to read). Unknown keys,
+  // values of the wrong type and failed checks throw InputError(file, 0, "<section>.<key>", ...).
+  void Read(const nlohmann::json& section, const std::string& file) const;
+  // Reads values given on the command line as text (key -> text, parsed as the option's type).
+  // Unknown keys, malformed values and failed checks throw OptionError naming the flag.
+  void ReadText(const std::map<std::string, std::string>& values) const;
+
+  // "name=value;name=value;..." over every option, in declaration order.
   std::string Key() const;
-  nlohmann::json ToJson() const;
+  std::vector<OptionInfo> Describe() const;
 
  private:
   struct Entry {
-    std::string name;
+    std::string key;
     Ref ref;
+    std::string help;
+    std::string default_value;  // JSON text, captured when declared
+    std::vector<std::string> choices;
+    std::vector<std::pair<std::function<bool()>, std::string>> checks;
   };
+  const Entry* Find(const std::string& key) const;
+  std::string KnownKeys() const;
+  // The failed requirement of `e` after it was set ("" when it holds).
+  std::string Violation(const Entry& e) const;
+
+  std::string section_;
   std::vector<Entry> entries_;
 };
 

@@ -120,7 +120,10 @@ PlannedStage Decide(const Stage& stage, const Workspace& ws, const PipelineOptio
   } else if ((!options.only.empty() && !selected) || !*reached_from) {
     p.action = StageAction::kKept;
     p.reason = !options.only.empty() ? "not in --only" : "before --from " + options.from;
-  } else if (options.force || selected || !options.from.empty()) {
+    // Its output stays as it was made: the stages after it depend on that, not on the options
+    // of this run.
+    if (!stamp.empty()) (*keys)[p.name] = stamp;
+  } else if (options.force || (selected && !options.only_if_outdated) || !options.from.empty()) {
     p.action = StageAction::kRun;
     p.reason = options.force ? "--force" : selected ? "--only" : "--from " + options.from;
   } else if (stamp == p.key) {

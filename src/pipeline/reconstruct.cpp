@@ -76,14 +76,20 @@ void WriteReportJson(const Workspace& ws, const std::vector<StageReport>& report
 }  // namespace
 
 void ReconstructOptions::Check() const {
-  MVR_CHECK_OPTION(!input.empty(), "input", "give a scene (name or .json) or a folder of images");
   MVR_CHECK_OPTION(!workspace.empty(), "out", "give the workspace folder");
   MVR_CHECK_OPTION(camera_params.empty() || !camera_model.empty(), "camera-params",
                    "needs --camera-model");
+  MVR_CHECK_OPTION(camera_model.empty() || !camera_params.empty(), "camera-model",
+                   "needs --camera-params (the known intrinsics)");
+  // Known intrinsics are checked before any stage runs on them.
+  if (!camera_model.empty()) internal::MakeKnownCamera(camera_model, camera_params);
 }
 
 Workspace ResolveWorkspace(const ReconstructOptions& options) {
   options.Check();
+  // No input: the one recorded in the workspace (input.json of an earlier run), else the input
+  // folders below it.
+  if (options.input.empty()) return Workspace::Open(options.workspace);
   WorkspaceInput in;
   if (fs::is_directory(options.input)) {
     const fs::path dir = fs::absolute(options.input);
@@ -130,6 +136,60 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
     LogWarning("report.html not written: {}", e.what());
   }
   return result;
+}
+
+StageReport RunStage(const ReconstructOptions& options, const std::string& stage) {
+  const Workspace ws = ResolveWorkspace(options);
+  Pipeline pipeline = BuildPipeline(options);
+  ReconstructOptions o = options;
+  o.pipeline.only = {stage};
+  o.pipeline.from.clear();
+  o.pipeline.only_if_outdated = !options.pipeline.force;
+  o.pipeline.force = false;  // --force is for this stage only
+  ws.Create();
+  ws.SaveInput();
+  for (const StageReport& r : pipeline.Run(ws, o.pipeline)) {
+    if (r.name == stage) return r;
+  }
+  throw InternalError("stage " + stage + " not run");
+}
+
+std::vector<OptionInfo> DescribeStageOptions() {
+  const ReconstructOptions defaults;
+  const Pipeline pipeline = BuildPipeline(defaults);
+  std::vector<OptionInfo> infos;
+  for (const std::string& name : pipeline.StageNames()) {
+    for (OptionInfo& i : pipeline.FindStage(name)->DescribeOptions()) infos.push_back(i);
+  }
+  return infos;
+}
+
+std::vector<OptionInfo> DescribeStageOptions(const std::string& stage) {
+  const ReconstructOptions defaults;
+  const Pipeline pipeline = BuildPipeline(defaults);
+  const Stage* s = pipeline.FindStage(stage);
+  if (!s) throw OptionError("stage", "no stage '" + stage + "'");
+  return s->DescribeOptions();
+}
+
+std::string FormatOptionReference(const std::vector<OptionInfo>& options) {
+  std::string s;
+  std::string section;
+  for (const OptionInfo& o : options) {
+    if (o.section != section) {
+      section = o.section;
+      s += fmt::format("{}[{}]\n", s.empty() ? "" : "\n", section);
+    }
+    std::string help = o.help;
+    if (!o.choices.empty()) {
+      std::string list;
+      for (const std::string& c : o.choices) list += (list.empty() ? "" : ", ") + c;
+      if (help.find(list) == std::string::npos) help += " {" + list + "}";
+    }
+    s += fmt::format("  {:<28} {:<8} {:<14} {}\n", o.key, OptionTypeName(o.type), o.default_value,
+                     help);
+  }
+  return s;
 }
 
 std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds) {

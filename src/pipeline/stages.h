@@ -10,6 +10,7 @@
 #include "mvr/core/camera.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage.h"
+#include "option_table.h"
 
 namespace mvr::internal {
 
@@ -20,7 +21,16 @@ struct StageContext {
   std::string config_file;  // for error messages
   // The section for a stage (null when absent).
   const nlohmann::json& Section(const std::string& name) const;
+  // Sets the table's options from the stage's config section, then from the command line
+  // (options->stage_options), which overrides the file.
+  void ReadOptions(const OptionTable& table) const;
 };
+
+// Known intrinsics given as text (--camera-model M --camera-params P1,P2,...): one camera shared
+// by every image, its size taken later from the images. Throws OptionError naming
+// camera_model / camera_params for an unknown model or a parameter list that is malformed, of
+// the wrong length for the model, or not valid (non-positive focal length).
+Camera MakeKnownCamera(const std::string& model, const std::string& params);
 
 std::unique_ptr<Stage> MakeRenderStage(const StageContext& context);
 std::unique_ptr<Stage> MakeFeaturesStage(const StageContext& context);
@@ -31,7 +41,8 @@ std::unique_ptr<Stage> MakeHullStage(const StageContext& context);
 
 // The input's manifest.json (an empty object when there is none); InputError when malformed.
 nlohmann::json ReadManifest(const Workspace& ws);
-// Known intrinsics: --camera-model/--camera-params, else the manifest's (known_intrinsics).
+// Known intrinsics: --camera-model/--camera-params, else the manifest's (known_intrinsics), both
+// through MakeKnownCamera (errors from the manifest name its file).
 bool KnownCamera(const Workspace& ws, const ReconstructOptions& options, Camera* camera,
                  std::string* source);
 bool HasGroundTruthModel(const Workspace& ws);

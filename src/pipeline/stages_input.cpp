@@ -18,6 +18,14 @@ const nlohmann::json& StageContext::Section(const std::string& name) const {
   return config.at(name);
 }
 
+void StageContext::ReadOptions(const OptionTable& table) const {
+  const std::string& name = table.section();
+  table.Read(Section(name), config_file);
+  // The command line comes last: it overrides the config file.
+  const auto it = options->stage_options.find(name);
+  if (it != options->stage_options.end()) table.ReadText(it->second);
+}
+
 void HashImageFolder(const std::string& dir, Hasher* hasher) {
   if (!fs::is_directory(dir)) {
     hasher->Add("no images");
@@ -36,9 +44,12 @@ class RenderStage : public Stage {
   explicit RenderStage(const StageContext& c) : context_(c) {
     options_.seed = c.options->seed;
     options_.num_threads = c.options->num_threads;
-    table_.Bind("samples_per_pixel", &options_.samples_per_pixel)
-        .Bind("gt_points_per_image", &options_.gt_points_per_image);
-    table_.Read(c.Section(Name()), c.config_file, Name());
+    table_
+        .Add("samples_per_pixel", &options_.samples_per_pixel,
+             "Rays per pixel (0: the scene's render.spp)")
+        .Add("gt_points_per_image", &options_.gt_points_per_image,
+             "True 3-D points per image in gt/points3D.txt (-1: the scene's)");
+    c.ReadOptions(table_);
     options_.Check();
   }
   std::string Name() const override { return "render"; }
@@ -48,6 +59,7 @@ class RenderStage : public Stage {
     return table_.Key() + "seed=" + std::to_string(options_.seed) +
            ";renderer=" + std::to_string(kRendererVersion);
   }
+  std::vector<OptionInfo> DescribeOptions() const override { return table_.Describe(); }
   void HashInputs(const Workspace& ws, Hasher* h) const override {
     h->AddFile(ws.input().source);
     // Files the scene refers to (meshes, textures) sit beside it.
@@ -78,7 +90,7 @@ class RenderStage : public Stage {
  private:
   StageContext context_;
   RenderOptions options_;
-  OptionTable table_;
+  OptionTable table_{"render"};
 };
 
 class FeaturesStage : public Stage {
@@ -86,28 +98,38 @@ class FeaturesStage : public Stage {
   explicit FeaturesStage(const StageContext& c) {
     FeatureOptions& f = options_.features;
     options_.num_threads = c.options->num_threads;
-    // RootSIFT, COLMAP's default normalisation: on the real kermit set it registers 11 of 11
-    // photos against 10 with plain SIFT (kermit006's weak pairs verify).
-    f.root_sift = true;
-    table_.Bind("detector", &f.detector)
-        .Bind("max_features", &f.max_features)
-        .Bind("root_sift", &f.root_sift)
-        .Bind("upright", &f.upright)
-        .Bind("max_orientations", &f.max_orientations)
-        .Bind("num_octaves", &f.num_octaves)
-        .Bind("octave_resolution", &f.octave_resolution)
-        .Bind("first_octave", &f.first_octave)
-        .Bind("peak_threshold", &f.peak_threshold)
-        .Bind("edge_threshold", &f.edge_threshold)
-        .Bind("harris_response", &f.harris_response)
-        .Bind("harris_threshold", &f.harris_threshold);
-    table_.Read(c.Section(Name()), c.config_file, Name());
+    table_.Add("detector", &f.detector, "sift (ours), harris (structure tensor) or opencv-sift")
+        .Choices({"sift", "harris", "opencv-sift"})
+        .Add("max_features", &f.max_features,
+             "Feature budget per image (the strongest, spread over the image); <= 0: all")
+        // RootSIFT, COLMAP's default normalisation, where the library keeps plain SIFT: on the
+        // real kermit set it registers every photo, plain SIFT all but one (weak pairs verify).
+        .Add("root_sift", &f.root_sift, true,
+             "RootSIFT descriptors (L1, square root) instead of L2 with clipping")
+        .Add("upright", &f.upright, "No orientation (0 for every keypoint)")
+        .Add("max_orientations", &f.max_orientations, "Orientations per detection (1-4)")
+        .Add("num_octaves", &f.num_octaves, "SIFT octaves (<= 0: as many as OpenCV)")
+        .Add("octave_resolution", &f.octave_resolution, "SIFT DoG levels per octave")
+        .Add("first_octave", &f.first_octave, "-1: upsample the image first, 0: do not")
+        .Add("peak_threshold", &f.peak_threshold,
+             "SIFT peak threshold, COLMAP/VLFeat semantics (OpenCV contrastThreshold / levels)")
+        .Add("edge_threshold", &f.edge_threshold, "SIFT principal-curvature ratio of edges")
+        .Add("harris_response", &f.harris_response,
+             "harris: the corner response, det - k tr^2 (harris) or the smaller eigenvalue")
+        .Choices({"harris", "shi-tomasi"})
+        .Add("harris_threshold", &f.harris_threshold, "harris: response threshold, [0, 1)")
+        .Add("export_colmap", &options_.export_colmap_dir,
+             "Also write COLMAP text features DIR/NAME.txt (colmap feature_importer); \"\": no")
+        .Add("debug_image", &debug_image_,
+             "Draw this image's keypoints into features/debug/NAME.png (\"\": the first image)");
+    c.ReadOptions(table_);
     f.Check();
   }
   std::string Name() const override { return "features"; }
   std::vector<std::string> DependsOn() const override { return {"render"}; }
   std::string OutputDir(const Workspace& ws) const override { return ws.FeaturesDir(); }
   std::string OptionsKey() const override { return table_.Key(); }
+  std::vector<OptionInfo> DescribeOptions() const override { return table_.Describe(); }
   void HashInputs(const Workspace& ws, Hasher* h) const override {
     HashImageFolder(ws.ImagesDir(), h);
   }
@@ -126,7 +148,8 @@ class FeaturesStage : public Stage {
     o.images_dir = ws.ImagesDir();
     o.workspace = ws.root();
     const std::vector<std::string> names = ListImageFiles(o.images_dir);
-    if (!names.empty()) o.debug_image = names.front();
+    o.debug_image = debug_image_;
+    if (o.debug_image.empty() && !names.empty()) o.debug_image = names.front();
     const FeatureExtractionReport r = ExtractFeaturesFromFolder(o);
     report->counts["images"] = r.num_succeeded;
     report->counts["failed_images"] = r.num_failed;
@@ -141,7 +164,8 @@ class FeaturesStage : public Stage {
 
  private:
   FeatureExtractionOptions options_;
-  OptionTable table_;
+  std::string debug_image_;
+  OptionTable table_{"features"};
 };
 
 }  // namespace

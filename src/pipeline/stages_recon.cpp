@@ -5,6 +5,7 @@
 
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
+#include "mvr/core/string_util.h"
 #include "mvr/eval/pose_metrics.h"
 #include "mvr/eval/stereo_metrics.h"
 #include "mvr/features/batch.h"
@@ -47,18 +48,38 @@ bool KnownCamera(const Workspace& ws, const ReconstructOptions& options, Camera*
     if (!params.empty()) params.pop_back();
     *source = ws.ManifestPath();
   }
+  if (*source == "--camera-model") {
+    *camera = MakeKnownCamera(model, params);
+    return true;
+  }
+  try {
+    *camera = MakeKnownCamera(model, params);
+  } catch (const OptionError& e) {
+    throw InputError(*source, 0, e.field(), e.what());
+  }
+  return true;
+}
+
+Camera MakeKnownCamera(const std::string& model, const std::string& params) {
   Camera c;
   c.camera_id = 1;
   c.model_id = CameraModelIdFromName(model);
   if (c.model_id == CameraModelId::kInvalid) {
-    throw InputError(*source, 0, "camera_model", "unknown camera model \"" + model + "\"");
+    throw OptionError("camera_model", "unknown camera model \"" + model + "\"");
   }
   if (!c.SetParamsFromString(params)) {
-    throw InputError(*source, 0, "camera_params", "malformed parameter list \"" + params + "\"");
+    throw OptionError("camera_params", "malformed parameter list \"" + params + "\"");
+  }
+  // The size comes from the images later; any size lets the parameters be checked now (count
+  // for the model, finite, positive focal length), before a stage runs on them.
+  Camera sized = c;
+  sized.width = sized.height = 1;
+  std::string why;
+  if (!sized.VerifyParams(&why)) {
+    throw OptionError("camera_params", model + " \"" + params + "\": " + why);
   }
   c.has_prior_focal_length = true;
-  *camera = c;
-  return true;
+  return c;
 }
 
 bool HasGroundTruthModel(const Workspace& ws) {
@@ -78,8 +99,16 @@ SceneFacts ReadSceneFacts(const Workspace& ws) {
   return {scene.HasMasks(), !scene.stereo_pairs.empty()};
 }
 
-size_t CountImages(const Workspace& ws) {
-  return fs::is_directory(ws.ImagesDir()) ? ListImageFiles(ws.ImagesDir()).size() : 0;
+// Whether there are at least two images to match or map, and if not, why: the images of the
+// input, or for a workspace whose features were made elsewhere, its feature files.
+StageDecision NeedsTwoImages(const Workspace& ws) {
+  if (ws.input().kind == InputKind::kScene) return {true, ""};  // rendered before it runs
+  const size_t images =
+      fs::is_directory(ws.ImagesDir()) ? ListImageFiles(ws.ImagesDir()).size() : 0;
+  const size_t features = ListFeatureImages(ws.root()).size();
+  if (std::max(images, features) >= 2) return {true, ""};
+  return {false, fmt::format("fewer than 2 images ({} in {}, {} feature files in {})", images,
+                             ws.ImagesDir(), features, ws.FeaturesDir())};
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -89,35 +118,73 @@ class MatchingStage : public Stage {
     MatchingOptions& m = options_.matching;
     m.num_threads = c.options->num_threads;
     m.verification.random_seed = c.options->seed;
-    // Guided matching for large feature sets (on the 36-view orbit at ~5,800 features per image:
-    // matching 9.5 -> 2.4 s, median rotation error 0.0128 -> 0.0121 deg).
-    m.guided_prescreen_features = 1024;
-    table_.Bind("pairs", &pairs_)
-        .Bind("exhaustive_max_images", &exhaustive_max_images_)
-        .Bind("window", &m.pairs.window)
-        .Bind("num_neighbors", &m.pairs.retrieval.num_neighbors)
-        .Bind("expand_loops", &m.pairs.expand_loops)
-        .Bind("matcher", &matcher_)
-        .Bind("max_ratio", &m.matcher.max_ratio)
-        .Bind("cross_check", &m.matcher.cross_check)
-        .Bind("max_error_px", &m.verification.max_error_px)
-        .Bind("min_num_inliers", &m.verification.min_num_inliers)
-        .Bind("guided_prescreen_features", &m.guided_prescreen_features)
-        .Bind("guided_band_px", &m.guided_band_px)
-        .Bind("guided_max_ratio", &m.guided_max_ratio)
-        .Bind("guided_min_inliers", &m.guided_min_inliers)
-        .Bind("guided_significance_sigmas", &m.guided_significance_sigmas);
-    table_.Read(c.Section(Name()), c.config_file, Name());
-    if (!ParseMatcherType(matcher_, &m.matcher.type)) {
-      throw InputError(c.config_file, 0, "matching.matcher",
-                       "unknown matcher \"" + matcher_ + "\" (auto, bruteforce, flann)");
-    }
-    if (pairs_ != "auto" && pairs_ != "exhaustive" && pairs_ != "sequential" &&
-        pairs_ != "retrieval" && !fs::exists(pairs_)) {
-      throw InputError(
-          c.config_file, 0, "matching.pairs",
-          "expected auto, exhaustive, sequential, retrieval or a pair-list file, got \"" + pairs_ +
-              "\"");
+    table_
+        .Add("pairs", &pairs_, std::string("auto"),
+             "auto (exhaustive up to exhaustive_max_images, else sequential for ordered input, "
+             "retrieval otherwise), exhaustive, sequential, retrieval, or a file of NAME1 NAME2 "
+             "lines")
+        .Check(
+            [this] {
+              return pairs_ == "auto" || pairs_ == "exhaustive" || pairs_ == "sequential" ||
+                     pairs_ == "retrieval" || fs::exists(pairs_);
+            },
+            "auto, exhaustive, sequential, retrieval or an existing pair-list file")
+        .Add("exhaustive_max_images", &exhaustive_max_images_, 40,
+             "pairs = auto: exhaustive up to this many images")
+        .Add("window", &m.pairs.window,
+             "sequential: each image with the next N (retrieval: the sequence distance of a "
+             "loop candidate)")
+        .Add("num_neighbors", &m.pairs.retrieval.num_neighbors,
+             "retrieval: most similar images per image")
+        .Add("num_words", &m.pairs.retrieval.num_words, "retrieval: visual words (0: automatic)")
+        .Add("retrieval_window", &m.pairs.retrieval_add_window,
+             "retrieval: also match the sequential window")
+        .Add("loop_retrieval", &m.pairs.sequential_add_retrieval,
+             "sequential: also match the retrieval neighbours (loop closures)")
+        .Add("expand_loops", &m.pairs.expand_loops,
+             "sequential / retrieval: also match the sequence neighbours of verified loop pairs")
+        .Add("matcher", &matcher_, std::string("auto"),
+             "auto (by the size of the feature sets), bruteforce or flann")
+        .Choices({"auto", "bruteforce", "flann"})
+        .Add("max_ratio", &m.matcher.max_ratio, "Lowe's ratio test (1: off)")
+        .Add("max_distance", &m.matcher.max_distance,
+             "Largest normalised descriptor distance of a match (2: off)")
+        .Add("cross_check", &m.matcher.cross_check, "Keep mutual nearest neighbours only")
+        .Add("max_error_px", &m.verification.max_error_px, "RANSAC threshold, pixels")
+        .Add("inlier_max_error_px", &m.verification.inlier_max_error_px,
+             "Residual of the inliers kept, pixels")
+        .Add("min_num_inliers", &m.verification.min_num_inliers, "Fewest inliers of a pair")
+        .Add("significance_sigmas", &m.verification.significance_sigmas,
+             "Inliers needed above chance, in standard deviations")
+        // Guided matching of large feature sets, off in the library: at the pipeline's feature
+        // budget it makes matching much faster without losing accuracy (`mvrecon bench`).
+        .Add("guided_prescreen_features", &m.guided_prescreen_features, 1024,
+             "Guided matching: prescreen each pair on this many strongest features (0: off)")
+        .Add("guided_band_px", &m.guided_band_px,
+             "Guided matching: candidates within this distance of the epipolar line, pixels")
+        .Add("guided_max_ratio", &m.guided_max_ratio, "Guided matching: ratio test")
+        .Add("guided_min_inliers", &m.guided_min_inliers,
+             "Guided matching: inliers of the prescreen to go on with the pair")
+        .Add("guided_significance_sigmas", &m.guided_significance_sigmas,
+             "Guided matching: prescreen inliers above chance, in standard deviations")
+        .Add("export_colmap", &options_.export_colmap_path,
+             "Also write COLMAP's match list here (colmap matches_importer --match_type raw); "
+             "\"\": no")
+        .Add("export_colmap_raw", &export_colmap_raw_,
+             "export_colmap writes the putative matches instead of the verified ones")
+        .Add("debug_pair", &debug_pair_,
+             "NAME1,NAME2: draw the pair's matches into matches/debug/ (\"\": the first two "
+             "images)");
+    c.ReadOptions(table_);
+    MVR_CHECK(ParseMatcherType(matcher_, &m.matcher.type));  // one of the declared choices
+    options_.export_colmap_verified = !export_colmap_raw_;
+    if (!debug_pair_.empty()) {
+      const std::vector<std::string> names = Split(debug_pair_, ",");
+      if (names.size() != 2) {
+        throw OptionError("matching.debug_pair",
+                          "expected NAME1,NAME2, got \"" + debug_pair_ + "\"");
+      }
+      options_.debug_pairs = {{names[0], names[1]}};
     }
     m.Check();
   }
@@ -128,15 +195,12 @@ class MatchingStage : public Stage {
     return table_.Key() + "seed=" + std::to_string(context_.options->seed) +
            ";camera=" + context_.options->camera_model + context_.options->camera_params;
   }
+  std::vector<OptionInfo> DescribeOptions() const override { return table_.Describe(); }
   void HashInputs(const Workspace& ws, Hasher* h) const override {
     if (fs::exists(ws.ManifestPath())) h->AddFile(ws.ManifestPath());
     if (fs::exists(pairs_)) h->AddFile(pairs_);
   }
-  StageDecision Needed(const Workspace& ws) const override {
-    if (ws.input().kind != InputKind::kScene && CountImages(ws) < 2)
-      return {false, "fewer than 2 images"};
-    return {true, ""};
-  }
+  StageDecision Needed(const Workspace& ws) const override { return NeedsTwoImages(ws); }
   void Run(const Workspace& ws, StageReport* report) override {
     MatchWorkspaceOptions o = options_;
     MatchingOptions& m = o.matching;
@@ -164,7 +228,7 @@ class MatchingStage : public Stage {
     Camera camera;
     std::string source;
     if (KnownCamera(ws, *context_.options, &camera, &source)) m.cameras = {camera};
-    if (names.size() >= 2) o.debug_pairs = {{names[0], names[1]}};
+    if (o.debug_pairs.empty() && names.size() >= 2) o.debug_pairs = {{names[0], names[1]}};
     o.images_dir = ws.ImagesDir();
     const MatchingSummary s = MatchWorkspace(ws.root(), o);
     report->counts["images"] = static_cast<double>(n);
@@ -183,10 +247,12 @@ class MatchingStage : public Stage {
  private:
   StageContext context_;
   MatchWorkspaceOptions options_;
-  std::string pairs_ = "auto";
-  std::string matcher_ = "auto";
-  int exhaustive_max_images_ = 40;  // auto: exhaustive up to this many images
-  OptionTable table_;
+  std::string pairs_;
+  std::string matcher_;
+  int exhaustive_max_images_ = 0;
+  bool export_colmap_raw_ = false;
+  std::string debug_pair_;
+  OptionTable table_{"matching"};
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -198,29 +264,38 @@ class SparseStage : public Stage {
     m.random_seed = c.options->seed;
     options_.random_seed = c.options->seed;
     m.num_threads = c.options->num_threads;
-    table_.Bind("known_poses", &known_poses_)
-        .Bind("loop_closing", &loop_closing_)
-        .Bind("refine_intrinsics", &options_.camera.refine_intrinsics)
-        .Bind("single_camera", &options_.camera.single_camera)
-        .Bind("camera_model", &options_.camera.model)
-        .Bind("local_ba", &local_ba_)
-        .Bind("local_ba_num_images", &m.local_ba_num_images)
-        .Bind("global_ba_images_ratio", &m.global_ba_images_ratio)
-        .Bind("multiple_models", &m.multiple_models);
-    table_.Read(c.Section(Name()), c.config_file, Name());
-    if (local_ba_ == "new_image") {
-      m.local_ba_mode = IncrementalMapperOptions::LocalBAMode::kNewImage;
-    } else if (local_ba_ == "local_images") {
-      m.local_ba_mode = IncrementalMapperOptions::LocalBAMode::kLocalImages;
-    } else {
-      throw InputError(c.config_file, 0, "sparse.local_ba",
-                       "expected new_image or local_images, got \"" + local_ba_ + "\"");
-    }
+    table_
+        .Add("known_poses", &known_poses_, std::string("auto"),
+             "auto: the input's known_poses/ (a COLMAP model) when it has one; gt: the ground "
+             "truth's poses (checks triangulation alone); off: always map; or a model folder")
+        .Add("loop_closing", &loop_closing_, std::string("auto"),
+             "auto: unless the manifest says the path does not close a loop; on; off")
+        .Choices({"auto", "on", "off"})
+        .Add("loop_min_gap", &m.graph.loop_min_sequence_gap,
+             "Pairs at least this far apart in the sequence are loop pairs")
+        .Add("refine_intrinsics", &options_.camera.refine_intrinsics,
+             "Refine known intrinsics too (estimated ones always are)")
+        .Add("refine_principal_point", &options_.camera.refine_principal_point,
+             "Also refine the principal point when refining intrinsics")
+        .Add("single_camera", &options_.camera.single_camera,
+             "One camera shared by the images of one size (false: one per image)")
+        .Add("estimated_camera_model", &options_.camera.model,
+             "Camera model estimated when no intrinsics are known (COLMAP name)")
+        .Add("local_ba", &local_ba_, std::string("new_image"),
+             "Local BA after each image: new_image (it and its young points) or local_images "
+             "(COLMAP's: it, its neighbours and all their points)")
+        .Choices({"new_image", "local_images"})
+        .Add("local_ba_num_images", &m.local_ba_num_images, "local_images: images in local BA")
+        .Add("global_ba_images_ratio", &m.global_ba_images_ratio,
+             "Global BA when the model has grown by this ratio")
+        .Add("multiple_models", &m.multiple_models,
+             "Start new models from the images left over (sparse/1, ...)");
+    c.ReadOptions(table_);
+    m.local_ba_mode = local_ba_ == "new_image"
+                          ? IncrementalMapperOptions::LocalBAMode::kNewImage
+                          : IncrementalMapperOptions::LocalBAMode::kLocalImages;
+    options_.camera.Check();
     m.Check();
-    if (loop_closing_ != "auto" && loop_closing_ != "on" && loop_closing_ != "off") {
-      throw InputError(c.config_file, 0, "sparse.loop_closing",
-                       "expected auto, on or off, got \"" + loop_closing_ + "\"");
-    }
   }
   std::string Name() const override { return "sparse"; }
   std::vector<std::string> DependsOn() const override { return {"matching"}; }
@@ -229,6 +304,7 @@ class SparseStage : public Stage {
     return table_.Key() + "seed=" + std::to_string(context_.options->seed) +
            ";camera=" + context_.options->camera_model + context_.options->camera_params;
   }
+  std::vector<OptionInfo> DescribeOptions() const override { return table_.Describe(); }
   std::string KnownPosesDir(const Workspace& ws) const {
     if (known_poses_ == "off") return "";
     if (known_poses_ == "gt") return ws.GtDir();
@@ -255,11 +331,7 @@ class SparseStage : public Stage {
       if (fs::exists(p)) h->AddFile(p.string());
     }
   }
-  StageDecision Needed(const Workspace& ws) const override {
-    if (ws.input().kind != InputKind::kScene && CountImages(ws) < 2)
-      return {false, "fewer than 2 images"};
-    return {true, ""};
-  }
+  StageDecision Needed(const Workspace& ws) const override { return NeedsTwoImages(ws); }
   void Run(const Workspace& ws, StageReport* report) override {
     MappingOptions o = options_;
     const nlohmann::json manifest = ReadManifest(ws);
@@ -313,12 +385,10 @@ class SparseStage : public Stage {
  private:
   StageContext context_;
   MappingOptions options_;
-  std::string loop_closing_ = "auto";
-  // "auto": the input's known_poses/ folder (a COLMAP model) when it has one; "gt": the ground
-  // truth's poses (a check of triangulation alone); "off": always map; or a model folder.
-  std::string known_poses_ = "auto";
-  std::string local_ba_ = "new_image";  // the new image with its young points; or COLMAP-style
-  OptionTable table_;
+  std::string loop_closing_;
+  std::string known_poses_;
+  std::string local_ba_;
+  OptionTable table_{"sparse"};
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -326,24 +396,27 @@ class StereoStage : public Stage {
  public:
   explicit StereoStage(const StageContext& c) : context_(c) {
     options_.match.num_threads = c.options->num_threads;
-    options_.max_pairs = 8;
-    table_.Bind("pairs", &pairs_)
-        .Bind("max_pairs", &options_.max_pairs)
-        .Bind("num_disparities", &options_.match.num_disparities)
-        .Bind("range_from_scene", &options_.range_from_scene)
-        .Bind("num_paths", &options_.match.sgm.num_paths)
-        .Bind("point_stride", &options_.point_stride);
-    table_.Read(c.Section(Name()), c.config_file, Name());
-    if (pairs_ != "auto" && pairs_ != "model" && pairs_ != "off") {
-      throw InputError(c.config_file, 0, "stereo.pairs",
-                       "expected auto, model or off, got \"" + pairs_ + "\"");
-    }
+    table_
+        .Add("pairs", &pairs_, std::string("auto"),
+             "auto: the input's stereo_pairs.txt; model: neighbouring pairs of the SfM model; off")
+        .Choices({"auto", "model", "off"})
+        // The library matches every pair it is given; a model of many images has many
+        // neighbouring pairs, and the stage bounds the time the dense step takes.
+        .Add("max_pairs", &options_.max_pairs, 8, "At most this many pairs (0: all)")
+        .Add("num_disparities", &options_.match.num_disparities,
+             "Disparities searched when the scene gives no range")
+        .Add("range_from_scene", &options_.range_from_scene,
+             "Disparity range from the sparse points both views see")
+        .Add("num_paths", &options_.match.sgm.num_paths, "SGM paths: 4 or 8")
+        .Add("point_stride", &options_.point_stride, "points.ply: every n-th pixel");
+    c.ReadOptions(table_);
     options_.Check();
   }
   std::string Name() const override { return "stereo"; }
   std::vector<std::string> DependsOn() const override { return {"sparse"}; }
   std::string OutputDir(const Workspace& ws) const override { return ws.StereoDir(); }
   std::string OptionsKey() const override { return table_.Key(); }
+  std::vector<OptionInfo> DescribeOptions() const override { return table_.Describe(); }
   void HashInputs(const Workspace& ws, Hasher* h) const override {
     if (fs::exists(ws.StereoPairsPath())) h->AddFile(ws.StereoPairsPath());
   }
@@ -410,8 +483,8 @@ class StereoStage : public Stage {
  private:
   StageContext context_;
   StereoWorkspaceOptions options_;
-  std::string pairs_ = "auto";
-  OptionTable table_;
+  std::string pairs_;
+  OptionTable table_{"stereo"};
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -419,15 +492,16 @@ class HullStage : public Stage {
  public:
   explicit HullStage(const StageContext& c) : context_(c) {
     options_.carving.num_threads = c.options->num_threads;
-    table_.Bind("resolution", &options_.carving.resolution)
-        .Bind("color", &options_.color)
-        .Bind("max_views", &options_.max_views);
-    table_.Read(c.Section(Name()), c.config_file, Name());
+    table_.Add("resolution", &options_.carving.resolution, "Voxels along the longest side")
+        .Add("color", &options_.color, "Colour the mesh from the images")
+        .Add("max_views", &options_.max_views, "Carve with at most this many views (0: all)");
+    c.ReadOptions(table_);
   }
   std::string Name() const override { return "hull"; }
   std::vector<std::string> DependsOn() const override { return {"sparse"}; }
   std::string OutputDir(const Workspace& ws) const override { return ws.HullDir(); }
   std::string OptionsKey() const override { return table_.Key(); }
+  std::vector<OptionInfo> DescribeOptions() const override { return table_.Describe(); }
   void HashInputs(const Workspace& ws, Hasher* h) const override {
     HashImageFolder(ws.MasksDir(), h);
     const fs::path truth = fs::path(ws.GtDir()) / "object_mesh.ply";
@@ -489,7 +563,7 @@ class HullStage : public Stage {
  private:
   StageContext context_;
   HullRunOptions options_;
-  OptionTable table_;
+  OptionTable table_{"hull"};
 };
 
 }  // namespace

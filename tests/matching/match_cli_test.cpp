@@ -80,7 +80,7 @@ TEST_F(MatchCli, MatchWritesMatchesExportAndDebugPicture) {
 TEST_F(MatchCli, SequentialRetrievalAndPairFile) {
   std::string out;
   ASSERT_EQ(
-      Run("match --workspace " + ws_ + " --pairs sequential --window 1 --no-loop-retrieval -q",
+      Run("match --workspace " + ws_ + " --pairs sequential --window 1 --loop-retrieval=false -q",
           &out),
       0)
       << out;
@@ -109,12 +109,12 @@ TEST_F(MatchCli, ErrorsNameTheProblem) {
   EXPECT_NE(out.find("bad.txt:1"), std::string::npos) << out;
   EXPECT_NE(out.find("nope.png"), std::string::npos) << out;
   EXPECT_EQ(Run("match --workspace " + ws_ + " --matcher nope", &out), 2) << out;
-  EXPECT_EQ(Run("match --workspace " + ws_ + " --ratio 1.5", &out), 2) << out;
+  EXPECT_EQ(Run("match --workspace " + ws_ + " --max-ratio 1.5", &out), 2) << out;
   EXPECT_NE(out.find("max_ratio"), std::string::npos) << out;
   EXPECT_EQ(Run("match --workspace " + ws_ + " --camera-model NOPE --camera-params 1,2,3", &out), 2)
       << out;
   EXPECT_EQ(Run("match --workspace " + dir_.File("empty"), &out), 1) << out;
-  EXPECT_NE(out.find("no feature files"), std::string::npos) << out;
+  EXPECT_NE(out.find("fewer than 2 images"), std::string::npos) << out;
   // A corrupt feature file names the file.
   std::ofstream(ws_ + "/features/" + features_.names[2] + ".feat") << "garbage";
   EXPECT_EQ(Run("match --workspace " + ws_, &out), 1);

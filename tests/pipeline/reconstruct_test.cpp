@@ -86,8 +86,8 @@ TEST(Reconstruct, DefaultSceneEndToEnd) {
 // A folder of the user's images (no ground truth, no manifest) with one corrupt file and
 // intrinsics given on the command line: the corrupt image is reported and left out, the rest is
 // reconstructed.
-TEST(Reconstruct, FolderWithACorruptImage) {
-  test::TempDir dir;
+// The smoke scene's objects seen by 10 views on a 120-degree arc, rendered into `out`.
+void RenderArc(const test::TempDir& dir, const std::string& out) {
   nlohmann::json scene = nlohmann::json::parse(
       ReadFileToString(test::SourceDir() + "/datasets-synthetic/smoke.json"), nullptr, true, true);
   scene["paths"] = nlohmann::json::parse(
@@ -95,12 +95,18 @@ TEST(Reconstruct, FolderWithACorruptImage) {
            "look_at": [0, 0.2, 0.4], "height_variation": 0.1}])");
   const std::string scene_file = dir.File("arc.json");
   std::ofstream(scene_file) << scene.dump(2);
+  std::string log;
+  ASSERT_EQ(
+      test::RunCommand(
+          test::MvreconBinary() + " -q render " + scene_file + " --out " + out + " 2>&1", &log),
+      0)
+      << log;
+}
+
+TEST(Reconstruct, FolderWithACorruptImage) {
+  test::TempDir dir;
+  RenderArc(dir, dir.File("render"));
   std::string out;
-  ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " -q render " + scene_file + " --out " +
-                                 dir.File("render") + " 2>&1",
-                             &out),
-            0)
-      << out;
   const std::string photos = dir.File("photos");
   fs::create_directories(photos);
   // Half of the images are symbolic links (to files outside the folder): their names must stay
@@ -146,6 +152,59 @@ TEST(Reconstruct, FolderWithACorruptImage) {
       << out;
   const nlohmann::json c = nlohmann::json::parse(out.substr(out.find('{')));
   EXPECT_LT(c.at("rotation_error_deg").at("median").get<double>(), 0.2) << out;
+}
+
+// The per-stage tools are the pipeline's stages: features -> match -> map on one workspace and
+// reconstruct on another give byte-identical sparse models, and reconstruct on the first
+// workspace reuses everything the tools made.
+TEST(Reconstruct, PerStageToolsAreThePipelinesStages) {
+  test::TempDir dir;
+  std::string out;
+  const std::string bin = test::MvreconBinary() + " -q ";
+  const std::string data = dir.File("arc");
+  RenderArc(dir, data);
+  const std::string chain = dir.File("chain"), batch = dir.File("batch");
+  ASSERT_EQ(test::RunCommand(
+                bin + "features --images " + data + " --out " + chain + " --threads 2 2>&1", &out),
+            0)
+      << out;
+  ASSERT_EQ(test::RunCommand(bin + "match --workspace " + chain + " --threads 2 2>&1", &out), 0)
+      << out;
+  ASSERT_EQ(test::RunCommand(bin + "map --workspace " + chain + " --threads 2 2>&1", &out), 0)
+      << out;
+  ASSERT_EQ(test::RunCommand(bin + "reconstruct " + data + " --out " + batch +
+                                 " --skip stereo,hull --threads 2 2>&1",
+                             &out),
+            0)
+      << out;
+  for (const char* file : {"cameras.txt", "images.txt", "points3D.txt", "points.ply"}) {
+    const std::string a = ReadFileToString(chain + "/sparse/0/" + file);
+    const std::string b = ReadFileToString(batch + "/sparse/0/" + file);
+    EXPECT_FALSE(a.empty()) << file;
+    EXPECT_TRUE(a == b) << file << " differs between the per-stage tools and reconstruct";
+  }
+  // reconstruct on the tools' workspace: nothing to redo.
+  ASSERT_EQ(test::RunCommand(bin + "reconstruct " + data + " --out " + chain +
+                                 " --skip stereo,hull --threads 2 2>&1",
+                             &out),
+            0)
+      << out;
+  const nlohmann::json report = nlohmann::json::parse(ReadFileToString(chain + "/report.json"));
+  for (const char* s : {"features", "matching", "sparse"}) {
+    EXPECT_EQ(StageOf(report, s).at("status"), "cached") << s;
+  }
+  // And a per-stage tool after reconstruct: up to date; a changed option runs it again.
+  ASSERT_EQ(test::RunCommand(
+                test::MvreconBinary() + " map --workspace " + batch + " --threads 2 2>&1", &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("up to date"), std::string::npos) << out;
+  ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " map --workspace " + batch +
+                                 " --threads 2 --local-ba local_images 2>&1",
+                             &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("sparse: ran"), std::string::npos) << out;
 }
 
 TEST(Reconstruct, UnknownConfigFieldIsNamed) {

@@ -139,19 +139,41 @@ TEST(MapCommand, RunsOnAWorkspaceAndReportsErrors) {
       << out;
   EXPECT_TRUE(fs::exists(ws + "/sparse/0/images.txt"));
   EXPECT_NE(out.find("10 of 10 images"), std::string::npos) << out;
-  // Loop closing off and intrinsics estimated also run.
-  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws + " --no-loop-closing -q", &out), 0)
+  // The same options again: the stage is up to date.
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws +
+                                 " --camera-model SIMPLE_RADIAL --camera-params 500,320,240,0 "
+                                 "--threads 2 --seed 3",
+                             &out),
+            0)
       << out;
-  // Usage errors: a wrong parameter count, a malformed number, an unknown model.
-  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws + " --camera-params 500,320", &out), 2);
-  EXPECT_NE(out.find("camera.params"), std::string::npos) << out;
-  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws + " --camera-params 500,x,1,0", &out),
+  EXPECT_NE(out.find("up to date"), std::string::npos) << out;
+  // Loop closing off and intrinsics estimated also run (the flags are the config keys).
+  EXPECT_EQ(
+      test::RunCommand(
+          bin + " map --workspace " + ws + " --loop-closing off --local-ba local_images -q", &out),
+      0)
+      << out;
+  // Usage errors: a wrong parameter count, a malformed number, an unknown model, params
+  // without a model, a value not among the choices.
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws +
+                                 " --camera-model SIMPLE_RADIAL --camera-params 500,320",
+                             &out),
             2);
-  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws + " --camera-model FOO", &out), 2);
+  EXPECT_NE(out.find("camera_params"), std::string::npos) << out;
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws +
+                                 " --camera-model SIMPLE_RADIAL --camera-params 500,x,1,0",
+                             &out),
+            2);
+  EXPECT_EQ(test::RunCommand(
+                bin + " map --workspace " + ws + " --camera-model FOO --camera-params 1", &out),
+            2);
+  EXPECT_EQ(
+      test::RunCommand(bin + " map --workspace " + ws + " --camera-params 500,320,240,0", &out), 2);
+  EXPECT_EQ(test::RunCommand(bin + " map --workspace " + ws + " --local-ba new-image", &out), 2);
   // An empty workspace: a failure with a message, not a crash.
   test::TempDir empty;
   EXPECT_EQ(test::RunCommand(bin + " map --workspace " + empty.path(), &out), 1);
-  EXPECT_NE(out.find("matches.bin"), std::string::npos) << out;
+  EXPECT_NE(out.find("fewer than 2 images"), std::string::npos) << out;
   // A workspace where nothing can be mapped: exit 1, the summary still written.
   test::TempDir none;
   test::SyntheticSfmInput input =

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include "mvr/io/atomic_file.h"
 #include "mvr/io/colmap_model.h"
+#include "mvr/pipeline/stage_options.h"
 #include "mvr/synth/random_model.h"
 #include "test_support.h"
 
@@ -20,6 +22,61 @@ TEST(Cli, HelpAndUsageErrors) {
   EXPECT_EQ(test::RunCommand(Mvrecon(""), &out), 2) << out;
   EXPECT_EQ(test::RunCommand(Mvrecon("no-such-command"), &out), 2) << out;
   EXPECT_EQ(test::RunCommand(Mvrecon("compare-models onlyone"), &out), 2) << out;
+}
+
+// One declaration per stage option gives the reference, the config key and the per-stage tool's
+// flag, with the stage's default.
+TEST(Cli, StageOptionsAreDeclaredOnceWithOneSpelling) {
+  EXPECT_EQ(FlagName("max_features"), "--max-features");
+  std::string reference;
+  ASSERT_EQ(test::RunCommand(Mvrecon("help-config"), &reference), 0) << reference;
+  const std::pair<const char*, const char*> kTools[] = {
+      {"features", "features"}, {"match", "matching"}, {"map", "sparse"}};
+  for (const auto& [tool, stage] : kTools) {
+    std::string help;
+    ASSERT_EQ(test::RunCommand(Mvrecon(std::string(tool) + " --help"), &help), 0) << help;
+    const std::vector<OptionInfo> options = DescribeStageOptions(stage);
+    ASSERT_FALSE(options.empty()) << stage;
+    for (const OptionInfo& o : options) {
+      // The flag itself, not a longer one that starts with it.
+      const std::string flag = FlagName(o.key);
+      bool listed = false;
+      for (size_t at = help.find(flag); at != std::string::npos; at = help.find(flag, at + 1)) {
+        const char next = at + flag.size() < help.size() ? help[at + flag.size()] : ' ';
+        listed |= next == ' ' || next == '=';
+      }
+      EXPECT_TRUE(listed) << tool << " lacks " << FlagName(o.key) << "\n" << help;
+      EXPECT_NE(reference.find("  " + o.key + " "), std::string::npos) << o.key;
+    }
+  }
+  // The stages' defaults, where the library's differ (the pipeline's are what users get).
+  auto default_of = [](const std::string& stage, const std::string& key) {
+    for (const OptionInfo& o : DescribeStageOptions(stage)) {
+      if (o.key == key) return o.default_value;
+    }
+    return std::string("(none)");
+  };
+  EXPECT_EQ(default_of("features", "root_sift"), "true");
+  EXPECT_EQ(default_of("stereo", "max_pairs"), "8");
+  EXPECT_EQ(default_of("matching", "guided_prescreen_features"), "1024");
+  EXPECT_EQ(default_of("sparse", "local_ba"), "\"new_image\"");
+}
+
+TEST(Cli, IllTypedOrUnknownStageFlagsAreUsageErrorsNamingTheFlag) {
+  test::TempDir dir;
+  std::string out;
+  const std::string features = "features --images " + dir.path() + " --out " + dir.File("ws");
+  EXPECT_EQ(test::RunCommand(Mvrecon(features + " --max-features many"), &out), 2) << out;
+  EXPECT_NE(out.find("--max-features"), std::string::npos) << out;
+  EXPECT_EQ(test::RunCommand(Mvrecon(features + " --detector surf"), &out), 2) << out;
+  EXPECT_EQ(test::RunCommand(Mvrecon(features + " --root-sift=maybe"), &out), 2) << out;
+  EXPECT_EQ(test::RunCommand(Mvrecon(features + " --max-feature 10"), &out), 2) << out;
+  // A config file's ill-typed value names the file and the field.
+  const std::string config = dir.File("c.json");
+  WriteStringAtomic(config, R"({"features": {"root_sift": "yes"}})");
+  EXPECT_NE(test::RunCommand(Mvrecon(features + " --config " + config), &out), 0) << out;
+  EXPECT_NE(out.find("features.root_sift"), std::string::npos) << out;
+  EXPECT_NE(out.find(config), std::string::npos) << out;
 }
 
 TEST(Cli, FailureExitsOneWithTheFileNamed) {

@@ -4,8 +4,9 @@
 // Planning, for every stage in order:
 //   * listed in --skip, or not needed by the scene (Stage::Needed) -> "skipped", with the reason;
 //   * --only given and the stage not in it, or before --from -> "kept" (its existing output is
-//     used as it is, stamped or not);
-//   * --force, listed in --only, or at/after --from     -> "run";
+//     used as it is, stamped or not; what depends on it is keyed by its stamp, i.e. by what
+//     its output was made from);
+//   * --force, listed in --only (unless only_if_outdated), or at/after --from -> "run";
 //   * its stamp matches its cache key                   -> "cached";
 //   * otherwise                                         -> "run" (no stamp yet, or inputs or
 //                                                           options changed: the reason says
@@ -29,6 +30,9 @@ struct PipelineOptions {
   std::string from;  // run this stage and every later one, unconditionally
   std::vector<std::string> skip;  // never run these (nor what depends on them)
   bool force = false;             // run every needed stage even if up to date
+  // The stages of --only run only when they are not up to date (the per-stage tools: a stage
+  // that `reconstruct` already made is reused); without it --only always runs them.
+  bool only_if_outdated = false;
   // Called after every stage with the reports so far (e.g. to rewrite report.json): a run killed
   // half-way still leaves a report of what finished.
   std::function<void(const std::vector<StageReport>&)> on_stage_done;

@@ -20,16 +20,20 @@
 // Unknown sections or fields are errors naming the file and the field.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
 #include "mvr/pipeline/pipeline.h"
+#include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/workspace.h"
 
 namespace mvr {
 
 struct ReconstructOptions {
-  std::string input;          // scene name (e.g. "default") or .json file, or a folder of images
+  // Scene name (e.g. "default") or .json file, or a folder of images; empty: the input recorded
+  // in the workspace (see RunStage).
+  std::string input;
   std::string workspace;      // output folder
   std::string config_file;    // optional per-stage options (JSON)
   std::string camera_model;   // COLMAP model name; empty: from the scene, or estimated
@@ -38,6 +42,10 @@ struct ReconstructOptions {
   int num_threads = -1;       // <= 0: all hardware threads
   uint64_t seed = 0;          // every random choice of every stage
   PipelineOptions pipeline;   // --only, --from, --force
+  // Stage options given on the command line, as text: stage -> key -> value. They override the
+  // config file's; a value is parsed as the option's declared type (stage_options.h).
+  std::map<std::string, std::map<std::string, std::string>> stage_options;
+  // Checks the fields, and the known intrinsics (camera_model, camera_params) when given.
   void Check() const;
 };
 
@@ -53,6 +61,13 @@ Workspace ResolveWorkspace(const ReconstructOptions& options);
 std::vector<PlannedStage> PlanReconstruction(const ReconstructOptions& options);
 // Runs the pipeline; writes WORKSPACE/input.json and WORKSPACE/report.json (after every stage).
 ReconstructResult Reconstruct(const ReconstructOptions& options);
+
+// Runs one stage on a workspace, as `reconstruct` runs it (the per-stage tools): the same
+// defaults, options (config file, then options.stage_options), files and stamp. The stage runs
+// unless its stamp says it is up to date (then "cached"), or always with options.pipeline.force;
+// the stages before it are used as they are. Empty options.input: the input recorded in the
+// workspace (input.json), else the folders below it. Writes no report.json.
+StageReport RunStage(const ReconstructOptions& options, const std::string& stage);
 
 // The table printed at the end of a run: per stage status, time, memory, counts and errors.
 std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds);

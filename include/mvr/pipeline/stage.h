@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "mvr/core/hash.h"
+#include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/workspace.h"
 
 namespace mvr {
@@ -63,6 +64,8 @@ class Stage {
   virtual std::string OutputDir(const Workspace& ws) const = 0;
   // Every option that changes the output, as text (e.g. "max_features=8000;detector=sift").
   virtual std::string OptionsKey() const = 0;
+  // The options the stage declares (its config section and the per-stage tool's flags).
+  virtual std::vector<OptionInfo> DescribeOptions() const { return {}; }
   // Inputs read directly from the workspace rather than from upstream stages (image files,
   // masks, ground truth): add them to the hasher.
   virtual void HashInputs(const Workspace& ws, Hasher* hasher) const {}
