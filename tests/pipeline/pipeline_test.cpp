@@ -142,6 +142,47 @@ TEST(Pipeline, OnlyFromAndForceOverrideThePlan) {
   EXPECT_THROW(f.pipeline.MakePlan(ws, bad), OptionError);
 }
 
+// The per-stage tools: --only with only_if_outdated runs the stage only when it is not up to
+// date, so a stage that an earlier run made is reused.
+TEST(Pipeline, OnlyIfOutdatedReusesAnUpToDateStage) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  PipelineOptions o;
+  o.only = {"matching"};
+  o.only_if_outdated = true;
+  std::vector<StageReport> reports = f.pipeline.Run(ws, o);
+  EXPECT_EQ(f.b, 1);
+  EXPECT_EQ(reports[1].status, StageStatus::kCached);
+  f.sb->set_option("b2");
+  reports = f.pipeline.Run(ws, o);
+  EXPECT_EQ(f.b, 2);
+  EXPECT_EQ(reports[1].status, StageStatus::kRan);
+  EXPECT_EQ(f.a, 1);  // features was kept
+}
+
+// A kept stage's output stays as it was made: what depends on it is keyed by its stamp, not by
+// the options the kept stage would have in this run.
+TEST(Pipeline, StagesAfterAKeptStageAreKeyedByItsStamp) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  f.sa->set_option("a2");  // features would change, but it is not run
+  PipelineOptions o;
+  o.only = {"matching"};
+  o.only_if_outdated = true;
+  const std::vector<StageReport> reports = f.pipeline.Run(ws, o);
+  EXPECT_EQ(reports[0].status, StageStatus::kKept);
+  EXPECT_EQ(reports[1].status, StageStatus::kCached);
+  EXPECT_EQ(f.a + f.b, 2);
+  // A full run then sees features out of date, and matching with it.
+  const std::vector<PlannedStage> plan = f.pipeline.MakePlan(ws, {});
+  EXPECT_EQ(plan[0].action, StageAction::kRun);
+  EXPECT_EQ(plan[1].action, StageAction::kRun);
+}
+
 TEST(Pipeline, FailedStageStopsItsDependentsOnlyAndIsRetried) {
   test::TempDir dir;
   Workspace ws(dir.path());
