@@ -55,7 +55,11 @@ bool KnownCamera(const Workspace& ws, const ReconstructOptions& options, Camera*
   try {
     *camera = MakeKnownCamera(model, params);
   } catch (const OptionError& e) {
-    throw InputError(*source, 0, e.field(), e.what());
+    // The same check, reported against the manifest: its message without "option FIELD: ".
+    const std::string what = e.what(), prefix = "option " + e.field() + ": ";
+    throw InputError(
+        *source, 0, e.field(),
+        what.compare(0, prefix.size(), prefix) == 0 ? what.substr(prefix.size()) : what);
   }
   return true;
 }

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "mvr/io/atomic_file.h"
+#include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/pipeline/stage_options.h"
 #include "mvr/synth/random_model.h"
@@ -77,6 +78,37 @@ TEST(Cli, IllTypedOrUnknownStageFlagsAreUsageErrorsNamingTheFlag) {
   EXPECT_NE(test::RunCommand(Mvrecon(features + " --config " + config), &out), 0) << out;
   EXPECT_NE(out.find("features.root_sift"), std::string::npos) << out;
   EXPECT_NE(out.find(config), std::string::npos) << out;
+}
+
+// Known intrinsics from a dataset's manifest are checked as those of --camera-params are: a
+// parameter list too short for the model fails the stage, naming the manifest and the field.
+TEST(Cli, KnownIntrinsicsOfTheManifestAreChecked) {
+  test::TempDir dir;
+  const std::string data = dir.File("data");
+  for (const char* name : {"a.png", "b.png"}) {
+    BitmapU8 image(64, 48, 1, 0);
+    for (int y = 0; y < 48; ++y) {
+      for (int x = 0; x < 64; ++x) image(x, y, 0) = static_cast<uint8_t>((x * 37 + y * 91) % 251);
+    }
+    WriteBitmap(data + "/images/" + name, image);
+  }
+  WriteStringAtomic(data + "/manifest.json", R"({"known_intrinsics": true,
+      "camera_model": "SIMPLE_RADIAL", "camera_params": [100, 32]})");
+  std::string out;
+  EXPECT_EQ(test::RunCommand(Mvrecon("reconstruct " + data + " --out " + dir.File("ws") +
+                                     " --skip stereo,hull --threads 1 2>&1"),
+                             &out),
+            1)
+      << out;
+  EXPECT_NE(out.find("manifest.json"), std::string::npos) << out;
+  EXPECT_NE(out.find("camera_params"), std::string::npos) << out;
+  // The same on the command line is a usage error, before any stage runs.
+  EXPECT_EQ(test::RunCommand(Mvrecon("reconstruct " + data + " --out " + dir.File("ws2") +
+                                     " --camera-model SIMPLE_RADIAL --camera-params 100,32"),
+                             &out),
+            2)
+      << out;
+  EXPECT_NE(out.find("camera_params"), std::string::npos) << out;
 }
 
 TEST(Cli, FailureExitsOneWithTheFileNamed) {
