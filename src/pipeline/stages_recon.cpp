@@ -164,6 +164,11 @@ class MatchingStage : public Stage {
         // budget it makes matching much faster without losing accuracy (`mvrecon bench`).
         .Add("guided_prescreen_features", &m.guided_prescreen_features, 1024,
              "Guided matching: prescreen each pair on this many strongest features (0: off)")
+        .Add("guided_epipolar", &m.guided_epipolar,
+             "Guided matching: candidates along the epipolar line only (false: the prescreen "
+             "only rejects pairs, the others are brute-forced)")
+        .Add("guided_global_check", &m.guided_global_check,
+             "Guided matching: keep a guided match only where the image-wide brute force agrees")
         .Add("guided_band_px", &m.guided_band_px,
              "Guided matching: candidates within this distance of the epipolar line, pixels")
         .Add("guided_max_ratio", &m.guided_max_ratio, "Guided matching: ratio test")
