@@ -277,6 +277,10 @@ class SparseStage : public Stage {
         .Add("known_poses", &known_poses_, std::string("auto"),
              "auto: the input's known_poses/ (a COLMAP model) when it has one; gt: the ground "
              "truth's poses (checks triangulation alone); off: always map; or a model folder")
+        .Add("mapper", &mapper_, std::string("auto"),
+             "incremental, global, or auto (global where the incremental mapper leaves "
+             "connected views unregistered or gives several models; the better model is kept)")
+        .Choices({"incremental", "global", "auto"})
         .Add("loop_closing", &loop_closing_, std::string("auto"),
              "auto: unless the manifest says the path does not close a loop; on; off")
         .Choices({"auto", "on", "off"})
@@ -300,6 +304,7 @@ class SparseStage : public Stage {
         .Add("multiple_models", &m.multiple_models,
              "Start new models from the images left over (sparse/1, ...)");
     c.ReadOptions(table_);
+    MVR_CHECK(ParseMapperType(mapper_, &options_.mapper_type));  // one of the declared choices
     m.local_ba_mode = local_ba_ == "new_image"
                           ? IncrementalMapperOptions::LocalBAMode::kNewImage
                           : IncrementalMapperOptions::LocalBAMode::kLocalImages;
@@ -368,6 +373,9 @@ class SparseStage : public Stage {
     report->counts["images"] = static_cast<double>(s.num_images);
     report->counts["models"] = static_cast<double>(s.models.size());
     report->counts["loop_closing"] = o.loop_closing;
+    report->counts["mapper_global"] = s.mapper_name == "global";
+    report->counts["ran_global_mapper"] = s.ran_global;
+    if (!s.mapper_reason.empty()) LogInfo("sparse: {}", s.mapper_reason);
     if (!s.models.empty()) {
       const MappingModelSummary& m = s.models[0];
       report->counts["registered"] = static_cast<double>(m.num_registered);
@@ -395,6 +403,7 @@ class SparseStage : public Stage {
   StageContext context_;
   MappingOptions options_;
   std::string loop_closing_;
+  std::string mapper_;
   std::string known_poses_;
   std::string local_ba_;
   OptionTable table_{"sparse"};
