@@ -54,6 +54,8 @@ void AddStageRunOptions(CLI::App* sub, ReconstructOptions* o, bool known_intrins
 
 int RunStageCommand(const ReconstructOptions& options, const std::string& stage) {
   const StageReport r = RunStage(options, stage);
+  // The stage's row of reconstruct's summary: its counts and errors against ground truth.
+  WriteOutput("-", FormatRunSummary({r}, r.seconds));
   switch (r.status) {
     case StageStatus::kRan:
       LogInfo("{}: ran in {:.2f} s", stage, r.seconds);
