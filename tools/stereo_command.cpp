@@ -1,4 +1,5 @@
-// stereo (one rectified pair, or the pairs of a workspace) and eval-stereo.
+// stereo (one rectified pair, or the pipeline's stereo stage on a workspace, both with the stage's
+// options) and eval-stereo.
 #include <cmath>
 #include <memory>
 
@@ -8,11 +9,13 @@
 #include "mvr/core/string_util.h"
 #include "mvr/stereo/stereo_evaluation.h"
 #include "mvr/stereo/stereo_pipeline.h"
+#include "stage_command.h"
 
 namespace mvr::tools {
 namespace {
 
-// Options shared by both subcommands: method, disparity range, threads and the SGM knobs.
+// eval-stereo's matcher options (the methods come from --methods): disparity range, threads,
+// the SGM knobs.
 struct MatchArgs {
   std::string method = "sgm";
   std::string cost = StereoCostName(SgmOptions{}.cost);
@@ -22,13 +25,7 @@ struct MatchArgs {
   StereoMatchOptions options;
 };
 
-void AddMatchOptions(CLI::App* sub, MatchArgs* a, bool with_method) {
-  if (with_method) {
-    sub->add_option("--method", a->method,
-                    "sgm | opencv-sgbm (StereoSGBM MODE_SGBM_3WAY) | opencv-sgbm-5dir (MODE_SGBM) "
-                    "| opencv-sgbm-hh (MODE_HH) | opencv-bm")
-        ->capture_default_str();
-  }
+void AddMatchOptions(CLI::App* sub, MatchArgs* a) {
   sub->add_option("--min-disparity", a->min_disparity, "Smallest disparity searched")
       ->capture_default_str();
   sub->add_option("--max-disparity", a->max_disparity,
@@ -91,75 +88,49 @@ void FinishMatchOptions(MatchArgs* a) {
 
 RunFn AddStereo(CLI::App* sub) {
   struct Args {
-    MatchArgs match;
-    std::string left, right, out, workspace, calibration_file;
+    ReconstructOptions options;
+    std::string left, right, out, calibration_file;
     double focal = 0, baseline = 0, doffs = 0;
-    int point_stride = 1;
-    bool no_range_from_scene = false, no_fuse = false;
-    int max_pairs = 0;
-    int min_consistent = 0;
-    double voxel = 0;
   };
   auto a = std::make_shared<Args>();
   sub->add_option("--left", a->left, "Left image of a rectified pair");
   sub->add_option("--right", a->right, "Right image of a rectified pair");
   sub->add_option("--out", a->out, "Output folder of the pair");
-  sub->add_option("--workspace", a->workspace,
-                  "Workspace: the pairs of WS/stereo_pairs.txt, or neighbouring pairs of the SfM "
-                  "model in WS/sparse/; writes WS/stereo/");
-  AddMatchOptions(sub, &a->match, true);
+  sub->add_option("--workspace", a->options.workspace,
+                  "Workspace: the pipeline's stereo stage (the pairs of stereo_pairs.txt, or "
+                  "with --pairs model neighbouring pairs of the SfM model); writes WS/stereo/");
   sub->add_option("--focal", a->focal, "Focal length in pixels (pair mode; with --baseline)");
   sub->add_option("--baseline", a->baseline, "Baseline (pair mode; with --focal)");
   sub->add_option("--doffs", a->doffs, "cx_right - cx_left in pixels")->capture_default_str();
   sub->add_option("--calibration", a->calibration_file,
                   "Calibration file (Middlebury calib.txt, or focal/cx/cy/baseline/doffs lines)");
-  sub->add_option("--point-stride", a->point_stride, "points.ply: every n-th pixel")
-      ->capture_default_str();
-  sub->add_flag("--no-range-from-scene", a->no_range_from_scene,
-                "Workspace: always use --min/--max-disparity");
-  sub->add_flag("--no-fuse", a->no_fuse, "Workspace: do not write stereo/fused.ply");
-  sub->add_option("--max-pairs", a->max_pairs, "Workspace from a model: at most this many pairs");
-  sub->add_option("--min-consistent", a->min_consistent,
-                  "Fusion: keep points that this many other pairs confirm (0: all)")
-      ->capture_default_str();
-  sub->add_option("--voxel", a->voxel, "Fusion voxel size (0: automatic)")->capture_default_str();
-  return [a] {
-    FinishMatchOptions(&a->match);
-    if (!a->workspace.empty()) {
-      if (!a->left.empty() || !a->right.empty()) {
+  AddStageRunOptions(sub, &a->options, /*known_intrinsics=*/false);
+  auto flags = std::make_shared<StageFlags>(sub, "stereo");
+  return [a, flags] {
+    flags->Finish(&a->options);
+    if (!a->options.workspace.empty()) {
+      if (!a->left.empty() || !a->right.empty() || !a->out.empty()) {
         throw OptionError("workspace", "give either --workspace or --left/--right/--out");
       }
-      StereoWorkspaceOptions o;
-      o.match = a->match.options;
-      o.range_from_scene = !a->no_range_from_scene;
-      o.fuse = !a->no_fuse;
-      o.max_pairs = a->max_pairs;
-      o.point_stride = a->point_stride;
-      o.fusion.min_consistent_views = a->min_consistent;
-      o.fusion.voxel_size = a->voxel;
-      const StereoWorkspaceSummary s = RunStereoWorkspace(a->workspace, o);
-      LogInfo("stereo: {} pairs, {} failed, {:.0f} ms", s.pairs.size(), s.num_failed, s.total_ms);
-      return s.num_failed == s.pairs.size() && !s.pairs.empty() ? kExitFailed : kExitOk;
+      return RunStageCommand(a->options, "stereo");
     }
     if (a->left.empty() || a->right.empty() || a->out.empty()) {
       throw OptionError("left", "pair mode needs --left, --right and --out (or --workspace)");
     }
-    StereoPairOptions o;
-    o.match = a->match.options;
-    o.point_stride = a->point_stride;
+    StereoCalibration calibration;
     if (!a->calibration_file.empty()) {
       int ndisp = 0;
-      o.calibration = ReadStereoCalibration(a->calibration_file, &ndisp);
+      calibration = ReadStereoCalibration(a->calibration_file, &ndisp);
     } else if (a->focal > 0 || a->baseline > 0) {
       if (!(a->focal > 0 && a->baseline > 0)) {
         throw OptionError("focal", "--focal and --baseline go together (both > 0)");
       }
-      o.calibration.focal = a->focal;
-      o.calibration.baseline = a->baseline;
-      o.calibration.doffs = a->doffs;
-      o.calibration.cx = o.calibration.cy = std::nan("");
+      calibration.focal = a->focal;
+      calibration.baseline = a->baseline;
+      calibration.doffs = a->doffs;
+      calibration.cx = calibration.cy = std::nan("");
     }
-    const StereoPairSummary s = RunStereoPair(a->left, a->right, a->out, o);
+    const StereoPairSummary s = MatchStereoPair(a->options, a->left, a->right, a->out, calibration);
     LogInfo("stereo: {} {}x{}, disparities {}..{}, {:.1f} ms, {:.1f}% valid -> {}",
             StereoMethodName(s.stats.method), s.width, s.height, s.stats.min_disparity,
             s.stats.min_disparity + s.stats.num_disparities - 1, s.stats.compute_ms,
@@ -178,7 +149,7 @@ RunFn AddEvalStereo(CLI::App* sub) {
   auto a = std::make_shared<Args>();
   sub->add_option("DATASET_DIR", a->dataset, "stereo_pairs.txt, images/ and gt/disparity/STEM.pfm")
       ->required();
-  AddMatchOptions(sub, &a->match, false);
+  AddMatchOptions(sub, &a->match);
   sub->add_option("--methods", a->methods,
                   "Comma-separated: sgm, sgm-4, sgm-8, sgm-fill, opencv-sgbm, opencv-sgbm-5dir, "
                   "opencv-sgbm-hh, opencv-bm (default: all but sgm)");

@@ -154,6 +154,21 @@ StageReport RunStage(const ReconstructOptions& options, const std::string& stage
   throw InternalError("stage " + stage + " not run");
 }
 
+StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::string& left,
+                                  const std::string& right, const std::string& out_dir,
+                                  const StereoCalibration& calibration) {
+  internal::StageContext context;
+  context.options = &options;
+  context.config = LoadConfig(options.config_file);
+  context.config_file = options.config_file;
+  const StereoWorkspaceOptions stage = internal::StereoStageOptions(context);
+  StereoPairOptions o;
+  o.match = stage.match;
+  o.point_stride = stage.point_stride;
+  o.calibration = calibration;
+  return RunStereoPair(left, right, out_dir, o);
+}
+
 std::vector<OptionInfo> DescribeStageOptions() {
   const ReconstructOptions defaults;
   const Pipeline pipeline = BuildPipeline(defaults);

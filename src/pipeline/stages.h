@@ -10,6 +10,7 @@
 #include "mvr/core/camera.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage.h"
+#include "mvr/stereo/stereo_pipeline.h"
 #include "option_table.h"
 
 namespace mvr::internal {
@@ -38,6 +39,9 @@ std::unique_ptr<Stage> MakeMatchingStage(const StageContext& context);
 std::unique_ptr<Stage> MakeSparseStage(const StageContext& context);
 std::unique_ptr<Stage> MakeStereoStage(const StageContext& context);
 std::unique_ptr<Stage> MakeHullStage(const StageContext& context);
+// The stereo stage's options as read from the context (config file, then command line): what a
+// single pair outside a workspace is matched with.
+StereoWorkspaceOptions StereoStageOptions(const StageContext& context);
 
 // The input's manifest.json (an empty object when there is none); InputError when malformed.
 nlohmann::json ReadManifest(const Workspace& ws);

@@ -414,6 +414,13 @@ class StereoStage : public Stage {
  public:
   explicit StereoStage(const StageContext& c) : context_(c) {
     options_.match.num_threads = c.options->num_threads;
+    // The enums' defaults by name (the library's).
+    method_ = StereoMethodName(options_.match.method);
+    cost_ = StereoCostName(options_.match.sgm.cost);
+    const SubpixelFit fit = options_.match.sgm.subpixel;
+    subpixel_ = fit == SubpixelFit::kNone       ? "none"
+                : fit == SubpixelFit::kParabola ? "parabola"
+                                                : "equiangular";
     table_
         .Add("pairs", &pairs_, std::string("auto"),
              "auto: the input's stereo_pairs.txt; model: neighbouring pairs of the SfM model; off")
@@ -421,15 +428,51 @@ class StereoStage : public Stage {
         // The library matches every pair it is given; a model of many images has many
         // neighbouring pairs, and the stage bounds the time the dense step takes.
         .Add("max_pairs", &options_.max_pairs, 8, "At most this many pairs (0: all)")
+        .Add("method", &method_,
+             "sgm (ours), opencv-sgbm (StereoSGBM 3-way), opencv-sgbm-5dir, opencv-sgbm-hh, "
+             "opencv-bm")
+        .Choices({"sgm", "opencv-sgbm", "opencv-sgbm-5dir", "opencv-sgbm-hh", "opencv-bm"})
+        .Add("min_disparity", &options_.match.min_disparity,
+             "Smallest disparity searched when the scene gives no range")
         .Add("num_disparities", &options_.match.num_disparities,
-             "Disparities searched when the scene gives no range")
+             "Disparities searched (from min_disparity) when the scene gives no range")
         .Add("range_from_scene", &options_.range_from_scene,
              "Disparity range from the sparse points both views see")
         .Add("num_paths", &options_.match.sgm.num_paths, "SGM paths: 4 or 8")
-        .Add("point_stride", &options_.point_stride, "points.ply: every n-th pixel");
+        .Add("cost", &cost_, "SGM matching cost")
+        .Choices(
+            {"census9x7", "census9x7-sparse", "census5x5", "ad-gradient", "census+ad-gradient"})
+        .Add("p1", &options_.match.sgm.p1, "SGM penalty for disparity changes of 1")
+        .Add("p2", &options_.match.sgm.p2, "SGM penalty for larger jumps (lowered across edges)")
+        .Add("uniqueness", &options_.match.sgm.uniqueness_ratio,
+             "SGM uniqueness margin in percent (0: off)")
+        .Add("lr_max_diff", &options_.match.sgm.lr_max_diff,
+             "SGM left-right check tolerance (-1: off)")
+        .Add("speckle_size", &options_.match.sgm.speckle_window_size,
+             "SGM: remove regions below this size")
+        .Add("subpixel", &subpixel_, "SGM sub-pixel fit")
+        .Choices({"none", "parabola", "equiangular"})
+        .Add("fill_holes", &options_.match.sgm.fill_holes,
+             "SGM: fill invalid pixels with the background disparity")
+        .Add("simd", &options_.match.sgm.use_simd,
+             "SGM: the AVX2 kernels where the CPU has them (false: scalar, identical results)")
+        .Add("avx512", &options_.match.sgm.use_avx512,
+             "SGM: the AVX-512 kernels where the CPU has them (identical results)")
+        .Add("point_stride", &options_.point_stride, "points.ply: every n-th pixel")
+        .Add("fuse", &options_.fuse, "Fuse the pairs' points into stereo/fused.ply")
+        .Add("min_consistent", &options_.fusion.min_consistent_views,
+             "Fusion: keep points that this many other pairs confirm (0: all)")
+        .Add("voxel", &options_.fusion.voxel_size, "Fusion voxel size (0: automatic)");
     c.ReadOptions(table_);
+    // The names are among the declared choices.
+    MVR_CHECK(StereoMethodFromName(method_, &options_.match.method));
+    MVR_CHECK(StereoCostFromName(cost_.c_str(), &options_.match.sgm.cost));
+    options_.match.sgm.subpixel = subpixel_ == "none"       ? SubpixelFit::kNone
+                                  : subpixel_ == "parabola" ? SubpixelFit::kParabola
+                                                            : SubpixelFit::kEquiangular;
     options_.Check();
   }
+  const StereoWorkspaceOptions& options() const { return options_; }
   std::string Name() const override { return "stereo"; }
   std::vector<std::string> DependsOn() const override { return {"sparse"}; }
   std::string OutputDir(const Workspace& ws) const override { return ws.StereoDir(); }
@@ -501,7 +544,7 @@ class StereoStage : public Stage {
  private:
   StageContext context_;
   StereoWorkspaceOptions options_;
-  std::string pairs_;
+  std::string pairs_, method_, cost_, subpixel_;
   OptionTable table_{"stereo"};
 };
 
@@ -594,6 +637,9 @@ std::unique_ptr<Stage> MakeSparseStage(const StageContext& c) {
 }
 std::unique_ptr<Stage> MakeStereoStage(const StageContext& c) {
   return std::make_unique<StereoStage>(c);
+}
+StereoWorkspaceOptions StereoStageOptions(const StageContext& c) {
+  return StereoStage(c).options();
 }
 std::unique_ptr<Stage> MakeHullStage(const StageContext& c) {
   return std::make_unique<HullStage>(c);

@@ -205,6 +205,24 @@ TEST(Reconstruct, PerStageToolsAreThePipelinesStages) {
             0)
       << out;
   EXPECT_NE(out.find("sparse: ran"), std::string::npos) << out;
+  // stereo --workspace is the stereo stage too: reconstruct with the same options reuses it.
+  ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " stereo --workspace " + batch +
+                                 " --pairs model --max-pairs 2 --threads 2 2>&1",
+                             &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("stereo: ran"), std::string::npos) << out;
+  const std::string config = dir.File("stereo.json");
+  std::ofstream(config) << R"({"stereo": {"pairs": "model", "max_pairs": 2},
+                               "sparse": {"local_ba": "local_images"}})";
+  ASSERT_EQ(test::RunCommand(bin + "reconstruct " + data + " --out " + batch + " --config " +
+                                 config + " --skip hull --threads 2 2>&1",
+                             &out),
+            0)
+      << out;
+  const nlohmann::json again = nlohmann::json::parse(ReadFileToString(batch + "/report.json"));
+  EXPECT_EQ(StageOf(again, "sparse").at("status"), "cached");
+  EXPECT_EQ(StageOf(again, "stereo").at("status"), "cached");
 }
 
 TEST(Reconstruct, UnknownConfigFieldIsNamed) {

@@ -36,7 +36,7 @@ TEST(StereoCli, PairModeWritesTheOutputs) {
     const std::string o = dir.File("out-" + method);
     ASSERT_EQ(test::RunCommand(Mvrecon("-q stereo --left " + dir.File("l.png") + " --right " +
                                        dir.File("r.png") + " --out " + o +
-                                       " --max-disparity 32 --threads 2 --paths 8 --method " +
+                                       " --num-disparities 32 --threads 2 --num-paths 8 --method " +
                                        method + " --focal 100 --baseline 0.1"),
                                &out),
               0)
@@ -54,7 +54,7 @@ TEST(StereoCli, PairModeWritesTheOutputs) {
   // Without calibration: disparity only.
   ASSERT_EQ(test::RunCommand(
                 Mvrecon("-q stereo --left " + dir.File("l.png") + " --right " + dir.File("r.png") +
-                        " --out " + dir.File("nocal") + " --max-disparity 32"),
+                        " --out " + dir.File("nocal") + " --num-disparities 32"),
                 &out),
             0)
       << out;
@@ -73,10 +73,11 @@ TEST(StereoCli, ErrorsNameTheFilesOrOptions) {
             1);
   EXPECT_NE(out.find("a.png"), std::string::npos) << out;
   EXPECT_NE(out.find("b.png"), std::string::npos) << out;
-  EXPECT_EQ(test::RunCommand(Mvrecon("stereo --left " + dir.File("a.png") + " --right " +
-                                     dir.File("a.png") + " --out " + dir.File("o") + " --paths 5"),
-                             &out),
-            2);
+  EXPECT_EQ(
+      test::RunCommand(Mvrecon("stereo --left " + dir.File("a.png") + " --right " +
+                               dir.File("a.png") + " --out " + dir.File("o") + " --num-paths 5"),
+                       &out),
+      2);
   EXPECT_NE(out.find("num_paths"), std::string::npos) << out;
   EXPECT_EQ(test::RunCommand(Mvrecon("stereo --left " + dir.File("a.png")), &out), 2) << out;
 }

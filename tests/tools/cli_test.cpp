@@ -32,7 +32,7 @@ TEST(Cli, StageOptionsAreDeclaredOnceWithOneSpelling) {
   std::string reference;
   ASSERT_EQ(test::RunCommand(Mvrecon("help-config"), &reference), 0) << reference;
   const std::pair<const char*, const char*> kTools[] = {
-      {"features", "features"}, {"match", "matching"}, {"map", "sparse"}};
+      {"features", "features"}, {"match", "matching"}, {"map", "sparse"}, {"stereo", "stereo"}};
   for (const auto& [tool, stage] : kTools) {
     std::string help;
     ASSERT_EQ(test::RunCommand(Mvrecon(std::string(tool) + " --help"), &help), 0) << help;

@@ -27,6 +27,7 @@
 #include "mvr/pipeline/pipeline.h"
 #include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/workspace.h"
+#include "mvr/stereo/stereo_pipeline.h"
 
 namespace mvr {
 
@@ -68,6 +69,13 @@ ReconstructResult Reconstruct(const ReconstructOptions& options);
 // the stages before it are used as they are. Empty options.input: the input recorded in the
 // workspace (input.json), else the folders below it. Writes no report.json.
 StageReport RunStage(const ReconstructOptions& options, const std::string& stage);
+
+// Matches one rectified pair of image files outside a workspace with the stereo stage's options
+// (its defaults, options.config_file's "stereo" section, then options.stage_options): the
+// standalone `mvrecon stereo --left L --right R`. Writes out_dir as RunStereoPair does.
+StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::string& left,
+                                  const std::string& right, const std::string& out_dir,
+                                  const StereoCalibration& calibration);
 
 // The table printed at the end of a run: per stage status, time, memory, counts and errors.
 std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds);
