@@ -1,4 +1,5 @@
-// hull (shape from silhouette) and eval-hull (a hull mesh against the true mesh).
+// hull (shape from silhouette: a model and masks, or the pipeline's hull stage on a workspace,
+// both with the stage's options) and eval-hull (a hull mesh against the true mesh).
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -6,6 +7,7 @@
 #include "commands.h"
 #include "mvr/core/logging.h"
 #include "mvr/hull/run_hull.h"
+#include "stage_command.h"
 
 namespace mvr::tools {
 
@@ -16,25 +18,20 @@ RunFn AddHull(CLI::App* sub) {
     std::string outside_image = "unknown";
     std::vector<double> bbox, clip;
     double ground_z = std::numeric_limits<double>::quiet_NaN();
-    bool no_color = false;
     bool no_check = false;
+    ReconstructOptions stage;  // --workspace, --config, --threads; the hull stage's flags
   };
   auto a = std::make_shared<Args>();
   HullRunOptions& o = a->options;
-  sub->add_option("--model", o.model_dir, "COLMAP model (text or binary) with the cameras")
-      ->required();
+  sub->add_option("--model", o.model_dir, "COLMAP model (text or binary) with the cameras");
   sub->add_option("--masks", o.masks_dir, "Folder of masks: NAME or NAME.png, non-zero = object");
-  sub->add_option("--out", o.out_dir, "Output folder (hull.ply, hull.json)")->required();
-  sub->add_option("--resolution", o.carving.resolution,
-                  "Voxels along the longest side of the bounding box")
-      ->capture_default_str();
+  sub->add_option("--out", o.out_dir, "Output folder (hull.ply, hull.json)");
+  sub->add_option("--workspace", a->stage.workspace,
+                  "Workspace: the pipeline's hull stage (sparse/0 and the input's masks); "
+                  "writes WS/hull/ (instead of --model, --masks and --out)");
   sub->add_option(
       "--images", o.images_dir,
       "Images: vertex colours, and silhouettes with --silhouettes threshold|background");
-  sub->add_option("--threads", o.carving.num_threads, "Threads (<= 0: all)");
-  sub->add_option("--max-views", o.max_views,
-                  "Use at most N views, evenly spread over the images (0: all)")
-      ->capture_default_str();
   sub->add_option("--silhouettes", a->silhouettes, "Where silhouettes come from")
       ->check(CLI::IsMember({"masks", "threshold", "background"}))
       ->capture_default_str();
@@ -64,7 +61,6 @@ RunFn AddHull(CLI::App* sub) {
   sub->add_option("--padding", o.carving.bounding_box_padding,
                   "Margin around the silhouettes' box, fraction of its longest side")
       ->capture_default_str();
-  sub->add_flag("--no-color", a->no_color, "Do not colour the mesh from the images");
   sub->add_flag("--no-check", a->no_check,
                 "Do not compare the rasterised hull with the silhouettes");
   sub->add_flag("--write-projections", o.write_projections,
@@ -72,8 +68,20 @@ RunFn AddHull(CLI::App* sub) {
   sub->add_option("--truth", o.truth_mesh, "True closed mesh (PLY): scores go into hull.json");
   sub->add_option("--samples", o.evaluation.num_samples, "Surface samples per mesh for --truth")
       ->capture_default_str();
-  return [a] {
+  AddStageRunOptions(sub, &a->stage, /*known_intrinsics=*/false);
+  auto flags = std::make_shared<StageFlags>(sub, "hull");
+  return [a, flags] {
+    flags->Finish(&a->stage);
     HullRunOptions& o = a->options;
+    if (!a->stage.workspace.empty()) {
+      if (!o.model_dir.empty() || !o.masks_dir.empty() || !o.out_dir.empty()) {
+        throw OptionError("workspace", "give either --workspace or --model/--masks/--out");
+      }
+      return RunStageCommand(a->stage, "hull");
+    }
+    if (o.model_dir.empty() || o.out_dir.empty()) {
+      throw OptionError("model", "give --model and --out (or --workspace)");
+    }
     o.silhouettes.source = a->silhouettes == "threshold"    ? SilhouetteSource::kThreshold
                            : a->silhouettes == "background" ? SilhouetteSource::kBackground
                                                             : SilhouetteSource::kMasks;
@@ -96,9 +104,8 @@ RunFn AddHull(CLI::App* sub) {
       o.carving.use_clip_box = true;
       o.carving.clip_box = clip;
     }
-    o.color = !a->no_color;
     o.check_silhouettes = !a->no_check || o.write_projections;
-    const HullRunSummary s = RunHull(o);
+    const HullRunSummary s = MakeHull(a->stage, o);
     WriteOutput("-", FormatHullRunSummary(s));
     LogInfo("wrote {} and {}", s.ply_path, s.json_path);
     return s.carving.empty ? kExitFailed : kExitOk;

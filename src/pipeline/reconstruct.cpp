@@ -169,6 +169,19 @@ StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::
   return RunStereoPair(left, right, out_dir, o);
 }
 
+HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions& run) {
+  internal::StageContext context;
+  context.options = &options;
+  context.config = LoadConfig(options.config_file);
+  context.config_file = options.config_file;
+  HullRunOptions o = run;
+  o.carving.num_threads = options.num_threads;
+  internal::OptionTable table("hull");
+  internal::DeclareHullOptions(&table, &o);
+  context.ReadOptions(table);
+  return RunHull(o);
+}
+
 std::vector<OptionInfo> DescribeStageOptions() {
   const ReconstructOptions defaults;
   const Pipeline pipeline = BuildPipeline(defaults);

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/camera.h"
+#include "mvr/hull/run_hull.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage.h"
 #include "mvr/stereo/stereo_pipeline.h"
@@ -39,6 +40,8 @@ std::unique_ptr<Stage> MakeMatchingStage(const StageContext& context);
 std::unique_ptr<Stage> MakeSparseStage(const StageContext& context);
 std::unique_ptr<Stage> MakeStereoStage(const StageContext& context);
 std::unique_ptr<Stage> MakeHullStage(const StageContext& context);
+// Declares the hull stage's options, bound to `o` (the stage's, or a standalone run's).
+void DeclareHullOptions(OptionTable* table, HullRunOptions* o);
 // The stereo stage's options as read from the context (config file, then command line): what a
 // single pair outside a workspace is matched with.
 StereoWorkspaceOptions StereoStageOptions(const StageContext& context);

@@ -548,14 +548,22 @@ class StereoStage : public Stage {
   OptionTable table_{"stereo"};
 };
 
+}  // namespace
+
+void DeclareHullOptions(OptionTable* table, HullRunOptions* o) {
+  table->Add("resolution", &o->carving.resolution, "Voxels along the longest side")
+      .Add("color", &o->color, "Colour the mesh from the images")
+      .Add("max_views", &o->max_views, "Carve with at most this many views (0: all)");
+}
+
+namespace {
+
 // ---------------------------------------------------------------------------------------------
 class HullStage : public Stage {
  public:
   explicit HullStage(const StageContext& c) : context_(c) {
     options_.carving.num_threads = c.options->num_threads;
-    table_.Add("resolution", &options_.carving.resolution, "Voxels along the longest side")
-        .Add("color", &options_.color, "Colour the mesh from the images")
-        .Add("max_views", &options_.max_views, "Carve with at most this many views (0: all)");
+    DeclareHullOptions(&table_, &options_);
     c.ReadOptions(table_);
   }
   std::string Name() const override { return "hull"; }

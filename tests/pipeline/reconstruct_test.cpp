@@ -212,17 +212,26 @@ TEST(Reconstruct, PerStageToolsAreThePipelinesStages) {
             0)
       << out;
   EXPECT_NE(out.find("stereo: ran"), std::string::npos) << out;
-  const std::string config = dir.File("stereo.json");
+  // And so is hull --workspace.
+  ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " hull --workspace " + batch +
+                                 " --resolution 48 --threads 2 2>&1",
+                             &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("hull: ran"), std::string::npos) << out;
+  const std::string config = dir.File("stages.json");
   std::ofstream(config) << R"({"stereo": {"pairs": "model", "max_pairs": 2},
-                               "sparse": {"local_ba": "local_images"}})";
+                               "sparse": {"local_ba": "local_images"},
+                               "hull": {"resolution": 48}})";
   ASSERT_EQ(test::RunCommand(bin + "reconstruct " + data + " --out " + batch + " --config " +
-                                 config + " --skip hull --threads 2 2>&1",
+                                 config + " --threads 2 2>&1",
                              &out),
             0)
       << out;
   const nlohmann::json again = nlohmann::json::parse(ReadFileToString(batch + "/report.json"));
-  EXPECT_EQ(StageOf(again, "sparse").at("status"), "cached");
-  EXPECT_EQ(StageOf(again, "stereo").at("status"), "cached");
+  for (const char* s : {"features", "matching", "sparse", "stereo", "hull"}) {
+    EXPECT_EQ(StageOf(again, s).at("status"), "cached") << s;
+  }
 }
 
 TEST(Reconstruct, UnknownConfigFieldIsNamed) {

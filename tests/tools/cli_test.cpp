@@ -31,8 +31,11 @@ TEST(Cli, StageOptionsAreDeclaredOnceWithOneSpelling) {
   EXPECT_EQ(FlagName("max_features"), "--max-features");
   std::string reference;
   ASSERT_EQ(test::RunCommand(Mvrecon("help-config"), &reference), 0) << reference;
-  const std::pair<const char*, const char*> kTools[] = {
-      {"features", "features"}, {"match", "matching"}, {"map", "sparse"}, {"stereo", "stereo"}};
+  const std::pair<const char*, const char*> kTools[] = {{"features", "features"},
+                                                        {"match", "matching"},
+                                                        {"map", "sparse"},
+                                                        {"stereo", "stereo"},
+                                                        {"hull", "hull"}};
   for (const auto& [tool, stage] : kTools) {
     std::string help;
     ASSERT_EQ(test::RunCommand(Mvrecon(std::string(tool) + " --help"), &help), 0) << help;

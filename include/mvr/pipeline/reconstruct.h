@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "mvr/hull/run_hull.h"
 #include "mvr/pipeline/pipeline.h"
 #include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/workspace.h"
@@ -76,6 +77,11 @@ StageReport RunStage(const ReconstructOptions& options, const std::string& stage
 StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::string& left,
                                   const std::string& right, const std::string& out_dir,
                                   const StereoCalibration& calibration);
+
+// The standalone `mvrecon hull --model M --masks D --out O`: `run` names the model, masks, output
+// and the silhouette and box settings; the hull stage's options (resolution, color, max_views)
+// come from its defaults, options.config_file's "hull" section and options.stage_options.
+HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions& run);
 
 // The table printed at the end of a run: per stage status, time, memory, counts and errors.
 std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds);
