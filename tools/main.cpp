@@ -39,11 +39,16 @@ const CommandEntry kCommands[] = {
     {"features", "The features stage of reconstruct on a folder of images", AddFeatures},
     {"eval-features", "Score feature backends side by side on a rendered dataset", AddEvalFeatures},
     {"render", "Render a synthetic scene with complete ground truth", AddRender},
-    {"stereo", "Dense disparity, depth and points of rectified pairs or a workspace (SGM)",
+    {"stereo",
+     "Dense disparity, depth and points of a rectified pair, or the stereo stage of reconstruct "
+     "on a workspace",
      AddStereo},
     {"eval-stereo", "Score SGM and the OpenCV stereo matchers against true disparity",
      AddEvalStereo},
-    {"hull", "Visual hull from silhouettes: octree carving, watertight mesh", AddHull},
+    {"hull",
+     "Visual hull from silhouettes (octree carving, watertight mesh), or the hull stage of "
+     "reconstruct on a workspace",
+     AddHull},
     {"eval-hull", "Score a hull mesh against the true mesh: IoU, Chamfer, containment",
      AddEvalHull},
     {"match", "The matching stage of reconstruct on a workspace (match and verify pairs)",

@@ -1,4 +1,5 @@
-// The per-stage tools (features, match, map) run the pipeline's own stage (RunStage): their
+// The per-stage tools (features, match, map, stereo --workspace, hull --workspace) run the
+// pipeline's own stage (RunStage): their
 // flags are generated from the stage's option declarations, so they share the defaults, the
 // spelling (--key-with-dashes for the config key key_with_dashes) and the checks of the config
 // file's section.
