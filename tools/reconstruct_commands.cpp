@@ -8,6 +8,7 @@
 #include "mvr/pipeline/bench.h"
 #include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/reconstruct.h"
+#include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/stress.h"
 
 namespace mvr::tools {
@@ -43,7 +44,7 @@ RunFn AddReconstruct(CLI::App* sub) {
     const ReconstructResult r = Reconstruct(*o);
     WriteOutput("-", FormatRunSummary(r.reports, r.seconds));
     for (const StageReport& s : r.reports) {
-      if (s.status == "failed") return kExitFailed;
+      if (s.status == StageStatus::kFailed) return kExitFailed;
     }
     return kExitOk;
   };
@@ -54,6 +55,16 @@ RunFn AddPlan(CLI::App* sub) {
   AddCommonOptions(sub, o.get());
   return [o] {
     WriteOutput("-", FormatPlan(PlanReconstruction(*o)));
+    return kExitOk;
+  };
+}
+
+RunFn AddHelpConfig(CLI::App* sub) {
+  auto stage = std::make_shared<std::string>();
+  sub->add_option("--stage", *stage, "Only this stage's section");
+  return [stage] {
+    WriteOutput("-", FormatOptionReference(stage->empty() ? DescribeStageOptions()
+                                                          : DescribeStageOptions(*stage)));
     return kExitOk;
   };
 }

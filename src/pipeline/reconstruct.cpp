@@ -54,7 +54,7 @@ Pipeline BuildPipeline(const ReconstructOptions& options) {
 
 nlohmann::json ReportToJson(const StageReport& r) {
   return {{"name", r.name},
-          {"status", r.status},
+          {"status", StageStatusName(r.status)},
           {"reason", r.reason},
           {"seconds", r.seconds},
           {"peak_memory_mb", r.peak_memory_mb},
@@ -66,7 +66,7 @@ nlohmann::json ReportToJson(const StageReport& r) {
 void WriteReportJson(const Workspace& ws, const std::vector<StageReport>& reports, double seconds) {
   nlohmann::json j;
   j["workspace"] = ws.root();
-  j["input"] = {{"kind", ws.input().kind}, {"source", ws.input().source}};
+  j["input"] = {{"kind", InputKindName(ws.input().kind)}, {"source", ws.input().source}};
   j["seconds"] = seconds;
   j["stages"] = nlohmann::json::array();
   for (const StageReport& r : reports) j["stages"].push_back(ReportToJson(r));
@@ -76,14 +76,20 @@ void WriteReportJson(const Workspace& ws, const std::vector<StageReport>& report
 }  // namespace
 
 void ReconstructOptions::Check() const {
-  MVR_CHECK_OPTION(!input.empty(), "input", "give a scene (name or .json) or a folder of images");
   MVR_CHECK_OPTION(!workspace.empty(), "out", "give the workspace folder");
   MVR_CHECK_OPTION(camera_params.empty() || !camera_model.empty(), "camera-params",
                    "needs --camera-model");
+  MVR_CHECK_OPTION(camera_model.empty() || !camera_params.empty(), "camera-model",
+                   "needs --camera-params (the known intrinsics)");
+  // Known intrinsics are checked before any stage runs on them.
+  if (!camera_model.empty()) internal::MakeKnownCamera(camera_model, camera_params);
 }
 
 Workspace ResolveWorkspace(const ReconstructOptions& options) {
   options.Check();
+  // No input: the one recorded in the workspace (input.json of an earlier run), else the input
+  // folders below it.
+  if (options.input.empty()) return Workspace::Open(options.workspace);
   WorkspaceInput in;
   if (fs::is_directory(options.input)) {
     const fs::path dir = fs::absolute(options.input);
@@ -93,12 +99,12 @@ Workspace ResolveWorkspace(const ReconstructOptions& options) {
       in = WorkspaceInput::Below((fs::path(options.workspace) / "input").string());
       in.images_dir = dir.string();  // a plain folder of images, read in place
     }
-    in.kind = "folder";
+    in.kind = InputKind::kFolder;
     in.source = dir.string();
     if (!options.masks_dir.empty()) in.masks_dir = fs::absolute(options.masks_dir).string();
   } else {
     in = WorkspaceInput::Below((fs::path(options.workspace) / "scene").string());
-    in.kind = "scene";
+    in.kind = InputKind::kScene;
     in.source = fs::absolute(ResolveSceneFile(options.input)).string();
   }
   return Workspace(options.workspace, in);
@@ -132,6 +138,88 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
   return result;
 }
 
+StageReport RunStage(const ReconstructOptions& options, const std::string& stage) {
+  const Workspace ws = ResolveWorkspace(options);
+  Pipeline pipeline = BuildPipeline(options);
+  ReconstructOptions o = options;
+  o.pipeline.only = {stage};
+  o.pipeline.from.clear();
+  o.pipeline.only_if_outdated = !options.pipeline.force;
+  o.pipeline.force = false;  // --force is for this stage only
+  ws.Create();
+  ws.SaveInput();
+  for (const StageReport& r : pipeline.Run(ws, o.pipeline)) {
+    if (r.name == stage) return r;
+  }
+  throw InternalError("stage " + stage + " not run");
+}
+
+StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::string& left,
+                                  const std::string& right, const std::string& out_dir,
+                                  const StereoCalibration& calibration) {
+  internal::StageContext context;
+  context.options = &options;
+  context.config = LoadConfig(options.config_file);
+  context.config_file = options.config_file;
+  const StereoWorkspaceOptions stage = internal::StereoStageOptions(context);
+  StereoPairOptions o;
+  o.match = stage.match;
+  o.point_stride = stage.point_stride;
+  o.calibration = calibration;
+  return RunStereoPair(left, right, out_dir, o);
+}
+
+HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions& run) {
+  internal::StageContext context;
+  context.options = &options;
+  context.config = LoadConfig(options.config_file);
+  context.config_file = options.config_file;
+  HullRunOptions o = run;
+  o.carving.num_threads = options.num_threads;
+  internal::OptionTable table("hull");
+  internal::DeclareHullOptions(&table, &o);
+  context.ReadOptions(table);
+  return RunHull(o);
+}
+
+std::vector<OptionInfo> DescribeStageOptions() {
+  const ReconstructOptions defaults;
+  const Pipeline pipeline = BuildPipeline(defaults);
+  std::vector<OptionInfo> infos;
+  for (const std::string& name : pipeline.StageNames()) {
+    for (OptionInfo& i : pipeline.FindStage(name)->DescribeOptions()) infos.push_back(i);
+  }
+  return infos;
+}
+
+std::vector<OptionInfo> DescribeStageOptions(const std::string& stage) {
+  const ReconstructOptions defaults;
+  const Pipeline pipeline = BuildPipeline(defaults);
+  const Stage* s = pipeline.FindStage(stage);
+  if (!s) throw OptionError("stage", "no stage '" + stage + "'");
+  return s->DescribeOptions();
+}
+
+std::string FormatOptionReference(const std::vector<OptionInfo>& options) {
+  std::string s;
+  std::string section;
+  for (const OptionInfo& o : options) {
+    if (o.section != section) {
+      section = o.section;
+      s += fmt::format("{}[{}]\n", s.empty() ? "" : "\n", section);
+    }
+    std::string help = o.help;
+    if (!o.choices.empty()) {
+      std::string list;
+      for (const std::string& c : o.choices) list += (list.empty() ? "" : ", ") + c;
+      if (help.find(list) == std::string::npos) help += " {" + list + "}";
+    }
+    s += fmt::format("  {:<28} {:<8} {:<14} {}\n", o.key, OptionTypeName(o.type), o.default_value,
+                     help);
+  }
+  return s;
+}
+
 std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds) {
   std::string s = fmt::format("{:<10} {:<8} {:>8} {:>8}  {}\n", "stage", "status", "time [s]",
                               "mem [MB]", "counts / errors against ground truth");
@@ -139,10 +227,10 @@ std::string FormatRunSummary(const std::vector<StageReport>& reports, double sec
     std::string details;
     for (const auto& [k, v] : r.counts) details += fmt::format("{}={:g} ", k, v);
     for (const auto& [k, v] : r.errors) details += fmt::format("{}={:.4g} ", k, v);
-    if (r.status != "ran") details = r.reason + (details.empty() ? "" : "; " + details);
+    if (r.status != StageStatus::kRan) details = r.reason + (details.empty() ? "" : "; " + details);
     if (!r.warnings.empty()) details += fmt::format("({} warnings)", r.warnings.size());
-    s += fmt::format("{:<10} {:<8} {:>8.2f} {:>8.0f}  {}\n", r.name, r.status, r.seconds,
-                     r.peak_memory_mb, details);
+    s += fmt::format("{:<10} {:<8} {:>8.2f} {:>8.0f}  {}\n", r.name, StageStatusName(r.status),
+                     r.seconds, r.peak_memory_mb, details);
   }
   s += fmt::format("total {:.2f} s\n", seconds);
   return s;

@@ -624,6 +624,10 @@ void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction
   for (size_t k = 0; k < models->size(); ++k) {
     Reconstruction& model = (*models)[k];
     if (have_images) ColorPointsFromImages(images_dir, &model);
+    // COLMAP's ERROR column is each point's mean reprojection error; readers such as pycolmap
+    // average it into the model's mean reprojection error, so -1 ("not computed") must not reach
+    // the file.
+    model.UpdatePointErrors();
     const std::string dir = (fs::path(temp) / std::to_string(k)).string();
     fs::create_directories(dir);
     WriteColmapText(dir, model);
@@ -643,7 +647,9 @@ void WriteAlternativeModels(const std::string& sparse_dir, const std::string& na
     std::error_code ec;
     fs::remove_all(temp, ec);
     fs::create_directories(temp);
-    WriteColmapText(temp, models[k]);
+    Reconstruction model = models[k];
+    model.UpdatePointErrors();  // the ERROR column, as for the kept models
+    WriteColmapText(temp, model);
     CommitDir(temp, dir);
   }
 }

@@ -12,17 +12,37 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "mvr/core/hash.h"
+#include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/workspace.h"
 
 namespace mvr {
 
+// What became of a stage in a run. report.json spells them as StageStatusName() does.
+enum class StageStatus {
+  kRan,      // it ran and finished
+  kCached,   // up to date: its output was reused
+  kSkipped,  // not needed by the scene, --skip, or a stage it needs failed
+  kKept,     // outside --only / before --from: its output is used as it is
+  kFailed,   // it ran and threw
+};
+const char* StageStatusName(StageStatus status);  // "ran", "cached", "skipped", "kept", "failed"
+// Code that still compares against the names (src/pipeline/bench.cpp, colmap_compare.cpp, which
+// are being changed elsewhere) keeps compiling; new code compares enums.
+inline bool operator==(StageStatus status, std::string_view name) {
+  return name == StageStatusName(status);
+}
+inline bool operator!=(StageStatus status, std::string_view name) {
+  return !(status == name);
+}
+
 // What a stage reports after running (it fills counts and errors; the runner fills the rest).
 struct StageReport {
   std::string name;
-  std::string status;  // "ran", "cached", "skipped" or "failed"
+  StageStatus status = StageStatus::kSkipped;
   std::string reason;  // why it ran or was skipped
   double seconds = 0.0;
   double peak_memory_mb = 0.0;
@@ -44,6 +64,8 @@ class Stage {
   virtual std::string OutputDir(const Workspace& ws) const = 0;
   // Every option that changes the output, as text (e.g. "max_features=8000;detector=sift").
   virtual std::string OptionsKey() const = 0;
+  // The options the stage declares (its config section and the per-stage tool's flags).
+  virtual std::vector<OptionInfo> DescribeOptions() const { return {}; }
   // Inputs read directly from the workspace rather than from upstream stages (image files,
   // masks, ground truth): add them to the hasher.
   virtual void HashInputs(const Workspace& ws, Hasher* hasher) const {}
