@@ -33,6 +33,7 @@ find_package(TBB REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
+find_package(exiv2 REQUIRED)
 find_package(Threads REQUIRED)
 mvr_import_pcl()
 

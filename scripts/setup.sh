@@ -13,6 +13,8 @@ PACKAGES=(
   libembree-dev libtbb-dev libcli11-dev nlohmann-json3-dev libfmt-dev
   # SQLite: the features module reads COLMAP databases (eval-features "colmap", interop tests)
   libsqlite3-dev
+  # EXIF of users' photos: focal-length priors and camera grouping (io/exif.h)
+  libexiv2-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # the reference we compare against

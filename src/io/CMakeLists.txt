@@ -1,1 +1,1 @@
-mvr_module(io DEPS mvr::core PRIVATE_DEPS opencv_core opencv_imgcodecs opencv_imgproc)
+mvr_module(io DEPS mvr::core PRIVATE_DEPS opencv_core opencv_imgcodecs opencv_imgproc exiv2lib)

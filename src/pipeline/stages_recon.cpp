@@ -278,8 +278,9 @@ class SparseStage : public Stage {
              "auto: the input's known_poses/ (a COLMAP model) when it has one; gt: the ground "
              "truth's poses (checks triangulation alone); off: always map; or a model folder")
         .Add("mapper", &mapper_, std::string("auto"),
-             "incremental, global, or auto (global where the incremental mapper leaves "
-             "connected views unregistered or gives several models; the better model is kept)")
+             "incremental, global, or auto (with known intrinsics, global where the incremental "
+             "mapper leaves connected views unregistered or gives several models; the better "
+             "model is kept)")
         .Choices({"incremental", "global", "auto"})
         .Add("loop_closing", &loop_closing_, std::string("auto"),
              "auto: unless the manifest says the path does not close a loop; on; off")
@@ -290,6 +291,9 @@ class SparseStage : public Stage {
              "Refine known intrinsics too (estimated ones always are)")
         .Add("refine_principal_point", &options_.camera.refine_principal_point,
              "Also refine the principal point when refining intrinsics")
+        .Add("use_exif", &options_.camera.use_exif,
+             "Without known intrinsics: EXIF focal lengths as priors, cameras grouped by make, "
+             "model, size and focal length")
         .Add("single_camera", &options_.camera.single_camera,
              "One camera shared by the images of one size (false: one per image)")
         .Add("estimated_camera_model", &options_.camera.model,
@@ -302,7 +306,10 @@ class SparseStage : public Stage {
         .Add("global_ba_images_ratio", &m.global_ba_images_ratio,
              "Global BA when the model has grown by this ratio")
         .Add("multiple_models", &m.multiple_models,
-             "Start new models from the images left over (sparse/1, ...)");
+             "Start new models from the images left over (sparse/1, ...)")
+        .Add("final_ba_min_track_length", &m.final_ba_min_track_length,
+             "The final adjustments take the poses from tracks of at least this many images "
+             "(2: every point)");
     c.ReadOptions(table_);
     MVR_CHECK(ParseMapperType(mapper_, &options_.mapper_type));  // one of the declared choices
     m.local_ba_mode = local_ba_ == "new_image"

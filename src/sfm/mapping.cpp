@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <map>
 #include <numeric>
+#include <tuple>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -17,6 +18,7 @@
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
+#include "mvr/io/exif.h"
 #include "mvr/io/feature_file.h"
 #include "mvr/io/ply.h"
 #include "mvr/sfm/bundle_adjustment.h"
@@ -84,7 +86,7 @@ Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<Featu
   }
   const CameraModelId model = CameraModelIdFromName(options.model);
   Reconstruction rec;
-  std::map<std::pair<int, int>, camera_t> camera_of_size;
+  std::map<std::tuple<int, int, std::string>, camera_t> camera_of_group;
   for (size_t i = 0; i < features.size(); ++i) {
     const FeatureSet& f = features[i];
     const std::string& name = matches.image_names[i];
@@ -93,24 +95,32 @@ Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<Featu
                        "the feature set does not record the image size");
     }
     camera_t camera_id = kInvalidCameraId;
-    const auto key = std::make_pair(f.image_width, f.image_height);
+    const bool known = !options.params.empty();
+    const auto group = options.camera_group.find(name);
+    const auto key = std::make_tuple(
+        f.image_width, f.image_height,
+        known || group == options.camera_group.end() ? std::string() : group->second);
     if (options.single_camera) {
-      auto it = camera_of_size.find(key);
-      if (it != camera_of_size.end()) camera_id = it->second;
+      auto it = camera_of_group.find(key);
+      if (it != camera_of_group.end()) camera_id = it->second;
     }
     if (camera_id == kInvalidCameraId) {
       camera_id = static_cast<camera_t>(rec.NumCameras() + 1);
+      const auto prior = options.prior_focal_px.find(name);
+      const bool has_prior = !known && prior != options.prior_focal_px.end() && prior->second > 0;
       Camera camera =
-          Camera::Create(camera_id, model, 1.2 * std::max(f.image_width, f.image_height),
+          Camera::Create(camera_id, model,
+                         has_prior ? prior->second : 1.2 * std::max(f.image_width, f.image_height),
                          f.image_width, f.image_height);
-      if (!options.params.empty()) {
+      camera.has_prior_focal_length = has_prior;
+      if (known) {
         camera.params = options.params;
         camera.has_prior_focal_length = true;
       }
       std::string why;
       if (!camera.VerifyParams(&why)) throw OptionError("camera.params", why);
       rec.AddCamera(camera);
-      camera_of_size[key] = camera_id;
+      camera_of_group[key] = camera_id;
     }
     Image image;
     image.image_id = static_cast<image_t>(i + 1);
@@ -728,13 +738,41 @@ MappingSummary MapWorkspace(const MapWorkspaceLayout& layout, const MappingOptio
       p.geometry.inlier_matches.clear();
     }
   }
+  // Intrinsics as the user's photos state them: EXIF focal lengths as priors, cameras grouped.
+  MappingOptions mapping_options = options;
+  if (options.camera.params.empty() && options.camera.use_exif && !layout.images_dir.empty() &&
+      fs::is_directory(layout.images_dir)) {
+    size_t with_prior = 0;
+    for (size_t i = 0; i < features.size(); ++i) {
+      if (bad[i + 1]) continue;
+      const std::string& name = matches.image_names[i];
+      const std::string path = (fs::path(layout.images_dir) / name).string();
+      const ExifCamera exif = ReadExifCamera(path);
+      std::string warning;
+      const double f =
+          ExifFocalLengthPixels(exif, features[i].image_width, features[i].image_height, &warning);
+      if (!warning.empty()) {
+        messages.push_back(path + ": " + warning);
+        LogWarning("{}", messages.back());
+      }
+      if (f <= 0) continue;
+      ++with_prior;
+      mapping_options.camera.prior_focal_px[name] = f;
+      mapping_options.camera.camera_group[name] =
+          fmt::format("{}|{}|{:.0f}", exif.make, exif.model, f);
+    }
+    if (with_prior > 0) {
+      LogInfo("mapping: EXIF focal lengths for {} of {} images (the rest guessed)", with_prior,
+              features.size());
+    }
+  }
   const double seconds_reading = read_timer.ElapsedSeconds();
 
   MappingResult result =
       layout.known_poses_dir.empty()
-          ? RunMapping(matches, features, options)
+          ? RunMapping(matches, features, mapping_options)
           : TriangulateWithKnownPoses(matches, features, ReadColmapModel(layout.known_poses_dir),
-                                      options);
+                                      mapping_options);
   MappingSummary& summary = result.summary;
   summary.seconds_reading = seconds_reading;
   summary.messages.insert(summary.messages.begin(), messages.begin(), messages.end());

@@ -5,6 +5,11 @@
 
 #include <nlohmann/json.hpp>
 
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wdeprecated-declarations"
+#include <exiv2/exiv2.hpp>
+#pragma GCC diagnostic pop
+
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
@@ -95,6 +100,53 @@ TEST(MapWorkspace, WritesModelsPointsAndSummary) {
   ASSERT_TRUE(j.contains("ground_truth"));
   EXPECT_EQ(j["ground_truth"]["num_registered"].get<int>(), 10);
   EXPECT_LT(j["ground_truth"]["rotation_error_deg_median"].get<double>(), 0.1);
+}
+
+TEST(MapWorkspace, ExifFocalLengthsArePriorsAndGroupTheCameras) {
+  test::TempDir dir;
+  const std::string ws = dir.path();
+  const test::SyntheticSfmInput input = MakeWorkspace(ws, true);
+  // Focal 500 px at 640 px wide is 28.1 mm in 35 mm terms; two camera bodies, five images each.
+  for (size_t k = 0; k < input.matches.image_names.size(); ++k) {
+    auto image = Exiv2::ImageFactory::open(ws + "/images/" + input.matches.image_names[k]);
+    image->readMetadata();
+    Exiv2::ExifData data;
+    data["Exif.Image.Make"] = k < 5 ? "A" : "B";
+    data["Exif.Image.Model"] = "Cam";
+    data["Exif.Photo.FocalLengthIn35mmFilm"] = "28";
+    image->setExifData(data);
+    image->writeMetadata();
+  }
+  MappingOptions o;
+  o.num_threads = 2;
+  const MappingSummary s = MapWorkspace(ws, o);
+  ASSERT_TRUE(s.success) << s.Brief();
+  ASSERT_EQ(s.models[0].num_registered, 10u);
+  ASSERT_EQ(s.models[0].cameras.size(), 2u);  // one per body
+  for (const Camera& c : s.models[0].cameras) {
+    EXPECT_NEAR(c.MeanFocalLength() / 500.0, 1.0, 0.01);
+  }
+  // Without EXIF use, one camera for the one image size.
+  o.camera.use_exif = false;
+  const MappingSummary plain = MapWorkspace(ws, o);
+  ASSERT_TRUE(plain.success);
+  EXPECT_EQ(plain.models[0].cameras.size(), 1u);
+}
+
+TEST(MappingInput, PriorFocalLengthsStartTheCameras) {
+  const test::SyntheticSfmInput input =
+      test::MakeSfmInput(test::MakeOrbitGroundTruth(4, 300, 500, 640, 480, 1), {});
+  CameraOptions c;
+  c.prior_focal_px[input.matches.image_names[0]] = 480;
+  c.camera_group[input.matches.image_names[0]] = "x";
+  const Reconstruction rec = MakeMappingInput(input.matches, input.features, c);
+  ASSERT_EQ(rec.NumCameras(), 2u);  // the image with a prior and the three without
+  const Camera& first = rec.GetCamera(rec.GetImage(1).camera_id);
+  EXPECT_TRUE(first.has_prior_focal_length);
+  EXPECT_DOUBLE_EQ(first.MeanFocalLength(), 480.0);
+  const Camera& other = rec.GetCamera(rec.GetImage(2).camera_id);
+  EXPECT_FALSE(other.has_prior_focal_length);
+  EXPECT_DOUBLE_EQ(other.MeanFocalLength(), 1.2 * 640);
 }
 
 TEST(MapWorkspace, AnUnreadableFeatureFileLeavesThatImageOut) {

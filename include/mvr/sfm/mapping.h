@@ -11,6 +11,7 @@
 //                                written.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,13 @@ struct CameraOptions {
   // Refine the given intrinsics too (focal length and distortion); estimated ones always are.
   bool refine_intrinsics = false;
   bool refine_principal_point = false;  // also refine the principal point when refining
+  // Without params: per image name, a focal-length prior in pixels (from EXIF) and a camera
+  // group (make, model, focal length): images of one size and one group share a camera, whose
+  // focal length starts at the prior instead of the guess. MapWorkspace fills both from the
+  // images' EXIF when use_exif is set.
+  std::map<std::string, double> prior_focal_px;
+  std::map<std::string, std::string> camera_group;
+  bool use_exif = true;
   void Check() const;
 };
 
