@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/camera.h"
-#include "mvr/pipeline/colmap_compare.h"
 #include "mvr/hull/run_hull.h"
+#include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage.h"
 #include "mvr/stereo/stereo_pipeline.h"
