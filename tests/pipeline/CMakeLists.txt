@@ -23,3 +23,9 @@ mvr_test(colmap42_bench_test LABELS colmap DEPS mvr::io nlohmann_json::nlohmann_
 if(TARGET colmap42_bench_test)
   add_dependencies(colmap42_bench_test mvrecon)
 endif()
+# Real photographs (tests/data/tum-fr3-long-office, CC BY 4.0) through `mvrecon reconstruct`.
+mvr_test(real_photos_test LABELS accuracy DEPS mvr::eval mvr::io SOURCES real_photos_test.cpp
+         TIMEOUT 600)
+if(TARGET real_photos_test)
+  add_dependencies(real_photos_test mvrecon)
+endif()
