@@ -12,6 +12,9 @@ JOBS=$(nproc)
 start=$(date +%s)
 
 ./scripts/setup.sh
+# COLMAP 4.2 (pycolmap from PyPI, in its own venv) for the tests labelled colmap; without it
+# those tests skip with the reason, and the rest of the suite runs.
+./scripts/setup-colmap42.sh >/dev/null || echo "test.sh: COLMAP 4.2 venv unavailable: its tests will skip"
 
 echo "== format check"
 bad=$(git ls-files '*.cpp' '*.h' | xargs clang-format --dry-run -Werror 2>&1 | grep -c "error:" || true)
