@@ -87,4 +87,22 @@ void CorrespondenceGraph::Build(const std::vector<uint32_t>& num_points2D,
   stats_.tracks = tracks_.statistics();
 }
 
+CorrespondenceGraph BuildMapperGraph(const Reconstruction& images,
+                                     const std::vector<ImagePairMatches>& pairs,
+                                     const CorrespondenceGraphOptions& options) {
+  image_t max_id = 0;
+  for (const auto& [id, image] : images.Images()) {
+    MVR_CHECK_MSG(id >= 1, "image ids start at 1");
+    MVR_CHECK_MSG(!image.registered, "input images must not be registered");
+    max_id = std::max(max_id, id);
+  }
+  std::vector<uint32_t> num_points2D(max_id, 0);
+  for (const auto& [id, image] : images.Images()) {
+    num_points2D[id - 1] = static_cast<uint32_t>(image.points2D.size());
+  }
+  CorrespondenceGraph graph;
+  graph.Build(num_points2D, pairs, options);
+  return graph;
+}
+
 }  // namespace mvr

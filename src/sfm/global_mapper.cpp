@@ -590,19 +590,8 @@ MapperResult RunGlobalMapper(const Reconstruction& images,
   GlobalMapperReport local;
   GlobalMapperReport& global = global_report ? *global_report : local;
   Timer total;
-  image_t max_id = 0;
-  for (const auto& [id, image] : images.Images()) {
-    MVR_CHECK_MSG(id >= 1, "image ids start at 1");
-    MVR_CHECK_MSG(!image.registered, "input images must not be registered");
-    max_id = std::max(max_id, id);
-  }
-  std::vector<uint32_t> num_points2D(max_id, 0);
-  for (const auto& [id, image] : images.Images()) {
-    num_points2D[id - 1] = static_cast<uint32_t>(image.points2D.size());
-  }
   Timer graph_timer;
-  CorrespondenceGraph graph;
-  graph.Build(num_points2D, pairs, options.graph);
+  const CorrespondenceGraph graph = BuildMapperGraph(images, pairs, options.graph);
   report.graph = graph.statistics();
   report.times.graph = graph_timer.ElapsedSeconds();
   if (graph.pairs().empty()) {

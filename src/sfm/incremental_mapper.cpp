@@ -427,20 +427,8 @@ MapperResult RunIncrementalMapper(const Reconstruction& images,
   MapperReport& report = result.report;
   Timer total;
 
-  // Image ids must be 1..N (the match file's numbering).
-  image_t max_id = 0;
-  for (const auto& [id, image] : images.Images()) {
-    MVR_CHECK_MSG(id >= 1, "image ids start at 1");
-    max_id = std::max(max_id, id);
-  }
-  std::vector<uint32_t> num_points2D(max_id, 0);
-  for (const auto& [id, image] : images.Images()) {
-    MVR_CHECK_MSG(!image.registered, "input images must not be registered");
-    num_points2D[id - 1] = static_cast<uint32_t>(image.points2D.size());
-  }
   Timer graph_timer;
-  CorrespondenceGraph graph;
-  graph.Build(num_points2D, pairs, options.graph);
+  const CorrespondenceGraph graph = BuildMapperGraph(images, pairs, options.graph);
   report.graph = graph.statistics();
   report.times.graph = graph_timer.ElapsedSeconds();
   LogInfo(
@@ -457,7 +445,7 @@ MapperResult RunIncrementalMapper(const Reconstruction& images,
     return result;
   }
 
-  std::vector<char> available(max_id + 1, 0);
+  std::vector<char> available(graph.NumImages() + 1, 0);
   for (const auto& [id, image] : images.Images()) available[id] = 1;
   std::set<uint32_t> tried_pairs;
   for (int m = 0; m < options.max_num_models; ++m) {

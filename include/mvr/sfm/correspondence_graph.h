@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mvr/core/features.h"
+#include "mvr/core/reconstruction.h"
 #include "mvr/io/match_file.h"
 #include "mvr/sfm/tracks.h"
 
@@ -43,6 +44,14 @@ struct CorrespondenceGraphStatistics {
   size_t num_ignored_loop_pairs = 0;  // left out because of ignore_loop_pairs
   TrackStatistics tracks;
 };
+
+class CorrespondenceGraph;
+
+// The graph of a mapper's input: `images` holds every image (ids 1..N, the match file's
+// numbering, none registered) with its keypoints as points2D. Checks those invariants.
+CorrespondenceGraph BuildMapperGraph(const Reconstruction& images,
+                                     const std::vector<ImagePairMatches>& pairs,
+                                     const CorrespondenceGraphOptions& options);
 
 class CorrespondenceGraph {
  public:
