@@ -408,8 +408,8 @@ class GlobalModelBuilder {
     return rotations_.size() >= 2;
   }
 
-  bool EstimatePositions() {
-    // Tracks with at least two observations in the component, longest first.
+  // Tracks with at least two observations in the component, longest first (stable).
+  std::vector<std::pair<size_t, track_t>> TracksByLength() const {
     const FeatureTracks& tracks = graph_.tracks();
     std::vector<std::pair<size_t, track_t>> order;
     for (track_t t = 0; t < tracks.NumTracks(); ++t) {
@@ -421,12 +421,17 @@ class GlobalModelBuilder {
     }
     std::stable_sort(order.begin(), order.end(),
                      [](const auto& a, const auto& b) { return a.first > b.first; });
-    // The positions need a well-spread sample, not every track: longest first, a track kept
-    // while one of its images has fewer than tracks_per_image kept so far. The refinement
-    // triangulates all of them afterwards.
+    return order;
+  }
+
+  // The positions need a well-spread sample, not every track: longest first, a track kept while
+  // one of its images has fewer than tracks_per_image kept so far. The refinement triangulates
+  // all of them afterwards.
+  std::vector<track_t> SamplePositioningTracks() const {
+    const FeatureTracks& tracks = graph_.tracks();
     std::unordered_map<image_t, size_t> per_image;
-    std::vector<std::pair<size_t, track_t>> sample;
-    for (const auto& entry : order) {
+    std::vector<track_t> sample;
+    for (const auto& entry : TracksByLength()) {
       if (sample.size() >= o_.positioning.max_num_tracks) break;
       bool wanted = false;
       for (const TrackElement* el = tracks.TrackBegin(entry.second);
@@ -439,14 +444,19 @@ class GlobalModelBuilder {
            el != tracks.TrackEnd(entry.second); ++el) {
         ++per_image[el->image_id];
       }
-      sample.push_back(entry);
+      sample.push_back(entry.second);
     }
-    order = std::move(sample);
+    return sample;
+  }
+
+  // The world-frame viewing rays of the tracks' observations in the rotated images (point k is
+  // track_of_point[k]).
+  std::vector<PositioningRay> PositioningRays(const std::vector<track_t>& track_of_point) const {
+    const FeatureTracks& tracks = graph_.tracks();
     std::vector<PositioningRay> rays;
-    std::vector<track_t> track_of_point;
-    for (const auto& [n, t] : order) {
-      const uint32_t point = static_cast<uint32_t>(track_of_point.size());
-      track_of_point.push_back(t);
+    for (size_t k = 0; k < track_of_point.size(); ++k) {
+      const uint32_t point = static_cast<uint32_t>(k);
+      const track_t t = track_of_point[k];
       for (const TrackElement* el = tracks.TrackBegin(t); el != tracks.TrackEnd(t); ++el) {
         auto it = rotations_.find(el->image_id);
         if (it == rotations_.end()) continue;
@@ -458,18 +468,17 @@ class GlobalModelBuilder {
         rays.push_back({el->image_id, point, ray});
       }
     }
-    global_.num_positioning_tracks = track_of_point.size();
-    const PositioningResult p = PositionCamerasAndPoints(
-        rays, track_of_point.size(), o_.positioning, o_.random_seed, o_.num_threads);
-    LogInfo("global mapper: positions of {} images and {} points ({} rays, {} iterations){}",
-            p.centers.size(), track_of_point.size(), rays.size(), p.num_iterations,
-            p.success ? "" : " failed");
-    if (!p.success) return false;
+    return rays;
+  }
+
+  // Registers the positioned images and adds the positioned points with their observations in
+  // registered images.
+  void AddPositionedModel(const PositioningResult& p, const std::vector<track_t>& track_of_point) {
+    const FeatureTracks& tracks = graph_.tracks();
     for (const auto& [id, c] : p.centers) {
       const Eigen::Quaterniond& R = rotations_.at(id);
       rec_.RegisterImage(id, Rigid3d(R, -(R * c)));
     }
-    // The positioned points with their observations in registered images.
     for (size_t k = 0; k < track_of_point.size(); ++k) {
       const track_t t = track_of_point[k];
       Track track;
@@ -480,6 +489,19 @@ class GlobalModelBuilder {
       }
       if (track.size() >= 2 && p.points[k].allFinite()) rec_.AddPoint3D(p.points[k], track);
     }
+  }
+
+  bool EstimatePositions() {
+    const std::vector<track_t> track_of_point = SamplePositioningTracks();
+    const std::vector<PositioningRay> rays = PositioningRays(track_of_point);
+    global_.num_positioning_tracks = track_of_point.size();
+    const PositioningResult p = PositionCamerasAndPoints(
+        rays, track_of_point.size(), o_.positioning, o_.random_seed, o_.num_threads);
+    LogInfo("global mapper: positions of {} images and {} points ({} rays, {} iterations){}",
+            p.centers.size(), track_of_point.size(), rays.size(), p.num_iterations,
+            p.success ? "" : " failed");
+    if (!p.success) return false;
+    AddPositionedModel(p, track_of_point);
     return rec_.NumRegImages() >= 2;
   }
 

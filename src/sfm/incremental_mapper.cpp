@@ -243,9 +243,20 @@ class ModelBuilder {
   // The new image and its most covisible registered neighbours.
   void LocalBA(image_t image_id) {
     Timer timer;
-    const Image& image = rec_.GetImage(image_id);
+    const std::vector<std::pair<size_t, image_t>> ranked = RankCovisibleImages(image_id);
+    BundleAdjustmentConfig config = LocalBAConfig(image_id, ranked);
+    SetLocalGauge(image_id, ranked, &config);
+    const BundleAdjustmentSummary s = RunBundleAdjustment(o_.local_ba, config, &rec_);
+    report_.bundle_adjustments.push_back({"local", model_, rec_.NumRegImages(), s});
+    report_.times.local_ba += timer.ElapsedSeconds();
+    FilterLocalPoints(config.images);
+  }
+
+  // The images sharing points with image_id, by (shared points, image id): most first, then the
+  // lowest id.
+  std::vector<std::pair<size_t, image_t>> RankCovisibleImages(image_t image_id) const {
     std::unordered_map<image_t, size_t> shared;
-    for (const Point2D& p : image.points2D) {
+    for (const Point2D& p : rec_.GetImage(image_id).points2D) {
       if (!p.HasPoint3D()) continue;
       for (const TrackElement& el : rec_.GetPoint3D(p.point3D_id).track) {
         if (el.image_id != image_id) ++shared[el.image_id];
@@ -256,6 +267,13 @@ class ModelBuilder {
     std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) {
       return a.first != b.first ? a.first > b.first : a.second < b.second;
     });
+    return ranked;
+  }
+
+  // What the local adjustment refines: the new image with its best neighbours (local images),
+  // or the new image with its points, the old ones held (new image).
+  BundleAdjustmentConfig LocalBAConfig(
+      image_t image_id, const std::vector<std::pair<size_t, image_t>>& ranked) const {
     BundleAdjustmentConfig config;
     config.images.insert(image_id);
     if (o_.local_ba_mode == IncrementalMapperOptions::LocalBAMode::kLocalImages) {
@@ -264,19 +282,21 @@ class ModelBuilder {
            ++k) {
         config.images.insert(ranked[k].second);
       }
-    } else {
-      for (const Point2D& p : image.points2D) {
-        if (!p.HasPoint3D()) continue;
-        config.points.insert(p.point3D_id);
-        if (rec_.GetPoint3D(p.point3D_id).track.size() >
-            static_cast<size_t>(o_.local_ba_young_track_length)) {
-          config.constant_points.insert(p.point3D_id);
-        }
+      return config;
+    }
+    for (const Point2D& p : rec_.GetImage(image_id).points2D) {
+      if (!p.HasPoint3D()) continue;
+      config.points.insert(p.point3D_id);
+      if (rec_.GetPoint3D(p.point3D_id).track.size() >
+          static_cast<size_t>(o_.local_ba_young_track_length)) {
+        config.constant_points.insert(p.point3D_id);
       }
     }
-    // Gauge: the images outside the local set that observe the points are held. With fewer than
-    // two of them, hold the pose of the best neighbour in the set and the distance to the next
-    // (or what the global adjustment holds when the set is the whole model).
+    return config;
+  }
+
+  // Up to two registered images outside the local set that observe its points.
+  std::set<image_t> OutsideObservers(const BundleAdjustmentConfig& config) const {
     std::set<image_t> observers;
     auto note_observers = [&](point3D_t pid) {
       for (const TrackElement& el : rec_.GetPoint3D(pid).track) {
@@ -290,42 +310,49 @@ class ModelBuilder {
       for (point3D_t pid : config.points) {
         if (note_observers(pid)) break;
       }
-    } else {
-      for (image_t id : config.images) {
-        bool done = false;
-        for (const Point2D& p : rec_.GetImage(id).points2D) {
-          if (p.HasPoint3D() && (done = note_observers(p.point3D_id))) break;
-        }
-        if (done) break;
+      return observers;
+    }
+    for (image_t id : config.images) {
+      for (const Point2D& p : rec_.GetImage(id).points2D) {
+        if (p.HasPoint3D() && note_observers(p.point3D_id)) return observers;
       }
     }
-    if (observers.size() == 1) {
-      config.scale_reference_image = *observers.begin();
-      config.scale_fixed_image = image_id;
-    } else if (observers.empty()) {
-      if (config.images.size() >= rec_.NumRegImages()) {
-        SetGlobalGauge(&config);
-      } else {
-        // The set's own best neighbour anchors it.
-        std::vector<image_t> members;
-        for (const auto& [count, id] : ranked) {
-          if (config.images.count(id)) members.push_back(id);
-        }
-        if (!members.empty()) {
-          config.constant_poses.insert(members[0]);
-          config.scale_reference_image = members[0];
-          config.scale_fixed_image = members.size() > 1 ? members[1] : image_id;
-        }
-      }
-    }
-    const BundleAdjustmentSummary s = RunBundleAdjustment(o_.local_ba, config, &rec_);
-    report_.bundle_adjustments.push_back({"local", model_, rec_.NumRegImages(), s});
-    report_.times.local_ba += timer.ElapsedSeconds();
+    return observers;
+  }
 
-    // Filter and merge the points of the local images.
+  // Gauge: the images outside the local set that observe the points are held. With fewer than
+  // two of them, hold the pose of the best neighbour in the set and the distance to the next
+  // (or what the global adjustment holds when the set is the whole model).
+  void SetLocalGauge(image_t image_id, const std::vector<std::pair<size_t, image_t>>& ranked,
+                     BundleAdjustmentConfig* config) const {
+    const std::set<image_t> observers = OutsideObservers(*config);
+    if (observers.size() == 1) {
+      config->scale_reference_image = *observers.begin();
+      config->scale_fixed_image = image_id;
+      return;
+    }
+    if (!observers.empty()) return;
+    if (config->images.size() >= rec_.NumRegImages()) {
+      SetGlobalGauge(config);
+      return;
+    }
+    // The set's own best neighbour anchors it.
+    std::vector<image_t> members;
+    for (const auto& [count, id] : ranked) {
+      if (config->images.count(id)) members.push_back(id);
+    }
+    if (!members.empty()) {
+      config->constant_poses.insert(members[0]);
+      config->scale_reference_image = members[0];
+      config->scale_fixed_image = members.size() > 1 ? members[1] : image_id;
+    }
+  }
+
+  // Merges, completes and filters the points of the local images.
+  void FilterLocalPoints(const std::set<image_t>& images) {
     Timer filter_timer;
     std::vector<point3D_t> point_ids;
-    for (image_t id : config.images) {
+    for (image_t id : images) {
       for (const Point2D& p : rec_.GetImage(id).points2D) {
         if (p.HasPoint3D()) point_ids.push_back(p.point3D_id);
       }
