@@ -376,78 +376,66 @@ void GatherStates(const Impl& g, const Eigen::Vector3i& base, uint8_t* out) {
   }
 }
 
-}  // namespace
+void Warn(VisualHullReport* report, const std::string& message) {
+  LogWarning("visual hull: {}", message);
+  report->warnings.push_back(message);
+}
 
-VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullOptions& options,
-                           VisualHullReport* report_out) {
-  options.Check();
-  VisualHullReport local_report;
-  VisualHullReport& report = report_out ? *report_out : local_report;
-  report = VisualHullReport();
-  report.num_views = views.size();
-  VisualHull hull;
-  Impl& g = hull.impl();
-  auto warn = [&](const std::string& message) {
-    LogWarning("visual hull: {}", message);
-    report.warnings.push_back(message);
-  };
-  if (views.empty()) {
-    warn("no views: the hull is empty");
-    return hull;
-  }
-  MVR_CHECK_MSG(views.size() <= 65535, "visual hull: at most 65535 views");
-  const int threads = options.num_threads;
-
-  // --- views ---------------------------------------------------------------------------------
-  Timer timer;
+// The carving views, one per input view (in parallel).
+std::vector<CarvingView> PrepareCarvingViews(const std::vector<HullView>& views,
+                                             OutsideImage outside_image, int threads) {
   std::vector<CarvingView> cviews(views.size());
   ParallelFor(
       0, static_cast<int64_t>(views.size()),
-      [&](int64_t i) {
-        cviews[i] = hull_internal::PrepareCarvingView(views[i], options.outside_image);
-      },
+      [&](int64_t i) { cviews[i] = hull_internal::PrepareCarvingView(views[i], outside_image); },
       threads);
-  report.time_prepare_s = timer.ElapsedSeconds();
-  for (const CarvingView& v : cviews) {
-    if (v.num_object_pixels == 0) {
-      warn("the silhouette of " + v.name + " is empty: the hull is empty");
-      return hull;
-    }
-  }
-  std::vector<uint16_t> all_views(cviews.size());
-  for (size_t i = 0; i < cviews.size(); ++i) all_views[i] = static_cast<uint16_t>(i);
+  return cviews;
+}
 
-  // --- bounding box --------------------------------------------------------------------------
-  timer.Restart();
+// The box to carve: the given one, or the silhouette cones' (padded), clipped by the clip box.
+// False (with a warning) when nothing is left to carve.
+bool CarvingBox(const std::vector<CarvingView>& cviews, const VisualHullOptions& options,
+                Eigen::AlignedBox3d* box_out, VisualHullReport* report) {
   Eigen::AlignedBox3d box = options.bounding_box;
   if (!options.use_bounding_box) {
     bool bounded = false;
     if (!hull_internal::SilhouetteBoundingBox(cviews, &box, &bounded)) {
-      warn("the silhouette cones do not intersect: the hull is empty");
-      return hull;
+      Warn(report, "the silhouette cones do not intersect: the hull is empty");
+      return false;
     }
     if (!bounded) {
-      warn(
-          "the silhouette cones do not bound the object (too few or too similar views); carving "
-          "a box of 100 times the camera spread");
+      Warn(report,
+           "the silhouette cones do not bound the object (too few or too similar views); carving "
+           "a box of 100 times the camera spread");
     }
     box.min().array() -= options.bounding_box_padding * box.sizes().maxCoeff();
     box.max().array() += options.bounding_box_padding * box.sizes().maxCoeff();
-    report.bounding_box_from_silhouettes = true;
+    report->bounding_box_from_silhouettes = true;
   }
   if (options.use_clip_box) {
     box = box.intersection(options.clip_box);
     if (box.isEmpty() || !((box.sizes().array() > 0).all())) {
-      warn("the clip box does not meet the bounding box: the hull is empty");
-      return hull;
+      Warn(report, "the clip box does not meet the bounding box: the hull is empty");
+      return false;
     }
   }
-  report.time_bounding_box_s = timer.ElapsedSeconds();
-  report.bounding_box = box;
+  *box_out = box;
+  return true;
+}
 
-  // --- grid ----------------------------------------------------------------------------------
+// Cell sizes of the octree levels: S, S/2, ..., 1 with S = B * 2^m the smallest that covers all
+// blocks; the block level is the one of size B.
+struct OctreeLevels {
+  std::vector<int> sizes;
+  int block_level = 0;
+  int num_levels() const { return static_cast<int>(sizes.size()); }
+};
+
+// Lays the grid over the box (voxel size, dimensions, blocks, truncation; every block EMPTY).
+OctreeLevels SetUpGrid(const Eigen::AlignedBox3d& box, int resolution, Impl* grid) {
+  Impl& g = *grid;
   constexpr int B = Impl::kBlock;
-  const double h = box.sizes().maxCoeff() / options.resolution;
+  const double h = box.sizes().maxCoeff() / resolution;
   g.origin = box.min();
   g.voxel_size = h;
   for (int a = 0; a < 3; ++a) {
@@ -457,50 +445,56 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
   // On a marching-cubes edge with a crossing both samples lie within about one voxel of the
   // surface (the field is close to 1-Lipschitz), so values beyond 1.5 voxels are never needed.
   g.truncation = static_cast<float>(1.5 * h);
-  report.voxel_size = h;
-  report.dims = g.dims;
   const size_t num_blocks_total =
       static_cast<size_t>(g.num_blocks.x()) * g.num_blocks.y() * g.num_blocks.z();
   g.block_state.assign(num_blocks_total, Impl::kUniformEmpty);
 
-  // Levels: cell sizes S, S/2, ..., 1 with S = B * 2^m the smallest that covers all blocks.
+  OctreeLevels levels;
   int S = B;
   while (S < g.num_blocks.maxCoeff() * B) S *= 2;
-  std::vector<int> level_sizes;
-  for (int s = S; s >= 1; s /= 2) level_sizes.push_back(s);
-  const int num_levels = static_cast<int>(level_sizes.size());
-  const int block_level =
-      static_cast<int>(std::find(level_sizes.begin(), level_sizes.end(), B) - level_sizes.begin());
-  LevelCounts counts;
-  for (int s : level_sizes) {
-    CarveLevelStats st;
-    st.cell_size = s;
-    counts.levels.push_back(st);
-  }
+  for (int s = S; s >= 1; s /= 2) levels.sizes.push_back(s);
+  levels.block_level = static_cast<int>(std::find(levels.sizes.begin(), levels.sizes.end(), B) -
+                                        levels.sizes.begin());
+  return levels;
+}
 
-  // --- carving: breadth first above the block level, then one task per block ------------------
-  timer.Restart();
+// Cells still to carve at one level, each with the views that have not decided it.
+struct Frontier {
+  std::vector<Cell> cells;
+  std::vector<std::vector<uint16_t>> views;
+};
+
+// Breadth-first carving from the root down to the block level. FULL cells mark their blocks
+// FULL; returns the undecided cells of block size.
+Frontier CarveAboveBlockLevel(const std::vector<CarvingView>& cviews, const OctreeLevels& levels,
+                              int threads, Impl* grid, LevelCounts* counts) {
+  Impl& g = *grid;
+  constexpr int B = Impl::kBlock;
+  const double h = g.voxel_size;
   auto outside_grid = [&](const Cell& c) {
     return c.x >= g.dims.x() || c.y >= g.dims.y() || c.z >= g.dims.z();
   };
   auto inside_grid = [&](const Cell& c) {
     return c.x + c.size <= g.dims.x() && c.y + c.size <= g.dims.y() && c.z + c.size <= g.dims.z();
   };
-  std::vector<Cell> frontier = {{0, 0, 0, S}};
-  std::vector<std::vector<uint16_t>> frontier_views = {all_views};
-  for (int level = 0; level < block_level; ++level) {
-    std::vector<Verdict> verdicts(frontier.size());
-    std::vector<std::vector<uint16_t>> undecided(frontier.size());
+  std::vector<uint16_t> all_views(cviews.size());
+  for (size_t i = 0; i < cviews.size(); ++i) all_views[i] = static_cast<uint16_t>(i);
+  Frontier frontier;
+  frontier.cells = {{0, 0, 0, levels.sizes[0]}};
+  frontier.views = {all_views};
+  for (int level = 0; level < levels.block_level; ++level) {
+    std::vector<Verdict> verdicts(frontier.cells.size());
+    std::vector<std::vector<uint16_t>> undecided(frontier.cells.size());
     ParallelForRange(
-        0, static_cast<int64_t>(frontier.size()), 16,
+        0, static_cast<int64_t>(frontier.cells.size()), 16,
         [&](int64_t b, int64_t e) {
           int start = 0;
           std::vector<uint16_t> out(cviews.size());
           for (int64_t i = b; i < e; ++i) {
-            const Cell& c = frontier[i];
+            const Cell& c = frontier.cells[i];
             int n_out = 0;
-            verdicts[i] = TestCell(cviews, frontier_views[i].data(),
-                                   static_cast<int>(frontier_views[i].size()),
+            verdicts[i] = TestCell(cviews, frontier.views[i].data(),
+                                   static_cast<int>(frontier.views[i].size()),
                                    g.origin + h * Eigen::Vector3d(c.x, c.y, c.z), h * c.size,
                                    out.data(), &n_out, &start);
             if (verdicts[i] == Verdict::kFull && !inside_grid(c)) {
@@ -510,11 +504,10 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
           }
         },
         threads);
-    std::vector<Cell> next;
-    std::vector<std::vector<uint16_t>> next_views;
-    CarveLevelStats& st = counts.levels[level];
-    for (size_t i = 0; i < frontier.size(); ++i) {
-      const Cell& c = frontier[i];
+    Frontier next;
+    CarveLevelStats& st = counts->levels[level];
+    for (size_t i = 0; i < frontier.cells.size(); ++i) {
+      const Cell& c = frontier.cells[i];
       ++st.tested;
       if (verdicts[i] == Verdict::kEmpty) {
         ++st.empty;
@@ -531,44 +524,52 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
           const Cell child{c.x + ((k & 1) ? hs : 0), c.y + ((k & 2) ? hs : 0),
                            c.z + ((k & 4) ? hs : 0), hs};
           if (outside_grid(child)) continue;
-          next.push_back(child);
-          next_views.push_back(undecided[i]);
+          next.cells.push_back(child);
+          next.views.push_back(undecided[i]);
         }
       }
     }
     frontier = std::move(next);
-    frontier_views = std::move(next_views);
   }
+  return frontier;
+}
 
-  // Blocks.
+// Carves the blocks of the frontier, one task per group of blocks, and stores them in the grid
+// (uniform or mixed). Returns, per mixed block, whether it holds surface voxels.
+std::vector<uint8_t> CarveBlocks(const std::vector<CarvingView>& cviews, const OctreeLevels& levels,
+                                 const Frontier& frontier, int threads, Impl* grid,
+                                 LevelCounts* counts) {
+  Impl& g = *grid;
+  constexpr int B = Impl::kBlock;
   struct BlockResult {
     int32_t uniform = Impl::kUniformEmpty;  // when states is empty
     std::vector<uint8_t> states;
   };
-  std::vector<BlockResult> results(frontier.size());
-  const int num_tasks = std::max<int>(1, std::min<int>(static_cast<int>(frontier.size()), 256));
-  std::vector<LevelCounts> task_counts(num_tasks, counts);
+  const std::vector<Cell>& cells = frontier.cells;
+  std::vector<BlockResult> results(cells.size());
+  const int num_tasks = std::max<int>(1, std::min<int>(static_cast<int>(cells.size()), 256));
+  std::vector<LevelCounts> task_counts(num_tasks, *counts);
   for (auto& tc : task_counts)
     for (auto& l : tc.levels) l.tested = l.empty = l.full = l.split = 0;
   ParallelFor(
       0, num_tasks,
       [&](int64_t task) {
-        BlockCarver carver(cviews, g, num_levels, &task_counts[task]);
-        const int64_t b0 = frontier.size() * task / num_tasks;
-        const int64_t b1 = frontier.size() * (task + 1) / num_tasks;
+        BlockCarver carver(cviews, g, levels.num_levels(), &task_counts[task]);
+        const int64_t b0 = cells.size() * task / num_tasks;
+        const int64_t b1 = cells.size() * (task + 1) / num_tasks;
         for (int64_t i = b0; i < b1; ++i) {
-          const Cell& c = frontier[i];
+          const Cell& c = cells[i];
           BlockResult& r = results[i];
           int n = 0;
-          const Verdict v = carver.Test(c, block_level, frontier_views[i].data(),
-                                        static_cast<int>(frontier_views[i].size()), &n);
+          const Verdict v = carver.Test(c, levels.block_level, frontier.views[i].data(),
+                                        static_cast<int>(frontier.views[i].size()), &n);
           if (v == Verdict::kEmpty) continue;
           if (v == Verdict::kFull) {
             r.uniform = Impl::kUniformFull;
             continue;
           }
           r.states.assign(Impl::kBlockVoxels, static_cast<uint8_t>(State::kEmpty));
-          carver.Descend(c, block_level, carver.ListOf(block_level), n, c, &r.states);
+          carver.Descend(c, levels.block_level, carver.ListOf(levels.block_level), n, c, &r.states);
           // A split block whose voxels all agree is stored as uniform.
           const uint8_t first = r.states[0];
           if (first != static_cast<uint8_t>(State::kSurface) &&
@@ -581,10 +582,10 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
         }
       },
       threads);
-  for (const auto& tc : task_counts) counts.Merge(tc);
+  for (const auto& tc : task_counts) counts->Merge(tc);
   std::vector<uint8_t> has_surface;  // per mixed block
-  for (size_t i = 0; i < frontier.size(); ++i) {
-    const Cell& c = frontier[i];
+  for (size_t i = 0; i < cells.size(); ++i) {
+    const Cell& c = cells[i];
     const size_t bi = g.BlockIndex(c.x / B, c.y / B, c.z / B);
     if (results[i].states.empty()) {
       g.block_state[bi] = results[i].uniform;
@@ -597,17 +598,17 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
       g.mixed.push_back(std::move(results[i].states));
     }
   }
-  report.levels = counts.levels;
-  report.time_carve_s = timer.ElapsedSeconds();
+  return has_surface;
+}
 
-  // --- signed field near the surface ---------------------------------------------------------
-  timer.Restart();
-  // Distance maps, exact as far as the field can need them: trunc + one voxel (the relevance
-  // margin below) projected at the grid's nearest depth in each view, plus 3 pixels.
+// Distance maps, exact as far as the field can need them: trunc + one voxel (the relevance
+// margin of the field) projected at the grid's nearest depth in each view, plus 3 pixels.
+void ComputeDistanceMaps(const Impl& g, int threads, std::vector<CarvingView>* cviews) {
+  const double h = g.voxel_size;
   ParallelFor(
-      0, static_cast<int64_t>(cviews.size()),
+      0, static_cast<int64_t>(cviews->size()),
       [&](int64_t vi) {
-        CarvingView& v = cviews[vi];
+        CarvingView& v = (*cviews)[vi];
         const Eigen::Map<const Eigen::Matrix<double, 3, 4, Eigen::RowMajor>> P(v.P);
         double z_min = std::numeric_limits<double>::infinity();
         const Eigen::Vector3d lo = g.origin, hi = g.origin + h * g.dims.cast<double>();
@@ -623,7 +624,15 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
         hull_internal::ComputeSignedDistance(max_px, &v);
       },
       threads);
+}
+
+// The blocks that store a field: those with a surface voxel in their 3x3x3 block neighbourhood.
+// Sets g.block_field and returns their block coordinates.
+std::vector<Eigen::Vector3i> SelectFieldBlocks(const std::vector<uint8_t>& has_surface,
+                                               Impl* grid) {
+  Impl& g = *grid;
   const Eigen::Vector3i nb = g.num_blocks;
+  const size_t num_blocks_total = g.block_state.size();
   std::vector<uint8_t> block_has_surface(num_blocks_total, 0);
   for (size_t b = 0; b < num_blocks_total; ++b) {
     const int32_t s = g.block_state[b];
@@ -646,124 +655,193 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
       }
     }
   }
+  return field_blocks;
+}
+
+// The signed field of one block at a time, with scratch buffers kept from block to block.
+class FieldBlockSampler {
+ public:
+  static constexpr int B = Impl::kBlock;
+  static constexpr int E = B + 2;   // block with a one-voxel halo
+  static constexpr int HB = B / 2;  // octant size
+  static constexpr int kOctantVoxels = HB * HB * HB;
+
+  FieldBlockSampler(const std::vector<CarvingView>& cviews, const Impl& grid)
+      : cviews_(cviews),
+        g_(grid),
+        h_(grid.voxel_size),
+        trunc_(grid.truncation),
+        eps_(static_cast<float>(1e-6 * grid.voxel_size)),
+        ext_(E * E * E),
+        surf_(E * E * E),
+        surf_x_(E * E * E),
+        surf_xy_(E * E * E),
+        relevant_(cviews.size()),
+        near_index_(Impl::kBlockVoxels),
+        near_point_(Impl::kBlockVoxels),
+        near_value_(Impl::kBlockVoxels) {}
+
+  // The field of the block at block coordinates `block`; adds the samples taken to *samples.
+  std::vector<float> Sample(const Eigen::Vector3i& block, size_t* samples) {
+    const Eigen::Vector3i base = block * B;
+    const double grow = trunc_ + h_;
+    const Eigen::Vector3d corner =
+        g_.origin + h_ * base.cast<double>() - Eigen::Vector3d::Constant(grow);
+    SelectRelevantViews(corner, grow);
+    MarkNearSurface(base);
+    BucketNearSamples(base);
+    *samples += AccumulateNearSamples(corner, grow);
+    return Values();
+  }
+
+ private:
+  // The views that can bring a sample of the block below `trunc`: those in which the block grown
+  // by trunc + one voxel (and its footprint by 2 pixels) is not entirely inside the silhouette. A
+  // view in which it is entirely outside sets all samples to -trunc.
+  void SelectRelevantViews(const Eigen::Vector3d& corner, double grow) {
+    n_relevant_ = 0;
+    all_outside_ = false;
+    for (size_t vi = 0; vi < cviews_.size() && !all_outside_; ++vi) {
+      const ViewVerdict r =
+          TestView(cviews_[vi], corner, B * h_ + 2 * grow, cviews_[vi].has_distortion ? 3 : 2);
+      if (r == ViewVerdict::kOutside) all_outside_ = true;
+      if (r == ViewVerdict::kAmbiguous) relevant_[n_relevant_++] = static_cast<uint16_t>(vi);
+    }
+  }
+
+  // The states of the block with its halo, and which voxels have a surface voxel within one
+  // voxel in x and y (surf_xy_; the z direction is taken when the samples are bucketed).
+  void MarkNearSurface(const Eigen::Vector3i& base) {
+    GatherStates(g_, base, ext_.data());
+    for (size_t i = 0; i < ext_.size(); ++i)
+      surf_[i] = ext_[i] == static_cast<uint8_t>(State::kSurface);
+    for (int z = 0; z < E; ++z)
+      for (int y = 0; y < E; ++y)
+        for (int x = 1; x < E - 1; ++x) {
+          const int i = (z * E + y) * E + x;
+          surf_x_[i] = surf_[i - 1] | surf_[i] | surf_[i + 1];
+        }
+    for (int z = 0; z < E; ++z)
+      for (int y = 1; y < E - 1; ++y)
+        for (int x = 1; x < E - 1; ++x) {
+          const int i = (z * E + y) * E + x;
+          surf_xy_[i] = surf_x_[i - E] | surf_x_[i] | surf_x_[i + E];
+        }
+  }
+
+  // Samples near the surface (a surface voxel within one voxel, 3x3x3), bucketed by octant
+  // (sub-block of (B/2)^3 voxels).
+  void BucketNearSamples(const Eigen::Vector3i& base) {
+    std::fill(n_oct_, n_oct_ + 8, 0);
+    for (int z = 0; z < B; ++z)
+      for (int y = 0; y < B; ++y)
+        for (int x = 0; x < B; ++x) {
+          const int ei = ((z + 1) * E + (y + 1)) * E + (x + 1);
+          const int i = base.x() + x, j = base.y() + y, k = base.z() + z;
+          if (!all_outside_ && (surf_xy_[ei - E * E] | surf_xy_[ei] | surf_xy_[ei + E * E]) &&
+              i < g_.dims.x() && j < g_.dims.y() && k < g_.dims.z()) {
+            const int oct = (x >= HB) + 2 * (y >= HB) + 4 * (z >= HB);
+            const int n = oct * kOctantVoxels + n_oct_[oct]++;
+            near_index_[n] = Impl::LocalIndex(x, y, z);
+            near_point_[n] = g_.origin + h_ * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+            near_value_[n] = std::numeric_limits<double>::infinity();
+          }
+        }
+  }
+
+  // Each octant keeps the block's relevant views that are still relevant for it, and the field
+  // is accumulated view by view (one view's distance map at a time stays in cache). Returns the
+  // number of samples.
+  size_t AccumulateNearSamples(const Eigen::Vector3d& corner, double grow) {
+    size_t samples = 0;
+    for (int oct = 0; oct < 8; ++oct) {
+      if (n_oct_[oct] == 0) continue;
+      const Eigen::Vector3d oct_corner =
+          corner + h_ * HB * Eigen::Vector3d(oct & 1, (oct >> 1) & 1, (oct >> 2) & 1);
+      const int off = oct * kOctantVoxels;
+      for (int r = 0; r < n_relevant_; ++r) {
+        const CarvingView& v = cviews_[relevant_[r]];
+        if (TestView(v, oct_corner, HB * h_ + 2 * grow, v.has_distortion ? 3 : 2) ==
+            ViewVerdict::kInside)
+          continue;
+        AccumulateView(v, near_point_.data() + off, n_oct_[oct], near_value_.data() + off);
+      }
+      samples += n_oct_[oct];
+    }
+    return samples;
+  }
+
+  // The block's values: +-trunc by the carving's states, the clamped samples near the surface,
+  // and the carving's proof over the field's estimate.
+  std::vector<float> Values() const {
+    std::vector<float> values(Impl::kBlockVoxels);
+    for (int z = 0; z < B; ++z)
+      for (int y = 0; y < B; ++y)
+        for (int x = 0; x < B; ++x) {
+          const int ei = ((z + 1) * E + (y + 1)) * E + (x + 1);
+          const State s = static_cast<State>(ext_[ei]);
+          values[Impl::LocalIndex(x, y, z)] =
+              all_outside_ ? -trunc_ : (s == State::kEmpty ? -trunc_ : trunc_);
+        }
+    for (int oct = 0; oct < 8; ++oct) {
+      for (int n = oct * kOctantVoxels; n < oct * kOctantVoxels + n_oct_[oct]; ++n) {
+        const double f = near_value_[n];
+        values[near_index_[n]] =
+            f >= trunc_ ? trunc_ : (f <= -trunc_ ? -trunc_ : static_cast<float>(f));
+      }
+    }
+    for (int z = 0; z < B; ++z)
+      for (int y = 0; y < B; ++y)
+        for (int x = 0; x < B; ++x) {
+          const int ei = ((z + 1) * E + (y + 1)) * E + (x + 1);
+          const State s = static_cast<State>(ext_[ei]);
+          float& f = values[Impl::LocalIndex(x, y, z)];
+          if (s == State::kEmpty) f = std::min(f, -eps_);
+          if (s == State::kFull) f = std::max(f, eps_);
+          if (s == State::kSurface && std::abs(f) < eps_) f = eps_;
+        }
+    return values;
+  }
+
+  const std::vector<CarvingView>& cviews_;
+  const Impl& g_;
+  const double h_;
+  const float trunc_, eps_;
+  std::vector<uint8_t> ext_, surf_, surf_x_, surf_xy_;
+  std::vector<uint16_t> relevant_;
+  int n_relevant_ = 0;
+  bool all_outside_ = false;
+  int n_oct_[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  std::vector<int> near_index_;
+  std::vector<Eigen::Vector3d> near_point_;
+  std::vector<double> near_value_;
+};
+
+// The signed field of the field blocks (in parallel); returns the number of samples taken.
+size_t ComputeField(const std::vector<CarvingView>& cviews,
+                    const std::vector<Eigen::Vector3i>& field_blocks, int threads, Impl* grid) {
+  Impl& g = *grid;
   g.fields.assign(field_blocks.size(), {});
   std::atomic<size_t> num_samples{0};
-  const float trunc = g.truncation;
-  const float eps = static_cast<float>(1e-6 * h);
   ParallelForRange(
       0, static_cast<int64_t>(field_blocks.size()), 4,
       [&](int64_t b0, int64_t b1) {
         size_t samples = 0;
-        constexpr int E = B + 2;  // block with a one-voxel halo
-        std::vector<uint8_t> ext(E * E * E), surf(E * E * E), surf_x(E * E * E), surf_xy(E * E * E);
-        std::vector<uint16_t> relevant(cviews.size());
-        std::vector<int> near_index(Impl::kBlockVoxels);
-        std::vector<Eigen::Vector3d> near_point(Impl::kBlockVoxels);
-        std::vector<double> near_value(Impl::kBlockVoxels);
-        for (int64_t fb = b0; fb < b1; ++fb) {
-          const Eigen::Vector3i base = field_blocks[fb] * B;
-          // The views that can bring a sample of the block below `trunc`: those in which the
-          // block grown by trunc + one voxel (and its footprint by 2 pixels) is not entirely
-          // inside the silhouette. A view in which it is entirely outside sets all samples to
-          // -trunc.
-          const double grow = trunc + h;
-          const Eigen::Vector3d corner =
-              g.origin + h * base.cast<double>() - Eigen::Vector3d::Constant(grow);
-          int n_relevant = 0;
-          bool all_outside = false;
-          for (size_t vi = 0; vi < cviews.size() && !all_outside; ++vi) {
-            const ViewVerdict r =
-                TestView(cviews[vi], corner, B * h + 2 * grow, cviews[vi].has_distortion ? 3 : 2);
-            if (r == ViewVerdict::kOutside) all_outside = true;
-            if (r == ViewVerdict::kAmbiguous) relevant[n_relevant++] = static_cast<uint16_t>(vi);
-          }
-          // Surface voxels within one voxel (3x3x3) of each voxel of the block.
-          GatherStates(g, base, ext.data());
-          for (size_t i = 0; i < ext.size(); ++i)
-            surf[i] = ext[i] == static_cast<uint8_t>(State::kSurface);
-          for (int z = 0; z < E; ++z)
-            for (int y = 0; y < E; ++y)
-              for (int x = 1; x < E - 1; ++x) {
-                const int i = (z * E + y) * E + x;
-                surf_x[i] = surf[i - 1] | surf[i] | surf[i + 1];
-              }
-          for (int z = 0; z < E; ++z)
-            for (int y = 1; y < E - 1; ++y)
-              for (int x = 1; x < E - 1; ++x) {
-                const int i = (z * E + y) * E + x;
-                surf_xy[i] = surf_x[i - E] | surf_x[i] | surf_x[i + E];
-              }
-          // Samples near the surface, bucketed by octant (sub-block of (B/2)^3 voxels); each octant
-          // keeps the block's relevant views that are still relevant for it, and the field is
-          // accumulated view by view (one view's distance map at a time stays in cache).
-          constexpr int HB = B / 2;
-          int n_oct[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-          for (int z = 0; z < B; ++z)
-            for (int y = 0; y < B; ++y)
-              for (int x = 0; x < B; ++x) {
-                const int ei = ((z + 1) * E + (y + 1)) * E + (x + 1);
-                const int i = base.x() + x, j = base.y() + y, k = base.z() + z;
-                if (!all_outside && (surf_xy[ei - E * E] | surf_xy[ei] | surf_xy[ei + E * E]) &&
-                    i < g.dims.x() && j < g.dims.y() && k < g.dims.z()) {
-                  const int oct = (x >= HB) + 2 * (y >= HB) + 4 * (z >= HB);
-                  const int n = oct * (HB * HB * HB) + n_oct[oct]++;
-                  near_index[n] = Impl::LocalIndex(x, y, z);
-                  near_point[n] = g.origin + h * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
-                  near_value[n] = std::numeric_limits<double>::infinity();
-                }
-              }
-          for (int oct = 0; oct < 8; ++oct) {
-            if (n_oct[oct] == 0) continue;
-            const Eigen::Vector3d oct_corner =
-                corner + h * HB * Eigen::Vector3d(oct & 1, (oct >> 1) & 1, (oct >> 2) & 1);
-            const int off = oct * (HB * HB * HB);
-            for (int r = 0; r < n_relevant; ++r) {
-              const CarvingView& v = cviews[relevant[r]];
-              if (TestView(v, oct_corner, HB * h + 2 * grow, v.has_distortion ? 3 : 2) ==
-                  ViewVerdict::kInside)
-                continue;
-              AccumulateView(v, near_point.data() + off, n_oct[oct], near_value.data() + off);
-            }
-            samples += n_oct[oct];
-          }
-          std::vector<float> values(Impl::kBlockVoxels);
-          for (int z = 0; z < B; ++z)
-            for (int y = 0; y < B; ++y)
-              for (int x = 0; x < B; ++x) {
-                const int ei = ((z + 1) * E + (y + 1)) * E + (x + 1);
-                const State s = static_cast<State>(ext[ei]);
-                values[Impl::LocalIndex(x, y, z)] =
-                    all_outside ? -trunc : (s == State::kEmpty ? -trunc : trunc);
-              }
-          for (int oct = 0; oct < 8; ++oct) {
-            for (int n = oct * (HB * HB * HB); n < oct * (HB * HB * HB) + n_oct[oct]; ++n) {
-              const double f = near_value[n];
-              values[near_index[n]] =
-                  f >= trunc ? trunc : (f <= -trunc ? -trunc : static_cast<float>(f));
-            }
-          }
-          // The carving's proof wins over the field's estimate.
-          for (int z = 0; z < B; ++z)
-            for (int y = 0; y < B; ++y)
-              for (int x = 0; x < B; ++x) {
-                const int ei = ((z + 1) * E + (y + 1)) * E + (x + 1);
-                const State s = static_cast<State>(ext[ei]);
-                float& f = values[Impl::LocalIndex(x, y, z)];
-                if (s == State::kEmpty) f = std::min(f, -eps);
-                if (s == State::kFull) f = std::max(f, eps);
-                if (s == State::kSurface && std::abs(f) < eps) f = eps;
-              }
-          g.fields[fb] = std::move(values);
-        }
+        FieldBlockSampler sampler(cviews, g);
+        for (int64_t fb = b0; fb < b1; ++fb)
+          g.fields[fb] = sampler.Sample(field_blocks[fb], &samples);
         num_samples += samples;
       },
       threads);
-  report.num_field_samples = num_samples.load();
-  report.time_field_s = timer.ElapsedSeconds();
+  return num_samples.load();
+}
 
-  // --- summary -------------------------------------------------------------------------------
+// Voxel counts and volume of the finished grid.
+void Summarize(Impl* grid, VisualHullReport* report) {
+  Impl& g = *grid;
+  const double h = g.voxel_size;
   size_t positive = 0, full = 0, surface = 0;
-  for (size_t b = 0; b < num_blocks_total; ++b) {
+  for (size_t b = 0; b < g.block_state.size(); ++b) {
     const int32_t s = g.block_state[b];
     if (s == Impl::kUniformFull) full += Impl::kBlockVoxels;
     if (s >= 0) {
@@ -780,12 +858,74 @@ VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullO
       for (uint8_t v : g.mixed[s]) positive += v == static_cast<uint8_t>(State::kFull);
     }
   }
-  report.num_full_voxels = full;
-  report.num_surface_voxels = surface;
-  report.volume = positive * h * h * h;
+  report->num_full_voxels = full;
+  report->num_surface_voxels = surface;
+  report->volume = positive * h * h * h;
   g.empty = positive == 0;
-  report.empty = g.empty;
-  if (g.empty) warn("no voxel survived the carving: the hull is empty");
+  report->empty = g.empty;
+}
+
+}  // namespace
+
+VisualHull CarveVisualHull(const std::vector<HullView>& views, const VisualHullOptions& options,
+                           VisualHullReport* report_out) {
+  options.Check();
+  VisualHullReport local_report;
+  VisualHullReport& report = report_out ? *report_out : local_report;
+  report = VisualHullReport();
+  report.num_views = views.size();
+  VisualHull hull;
+  Impl& g = hull.impl();
+  if (views.empty()) {
+    Warn(&report, "no views: the hull is empty");
+    return hull;
+  }
+  MVR_CHECK_MSG(views.size() <= 65535, "visual hull: at most 65535 views");
+  const int threads = options.num_threads;
+
+  Timer timer;
+  std::vector<CarvingView> cviews = PrepareCarvingViews(views, options.outside_image, threads);
+  report.time_prepare_s = timer.ElapsedSeconds();
+  for (const CarvingView& v : cviews) {
+    if (v.num_object_pixels == 0) {
+      Warn(&report, "the silhouette of " + v.name + " is empty: the hull is empty");
+      return hull;
+    }
+  }
+
+  timer.Restart();
+  Eigen::AlignedBox3d box;
+  if (!CarvingBox(cviews, options, &box, &report)) return hull;
+  report.time_bounding_box_s = timer.ElapsedSeconds();
+  report.bounding_box = box;
+
+  const OctreeLevels levels = SetUpGrid(box, options.resolution, &g);
+  report.voxel_size = g.voxel_size;
+  report.dims = g.dims;
+  LevelCounts counts;
+  for (int s : levels.sizes) {
+    CarveLevelStats st;
+    st.cell_size = s;
+    counts.levels.push_back(st);
+  }
+
+  // Carving: breadth first above the block level, then one task per group of blocks.
+  timer.Restart();
+  const Frontier blocks = CarveAboveBlockLevel(cviews, levels, threads, &g, &counts);
+  const std::vector<uint8_t> has_surface =
+      CarveBlocks(cviews, levels, blocks, threads, &g, &counts);
+  report.levels = counts.levels;
+  report.time_carve_s = timer.ElapsedSeconds();
+
+  // Signed field near the surface.
+  timer.Restart();
+  ComputeDistanceMaps(g, threads, &cviews);
+  const std::vector<Eigen::Vector3i> field_blocks = SelectFieldBlocks(has_surface, &g);
+  report.num_field_samples = ComputeField(cviews, field_blocks, threads, &g);
+  report.time_field_s = timer.ElapsedSeconds();
+
+  Summarize(&g, &report);
+  if (g.empty) Warn(&report, "no voxel survived the carving: the hull is empty");
   return hull;
 }
 
