@@ -203,6 +203,335 @@ struct SweepBuffers {
   }
 };
 
+// The disparities searched, clipped to what the width allows (|d| < w) and padded to a multiple
+// of 16 (dp). False when nothing is left.
+struct DisparityRange {
+  int min_d = 0, num_d = 0, dp = 0;
+};
+bool ClipDisparityRange(const SgmOptions& options, int w, DisparityRange* range) {
+  const int d_lo = std::max(options.min_disparity, -(w - 1));
+  const int d_hi = std::min(options.min_disparity + options.num_disparities - 1, w - 1);
+  if (d_lo > d_hi) return false;
+  range->min_d = d_lo;
+  range->num_d = d_hi - d_lo + 1;
+  range->dp = (range->num_d + 15) / 16 * 16;
+  return true;
+}
+
+const sgm::Kernels& SelectKernels(const SgmOptions& options, const char** name) {
+  const bool avx2 = options.use_simd && CpuHasAvx2();
+  const bool avx512 = avx2 && options.use_avx512 && CpuHasAvx512Popcnt();
+  *name = avx512 ? "avx512" : avx2 ? "avx2" : "scalar";
+  return avx512 ? sgm::Avx512Kernels() : avx2 ? sgm::Avx2Kernels() : sgm::ScalarKernels();
+}
+
+// Which per-pixel inputs a cost is made from.
+struct CostInputs {
+  bool census64, census32, ad;
+  explicit CostInputs(CostKind kind)
+      : census64(kind == CostKind::kCensus9x7 || kind == CostKind::kCensusAdGradient),
+        census32(kind == CostKind::kCensus5x5 || kind == CostKind::kCensus9x7Sparse),
+        ad(kind == CostKind::kAdGradient || kind == CostKind::kCensusAdGradient) {}
+};
+
+// The census images and gradients of both images ([0] left, [1] right).
+struct PixelFeatures {
+  AlignedBuffer<uint64_t>* census64;
+  AlignedBuffer<uint32_t>* census32;
+  AlignedBuffer<uint8_t>* grad;
+};
+
+void ComputePixelFeatures(const sgm::Kernels& kernels, const CostSetup& setup, const BitmapU8& left,
+                          const BitmapU8& right, int threads, const PixelFeatures& out) {
+  const CostInputs need(setup.kind);
+  const int w = left.width, h = left.height;
+  const size_t npix = static_cast<size_t>(w) * h;
+  for (int i = 0; i < 2; ++i) {
+    if (need.census64) out.census64[i].EnsureSize(npix);
+    if (need.census32) out.census32[i].EnsureSize(npix);
+    if (need.ad) out.grad[i].EnsureSize(npix);
+  }
+  ParallelForRange(
+      0, 2 * static_cast<int64_t>(h), 32,
+      [&](int64_t b, int64_t e) {
+        for (int64_t i = b; i < e; ++i) {
+          const int side = static_cast<int>(i / h), y = static_cast<int>(i % h);
+          const BitmapU8& img = side == 0 ? left : right;
+          if (need.census64)
+            kernels.census9x7_row(img.data.data(), w, h, y,
+                                  out.census64[side].data() + static_cast<size_t>(y) * w);
+          uint32_t* c32 =
+              need.census32 ? out.census32[side].data() + static_cast<size_t>(y) * w : nullptr;
+          if (setup.kind == CostKind::kCensus5x5)
+            kernels.census5x5_row(img.data.data(), w, h, y, c32);
+          if (setup.kind == CostKind::kCensus9x7Sparse) {
+            kernels.census9x7_sparse_row(img.data.data(), w, h, y, c32);
+          }
+          if (need.ad) {
+            GradientRow(img.Row(y), w, out.grad[side].data() + static_cast<size_t>(y) * w);
+          }
+        }
+      },
+      threads);
+}
+
+// P2 by the intensity change |dI| along a path: max(P1 + 1, P2 * T / (T + |dI|)).
+void MakeP2Table(const SgmOptions& options, uint16_t* p2_lut) {
+  for (int i = 0; i < 256; ++i) {
+    const int t = options.p2_edge_threshold;
+    const int v = t > 0 ? options.p2 * t / (t + i) : options.p2;
+    p2_lut[i] = static_cast<uint16_t>(std::max(v, options.p1 + 1));
+  }
+}
+
+// The aggregation: two sweeps (forward and backward) meeting in the middle, winner-take-all by
+// the second. Each sweep makes the cost row it needs from the census rows (so the cost volume
+// never exists as a whole), runs its paths over it and either stores the sum (first sweep to
+// reach the row) or adds it to the stored one and picks the disparities (second sweep).
+class Aggregation {
+ public:
+  struct Buffers {
+    PixelFeatures features;
+    AlignedBuffer<uint8_t>* cost;       // store_cost_volume: the first sweep's cost rows
+    AlignedBuffer<uint16_t>* stored16;  // 8 paths: the first sweep's path sums
+    AlignedBuffer<uint8_t>* stored8;    // 4 paths: the first sweep's vertical path
+    SweepBuffers* sweeps;               // [0] forward, [1] backward
+  };
+
+  Aggregation(const SgmOptions& options, const sgm::Kernels& kernels, const CostSetup& setup,
+              const DisparityRange& range, const BitmapU8& left, const BitmapU8& right,
+              const Buffers& buffers, BitmapF* disparity)
+      : o_(options),
+        kernels_(kernels),
+        setup_(setup),
+        need_(setup.kind),
+        range_(range),
+        left_(left),
+        right_(right),
+        w_(left.width),
+        h_(left.height),
+        rev_pad_(std::max(0, -range.min_d)),
+        rev_len_(w_ - 1 + range.min_d + rev_pad_ + range.dp + 1),
+        diagonals_(options.num_paths == 8),
+        subpixel_(options.subpixel == SubpixelFit::kParabola      ? 1
+                  : options.subpixel == SubpixelFit::kEquiangular ? 2
+                                                                  : 0),
+        buffers_(buffers),
+        disparity_(*disparity),
+        row_state_(h_) {
+    MakeP2Table(options, p2_lut_);
+    const size_t npix = static_cast<size_t>(w_) * h_;
+    if (diagonals_) {
+      buffers_.stored16->EnsureSize(npix * range.dp);
+    } else {
+      buffers_.stored8->EnsureSize(npix * range.dp);
+    }
+    for (auto& s : row_state_) s.store(0, std::memory_order_relaxed);
+    if (options.store_cost_volume) buffers_.cost->EnsureSize(npix * range.dp);
+  }
+
+  // Runs both sweeps; returns the time spent making cost rows, summed over the sweeps (ms).
+  double Run(int threads) {
+    if (threads >= 2) {
+      // The two sweeps must really run at the same time: mvr::ParallelFor with two items often
+      // ran both on the calling thread, one after the other (its per-call TBB arena had no worker
+      // yet), so the backward sweep gets a thread of its own.
+      std::exception_ptr error;
+      std::thread backward([&] {
+        try {
+          Sweep(false);
+        } catch (...) {
+          error = std::current_exception();
+        }
+      });
+      try {
+        Sweep(true);
+      } catch (...) {
+        backward.join();
+        throw;
+      }
+      backward.join();
+      if (error) std::rethrow_exception(error);
+    } else {
+      Sweep(true);
+      Sweep(false);
+    }
+    return cost_us_.load() * 1e-3;
+  }
+
+ private:
+  void Sweep(bool forward) {
+    SweepBuffers& buf = buffers_.sweeps[forward ? 0 : 1];
+    buf.Prepare(w_, range_.dp, rev_len_);
+    int prev_side = 0;
+    int64_t sweep_cost_us = 0;
+    for (int i = 0; i < h_; ++i) {
+      const int y = forward ? i : h_ - 1 - i;
+      int expected = 0;
+      const bool first = row_state_[y].compare_exchange_strong(expected, 1);
+      Timer cost_timer;
+      MakeCostRow(y, first, &buf);
+      sweep_cost_us += static_cast<int64_t>(cost_timer.ElapsedSeconds() * 1e6);
+      const int cur_side = 1 - prev_side;
+      const sgm::SweepRowArgs a = SweepArgs(forward, i, y, first, prev_side, cur_side, &buf);
+      prev_side = cur_side;
+      if (first) {
+        kernels_.first_row(a);
+        row_state_[y].store(2, std::memory_order_release);
+        continue;
+      }
+      // The stored part must be complete (the other sweep may still be on this row).
+      while (row_state_[y].load(std::memory_order_acquire) != 2) std::this_thread::yield();
+      kernels_.second_row(a);
+    }
+    cost_us_ += sweep_cost_us;
+  }
+
+  // With a stored cost volume the second sweep reads the first one's cost row.
+  bool ReusesCost(bool first) const { return o_.store_cost_volume && !first; }
+
+  // The cost row of y into buf->cost (and the stored volume), unless it can be reused.
+  void MakeCostRow(int y, bool first, SweepBuffers* buf) {
+    const size_t row = static_cast<size_t>(y) * w_;
+    const int dp = range_.dp;
+    const PixelFeatures& f = buffers_.features;
+    if (ReusesCost(first)) return;
+    // rev[W - 1 - r + rev_pad] = right[r].
+    for (int r = 0; r < w_; ++r) {
+      const int j = w_ - 1 - r + rev_pad_;
+      if (need_.census64) buf->rev64[j] = f.census64[1][row + r];
+      if (need_.census32) buf->rev32[j] = f.census32[1][row + r];
+      if (need_.ad) {
+        buf->rev_grey[j] = right_.data[row + r];
+        buf->rev_grad[j] = f.grad[1][row + r];
+      }
+    }
+    sgm::CostRowArgs c;
+    c.kind = setup_.kind;
+    c.width = w_;
+    c.min_disparity = range_.min_d;
+    c.num_disparities = range_.num_d;
+    c.dp = dp;
+    c.rev_pad = rev_pad_;
+    c.invalid_cost = static_cast<uint8_t>(setup_.max_cost / 2);
+    c.census32_left = need_.census32 ? f.census32[0].data() + row : nullptr;
+    c.census32_right_rev = need_.census32 ? buf->rev32.data() : nullptr;
+    c.census64_left = need_.census64 ? f.census64[0].data() + row : nullptr;
+    c.census64_right_rev = need_.census64 ? buf->rev64.data() : nullptr;
+    c.grey_left = need_.ad ? left_.data.data() + row : nullptr;
+    c.grey_right_rev = need_.ad ? buf->rev_grey.data() : nullptr;
+    c.grad_left = need_.ad ? f.grad[0].data() + row : nullptr;
+    c.grad_right_rev = need_.ad ? buf->rev_grad.data() : nullptr;
+    c.out = buf->cost.data();
+    kernels_.cost_row(c);
+    if (o_.store_cost_volume && first) {
+      kernels_.stream_copy(buf->cost.data(), static_cast<size_t>(w_) * dp,
+                           buffers_.cost->data() + row * dp);
+    }
+  }
+
+  // The arguments of the path kernels for row y (the i-th row of the sweep).
+  sgm::SweepRowArgs SweepArgs(bool forward, int i, int y, bool first, int prev_side, int cur_side,
+                              SweepBuffers* buf) {
+    const size_t row = static_cast<size_t>(y) * w_;
+    const int dp = range_.dp;
+    const int y_prev = forward ? y - 1 : y + 1;
+    sgm::SweepRowArgs a;
+    a.width = w_;
+    a.dp = dp;
+    a.step = forward ? 1 : -1;
+    a.diagonals = diagonals_;
+    a.p1 = static_cast<uint16_t>(o_.p1);
+    a.p2_lut = p2_lut_;
+    a.cost = ReusesCost(first) ? buffers_.cost->data() + row * dp : buf->cost.data();
+    a.grey = left_.Row(y);
+    a.grey_prev = i == 0 ? nullptr : left_.Row(y_prev);
+    for (int p = 0; p < 3; ++p) {
+      a.prev[p] = buf->paths[prev_side][p].data();
+      a.prev_min[p] = buf->mins[prev_side][p].data();
+      a.cur[p] = buf->paths[cur_side][p].data();
+      a.cur_min[p] = buf->mins[cur_side][p].data();
+    }
+    a.horizontal = buf->horizontal.data();
+    a.zero_block = buf->zero_block.data();
+    a.hrow = buf->hrow.data();
+    a.stored16 = diagonals_ ? buffers_.stored16->data() + row * dp : nullptr;
+    a.stored8 = diagonals_ ? nullptr : buffers_.stored8->data() + row * dp;
+    a.num_disparities = range_.num_d;
+    a.min_disparity = range_.min_d;
+    a.uniqueness_ratio = o_.uniqueness_ratio;
+    a.lr_max_diff = o_.lr_max_diff;
+    a.subpixel = subpixel_;
+    a.subpixel_bias = o_.subpixel_correction ? o_.num_paths * o_.p1 : 0;
+    a.total = buf->total.data();
+    a.right_min = buf->right_min.data();
+    a.right_best = buf->right_best.data();
+    a.left_best = buf->left_best.data();
+    a.disparity = disparity_.Row(y);
+    return a;
+  }
+
+  const SgmOptions& o_;
+  const sgm::Kernels& kernels_;
+  const CostSetup setup_;
+  const CostInputs need_;
+  const DisparityRange range_;
+  const BitmapU8& left_;
+  const BitmapU8& right_;
+  const int w_, h_;
+  const int rev_pad_, rev_len_;
+  const bool diagonals_;
+  const int subpixel_;
+  const Buffers buffers_;
+  BitmapF& disparity_;
+  uint16_t p2_lut_[256];
+  std::vector<std::atomic<int>> row_state_;  // 0: no sweep yet, 1: first sweep on it, 2: stored
+  std::atomic<int64_t> cost_us_{0};
+};
+
+// Texture check, median, speckles, hole filling, and the border: matches must lie inside the
+// right image.
+void ApplyPostFilters(const SgmOptions& options, const CostSetup& setup, const BitmapU8& left,
+                      int threads, BitmapF* disparity) {
+  const size_t npix = disparity->data.size();
+  BitmapU8 flat;
+  if (options.texture_threshold >= 0) {
+    flat = FlatRegionMask(left, setup.radius_x, setup.radius_y, options.texture_threshold, threads);
+    for (size_t i = 0; i < npix; ++i) {
+      if (flat.data[i]) disparity->data[i] = std::numeric_limits<float>::quiet_NaN();
+    }
+  }
+  if (options.median_filter) MedianFilterDisparity(disparity, threads);
+  if (options.speckle_window_size > 0) {
+    RemoveSpeckles(disparity, options.speckle_window_size, options.speckle_max_diff);
+  }
+  if (options.fill_holes) FillDisparityHoles(disparity, flat.empty() ? nullptr : &flat);
+  // The filters may move a value next to the border past it: keep only matches inside the right
+  // image (the centre x + 0.5 - d of the match in [0, w]).
+  const int w = disparity->width;
+  for (int y = 0; y < disparity->height; ++y) {
+    float* row = disparity->Row(y);
+    for (int x = 0; x < w; ++x) {
+      const float xr = static_cast<float>(x) + 0.5f - row[x];
+      if (!(xr >= 0.0f && xr <= static_cast<float>(w))) {
+        row[x] = std::numeric_limits<float>::quiet_NaN();
+      }
+    }
+  }
+}
+
+void CheckImagePair(const BitmapU8& left, const BitmapU8& right) {
+  if (left.empty() || right.empty()) {
+    throw InputError("", 0, left.empty() ? "left image" : "right image", "image is empty");
+  }
+  if (left.width != right.width || left.height != right.height) {
+    throw InputError("", 0, "right image",
+                     "size " + std::to_string(right.width) + "x" + std::to_string(right.height) +
+                         " differs from the left image's " + std::to_string(left.width) + "x" +
+                         std::to_string(left.height));
+  }
+}
+
 }  // namespace
 
 struct SgmMatcher::Workspace {
@@ -247,15 +576,7 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
                             SgmStats* stats_out) {
   const SgmOptions& options = options_;
   Workspace& ws = *workspace_;
-  if (left_in.empty() || right_in.empty()) {
-    throw InputError("", 0, left_in.empty() ? "left image" : "right image", "image is empty");
-  }
-  if (left_in.width != right_in.width || left_in.height != right_in.height) {
-    throw InputError("", 0, "right image",
-                     "size " + std::to_string(right_in.width) + "x" +
-                         std::to_string(right_in.height) + " differs from the left image's " +
-                         std::to_string(left_in.width) + "x" + std::to_string(left_in.height));
-  }
+  CheckImagePair(left_in, right_in);
   Timer total_timer;
   SgmStats stats;
   const BitmapU8 left = ToGrey(left_in);
@@ -265,244 +586,39 @@ BitmapF SgmMatcher::Compute(const BitmapU8& left_in, const BitmapU8& right_in,
   stats.height = h;
 
   BitmapF disparity(w, h, 1, std::numeric_limits<float>::quiet_NaN());
-  // Clip the range to the disparities the width allows: |d| < w.
-  const int d_lo = std::max(options.min_disparity, -(w - 1));
-  const int d_hi = std::min(options.min_disparity + options.num_disparities - 1, w - 1);
-  if (d_lo > d_hi) {
+  DisparityRange range;
+  if (!ClipDisparityRange(options, w, &range)) {
     LogWarning("SGM: disparity range [{}, {}] is outside what a {}-pixel-wide image allows",
                options.min_disparity, options.min_disparity + options.num_disparities - 1, w);
     if (stats_out) *stats_out = stats;
     return disparity;
   }
-  const int min_d = d_lo;
-  const int num_d = d_hi - d_lo + 1;
-  const int dp = (num_d + 15) / 16 * 16;
-  stats.min_disparity = min_d;
-  stats.num_disparities = num_d;
+  stats.min_disparity = range.min_d;
+  stats.num_disparities = range.num_d;
 
-  const bool avx2 = options.use_simd && CpuHasAvx2();
-  const bool avx512 = avx2 && options.use_avx512 && CpuHasAvx512Popcnt();
-  const sgm::Kernels& kernels = avx512 ? sgm::Avx512Kernels()
-                                : avx2 ? sgm::Avx2Kernels()
-                                       : sgm::ScalarKernels();
-  stats.simd = avx512 ? "avx512" : avx2 ? "avx2" : "scalar";
+  const sgm::Kernels& kernels = SelectKernels(options, &stats.simd);
   const int threads = ResolveNumThreads(options.num_threads);
   stats.num_threads = threads;
   const CostSetup setup = SetupFor(options.cost);
-  const bool need64 =
-      setup.kind == CostKind::kCensus9x7 || setup.kind == CostKind::kCensusAdGradient;
-  const bool need32 =
-      setup.kind == CostKind::kCensus5x5 || setup.kind == CostKind::kCensus9x7Sparse;
-  const bool need_ad =
-      setup.kind == CostKind::kAdGradient || setup.kind == CostKind::kCensusAdGradient;
 
-  // --- census and gradients --------------------------------------------------------------
   Timer timer;
-  const size_t npix = static_cast<size_t>(w) * h;
-  auto& census64 = ws.census64;
-  auto& census32 = ws.census32;
-  auto& grad = ws.grad;
-  for (int i = 0; i < 2; ++i) {
-    if (need64) census64[i].EnsureSize(npix);
-    if (need32) census32[i].EnsureSize(npix);
-    if (need_ad) grad[i].EnsureSize(npix);
-  }
-  ParallelForRange(
-      0, 2 * static_cast<int64_t>(h), 32,
-      [&](int64_t b, int64_t e) {
-        for (int64_t i = b; i < e; ++i) {
-          const int side = static_cast<int>(i / h), y = static_cast<int>(i % h);
-          const BitmapU8& img = side == 0 ? left : right;
-          if (need64)
-            kernels.census9x7_row(img.data.data(), w, h, y,
-                                  census64[side].data() + static_cast<size_t>(y) * w);
-          uint32_t* c32 = need32 ? census32[side].data() + static_cast<size_t>(y) * w : nullptr;
-          if (setup.kind == CostKind::kCensus5x5)
-            kernels.census5x5_row(img.data.data(), w, h, y, c32);
-          if (setup.kind == CostKind::kCensus9x7Sparse) {
-            kernels.census9x7_sparse_row(img.data.data(), w, h, y, c32);
-          }
-          if (need_ad) GradientRow(img.Row(y), w, grad[side].data() + static_cast<size_t>(y) * w);
-        }
-      },
-      threads);
+  const PixelFeatures features{ws.census64, ws.census32, ws.grad};
+  ComputePixelFeatures(kernels, setup, left, right, threads, features);
   stats.census_ms = timer.ElapsedMs();
 
-  // --- aggregation: two sweeps meeting in the middle, winner-take-all by the second ---------
-  // Each sweep makes the cost row it needs from the census rows (so the cost volume never exists
-  // as a whole), runs its paths over it and either stores the sum (first sweep to reach the row)
-  // or adds it to the stored one and picks the disparities (second sweep).
   timer.Restart();
-  const int rev_pad = std::max(0, -min_d);
-  const int rev_len = w - 1 + min_d + rev_pad + dp + 1;
-  uint16_t p2_lut[256];
-  for (int i = 0; i < 256; ++i) {
-    const int t = options.p2_edge_threshold;
-    const int v = t > 0 ? options.p2 * t / (t + i) : options.p2;
-    p2_lut[i] = static_cast<uint16_t>(std::max(v, options.p1 + 1));
-  }
-  const bool diagonals = options.num_paths == 8;
-  if (diagonals) {
-    ws.stored16.EnsureSize(npix * dp);
-  } else {
-    ws.stored8.EnsureSize(npix * dp);
-  }
-  std::vector<std::atomic<int>> row_state(h);
-  for (auto& s : row_state) s.store(0, std::memory_order_relaxed);
-  const int subpixel = options.subpixel == SubpixelFit::kParabola      ? 1
-                       : options.subpixel == SubpixelFit::kEquiangular ? 2
-                                                                       : 0;
-  std::atomic<int64_t> cost_us{0};
-  if (options.store_cost_volume) ws.cost.EnsureSize(npix * dp);
-  auto sweep = [&](bool forward) {
-    SweepBuffers& buf = ws.sweeps[forward ? 0 : 1];
-    buf.Prepare(w, dp, rev_len);
-    int prev_side = 0;
-    int64_t sweep_cost_us = 0;
-    for (int i = 0; i < h; ++i) {
-      const int y = forward ? i : h - 1 - i;
-      const int y_prev = forward ? y - 1 : y + 1;
-      const size_t row = static_cast<size_t>(y) * w;
-      int expected = 0;
-      const bool first = row_state[y].compare_exchange_strong(expected, 1);
-      // With a stored cost volume the second sweep reads the first one's cost row.
-      const bool reuse_cost = options.store_cost_volume && !first;
-      Timer cost_timer;
-      // Cost row of y: rev[W - 1 - r + rev_pad] = right[r].
-      for (int r = 0; !reuse_cost && r < w; ++r) {
-        const int j = w - 1 - r + rev_pad;
-        if (need64) buf.rev64[j] = census64[1][row + r];
-        if (need32) buf.rev32[j] = census32[1][row + r];
-        if (need_ad) {
-          buf.rev_grey[j] = right.data[row + r];
-          buf.rev_grad[j] = grad[1][row + r];
-        }
-      }
-      sgm::CostRowArgs c;
-      c.kind = setup.kind;
-      c.width = w;
-      c.min_disparity = min_d;
-      c.num_disparities = num_d;
-      c.dp = dp;
-      c.rev_pad = rev_pad;
-      c.invalid_cost = static_cast<uint8_t>(setup.max_cost / 2);
-      c.census32_left = need32 ? census32[0].data() + row : nullptr;
-      c.census32_right_rev = need32 ? buf.rev32.data() : nullptr;
-      c.census64_left = need64 ? census64[0].data() + row : nullptr;
-      c.census64_right_rev = need64 ? buf.rev64.data() : nullptr;
-      c.grey_left = need_ad ? left.data.data() + row : nullptr;
-      c.grey_right_rev = need_ad ? buf.rev_grey.data() : nullptr;
-      c.grad_left = need_ad ? grad[0].data() + row : nullptr;
-      c.grad_right_rev = need_ad ? buf.rev_grad.data() : nullptr;
-      c.out = buf.cost.data();
-      if (!reuse_cost) kernels.cost_row(c);
-      if (options.store_cost_volume && first) {
-        kernels.stream_copy(buf.cost.data(), static_cast<size_t>(w) * dp,
-                            ws.cost.data() + row * dp);
-      }
-      sweep_cost_us += static_cast<int64_t>(cost_timer.ElapsedSeconds() * 1e6);
-      const int cur_side = 1 - prev_side;
-      sgm::SweepRowArgs a;
-      a.width = w;
-      a.dp = dp;
-      a.step = forward ? 1 : -1;
-      a.diagonals = diagonals;
-      a.p1 = static_cast<uint16_t>(options.p1);
-      a.p2_lut = p2_lut;
-      a.cost = reuse_cost ? ws.cost.data() + row * dp : buf.cost.data();
-      a.grey = left.Row(y);
-      a.grey_prev = i == 0 ? nullptr : left.Row(y_prev);
-      for (int p = 0; p < 3; ++p) {
-        a.prev[p] = buf.paths[prev_side][p].data();
-        a.prev_min[p] = buf.mins[prev_side][p].data();
-        a.cur[p] = buf.paths[cur_side][p].data();
-        a.cur_min[p] = buf.mins[cur_side][p].data();
-      }
-      a.horizontal = buf.horizontal.data();
-      a.zero_block = buf.zero_block.data();
-      a.hrow = buf.hrow.data();
-      a.stored16 = diagonals ? ws.stored16.data() + row * dp : nullptr;
-      a.stored8 = diagonals ? nullptr : ws.stored8.data() + row * dp;
-      a.num_disparities = num_d;
-      a.min_disparity = min_d;
-      a.uniqueness_ratio = options.uniqueness_ratio;
-      a.lr_max_diff = options.lr_max_diff;
-      a.subpixel = subpixel;
-      a.subpixel_bias = options.subpixel_correction ? options.num_paths * options.p1 : 0;
-      a.total = buf.total.data();
-      a.right_min = buf.right_min.data();
-      a.right_best = buf.right_best.data();
-      a.left_best = buf.left_best.data();
-      a.disparity = disparity.Row(y);
-      prev_side = cur_side;
-      if (first) {
-        kernels.first_row(a);
-        row_state[y].store(2, std::memory_order_release);
-        continue;
-      }
-      // The stored part must be complete (the other sweep may still be on this row).
-      while (row_state[y].load(std::memory_order_acquire) != 2) std::this_thread::yield();
-      kernels.second_row(a);
-    }
-    cost_us += sweep_cost_us;
-  };
-  if (threads >= 2) {
-    // The two sweeps must really run at the same time: mvr::ParallelFor with two items often ran
-    // both on the calling thread, one after the other (its per-call TBB arena had no worker
-    // yet), so the backward sweep gets a thread of its own.
-    std::exception_ptr error;
-    std::thread backward([&] {
-      try {
-        sweep(false);
-      } catch (...) {
-        error = std::current_exception();
-      }
-    });
-    try {
-      sweep(true);
-    } catch (...) {
-      backward.join();
-      throw;
-    }
-    backward.join();
-    if (error) std::rethrow_exception(error);
-  } else {
-    sweep(true);
-    sweep(false);
-  }
+  const Aggregation::Buffers buffers{features, &ws.cost, &ws.stored16, &ws.stored8, ws.sweeps};
+  Aggregation aggregation(options, kernels, setup, range, left, right, buffers, &disparity);
+  stats.cost_ms = aggregation.Run(threads);
   stats.aggregation_ms = timer.ElapsedMs();
-  stats.cost_ms = cost_us.load() * 1e-3;
 
-  // --- post-filters ------------------------------------------------------------------------
   timer.Restart();
-  BitmapU8 flat;
-  if (options.texture_threshold >= 0) {
-    flat = FlatRegionMask(left, setup.radius_x, setup.radius_y, options.texture_threshold, threads);
-    for (size_t i = 0; i < npix; ++i) {
-      if (flat.data[i]) disparity.data[i] = std::numeric_limits<float>::quiet_NaN();
-    }
-  }
-  if (options.median_filter) MedianFilterDisparity(&disparity, threads);
-  if (options.speckle_window_size > 0) {
-    RemoveSpeckles(&disparity, options.speckle_window_size, options.speckle_max_diff);
-  }
-  if (options.fill_holes) FillDisparityHoles(&disparity, flat.empty() ? nullptr : &flat);
-  // The filters may move a value next to the border past it: keep only matches inside the right
-  // image (the centre x + 0.5 - d of the match in [0, w]).
-  for (int y = 0; y < h; ++y) {
-    float* row = disparity.Row(y);
-    for (int x = 0; x < w; ++x) {
-      const float xr = static_cast<float>(x) + 0.5f - row[x];
-      if (!(xr >= 0.0f && xr <= static_cast<float>(w))) {
-        row[x] = std::numeric_limits<float>::quiet_NaN();
-      }
-    }
-  }
+  ApplyPostFilters(options, setup, left, threads, &disparity);
   stats.postprocess_ms = timer.ElapsedMs();
 
   size_t valid = 0;
   for (float v : disparity.data) valid += std::isfinite(v) ? 1 : 0;
-  stats.valid_fraction = static_cast<double>(valid) / npix;
+  stats.valid_fraction = static_cast<double>(valid) / disparity.data.size();
   stats.buffer_bytes = ws.bytes();
   stats.total_ms = total_timer.ElapsedMs();
   if (stats_out) *stats_out = stats;
