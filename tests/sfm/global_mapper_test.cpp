@@ -84,23 +84,13 @@ TEST(GlobalPositioning, RecoversCentresUpToASimilarityDespiteOutlierRays) {
   }
 }
 
-MappingOptions KnownIntrinsics(const Reconstruction& gt, MapperType type) {
-  MappingOptions o;
-  const Camera& c = gt.Cameras().begin()->second;
-  o.camera.model = c.ModelName();
-  o.camera.params = c.params;
-  o.num_threads = 2;
-  o.mapper_type = type;
-  return o;
-}
-
 TEST(GlobalMapper, OrbitRegistersEveryViewAccurately) {
   const Reconstruction gt = test::MakeOrbitGroundTruth(16, 4000, 500, 640, 480, 11);
   test::SceneNoiseOptions noise;
   noise.random_seed = 12;
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
   const MappingResult result =
-      RunMapping(input.matches, input.features, KnownIntrinsics(gt, MapperType::kGlobal));
+      RunMapping(input.matches, input.features, test::KnownIntrinsics(gt, MapperType::kGlobal));
   ASSERT_TRUE(result.summary.success) << result.summary.Brief();
   ASSERT_EQ(result.models.size(), 1u);
   EXPECT_EQ(result.summary.mapper_name, "global");
@@ -121,7 +111,7 @@ TEST(GlobalMapper, AutoKeepsTheIncrementalModelWhenItRegistersEverything) {
   noise.random_seed = 14;
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
   const MappingResult result =
-      RunMapping(input.matches, input.features, KnownIntrinsics(gt, MapperType::kAuto));
+      RunMapping(input.matches, input.features, test::KnownIntrinsics(gt, MapperType::kAuto));
   ASSERT_TRUE(result.summary.success);
   EXPECT_EQ(result.summary.mapper_name, "incremental");
   EXPECT_FALSE(result.summary.ran_global);

@@ -9,15 +9,6 @@
 namespace mvr {
 namespace {
 
-MappingOptions KnownIntrinsics(const Reconstruction& gt) {
-  MappingOptions o;
-  const Camera& c = gt.Cameras().begin()->second;
-  o.camera.model = c.ModelName();
-  o.camera.params = c.params;
-  o.num_threads = 2;
-  return o;
-}
-
 void ExpectFinite(const Reconstruction& model) {
   for (image_t id : model.RegImageIds()) {
     EXPECT_TRUE(model.GetImage(id).cam_from_world.rotation.coeffs().allFinite());
@@ -31,7 +22,7 @@ TEST(Mapper, SmallOrbitIsAsAccurateAsTheOracle) {
   test::SceneNoiseOptions noise;
   noise.random_seed = 2;
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
-  const MappingResult result = RunMapping(input.matches, input.features, KnownIntrinsics(gt));
+  const MappingResult result = RunMapping(input.matches, input.features, test::KnownIntrinsics(gt));
   ASSERT_TRUE(result.summary.success) << result.summary.Brief();
   ASSERT_EQ(result.models.size(), 1u);
   const Reconstruction& model = result.models[0];
@@ -65,7 +56,7 @@ TEST(Mapper, SameInputAndSeedGiveTheSameModel) {
   const Reconstruction gt = test::MakeOrbitGroundTruth(8, 2500, 500, 640, 480, 3);
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
   // Bit for bit on one thread; with several, Ceres sums in a varying order (last bits only).
-  MappingOptions o = KnownIntrinsics(gt);
+  MappingOptions o = test::KnownIntrinsics(gt);
   o.num_threads = 1;
   const MappingResult a = RunMapping(input.matches, input.features, o);
   const MappingResult b = RunMapping(input.matches, input.features, o);
@@ -108,8 +99,8 @@ TEST(Mapper, KeypointsAtOnePositionAreOneObservation) {
       if (flip % 2 == 0) m.idx2 += n2;
     }
   }
-  const MappingResult plain = RunMapping(input.matches, input.features, KnownIntrinsics(gt));
-  const MappingResult copies = RunMapping(matches, doubled, KnownIntrinsics(gt));
+  const MappingResult plain = RunMapping(input.matches, input.features, test::KnownIntrinsics(gt));
+  const MappingResult copies = RunMapping(matches, doubled, test::KnownIntrinsics(gt));
   ASSERT_TRUE(plain.summary.success && copies.summary.success);
   EXPECT_EQ(copies.models[0].NumRegImages(), 10u);
   EXPECT_EQ(copies.summary.mapper.graph.tracks.num_refused_matches,
@@ -141,7 +132,7 @@ TEST(Mapper, NoPairsIsAClearFailure) {
   const Reconstruction gt = test::MakeOrbitGroundTruth(6, 500, 500, 640, 480, 5);
   test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
   input.matches.pairs.clear();
-  const MappingResult result = RunMapping(input.matches, input.features, KnownIntrinsics(gt));
+  const MappingResult result = RunMapping(input.matches, input.features, test::KnownIntrinsics(gt));
   EXPECT_FALSE(result.summary.success);
   EXPECT_TRUE(result.models.empty());
   ASSERT_FALSE(result.summary.messages.empty());
@@ -187,7 +178,7 @@ TEST(Mapper, PureRotationHasNoValidInitialPair) {
   }
   const test::SyntheticSfmInput input = test::MakeSfmInput(pano, {});
   ASSERT_FALSE(input.matches.pairs.empty());
-  const MappingResult result = RunMapping(input.matches, input.features, KnownIntrinsics(gt));
+  const MappingResult result = RunMapping(input.matches, input.features, test::KnownIntrinsics(gt));
   EXPECT_FALSE(result.summary.success) << result.summary.Brief();
   ASSERT_FALSE(result.summary.messages.empty());
   EXPECT_NE(result.summary.messages.back().find("initial pair"), std::string::npos);
@@ -204,7 +195,8 @@ TEST(Mapper, DisconnectedScenesGiveTwoModelsAndLoneImagesAreListed) {
   FeatureSet lone = input.features[0];
   input.features.push_back(lone);
   input.matches.image_names.push_back("lone.png");
-  const MappingResult result = RunMapping(input.matches, input.features, KnownIntrinsics(a.gt));
+  const MappingResult result =
+      RunMapping(input.matches, input.features, test::KnownIntrinsics(a.gt));
   ASSERT_TRUE(result.summary.success);
   ASSERT_EQ(result.models.size(), 2u) << result.summary.Brief();
   EXPECT_EQ(result.models[0].NumRegImages(), 10u);  // largest first
@@ -229,10 +221,10 @@ TEST(Mapper, InconsistentInputIsAnInputError) {
   const Reconstruction gt = test::MakeOrbitGroundTruth(4, 300, 500, 640, 480, 9);
   test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
   std::vector<FeatureSet> fewer(input.features.begin(), input.features.end() - 1);
-  EXPECT_THROW(RunMapping(input.matches, fewer, KnownIntrinsics(gt)), InputError);
+  EXPECT_THROW(RunMapping(input.matches, fewer, test::KnownIntrinsics(gt)), InputError);
   input.features[0].image_width = 0;
-  EXPECT_THROW(RunMapping(input.matches, input.features, KnownIntrinsics(gt)), InputError);
-  MappingOptions bad = KnownIntrinsics(gt);
+  EXPECT_THROW(RunMapping(input.matches, input.features, test::KnownIntrinsics(gt)), InputError);
+  MappingOptions bad = test::KnownIntrinsics(gt);
   bad.camera.params = {500, 320};
   EXPECT_THROW(bad.Check(), OptionError);
   bad.camera.model = "FISHEYE_42";

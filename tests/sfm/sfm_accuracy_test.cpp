@@ -18,15 +18,6 @@
 namespace mvr {
 namespace {
 
-MappingOptions KnownIntrinsics(const Reconstruction& gt) {
-  MappingOptions o;
-  const Camera& c = gt.Cameras().begin()->second;
-  o.camera.model = c.ModelName();
-  o.camera.params = c.params;
-  o.num_threads = 2;
-  return o;
-}
-
 // The acceptance thresholds: every image registered; after Sim(3) alignment median
 // rotation error <= 0.05 deg and median centre error <= 0.1% of the scene extent; mean
 // reprojection error <= 0.5 px.
@@ -50,7 +41,7 @@ TEST(SfmAccuracy, Orbit36) {
   test::SceneNoiseOptions noise;
   noise.random_seed = 4;
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
-  ExpectAccurate(gt, RunMapping(input.matches, input.features, KnownIntrinsics(gt)),
+  ExpectAccurate(gt, RunMapping(input.matches, input.features, test::KnownIntrinsics(gt)),
                  "orbit36 known intrinsics");
   MappingOptions estimated;
   estimated.num_threads = 2;
@@ -63,7 +54,7 @@ TEST(SfmAccuracy, WalkLoopClosingRemovesTheDrift) {
   test::SceneNoiseOptions noise;
   noise.random_seed = 6;
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
-  MappingOptions o = KnownIntrinsics(gt);
+  MappingOptions o = test::KnownIntrinsics(gt);
   o.loop_closing = false;
   const MappingResult open = RunMapping(input.matches, input.features, o);
   o.loop_closing = true;
@@ -95,12 +86,12 @@ void CheckRenderedScene(const std::string& scene, bool walk, double keep_ratio,
   noise.point_keep_ratio = keep_ratio;
   noise.max_track_run = max_track_run;
   const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
-  MappingOptions options = KnownIntrinsics(gt);
+  MappingOptions options = test::KnownIntrinsics(gt);
   options.mapper_type = mapper;
   const MappingResult result = RunMapping(input.matches, input.features, options);
   ExpectAccurate(gt, result, "rendered " + scene + " (" + MapperTypeName(mapper) + " mapper)");
   if (walk) {
-    MappingOptions o = KnownIntrinsics(gt);
+    MappingOptions o = test::KnownIntrinsics(gt);
     o.loop_closing = false;
     const MappingResult open = RunMapping(input.matches, input.features, o);
     ASSERT_TRUE(open.summary.success);

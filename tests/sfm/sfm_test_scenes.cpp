@@ -81,6 +81,16 @@ void AddPointIfSeen(const Eigen::Vector3d& X, Visible visible, Reconstruction* r
 
 }  // namespace
 
+MappingOptions KnownIntrinsics(const Reconstruction& gt, MapperType type) {
+  MappingOptions o;
+  const Camera& c = gt.Cameras().begin()->second;
+  o.camera.model = c.ModelName();
+  o.camera.params = c.params;
+  o.num_threads = 2;
+  o.mapper_type = type;
+  return o;
+}
+
 Reconstruction MakeOrbitGroundTruth(int num_images, int num_points, double focal, int width,
                                     int height, uint64_t seed) {
   Rng rng(seed);

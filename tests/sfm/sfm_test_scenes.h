@@ -11,6 +11,7 @@
 #include "mvr/core/features.h"
 #include "mvr/core/reconstruction.h"
 #include "mvr/io/match_file.h"
+#include "mvr/sfm/mapping.h"
 
 namespace mvr::test {
 
@@ -37,6 +38,9 @@ struct SyntheticSfmInput {
   // kInvalidPoint3DId for clutter.
   std::vector<std::vector<point3D_t>> keypoint_points;
 };
+
+// Mapping options with the ground truth's (first) camera as the known intrinsics, on 2 threads.
+MappingOptions KnownIntrinsics(const Reconstruction& gt, MapperType type = MapperType::kAuto);
 
 // The best any mapper can do with these keypoints: bundle adjustment started at the true poses
 // and points, with the true tracks of the detected keypoints (first pose and the distance to
