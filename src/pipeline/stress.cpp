@@ -217,8 +217,7 @@ double MedianOf(std::vector<double> v) {
 
 // Rotation averaging on a random 30-view graph: success when every image keeps a rotation and
 // the median error stays below the pair noise (averaging must help) or 0.1 deg.
-void RunRotationCell(double noise_deg, double outliers, const StressOptions& o, Rng* rng,
-                     StressCell* cell) {
+void RunRotationCell(double noise_deg, double outliers, Rng* rng, StressCell* cell) {
   for (int t = 0; t < cell->trials; ++t) {
     SyntheticViewGraphOptions go;
     go.num_images = 30;
@@ -245,8 +244,7 @@ void RunRotationCell(double noise_deg, double outliers, const StressOptions& o, 
 
 // Global positioning from rays through rotations with noise and outlier rays: success when the
 // median direction error between camera centres stays below 1 deg + the rotation noise.
-void RunPositioningCell(double noise_deg, double outliers, const StressOptions& o, Rng* rng,
-                        StressCell* cell) {
+void RunPositioningCell(double noise_deg, double outliers, Rng* rng, StressCell* cell) {
   for (int t = 0; t < cell->trials; ++t) {
     SyntheticViewGraphOptions go;
     go.num_images = 12;
@@ -279,6 +277,26 @@ void RunPositioningCell(double noise_deg, double outliers, const StressOptions& 
   }
 }
 
+// One cell per (noise, outlier share), noise major: named by name(noise, outliers), easy by
+// easy(noise, outliers), run by run(noise, outliers, cell).
+template <typename Name, typename Easy, typename Run>
+void SweepNoiseAndOutliers(const char* sweep, int trials, const std::vector<double>& noises,
+                           const std::vector<double>& outliers, Name name, Easy easy, Run run,
+                           Progress* progress, std::vector<StressCell>* cells) {
+  for (double noise : noises) {
+    for (double out : outliers) {
+      StressCell cell;
+      cell.sweep = sweep;
+      cell.name = name(noise, out);
+      cell.trials = trials;
+      cell.easy = easy(noise, out);
+      run(noise, out, &cell);
+      cells->push_back(cell);
+      progress->Advance();
+    }
+  }
+}
+
 }  // namespace
 
 void StressOptions::Check() const {
@@ -306,19 +324,16 @@ StressReport RunStress(const StressOptions& o) {
   Rng rng(o.seed);
   for (TwoViewCase c : {TwoViewCase::kGeneral, TwoViewCase::kPlanar, TwoViewCase::kRotation,
                         TwoViewCase::kTinyBaseline}) {
-    for (double noise : noises) {
-      for (double out : outliers) {
-        StressCell cell;
-        cell.sweep = "two-view";
-        cell.name =
-            fmt::format("{}, noise {:g} px, outliers {:.0f}%", CaseName(c), noise, 100 * out);
-        cell.trials = o.trials;
-        cell.easy = noise <= 1.0 && out <= 0.5;
-        RunTwoViewCell(c, noise, out, o, &rng, &cell);
-        report.cells.push_back(cell);
-        progress.Advance();
-      }
-    }
+    SweepNoiseAndOutliers(
+        "two-view", o.trials, noises, outliers,
+        [&](double noise, double out) {
+          return fmt::format("{}, noise {:g} px, outliers {:.0f}%", CaseName(c), noise, 100 * out);
+        },
+        [](double noise, double out) { return noise <= 1.0 && out <= 0.5; },
+        [&](double noise, double out, StressCell* cell) {
+          RunTwoViewCell(c, noise, out, o, &rng, cell);
+        },
+        &progress, &report.cells);
   }
   RandomModelOptions base;
   base.num_images = 12;
@@ -354,30 +369,25 @@ StressReport RunStress(const StressOptions& o) {
   }
   // The global mapper's steps: rotation averaging over outlier pairs and rotation noise, and
   // positioning over outlier rays and the rotation noise that reaches it.
-  for (double noise : rotation_noises) {
-    for (double out : pair_outliers) {
-      StressCell cell;
-      cell.sweep = "rotation-averaging";
-      cell.name = fmt::format("noise {:g} deg, outlier pairs {:.0f}%", noise, 100 * out);
-      cell.trials = o.trials;
-      cell.easy = noise <= 2.0 && out <= 0.3;
-      RunRotationCell(noise, out, o, &rng, &cell);
-      report.cells.push_back(cell);
-      progress.Advance();
-    }
-  }
-  for (double noise : rotation_noises) {
-    for (double out : pair_outliers) {
-      StressCell cell;
-      cell.sweep = "positioning";
-      cell.name = fmt::format("rotation noise {:g} deg, outlier rays {:.0f}%", noise, 100 * out);
-      cell.trials = std::max(1, o.trials / 2);
-      cell.easy = noise <= 2.0 && out <= 0.3;
-      RunPositioningCell(noise, out, o, &rng, &cell);
-      report.cells.push_back(cell);
-      progress.Advance();
-    }
-  }
+  auto global_easy = [](double noise, double out) { return noise <= 2.0 && out <= 0.3; };
+  SweepNoiseAndOutliers(
+      "rotation-averaging", o.trials, rotation_noises, pair_outliers,
+      [](double noise, double out) {
+        return fmt::format("noise {:g} deg, outlier pairs {:.0f}%", noise, 100 * out);
+      },
+      global_easy,
+      [&](double noise, double out, StressCell* cell) { RunRotationCell(noise, out, &rng, cell); },
+      &progress, &report.cells);
+  SweepNoiseAndOutliers(
+      "positioning", std::max(1, o.trials / 2), rotation_noises, pair_outliers,
+      [](double noise, double out) {
+        return fmt::format("rotation noise {:g} deg, outlier rays {:.0f}%", noise, 100 * out);
+      },
+      global_easy,
+      [&](double noise, double out, StressCell* cell) {
+        RunPositioningCell(noise, out, &rng, cell);
+      },
+      &progress, &report.cells);
   for (const StressCell& c : report.cells) report.total_non_finite += c.non_finite;
   return report;
 }
