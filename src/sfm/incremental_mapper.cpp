@@ -23,11 +23,8 @@ BundleAdjustmentOptions IncrementalMapperOptions::DefaultLocalBA() {
 }
 
 BundleAdjustmentOptions IncrementalMapperOptions::DefaultGlobalBA() {
-  BundleAdjustmentOptions o;
-  o.loss = LossType::kSoftL1;
-  o.loss_scale = 1.0;
+  BundleAdjustmentOptions o = DefaultLocalBA();  // the same robust loss, more iterations
   o.max_num_iterations = 30;
-  o.function_tolerance = 1e-5;
   return o;
 }
 
