@@ -42,7 +42,7 @@ struct BundleAdjustmentOptions {
   int max_images_sparse_schur = 1500;
   int num_threads = -1;  // <= 0: all hardware threads
   // A second thread only from this many residuals on (and so on): Ceres' threading costs more
-  // than it gains on smaller problems (measured on 2 cores; see bundle_adjustment.cpp).
+  // than it gains on smaller problems (README, "Design measurements").
   int64_t min_residuals_per_thread = 400000;
   void Check() const;
 };
@@ -98,9 +98,9 @@ BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& optio
 // min_track_length images only, then the points of shorter tracks alone with every pose held.
 // A two-view point constrains its pair no more than the verified two-view geometry did, and on
 // real photographs the short tracks hold most of the wrong matches that survive verification:
-// with them, the adjustment bends the model (measured on the Strecha castle: 0.28 -> 0.13 deg
-// median rotation error with min_track_length 3). Falls back to one plain adjustment when the
-// long tracks are too few (fewer than 100, or fewer than 10 in some variable image).
+// with them, the adjustment bends the model (README, "Design measurements"). Falls back to one
+// plain adjustment when the long tracks are too few (fewer than 100, or fewer than 10 in some
+// variable image).
 BundleAdjustmentSummary RunFinalBundleAdjustment(const BundleAdjustmentOptions& options,
                                                  const BundleAdjustmentConfig& config,
                                                  int min_track_length,

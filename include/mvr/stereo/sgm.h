@@ -10,8 +10,7 @@
 // Memory: one aggregated volume (2 bytes per pixel and disparity: the sum of the paths of the
 // first sweep to reach a row) plus the census images and a few rows of costs and path costs per
 // sweep; the cost volume is never stored whole (each sweep makes the cost row it needs). That is
-// about 2 * W * H * D bytes, e.g. 84 MB for 640x480 with 128 disparities;
-// SgmStats::buffer_bytes reports what a matcher holds.
+// about 2 * W * H * D bytes; SgmStats::buffer_bytes reports what a matcher holds.
 //
 // Threads: census, costs and post-filters run over rows on all threads; the aggregation runs the
 // forward paths (left-to-right, top-left, top, top-right) and the backward paths (the mirror
@@ -48,12 +47,12 @@ struct SgmOptions {
   // of 16 but the padding never wins.
   int min_disparity = 0;
   int num_disparities = 128;
-  // The sparse 9x7 census is the default: on the rendered stereo scene and Middlebury Teddy it is
-  // within half a point of bad-2 of the full 62-bit census for 9% fewer instructions in all.
+  // The sparse 9x7 census is the default: nearly the accuracy of the full 62-bit census for
+  // fewer instructions (README, "Design measurements").
   StereoCost cost = StereoCost::kCensus9x7Sparse;
-  // 4 (horizontal and vertical, both ways) or 8 (and the diagonals). 4 is the default: on the
-  // rendered stereo scene 8 paths gain 0.14 points of bad-2 (2.12% -> 1.98%), on Teddy they lose
-  // 0.7 (7.4% -> 8.1%), for 30% more instructions.
+  // 4 (horizontal and vertical, both ways) or 8 (and the diagonals). 4 is the default: the
+  // diagonals cost more instructions and did not pay off on the test scenes (README, "Design
+  // measurements").
   int num_paths = 4;
   // Penalties in cost units: P1 for a disparity change of one, P2 for larger jumps. P2 is lowered
   // where the left image has an edge along the path: P2' = max(P1 + 1, P2 * T / (T + |dI|)) with
@@ -63,8 +62,7 @@ struct SgmOptions {
   int p2_edge_threshold = 24;
   // The best aggregated cost must beat every cost more than one disparity away by this margin in
   // percent (0 disables the check, the default: with the left-right check and the speckle filter
-  // it only removed correct pixels on the rendered stereo scene and on Teddy: bad-2 2.4% and 8.2%
-  // with 5, 2.1% and 7.4% without).
+  // it only removed correct pixels; README, "Design measurements").
   int uniqueness_ratio = 0;
   // Left-right consistency: the best match of the right pixel must lie within this many
   // disparities of the left pixel's (-1 disables the check).
@@ -111,8 +109,8 @@ struct SgmStats {
 };
 
 // A matcher that keeps its buffers from one pair to the next (first-touch page faults of the
-// ~100 MB of volumes cost more than the matching on some machines). Not thread-safe: one Compute
-// at a time per object.
+// volumes can cost more than the matching itself). Not thread-safe: one Compute at a time per
+// object.
 class SgmMatcher {
  public:
   explicit SgmMatcher(SgmOptions options = {});  // throws OptionError
