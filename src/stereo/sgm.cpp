@@ -396,14 +396,23 @@ class Aggregation {
     const int dp = range_.dp;
     const PixelFeatures& f = buffers_.features;
     if (ReusesCost(first)) return;
-    // rev[W - 1 - r + rev_pad] = right[r].
+    // rev[W - 1 - r + rev_pad] = right[r]. (Local pointers: the byte stores below may alias any
+    // member, which would reload every pointer per pixel.)
+    const bool need64 = need_.census64, need32 = need_.census32, need_ad = need_.ad;
+    const uint64_t* census64_right = need64 ? f.census64[1].data() + row : nullptr;
+    const uint32_t* census32_right = need32 ? f.census32[1].data() + row : nullptr;
+    const uint8_t* grey_right = need_ad ? right_.data.data() + row : nullptr;
+    const uint8_t* grad_right = need_ad ? f.grad[1].data() + row : nullptr;
+    uint64_t* rev64 = buf->rev64.data() + rev_pad_ + w_ - 1;
+    uint32_t* rev32 = buf->rev32.data() + rev_pad_ + w_ - 1;
+    uint8_t* rev_grey = buf->rev_grey.data() + rev_pad_ + w_ - 1;
+    uint8_t* rev_grad = buf->rev_grad.data() + rev_pad_ + w_ - 1;
     for (int r = 0; r < w_; ++r) {
-      const int j = w_ - 1 - r + rev_pad_;
-      if (need_.census64) buf->rev64[j] = f.census64[1][row + r];
-      if (need_.census32) buf->rev32[j] = f.census32[1][row + r];
-      if (need_.ad) {
-        buf->rev_grey[j] = right_.data[row + r];
-        buf->rev_grad[j] = f.grad[1][row + r];
+      if (need64) rev64[-r] = census64_right[r];
+      if (need32) rev32[-r] = census32_right[r];
+      if (need_ad) {
+        rev_grey[-r] = grey_right[r];
+        rev_grad[-r] = grad_right[r];
       }
     }
     sgm::CostRowArgs c;
