@@ -439,6 +439,43 @@ class ModelBuilder {
   size_t last_global_ba_images_ = 2;
 };
 
+// Models one after the other from the images no model holds yet, until no initial pair is left
+// (or after the first, unless options.multiple_models).
+void BuildModels(const CorrespondenceGraph& graph, const Reconstruction& images,
+                 const IncrementalMapperOptions& options, MapperResult* result_out) {
+  MapperResult& result = *result_out;
+  MapperReport& report = result.report;
+  std::vector<char> available(graph.NumImages() + 1, 0);
+  for (const auto& [id, image] : images.Images()) available[id] = 1;
+  std::set<uint32_t> tried_pairs;
+  for (int m = 0; m < options.max_num_models; ++m) {
+    ModelBuilder builder(graph, options, images, available, static_cast<int>(result.models.size()),
+                         &tried_pairs, &report);
+    if (!builder.Build()) {
+      if (result.models.empty()) {
+        report.messages.push_back(
+            "no valid initial pair: no verified pair has enough inliers with a wide enough "
+            "triangulation angle and a non-panoramic geometry");
+        LogWarning("mapping: {}", report.messages.back());
+      }
+      break;
+    }
+    Reconstruction& model = builder.model();
+    const size_t n = model.NumRegImages();
+    if (n < static_cast<size_t>(options.min_model_size)) {
+      LogInfo("model of {} images discarded (fewer than {})", n, options.min_model_size);
+      continue;
+    }
+    for (image_t id : model.RegImageIds()) available[id] = 0;
+    LogInfo("model {}: {} images, {} points", result.models.size(), n, model.NumPoints3D());
+    result.models.push_back(std::move(model));
+    if (!options.multiple_models) break;
+    size_t left = 0;
+    for (char a : available) left += a;
+    if (left < 2) break;
+  }
+}
+
 }  // namespace
 
 MapperResult RunIncrementalMapper(const Reconstruction& images,
@@ -469,35 +506,7 @@ MapperResult RunIncrementalMapper(const Reconstruction& images,
     return result;
   }
 
-  std::vector<char> available(graph.NumImages() + 1, 0);
-  for (const auto& [id, image] : images.Images()) available[id] = 1;
-  std::set<uint32_t> tried_pairs;
-  for (int m = 0; m < options.max_num_models; ++m) {
-    ModelBuilder builder(graph, options, images, available, static_cast<int>(result.models.size()),
-                         &tried_pairs, &report);
-    if (!builder.Build()) {
-      if (result.models.empty()) {
-        report.messages.push_back(
-            "no valid initial pair: no verified pair has enough inliers with a wide enough "
-            "triangulation angle and a non-panoramic geometry");
-        LogWarning("mapping: {}", report.messages.back());
-      }
-      break;
-    }
-    Reconstruction& model = builder.model();
-    const size_t n = model.NumRegImages();
-    if (n < static_cast<size_t>(options.min_model_size)) {
-      LogInfo("model of {} images discarded (fewer than {})", n, options.min_model_size);
-      continue;
-    }
-    for (image_t id : model.RegImageIds()) available[id] = 0;
-    LogInfo("model {}: {} images, {} points", result.models.size(), n, model.NumPoints3D());
-    result.models.push_back(std::move(model));
-    if (!options.multiple_models) break;
-    size_t left = 0;
-    for (char a : available) left += a;
-    if (left < 2) break;
-  }
+  BuildModels(graph, images, options, &result);
   std::stable_sort(result.models.begin(), result.models.end(),
                    [](const Reconstruction& a, const Reconstruction& b) {
                      return a.NumRegImages() > b.NumRegImages();
