@@ -74,6 +74,7 @@ void MappingOptions::Check() const {
   camera.Check();
   mapper.Check();
   global.Check();
+  calibration.Check();
 }
 
 Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<FeatureSet>& features,
@@ -281,13 +282,20 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
   options.Check();
   Timer timer;
   MappingResult result;
-  const Reconstruction input = MakeMappingInput(matches, features, options.camera);
+  Reconstruction input = MakeMappingInput(matches, features, options.camera);
   const IncrementalMapperOptions m = ResolveMapperOptions(options);
   MappingSummary& summary = result.summary;
   size_t moved = 0;
-  const std::vector<ImagePairMatches> merged =
-      MergeDuplicateKeypoints(input, matches.pairs, &moved);
+  std::vector<ImagePairMatches> merged = MergeDuplicateKeypoints(input, matches.pairs, &moved);
   LogDebug("mapping: {} matches moved to the first keypoint at their position", moved);
+  bool calibrated = !options.camera.params.empty();
+  if (!calibrated && options.calibrate_from_view_graph) {
+    ViewGraphCalibrationOptions co = options.calibration;
+    co.random_seed = options.random_seed;
+    summary.calibration = CalibrateFromViewGraph(co, &input, &merged);
+    calibrated = summary.calibration.all_calibrated;
+    LogInfo("mapping: {}", summary.calibration.Brief());
+  }
   MapperResult mapped;
   if (options.mapper_type == MapperType::kGlobal) {
     mapped = RunGlobalMapper(input, merged, ResolveGlobalOptions(options, m), &summary.global);
@@ -301,13 +309,13 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
       const size_t connected = NumConnectedImages(merged, m.graph.min_num_inliers);
       const size_t registered = mapped.models.empty() ? 0 : mapped.models[0].NumRegImages();
       const bool incomplete = registered < connected || mapped.models.size() > 1;
-      if (incomplete && options.camera.params.empty()) {
+      if (incomplete && !calibrated) {
         // The view graph's relative rotations come from essential matrices of guessed
-        // intrinsics then: on eth3d-pipes (focal guessed 2.2x too long) the global model came
-        // out mirrored. Until focal lengths are estimated from the graph, only on request.
+        // intrinsics then, and a guess far off the truth turns them (a mirrored model).
         summary.mapper_reason = fmt::format(
             "auto: the incremental mapper registered {} of {} connected views; no global mapper "
-            "with unknown intrinsics (sparse.mapper global forces it)",
+            "with focal lengths that neither the input nor the view graph gives (sparse.mapper "
+            "global forces it)",
             registered, connected);
       } else if (incomplete) {
         const std::string why =
@@ -448,6 +456,23 @@ std::string MappingSummary::ToJson() const {
   j["unregistered"] = unregistered;
   j["messages"] = messages;
   j["mapper"] = {{"kept", mapper_name}, {"reason", mapper_reason}};
+  if (!calibration.camera_ids.empty()) {
+    nlohmann::json cams = nlohmann::json::array();
+    for (size_t i = 0; i < calibration.cameras.size(); ++i) {
+      const FocalCameraEstimate& e = calibration.cameras[i];
+      cams.push_back({{"camera_id", calibration.camera_ids[i]},
+                      {"focal", e.focal},
+                      {"reliable", e.reliable},
+                      {"pairs", e.num_pairs},
+                      {"informative_pairs", e.num_informative_pairs},
+                      {"agreeing_pairs", e.num_agreeing_pairs},
+                      {"reason", e.reason}});
+    }
+    j["view_graph_calibration"] = {{"fundamental_matrices", calibration.num_pairs_used},
+                                   {"cameras_calibrated", calibration.num_cameras_calibrated},
+                                   {"poses_rederived", calibration.num_pairs_reposed},
+                                   {"cameras", cams}};
+  }
   if (ran_global) {
     j["global_mapper"] = {{"view_graph_pairs", global.num_view_graph_pairs},
                           {"component_images", global.num_component_images},

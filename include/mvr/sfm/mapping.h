@@ -20,6 +20,7 @@
 #include "mvr/io/match_file.h"
 #include "mvr/sfm/global_mapper.h"
 #include "mvr/sfm/incremental_mapper.h"
+#include "mvr/sfm/view_graph_calibration.h"
 
 namespace mvr {
 
@@ -55,7 +56,12 @@ struct MappingOptions {
   IncrementalMapperOptions mapper;
   GlobalMapperOptions global;  // graph, triangulation, filter and BA options follow `mapper`
   bool loop_closing = true;    // false: loop pairs are ignored (a purely sequential mapper)
-  int num_threads = -1;        // <= 0: all hardware threads
+  // Cameras with neither given intrinsics nor an EXIF prior: focal lengths from the view graph's
+  // fundamental matrices where they agree (view_graph_calibration.h), instead of the size-based
+  // guess; kAuto then may run the global mapper as with known intrinsics.
+  bool calibrate_from_view_graph = true;
+  ViewGraphCalibrationOptions calibration;
+  int num_threads = -1;  // <= 0: all hardware threads
   uint64_t random_seed = 0;
   bool color_points = true;  // MapWorkspace: colours from WS/images/ when present
   void Check() const;
@@ -92,6 +98,7 @@ struct MappingSummary {
   std::string mapper_reason;                // why (kAuto), for plan and the report
   bool ran_global = false;
   GlobalMapperReport global;
+  ViewGraphCalibrationReport calibration;  // calibrate_from_view_graph
   std::vector<MappingModelSummary> models;
   std::vector<std::string> unregistered;  // in no model
   MapperReport mapper;
