@@ -89,8 +89,11 @@ std::set<image_t> LargestComponent(const std::vector<RotationAveragingPair>& pai
   return best;
 }
 
-// Drops the pairs all of whose triangles (three images pairwise verified) disagree: the rotation
-// around the triangle should be the identity.
+// Drops the pairs that are in no consistent triangle (three images pairwise verified, whose
+// rotations around the triangle compose to the identity) and that are the weakest pair (fewest
+// inliers) of at least one inconsistent triangle. A wrong pair spoils every triangle it is in;
+// blaming all three pairs of such a triangle would also drop the correct pairs of a sparse graph
+// (a ring whose neighbours share triangles only with a few long, weak pairs).
 size_t RejectByTriplets(const std::vector<RotationAveragingPair>& pairs, double max_error_deg,
                         std::vector<char>* active) {
   std::map<std::pair<image_t, image_t>, size_t> index;
@@ -101,16 +104,18 @@ size_t RejectByTriplets(const std::vector<RotationAveragingPair>& pairs, double 
     neighbors[pairs[k].image_id1].push_back(pairs[k].image_id2);
     neighbors[pairs[k].image_id2].push_back(pairs[k].image_id1);
   }
-  // Relative rotation b_from_a of two images of a pair (either order).
-  auto relative = [&](image_t a, image_t b, Eigen::Quaterniond* q) {
+  // Relative rotation b_from_a of two images of a pair (either order) and the pair's index.
+  auto relative = [&](image_t a, image_t b, Eigen::Quaterniond* q, size_t* k) {
     auto it = index.find({a, b});
     if (it != index.end()) {
       *q = pairs[it->second].cam2_from_cam1;
+      *k = it->second;
       return true;
     }
     it = index.find({b, a});
     if (it == index.end()) return false;
     *q = pairs[it->second].cam2_from_cam1.conjugate();
+    *k = it->second;
     return true;
   };
   std::vector<char> keep = *active;
@@ -119,16 +124,21 @@ size_t RejectByTriplets(const std::vector<RotationAveragingPair>& pairs, double 
     if (!(*active)[k]) continue;
     const image_t a = pairs[k].image_id1, b = pairs[k].image_id2;
     std::vector<image_t>& na = neighbors[a];
-    int good = 0, bad = 0;
+    int good = 0, blamed = 0;
     for (image_t c : na) {
       if (c == b) continue;
       Eigen::Quaterniond ca, bc;
-      if (!relative(a, c, &ca) || !relative(c, b, &bc)) continue;
+      size_t kac = 0, kcb = 0;
+      if (!relative(a, c, &ca, &kac) || !relative(c, b, &bc, &kcb)) continue;
       // b_from_a, through c, against the pair's own.
       const Eigen::Quaterniond loop = pairs[k].cam2_from_cam1.conjugate() * (bc * ca);
-      (AngleDeg(loop) <= max_error_deg ? good : bad)++;
+      if (AngleDeg(loop) <= max_error_deg) {
+        ++good;
+      } else if (pairs[k].weight <= std::min(pairs[kac].weight, pairs[kcb].weight)) {
+        ++blamed;
+      }
     }
-    if (good == 0 && bad > 0) {
+    if (good == 0 && blamed > 0) {
       keep[k] = 0;
       ++rejected;
     }
