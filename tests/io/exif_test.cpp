@@ -53,6 +53,49 @@ TEST(Exif, FocalLengthFromThe35mmEquivalent) {
   EXPECT_NEAR(ExifFocalLengthPixels(e, 829, 1244), 24.0 / 36.0 * 1244, 1e-9);
 }
 
+// A photo taken with the camera turned (EXIF orientation 6: the stored pixels must be turned 90
+// degrees clockwise for display) is read upright, as the photographer saw it, so that features,
+// masks and the focal length's long side all refer to the displayed image.
+TEST(Exif, ImagesAreReadTurnedAsTheirOrientationSays) {
+  const test::TempDir dir;
+  BitmapU8 stored(64, 32, 3, 0);
+  for (int y = 0; y < 8; ++y) {  // a bright block at the stored image's top left
+    for (int x = 0; x < 8; ++x) {
+      for (int c = 0; c < 3; ++c) stored(x, y, c) = 255;
+    }
+  }
+  const std::string plain = dir.File("plain.jpg"), turned = dir.File("turned.jpg");
+  WriteBitmap(plain, stored);
+  WriteBitmap(turned, stored);
+  {
+    auto image = Exiv2::ImageFactory::open(turned);
+    image->readMetadata();
+    Exiv2::ExifData data;
+    data["Exif.Image.Orientation"] = uint16_t(6);
+    image->setExifData(data);
+    image->writeMetadata();
+  }
+  const BitmapU8 a = ReadBitmap(plain, 3);
+  EXPECT_EQ(a.width, 64);
+  EXPECT_EQ(a.height, 32);
+  EXPECT_GT(a(2, 2, 0), 200);
+  const BitmapU8 b = ReadBitmap(turned, 3);
+  ASSERT_EQ(b.width, 32);
+  ASSERT_EQ(b.height, 64);
+  // Turned clockwise, the stored top-left corner is the displayed top-right corner.
+  EXPECT_GT(b(29, 2, 0), 200);
+  EXPECT_LT(b(2, 2, 0), 60);
+  EXPECT_LT(b(29, 61, 0), 60);
+  const BitmapU8 grey = ReadBitmap(turned, 1);
+  EXPECT_EQ(grey.width, 32);
+  EXPECT_EQ(grey.height, 64);
+  int w = 0, h = 0;
+  ReadBitmapSize(turned, &w, &h);
+  EXPECT_EQ(w, 32);
+  EXPECT_EQ(h, 64);
+  EXPECT_EQ(ReadExifCamera(turned).orientation, 6);
+}
+
 TEST(Exif, FocalLengthFromTheSensorResolutionRescaledToTheImage) {
   const test::TempDir dir;
   // 6048 px over 35.9 mm: 168.5 px/mm at the EXIF size; the image is at a fifth of it.

@@ -41,11 +41,8 @@ TEST(Bench, QuickRunWritesTableJsonAndParetoCharts) {
     }
     if (task == "sfm") {
       ++sfm;
-      // Smoke's 45-degree baselines may or may not reconstruct; a row that says it did must
-      // hold a sensible error.
-      if (r.at("ok").get<bool>()) {
-        EXPECT_LT(r.at("error").get<double>(), 1.0) << r.dump();
-      }
+      EXPECT_TRUE(r.at("ok").get<bool>()) << r.dump();
+      EXPECT_LT(r.at("error").get<double>(), 1.0) << r.dump();
     }
   }
   EXPECT_GE(sgm, 2);

@@ -48,7 +48,7 @@ void CheckGroundTruth(const std::string& dir, const std::vector<std::pair<int, i
 TEST(SceneSuite, Smoke) {
   const std::string dir = Rendered("smoke");
   const nlohmann::json m = Manifest(dir);
-  EXPECT_LE(m["num_images"].get<int>(), 8);
+  EXPECT_LE(m["num_images"].get<int>(), 16);
   EXPECT_EQ(m["width"], 320);
   EXPECT_EQ(m["height"], 240);
   EXPECT_EQ(m["has_masks"], true);
