@@ -218,7 +218,7 @@ TEST(Render, SameSceneAndSeedGiveByteIdenticalFolders) {
   o.num_threads = 1;
   RenderScene(s, o, dir.File("b"));
   const auto a = ReadTree(dir.File("a")), b = ReadTree(dir.File("b"));
-  EXPECT_EQ(a.size(), 30u);  // 8 images, masks, depths; 3 + 2 gt files; manifest
+  EXPECT_EQ(a.size(), 54u);  // 16 images, masks, depths; 3 + 2 gt files; manifest
   ASSERT_EQ(a.size(), b.size());
   for (const auto& [name, bytes] : a) {
     ASSERT_TRUE(b.count(name)) << name;
@@ -262,7 +262,7 @@ TEST(GroundTruth, SmokeManifestAndFiles) {
   const std::string dir = SmokeDir();
   const nlohmann::json m = nlohmann::json::parse(test::ReadManifestText(dir));
   EXPECT_EQ(m["scene"], "smoke");
-  EXPECT_EQ(m["num_images"], 8);
+  EXPECT_EQ(m["num_images"], 16);
   EXPECT_EQ(m["width"], 320);
   EXPECT_EQ(m["height"], 240);
   EXPECT_EQ(m["has_masks"], true);
@@ -373,7 +373,7 @@ std::string TinySceneFile(const test::TempDir& dir) {
   std::string text = ReadFileToString(SmokeFile());
   text.replace(text.find("\"width\": 320, \"height\": 240, \"focal\": 280"), 41,
                "\"width\": 80, \"height\": 60, \"focal\": 70");
-  text.replace(text.find("\"num_views\": 8"), 14, "\"num_views\": 3");
+  text.replace(text.find("\"num_views\": 16"), 15, "\"num_views\": 3");
   WriteStringAtomic(dir.File("tiny.json"), text);
   return dir.File("tiny.json");
 }

@@ -52,7 +52,7 @@ TEST(SceneSuite, Smoke) {
   EXPECT_EQ(m["width"], 320);
   EXPECT_EQ(m["height"], 240);
   EXPECT_EQ(m["has_masks"], true);
-  CheckGroundTruth(dir, {{0, 1}, {4, 5}, {7, 0}}, 8.0);
+  CheckGroundTruth(dir, {{0, 1}, {8, 9}, {15, 0}}, 8.0);
   EXPECT_GT(test::MaskCoverageOfObjectVertices(dir), 0.999);
 }
 
