@@ -48,11 +48,11 @@ void CheckGroundTruth(const std::string& dir, const std::vector<std::pair<int, i
 TEST(SceneSuite, Smoke) {
   const std::string dir = Rendered("smoke");
   const nlohmann::json m = Manifest(dir);
-  EXPECT_LE(m["num_images"].get<int>(), 8);
+  EXPECT_LE(m["num_images"].get<int>(), 16);
   EXPECT_EQ(m["width"], 320);
   EXPECT_EQ(m["height"], 240);
   EXPECT_EQ(m["has_masks"], true);
-  CheckGroundTruth(dir, {{0, 1}, {4, 5}, {7, 0}}, 8.0);
+  CheckGroundTruth(dir, {{0, 1}, {8, 9}, {15, 0}}, 8.0);
   EXPECT_GT(test::MaskCoverageOfObjectVertices(dir), 0.999);
 }
 
