@@ -4,7 +4,6 @@
 #include "commands.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/string_util.h"
-#include "mvr/features/batch.h"
 #include "mvr/features/evaluation.h"
 #include "mvr/io/line_reader.h"
 #include "stage_command.h"

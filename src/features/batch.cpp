@@ -2,115 +2,16 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
-#include <mutex>
 #include <sstream>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "mvr/core/error.h"
-#include "mvr/core/logging.h"
-#include "mvr/core/parallel.h"
-#include "mvr/core/progress.h"
 #include "mvr/core/string_util.h"
-#include "mvr/core/timer.h"
 #include "mvr/io/atomic_file.h"
-#include "mvr/io/bitmap_io.h"
-#include "mvr/io/feature_file.h"
-
-namespace fs = std::filesystem;
 
 namespace mvr {
-
-void FeatureExtractionOptions::Check() const {
-  features.Check();
-  MVR_CHECK_OPTION(!images_dir.empty(), "images_dir", "must be set");
-  MVR_CHECK_OPTION(!workspace.empty(), "workspace", "must be set");
-}
-
-std::string FeatureExtractionReport::Summary() const {
-  std::ostringstream s;
-  s << num_succeeded << " images, " << num_keypoints << " keypoints";
-  if (num_succeeded > 0) s << " (" << num_keypoints / num_succeeded << " per image)";
-  s << ", " << num_failed << " failed, " << seconds << " s";
-  return s.str();
-}
-
-std::vector<std::string> ListImageFiles(const std::string& dir) {
-  if (!fs::is_directory(dir)) throw InputError(dir, "not a folder of images");
-  static const char* kExt[] = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"};
-  std::vector<std::string> names;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) {
-    if (!e.is_regular_file()) continue;
-    const std::string ext = ToLower(e.path().extension().string());
-    if (std::find(std::begin(kExt), std::end(kExt), ext) == std::end(kExt)) continue;
-    names.push_back(e.path().lexically_relative(dir).generic_string());
-  }
-  std::sort(names.begin(), names.end());
-  return names;
-}
-
-FeatureExtractionReport ExtractFeaturesFromFolder(const FeatureExtractionOptions& options) {
-  options.Check();
-  Timer timer;
-  const std::vector<std::string> names = ListImageFiles(options.images_dir);
-  // The workspace layout of pipeline/workspace.h (features sits below pipeline, so the paths are
-  // spelled out here): WORKSPACE/features/NAME.feat.
-  const std::string features_dir = options.workspace + "/features";
-  fs::create_directories(features_dir);
-  FeatureOptions per_image = options.features;
-  per_image.num_threads = 1;
-  FeatureExtractionReport report;
-  report.images.resize(names.size());
-  Progress progress("features", names.size());
-  ParallelFor(
-      0, static_cast<int64_t>(names.size()),
-      [&](int64_t i) {
-        ImageFeatureResult& r = report.images[i];
-        r.name = names[i];
-        try {
-          const BitmapU8 gray = ReadBitmap(options.images_dir + "/" + r.name, 1);
-          Timer t;
-          const FeatureSet f = ExtractFeatures(gray, per_image);
-          r.seconds = t.ElapsedSeconds();
-          r.num_keypoints = static_cast<int>(f.keypoints.size());
-          WriteFeatureFile(features_dir + "/" + r.name + ".feat", f);
-          if (!options.export_colmap_dir.empty()) {
-            WriteColmapFeatureText(options.export_colmap_dir + "/" + r.name + ".txt", f);
-          }
-          if (r.name == options.debug_image) {
-            const BitmapU8 rgb = ReadBitmap(options.images_dir + "/" + r.name, 3);
-            WriteBitmap(features_dir + "/debug/" + r.name + ".png",
-                        DrawKeypoints(rgb, f.keypoints));
-          }
-          r.success = true;
-        } catch (const std::exception& e) {
-          r.success = false;
-          r.error = e.what();
-          LogWarning("features: skipping image {}: {}", r.name, e.what());
-        }
-        progress.Advance();
-      },
-      options.num_threads);
-  progress.Done();
-  for (const ImageFeatureResult& r : report.images) {
-    if (r.success) {
-      ++report.num_succeeded;
-      report.num_keypoints += r.num_keypoints;
-    } else {
-      ++report.num_failed;
-    }
-  }
-  if (!options.debug_image.empty() &&
-      std::find(names.begin(), names.end(), options.debug_image) == names.end()) {
-    LogWarning("features: --debug-image {} is not an image of {}", options.debug_image,
-               options.images_dir);
-  }
-  report.seconds = timer.ElapsedSeconds();
-  return report;
-}
 
 void WriteColmapFeatureText(const std::string& path, const FeatureSet& f) {
   MVR_CHECK(static_cast<size_t>(f.descriptors.rows()) == f.keypoints.size());

@@ -9,9 +9,9 @@
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/eval/pose_metrics.h"
-#include "mvr/features/batch.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/colmap_model.h"
+#include "mvr/pipeline/workspace.h"
 #include "stages.h"
 
 namespace fs = std::filesystem;

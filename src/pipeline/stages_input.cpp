@@ -2,7 +2,7 @@
 #include <filesystem>
 
 #include "mvr/core/logging.h"
-#include "mvr/features/batch.h"
+#include "mvr/pipeline/features_controller.h"
 #include "mvr/synth/renderer.h"
 #include "mvr/synth/scene.h"
 #include "option_table.h"
@@ -145,12 +145,10 @@ class FeaturesStage : public Stage {
       if (e.path().filename() != "stamp.json") fs::remove_all(e.path());
     }
     FeatureExtractionOptions o = options_;
-    o.images_dir = ws.ImagesDir();
-    o.workspace = ws.root();
-    const std::vector<std::string> names = ListImageFiles(o.images_dir);
+    const std::vector<std::string> names = ListImageFiles(ws.ImagesDir());
     o.debug_image = debug_image_;
     if (o.debug_image.empty() && !names.empty()) o.debug_image = names.front();
-    const FeatureExtractionReport r = ExtractFeaturesFromFolder(o);
+    const FeatureExtractionReport r = ExtractWorkspaceFeatures(ws, o);
     report->counts["images"] = r.num_succeeded;
     report->counts["failed_images"] = r.num_failed;
     report->counts["keypoints"] = static_cast<double>(r.num_keypoints);
@@ -159,7 +157,7 @@ class FeaturesStage : public Stage {
     for (const ImageFeatureResult& im : r.images) {
       if (!im.success) report->warnings.push_back(im.name + ": " + im.error);
     }
-    if (r.num_succeeded == 0) throw Error("no image could be read in " + o.images_dir);
+    if (r.num_succeeded == 0) throw Error("no image could be read in " + ws.ImagesDir());
   }
 
  private:

@@ -1,15 +1,31 @@
 #include "mvr/pipeline/workspace.h"
 
+#include <algorithm>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/error.h"
+#include "mvr/core/string_util.h"
 #include "mvr/io/atomic_file.h"
 
 namespace fs = std::filesystem;
 
 namespace mvr {
+
+std::vector<std::string> ListImageFiles(const std::string& dir) {
+  if (!fs::is_directory(dir)) throw InputError(dir, "not a folder of images");
+  static const char* kExt[] = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"};
+  std::vector<std::string> names;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string ext = ToLower(e.path().extension().string());
+    if (std::find(std::begin(kExt), std::end(kExt), ext) == std::end(kExt)) continue;
+    names.push_back(e.path().lexically_relative(dir).generic_string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
 
 const char* InputKindName(InputKind kind) {
   switch (kind) {
@@ -97,6 +113,31 @@ std::string Workspace::Path(const std::string& relative) const {
 
 std::string Workspace::FeaturePath(const std::string& image_name) const {
   return (fs::path(FeaturesDir()) / (image_name + ".feat")).string();
+}
+
+std::string Workspace::FeatureDebugPath(const std::string& image_name) const {
+  return (fs::path(FeaturesDir()) / "debug" / (image_name + ".png")).string();
+}
+
+std::vector<std::string> Workspace::ListFeatureImages() const {
+  const fs::path dir = FeaturesDir();
+  std::vector<std::string> names;
+  if (!fs::is_directory(dir)) return names;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = e.path().lexically_relative(dir).generic_string();
+    if (EndsWith(rel, ".feat")) names.push_back(rel.substr(0, rel.size() - 5));
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::string Workspace::MatchDebugPath(const std::string& name1, const std::string& name2) const {
+  auto flat = [](std::string s) {
+    std::replace(s.begin(), s.end(), '/', '_');
+    return s;
+  };
+  return (fs::path(MatchesDir()) / "debug" / (flat(name1) + "--" + flat(name2) + ".png")).string();
 }
 
 void Workspace::Create() const {

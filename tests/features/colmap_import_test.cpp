@@ -21,12 +21,11 @@ TEST(FeatureColmap, FeatureImporterReadsOurExport) {
   std::filesystem::create_directories(dir.File("images"));
   WriteBitmap(dir.File("images/a.png"), test::MakeBlobTexture(200, 150, 1));
   WriteBitmap(dir.File("images/b.png"), test::MakeBlobTexture(200, 150, 2));
-  FeatureExtractionOptions o;
-  o.images_dir = dir.File("images");
-  o.workspace = dir.File("ws");
-  o.export_colmap_dir = dir.File("colmap");
-  const FeatureExtractionReport r = ExtractFeaturesFromFolder(o);
-  ASSERT_EQ(r.num_succeeded, 2);
+  for (const std::string name : {"a.png", "b.png"}) {
+    const FeatureSet f = ExtractFeatures(ReadBitmap(dir.File("images/" + name), 1), {});
+    ASSERT_GT(f.keypoints.size(), 20u) << name;
+    WriteColmapFeatureText(dir.File("colmap/" + name + ".txt"), f);
+  }
   ASSERT_EQ(test::RunCommand("QT_QPA_PLATFORM=offscreen colmap feature_importer --database_path " +
                                  dir.File("db.db") + " --image_path " + dir.File("images") +
                                  " --import_path " + dir.File("colmap") + " 2>&1",

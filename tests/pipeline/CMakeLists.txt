@@ -1,4 +1,8 @@
-mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline SOURCES pipeline_test.cpp report_graphics_test.cpp)
+mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline mvr::features mvr::io
+         SOURCES pipeline_test.cpp report_graphics_test.cpp features_controller_test.cpp)
+if(TARGET pipeline_test)
+  target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/features)
+endif()
 mvr_test(reconstruct_test LABELS accuracy DEPS mvr::pipeline mvr::io nlohmann_json::nlohmann_json
          SOURCES reconstruct_test.cpp TIMEOUT 900)
 if(TARGET reconstruct_test)

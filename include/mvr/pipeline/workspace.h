@@ -28,8 +28,13 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace mvr {
+
+// Image files below dir (recursively: png, jpg, jpeg, bmp, tif, tiff, pgm, ppm), as names
+// relative to dir, sorted. Throws InputError when dir is not a folder.
+std::vector<std::string> ListImageFiles(const std::string& dir);
 
 // What the input of a workspace is; input.json spells it as InputKindName() does.
 enum class InputKind {
@@ -80,6 +85,15 @@ class Workspace {
 
   // features/NAME.feat for the image NAME (NAME may contain sub-folders).
   std::string FeaturePath(const std::string& image_name) const;
+  // features/debug/NAME.png: the keypoints of the image NAME drawn.
+  std::string FeatureDebugPath(const std::string& image_name) const;
+  // The image names of the workspace's feature files (every features/NAME.feat), sorted.
+  std::vector<std::string> ListFeatureImages() const;
+  std::string MatchFilePath() const { return Path("matches/matches.bin"); }
+  std::string MatchSummaryPath() const { return Path("matches/summary.json"); }
+  // matches/debug/NAME1--NAME2.png (sub-folders of the names flattened).
+  std::string MatchDebugPath(const std::string& name1, const std::string& name2) const;
+  std::string SparseSummaryPath() const { return Path("sparse/summary.json"); }
   // root/relative
   std::string Path(const std::string& relative) const;
   // Creates the root folder if needed; throws Error if that fails.

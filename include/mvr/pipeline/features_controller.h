@@ -1,0 +1,45 @@
+// The features stage's controller: reads the workspace's images, extracts each image's features
+// in memory (features/extraction.h), threads across images, and writes one feature file per image
+// (WS/features/NAME.feat, io/feature_file.h), optionally COLMAP's text feature files and a debug
+// picture. A corrupt or unreadable image is logged by name and skipped; the run goes on.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "mvr/features/extraction.h"
+#include "mvr/pipeline/workspace.h"
+
+namespace mvr {
+
+struct FeatureExtractionOptions {
+  FeatureOptions features;        // per image (its num_threads is ignored: 1 per image)
+  std::string export_colmap_dir;  // if set: DIR/NAME.txt in COLMAP's text format
+  std::string debug_image;        // if set: NAME of an image to draw (Workspace::FeatureDebugPath)
+  int num_threads = -1;           // across images; <= 0: all hardware threads
+  void Check() const;
+};
+
+struct ImageFeatureResult {
+  std::string name;
+  bool success = false;
+  std::string error;  // why it failed
+  int num_keypoints = 0;
+  double seconds = 0.0;  // extraction time (without reading and writing)
+};
+
+struct FeatureExtractionReport {
+  std::vector<ImageFeatureResult> images;  // in name order
+  int num_succeeded = 0;
+  int num_failed = 0;
+  size_t num_keypoints = 0;
+  double seconds = 0.0;  // wall time of the whole run
+  std::string Summary() const;
+};
+
+// Every image of ws.ImagesDir() (ListImageFiles) to WS/features/NAME.feat. Throws InputError when
+// the image folder does not exist.
+FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
+                                                 const FeatureExtractionOptions& options);
+
+}  // namespace mvr
