@@ -20,6 +20,7 @@
 #include "mvr/matching/matching.h"
 #include "mvr/matching/synthetic_features.h"
 #include "mvr/matching/two_view_geometry.h"
+#include "mvr/pipeline/workspace.h"
 #include "mvr/synth/random_model.h"
 
 namespace mvr {
@@ -204,13 +205,14 @@ void BM_ExhaustiveWorkspace(benchmark::State& state) {
     state.SkipWithError("set MVR_BENCH_WORKSPACE to a workspace with features/");
     return;
   }
-  const std::vector<std::string> names = ListFeatureImages(ws);
+  const Workspace workspace(ws);
+  const std::vector<std::string> names = workspace.ListFeatureImages();
   std::vector<FeatureSet> features;
   const char* maxf = std::getenv("MVR_BENCH_MAX_FEATURES");
   const int max_features = maxf ? std::atoi(maxf) : 0;
   size_t total = 0;
   for (const std::string& n : names) {
-    FeatureSet s = ReadFeatureFile(std::string(ws) + "/features/" + n + ".feat");
+    FeatureSet s = ReadFeatureFile(workspace.FeaturePath(n));
     if (max_features > 0 && static_cast<int>(s.keypoints.size()) > max_features) {
       std::vector<int> order(s.keypoints.size());
       for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);

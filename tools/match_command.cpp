@@ -13,6 +13,7 @@
 #include "mvr/matching/colmap_matcher.h"
 #include "mvr/matching/match_evaluation.h"
 #include "mvr/matching/matching.h"
+#include "mvr/pipeline/matching_controller.h"
 #include "stage_command.h"
 
 namespace mvr::tools {
@@ -76,19 +77,16 @@ RunFn AddEvalMatches(CLI::App* sub) {
   return [a] {
     namespace fs = std::filesystem;
     std::vector<MatchEvaluation> evals;
-    evals.push_back(EvaluateWorkspaceMatches(a->dataset, a->workspace, a->options));
-    const fs::path summary = fs::path(a->workspace) / "matches" / "summary.json";
+    const Workspace ws(a->workspace);
+    evals.push_back(EvaluateWorkspaceMatches(a->dataset, ws, a->options));
+    const fs::path summary = ws.MatchSummaryPath();
     if (fs::exists(summary)) {
       const auto j = nlohmann::json::parse(ReadFileToString(summary.string()), nullptr, false);
       if (j.is_object() && j.contains("seconds_total")) evals[0].seconds = j["seconds_total"];
     }
     if (a->colmap) {
-      const std::vector<std::string> names = ListFeatureImages(a->workspace);
-      std::vector<FeatureSet> features;
-      for (const std::string& n : names) {
-        features.push_back(
-            ReadFeatureFile((fs::path(a->workspace) / "features" / (n + ".feat")).string()));
-      }
+      const std::vector<std::string> names = ws.ListFeatureImages();
+      const std::vector<FeatureSet> features = ReadWorkspaceFeatures(ws, names);
       ColmapMatcherOptions co;
       co.num_threads = a->colmap_threads;
       co.matcher = a->colmap_matcher;
@@ -105,12 +103,8 @@ RunFn AddEvalMatches(CLI::App* sub) {
       evals.push_back(std::move(e));
     }
     if (!a->colmap_database.empty()) {
-      const std::vector<std::string> names = ListFeatureImages(a->workspace);
-      std::vector<FeatureSet> features;
-      for (const std::string& n : names) {
-        features.push_back(
-            ReadFeatureFile((fs::path(a->workspace) / "features" / (n + ".feat")).string()));
-      }
+      const std::vector<std::string> names = ws.ListFeatureImages();
+      const std::vector<FeatureSet> features = ReadWorkspaceFeatures(ws, names);
       evals.push_back(EvaluateMatchSet(a->dataset,
                                        ReadColmapDatabaseMatches(a->colmap_database, names),
                                        features, a->options, "colmap-db"));

@@ -202,22 +202,6 @@ MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet&
   return e;
 }
 
-MatchEvaluation EvaluateWorkspaceMatches(const std::string& dataset_dir,
-                                         const std::string& workspace,
-                                         const MatchEvaluationOptions& options) {
-  namespace fs = std::filesystem;
-  const MatchSet matches = ReadMatchFile(MatchFilePath(workspace));
-  std::vector<FeatureSet> features(matches.image_names.size());
-  ParallelFor(
-      0, static_cast<int64_t>(features.size()),
-      [&](int64_t i) {
-        features[i] = ReadFeatureFile(
-            (fs::path(workspace) / "features" / (matches.image_names[i] + ".feat")).string());
-      },
-      options.num_threads);
-  return EvaluateMatchSet(dataset_dir, matches, features, options, "mvrecon");
-}
-
 std::string FormatMatchEvaluations(const std::vector<MatchEvaluation>& evals, bool per_pair) {
   std::string s = fmt::format("{:<34}", "");
   for (const MatchEvaluation& e : evals) s += fmt::format("{:>14}", e.method);

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <numeric>
@@ -19,10 +18,6 @@
 #include "mvr/core/string_util.h"
 #include "mvr/core/timer.h"
 #include "mvr/estimators/essential_matrix.h"
-#include "mvr/io/atomic_file.h"
-#include "mvr/io/bitmap_io.h"
-#include "mvr/io/feature_file.h"
-#include "mvr/matching/debug_image.h"
 
 namespace mvr {
 namespace {
@@ -50,12 +45,6 @@ bool GuidableGeometry(bool calibrated, TwoViewGeometry* g) {
     return !g->E.isZero();
   }
   return !g->F.isZero();
-}
-
-std::string SafeName(const std::string& name) {
-  std::string s = name;
-  std::replace(s.begin(), s.end(), '/', '_');
-  return s;
 }
 
 }  // namespace
@@ -425,92 +414,6 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
   summary.seconds_total = timer.ElapsedSeconds();
   if (summary_out) *summary_out = summary;
   return kept;
-}
-
-std::string MatchFilePath(const std::string& workspace) {
-  return (std::filesystem::path(workspace) / "matches" / "matches.bin").string();
-}
-
-std::vector<std::string> ListFeatureImages(const std::string& workspace) {
-  namespace fs = std::filesystem;
-  const fs::path dir = fs::path(workspace) / "features";
-  std::vector<std::string> names;
-  if (!fs::is_directory(dir)) return names;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) {
-    if (!e.is_regular_file()) continue;
-    const std::string rel = e.path().lexically_relative(dir).generic_string();
-    if (EndsWith(rel, ".feat")) names.push_back(rel.substr(0, rel.size() - 5));
-  }
-  std::sort(names.begin(), names.end());
-  return names;
-}
-
-MatchingSummary MatchWorkspace(const std::string& workspace, const MatchWorkspaceOptions& options) {
-  namespace fs = std::filesystem;
-  options.matching.Check();
-  const std::vector<std::string> names = ListFeatureImages(workspace);
-  if (names.empty()) {
-    throw Error("no feature files in " + (fs::path(workspace) / "features").string() +
-                " (run the feature stage first)");
-  }
-  for (const auto& [a, b] : options.debug_pairs) {
-    for (const std::string& name : {a, b}) {
-      if (!std::binary_search(names.begin(), names.end(), name)) {
-        throw InputError("--debug-pair", 0, "NAME", "unknown image \"" + name + "\"");
-      }
-    }
-  }
-  std::vector<FeatureSet> features(names.size());
-  ParallelFor(
-      0, static_cast<int64_t>(names.size()),
-      [&](int64_t i) {
-        features[i] =
-            ReadFeatureFile((fs::path(workspace) / "features" / (names[i] + ".feat")).string());
-      },
-      options.matching.num_threads);
-  LogInfo("matching {} images ({} brute-force kernel)", names.size(), BruteForceKernelName());
-  MatchingSummary summary;
-  const MatchSet matches = MatchFeatureSets(names, features, options.matching, &summary);
-  WriteMatchFile(MatchFilePath(workspace), matches);
-  WriteStringAtomic((fs::path(workspace) / "matches" / "summary.json").string(), summary.ToJson());
-  if (!options.export_colmap_path.empty()) {
-    const size_t n =
-        WriteColmapMatchList(options.export_colmap_path, matches, options.export_colmap_verified);
-    LogInfo("wrote {} pairs to {}", n, options.export_colmap_path);
-  }
-  for (const auto& [a, b] : options.debug_pairs) {
-    const image_t ia =
-        static_cast<image_t>(std::lower_bound(names.begin(), names.end(), a) - names.begin() + 1);
-    const image_t ib =
-        static_cast<image_t>(std::lower_bound(names.begin(), names.end(), b) - names.begin() + 1);
-    const ImagePair p = ImagePair::Ordered(ia, ib);
-    const auto it = std::find_if(matches.pairs.begin(), matches.pairs.end(), [&](const auto& m) {
-      return m.image_id1 == p.image_id1 && m.image_id2 == p.image_id2;
-    });
-    if (it == matches.pairs.end()) {
-      LogWarning("debug pair {} {} was not matched (not selected, or it failed)", a, b);
-      continue;
-    }
-    const std::string n1 = names[p.image_id1 - 1], n2 = names[p.image_id2 - 1];
-    try {
-      const fs::path images = options.images_dir.empty() ? fs::path(workspace) / "images"
-                                                         : fs::path(options.images_dir);
-      const BitmapU8 img1 = ReadBitmap((images / n1).string());
-      const BitmapU8 img2 = ReadBitmap((images / n2).string());
-      const std::string path = (fs::path(workspace) / "matches" / "debug" /
-                                (SafeName(n1) + "--" + SafeName(n2) + ".png"))
-                                   .string();
-      WriteBitmap(path, DrawMatches(img1, img2, features[p.image_id1 - 1].keypoints,
-                                    features[p.image_id2 - 1].keypoints, it->raw_matches,
-                                    it->geometry.inlier_matches));
-      LogInfo("debug picture of {} {}: {} ({} inliers of {} matches, {})", n1, n2, path,
-              it->geometry.inlier_matches.size(), it->geometry.num_raw_matches,
-              TwoViewConfigName(it->geometry.config));
-    } catch (const Error& e) {
-      LogWarning("debug picture of {} {} not written: {}", n1, n2, e.what());
-    }
-  }
-  return summary;
 }
 
 }  // namespace mvr

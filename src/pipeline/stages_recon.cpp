@@ -14,6 +14,7 @@
 #include "mvr/io/pfm.h"
 #include "mvr/io/ply.h"
 #include "mvr/matching/matching.h"
+#include "mvr/pipeline/matching_controller.h"
 #include "mvr/pipeline/workspace.h"
 #include "mvr/sfm/mapping.h"
 #include "mvr/stereo/stereo_pipeline.h"
@@ -109,7 +110,7 @@ StageDecision NeedsTwoImages(const Workspace& ws) {
   if (ws.input().kind == InputKind::kScene) return {true, ""};  // rendered before it runs
   const size_t images =
       fs::is_directory(ws.ImagesDir()) ? ListImageFiles(ws.ImagesDir()).size() : 0;
-  const size_t features = ListFeatureImages(ws.root()).size();
+  const size_t features = ws.ListFeatureImages().size();
   if (std::max(images, features) >= 2) return {true, ""};
   return {false, fmt::format("fewer than 2 images ({} in {}, {} feature files in {})", images,
                              ws.ImagesDir(), features, ws.FeaturesDir())};
@@ -213,7 +214,7 @@ class MatchingStage : public Stage {
   void Run(const Workspace& ws, StageReport* report) override {
     MatchWorkspaceOptions o = options_;
     MatchingOptions& m = o.matching;
-    const std::vector<std::string> names = ListFeatureImages(ws.root());
+    const std::vector<std::string> names = ws.ListFeatureImages();
     const size_t n = names.size();
     const bool ordered = ReadManifest(ws).value("ordered_sequence", false);
     std::string mode = pairs_;
@@ -238,8 +239,7 @@ class MatchingStage : public Stage {
     std::string source;
     if (KnownCamera(ws, *context_.options, &camera, &source)) m.cameras = {camera};
     if (o.debug_pairs.empty() && names.size() >= 2) o.debug_pairs = {{names[0], names[1]}};
-    o.images_dir = ws.ImagesDir();
-    const MatchingSummary s = MatchWorkspace(ws.root(), o);
+    const MatchingSummary s = MatchWorkspace(ws, o);
     report->counts["images"] = static_cast<double>(n);
     report->counts["pairs_tested"] = static_cast<double>(s.pair_selection.num_pairs);
     report->counts["pairs_verified"] = static_cast<double>(s.num_pairs_verified);

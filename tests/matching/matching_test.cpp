@@ -296,28 +296,5 @@ TEST(Matching, PairListFileNamesTheBadLine) {
   EXPECT_THROW(ReadImagePairList(dir.File("bad3.txt"), names), InputError);
 }
 
-TEST(Matching, WorkspaceRoundTripAndColmapExport) {
-  const Scene s = MakeScene(4, 600, 6);
-  test::TempDir dir;
-  for (size_t i = 0; i < s.features.names.size(); ++i) {
-    WriteFeatureFile(dir.File("features/" + s.features.names[i] + ".feat"), s.features.features[i]);
-  }
-  EXPECT_EQ(ListFeatureImages(dir.path()), s.features.names);
-  MatchWorkspaceOptions o;
-  o.matching.show_progress = false;
-  o.export_colmap_path = dir.File("colmap_matches.txt");
-  const MatchingSummary summary = MatchWorkspace(dir.path(), o);
-  EXPECT_EQ(summary.num_pairs_matched, 6);
-  const MatchSet m = ReadMatchFile(MatchFilePath(dir.path()));
-  EXPECT_EQ(m.image_names, s.features.names);
-  EXPECT_EQ(m.pairs.size(), 6u);
-  EXPECT_TRUE(std::filesystem::exists(dir.File("colmap_matches.txt")));
-  // Unknown debug pair names are an input error; no feature files are an error too.
-  o.debug_pairs = {{"nope.png", s.features.names[0]}};
-  EXPECT_THROW(MatchWorkspace(dir.path(), o), InputError);
-  test::TempDir empty;
-  EXPECT_THROW(MatchWorkspace(empty.path(), MatchWorkspaceOptions()), Error);
-}
-
 }  // namespace
 }  // namespace mvr

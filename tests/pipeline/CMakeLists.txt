@@ -1,5 +1,6 @@
-mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline mvr::features mvr::io
-         SOURCES pipeline_test.cpp report_graphics_test.cpp features_controller_test.cpp)
+mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline mvr::features mvr::matching mvr::synth mvr::io
+         SOURCES pipeline_test.cpp report_graphics_test.cpp features_controller_test.cpp
+                 matching_controller_test.cpp)
 if(TARGET pipeline_test)
   target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/features)
 endif()

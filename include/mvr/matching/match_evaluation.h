@@ -72,11 +72,6 @@ MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet&
                                  const std::vector<FeatureSet>& features,
                                  const MatchEvaluationOptions& options, const std::string& method);
 
-// Reads WS/matches/matches.bin and WS/features/*.feat.
-MatchEvaluation EvaluateWorkspaceMatches(const std::string& dataset_dir,
-                                         const std::string& workspace,
-                                         const MatchEvaluationOptions& options);
-
 // Side-by-side table of the totals (one column per evaluation) and, with per_pair, one line per
 // pair of the first; JSON with every field.
 std::string FormatMatchEvaluations(const std::vector<MatchEvaluation>& evaluations,

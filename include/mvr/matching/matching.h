@@ -1,7 +1,7 @@
 // The matching stage: select image pairs, match their descriptors and verify them geometrically,
 // threads across pairs. A pair that fails (bad input, an exception) is reported and skipped; it
-// never stops the run. In memory (MatchFeatureSets) or on a workspace (MatchWorkspace: reads
-// WS/features/*.feat, writes WS/matches/matches.bin atomically).
+// never stops the run. In memory: the matching stage's controller (pipeline/matching_controller.h)
+// reads and writes the workspace.
 #pragma once
 
 #include <map>
@@ -80,25 +80,5 @@ struct MatchingSummary {
 MatchSet MatchFeatureSets(const std::vector<std::string>& names,
                           const std::vector<FeatureSet>& features, const MatchingOptions& options,
                           MatchingSummary* summary = nullptr);
-
-struct MatchWorkspaceOptions {
-  MatchingOptions matching;
-  std::string export_colmap_path;      // also write COLMAP's raw match list here ("" = no)
-  bool export_colmap_verified = true;  // the verified inliers (else the putative matches)
-  // Pairs (NAME1, NAME2) to draw into WS/matches/debug/NAME1--NAME2.png (needs WS/images/).
-  std::vector<std::pair<std::string, std::string>> debug_pairs;
-  std::string images_dir;  // where the debug pictures' images are ("" = WS/images)
-};
-
-// Image names of a workspace: every features/NAME.feat below WS/features, sorted by name.
-std::vector<std::string> ListFeatureImages(const std::string& workspace);
-
-// Runs the stage on a workspace: WS/matches/matches.bin and WS/matches/summary.json (the summary
-// as JSON). Throws InputError for an unreadable feature file or a debug pair
-// of unknown images, Error if there are no feature files.
-MatchingSummary MatchWorkspace(const std::string& workspace, const MatchWorkspaceOptions& options);
-
-// WS/matches/matches.bin
-std::string MatchFilePath(const std::string& workspace);
 
 }  // namespace mvr
