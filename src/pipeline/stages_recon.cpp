@@ -15,6 +15,7 @@
 #include "mvr/io/ply.h"
 #include "mvr/matching/matching.h"
 #include "mvr/pipeline/matching_controller.h"
+#include "mvr/pipeline/sparse_controller.h"
 #include "mvr/pipeline/workspace.h"
 #include "mvr/sfm/mapping.h"
 #include "mvr/stereo/stereo_pipeline.h"
@@ -367,16 +368,14 @@ class SparseStage : public Stage {
       o.camera.model = CameraModelName(camera.model_id);
       o.camera.params = camera.params;
     }
-    MapWorkspaceLayout layout = MapWorkspaceLayout::Below(ws.root());
-    layout.images_dir = ws.ImagesDir();
-    layout.gt_dir = ws.GtDir();
-    layout.known_poses_dir = KnownPosesDir(ws);
-    if (!layout.known_poses_dir.empty()) {
-      LogInfo("sparse: known poses in {}: triangulating instead of mapping",
-              layout.known_poses_dir);
+    MapWorkspaceOptions wo;
+    wo.mapping = o;
+    wo.known_poses_dir = KnownPosesDir(ws);
+    if (!wo.known_poses_dir.empty()) {
+      LogInfo("sparse: known poses in {}: triangulating instead of mapping", wo.known_poses_dir);
     }
-    const MappingSummary s = MapWorkspace(layout, o);
-    report->counts["known_poses"] = !layout.known_poses_dir.empty();
+    const MappingSummary s = MapWorkspace(ws, wo);
+    report->counts["known_poses"] = !wo.known_poses_dir.empty();
     report->counts["images"] = static_cast<double>(s.num_images);
     report->counts["models"] = static_cast<double>(s.models.size());
     report->counts["loop_closing"] = o.loop_closing;

@@ -34,3 +34,11 @@ mvr_test(real_photos_test LABELS accuracy DEPS mvr::eval mvr::io SOURCES real_ph
 if(TARGET real_photos_test)
   add_dependencies(real_photos_test mvrecon)
 endif()
+# The sparse stage's controller on synthetic workspaces, and the map command (needs the binary).
+mvr_test(sparse_controller_test LABELS unit
+         DEPS mvr::pipeline mvr::sfm mvr::synth mvr::io nlohmann_json::nlohmann_json exiv2lib
+         SOURCES ../sfm/sfm_test_scenes.cpp sparse_controller_test.cpp)
+if(TARGET sparse_controller_test)
+  target_include_directories(sparse_controller_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/sfm)
+  add_dependencies(sparse_controller_test mvrecon)
+endif()

@@ -239,5 +239,21 @@ TEST(Mapper, InconsistentInputIsAnInputError) {
   EXPECT_THROW(bad.Check(), OptionError);
 }
 
+TEST(MappingInput, PriorFocalLengthsStartTheCameras) {
+  const test::SyntheticSfmInput input =
+      test::MakeSfmInput(test::MakeOrbitGroundTruth(4, 300, 500, 640, 480, 1), {});
+  CameraOptions c;
+  c.prior_focal_px[input.matches.image_names[0]] = 480;
+  c.camera_group[input.matches.image_names[0]] = "x";
+  const Reconstruction rec = MakeMappingInput(input.matches, input.features, c);
+  ASSERT_EQ(rec.NumCameras(), 2u);  // the image with a prior and the three without
+  const Camera& first = rec.GetCamera(rec.GetImage(1).camera_id);
+  EXPECT_TRUE(first.has_prior_focal_length);
+  EXPECT_DOUBLE_EQ(first.MeanFocalLength(), 480.0);
+  const Camera& other = rec.GetCamera(rec.GetImage(2).camera_id);
+  EXPECT_FALSE(other.has_prior_focal_length);
+  EXPECT_DOUBLE_EQ(other.MeanFocalLength(), 1.2 * 640);
+}
+
 }  // namespace
 }  // namespace mvr

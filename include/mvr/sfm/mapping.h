@@ -1,14 +1,7 @@
-// The sfm stage as one call: from a workspace's features and matches (or the same data in memory)
-// and the camera options to sparse models.
-//
-//   MapWorkspace(ws, options)    reads WS/features/NAME.feat and WS/matches/matches.bin, writes
-//                                WS/sparse/0, 1, ... (COLMAP text models, largest first),
-//                                WS/sparse/points.ply (model 0, coloured from WS/images/ when
-//                                present; each model also gets its own points.ply) and
-//                                WS/sparse/summary.json (with errors against WS/gt/ when the
-//                                workspace has ground truth).
-//   RunMapping(matches, features, options)   the same in memory: models + summary, nothing
-//                                written.
+// The sfm stage as one call in memory: from features, matches and the camera options to sparse
+// models and a summary (RunMapping, or TriangulateWithKnownPoses against known poses); nothing
+// is read or written. The sparse stage's controller (pipeline/sparse_controller.h) reads the
+// workspace, calls these and writes WS/sparse/.
 #pragma once
 
 #include <map>
@@ -34,8 +27,8 @@ struct CameraOptions {
   bool refine_principal_point = false;  // also refine the principal point when refining
   // Without params: per image name, a focal-length prior in pixels (from EXIF) and a camera
   // group (make, model, focal length): images of one size and one group share a camera, whose
-  // focal length starts at the prior instead of the guess. MapWorkspace fills both from the
-  // images' EXIF when use_exif is set.
+  // focal length starts at the prior instead of the guess. The sparse stage's controller fills
+  // both from the images' EXIF when use_exif is set.
   std::map<std::string, double> prior_focal_px;
   std::map<std::string, std::string> camera_group;
   bool use_exif = true;
@@ -57,7 +50,6 @@ struct MappingOptions {
   bool loop_closing = true;    // false: loop pairs are ignored (a purely sequential mapper)
   int num_threads = -1;        // <= 0: all hardware threads
   uint64_t random_seed = 0;
-  bool color_points = true;  // MapWorkspace: colours from WS/images/ when present
   void Check() const;
 };
 
@@ -71,7 +63,8 @@ struct MappingModelSummary {
   std::vector<Camera> cameras;         // the refined intrinsics
 };
 
-// Scores against WS/gt/ when the workspace has ground truth (rendered scenes).
+// Scores against the true cameras when the input has them (rendered scenes); filled by the
+// sparse stage's controller.
 struct MappingGroundTruthScores {
   bool available = false;
   size_t num_gt_images = 0;
@@ -95,10 +88,10 @@ struct MappingSummary {
   std::vector<MappingModelSummary> models;
   std::vector<std::string> unregistered;  // in no model
   MapperReport mapper;
-  double seconds_reading = 0;  // MapWorkspace: features and matches
+  double seconds_reading = 0;  // the controller: features and matches
   double seconds_mapping = 0;
   double seconds_writing = 0;
-  MappingGroundTruthScores ground_truth;  // MapWorkspace, when WS/gt/ exists
+  MappingGroundTruthScores ground_truth;  // the controller, when the input has ground truth
   std::vector<std::string> messages;
   std::string ToJson() const;
   std::string Brief() const;
@@ -107,7 +100,7 @@ struct MappingSummary {
 struct MappingResult {
   std::vector<Reconstruction> models;  // largest first; only registered images carry poses
   MappingSummary summary;
-  // kAuto when both mappers ran: the models of the one not kept (WS/sparse/NAME/0, ...).
+  // kAuto when both mappers ran: the models of the one not kept.
   std::string alternative_mapper;
   std::vector<Reconstruction> alternative_models;
 };
@@ -128,34 +121,5 @@ MappingResult TriangulateWithKnownPoses(const MatchSet& matches,
 // The cameras and unregistered images (keypoints as points2D) the mapper starts from.
 Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<FeatureSet>& features,
                                 const CameraOptions& camera);
-
-// Reads the workspace, maps, writes WS/sparse/ (see the file comment) and returns the summary.
-// Degenerate input (no initial pair, images that never register, several pieces) is reported in
-// the summary and written as far as it got; it is not an exception.
-MappingSummary MapWorkspace(const std::string& workspace_dir, const MappingOptions& options);
-
-// Where MapWorkspace reads and writes, for workspaces whose input lives elsewhere.
-struct MapWorkspaceLayout {
-  std::string features_dir;  // WS/features (NAME.feat)
-  std::string matches_path;  // WS/matches/matches.bin
-  std::string images_dir;    // WS/images (point colours; may not exist)
-  std::string gt_dir;        // WS/gt (scores against the true cameras; may not exist)
-  std::string sparse_dir;    // WS/sparse (output)
-  // A COLMAP model of known poses: triangulate against them instead of mapping ("" = map).
-  std::string known_poses_dir;
-  static MapWorkspaceLayout Below(const std::string& workspace);
-};
-MappingSummary MapWorkspace(const MapWorkspaceLayout& layout, const MappingOptions& options);
-
-// Writes models as DIR/0, DIR/1, ... (COLMAP text), DIR/points.ply and DIR/N/points.ply
-// (coloured from images_dir when it is not empty and holds the images) and DIR/summary.json,
-// replacing what DIR held.
-void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction>* models,
-                       const MappingSummary& summary, const std::string& images_dir);
-
-// Point colours: the mean of the image pixels at each point's observations. Images that cannot
-// be read are skipped (LogWarning). Returns the number of images read.
-size_t ColorPointsFromImages(const std::string& images_dir, Reconstruction* reconstruction,
-                             int num_threads = -1);
 
 }  // namespace mvr

@@ -14,7 +14,7 @@
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/ply.h"
-#include "mvr/sfm/mapping.h"
+#include "mvr/pipeline/sparse_controller.h"
 #include "sfm_test_scenes.h"
 #include "test_support.h"
 
@@ -23,11 +23,11 @@ namespace fs = std::filesystem;
 namespace mvr {
 namespace {
 
-MappingOptions Known() {
-  MappingOptions o;
-  o.camera.model = "SIMPLE_RADIAL";
-  o.camera.params = {500, 320, 240, 0};
-  o.num_threads = 2;
+MapWorkspaceOptions Known() {
+  MapWorkspaceOptions o;
+  o.mapping.camera.model = "SIMPLE_RADIAL";
+  o.mapping.camera.params = {500, 320, 240, 0};
+  o.mapping.num_threads = 2;
   return o;
 }
 
@@ -52,13 +52,13 @@ test::SyntheticSfmInput MakeWorkspace(const std::string& ws, bool with_images) {
   return input;
 }
 
-TEST(MapWorkspace, WritesModelsPointsAndSummary) {
+TEST(SparseController, WritesModelsPointsAndSummary) {
   test::TempDir dir;
   const std::string ws = dir.path();
   MakeWorkspace(ws, true);
   // A stale model from an earlier run must not survive.
   fs::create_directories(ws + "/sparse/7");
-  const MappingSummary s = MapWorkspace(ws, Known());
+  const MappingSummary s = MapWorkspace(Workspace(ws), Known());
   ASSERT_TRUE(s.success) << s.Brief();
   EXPECT_FALSE(fs::exists(ws + "/sparse/7"));
   const Reconstruction model = ReadColmapText(ws + "/sparse/0");
@@ -102,7 +102,7 @@ TEST(MapWorkspace, WritesModelsPointsAndSummary) {
   EXPECT_LT(j["ground_truth"]["rotation_error_deg_median"].get<double>(), 0.1);
 }
 
-TEST(MapWorkspace, ExifFocalLengthsArePriorsAndGroupTheCameras) {
+TEST(SparseController, ExifFocalLengthsArePriorsAndGroupTheCameras) {
   test::TempDir dir;
   const std::string ws = dir.path();
   const test::SyntheticSfmInput input = MakeWorkspace(ws, true);
@@ -117,9 +117,9 @@ TEST(MapWorkspace, ExifFocalLengthsArePriorsAndGroupTheCameras) {
     image->setExifData(data);
     image->writeMetadata();
   }
-  MappingOptions o;
-  o.num_threads = 2;
-  const MappingSummary s = MapWorkspace(ws, o);
+  MapWorkspaceOptions o;
+  o.mapping.num_threads = 2;
+  const MappingSummary s = MapWorkspace(Workspace(ws), o);
   ASSERT_TRUE(s.success) << s.Brief();
   ASSERT_EQ(s.models[0].num_registered, 10u);
   ASSERT_EQ(s.models[0].cameras.size(), 2u);  // one per body
@@ -127,35 +127,19 @@ TEST(MapWorkspace, ExifFocalLengthsArePriorsAndGroupTheCameras) {
     EXPECT_NEAR(c.MeanFocalLength() / 500.0, 1.0, 0.01);
   }
   // Without EXIF use, one camera for the one image size.
-  o.camera.use_exif = false;
-  const MappingSummary plain = MapWorkspace(ws, o);
+  o.mapping.camera.use_exif = false;
+  const MappingSummary plain = MapWorkspace(Workspace(ws), o);
   ASSERT_TRUE(plain.success);
   EXPECT_EQ(plain.models[0].cameras.size(), 1u);
 }
 
-TEST(MappingInput, PriorFocalLengthsStartTheCameras) {
-  const test::SyntheticSfmInput input =
-      test::MakeSfmInput(test::MakeOrbitGroundTruth(4, 300, 500, 640, 480, 1), {});
-  CameraOptions c;
-  c.prior_focal_px[input.matches.image_names[0]] = 480;
-  c.camera_group[input.matches.image_names[0]] = "x";
-  const Reconstruction rec = MakeMappingInput(input.matches, input.features, c);
-  ASSERT_EQ(rec.NumCameras(), 2u);  // the image with a prior and the three without
-  const Camera& first = rec.GetCamera(rec.GetImage(1).camera_id);
-  EXPECT_TRUE(first.has_prior_focal_length);
-  EXPECT_DOUBLE_EQ(first.MeanFocalLength(), 480.0);
-  const Camera& other = rec.GetCamera(rec.GetImage(2).camera_id);
-  EXPECT_FALSE(other.has_prior_focal_length);
-  EXPECT_DOUBLE_EQ(other.MeanFocalLength(), 1.2 * 640);
-}
-
-TEST(MapWorkspace, AnUnreadableFeatureFileLeavesThatImageOut) {
+TEST(SparseController, AnUnreadableFeatureFileLeavesThatImageOut) {
   test::TempDir dir;
   const std::string ws = dir.path();
   const test::SyntheticSfmInput input = MakeWorkspace(ws, false);
   const std::string victim = input.matches.image_names[4];
   WriteStringAtomic(ws + "/features/" + victim + ".feat", "not a feature file");
-  const MappingSummary s = MapWorkspace(ws, Known());
+  const MappingSummary s = MapWorkspace(Workspace(ws), Known());
   ASSERT_TRUE(s.success) << s.Brief();
   ASSERT_EQ(s.unregistered.size(), 1u);
   EXPECT_EQ(s.unregistered[0], victim);
@@ -167,10 +151,10 @@ TEST(MapWorkspace, AnUnreadableFeatureFileLeavesThatImageOut) {
   EXPECT_TRUE(fs::exists(ws + "/sparse/points.ply"));
 }
 
-TEST(MapWorkspace, MissingMatchesIsAnInputError) {
+TEST(SparseController, MissingMatchesIsAnInputError) {
   test::TempDir dir;
   try {
-    MapWorkspace(dir.path(), Known());
+    MapWorkspace(Workspace(dir.path()), Known());
     FAIL() << "no exception";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("matches.bin"), std::string::npos);
