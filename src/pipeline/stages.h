@@ -12,7 +12,7 @@
 #include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage.h"
-#include "mvr/stereo/stereo_pipeline.h"
+#include "mvr/pipeline/stereo_controller.h"
 #include "option_table.h"
 
 namespace mvr::internal {

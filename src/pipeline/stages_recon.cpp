@@ -16,6 +16,7 @@
 #include "mvr/matching/matching.h"
 #include "mvr/pipeline/matching_controller.h"
 #include "mvr/pipeline/sparse_controller.h"
+#include "mvr/pipeline/stereo_controller.h"
 #include "mvr/pipeline/workspace.h"
 #include "mvr/sfm/mapping.h"
 #include "mvr/stereo/stereo_pipeline.h"
@@ -503,11 +504,8 @@ class StereoStage : public Stage {
     return {true, "stereo pairs given"};
   }
   void Run(const Workspace& ws, StageReport* report) override {
-    StereoWorkspaceLayout layout = StereoWorkspaceLayout::Below(ws.root());
-    layout.images_dir = ws.ImagesDir();
-    layout.stereo_pairs_path = pairs_ == "model" ? std::string() : ws.StereoPairsPath();
-    layout.gt_dir = ws.GtDir();
-    const StereoWorkspaceSummary s = RunStereoWorkspace(layout, options_);
+    const StereoWorkspaceSummary s =
+        RunStereoWorkspace(ws, options_, /*use_given_pairs=*/pairs_ != "model");
     report->counts["pairs"] = static_cast<double>(s.pairs.size());
     report->counts["failed_pairs"] = static_cast<double>(s.num_failed);
     report->counts["fused_points"] = static_cast<double>(s.fusion.num_output_points);

@@ -1,6 +1,8 @@
-mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline mvr::features mvr::matching mvr::synth mvr::io
+mvr_test(pipeline_test LABELS unit
+         DEPS mvr::pipeline mvr::features mvr::matching mvr::stereo mvr::synth mvr::io
+              nlohmann_json::nlohmann_json
          SOURCES pipeline_test.cpp report_graphics_test.cpp features_controller_test.cpp
-                 matching_controller_test.cpp)
+                 matching_controller_test.cpp stereo_controller_test.cpp)
 if(TARGET pipeline_test)
   target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/features)
 endif()
@@ -42,3 +44,5 @@ if(TARGET sparse_controller_test)
   target_include_directories(sparse_controller_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/sfm)
   add_dependencies(sparse_controller_test mvrecon)
 endif()
+mvr_test(stereo_controller_accuracy_test LABELS accuracy DEPS mvr::pipeline mvr::synth mvr::io
+         SOURCES stereo_controller_accuracy_test.cpp TIMEOUT 1800)

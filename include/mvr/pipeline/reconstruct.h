@@ -27,8 +27,8 @@
 #include "mvr/hull/run_hull.h"
 #include "mvr/pipeline/pipeline.h"
 #include "mvr/pipeline/stage_options.h"
+#include "mvr/pipeline/stereo_controller.h"
 #include "mvr/pipeline/workspace.h"
-#include "mvr/stereo/stereo_pipeline.h"
 
 namespace mvr {
 

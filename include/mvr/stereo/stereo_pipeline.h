@@ -1,5 +1,6 @@
-// The stereo stage: one rectified pair, or all pairs of a workspace, from image files to the output
-// folders. Each pair's folder holds
+// The stereo stage in memory: one rectified pair, or a pair of an SfM model rectified here, from
+// images to disparity, depth and points; pairs chosen from a model. The stereo stage's controller
+// (pipeline/stereo_controller.h) reads the workspace and writes, per pair, a folder holding
 //   disparity.pfm   disparity of the left view (COLMAP-style top-left origin in memory, invalid
 //                   pixels NaN), disparity.png its colour map;
 //   depth.pfm       z-depth (when the calibration is known), depth.png its colour map;
@@ -12,6 +13,9 @@
 #include <string>
 #include <vector>
 
+#include "mvr/core/bitmap.h"
+#include "mvr/core/reconstruction.h"
+#include "mvr/io/ply.h"
 #include "mvr/stereo/fusion.h"
 #include "mvr/stereo/rectification.h"
 #include "mvr/stereo/stereo_matcher.h"
@@ -41,20 +45,24 @@ struct StereoPairSummary {
   size_t num_points = 0;  // points.ply
 };
 
-// Matches a rectified pair of image files and writes out_dir (see above). Throws InputError when
-// an image cannot be read or the two differ in size (the message names both files).
-StereoPairSummary RunStereoPair(const std::string& left_path, const std::string& right_path,
-                                const std::string& out_dir, const StereoPairOptions& options);
+// What a pair gives in memory: the disparity of the left view, and with a known calibration its
+// depth and points. The stereo stage's controller (pipeline/stereo_controller.h) writes them.
+struct StereoPairProducts {
+  BitmapF disparity;                         // COLMAP-style top-left origin, invalid pixels NaN
+  BitmapU8 colour;                           // the (rectified) left image
+  BitmapU8 left_rectified, right_rectified;  // when rectified here (summary.rectified)
+  BitmapF depth;                             // z-depth when summary.has_depth
+  bool has_points = false;                   // has_depth and options.write_point_cloud
+  PlyData points;                            // the coloured points of the valid depths
+  StereoCalibration calibration;
+  Rigid3d left_from_world;
+};
 
-// Writes a pair's output folder from its results (images, depth, points; not stereo.json);
-// `colour` is the (rectified) left image. Sets summary->output_dir.
-void WriteStereoPairOutputs(const std::string& out_dir, const BitmapF& disparity,
-                            const BitmapU8& colour, const StereoPairOptions& options,
-                            const Rigid3d& left_from_world, StereoPairSummary* summary,
-                            BitmapF* depth_out = nullptr);
-// Writes summary.output_dir/stereo.json. Called once the summary is final (success set), so the
-// file never says a pair failed that succeeded.
-void WriteStereoPairSummary(const StereoPairSummary& summary);
+// Matches a rectified pair: the two must have one size (InputError naming summary->left_path and
+// summary->right_path otherwise); an unknown principal point of a valid calibration is the image
+// centre. Fills the summary's size, stats, calibration, depth and point counts (not success).
+StereoPairProducts ComputeStereoPair(const BitmapU8& left, const BitmapU8& right,
+                                     const StereoPairOptions& options, StereoPairSummary* summary);
 
 // "LEFT RIGHT [BASELINE]" lines; '#' comments and empty lines are skipped. Throws InputError
 // naming the file and line.
@@ -81,37 +89,25 @@ struct StereoWorkspaceOptions {
   void Check() const;
 };
 
-struct StereoWorkspaceSummary {
-  std::string model_dir;     // where the cameras came from ("" if none)
-  bool given_pairs = false;  // stereo_pairs.txt (rectified) rather than pairs of the model
-  std::vector<StereoPairSummary> pairs;
-  size_t num_failed = 0;
-  FusionSummary fusion;
-  std::string fused_path;
-  double total_ms = 0;
+// Pairs of an SfM model: each registered image with its best partner (most shared points among
+// those with a usable triangulation angle and a similar viewing direction), best first, at most
+// options.max_pairs.
+struct StereoPairChoice {
+  image_t image_id1, image_id2;
+  double score;  // shared points
 };
+std::vector<StereoPairChoice> SelectStereoPairs(const Reconstruction& model,
+                                                const StereoWorkspaceOptions& options);
 
-// Runs every pair of the workspace WS: WS/stereo_pairs.txt (rectified pairs, images in WS/images/,
-// cameras from WS/gt/ or WS/sparse/) or, without it, neighbouring pairs of the SfM model in
-// WS/sparse/ (rectified here). Writes WS/stereo/<pair>/..., WS/stereo/fused.ply and
-// WS/stereo/stereo.json. A pair that fails is reported and skipped. Throws InputError if the
-// workspace has neither pairs nor a model.
-StereoWorkspaceSummary RunStereoWorkspace(const std::string& workspace,
-                                          const StereoWorkspaceOptions& options);
-
-// Where RunStereoWorkspace reads and writes, for workspaces whose input lives elsewhere.
-struct StereoWorkspaceLayout {
-  std::string images_dir;         // WS/images
-  std::string stereo_pairs_path;  // WS/stereo_pairs.txt (may not exist)
-  std::string gt_dir;             // WS/gt (cameras of given pairs; may not exist)
-  std::string sparse_dir;         // WS/sparse (the SfM model, or sparse/0)
-  std::string output_dir;         // WS/stereo
-  static StereoWorkspaceLayout Below(const std::string& workspace);
-};
-StereoWorkspaceSummary RunStereoWorkspace(const StereoWorkspaceLayout& layout,
-                                          const StereoWorkspaceOptions& options);
-
-std::string StereoPairSummaryToJson(const StereoPairSummary& summary);
-std::string StereoWorkspaceSummaryToJson(const StereoWorkspaceSummary& summary);
+// One pair of images of `model` (by name), in memory. given_rectified: the images are a
+// rectified pair (stereo_pairs.txt; `baseline` as given there, 0 = from the poses), with depth
+// when both have poses in the model; else both must be registered and are rectified here. The
+// disparity range comes from the model's points where options.range_from_scene allows it.
+// `matcher` keeps its buffers across pairs. Throws when the pair cannot be matched.
+StereoPairProducts ComputeModelStereoPair(const Reconstruction& model, const std::string& left_name,
+                                          const std::string& right_name, BitmapU8 left,
+                                          BitmapU8 right, bool given_rectified, double baseline,
+                                          const StereoWorkspaceOptions& options,
+                                          StereoMatcher* matcher, StereoPairSummary* summary);
 
 }  // namespace mvr
