@@ -6,7 +6,7 @@
 
 #include "commands.h"
 #include "mvr/core/logging.h"
-#include "mvr/hull/run_hull.h"
+#include "mvr/pipeline/hull_controller.h"
 #include "stage_command.h"
 
 namespace mvr::tools {

@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/camera.h"
-#include "mvr/hull/run_hull.h"
 #include "mvr/pipeline/colmap_compare.h"
+#include "mvr/pipeline/hull_controller.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage.h"
 #include "mvr/pipeline/stereo_controller.h"

@@ -8,12 +8,12 @@
 #include "mvr/core/string_util.h"
 #include "mvr/eval/pose_metrics.h"
 #include "mvr/eval/stereo_metrics.h"
-#include "mvr/hull/run_hull.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/pfm.h"
 #include "mvr/io/ply.h"
 #include "mvr/matching/matching.h"
+#include "mvr/pipeline/hull_controller.h"
 #include "mvr/pipeline/matching_controller.h"
 #include "mvr/pipeline/sparse_controller.h"
 #include "mvr/pipeline/stereo_controller.h"
@@ -23,6 +23,7 @@
 #include "mvr/synth/scene.h"
 #include "option_table.h"
 #include "stages.h"
+#include "truth_scoring.h"
 
 namespace fs = std::filesystem;
 
@@ -598,27 +599,19 @@ class HullStage : public Stage {
     o.out_dir = ws.HullDir();
     // The true mesh lives in the ground-truth frame; the hull in the frame of our model. The
     // truth is brought into the model's frame by the similarity that aligns the cameras.
-    const fs::path truth = fs::path(ws.GtDir()) / "object_mesh.ply";
-    if (fs::exists(truth) && HasGroundTruthModel(ws)) {
+    const fs::path truth_path = fs::path(ws.GtDir()) / "object_mesh.ply";
+    TruthMesh truth;
+    bool have_truth = false;
+    if (fs::exists(truth_path) && HasGroundTruthModel(ws)) {
       try {
-        const Reconstruction gt = ReadColmapText(ws.GtDir());
-        const Reconstruction est = ReadColmapModel(o.model_dir);
-        const ModelComparison c = CompareModels(gt, est);
-        if (c.aligned) {
-          const Sim3d est_from_gt = c.gt_from_est.Inverse();
-          PlyData mesh = ReadPly(truth.string());
-          for (Eigen::Vector3f& v : mesh.vertices) {
-            v = (est_from_gt * v.cast<double>()).cast<float>();
-          }
-          mesh.normals.clear();
-          o.truth_mesh = (fs::path(ws.HullDir()) / "truth_in_model_frame.ply").string();
-          WritePly(o.truth_mesh, mesh);
-        }
+        have_truth = TruthMeshInModelFrame(ReadColmapText(ws.GtDir()), ReadColmapModel(o.model_dir),
+                                           ReadPly(truth_path.string()), &truth.mesh);
+        truth.source = truth_path.string() + " (in the model's frame)";
       } catch (const Error& e) {
         report->warnings.push_back(std::string("true mesh not used: ") + e.what());
       }
     }
-    const HullRunSummary s = RunHull(o);
+    const HullRunSummary s = RunHull(o, have_truth ? &truth : nullptr);
     report->counts["views"] = static_cast<double>(s.num_views);
     report->counts["triangles"] = static_cast<double>(s.topology.num_faces);
     report->counts["watertight"] = s.topology.IsWatertight();

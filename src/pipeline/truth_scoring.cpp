@@ -30,4 +30,27 @@ MappingGroundTruthScores ScoreSparseModel(const Reconstruction& gt, const Recons
   return g;
 }
 
+bool ScoreHull(const PlyData& hull, const TruthMesh& truth, const MeshComparisonOptions& options,
+               MeshComparison* comparison, std::string* warning) {
+  if (hull.faces.empty() || truth.mesh.faces.empty()) {
+    *warning = hull.faces.empty() ? "the hull is empty: not evaluated"
+                                  : truth.source + " has no faces: not evaluated";
+    LogWarning("hull: {}", *warning);
+    return false;
+  }
+  *comparison = CompareMeshes(hull, truth.mesh, options);
+  return true;
+}
+
+bool TruthMeshInModelFrame(const Reconstruction& gt, const Reconstruction& model, PlyData mesh,
+                           PlyData* in_model_frame) {
+  const ModelComparison c = CompareModels(gt, model);
+  if (!c.aligned) return false;
+  const Sim3d model_from_gt = c.gt_from_est.Inverse();
+  for (Eigen::Vector3f& v : mesh.vertices) v = (model_from_gt * v.cast<double>()).cast<float>();
+  mesh.normals.clear();
+  *in_model_frame = std::move(mesh);
+  return true;
+}
+
 }  // namespace mvr::internal

@@ -5,7 +5,3 @@ mvr_test(hull_test LABELS unit DEPS mvr::hull mvr::eval mvr::io
 mvr_test(hull_cli_test LABELS unit DEPS mvr::hull mvr::eval mvr::io nlohmann_json::nlohmann_json
          SOURCES hull_cli_test.cpp)
 add_dependencies(hull_cli_test mvrecon)
-# Rendered scenes with masks against their true object meshes (renders them once into
-# build/fixtures/synth).
-mvr_test(hull_accuracy_test LABELS accuracy TIMEOUT 3600 DEPS mvr::hull mvr::synth
-         SOURCES hull_accuracy_test.cpp)

@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "mvr/hull/run_hull.h"
+#include "mvr/pipeline/hull_controller.h"
 #include "mvr/pipeline/pipeline.h"
 #include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/stereo_controller.h"

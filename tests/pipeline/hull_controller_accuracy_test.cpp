@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <ostream>
 
-#include "mvr/hull/run_hull.h"
+#include "mvr/pipeline/hull_controller.h"
 #include "mvr/synth/renderer.h"
 #include "test_support.h"
 
