@@ -8,11 +8,11 @@
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/camera.h"
-#include "mvr/hull/run_hull.h"
 #include "mvr/pipeline/colmap_compare.h"
+#include "mvr/pipeline/hull_controller.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage.h"
-#include "mvr/stereo/stereo_pipeline.h"
+#include "mvr/pipeline/stereo_controller.h"
 #include "option_table.h"
 
 namespace mvr::internal {

@@ -8,18 +8,22 @@
 #include "mvr/core/string_util.h"
 #include "mvr/eval/pose_metrics.h"
 #include "mvr/eval/stereo_metrics.h"
-#include "mvr/features/batch.h"
-#include "mvr/hull/run_hull.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/pfm.h"
 #include "mvr/io/ply.h"
 #include "mvr/matching/matching.h"
+#include "mvr/pipeline/hull_controller.h"
+#include "mvr/pipeline/matching_controller.h"
+#include "mvr/pipeline/sparse_controller.h"
+#include "mvr/pipeline/stereo_controller.h"
+#include "mvr/pipeline/workspace.h"
 #include "mvr/sfm/mapping.h"
 #include "mvr/stereo/stereo_pipeline.h"
 #include "mvr/synth/scene.h"
 #include "option_table.h"
 #include "stages.h"
+#include "truth_scoring.h"
 
 namespace fs = std::filesystem;
 
@@ -109,7 +113,7 @@ StageDecision NeedsTwoImages(const Workspace& ws) {
   if (ws.input().kind == InputKind::kScene) return {true, ""};  // rendered before it runs
   const size_t images =
       fs::is_directory(ws.ImagesDir()) ? ListImageFiles(ws.ImagesDir()).size() : 0;
-  const size_t features = ListFeatureImages(ws.root()).size();
+  const size_t features = ws.ListFeatureImages().size();
   if (std::max(images, features) >= 2) return {true, ""};
   return {false, fmt::format("fewer than 2 images ({} in {}, {} feature files in {})", images,
                              ws.ImagesDir(), features, ws.FeaturesDir())};
@@ -213,7 +217,7 @@ class MatchingStage : public Stage {
   void Run(const Workspace& ws, StageReport* report) override {
     MatchWorkspaceOptions o = options_;
     MatchingOptions& m = o.matching;
-    const std::vector<std::string> names = ListFeatureImages(ws.root());
+    const std::vector<std::string> names = ws.ListFeatureImages();
     const size_t n = names.size();
     const bool ordered = ReadManifest(ws).value("ordered_sequence", false);
     std::string mode = pairs_;
@@ -238,8 +242,7 @@ class MatchingStage : public Stage {
     std::string source;
     if (KnownCamera(ws, *context_.options, &camera, &source)) m.cameras = {camera};
     if (o.debug_pairs.empty() && names.size() >= 2) o.debug_pairs = {{names[0], names[1]}};
-    o.images_dir = ws.ImagesDir();
-    const MatchingSummary s = MatchWorkspace(ws.root(), o);
+    const MatchingSummary s = MatchWorkspace(ws, o);
     report->counts["images"] = static_cast<double>(n);
     report->counts["pairs_tested"] = static_cast<double>(s.pair_selection.num_pairs);
     report->counts["pairs_verified"] = static_cast<double>(s.num_pairs_verified);
@@ -367,16 +370,14 @@ class SparseStage : public Stage {
       o.camera.model = CameraModelName(camera.model_id);
       o.camera.params = camera.params;
     }
-    MapWorkspaceLayout layout = MapWorkspaceLayout::Below(ws.root());
-    layout.images_dir = ws.ImagesDir();
-    layout.gt_dir = ws.GtDir();
-    layout.known_poses_dir = KnownPosesDir(ws);
-    if (!layout.known_poses_dir.empty()) {
-      LogInfo("sparse: known poses in {}: triangulating instead of mapping",
-              layout.known_poses_dir);
+    MapWorkspaceOptions wo;
+    wo.mapping = o;
+    wo.known_poses_dir = KnownPosesDir(ws);
+    if (!wo.known_poses_dir.empty()) {
+      LogInfo("sparse: known poses in {}: triangulating instead of mapping", wo.known_poses_dir);
     }
-    const MappingSummary s = MapWorkspace(layout, o);
-    report->counts["known_poses"] = !layout.known_poses_dir.empty();
+    const MappingSummary s = MapWorkspace(ws, wo);
+    report->counts["known_poses"] = !wo.known_poses_dir.empty();
     report->counts["images"] = static_cast<double>(s.num_images);
     report->counts["models"] = static_cast<double>(s.models.size());
     report->counts["loop_closing"] = o.loop_closing;
@@ -504,11 +505,8 @@ class StereoStage : public Stage {
     return {true, "stereo pairs given"};
   }
   void Run(const Workspace& ws, StageReport* report) override {
-    StereoWorkspaceLayout layout = StereoWorkspaceLayout::Below(ws.root());
-    layout.images_dir = ws.ImagesDir();
-    layout.stereo_pairs_path = pairs_ == "model" ? std::string() : ws.StereoPairsPath();
-    layout.gt_dir = ws.GtDir();
-    const StereoWorkspaceSummary s = RunStereoWorkspace(layout, options_);
+    const StereoWorkspaceSummary s =
+        RunStereoWorkspace(ws, options_, /*use_given_pairs=*/pairs_ != "model");
     report->counts["pairs"] = static_cast<double>(s.pairs.size());
     report->counts["failed_pairs"] = static_cast<double>(s.num_failed);
     report->counts["fused_points"] = static_cast<double>(s.fusion.num_output_points);
@@ -601,27 +599,19 @@ class HullStage : public Stage {
     o.out_dir = ws.HullDir();
     // The true mesh lives in the ground-truth frame; the hull in the frame of our model. The
     // truth is brought into the model's frame by the similarity that aligns the cameras.
-    const fs::path truth = fs::path(ws.GtDir()) / "object_mesh.ply";
-    if (fs::exists(truth) && HasGroundTruthModel(ws)) {
+    const fs::path truth_path = fs::path(ws.GtDir()) / "object_mesh.ply";
+    TruthMesh truth;
+    bool have_truth = false;
+    if (fs::exists(truth_path) && HasGroundTruthModel(ws)) {
       try {
-        const Reconstruction gt = ReadColmapText(ws.GtDir());
-        const Reconstruction est = ReadColmapModel(o.model_dir);
-        const ModelComparison c = CompareModels(gt, est);
-        if (c.aligned) {
-          const Sim3d est_from_gt = c.gt_from_est.Inverse();
-          PlyData mesh = ReadPly(truth.string());
-          for (Eigen::Vector3f& v : mesh.vertices) {
-            v = (est_from_gt * v.cast<double>()).cast<float>();
-          }
-          mesh.normals.clear();
-          o.truth_mesh = (fs::path(ws.HullDir()) / "truth_in_model_frame.ply").string();
-          WritePly(o.truth_mesh, mesh);
-        }
+        have_truth = TruthMeshInModelFrame(ReadColmapText(ws.GtDir()), ReadColmapModel(o.model_dir),
+                                           ReadPly(truth_path.string()), &truth.mesh);
+        truth.source = truth_path.string() + " (in the model's frame)";
       } catch (const Error& e) {
         report->warnings.push_back(std::string("true mesh not used: ") + e.what());
       }
     }
-    const HullRunSummary s = RunHull(o);
+    const HullRunSummary s = RunHull(o, have_truth ? &truth : nullptr);
     report->counts["views"] = static_cast<double>(s.num_views);
     report->counts["triangles"] = static_cast<double>(s.topology.num_faces);
     report->counts["watertight"] = s.topology.IsWatertight();

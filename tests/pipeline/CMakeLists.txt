@@ -1,4 +1,11 @@
-mvr_test(pipeline_test LABELS unit DEPS mvr::pipeline SOURCES pipeline_test.cpp report_graphics_test.cpp)
+mvr_test(pipeline_test LABELS unit
+         DEPS mvr::pipeline mvr::features mvr::matching mvr::stereo mvr::synth mvr::io
+              nlohmann_json::nlohmann_json
+         SOURCES pipeline_test.cpp report_graphics_test.cpp features_controller_test.cpp
+                 matching_controller_test.cpp stereo_controller_test.cpp)
+if(TARGET pipeline_test)
+  target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/features)
+endif()
 mvr_test(reconstruct_test LABELS accuracy DEPS mvr::pipeline mvr::io nlohmann_json::nlohmann_json
          SOURCES reconstruct_test.cpp TIMEOUT 900)
 if(TARGET reconstruct_test)
@@ -29,3 +36,17 @@ mvr_test(real_photos_test LABELS accuracy DEPS mvr::eval mvr::io SOURCES real_ph
 if(TARGET real_photos_test)
   add_dependencies(real_photos_test mvrecon)
 endif()
+# The sparse stage's controller on synthetic workspaces, and the map command (needs the binary).
+mvr_test(sparse_controller_test LABELS unit
+         DEPS mvr::pipeline mvr::sfm mvr::synth mvr::io nlohmann_json::nlohmann_json exiv2lib
+         SOURCES ../sfm/sfm_test_scenes.cpp sparse_controller_test.cpp)
+if(TARGET sparse_controller_test)
+  target_include_directories(sparse_controller_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/sfm)
+  add_dependencies(sparse_controller_test mvrecon)
+endif()
+mvr_test(stereo_controller_accuracy_test LABELS accuracy DEPS mvr::pipeline mvr::synth mvr::io
+         SOURCES stereo_controller_accuracy_test.cpp TIMEOUT 1800)
+# The hull stage's controller: rendered scenes with masks against their true object meshes
+# (renders them once into build/fixtures/synth).
+mvr_test(hull_accuracy_test LABELS accuracy TIMEOUT 3600 DEPS mvr::pipeline mvr::hull mvr::synth
+         SOURCES hull_controller_accuracy_test.cpp)
