@@ -281,9 +281,9 @@ class SparseStage : public Stage {
              "auto: the input's known_poses/ (a COLMAP model) when it has one; gt: the ground "
              "truth's poses (checks triangulation alone); off: always map; or a model folder")
         .Add("mapper", &mapper_, std::string("auto"),
-             "incremental, global, or auto (with known intrinsics, global where the incremental "
-             "mapper leaves connected views unregistered or gives several models; the better "
-             "model is kept)")
+             "incremental, global, or auto (with known focal lengths - given, EXIF or from the "
+             "view graph - global where the incremental mapper leaves connected views "
+             "unregistered or gives several models; the better model is kept)")
         .Choices({"incremental", "global", "auto"})
         .Add("loop_closing", &loop_closing_, std::string("auto"),
              "auto: unless the manifest says the path does not close a loop; on; off")
@@ -297,6 +297,9 @@ class SparseStage : public Stage {
         .Add("use_exif", &options_.camera.use_exif,
              "Without known intrinsics: EXIF focal lengths as priors, cameras grouped by make, "
              "model, size and focal length")
+        .Add("focal_from_view_graph", &options_.calibrate_from_view_graph,
+             "Without known intrinsics or EXIF: focal lengths from the verified pairs' "
+             "fundamental matrices where they agree (else the size-based guess)")
         .Add("single_camera", &options_.camera.single_camera,
              "One camera shared by the images of one size (false: one per image)")
         .Add("estimated_camera_model", &options_.camera.model,
