@@ -311,7 +311,9 @@ class Aggregation {
         w_(left.width),
         h_(left.height),
         rev_pad_(std::max(0, -range.min_d)),
-        rev_len_(w_ - 1 + range.min_d + rev_pad_ + range.dp + 1),
+        // Long enough for the kernels' reads (up to w - 1 + min_d + pad + dp) and for the
+        // reversed row itself (written up to pad + w - 1, beyond the reads when -min_d > dp).
+        rev_len_(std::max(w_ - 1 + range.min_d + rev_pad_ + range.dp + 1, rev_pad_ + w_)),
         diagonals_(options.num_paths == 8),
         subpixel_(options.subpixel == SubpixelFit::kParabola      ? 1
                   : options.subpixel == SubpixelFit::kEquiangular ? 2

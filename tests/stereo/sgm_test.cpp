@@ -197,6 +197,28 @@ TEST(Sgm, NegativeMinimumDisparity) {
   EXPECT_GT(good, 0.95 * n);
 }
 
+// A range far below zero and narrower than its offset (the right image's reversed rows are padded
+// by -min_disparity, which here exceeds the disparity count): every kernel stays inside its
+// buffers (the sanitizer build checks) and finds the plane.
+TEST(Sgm, RangeFarBelowZeroAndNarrowerThanItsOffset) {
+  const SyntheticStereoPair p = Plane(120, 80, -40.5);
+  for (bool simd : {false, true}) {
+    SgmOptions o;
+    o.min_disparity = -48;
+    o.num_disparities = 16;
+    o.use_simd = simd;
+    const BitmapF d = ComputeSgmDisparity(p.left, p.right, o);
+    size_t n = 0, good = 0;
+    for (int y = 4; y < 76; ++y) {
+      for (int x = 4; x < 72; ++x) {
+        ++n;
+        good += std::abs(d(x, y) + 40.5f) < 0.25 ? 1 : 0;
+      }
+    }
+    EXPECT_GT(good, 0.9 * n) << (simd ? "simd" : "scalar");
+  }
+}
+
 TEST(Sgm, OcclusionsAreCaughtByTheLeftRightCheckAndFilled) {
   SyntheticStereoOptions so;
   so.width = 200;
