@@ -393,8 +393,8 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
     if (!ok[p]) {
       ++summary.num_pairs_failed;
       const std::string msg =
-          fmt::format("pair {} {} failed: {}", names[pairs[p].pair.image_id1 - 1],
-                      names[pairs[p].pair.image_id2 - 1], errors[p]);
+          fmt::format("pair {} {} failed: {}", names[all_pairs[p].pair.image_id1 - 1],
+                      names[all_pairs[p].pair.image_id2 - 1], errors[p]);
       LogWarning("{}", msg);
       summary.warnings.push_back(msg);
       continue;

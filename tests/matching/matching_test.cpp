@@ -212,6 +212,32 @@ TEST(Matching, ABadPairIsReportedAndTheRunGoesOn) {
   EXPECT_NE(summary.warnings[0].find("descriptor length"), std::string::npos);
 }
 
+// Pairs proposed by loop expansion fail like the others: reported with their own names (the
+// message once took the names from the first round's list, out of its range).
+TEST(Matching, AFailedPairOfTheLoopExpansionIsReportedByItsNames) {
+  Scene s = MakeScene(24, 1500, 5);
+  const int bad = 12;  // one descriptor more than keypoints: every pair with it fails
+  s.features.features[bad].keypoints.pop_back();
+  MatchingOptions o;
+  o.show_progress = false;
+  o.cameras = {s.model.GetCamera(1)};
+  o.pairs.mode = PairSelectionMode::kRetrieval;
+  o.pairs.retrieval.num_neighbors = 5;
+  o.pairs.expand_loops = true;
+  o.pairs.window = 2;
+  MatchingSummary summary;
+  const MatchSet m = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
+  EXPECT_GT(summary.pair_selection.num_expanded, 0);
+  EXPECT_GT(summary.num_pairs_failed, 0);
+  ASSERT_EQ(summary.warnings.size(), static_cast<size_t>(summary.num_pairs_failed));
+  for (const std::string& w : summary.warnings) {
+    EXPECT_NE(w.find(s.features.names[bad]), std::string::npos) << w;
+  }
+  for (const auto& p : m.pairs) {
+    EXPECT_TRUE(p.image_id1 != bad + 1 && p.image_id2 != bad + 1);
+  }
+}
+
 TEST(Matching, SequentialAndRetrievalSelectFewerPairs) {
   const Scene s = MakeScene(24, 1500, 5);
   MatchingOptions o;
