@@ -30,11 +30,10 @@ double MinimiseOverLogRange(const Cost& cost, double lo, double hi, int num_samp
   const int n = std::max(3, num_samples);
   int best = 0;
   double best_value = std::numeric_limits<double>::infinity();
-  std::vector<double> values(n);
   for (int k = 0; k < n; ++k) {
-    values[k] = cost(std::exp(a + (b - a) * k / (n - 1)));
-    if (values[k] < best_value) {
-      best_value = values[k];
+    const double value = cost(std::exp(a + (b - a) * k / (n - 1)));
+    if (value < best_value) {
+      best_value = value;
       best = k;
     }
   }

@@ -1,6 +1,7 @@
 #include "mvr/sfm/view_graph_calibration.h"
 
 #include <map>
+#include <set>
 
 #include <fmt/format.h>
 #include <Eigen/SVD>
@@ -98,13 +99,13 @@ ViewGraphCalibrationReport CalibrateFromViewGraph(const ViewGraphCalibrationOpti
   report.num_pairs_used = static_cast<int>(focal_pairs.size());
   const FocalEstimate estimate = EstimateFocalLengths(cameras, focal_pairs, options.focal);
   report.cameras = estimate.cameras;
-  std::map<camera_t, bool> changed;
+  std::set<camera_t> changed;
   for (size_t i = 0; i < cameras.size(); ++i) {
     if (estimate.cameras[i].num_pairs > 0) ++report.num_cameras_estimated;
     if (!estimate.cameras[i].reliable) continue;
     ++report.num_cameras_calibrated;
     input->GetCamera(report.camera_ids[i]).SetFocalLength(estimate.cameras[i].focal);
-    changed[report.camera_ids[i]] = true;
+    changed.insert(report.camera_ids[i]);
   }
   report.all_calibrated = report.num_cameras_calibrated == static_cast<int>(cameras.size());
   if (changed.empty()) return report;
