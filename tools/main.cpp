@@ -5,6 +5,7 @@
 
 #include "command.h"
 #include "commands.h"
+#include "mvr/core/cpu.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/io/atomic_file.h"
@@ -71,6 +72,11 @@ int main(int argc, char** argv) {
   bool quiet = false;
   app.add_flag("-v,--verbose", verbose, "More log output (-v debug)");
   app.add_flag("-q,--quiet", quiet, "Errors only, no progress display");
+  std::string isa;
+  app.add_option("--isa", isa,
+                 "Widest SIMD kernel path to use: scalar, avx2 or avx512 (default: the widest "
+                 "the CPU runs; the environment variable MVR_ISA does the same)")
+      ->check(CLI::IsMember({"scalar", "avx2", "avx512"}));
 
   std::vector<std::pair<CLI::App*, RunFn>> commands;
   for (const CommandEntry& entry : kCommands) {
@@ -87,6 +93,12 @@ int main(int argc, char** argv) {
   mvr::SetLogLevel(quiet         ? mvr::LogLevel::kError
                    : verbose > 0 ? mvr::LogLevel::kDebug
                                  : mvr::LogLevel::kInfo);
+  if (!isa.empty()) {
+    mvr::Isa cap = mvr::Isa::kAvx512;
+    mvr::IsaFromName(isa, &cap);
+    mvr::SetIsaCap(cap);
+  }
+  mvr::LogDebug("{}", mvr::CpuIsaSummary());
   try {
     for (auto& [sub, run] : commands) {
       if (sub->parsed()) return run();

@@ -88,27 +88,6 @@ std::string Hasher::HexDigest() const {
   return buf;
 }
 
-bool CpuHasAvx2() {
-  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
-                          __builtin_cpu_supports("bmi2") && __builtin_cpu_supports("popcnt");
-  return has;
-}
-
-bool CpuHasAvx512bw() {
-  static const bool has = __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512f");
-  return has;
-}
-
-bool CpuHasAvx512() {
-  static const bool has = CpuHasAvx2() && CpuHasAvx512bw() && __builtin_cpu_supports("avx512vl");
-  return has;
-}
-
-bool CpuHasAvx512Popcnt() {
-  static const bool has = CpuHasAvx512() && __builtin_cpu_supports("avx512vpopcntdq");
-  return has;
-}
-
 const char* TwoViewConfigName(TwoViewConfig config) {
   switch (config) {
     case TwoViewConfig::kUndefined:

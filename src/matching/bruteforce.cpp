@@ -20,13 +20,6 @@ inline int RoundUp(int x, int m) {
   return (x + m - 1) / m * m;
 }
 
-bool CpuHasAvx512Vnni() {
-  static const bool has = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
-                          __builtin_cpu_supports("avx512vl") &&
-                          __builtin_cpu_supports("avx512vnni");
-  return has;
-}
-
 // Maps padded results (padding columns or distances of padding) back to "none".
 template <typename T>
 void CleanUp(T limit, int n, int n_other, NearestTwo<T>* r) {
@@ -78,10 +71,9 @@ void NearestTwoScalar(const T* a, int na, const T* b, int nb, int dim, NearestTw
 }  // namespace
 
 KernelIsa BestKernelIsa() {
-  static const KernelIsa isa = CpuHasAvx512Vnni() ? KernelIsa::kAvx512Vnni
-                               : CpuHasAvx2()     ? KernelIsa::kAvx2
-                                                  : KernelIsa::kScalar;
-  return isa;
+  return CpuHasAvx512Vnni() ? KernelIsa::kAvx512Vnni
+         : CpuHasAvx2()     ? KernelIsa::kAvx2
+                            : KernelIsa::kScalar;
 }
 
 const char* KernelIsaName(KernelIsa isa) {

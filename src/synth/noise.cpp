@@ -122,7 +122,7 @@ float OctaveStack::Eval(const Eigen::Vector3f& p, float footprint) const {
 
 void GradientNoiseBatch(const float* x, const float* y, const float* z, const uint32_t* seeds,
                         int n, float* out) {
-  static const bool avx2 = CpuHasAvx2();
+  const bool avx2 = CpuHasAvx2();
   int i = 0;
   if (avx2) {
     for (; i + 8 <= n; i += 8) GradientNoise8Avx2(x + i, y + i, z + i, seeds + i, out + i);
