@@ -32,5 +32,3 @@ BENCHMARK(BM_UndistortOpenCV);
 
 }  // namespace
 }  // namespace mvr
-
-BENCHMARK_MAIN();

@@ -129,5 +129,3 @@ BENCHMARK(BM_Harris)->Arg(1000)->Arg(2000)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace mvr
-
-BENCHMARK_MAIN();

@@ -138,5 +138,3 @@ BENCHMARK(BM_DensePointCarving256)->Unit(benchmark::kMillisecond)->UseRealTime()
 
 }  // namespace
 }  // namespace mvr
-
-BENCHMARK_MAIN();

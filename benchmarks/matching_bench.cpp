@@ -261,5 +261,3 @@ BENCHMARK(BM_ExhaustiveWorkspace)
 
 }  // namespace
 }  // namespace mvr
-
-BENCHMARK_MAIN();

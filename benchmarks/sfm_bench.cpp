@@ -166,5 +166,3 @@ BENCHMARK(BM_AbsolutePoseRansac)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace mvr
-
-BENCHMARK_MAIN();

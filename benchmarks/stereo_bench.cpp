@@ -117,5 +117,3 @@ BENCHMARK(BM_Stereo)
     ->MinTime(1.0);
 
 }  // namespace
-
-BENCHMARK_MAIN();

@@ -192,5 +192,3 @@ BENCHMARK(BM_GradientNoise8)->Arg(0)->Arg(1);
 
 }  // namespace
 }  // namespace mvr
-
-BENCHMARK_MAIN();

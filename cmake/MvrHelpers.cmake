@@ -92,9 +92,21 @@ function(mvr_test name)
                        WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 endfunction()
 
+# Runs the tests of an mvr_test target that match `filter` again with the SIMD kernels capped at
+# `isa` (the environment variable MVR_ISA, mvr/core/cpu.h), as "<test>.<isa>" with the unit
+# label: every kernel path is tested on a machine that has a wider one.
+function(mvr_test_isa name isa filter)
+  if(NOT TARGET ${name})
+    return()
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST TEST_SUFFIX ".${isa}" TEST_FILTER "${filter}"
+                       PROPERTIES LABELS unit TIMEOUT 600 ENVIRONMENT "MVR_ISA=${isa}"
+                       WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+endfunction()
+
 function(mvr_benchmark name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark mvr_build_flags)
+  add_executable(${name} ${ARG_SOURCES} ${PROJECT_SOURCE_DIR}/benchmarks/bench_main.cpp)
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} mvr::core benchmark::benchmark mvr_build_flags)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/benchmarks)
 endfunction()
