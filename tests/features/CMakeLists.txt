@@ -6,3 +6,6 @@ mvr_test(features_cli_test LABELS unit DEPS mvr::features mvr::io nlohmann_json:
 add_dependencies(features_cli_test mvrecon)
 mvr_test(features_colmap_test LABELS colmap DEPS mvr::features mvr::io
          SOURCES colmap_import_test.cpp)
+# The same tests on the narrower kernel paths.
+mvr_test_isa(features_test avx2 "Features.*")
+mvr_test_isa(features_test scalar "Features.*")

@@ -8,3 +8,6 @@ mvr_test(matching_cli_test LABELS unit DEPS mvr::matching mvr::synth mvr::io
 add_dependencies(matching_cli_test mvrecon)
 mvr_test(matching_colmap_test LABELS colmap DEPS mvr::matching mvr::synth mvr::io
          SOURCES colmap_match_test.cpp)
+# The same tests on the narrower kernel paths.
+mvr_test_isa(matching_test avx2 "BruteForceKernels.*:DescriptorMatcher.*")
+mvr_test_isa(matching_test scalar "BruteForceKernels.*:DescriptorMatcher.*")
