@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 #include "stereo/sgm_kernels.h"
 
@@ -321,14 +322,151 @@ void CostRowT(const CostRowArgs& a) {
   }
 }
 
+#if !(defined(__AVX512VPOPCNTDQ__) && defined(__AVX512BW__) && defined(__AVX512VL__))
+// Without vpopcnt, the 32-bit census costs from byte planes: the reversed right census row split
+// into its four bytes (plane b holds byte b of every word), so that 32 consecutive disparities are
+// 32 consecutive bytes of each plane. The Hamming weight is then the sum of four byte-wise
+// popcounts, each already in disparity order: no horizontal sums, packs or cross-lane shuffles
+// (which the dword layout needs, and which are slow on some AVX2 CPUs), and about a third fewer
+// instructions per cost.
+struct CensusPlanes32 {
+  const uint8_t* p[4];
+};
+
+// Splits n words (n a multiple of 8) into four byte planes.
+inline void SplitBytePlanes(const uint32_t* words, int n, uint8_t* const* planes) {
+  const __m256i group = _mm256_setr_epi8(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15, 0, 4,
+                                         8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15);
+  // After the in-lane grouping, dwords (lane 0: b0 b1 b2 b3 | lane 1: b0 b1 b2 b3) -> qwords
+  // b0..b3.
+  const __m256i order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+  for (int i = 0; i < n; i += 8) {
+    const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(words + i));
+    const __m256i q = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(v, group), order);
+    const __m128i lo = _mm256_castsi256_si128(q), hi = _mm256_extracti128_si256(q, 1);
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[0] + i), lo);
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[1] + i), _mm_unpackhi_epi64(lo, lo));
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[2] + i), hi);
+    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[3] + i), _mm_unpackhi_epi64(hi, hi));
+  }
+}
+
+inline __m128i PopcountBytes128(__m128i v) {
+  const __m128i lut = _mm_setr_epi8(0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4);
+  const __m128i low = _mm_set1_epi8(0x0F);
+  return _mm_add_epi8(_mm_shuffle_epi8(lut, _mm_and_si128(v, low)),
+                      _mm_shuffle_epi8(lut, _mm_and_si128(_mm_srli_epi16(v, 4), low)));
+}
+
+// Hamming weights (x2) of disparities j..j+31 against the left word whose bytes are cl[0..3]
+// (of which the first kPlanes are used: the 5x5 census has no fourth byte).
+template <int kPlanes>
+inline __m256i Hamming32x32Planes(const CensusPlanes32& r, int j, const __m256i* cl) {
+  __m256i sum = _mm256_setzero_si256();
+  for (int b = 0; b < kPlanes; ++b) {
+    const __m256i v =
+        _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.p[b] + j)), cl[b]);
+    sum = _mm256_add_epi8(sum, PopcountBytes(v));
+  }
+  return _mm256_add_epi8(sum, sum);
+}
+
+template <int kPlanes>
+inline __m128i Hamming32x16Planes(const CensusPlanes32& r, int j, const __m256i* cl) {
+  __m128i sum = _mm_setzero_si128();
+  for (int b = 0; b < kPlanes; ++b) {
+    const __m128i v = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(r.p[b] + j)),
+                                    _mm256_castsi256_si128(cl[b]));
+    sum = _mm_add_epi8(sum, PopcountBytes128(v));
+  }
+  return _mm_add_epi8(sum, sum);
+}
+
+template <int kPlanes>
+void CostRowCensus32Planes(const CostRowArgs& a) {
+  const int w = a.width, dp = a.dp;
+  // Every word the row reads: base + k for base <= w - 1 + min_disparity + rev_pad, k < dp.
+  const int n = (w + a.min_disparity + a.rev_pad + dp + 7) / 8 * 8;
+  thread_local std::vector<uint8_t> storage;
+  if (storage.size() < 4 * static_cast<size_t>(n)) storage.resize(4 * static_cast<size_t>(n));
+  uint8_t* planes[4] = {storage.data(), storage.data() + n, storage.data() + 2 * n,
+                        storage.data() + 3 * n};
+  // The last block of 8 may reach past the caller's row (its length is only a bound on reads).
+  const int whole = (w + a.min_disparity + a.rev_pad + dp) / 8 * 8;
+  SplitBytePlanes(a.census32_right_rev, whole, planes);
+  for (int i = whole; i < w + a.min_disparity + a.rev_pad + dp; ++i) {
+    const uint32_t v = a.census32_right_rev[i];
+    for (int b = 0; b < 4; ++b) planes[b][i] = static_cast<uint8_t>(v >> (8 * b));
+  }
+  const CensusPlanes32 r{{planes[0], planes[1], planes[2], planes[3]}};
+  const __m256i lane32 =
+      _mm256_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
+                       22, 23, 24, 25, 26, 27, 28, 29, 30, 31);
+  const __m256i invalid = _mm256_set1_epi8(static_cast<char>(a.invalid_cost));
+  // Lanes outside [first, last] of a block of 32 (or 16) get invalid_cost.
+  auto mask32 = [&](__m256i c, int first, int last) {
+    if (first <= 0 && last >= 31) return c;
+    const __m256i f = _mm256_set1_epi8(static_cast<char>(std::max(first, 0)));
+    const __m256i l = _mm256_set1_epi8(static_cast<char>(std::min(last, 31)));
+    const __m256i outside =
+        _mm256_or_si256(_mm256_cmpgt_epi8(f, lane32), _mm256_cmpgt_epi8(lane32, l));
+    return _mm256_blendv_epi8(c, invalid, outside);
+  };
+  for (int x = 0; x < w; ++x) {
+    uint8_t* out = a.out + static_cast<size_t>(x) * dp;
+    const int base = w - 1 - x + a.min_disparity + a.rev_pad;
+    const uint32_t word = a.census32_left[x];
+    __m256i cl[4];
+    for (int b = 0; b < 4; ++b) cl[b] = _mm256_set1_epi8(static_cast<char>(word >> (8 * b)));
+    const int lo = KLo(x, w, a.min_disparity);
+    const int hi = KHi(x, a.min_disparity, a.num_disparities);
+    int k = 0;
+    if (lo == 0 && hi == dp - 1) {  // every lane valid: most pixels
+      for (; k + 32 <= dp; k += 32) {
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + k),
+                            Hamming32x32Planes<kPlanes>(r, base + k, cl));
+      }
+      if (k < dp) {
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + k),
+                         Hamming32x16Planes<kPlanes>(r, base + k, cl));
+      }
+      continue;
+    }
+    for (; k + 32 <= dp; k += 32) {
+      const int first = lo - k, last = hi - k;  // valid lanes of this block: [first, last]
+      const __m256i c = first > 31 || last < 0
+                            ? invalid
+                            : mask32(Hamming32x32Planes<kPlanes>(r, base + k, cl), first, last);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + k), c);
+    }
+    if (k < dp) {  // a last block of 16
+      const int first = lo - k, last = std::min(hi - k, 15);
+      const __m256i c =
+          first > 15 || last < 0
+              ? invalid
+              : mask32(_mm256_castsi128_si256(Hamming32x16Planes<kPlanes>(r, base + k, cl)), first,
+                       last);
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out + k), _mm256_castsi256_si128(c));
+    }
+  }
+}
+#endif
+
 void CostRow(const CostRowArgs& a) {
   switch (a.kind) {
     case CostKind::kCensus9x7:
       return CostRowT<CostKind::kCensus9x7>(a);
+#if !(defined(__AVX512VPOPCNTDQ__) && defined(__AVX512BW__) && defined(__AVX512VL__))
+    case CostKind::kCensus9x7Sparse:
+      return CostRowCensus32Planes<4>(a);
+    case CostKind::kCensus5x5:
+      return CostRowCensus32Planes<3>(a);
+#else
     case CostKind::kCensus9x7Sparse:
       return CostRowT<CostKind::kCensus9x7Sparse>(a);
     case CostKind::kCensus5x5:
       return CostRowT<CostKind::kCensus5x5>(a);
+#endif
     case CostKind::kAdGradient:
       return CostRowT<CostKind::kAdGradient>(a);
     case CostKind::kCensusAdGradient:
