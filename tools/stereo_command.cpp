@@ -151,7 +151,8 @@ RunFn AddEvalStereo(CLI::App* sub) {
       ->required();
   AddMatchOptions(sub, &a->match);
   sub->add_option("--methods", a->methods,
-                  "Comma-separated: sgm, sgm-4, sgm-8, sgm-fill, opencv-sgbm, opencv-sgbm-5dir, "
+                  "Comma-separated: sgm, sgm-4, sgm-8, sgm-fill, sgm-avx2, sgm-scalar, "
+                  "opencv-sgbm, opencv-sgbm-5dir, "
                   "opencv-sgbm-hh, opencv-bm (default: all but sgm)");
   sub->add_flag("--range-from-truth", a->options.range_from_truth,
                 "Search the disparities the true disparity needs instead of --max-disparity");

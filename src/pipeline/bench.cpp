@@ -8,6 +8,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "mvr/core/cpu.h"
+
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/progress.h"
@@ -330,7 +332,8 @@ void WriteDatasetBench(const BenchOptions& o, const std::string& colmap42,
                     {"notes", d.notes}});
   }
   const nlohmann::json j = {
-      {"mode", "datasets"},           {"intrinsics", o.unknown_intrinsics ? "unknown" : "known"},
+      {"mode", "datasets"},           {"cpu", CpuIsaSummary()},
+      {"isa", IsaName(IsaInUse())},   {"intrinsics", o.unknown_intrinsics ? "unknown" : "known"},
       {"num_threads", o.num_threads}, {"seed", o.seed},
       {"colmap42", colmap42},         {"datasets", list}};
   result->json_path = (fs::path(o.out_dir) / "bench.json").string();
@@ -461,6 +464,7 @@ void BenchOptions::Check() const {
 std::string FormatDatasetBench(const BenchOptions& o, const std::string& colmap42,
                                const std::vector<DatasetBench>& datasets) {
   std::string s = "# mvrecon bench: real photographs against COLMAP\n\n";
+  s += "Machine: " + CpuIsaSummary() + ".\n";
   s += o.unknown_intrinsics
            ? "Intrinsics: unknown to every side (mvrecon's own guess; COLMAP: SIMPLE_RADIAL from "
              "its focal-length guess, refined).\n"
@@ -509,8 +513,14 @@ BenchResult RunBench(const BenchOptions& o) {
       RunHullSweep(name, dataset, opts, &result.rows);
     }
     // Written after every scene: a killed run keeps what it measured.
-    nlohmann::json j = nlohmann::json::array();
-    for (const BenchRow& r : result.rows) j.push_back(RowToJson(r));
+    nlohmann::json rows = nlohmann::json::array();
+    for (const BenchRow& r : result.rows) rows.push_back(RowToJson(r));
+    const nlohmann::json j = {{"mode", "scenes"},
+                              {"cpu", CpuIsaSummary()},
+                              {"isa", IsaName(IsaInUse())},
+                              {"num_threads", o.num_threads},
+                              {"seed", o.seed},
+                              {"rows", rows}};
     result.json_path = (fs::path(o.out_dir) / "bench.json").string();
     result.markdown_path = (fs::path(o.out_dir) / "bench.md").string();
     result.html_path = (fs::path(o.out_dir) / "bench.html").string();
@@ -523,9 +533,9 @@ BenchResult RunBench(const BenchOptions& o) {
 }
 
 std::string FormatBenchTable(const std::vector<BenchRow>& rows) {
-  std::string s =
-      "| scene | task | method | setting | ok | time [s] | error | value | notes |\n"
-      "|---|---|---|---|---|---:|---|---:|---|\n";
+  std::string s = "Machine: " + CpuIsaSummary() + ".\n\n";
+  s += "| scene | task | method | setting | ok | time [s] | error | value | notes |\n"
+       "|---|---|---|---|---|---:|---|---:|---|\n";
   for (const BenchRow& r : rows) {
     s += fmt::format("| {} | {} | {} | {} | {} | {:.3f} | {} | {:.4g} | {} |\n", r.scene, r.task,
                      r.method, r.setting, r.ok ? "yes" : "NO", r.seconds, r.error_name, r.error,

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "mvr/core/cpu.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/parallel.h"
@@ -37,6 +38,15 @@ bool StereoVariantFromName(const std::string& name, const SgmOptions& sgm, Stere
     v->sgm.fill_holes = true;
     return true;
   }
+  // The default SGM on a narrower kernel path (identical disparities; for speed figures per path).
+  if (name == "sgm-avx2") {
+    v->sgm.use_avx512 = false;
+    return true;
+  }
+  if (name == "sgm-scalar") {
+    v->sgm.use_simd = false;
+    return true;
+  }
   return StereoMethodFromName(name, &v->method) && v->method != StereoMethod::kSgm;
 }
 
@@ -53,8 +63,14 @@ namespace {
 
 std::vector<StereoVariant> DefaultVariants(const SgmOptions& sgm) {
   std::vector<StereoVariant> out;
-  for (const char* name : {"sgm-4", "sgm-8", "sgm-fill", "opencv-sgbm", "opencv-sgbm-5dir",
-                           "opencv-sgbm-hh", "opencv-bm"}) {
+  std::vector<const char*> names = {"sgm-4", "sgm-8", "sgm-fill"};
+  // Every narrower kernel path this CPU (and the --isa cap) allows, timed beside the widest.
+  if (CpuHasAvx512Popcnt() && sgm.use_avx512) names.push_back("sgm-avx2");
+  if (CpuHasAvx2() && sgm.use_simd) names.push_back("sgm-scalar");
+  for (const char* name : {"opencv-sgbm", "opencv-sgbm-5dir", "opencv-sgbm-hh", "opencv-bm"}) {
+    names.push_back(name);
+  }
+  for (const char* name : names) {
     StereoVariant v;
     StereoVariantFromName(name, sgm, &v);
     out.push_back(v);

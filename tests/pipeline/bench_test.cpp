@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "mvr/core/cpu.h"
 #include "mvr/io/atomic_file.h"
 #include "test_support.h"
 
@@ -19,7 +20,10 @@ TEST(Bench, QuickRunWritesTableJsonAndParetoCharts) {
                              &out),
             0)
       << out;
-  const nlohmann::json rows = nlohmann::json::parse(ReadFileToString(dir.File("b/bench.json")));
+  const nlohmann::json bench = nlohmann::json::parse(ReadFileToString(dir.File("b/bench.json")));
+  EXPECT_EQ(bench.at("isa").get<std::string>(), IsaName(IsaInUse()));
+  EXPECT_NE(bench.at("cpu").get<std::string>().find("kernels: "), std::string::npos);
+  const nlohmann::json& rows = bench.at("rows");
   int sgm = 0, sgbm = 0, hull = 0, sfm = 0;
   double sgm_bad2 = 1, sgbm_bad2 = 0;
   for (const auto& r : rows) {

@@ -3,9 +3,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "mvr/core/cpu.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/pfm.h"
@@ -24,6 +27,48 @@ std::string Mvrecon(const std::string& args) {
 SyntheticStereoPair Scene(int w, int h) {
   SyntheticStereoOptions o = ClutteredStereoScene(w, h, 32, 5);
   return MakeSyntheticStereoPair(o);
+}
+
+// --isa caps the kernels: each path runs (stereo.json names it) and gives the same disparities.
+TEST(StereoCli, EveryKernelPathGivesTheSameDisparities) {
+  test::TempDir dir;
+  const SyntheticStereoPair p = Scene(160, 96);
+  WriteBitmap(dir.File("l.png"), p.left);
+  WriteBitmap(dir.File("r.png"), p.right);
+  std::vector<std::string> pfms;
+  for (const std::string isa : {"avx512", "avx2", "scalar"}) {
+    const std::string o = dir.File("out-" + isa);
+    std::string out;
+    ASSERT_EQ(test::RunCommand(
+                  Mvrecon("-q --isa " + isa + " stereo --left " + dir.File("l.png") + " --right " +
+                          dir.File("r.png") + " --out " + o + " --num-disparities 48 --threads 2"),
+                  &out),
+              0)
+        << out;
+    const nlohmann::json j = nlohmann::json::parse(ReadFileToString(o + "/stereo.json"));
+    Isa cap = Isa::kScalar;
+    ASSERT_TRUE(IsaFromName(isa, &cap));
+    // The path taken: the cap, or what the CPU runs where that is narrower (the SGM kernels' own
+    // AVX-512 build also needs VPOPCNTDQ).
+    const std::string want =
+        static_cast<int>(cap) <= static_cast<int>(CpuIsa()) ? isa : IsaName(CpuIsa());
+    const std::string simd = j.at("sgm").at("simd");
+    if (want == "avx512" && !CpuHasAvx512Popcnt()) {
+      EXPECT_EQ(simd, "avx2");
+    } else {
+      EXPECT_EQ(simd, want);
+    }
+    pfms.push_back(ReadFileToString(o + "/disparity.pfm"));
+  }
+  EXPECT_GT(pfms[0].size(), 160u * 96u * 4u);
+  EXPECT_EQ(pfms[0], pfms[1]) << "avx2 differs from the widest path";
+  EXPECT_EQ(pfms[0], pfms[2]) << "scalar differs from the widest path";
+  std::string out;
+  EXPECT_NE(test::RunCommand(Mvrecon("--isa sse2 stereo --left " + dir.File("l.png") + " --right " +
+                                     dir.File("r.png") + " --out " + dir.File("bad") + " 2>&1"),
+                             &out),
+            0);
+  EXPECT_NE(out.find("--isa"), std::string::npos) << out;
 }
 
 TEST(StereoCli, PairModeWritesTheOutputs) {

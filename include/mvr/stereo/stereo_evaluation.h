@@ -23,12 +23,16 @@ struct StereoVariant {
 };
 
 // "sgm" (the given SGM options), "sgm-4" / "sgm-8" (with 4 / 8 paths), "sgm-fill" (with hole
-// filling), and every OpenCV method name of stereo_matcher.h. False for an unknown name.
+// filling), "sgm-avx2" / "sgm-scalar" (the given options on a narrower kernel path: the same
+// disparities, for speed per path), and every OpenCV method name of stereo_matcher.h. False for
+// an unknown name.
 bool StereoVariantFromName(const std::string& name, const SgmOptions& sgm, StereoVariant* variant);
 
 struct StereoEvaluationOptions {
-  std::vector<StereoVariant> variants;  // empty: sgm-4, sgm-8, sgm-fill and the OpenCV methods
-  StereoMatchOptions match;             // disparity range, threads, OpenCV parameters
+  // Empty: sgm-4, sgm-8, sgm-fill, the narrower kernel paths the CPU has (sgm-avx2 where it runs
+  // AVX-512, sgm-scalar where it runs AVX2) and the OpenCV methods.
+  std::vector<StereoVariant> variants;
+  StereoMatchOptions match;  // disparity range, threads, OpenCV parameters
   // Use the disparity range the true disparity needs (its finite range plus a margin) instead of
   // match's; the same range for every method.
   bool range_from_truth = false;
