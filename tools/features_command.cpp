@@ -19,6 +19,9 @@ void AddFeatureOptions(CLI::App* sub, FeatureOptions* o) {
   sub->add_option("--max-features", o->max_features,
                   "Feature budget per image (strongest, spread over the image); <= 0: all")
       ->capture_default_str();
+  sub->add_option("--max-image-size", o->max_image_size,
+                  "Longer side above which images are scaled down for extraction; <= 0: never")
+      ->capture_default_str();
   sub->add_option("--num-octaves", o->num_octaves, "SIFT octaves (<= 0: as many as OpenCV)")
       ->capture_default_str();
   sub->add_option("--octave-resolution", o->octave_resolution, "SIFT DoG levels per octave")

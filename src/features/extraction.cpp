@@ -1,6 +1,10 @@
 #include "mvr/features/extraction.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "features/backends.h"
 #include "mvr/core/error.h"
@@ -13,6 +17,8 @@ void FeatureOptions::Check() const {
   MVR_CHECK_OPTION(max_orientations >= 1 && max_orientations <= 4, "max_orientations",
                    "must be in [1, 4]");
   MVR_CHECK_OPTION(num_threads >= 1, "num_threads", "must be >= 1");
+  MVR_CHECK_OPTION(max_image_size <= 0 || max_image_size >= 16, "max_image_size",
+                   "must be >= 16 (or <= 0: never scale)");
   MVR_CHECK_OPTION(num_octaves <= 16, "num_octaves", "must be <= 16 (<= 0: automatic)");
   MVR_CHECK_OPTION(octave_resolution >= 1 && octave_resolution <= 10, "octave_resolution",
                    "must be in [1, 10]");
@@ -37,6 +43,16 @@ void FeatureOptions::Check() const {
                    "harris_descriptor_scale", "must be in (0.5, 10)");
 }
 
+namespace {
+
+FeatureSet ExtractAtSize(const BitmapU8& gray, const FeatureOptions& options) {
+  if (options.detector == "sift") return features_internal::ExtractSift(gray, options);
+  if (options.detector == "harris") return features_internal::ExtractHarris(gray, options);
+  return features_internal::ExtractOpenCvSift(gray, options);
+}
+
+}  // namespace
+
 FeatureSet ExtractFeatures(const BitmapU8& gray, const FeatureOptions& options) {
   options.Check();
   if (gray.channels != 1 || gray.data.size() != static_cast<size_t>(gray.width) * gray.height) {
@@ -44,9 +60,29 @@ FeatureSet ExtractFeatures(const BitmapU8& gray, const FeatureOptions& options) 
                      "feature extraction needs a grey image (1 channel), got " +
                          std::to_string(gray.channels) + " channels");
   }
-  if (options.detector == "sift") return features_internal::ExtractSift(gray, options);
-  if (options.detector == "harris") return features_internal::ExtractHarris(gray, options);
-  return features_internal::ExtractOpenCvSift(gray, options);
+  const int longer = std::max(gray.width, gray.height);
+  if (options.max_image_size > 0 && longer > options.max_image_size) {
+    // COLMAP's rule: the longer side becomes max_image_size, the other one keeps the aspect
+    // ratio; coordinates scale back per axis (x, y in the corner-origin convention scale as they
+    // are) and the scale by the mean of the two factors.
+    const double s = static_cast<double>(options.max_image_size) / longer;
+    const int w = std::max(1, static_cast<int>(std::lround(gray.width * s)));
+    const int h = std::max(1, static_cast<int>(std::lround(gray.height * s)));
+    BitmapU8 small(w, h, 1);
+    const cv::Mat src(gray.height, gray.width, CV_8UC1, const_cast<uint8_t*>(gray.data.data()));
+    cv::Mat dst(h, w, CV_8UC1, small.data.data());
+    cv::resize(src, dst, dst.size(), 0, 0, cv::INTER_AREA);
+    FeatureSet f = ExtractAtSize(small, options);
+    const float sx = static_cast<float>(gray.width) / w, sy = static_cast<float>(gray.height) / h;
+    const float ss = 0.5f * (sx + sy);
+    for (Keypoint& k : f.keypoints) {
+      k.x *= sx;
+      k.y *= sy;
+      k.scale *= ss;
+    }
+    return f;
+  }
+  return ExtractAtSize(gray, options);
 }
 
 void SetOpenCvNumThreads(int num_threads) {

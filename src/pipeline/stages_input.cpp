@@ -102,6 +102,9 @@ class FeaturesStage : public Stage {
         .Choices({"sift", "harris", "opencv-sift"})
         .Add("max_features", &f.max_features,
              "Feature budget per image (the strongest, spread over the image); <= 0: all")
+        .Add("max_image_size", &f.max_image_size,
+             "Longer image side (pixels) above which images are scaled down for extraction "
+             "(keypoints in full-size coordinates; COLMAP's default); <= 0: never")
         // RootSIFT, COLMAP's default normalisation, where the library keeps plain SIFT: on the
         // real kermit set it registers every photo, plain SIFT all but one (weak pairs verify).
         .Add("root_sift", &f.root_sift, true,

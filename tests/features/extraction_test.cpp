@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "feature_test_images.h"
@@ -67,6 +68,46 @@ TEST(Features, BlobsAreFoundAtTheirScale) {
       EXPECT_NEAR(best->scale / sigma, 1.0, 0.15) << det << " sigma " << sigma;
     }
   }
+}
+
+// An image above max_image_size is extracted at the reduced size and reported at full size: the
+// blob is found where it is in the full image, at its full-size scale, and the reduced size
+// limits what is found (a blob too small after scaling is lost as it is in COLMAP).
+TEST(Features, ImagesAboveMaxImageSizeAreScaledAndReportedAtFullSize) {
+  const int w = 480, h = 320;  // scaled to 240 x 160 at max_image_size 240
+  BitmapU8 img(w, h, 1, 60);
+  const double cx = 301.7, cy = 140.2, sigma = 12.0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const double d2 = (x + 0.5 - cx) * (x + 0.5 - cx) + (y + 0.5 - cy) * (y + 0.5 - cy);
+      img(x, y) = static_cast<uint8_t>(std::round(60 + 150 * std::exp(-d2 / (2 * sigma * sigma))));
+    }
+  }
+  for (int max_size : {0, 240}) {
+    FeatureOptions o = Options("sift");
+    o.max_image_size = max_size;
+    const FeatureSet f = ExtractFeatures(img, o);
+    ASSERT_FALSE(f.keypoints.empty()) << max_size;
+    const Keypoint* best = &f.keypoints[0];
+    for (const Keypoint& k : f.keypoints) {
+      if (k.response > best->response) best = &k;
+    }
+    EXPECT_NEAR(best->x, cx, 0.4) << max_size;
+    EXPECT_NEAR(best->y, cy, 0.4) << max_size;
+    EXPECT_NEAR(best->scale / sigma, 1.0, 0.15) << max_size;
+  }
+  // Every keypoint of the scaled run lies inside the full image, and beyond the reduced one.
+  FeatureOptions o = Options("sift");
+  o.max_image_size = 240;
+  float max_x = 0;
+  for (const Keypoint& k : ExtractFeatures(img, o).keypoints) {
+    EXPECT_GE(k.x, 0.f);
+    EXPECT_LE(k.x, static_cast<float>(w));
+    max_x = std::max(max_x, k.x);
+  }
+  EXPECT_GT(max_x, 240.f);
+  o.max_image_size = 8;
+  EXPECT_THROW(ExtractFeatures(img, o), OptionError);
 }
 
 TEST(Features, DescriptorsOfRotatedImageMatch) {

@@ -42,6 +42,11 @@ namespace mvr {
 struct FeatureOptions {
   // "sift", "harris" or "opencv-sift".
   std::string detector = "sift";
+  // Images whose longer side exceeds this many pixels are scaled down to it (area averaging, the
+  // aspect ratio kept) before extraction, and the keypoints are reported in the full image's
+  // coordinates (x, y and scale scaled back): COLMAP's max_image_size and its default. Bounds the
+  // time and the scale-space memory per image on 12-45 MP photos. <= 0: never scaled.
+  int max_image_size = 3200;
   // Feature budget: at most this many keypoints (the strongest, spread over the image by grid
   // bucketing); <= 0 keeps all. Counted after orientations, so it is a hard limit.
   int max_features = 8192;
@@ -94,9 +99,10 @@ struct FeatureOptions {
   void Check() const;
 };
 
-// Extracts keypoints and descriptors from a grey 8-bit image (channels 1). Throws OptionError for
-// bad options and InputError for an image that is not grey; an image too small or too flat for
-// any feature gives an empty FeatureSet (not an error).
+// Extracts keypoints and descriptors from a grey 8-bit image (channels 1), scaled down first when
+// it exceeds max_image_size. Throws OptionError for bad options and InputError for an image that
+// is not grey; an image too small or too flat for any feature gives an empty FeatureSet (not an
+// error).
 FeatureSet ExtractFeatures(const BitmapU8& gray, const FeatureOptions& options);
 
 // Threads OpenCV may use inside the opencv-sift backend (cv::setNumThreads: process-wide). For
