@@ -643,7 +643,10 @@ void HorizontalFromRight(const SweepRowArgs& a) {
 //   kHrow:     a precomputed horizontal path in a.hrow
 //   kStored8:  the stored part is uint8 (4 paths) instead of uint16 (8 paths)
 template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8, bool kUnique>
-void SecondRowT(const SweepRowArgs& a) {
+void SecondRowT(const SweepRowArgs& args) {
+  // A local copy: the row's stores go through uint16_t / float pointers that could alias the
+  // caller's struct, which would make every pixel reload each field it reads.
+  const SweepRowArgs a = args;
   const int w = a.width, dp = a.dp;
   constexpr short kInf = 0x7FFF;
   const __m256i inf = _mm256_set1_epi16(kInf);
