@@ -383,7 +383,8 @@ inline __m128i Hamming32x16Planes(const CensusPlanes32& r, int j, const __m256i*
 }
 
 template <int kPlanes>
-void CostRowCensus32Planes(const CostRowArgs& a) {
+void CostRowCensus32Planes(const CostRowArgs& args) {
+  const CostRowArgs a = args;  // (the byte stores below may alias the caller's struct)
   const int w = a.width, dp = a.dp;
   // Every word the row reads: base + k for base <= w - 1 + min_disparity + rev_pad, k < dp.
   const int n = (w + a.min_disparity + a.rev_pad + dp + 7) / 8 * 8;
@@ -566,7 +567,8 @@ inline uint32_t P2Between(const SweepRowArgs& a, int x, int xp) {
 
 // 8 paths, first arriver: the horizontal path (from x - step) and the three row-to-row paths,
 // their sum streamed to stored16.
-void FirstRow8(const SweepRowArgs& a) {
+void FirstRow8(const SweepRowArgs& args) {
+  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
   const int w = a.width, dp = a.dp, s = a.step;
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
   uint16_t h_min = 0;
@@ -599,7 +601,8 @@ void FirstRow8(const SweepRowArgs& a) {
 
 // 4 paths, first arriver: the vertical path, saturated to uint8 (a path cost is at most the largest
 // matching cost + P2, so this is exact while that is below 256).
-void FirstRow4(const SweepRowArgs& a) {
+void FirstRow4(const SweepRowArgs& args) {
+  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
   const int w = a.width, dp = a.dp;
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
   for (int x = 0; x < w; ++x) {
@@ -618,7 +621,8 @@ void FirstRow4(const SweepRowArgs& a) {
 }
 
 // The horizontal path coming from the right (x + 1) for the whole row, into a.hrow [W][dp].
-void HorizontalFromRight(const SweepRowArgs& a) {
+void HorizontalFromRight(const SweepRowArgs& args) {
+  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
   const int w = a.width, dp = a.dp;
   const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
   uint16_t h_min = 0;
