@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "mvr/core/cpu.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/timer.h"
@@ -68,6 +69,7 @@ void WriteReportJson(const Workspace& ws, const std::vector<StageReport>& report
   j["workspace"] = ws.root();
   j["input"] = {{"kind", InputKindName(ws.input().kind)}, {"source", ws.input().source}};
   j["seconds"] = seconds;
+  j["machine"] = {{"cpu", CpuIsaSummary()}, {"isa", IsaName(IsaInUse())}};
   j["stages"] = nlohmann::json::array();
   for (const StageReport& r : reports) j["stages"].push_back(ReportToJson(r));
   WriteStringAtomic(ws.ReportJsonPath(), j.dump(2) + "\n");

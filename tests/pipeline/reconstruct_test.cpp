@@ -34,6 +34,7 @@ TEST(Reconstruct, DefaultSceneEndToEnd) {
                           "/datasets-synthetic/default.config.json" + " --threads 2 2>&1";
   ASSERT_EQ(test::RunCommand(cmd, &out), 0) << out;
   const nlohmann::json report = nlohmann::json::parse(ReadFileToString(ws + "/report.json"));
+  EXPECT_NE(report.at("machine").at("cpu").get<std::string>().find("kernels: "), std::string::npos);
   const char* kStages[] = {"render", "features", "matching", "sparse", "stereo", "hull"};
   for (const char* s : kStages) {
     EXPECT_EQ(StageOf(report, s).at("status"), "ran") << s << "\n" << out;
