@@ -3,9 +3,14 @@
 #include <cmath>
 #include <limits>
 
+#include <ceres/rotation.h>
+#include <ceres/tiny_solver.h>
+#include <ceres/tiny_solver_autodiff_function.h>
 #include <Eigen/Dense>
 #include <opengv/absolute_pose/CentralAbsoluteAdapter.hpp>
 #include <opengv/absolute_pose/methods.hpp>
+
+#include "estimators/geometry_util.h"
 
 namespace mvr {
 namespace {
@@ -49,11 +54,42 @@ void EstimateP3P(const std::vector<Eigen::Vector2d>& points2D,
   }
 }
 
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
+// Robust reprojection errors on the normalised image plane, two per correspondence, scaled so
+// that their squared norm is the Cauchy loss of the squared error; for TinySolver with autodiff.
+// The 6 parameters are a chart of the pose at (R0, t0) by a left perturbation:
+// (R, t) = (exp(w) R0, exp(w) t0 + dt). A point on or behind the camera makes its residuals
+// infinite (a rejected step).
+struct ReprojectionCost {
+  const std::vector<Eigen::Vector2d>& points2D;
+  const std::vector<Eigen::Vector3d>& points3D;
+  Eigen::Matrix3d R0;
+  Eigen::Vector3d t0;
+  double s2;  // squared Cauchy scale, 0 for plain least squares
+
+  int NumResiduals() const { return 2 * static_cast<int>(points2D.size()); }
+
+  template <typename T>
+  bool operator()(const T* d, T* residuals) const {
+    using Vec3 = Eigen::Matrix<T, 3, 1>;
+    Eigen::Matrix<T, 3, 3> dR;
+    ceres::AngleAxisToRotationMatrix(d, ceres::ColumnMajorAdapter3x3(dR.data()));
+    const Vec3 dt(d[3], d[4], d[5]);
+    for (size_t i = 0; i < points2D.size(); ++i) {
+      const Vec3 p = dR * (R0 * points3D[i] + t0).cast<T>() + dt;
+      T* r = residuals + 2 * i;
+      if (!(p.z() > 0)) {
+        r[0] = r[1] = T(std::numeric_limits<double>::infinity());
+        continue;
+      }
+      r[0] = p.x() / p.z() - points2D[i].x();
+      r[1] = p.y() / p.z() - points2D[i].y();
+      const T f = internal::CauchyFactor(r[0] * r[0] + r[1] * r[1], s2);
+      r[0] *= f;
+      r[1] *= f;
+    }
+    return true;
+  }
+};
 
 }  // namespace
 
@@ -103,70 +139,23 @@ bool RefineAbsolutePose(const std::vector<Eigen::Vector2d>& points2D,
   MVR_CHECK(points2D.size() == points3D.size());
   const size_t n = points2D.size();
   if (n < 3) return false;
-  Eigen::Matrix3d R = cam_from_world->rotation.toRotationMatrix();
-  Eigen::Vector3d t = cam_from_world->translation;
-  const double s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
-  // Robust cost sum rho(|r_i|^2), rho(x) = s^2 log(1 + x / s^2) (Cauchy) or x.
-  auto cost_of = [&](const Eigen::Matrix3d& Rc, const Eigen::Vector3d& tc) {
-    double c = 0;
-    for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d p = Rc * points3D[i] + tc;
-      if (!(p.z() > 0)) return std::numeric_limits<double>::infinity();
-      const double r2 = (p.head<2>() / p.z() - points2D[i]).squaredNorm();
-      c += s2 > 0 ? s2 * std::log1p(r2 / s2) : r2;
-    }
-    return c;
-  };
-  double cost = cost_of(R, t);
-  if (!std::isfinite(cost)) return false;
-  double lambda = 1e-4;
-  for (int iter = 0; iter < max_iterations; ++iter) {
-    // Gauss-Newton normal equations with IRLS weights; left perturbation of the pose:
-    // (R, t) <- (exp(w) R, exp(w) t + dt), so that p = R X + t moves by -[p]x w + dt.
-    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-    for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d p = R * points3D[i] + t;
-      const double iz = 1.0 / p.z();
-      const Eigen::Vector2d r = p.head<2>() * iz - points2D[i];
-      Eigen::Matrix<double, 2, 3> Jp;
-      Jp << iz, 0, -p.x() * iz * iz, 0, iz, -p.y() * iz * iz;
-      Eigen::Matrix<double, 2, 6> J;
-      J.leftCols<3>() = -Jp * Skew(p);
-      J.rightCols<3>() = Jp;
-      const double w = s2 > 0 ? 1.0 / (1.0 + r.squaredNorm() / s2) : 1.0;
-      H.noalias() += w * J.transpose() * J;
-      g.noalias() += w * J.transpose() * r;
-    }
-    bool stepped = false;
-    for (int attempt = 0; attempt < 10; ++attempt) {
-      Eigen::Matrix<double, 6, 6> A = H;
-      A.diagonal() += lambda * H.diagonal().cwiseMax(1e-12);
-      const Eigen::Matrix<double, 6, 1> d = -A.ldlt().solve(g);
-      if (!d.allFinite()) return false;
-      const Eigen::Vector3d w = d.head<3>();
-      const double angle = w.norm();
-      const Eigen::Matrix3d dR = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
-                                           : Eigen::Matrix3d::Identity();
-      const Eigen::Matrix3d Rn = dR * R;
-      const Eigen::Vector3d tn = dR * t + d.tail<3>();
-      const double c = cost_of(Rn, tn);
-      if (c < cost) {
-        const double rel = (cost - c) / std::max(cost, 1e-300);
-        R = Rn;
-        t = tn;
-        cost = c;
-        lambda = std::max(1e-10, lambda * 0.3);
-        stepped = true;
-        if (rel < 1e-9) iter = max_iterations;  // converged
-        break;
-      }
-      lambda *= 10;
-    }
-    if (!stepped) break;
-  }
-  Eigen::Quaterniond q(R);
-  *cam_from_world = Rigid3d(q.normalized(), t);
+  const ReprojectionCost cost{points2D, points3D, cam_from_world->rotation.toRotationMatrix(),
+                              cam_from_world->translation,
+                              cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0};
+  using AutoDiff = ceres::TinySolverAutoDiffFunction<ReprojectionCost, Eigen::Dynamic, 6>;
+  const AutoDiff function(cost);
+  Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::VectorXd residuals(cost.NumResiduals());
+  cost(d.data(), residuals.data());
+  const double squared_norm0 = residuals.squaredNorm();
+  if (!std::isfinite(squared_norm0)) return false;
+  ceres::TinySolver<AutoDiff> solver;
+  internal::SetRefinementOptions(max_iterations, squared_norm0, &solver);
+  solver.Solve(function, &d);
+  if (!d.allFinite()) return false;
+  const Eigen::Matrix3d dR = internal::RotationFromAxisAngle(d.head<3>());
+  const Eigen::Quaterniond q(dR * cost.R0);
+  *cam_from_world = Rigid3d(q.normalized(), dR * cost.t0 + d.tail<3>());
   return cam_from_world->translation.allFinite();
 }
 

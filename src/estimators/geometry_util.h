@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include <ceres/tiny_solver.h>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -41,6 +42,34 @@ inline Eigen::Matrix3d RotationFromAxisAngle(const Eigen::Vector3d& w) {
   const double angle = w.norm();
   if (!(angle > 0)) return Eigen::Matrix3d::Identity();
   return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+}
+
+// The factor f that turns a residual block r into f r with |f r|^2 = rho(|r|^2), rho the Cauchy
+// loss rho(x) = s2 log(1 + x / s2) (s2 = 0: plain least squares, f = 1). TinySolver has no loss
+// functions; rescaling the residuals gives it the robust cost itself, so its minimum is that of
+// the robust cost. Templated for Ceres' Jets (autodiff); the series avoids 0 / 0 at r = 0.
+template <typename T>
+T CauchyFactor(const T& squared_norm, double s2) {
+  using std::log1p;
+  using std::sqrt;
+  if (!(s2 > 0)) return T(1.0);
+  const T u = squared_norm / s2;
+  if (u < 1e-6) return sqrt(T(1.0) - u * 0.5 + u * u / 3.0);
+  return sqrt(log1p(u) / u);
+}
+
+// Fills TinySolver's options for the refinements of this module. max_iterations counts accepted
+// steps as the hand-written loops did; TinySolver counts rejected ones too, hence twice the budget.
+// It stops when a step changes |f|^2 by less than 1e-10 of its initial value squared_norm0. The
+// gradient and absolute cost tests are off (the residuals' scale differs between pixels and
+// normalised coordinates); a step too small to change the parameters still stops.
+template <typename Solver>
+void SetRefinementOptions(int max_iterations, double squared_norm0, Solver* solver) {
+  solver->options.max_num_iterations = 2 * max_iterations + 1;  // TinySolver counts from 1
+  solver->options.gradient_tolerance = 0.0;
+  solver->options.cost_threshold = 0.0;
+  solver->options.function_tolerance = 1e-10 * squared_norm0;
+  solver->options.parameter_tolerance = 1e-12;
 }
 
 // Real roots of c3 x^3 + c2 x^2 + c1 x + c0 (degrades to the quadratic or linear case when the

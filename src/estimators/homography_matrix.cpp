@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include <ceres/tiny_solver.h>
+#include <ceres/tiny_solver_autodiff_function.h>
 #include <Eigen/Dense>
 
 #include "estimators/geometry_util.h"
@@ -35,6 +37,75 @@ inline bool Project(const Eigen::Matrix3d& H, const Eigen::Vector2d& x, Eigen::V
   *y = p.head<2>() / p.z();
   return true;
 }
+
+// Robust transfer errors of all correspondences under H (forward x2 - H(x1), and with symmetric
+// also backward x1 - H^-1(x2)), for TinySolver with autodiff: 2 or 4 residuals per correspondence,
+// scaled so that their squared norm is the Cauchy loss of the correspondence's squared error.
+// H = T2^-1 Hn T1 (T1, T2 the Hartley normalisations) with vec(Hn) on the unit sphere; the 8
+// parameters are a chart at vec(Hn0): vec(Hn) = (vec(Hn0) + B d) / |.|, B an orthonormal basis of
+// the tangent space. A point mapped to infinity makes all residuals infinite (a rejected step).
+struct HomographyTransferCost {
+  const std::vector<Eigen::Vector2d>& x1;
+  const std::vector<Eigen::Vector2d>& x2;
+  bool symmetric;
+  Eigen::Matrix3d T1, T2inv;
+  Eigen::Matrix<double, 9, 1> h0;
+  Eigen::Matrix<double, 9, 8> B;
+  double s2;  // squared Cauchy scale, 0 for plain least squares
+
+  int ResidualsPerPoint() const { return symmetric ? 4 : 2; }
+  int NumResiduals() const { return ResidualsPerPoint() * static_cast<int>(x1.size()); }
+
+  template <typename T>
+  Eigen::Matrix<T, 3, 3> Compose(const T* d) const {
+    const Eigen::Map<const Eigen::Matrix<T, 8, 1>> delta(d);
+    const Eigen::Matrix<T, 9, 1> h = (h0.cast<T>() + B.cast<T>() * delta).normalized();
+    Eigen::Matrix<T, 3, 3> Hn;
+    Hn << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), h(8);
+    return T2inv.cast<T>() * Hn * T1.cast<T>();
+  }
+
+  template <typename T>
+  bool operator()(const T* d, T* residuals) const {
+    using Vec3 = Eigen::Matrix<T, 3, 1>;
+    using std::abs;
+    const Eigen::Matrix<T, 3, 3> H = Compose(d);
+    const int k = ResidualsPerPoint();
+    auto fail = [&]() {
+      for (int j = 0; j < NumResiduals(); ++j) residuals[j] = T(kInf);
+      return true;
+    };
+    // The adjugate is H^-1 up to scale, which the perspective division removes.
+    Eigen::Matrix<T, 3, 3> Hinv;
+    if (symmetric) {
+      if (!(abs(H.determinant()) > 0)) return fail();
+      Hinv.row(0) = H.col(1).cross(H.col(2)).transpose();
+      Hinv.row(1) = H.col(2).cross(H.col(0)).transpose();
+      Hinv.row(2) = H.col(0).cross(H.col(1)).transpose();
+    }
+    for (size_t i = 0; i < x1.size(); ++i) {
+      T* r = residuals + k * i;
+      const Vec3 p = H * x1[i].homogeneous().cast<T>();
+      if (!(abs(p.z()) > kMinDouble)) return fail();
+      r[0] = p.x() / p.z() - x2[i].x();
+      r[1] = p.y() / p.z() - x2[i].y();
+      T e2 = r[0] * r[0] + r[1] * r[1];
+      if (symmetric) {
+        const Vec3 q = Hinv * x2[i].homogeneous().cast<T>();
+        if (!(abs(q.z()) > kMinDouble)) return fail();
+        r[2] = q.x() / q.z() - x1[i].x();
+        r[3] = q.y() / q.z() - x1[i].y();
+        e2 += r[2] * r[2] + r[3] * r[3];
+      }
+      const T f = internal::CauchyFactor(e2, s2);
+      for (int j = 0; j < k; ++j) r[j] *= f;
+    }
+    return true;
+  }
+
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+  static constexpr double kMinDouble = std::numeric_limits<double>::min();
+};
 
 }  // namespace
 
@@ -141,116 +212,35 @@ bool RefineHomography(const std::vector<Eigen::Vector2d>& x1,
   if (n < 4 || !H_inout->allFinite()) return false;
   const Eigen::Matrix3d T1 = HartleyNormalization(x1);
   const Eigen::Matrix3d T2 = HartleyNormalization(x2);
-  const Eigen::Matrix3d T2inv = InverseNormalization(T2);
-  const Eigen::Matrix3d T1inv = InverseNormalization(T1);
-  // H = T2^-1 Hn T1, Hn a unit 9-vector moved in its tangent space.
-  Eigen::Matrix3d Hn = T2 * (*H_inout) * T1inv;
+  // H = T2^-1 Hn T1, vec(Hn) a unit 9-vector.
+  Eigen::Matrix3d Hn = T2 * (*H_inout) * InverseNormalization(T1);
   if (!(Hn.norm() > 0)) return false;
   Hn /= Hn.norm();
-  const double s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
-  auto rho = [&](double e2) { return s2 == 0 ? e2 : s2 * std::log1p(e2 / s2); };
-  // Per-correspondence squared errors and robust cost; +inf when a point maps to infinity.
-  auto evaluate = [&](const Eigen::Matrix3d& Hp, std::vector<double>* e2) {
-    e2->resize(n);
-    Eigen::Matrix3d Hinv;
-    if (symmetric) {
-      const Eigen::FullPivLU<Eigen::Matrix3d> lu(Hp);
-      if (!lu.isInvertible()) return std::numeric_limits<double>::infinity();
-      Hinv = lu.inverse();
-    }
-    double c = 0;
-    for (size_t i = 0; i < n; ++i) {
-      Eigen::Vector2d y;
-      if (!Project(Hp, x1[i], &y)) return std::numeric_limits<double>::infinity();
-      double e = (y - x2[i]).squaredNorm();
-      if (symmetric) {
-        if (!Project(Hinv, x2[i], &y)) return std::numeric_limits<double>::infinity();
-        e += (y - x1[i]).squaredNorm();
-      }
-      (*e2)[i] = e;
-      c += rho(e);
-    }
-    return c;
-  };
-  auto to_pixels = [&](const Eigen::Matrix3d& hn) { return Eigen::Matrix3d(T2inv * hn * T1); };
-
-  Eigen::Matrix3d H = to_pixels(Hn);
-  std::vector<double> e2, e2n;
-  double cost = evaluate(H, &e2);
-  if (!std::isfinite(cost)) return false;
-  double lambda = 1e-4;
-  for (int iter = 0; iter < max_iterations; ++iter) {
-    // Orthonormal basis of the tangent space of the unit sphere at vec(Hn) (Householder).
-    Eigen::Matrix<double, 9, 1> h;
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) h(3 * a + b) = Hn(a, b);
-    const Eigen::HouseholderQR<Eigen::Matrix<double, 9, 1>> qr(h);
-    const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
-    const Eigen::Matrix<double, 9, 8> B = Q.rightCols<8>();
-    // dH/d(delta_k) in pixels.
-    Eigen::Matrix3d dH[8];
-    for (int k = 0; k < 8; ++k) {
-      Eigen::Matrix3d m;
-      m << B(0, k), B(1, k), B(2, k), B(3, k), B(4, k), B(5, k), B(6, k), B(7, k), B(8, k);
-      dH[k] = T2inv * m * T1;
-    }
-    Eigen::Matrix3d Hinv;
-    if (symmetric) Hinv = H.inverse();
-    Eigen::Matrix<double, 8, 8> JtJ = Eigen::Matrix<double, 8, 8>::Zero();
-    Eigen::Matrix<double, 8, 1> Jtr = Eigen::Matrix<double, 8, 1>::Zero();
-    for (size_t i = 0; i < n; ++i) {
-      const double w = s2 == 0 ? 1.0 : 1.0 / (1.0 + e2[i] / s2);
-      const Eigen::Vector3d a = x1[i].homogeneous();
-      const Eigen::Vector3d p = H * a;
-      const Eigen::Vector2d r(p.x() / p.z() - x2[i].x(), p.y() / p.z() - x2[i].y());
-      Eigen::Matrix<double, 2, 8> J;
-      for (int k = 0; k < 8; ++k) {
-        const Eigen::Vector3d dp = dH[k] * a;
-        J(0, k) = (dp.x() - p.x() / p.z() * dp.z()) / p.z();
-        J(1, k) = (dp.y() - p.y() / p.z() * dp.z()) / p.z();
-      }
-      JtJ.noalias() += w * J.transpose() * J;
-      Jtr.noalias() += w * J.transpose() * r;
-      if (symmetric) {
-        const Eigen::Vector3d q = Hinv * x2[i].homogeneous();
-        const Eigen::Vector2d rb(q.x() / q.z() - x1[i].x(), q.y() / q.z() - x1[i].y());
-        Eigen::Matrix<double, 2, 8> Jb;
-        for (int k = 0; k < 8; ++k) {
-          const Eigen::Vector3d dq = -(Hinv * (dH[k] * q));
-          Jb(0, k) = (dq.x() - q.x() / q.z() * dq.z()) / q.z();
-          Jb(1, k) = (dq.y() - q.y() / q.z() * dq.z()) / q.z();
-        }
-        JtJ.noalias() += w * Jb.transpose() * Jb;
-        Jtr.noalias() += w * Jb.transpose() * rb;
-      }
-    }
-    bool improved = false;
-    for (int attempt = 0; attempt < 8; ++attempt) {
-      Eigen::Matrix<double, 8, 8> A = JtJ;
-      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
-      const Eigen::Matrix<double, 8, 1> d = -A.ldlt().solve(Jtr);
-      if (!d.allFinite()) return false;
-      Eigen::Matrix<double, 9, 1> hn = h + B * d;
-      hn.normalize();
-      Eigen::Matrix3d Hnn;
-      Hnn << hn(0), hn(1), hn(2), hn(3), hn(4), hn(5), hn(6), hn(7), hn(8);
-      const Eigen::Matrix3d Hnew = to_pixels(Hnn);
-      const double c = evaluate(Hnew, &e2n);
-      if (c < cost) {
-        const double gain = (cost - c) / std::max(cost, 1e-300);
-        Hn = Hnn;
-        H = Hnew;
-        e2.swap(e2n);
-        cost = c;
-        lambda = std::max(1e-10, lambda * 0.3);
-        improved = true;
-        if (gain < 1e-10) iter = max_iterations;
-        break;
-      }
-      lambda *= 10;
-    }
-    if (!improved) break;
-  }
+  HomographyTransferCost cost{x1,
+                              x2,
+                              symmetric,
+                              T1,
+                              InverseNormalization(T2),
+                              {},
+                              {},
+                              cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0};
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) cost.h0(3 * a + b) = Hn(a, b);
+  // The tangent space at h0: the last 8 columns of the Householder reflection taking h0 to e1.
+  const Eigen::HouseholderQR<Eigen::Matrix<double, 9, 1>> qr(cost.h0);
+  const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
+  cost.B = Q.rightCols<8>();
+  using AutoDiff = ceres::TinySolverAutoDiffFunction<HomographyTransferCost, Eigen::Dynamic, 8>;
+  const AutoDiff function(cost);
+  Eigen::Matrix<double, 8, 1> d = Eigen::Matrix<double, 8, 1>::Zero();
+  Eigen::VectorXd residuals(cost.NumResiduals());
+  cost(d.data(), residuals.data());
+  const double squared_norm0 = residuals.squaredNorm();
+  if (!std::isfinite(squared_norm0)) return false;
+  ceres::TinySolver<AutoDiff> solver;
+  internal::SetRefinementOptions(max_iterations, squared_norm0, &solver);
+  solver.Solve(function, &d);
+  const Eigen::Matrix3d H = cost.Compose(d.data());
   const double norm = H.norm();
   if (!H.allFinite() || !(norm > 0)) return false;
   *H_inout = H / norm;
