@@ -146,6 +146,42 @@ TEST(AbsolutePose, RefinementConvergesInAFewIterationsWithARobustLoss) {
   }
 }
 
+double ReprojectionCost(const PnPProblem& p, const Rigid3d& pose) {
+  std::vector<double> r;
+  AbsolutePoseResiduals(p.x, p.X, pose, &r);
+  double c = 0;
+  for (double v : r) c += v;
+  return c;
+}
+
+TEST(AbsolutePose, RefinementRecoversTheTruthOnNoiseFreeData) {
+  Rng rng(8);
+  for (double cauchy_scale : {0.0, 1e-3}) {
+    for (int t = 0; t < 20; ++t) {
+      const PnPProblem p = MakeProblem(&rng, 50);
+      Rigid3d start = p.cam_from_world;
+      start.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(
+                           3.0 * M_PI / 180, Eigen::Vector3d(0, 1, 1).normalized())) *
+                       start.rotation;
+      start.translation += 0.1 * Eigen::Vector3d(0.5, -1, 1);
+      Rigid3d refined = start;
+      ASSERT_TRUE(RefineAbsolutePose(p.x, p.X, &refined, 30, cauchy_scale));
+      EXPECT_LT(ReprojectionCost(p, refined), 1e-12 * ReprojectionCost(p, start));
+      EXPECT_LT(PoseDistance(refined, p.cam_from_world), 1e-8);
+    }
+  }
+}
+
+TEST(AbsolutePose, RefinementRejectsAStartWithPointsBehindTheCamera) {
+  Rng rng(9);
+  const PnPProblem p = MakeProblem(&rng, 20);
+  Rigid3d flipped = p.cam_from_world;
+  flipped.translation += Eigen::Vector3d(0, 0, -100);  // every point now behind the camera
+  const Rigid3d before = flipped;
+  EXPECT_FALSE(RefineAbsolutePose(p.x, p.X, &flipped));
+  EXPECT_EQ(flipped.translation, before.translation);
+}
+
 TEST(AbsolutePose, RansacFindsThePoseAmongOutliers) {
   Rng rng(6);
   for (const P3PSolver solver : {P3PSolver::kKneip, P3PSolver::kGao}) {

@@ -133,6 +133,48 @@ TEST(EssentialMatrix, RansacIsAsAccurateAsTheKnownInlierOptimum) {
   }
 }
 
+double SampsonCost(const TwoViewProblem& p, const Rigid3d& pose) {
+  const Eigen::Matrix3d E = EssentialMatrixFromPose(pose);
+  double c = 0;
+  for (size_t i = 0; i < p.x1.size(); ++i) c += SquaredSampsonError(E, p.x1[i], p.x2[i]);
+  return c;
+}
+
+TEST(EssentialMatrix, RefineRelativePoseRecoversTheTruthFromAPerturbedStart) {
+  Rng rng(41);
+  // The robust scale is of the start's residuals: with a scale far below them the Cauchy cost is
+  // not convex there and another minimum may be nearer.
+  for (double cauchy_scale : {0.0, 2e-2}) {
+    for (int t = 0; t < 20; ++t) {
+      const TwoViewProblem p = MakeProblem(&rng, 80);
+      Rigid3d start = p.cam2_from_cam1;
+      start.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(
+                           2.0 * M_PI / 180, Eigen::Vector3d(1, 2, 0).normalized())) *
+                       start.rotation;
+      start.translation =
+          (start.translation.normalized() + Eigen::Vector3d(0.05, -0.05, 0.1)).normalized();
+      Rigid3d refined = start;
+      ASSERT_TRUE(RefineRelativePose(p.x1, p.x2, &refined, 50, cauchy_scale));
+      EXPECT_LT(SampsonCost(p, refined), 1e-6 * SampsonCost(p, start));
+      EXPECT_LT(RotationDistanceDeg(refined.rotation, p.cam2_from_cam1.rotation), 1e-6)
+          << cauchy_scale;
+      EXPECT_LT(TranslationAngleDeg(refined, p.cam2_from_cam1), 1e-5);
+      EXPECT_NEAR(refined.translation.norm(), 1.0, 1e-12);
+    }
+  }
+}
+
+TEST(EssentialMatrix, RefineRelativePoseRejectsADegenerateStart) {
+  Rng rng(42);
+  const TwoViewProblem p = MakeProblem(&rng, 20);
+  Rigid3d pose = p.cam2_from_cam1;
+  pose.translation.setZero();
+  EXPECT_FALSE(RefineRelativePose(p.x1, p.x2, &pose));
+  pose = p.cam2_from_cam1;
+  const std::vector<Eigen::Vector2d> four(p.x1.begin(), p.x1.begin() + 4);
+  EXPECT_FALSE(RefineRelativePose(four, four, &pose));
+}
+
 TEST(EssentialMatrix, SampsonErrorOfAnExactMatchIsZero) {
   Rng rng(5);
   const TwoViewProblem p = MakeProblem(&rng, 10);

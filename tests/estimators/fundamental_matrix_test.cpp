@@ -99,7 +99,7 @@ TEST(FundamentalMatrix, RefineRecoversTheTruthFromAPerturbedStart) {
         s.matrixV().transpose();
     std::vector<double> r0, r1;
     FundamentalMatrixSevenPointEstimator::Residuals(p.x1, p.x2, F, &r0);
-    ASSERT_TRUE(RefineFundamentalMatrix(p.x1, p.x2, &F, 50));
+    ASSERT_TRUE(RefineFundamentalMatrix(p.x1, p.x2, &F, 50, t % 2 == 1 ? 2.0 : 0.0));
     FundamentalMatrixSevenPointEstimator::Residuals(p.x1, p.x2, F, &r1);
     double max_r = 0;
     for (double v : r1) max_r = std::max(max_r, v);
