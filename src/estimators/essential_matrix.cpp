@@ -41,9 +41,9 @@ void EssentialMatrixFivePointEstimator::Estimate(const std::vector<X>& x1, const
   opengv::relative_pose::CentralRelativeAdapter adapter(b1, b2);
   // OpenGV's E satisfies b1^T E b2 = 0 (E = [t]x R with R = R_1_from_2, t the centre of view 2 in
   // view 1); ours satisfies x2^T E x1 = 0, so it is the transpose. Stewenius' solver is used rather
-  // than OpenGV's Nister implementation, which fails on about 5% of noise-free random instances
-  // (see essential_matrix_test.cpp); Stewenius' returns complex solutions, of which the real ones
-  // are kept.
+  // than OpenGV's Nister implementation, which fails on a share of noise-free random instances
+  // (the README's results give it; essential_matrix_test.cpp bounds ours); Stewenius' returns
+  // complex solutions, of which the real ones are kept.
   const opengv::complexEssentials_t essentials = opengv::relative_pose::fivept_stewenius(adapter);
   for (const auto& Ec : essentials) {
     const Eigen::Matrix3d E = Ec.real();
