@@ -3,11 +3,10 @@
 #include <cmath>
 #include <limits>
 
-#include <ceres/rotation.h>
 #include <ceres/tiny_solver.h>
-#include <ceres/tiny_solver_autodiff_function.h>
 #include <Eigen/Dense>
 
+#include "estimators/fundamental_matrix_cost.h"
 #include "estimators/geometry_util.h"
 
 namespace mvr {
@@ -29,49 +28,6 @@ inline Eigen::Matrix3d MatrixFromRowMajor(const Eigen::Matrix<double, 9, 1>& v) 
   m << v(0), v(1), v(2), v(3), v(4), v(5), v(6), v(7), v(8);
   return m;
 }
-
-// Robust signed Sampson distances of all correspondences to x2^T F x1 = 0, for TinySolver with
-// autodiff. F = T2^T U diag(1, s, 0) V^T T1 (T1, T2 the Hartley normalisations) keeps rank 2; the
-// 7 parameters are a chart at (U0, V0, s0): U = exp(wu) U0, V = exp(wv) V0, s = s0 + ds.
-struct FundamentalSampsonCost {
-  const std::vector<Eigen::Vector2d>& x1;
-  const std::vector<Eigen::Vector2d>& x2;
-  Eigen::Matrix3d T1, T2, U0, V0;
-  double s0;
-  double s2;  // squared Cauchy scale, 0 for plain least squares
-
-  int NumResiduals() const { return static_cast<int>(x1.size()); }
-
-  template <typename T>
-  Eigen::Matrix<T, 3, 3> Compose(const T* d) const {
-    using Mat3 = Eigen::Matrix<T, 3, 3>;
-    Mat3 dU, dV;
-    ceres::AngleAxisToRotationMatrix(d, ceres::ColumnMajorAdapter3x3(dU.data()));
-    ceres::AngleAxisToRotationMatrix(d + 3, ceres::ColumnMajorAdapter3x3(dV.data()));
-    const Eigen::Matrix<T, 3, 1> sv(T(1.0), s0 + d[6], T(0.0));
-    return T2.transpose().cast<T>() * (dU * U0.cast<T>()) * sv.asDiagonal() *
-           (dV * V0.cast<T>()).transpose() * T1.cast<T>();
-  }
-
-  template <typename T>
-  bool operator()(const T* d, T* residuals) const {
-    using Vec3 = Eigen::Matrix<T, 3, 1>;
-    using std::sqrt;
-    const Eigen::Matrix<T, 3, 3> F = Compose(d);
-    for (size_t i = 0; i < x1.size(); ++i) {
-      const Vec3 a = x1[i].homogeneous().cast<T>(), b = x2[i].homogeneous().cast<T>();
-      const Vec3 Fa = F * a, Ftb = F.transpose() * b;
-      const T den = Fa.template head<2>().squaredNorm() + Ftb.template head<2>().squaredNorm();
-      if (!(den > 0)) {
-        residuals[i] = T(0.0);
-        continue;
-      }
-      const T r = b.dot(Fa) / sqrt(den);
-      residuals[i] = r * internal::CauchyFactor(r * r, s2);
-    }
-    return true;
-  }
-};
 
 }  // namespace
 
@@ -180,16 +136,14 @@ bool RefineFundamentalMatrix(const std::vector<Eigen::Vector2d>& x1,
   Eigen::Matrix3d U = svd.matrixU(), V = svd.matrixV();
   if (U.determinant() < 0) U.col(2) *= -1;  // the third singular value is dropped, so the sign of
   if (V.determinant() < 0) V.col(2) *= -1;  // the third columns does not matter
-  const FundamentalSampsonCost cost{
+  const internal::FundamentalSampsonCost cost{
       x1, x2, T1, T2, U, V, sv(1) / sv(0), cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0};
-  using AutoDiff = ceres::TinySolverAutoDiffFunction<FundamentalSampsonCost, Eigen::Dynamic, 7>;
-  const AutoDiff function(cost);
   Eigen::Matrix<double, 7, 1> d = Eigen::Matrix<double, 7, 1>::Zero();
   Eigen::VectorXd residuals(cost.NumResiduals());
-  cost(d.data(), residuals.data());
-  ceres::TinySolver<AutoDiff> solver;
+  cost(d.data(), residuals.data(), nullptr);
+  ceres::TinySolver<internal::FundamentalSampsonCost> solver;
   internal::SetRefinementOptions(max_iterations, residuals.squaredNorm(), &solver);
-  solver.Solve(function, &d);
+  solver.Solve(cost, &d);
   const Eigen::Matrix3d F = cost.Compose(d.data());
   const double norm = F.norm();
   if (!F.allFinite() || !(norm > 0)) return false;

@@ -4,10 +4,10 @@
 #include <limits>
 
 #include <ceres/tiny_solver.h>
-#include <ceres/tiny_solver_autodiff_function.h>
 #include <Eigen/Dense>
 
 #include "estimators/geometry_util.h"
+#include "estimators/homography_matrix_cost.h"
 
 namespace mvr {
 namespace {
@@ -37,75 +37,6 @@ inline bool Project(const Eigen::Matrix3d& H, const Eigen::Vector2d& x, Eigen::V
   *y = p.head<2>() / p.z();
   return true;
 }
-
-// Robust transfer errors of all correspondences under H (forward x2 - H(x1), and with symmetric
-// also backward x1 - H^-1(x2)), for TinySolver with autodiff: 2 or 4 residuals per correspondence,
-// scaled so that their squared norm is the Cauchy loss of the correspondence's squared error.
-// H = T2^-1 Hn T1 (T1, T2 the Hartley normalisations) with vec(Hn) on the unit sphere; the 8
-// parameters are a chart at vec(Hn0): vec(Hn) = (vec(Hn0) + B d) / |.|, B an orthonormal basis of
-// the tangent space. A point mapped to infinity makes all residuals infinite (a rejected step).
-struct HomographyTransferCost {
-  const std::vector<Eigen::Vector2d>& x1;
-  const std::vector<Eigen::Vector2d>& x2;
-  bool symmetric;
-  Eigen::Matrix3d T1, T2inv;
-  Eigen::Matrix<double, 9, 1> h0;
-  Eigen::Matrix<double, 9, 8> B;
-  double s2;  // squared Cauchy scale, 0 for plain least squares
-
-  int ResidualsPerPoint() const { return symmetric ? 4 : 2; }
-  int NumResiduals() const { return ResidualsPerPoint() * static_cast<int>(x1.size()); }
-
-  template <typename T>
-  Eigen::Matrix<T, 3, 3> Compose(const T* d) const {
-    const Eigen::Map<const Eigen::Matrix<T, 8, 1>> delta(d);
-    const Eigen::Matrix<T, 9, 1> h = (h0.cast<T>() + B.cast<T>() * delta).normalized();
-    Eigen::Matrix<T, 3, 3> Hn;
-    Hn << h(0), h(1), h(2), h(3), h(4), h(5), h(6), h(7), h(8);
-    return T2inv.cast<T>() * Hn * T1.cast<T>();
-  }
-
-  template <typename T>
-  bool operator()(const T* d, T* residuals) const {
-    using Vec3 = Eigen::Matrix<T, 3, 1>;
-    using std::abs;
-    const Eigen::Matrix<T, 3, 3> H = Compose(d);
-    const int k = ResidualsPerPoint();
-    auto fail = [&]() {
-      for (int j = 0; j < NumResiduals(); ++j) residuals[j] = T(kInf);
-      return true;
-    };
-    // The adjugate is H^-1 up to scale, which the perspective division removes.
-    Eigen::Matrix<T, 3, 3> Hinv;
-    if (symmetric) {
-      if (!(abs(H.determinant()) > 0)) return fail();
-      Hinv.row(0) = H.col(1).cross(H.col(2)).transpose();
-      Hinv.row(1) = H.col(2).cross(H.col(0)).transpose();
-      Hinv.row(2) = H.col(0).cross(H.col(1)).transpose();
-    }
-    for (size_t i = 0; i < x1.size(); ++i) {
-      T* r = residuals + k * i;
-      const Vec3 p = H * x1[i].homogeneous().cast<T>();
-      if (!(abs(p.z()) > kMinDouble)) return fail();
-      r[0] = p.x() / p.z() - x2[i].x();
-      r[1] = p.y() / p.z() - x2[i].y();
-      T e2 = r[0] * r[0] + r[1] * r[1];
-      if (symmetric) {
-        const Vec3 q = Hinv * x2[i].homogeneous().cast<T>();
-        if (!(abs(q.z()) > kMinDouble)) return fail();
-        r[2] = q.x() / q.z() - x1[i].x();
-        r[3] = q.y() / q.z() - x1[i].y();
-        e2 += r[2] * r[2] + r[3] * r[3];
-      }
-      const T f = internal::CauchyFactor(e2, s2);
-      for (int j = 0; j < k; ++j) r[j] *= f;
-    }
-    return true;
-  }
-
-  static constexpr double kInf = std::numeric_limits<double>::infinity();
-  static constexpr double kMinDouble = std::numeric_limits<double>::min();
-};
 
 }  // namespace
 
@@ -216,30 +147,28 @@ bool RefineHomography(const std::vector<Eigen::Vector2d>& x1,
   Eigen::Matrix3d Hn = T2 * (*H_inout) * InverseNormalization(T1);
   if (!(Hn.norm() > 0)) return false;
   Hn /= Hn.norm();
-  HomographyTransferCost cost{x1,
-                              x2,
-                              symmetric,
-                              T1,
-                              InverseNormalization(T2),
-                              {},
-                              {},
-                              cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0};
+  internal::HomographyTransferCost cost{x1,
+                                        x2,
+                                        symmetric,
+                                        T1,
+                                        InverseNormalization(T2),
+                                        {},
+                                        {},
+                                        cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0};
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b) cost.h0(3 * a + b) = Hn(a, b);
   // The tangent space at h0: the last 8 columns of the Householder reflection taking h0 to e1.
   const Eigen::HouseholderQR<Eigen::Matrix<double, 9, 1>> qr(cost.h0);
   const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
   cost.B = Q.rightCols<8>();
-  using AutoDiff = ceres::TinySolverAutoDiffFunction<HomographyTransferCost, Eigen::Dynamic, 8>;
-  const AutoDiff function(cost);
   Eigen::Matrix<double, 8, 1> d = Eigen::Matrix<double, 8, 1>::Zero();
   Eigen::VectorXd residuals(cost.NumResiduals());
-  cost(d.data(), residuals.data());
+  cost(d.data(), residuals.data(), nullptr);
   const double squared_norm0 = residuals.squaredNorm();
   if (!std::isfinite(squared_norm0)) return false;
-  ceres::TinySolver<AutoDiff> solver;
+  ceres::TinySolver<internal::HomographyTransferCost> solver;
   internal::SetRefinementOptions(max_iterations, squared_norm0, &solver);
-  solver.Solve(function, &d);
+  solver.Solve(cost, &d);
   const Eigen::Matrix3d H = cost.Compose(d.data());
   const double norm = H.norm();
   if (!H.allFinite() || !(norm > 0)) return false;
