@@ -6,3 +6,5 @@ mvr_test(two_view_estimators_test LABELS unit DEPS mvr::estimators
 # Ceres.
 target_include_directories(estimators_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(estimators_test PRIVATE Ceres::ceres)
+target_include_directories(two_view_estimators_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(two_view_estimators_test PRIVATE Ceres::ceres)
