@@ -150,7 +150,9 @@ bool RefineAbsolutePose(const std::vector<Eigen::Vector2d>& points2D,
   const double squared_norm0 = residuals.squaredNorm();
   if (!std::isfinite(squared_norm0)) return false;
   ceres::TinySolver<AutoDiff> solver;
-  internal::SetRefinementOptions(max_iterations, squared_norm0, &solver);
+  // Twice the steps: with the Cauchy loss, starts far beyond its scale (a pose from a minimal
+  // sample) see rejected steps, which the old loop did not count as iterations.
+  internal::SetRefinementOptions(2 * max_iterations, squared_norm0, &solver);
   solver.Solve(function, &d);
   if (!d.allFinite()) return false;
   const Eigen::Matrix3d dR = internal::RotationFromAxisAngle(d.head<3>());

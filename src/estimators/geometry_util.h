@@ -58,14 +58,14 @@ T CauchyFactor(const T& squared_norm, double s2) {
   return sqrt(log1p(u) / u);
 }
 
-// Fills TinySolver's options for the refinements of this module: at most max_iterations
-// Levenberg-Marquardt steps (TinySolver counts a rejected step too; they are rare here). It stops
+// Fills TinySolver's options for the refinements of this module: at most max_steps
+// Levenberg-Marquardt steps (TinySolver counts rejected ones too). It stops
 // when a step changes |f|^2 by less than 1e-10 of its initial value squared_norm0. The gradient and
 // absolute cost tests are off (the residuals' scale differs between pixels and normalised
 // coordinates); a step too small to change the parameters still stops.
 template <typename Solver>
-void SetRefinementOptions(int max_iterations, double squared_norm0, Solver* solver) {
-  solver->options.max_num_iterations = max_iterations + 1;  // TinySolver counts from 1
+void SetRefinementOptions(int max_steps, double squared_norm0, Solver* solver) {
+  solver->options.max_num_iterations = max_steps + 1;  // TinySolver counts from 1
   solver->options.gradient_tolerance = 0.0;
   solver->options.cost_threshold = 0.0;
   solver->options.function_tolerance = 1e-10 * squared_norm0;
