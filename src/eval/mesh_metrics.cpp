@@ -130,7 +130,8 @@ class MeshDistance {
     double best = std::numeric_limits<double>::infinity();
     for (int fi : *candidates) {
       const auto& f = mesh_.faces[fi];
-      best = std::min(best, PointTriangleDistance(p, V(mesh_, f[0]), V(mesh_, f[1]), V(mesh_, f[2])));
+      best =
+          std::min(best, PointTriangleDistance(p, V(mesh_, f[0]), V(mesh_, f[1]), V(mesh_, f[2])));
     }
     return best;
   }
