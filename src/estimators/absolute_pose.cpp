@@ -3,13 +3,12 @@
 #include <cmath>
 #include <limits>
 
-#include <ceres/rotation.h>
 #include <ceres/tiny_solver.h>
-#include <ceres/tiny_solver_autodiff_function.h>
 #include <Eigen/Dense>
 #include <opengv/absolute_pose/CentralAbsoluteAdapter.hpp>
 #include <opengv/absolute_pose/methods.hpp>
 
+#include "estimators/absolute_pose_cost.h"
 #include "estimators/geometry_util.h"
 
 namespace mvr {
@@ -53,43 +52,6 @@ void EstimateP3P(const std::vector<Eigen::Vector2d>& points2D,
     if (FromOpenGV(T, &pose)) models->push_back(pose);
   }
 }
-
-// Robust reprojection errors on the normalised image plane, two per correspondence, scaled so
-// that their squared norm is the Cauchy loss of the squared error; for TinySolver with autodiff.
-// The 6 parameters are a chart of the pose at (R0, t0) by a left perturbation:
-// (R, t) = (exp(w) R0, exp(w) t0 + dt). A point on or behind the camera makes its residuals
-// infinite (a rejected step).
-struct ReprojectionCost {
-  const std::vector<Eigen::Vector2d>& points2D;
-  const std::vector<Eigen::Vector3d>& points3D;
-  Eigen::Matrix3d R0;
-  Eigen::Vector3d t0;
-  double s2;  // squared Cauchy scale, 0 for plain least squares
-
-  int NumResiduals() const { return 2 * static_cast<int>(points2D.size()); }
-
-  template <typename T>
-  bool operator()(const T* d, T* residuals) const {
-    using Vec3 = Eigen::Matrix<T, 3, 1>;
-    Eigen::Matrix<T, 3, 3> dR;
-    ceres::AngleAxisToRotationMatrix(d, ceres::ColumnMajorAdapter3x3(dR.data()));
-    const Vec3 dt(d[3], d[4], d[5]);
-    for (size_t i = 0; i < points2D.size(); ++i) {
-      const Vec3 p = dR * (R0 * points3D[i] + t0).cast<T>() + dt;
-      T* r = residuals + 2 * i;
-      if (!(p.z() > 0)) {
-        r[0] = r[1] = T(std::numeric_limits<double>::infinity());
-        continue;
-      }
-      r[0] = p.x() / p.z() - points2D[i].x();
-      r[1] = p.y() / p.z() - points2D[i].y();
-      const T f = internal::CauchyFactor(r[0] * r[0] + r[1] * r[1], s2);
-      r[0] *= f;
-      r[1] *= f;
-    }
-    return true;
-  }
-};
 
 }  // namespace
 
@@ -139,21 +101,20 @@ bool RefineAbsolutePose(const std::vector<Eigen::Vector2d>& points2D,
   MVR_CHECK(points2D.size() == points3D.size());
   const size_t n = points2D.size();
   if (n < 3) return false;
-  const ReprojectionCost cost{points2D, points3D, cam_from_world->rotation.toRotationMatrix(),
-                              cam_from_world->translation,
-                              cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0};
-  using AutoDiff = ceres::TinySolverAutoDiffFunction<ReprojectionCost, Eigen::Dynamic, 6>;
-  const AutoDiff function(cost);
+  internal::ReprojectionCost cost{points2D,
+                                  points3D,
+                                  cam_from_world->rotation.toRotationMatrix(),
+                                  cam_from_world->translation,
+                                  {}};
+  cost.weights.s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
   Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
   Eigen::VectorXd residuals(cost.NumResiduals());
-  cost(d.data(), residuals.data());
-  const double squared_norm0 = residuals.squaredNorm();
+  cost(d.data(), residuals.data(), nullptr);
+  const double squared_norm0 = cost.weights.WeightedSquaredNorm(residuals, 2);
   if (!std::isfinite(squared_norm0)) return false;
-  ceres::TinySolver<AutoDiff> solver;
-  // Twice the steps: with the Cauchy loss, starts far beyond its scale (a pose from a minimal
-  // sample) see rejected steps, which the old loop did not count as iterations.
-  internal::SetRefinementOptions(2 * max_iterations, squared_norm0, &solver);
-  solver.Solve(function, &d);
+  ceres::TinySolver<internal::ReprojectionCost> solver;
+  internal::SetRefinementOptions(max_iterations, squared_norm0, &solver);
+  solver.Solve(cost, &d);
   if (!d.allFinite()) return false;
   const Eigen::Matrix3d dR = internal::RotationFromAxisAngle(d.head<3>());
   const Eigen::Quaterniond q(dR * cost.R0);

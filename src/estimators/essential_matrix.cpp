@@ -1,12 +1,11 @@
 #include "mvr/estimators/essential_matrix.h"
 
-#include <ceres/rotation.h>
 #include <ceres/tiny_solver.h>
-#include <ceres/tiny_solver_autodiff_function.h>
 #include <Eigen/Dense>
 #include <opengv/relative_pose/CentralRelativeAdapter.hpp>
 #include <opengv/relative_pose/methods.hpp>
 
+#include "estimators/essential_matrix_cost.h"
 #include "estimators/geometry_util.h"
 #include "mvr/estimators/triangulation.h"
 
@@ -142,75 +141,23 @@ int PoseFromEssentialMatrix(const Eigen::Matrix3d& E, const std::vector<Eigen::V
   return best_count;
 }
 
-namespace {
-
-// Two unit vectors spanning the tangent plane of the unit sphere at t.
-void TangentBasis(const Eigen::Vector3d& t, Eigen::Vector3d* b1, Eigen::Vector3d* b2) {
-  const Eigen::Vector3d a =
-      std::abs(t.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
-  *b1 = t.cross(a).normalized();
-  *b2 = t.cross(*b1).normalized();
-}
-
-// Robust signed Sampson distances of all correspondences to E = [t]x R, for TinySolver with
-// autodiff. The 5 parameters are a chart of the pose manifold at (R0, t0): R = exp(w) R0 and
-// t = (t0 + d1 b1 + d2 b2) / |.|, with (b1, b2) a basis of the tangent plane at t0.
-struct RelativePoseSampsonCost {
-  const std::vector<Eigen::Vector2d>& x1;
-  const std::vector<Eigen::Vector2d>& x2;
-  Eigen::Matrix3d R0;
-  Eigen::Vector3d t0, b1, b2;
-  double s2;  // squared Cauchy scale, 0 for plain least squares
-
-  int NumResiduals() const { return static_cast<int>(x1.size()); }
-
-  template <typename T>
-  bool operator()(const T* d, T* residuals) const {
-    using Mat3 = Eigen::Matrix<T, 3, 3>;
-    using Vec3 = Eigen::Matrix<T, 3, 1>;
-    using std::sqrt;
-    Mat3 dR;
-    ceres::AngleAxisToRotationMatrix(d, ceres::ColumnMajorAdapter3x3(dR.data()));
-    const Mat3 R = dR * R0.cast<T>();
-    const Vec3 t = (t0.cast<T>() + d[3] * b1.cast<T>() + d[4] * b2.cast<T>()).normalized();
-    Mat3 tx;
-    tx << T(0), -t.z(), t.y(), t.z(), T(0), -t.x(), -t.y(), t.x(), T(0);
-    const Mat3 E = tx * R;
-    for (size_t i = 0; i < x1.size(); ++i) {
-      const Vec3 a = x1[i].homogeneous().cast<T>(), b = x2[i].homogeneous().cast<T>();
-      const Vec3 Ea = E * a, Etb = E.transpose() * b;
-      const T den = Ea.template head<2>().squaredNorm() + Etb.template head<2>().squaredNorm();
-      if (!(den > 0)) {
-        residuals[i] = T(0.0);
-        continue;
-      }
-      const T r = b.dot(Ea) / sqrt(den);
-      residuals[i] = r * internal::CauchyFactor(r * r, s2);
-    }
-    return true;
-  }
-};
-
-}  // namespace
-
 bool RefineRelativePose(const std::vector<Eigen::Vector2d>& x1,
                         const std::vector<Eigen::Vector2d>& x2, Rigid3d* cam2_from_cam1,
                         int max_iterations, double cauchy_scale) {
   if (x1.size() < 5) return false;
   const Eigen::Vector3d t = cam2_from_cam1->translation;
   if (!(t.norm() > 0)) return false;
-  RelativePoseSampsonCost cost{
-      x1, x2, cam2_from_cam1->rotation.toRotationMatrix(),         t.normalized(),
-      {}, {}, cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0};
-  TangentBasis(cost.t0, &cost.b1, &cost.b2);
-  using AutoDiff = ceres::TinySolverAutoDiffFunction<RelativePoseSampsonCost, Eigen::Dynamic, 5>;
-  const AutoDiff function(cost);
+  internal::RelativePoseSampsonCost cost{
+      x1, x2, cam2_from_cam1->rotation.toRotationMatrix(), t.normalized(), {}, {}, {}};
+  cost.weights.s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
+  internal::TangentBasis(cost.t0, &cost.b1, &cost.b2);
   Eigen::Matrix<double, 5, 1> d = Eigen::Matrix<double, 5, 1>::Zero();
   Eigen::VectorXd residuals(cost.NumResiduals());
-  cost(d.data(), residuals.data());
-  ceres::TinySolver<AutoDiff> solver;
-  internal::SetRefinementOptions(max_iterations, residuals.squaredNorm(), &solver);
-  solver.Solve(function, &d);
+  cost(d.data(), residuals.data(), nullptr);
+  ceres::TinySolver<internal::RelativePoseSampsonCost> solver;
+  internal::SetRefinementOptions(max_iterations, cost.weights.WeightedSquaredNorm(residuals, 1),
+                                 &solver);
+  solver.Solve(cost, &d);
   if (!d.allFinite()) return false;
   const Eigen::Matrix3d R = internal::RotationFromAxisAngle(d.head<3>()) * cost.R0;
   const Eigen::Vector3d tn = (cost.t0 + d[3] * cost.b1 + d[4] * cost.b2).normalized();
