@@ -136,13 +136,14 @@ bool RefineFundamentalMatrix(const std::vector<Eigen::Vector2d>& x1,
   Eigen::Matrix3d U = svd.matrixU(), V = svd.matrixV();
   if (U.determinant() < 0) U.col(2) *= -1;  // the third singular value is dropped, so the sign of
   if (V.determinant() < 0) V.col(2) *= -1;  // the third columns does not matter
-  const internal::FundamentalSampsonCost cost{
-      x1, x2, T1, T2, U, V, sv(1) / sv(0), cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0};
+  internal::FundamentalSampsonCost cost{x1, x2, T1, T2, U, V, sv(1) / sv(0), {}};
+  cost.weights.s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
   Eigen::Matrix<double, 7, 1> d = Eigen::Matrix<double, 7, 1>::Zero();
   Eigen::VectorXd residuals(cost.NumResiduals());
   cost(d.data(), residuals.data(), nullptr);
   ceres::TinySolver<internal::FundamentalSampsonCost> solver;
-  internal::SetRefinementOptions(max_iterations, residuals.squaredNorm(), &solver);
+  internal::SetRefinementOptions(max_iterations, cost.weights.WeightedSquaredNorm(residuals, 1),
+                                 &solver);
   solver.Solve(cost, &d);
   const Eigen::Matrix3d F = cost.Compose(d.data());
   const double norm = F.norm();

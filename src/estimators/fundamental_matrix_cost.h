@@ -23,8 +23,8 @@ inline Eigen::Matrix3d LeftJacobianSO3(const Eigen::Vector3d& w) {
          (theta - std::sin(theta)) / (theta2 * theta) * W * W;
 }
 
-// Robust signed Sampson distances of all correspondences to x2^T F x1 = 0 (scaled so that their
-// square is the Cauchy loss; s2 = 0 for plain least squares). F = T2^T U diag(1, s, 0) V^T T1
+// Signed Sampson distances of all correspondences to x2^T F x1 = 0, with iteratively reweighted
+// Cauchy weights (see CauchyWeights). F = T2^T U diag(1, s, 0) V^T T1
 // (T1, T2 the Hartley normalisations) keeps rank 2; the 7 parameters are a chart at
 // (U0, V0, s0): U = exp(wu) U0, V = exp(wv) V0, s = s0 + ds. Analytic Jacobian: the Sampson
 // distance's derivative in the entries of F, times dF for left rotations of U and V (carried to
@@ -37,7 +37,7 @@ struct FundamentalSampsonCost {
   const std::vector<Eigen::Vector2d>& x2;
   Eigen::Matrix3d T1, T2, U0, V0;
   double s0;
-  double s2;
+  CauchyWeights weights;
 
   int NumResiduals() const { return static_cast<int>(x1.size()); }
 
@@ -80,24 +80,26 @@ struct FundamentalSampsonCost {
       G.middleCols<3>(3) = G.middleCols<3>(3) * LeftJacobianSO3(Eigen::Vector3d(d[3], d[4], d[5]));
     }
     const int n = NumResiduals();
+    if (jacobian) weights.BeginUpdate(n);
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector3d a = x1[i].homogeneous(), b = x2[i].homogeneous();
       const Eigen::Vector3d Fa = F * a, Ftb = F.transpose() * b;
       const double g = Fa.head<2>().squaredNorm() + Ftb.head<2>().squaredNorm();
       if (!(g > 0)) {
         residuals[i] = 0.0;
-        if (jacobian)
+        if (jacobian) {
+          weights.Set(i, 0.0);
           for (int k = 0; k < 7; ++k) jacobian[k * n + i] = 0.0;
+        }
         continue;
       }
       const double e = b.dot(Fa);
       const double inv_sqrt_g = 1.0 / std::sqrt(g);
       const double r = e * inv_sqrt_g;
-      const double f = CauchyFactor(r * r, s2);
-      residuals[i] = f * r;
+      if (jacobian) weights.Set(i, r * r);
+      const double dfr = weights.SqrtWeight(i);
+      residuals[i] = dfr * r;
       if (!jacobian) continue;
-      // d(f r)/dr = 1 / ((1 + r^2 / s2) f) for the Cauchy loss, 1 without.
-      const double dfr = s2 > 0 ? 1.0 / ((1.0 + r * r / s2) * f) : 1.0;
       // d r / d F_ij = (b_i a_j - (e/g) ([i<2] Fa_i a_j + [j<2] Ftb_j b_i)) / sqrt(g)
       const double e_over_g = e / g;
       Eigen::Matrix<double, 1, 9> drdF;

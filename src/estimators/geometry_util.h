@@ -44,20 +44,6 @@ inline Eigen::Matrix3d RotationFromAxisAngle(const Eigen::Vector3d& w) {
   return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
 }
 
-// The factor f that turns a residual block r into f r with |f r|^2 = rho(|r|^2), rho the Cauchy
-// loss rho(x) = s2 log(1 + x / s2) (s2 = 0: plain least squares, f = 1). TinySolver has no loss
-// functions; rescaling the residuals gives it the robust cost itself, so its minimum is that of
-// the robust cost. Templated for Ceres' Jets (autodiff); the series avoids 0 / 0 at r = 0.
-template <typename T>
-T CauchyFactor(const T& squared_norm, double s2) {
-  using std::log1p;
-  using std::sqrt;
-  if (!(s2 > 0)) return T(1.0);
-  const T u = squared_norm / s2;
-  if (u < 1e-6) return sqrt(T(1.0) - u * 0.5 + u * u / 3.0);
-  return sqrt(log1p(u) / u);
-}
-
 // Iteratively reweighted Cauchy loss rho(x) = s2 log(1 + x / s2) for TinySolver, which has no loss
 // functions: each residual block r is returned as sqrt(w) r with w = rho'(|r|^2) = 1 / (1 + |r|^2 /
 // s2) taken at the last point where the Jacobian was evaluated (the accepted iterate); evaluations

@@ -147,14 +147,9 @@ bool RefineHomography(const std::vector<Eigen::Vector2d>& x1,
   Eigen::Matrix3d Hn = T2 * (*H_inout) * InverseNormalization(T1);
   if (!(Hn.norm() > 0)) return false;
   Hn /= Hn.norm();
-  internal::HomographyTransferCost cost{x1,
-                                        x2,
-                                        symmetric,
-                                        T1,
-                                        InverseNormalization(T2),
-                                        {},
-                                        {},
-                                        cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0};
+  internal::HomographyTransferCost cost{x1, x2, symmetric, T1, InverseNormalization(T2),
+                                        {}, {}, {}};
+  cost.weights.s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
   for (int a = 0; a < 3; ++a)
     for (int b = 0; b < 3; ++b) cost.h0(3 * a + b) = Hn(a, b);
   // The tangent space at h0: the last 8 columns of the Householder reflection taking h0 to e1.
@@ -164,7 +159,8 @@ bool RefineHomography(const std::vector<Eigen::Vector2d>& x1,
   Eigen::Matrix<double, 8, 1> d = Eigen::Matrix<double, 8, 1>::Zero();
   Eigen::VectorXd residuals(cost.NumResiduals());
   cost(d.data(), residuals.data(), nullptr);
-  const double squared_norm0 = residuals.squaredNorm();
+  const double squared_norm0 =
+      cost.weights.WeightedSquaredNorm(residuals, cost.ResidualsPerPoint());
   if (!std::isfinite(squared_norm0)) return false;
   ceres::TinySolver<internal::HomographyTransferCost> solver;
   internal::SetRefinementOptions(max_iterations, squared_norm0, &solver);

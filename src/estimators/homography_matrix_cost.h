@@ -12,17 +12,10 @@
 
 namespace mvr::internal {
 
-// d CauchyFactor(e2, s2) / d e2.
-inline double CauchyFactorDerivative(double e2, double s2, double f) {
-  if (!(s2 > 0)) return 0.0;
-  const double u = e2 / s2;
-  const double df2_du = u < 1e-6 ? -0.5 + 2.0 * u / 3.0 : (u / (1 + u) - std::log1p(u)) / (u * u);
-  return df2_du / (2 * f) / s2;
-}
-
 // Robust transfer errors of all correspondences under H (forward x2 - H(x1), and with symmetric
 // also backward x1 - H^-1(x2)): 2 or 4 residuals per correspondence, scaled so that their squared
-// norm is the Cauchy loss of the correspondence's squared error (s2 = 0: plain least squares).
+// norm is the correspondence's squared error under iteratively reweighted Cauchy weights (one per
+// correspondence, see CauchyWeights).
 // H = T2^-1 Hn T1 (T1, T2 the Hartley normalisations) with vec(Hn) on the unit sphere; the 8
 // parameters are a chart at vec(Hn0): vec(Hn) = (vec(Hn0) + B d) / |.|, B an orthonormal basis of
 // the tangent space. A point mapped to infinity makes all residuals infinite (a rejected step).
@@ -36,7 +29,7 @@ struct HomographyTransferCost {
   Eigen::Matrix3d T1, T2inv;
   Eigen::Matrix<double, 9, 1> h0;
   Eigen::Matrix<double, 9, 8> B;
-  double s2;
+  CauchyWeights weights;
 
   int ResidualsPerPoint() const { return symmetric ? 4 : 2; }
   int NumResiduals() const { return ResidualsPerPoint() * static_cast<int>(x1.size()); }
@@ -77,6 +70,7 @@ struct HomographyTransferCost {
       for (int j = 0; j < 8; ++j) dH[j] = T2inv * FromRowMajor(G.col(j)) * T1;
     }
     constexpr double kMin = std::numeric_limits<double>::min();
+    if (jacobian) weights.BeginUpdate(static_cast<int>(x1.size()));
     for (size_t i = 0; i < x1.size(); ++i) {
       double* r = residuals + k * i;
       Eigen::Matrix<double, 4, 8> J;
@@ -105,19 +99,18 @@ struct HomographyTransferCost {
           }
         }
       }
-      double e2 = 0;
-      for (int c = 0; c < k; ++c) e2 += r[c] * r[c];
-      const double f = CauchyFactor(e2, s2);
       if (jacobian) {
-        // d(f r) = f dr + r (df/de2) 2 r^T dr.
-        const double g = 2 * CauchyFactorDerivative(e2, s2, f);
-        Eigen::Matrix<double, 1, 8> rtJ = Eigen::Matrix<double, 1, 8>::Zero();
-        for (int c = 0; c < k; ++c) rtJ += r[c] * J.row(c);
+        double e2 = 0;
+        for (int c = 0; c < k; ++c) e2 += r[c] * r[c];
+        weights.Set(static_cast<int>(i), e2);
+      }
+      const double sw = weights.SqrtWeight(static_cast<int>(i));
+      if (jacobian) {
         for (int c = 0; c < k; ++c) {
-          for (int j = 0; j < 8; ++j) jacobian[j * m + k * i + c] = f * J(c, j) + g * r[c] * rtJ(j);
+          for (int j = 0; j < 8; ++j) jacobian[j * m + k * i + c] = sw * J(c, j);
         }
       }
-      for (int c = 0; c < k; ++c) r[c] *= f;
+      for (int c = 0; c < k; ++c) r[c] *= sw;
     }
     return true;
   }

@@ -201,7 +201,8 @@ TEST(FundamentalMatrix, SampsonCostJacobianMatchesFiniteDifferences) {
     const Eigen::Matrix3d T2 = internal::HartleyNormalization(p.x2);
     const Eigen::Matrix3d U = internal::RotationFromAxisAngle(Eigen::Vector3d(0.3, -0.2, 0.1));
     const Eigen::Matrix3d V = internal::RotationFromAxisAngle(Eigen::Vector3d(-0.1, 0.4, 0.2));
-    const internal::FundamentalSampsonCost cost{p.x1, p.x2, T1, T2, U, V, 0.6, s * s};
+    internal::FundamentalSampsonCost cost{p.x1, p.x2, T1, T2, U, V, 0.6, {}};
+    cost.weights.s2 = s * s;
     Eigen::Matrix<double, 7, 1> x;
     x << 0.05, -0.1, 0.2, 0.1, 0.03, -0.07, 0.05;
     ExpectJacobianMatchesFiniteDifferences(cost, x);
@@ -218,7 +219,8 @@ TEST(Homography, TransferCostJacobianMatchesFiniteDifferences) {
       Eigen::Matrix3d Hn = T2 * TrueHomography(p) * internal::InverseNormalization(T1);
       Hn /= Hn.norm();
       internal::HomographyTransferCost cost{
-          p.x1, p.x2, symmetric, T1, internal::InverseNormalization(T2), {}, {}, s * s};
+          p.x1, p.x2, symmetric, T1, internal::InverseNormalization(T2), {}, {}, {}};
+      cost.weights.s2 = s * s;
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b < 3; ++b) cost.h0(3 * a + b) = Hn(a, b);
       const Eigen::HouseholderQR<Eigen::Matrix<double, 9, 1>> qr(cost.h0);
