@@ -47,7 +47,7 @@ FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
         ImageFeatureResult& r = report.images[i];
         r.name = names[i];
         try {
-          const BitmapU8 gray = ReadBitmap(images_dir + "/" + r.name, 1);
+          const BitmapU8 gray = ReadBitmap(images_dir + "/" + r.name, 1, options.max_image_pixels);
           Timer t;
           const FeatureSet f = ExtractFeatures(gray, per_image);
           r.seconds = t.ElapsedSeconds();
@@ -57,7 +57,7 @@ FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
             WriteColmapFeatureText(options.export_colmap_dir + "/" + r.name + ".txt", f);
           }
           if (r.name == options.debug_image) {
-            const BitmapU8 rgb = ReadBitmap(images_dir + "/" + r.name, 3);
+            const BitmapU8 rgb = ReadBitmap(images_dir + "/" + r.name, 3, options.max_image_pixels);
             WriteBitmap(ws.FeatureDebugPath(r.name), DrawKeypoints(rgb, f.keypoints));
           }
           r.success = true;

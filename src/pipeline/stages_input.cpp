@@ -121,7 +121,10 @@ class FeaturesStage : public Stage {
         .Add("export_colmap", &options_.export_colmap_dir,
              "Also write COLMAP text features DIR/NAME.txt (colmap feature_importer); \"\": no")
         .Add("debug_image", &debug_image_,
-             "Draw this image's keypoints into features/debug/NAME.png (\"\": the first image)");
+             "Draw this image's keypoints into features/debug/NAME.png (\"\": the first image)")
+        .Add("max_image_pixels", &options_.max_image_pixels,
+             "An image whose header claims more pixels is skipped before decoding; <= 0: no "
+             "limit");
     c.ReadOptions(table_);
     f.Check();
   }

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "mvr/features/extraction.h"
+#include "mvr/io/bitmap_io.h"
 #include "mvr/pipeline/workspace.h"
 
 namespace mvr {
@@ -17,6 +18,8 @@ struct FeatureExtractionOptions {
   std::string export_colmap_dir;  // if set: DIR/NAME.txt in COLMAP's text format
   std::string debug_image;        // if set: NAME of an image to draw (Workspace::FeatureDebugPath)
   int num_threads = -1;           // across images; <= 0: all hardware threads
+  // An image whose header claims more pixels is skipped, before decoding; <= 0: no limit.
+  int64_t max_image_pixels = kDefaultMaxImagePixels;
   void Check() const;
 };
 
