@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "mvr/core/error.h"
+#include "mvr/io/pfm.h"
 
 namespace mvr {
 
@@ -51,6 +52,16 @@ BitmapU8 ComputeOcclusionMask(const BitmapF& gt, const OcclusionOptions& options
     }
   }
   return mask;
+}
+
+BitmapF ReadTrueDisparity(const std::string& path) {
+  BitmapF gt = ReadPfm(path);
+  if (std::none_of(gt.data.begin(), gt.data.end(), [](float v) { return std::isfinite(v); })) {
+    throw InputError(path, 0, "data",
+                     "no finite disparity in the ground truth (every pixel is nan or inf): "
+                     "nothing to score against");
+  }
+  return gt;
 }
 
 DisparityMetrics EvaluateDisparity(const BitmapF& estimate, const BitmapF& gt,

@@ -1,5 +1,6 @@
 #include "mvr/io/colmap_model.h"
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -228,10 +229,18 @@ class BinaryReader {
   template <typename T>
   T Get(const char* field) {
     T v;
+    const size_t at = offset_;
     in_.read(reinterpret_cast<char*>(&v), sizeof(T));
     if (in_.gcount() != static_cast<std::streamsize>(sizeof(T)))
       Fail(field, "unexpected end of file");
     offset_ += sizeof(T);
+    last_offset_ = at;
+    return v;
+  }
+  // A double that must be finite (every number of a model is).
+  double GetFinite(const std::string& field) {
+    const double v = Get<double>(field.c_str());
+    if (!std::isfinite(v)) FailLast(field, "not a finite number (" + std::to_string(v) + ")");
     return v;
   }
   std::string GetString(const char* field) {
@@ -251,6 +260,11 @@ class BinaryReader {
     throw InputError(path_, 0, field,
                      message + " (at byte offset " + std::to_string(offset_) + ")");
   }
+  // As Fail, at the offset where the last value read started.
+  [[noreturn]] void FailLast(const std::string& field, const std::string& message) const {
+    throw InputError(path_, 0, field,
+                     message + " (at byte offset " + std::to_string(last_offset_) + ")");
+  }
   // Guards counts against corrupt headers: a count cannot exceed the bytes left.
   void CheckCount(uint64_t count, size_t min_bytes_each, const char* field) {
     const auto pos = in_.tellg();
@@ -266,6 +280,7 @@ class BinaryReader {
   std::string path_;
   std::ifstream in_;
   size_t offset_ = 0;
+  size_t last_offset_ = 0;
 };
 
 }  // namespace
@@ -373,7 +388,10 @@ Reconstruction ReadColmapBinary(const std::string& dir) {
       camera.width = static_cast<int>(w);
       camera.height = static_cast<int>(h);
       camera.params.resize(CameraModelNumParams(camera.model_id));
-      for (double& p : camera.params) p = r.Get<double>("params");
+      for (size_t k = 0; k < camera.params.size(); ++k) {
+        camera.params[k] = r.GetFinite("camera " + std::to_string(camera.camera_id) + " params[" +
+                                       std::to_string(k) + "]");
+      }
       std::string why;
       if (!camera.VerifyParams(&why)) r.Fail("params", why);
       if (rec.HasCamera(camera.camera_id)) r.Fail("camera_id", "duplicate camera id");
@@ -388,8 +406,9 @@ Reconstruction ReadColmapBinary(const std::string& dir) {
       Image image;
       image.image_id = r.Get<uint32_t>("image_id");
       double q[4], t[3];
-      for (double& v : q) v = r.Get<double>("qvec");
-      for (double& v : t) v = r.Get<double>("tvec");
+      const std::string which = "image " + std::to_string(image.image_id);
+      for (int k = 0; k < 4; ++k) q[k] = r.GetFinite(which + " qvec[" + std::to_string(k) + "]");
+      for (int k = 0; k < 3; ++k) t[k] = r.GetFinite(which + " tvec[" + std::to_string(k) + "]");
       image.cam_from_world =
           Rigid3d(Eigen::Quaterniond(q[0], q[1], q[2], q[3]), Eigen::Vector3d(t[0], t[1], t[2]));
       const double norm = image.cam_from_world.rotation.norm();
@@ -403,8 +422,8 @@ Reconstruction ReadColmapBinary(const std::string& dir) {
       r.CheckCount(np, 24, "num_points2D");
       image.points2D.resize(np);
       for (Point2D& p : image.points2D) {
-        p.xy.x() = r.Get<double>("points2D.x");
-        p.xy.y() = r.Get<double>("points2D.y");
+        p.xy.x() = r.GetFinite(which + " points2D.x");
+        p.xy.y() = r.GetFinite(which + " points2D.y");
         p.point3D_id = r.Get<uint64_t>("points2D.point3D_id");
       }
       if (rec.HasImage(image.image_id)) r.Fail("image_id", "duplicate image id");
@@ -419,7 +438,10 @@ Reconstruction ReadColmapBinary(const std::string& dir) {
     for (uint64_t i = 0; i < n; ++i) {
       const uint64_t id = r.Get<uint64_t>("point3D_id");
       Point3D point;
-      for (int k = 0; k < 3; ++k) point.xyz[k] = r.Get<double>("xyz");
+      for (int k = 0; k < 3; ++k) {
+        point.xyz[k] =
+            r.GetFinite("point " + std::to_string(id) + " xyz[" + std::to_string(k) + "]");
+      }
       for (int k = 0; k < 3; ++k) point.color[k] = r.Get<uint8_t>("rgb");
       point.error = r.Get<double>("error");
       const uint64_t len = r.Get<uint64_t>("track_length");

@@ -1,5 +1,7 @@
 #include "mvr/io/line_reader.h"
 
+#include <cmath>
+
 #include "mvr/core/string_util.h"
 
 namespace mvr {
@@ -28,6 +30,9 @@ bool LineReader::NextData(std::string* line) {
 double LineReader::ParseDouble(const std::string& token, const std::string& field) const {
   double v;
   if (!mvr::ParseDouble(token, &v)) Fail(field, "expected a number, got '" + token + "'");
+  // No text format read through here has a field where nan or inf means something: such a value
+  // is damage, and would poison every computation that reaches it.
+  if (!std::isfinite(v)) Fail(field, "expected a finite number, got '" + token + "'");
   return v;
 }
 

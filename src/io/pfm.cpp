@@ -1,6 +1,7 @@
 #include "mvr/io/pfm.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
@@ -45,9 +46,29 @@ BitmapF ReadPfm(const std::string& path) {
     throw InputError(path, 2, "width", "bad width '" + ws + "'");
   if (!ParseInt64(hs, &h) || h <= 0 || h > (1 << 20))
     throw InputError(path, 2, "height", "bad height '" + hs + "'");
-  if (!ParseDouble(ss, &scale) || scale == 0.0)
-    throw InputError(path, 3, "scale", "bad scale '" + ss + "'");
+  // The scale's sign gives the byte order: nan, inf and 0 have no sign to read.
+  if (!ParseDouble(ss, &scale) || scale == 0.0 || !std::isfinite(scale)) {
+    throw InputError(path, 3, "scale",
+                     "bad scale '" + ss +
+                         "' (a finite non-zero number: < 0 little-endian, > 0 "
+                         "big-endian)");
+  }
   const bool little = scale < 0;
+  // The data must be in the file before its size is allocated.
+  {
+    const auto data_start = in.tellg();
+    in.seekg(0, std::ios::end);
+    const uint64_t bytes = static_cast<uint64_t>(in.tellg() - data_start);
+    in.seekg(data_start);
+    const uint64_t need = static_cast<uint64_t>(w) * static_cast<uint64_t>(h) * channels * 4;
+    if (need > bytes) {
+      throw InputError(path, 0, "data",
+                       "the header claims " + std::to_string(w) + " x " + std::to_string(h) +
+                           " x " + std::to_string(channels) + " floats (" + std::to_string(need) +
+                           " bytes), the file has " + std::to_string(bytes) +
+                           " bytes of data (truncated or corrupt)");
+    }
+  }
   BitmapF image(static_cast<int>(w), static_cast<int>(h), channels);
   const size_t row_floats = static_cast<size_t>(w) * channels;
   for (int64_t r = 0; r < h; ++r) {

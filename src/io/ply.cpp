@@ -1,5 +1,6 @@
 #include "mvr/io/ply.h"
 
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -204,6 +205,29 @@ PlyData ReadPly(const std::string& path) {
   }
   if (!have_format) fail("format", "missing format line");
 
+  // Every element count is checked against the bytes after the header before anything is
+  // allocated: a corrupt or hostile header must not make the reader allocate what it claims.
+  {
+    const auto body_start = in.tellg();
+    in.seekg(0, std::ios::end);
+    const uint64_t body = static_cast<uint64_t>(in.tellg() - body_start);
+    in.seekg(body_start);
+    // ASCII: each value takes at least one character and a separator (the last may lack one).
+    uint64_t budget = enc == Encoding::kAscii ? body + 1 : body;
+    for (const PlyElement& el : elements) {
+      uint64_t per = 0;
+      for (const PlyProperty& p : el.properties) {
+        per += enc == Encoding::kAscii ? 2 : TypeSize(p.is_list ? p.count_type : p.type);
+      }
+      if (per > 0 && el.count > budget / per) {
+        throw InputError(path, line_no, "element " + el.name,
+                         "count " + std::to_string(el.count) + " needs at least " +
+                             std::to_string(per) + " bytes each, more than the " +
+                             std::to_string(body) + " bytes after the header (corrupt file?)");
+      }
+      budget -= el.count * per;
+    }
+  }
   PlyData data;
   ValueReader reader(in, enc, path);
   for (const PlyElement& el : elements) {
@@ -264,6 +288,14 @@ PlyData ReadPly(const std::string& path) {
         }
       }
       if (is_vertex) {
+        // One bad vertex cannot be dropped (faces refer to vertices by index), and a mesh or
+        // cloud with it scores as nonsense (a volume of nan): the file is refused.
+        for (int i : {ix, iy, iz, inx, iny, inz}) {
+          if (i >= 0 && !std::isfinite(values[i])) {
+            reader.Fail(where + "." + el.properties[i].name,
+                        "not a finite number (" + std::to_string(values[i]) + ")");
+          }
+        }
         data.vertices[k] = Eigen::Vector3f(values[ix], values[iy], values[iz]);
         if (data.HasNormals())
           data.normals[k] = Eigen::Vector3f(values[inx], values[iny], values[inz]);

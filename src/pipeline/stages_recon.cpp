@@ -528,8 +528,9 @@ class StereoStage : public Stage {
           fs::path(ws.GtDir()) / "disparity" / (fs::path(p.left_path).stem().string() + ".pfm");
       if (!s.given_pairs || p.rectified || !fs::exists(gt)) continue;
       try {
-        const DisparityMetrics d = EvaluateDisparity(
-            ReadPfm((fs::path(p.output_dir) / "disparity.pfm").string()), ReadPfm(gt.string()));
+        const DisparityMetrics d =
+            EvaluateDisparity(ReadPfm((fs::path(p.output_dir) / "disparity.pfm").string()),
+                              ReadTrueDisparity(gt.string()));
         bad2 += d.bad2;
         epe += d.epe;
         ++scored;

@@ -84,7 +84,7 @@ StereoEvaluation EvaluateStereoDataset(const std::string& dataset_dir,
     const std::string rpath = (root / "images" / e.right).string();
     const std::string gpath = (root / "gt" / "disparity" / (stem + ".pfm")).string();
     const BitmapU8 left = ReadBitmap(lpath), right = ReadBitmap(rpath);
-    const BitmapF gt = ReadPfm(gpath);
+    const BitmapF gt = ReadTrueDisparity(gpath);
     if (left.width != right.width || left.height != right.height) {
       throw InputError(rpath, 0, "size", "differs from the left image " + lpath + " in size");
     }

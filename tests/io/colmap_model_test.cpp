@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "model_fixture.h"
 #include "mvr/core/error.h"
@@ -202,6 +204,16 @@ INSTANTIATE_TEST_SUITE_P(
                               "points3D.txt:1: R: colour"},
                       BadCase{"odd_track", "points3D.txt", "1 0 0 1 0 0 0 0 1 0 2\n",
                               "points3D.txt:1: POINT3D_ID"},
+                      BadCase{"nan_param", "cameras.txt", "1 PINHOLE 640 480 500 nan 320 240\n",
+                              "cameras.txt:1: PARAMS[1]: expected a finite number, got 'nan'"},
+                      BadCase{"nan_quaternion", "images.txt",
+                              "1 1 0 0 0 0 0 0 1 a.png\n1 2 1\n2 1 0 nan 0 1 0 0 1 b.png\n3 4 1\n",
+                              "images.txt:3: QY: expected a finite number, got 'nan'"},
+                      BadCase{"inf_translation", "images.txt",
+                              "1 1 0 0 0 0 0 0 1 a.png\n1 2 1\n2 1 0 0 0 1 inf 0 1 b.png\n3 4 1\n",
+                              "images.txt:3: TY: expected a finite number, got 'inf'"},
+                      BadCase{"nan_point", "points3D.txt", "1 0 -nan 1 0 0 0 0 1 0 2 0\n",
+                              "points3D.txt:1: Y: expected a finite number, got '-nan'"},
                       BadCase{"missing_point", "points3D.txt", "# nothing\n",
                               "images.txt: POINTS2D[0].POINT3D_ID"}),
     [](const auto& info) { return std::string(info.param.name); });
@@ -235,6 +247,57 @@ TEST(ColmapBinary, TruncatedFileNamesFieldAndOffset) {
   cams[7] = '\x7f';
   WriteStringAtomic(dir.File("cameras.bin"), cams);
   EXPECT_THROW(ReadColmapBinary(dir.path()), InputError);
+}
+
+// Overwrites the double at `offset` of a file with NaN or inf.
+void PoisonDouble(const std::string& path, size_t offset, double value) {
+  std::string bytes = ReadFileToString(path);
+  ASSERT_LE(offset + 8, bytes.size());
+  std::memcpy(&bytes[offset], &value, 8);
+  WriteStringAtomic(path, bytes);
+}
+
+TEST(ColmapBinary, NonFiniteNumbersNameTheElementAndOffset) {
+  const Reconstruction model = test::MakeTestModel();
+  image_t first_image = kInvalidImageId;  // the first one written: registered
+  for (const auto& [id, image] : model.Images()) {
+    if (image.registered && first_image == kInvalidImageId) first_image = id;
+  }
+  const point3D_t first_point = model.Points3D().begin()->first;
+  const camera_t first_camera = model.Cameras().begin()->first;
+  struct Case {
+    const char* file;
+    size_t offset;
+    std::string expect;
+  };
+  // Layouts: cameras.bin: count(8) id(4) model(4) w(8) h(8) params; images.bin: count(8) id(4)
+  // qvec(32) tvec(24); points3D.bin: count(8) id(8) xyz(24).
+  const std::vector<Case> cases = {
+      {"cameras.bin", 32, "camera " + std::to_string(first_camera) + " params[0]: not a finite"},
+      {"images.bin", 12 + 8, "image " + std::to_string(first_image) + " qvec[1]: not a finite"},
+      {"images.bin", 12 + 32 + 16,
+       "image " + std::to_string(first_image) +
+           " tvec[2]: not a finite number (inf) (at byte "
+           "offset 60)"},
+      {"points3D.bin", 16 + 8,
+       "point " + std::to_string(first_point) + " xyz[1]: not a finite number"},
+  };
+  for (const Case& c : cases) {
+    test::TempDir dir;
+    WriteColmapBinary(dir.path(), model);
+    PoisonDouble(dir.File(c.file), c.offset,
+                 c.expect.find("(inf)") != std::string::npos
+                     ? std::numeric_limits<double>::infinity()
+                     : std::numeric_limits<double>::quiet_NaN());
+    try {
+      ReadColmapBinary(dir.path());
+      ADD_FAILURE() << "no error for a non-finite number in " << c.file;
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(c.file), std::string::npos) << msg;
+      EXPECT_NE(msg.find(c.expect), std::string::npos) << msg;
+    }
+  }
 }
 
 }  // namespace

@@ -75,5 +75,33 @@ TEST(Pfm, MalformedInput) {
   }
 }
 
+TEST(Pfm, ScaleWithoutASignIsRefused) {
+  test::TempDir dir;
+  for (const char* scale : {"nan", "inf", "-inf", "0"}) {
+    WriteStringAtomic(dir.File("s.pfm"), std::string("Pf\n1 1\n") + scale + "\n" + "abcd");
+    try {
+      ReadPfm(dir.File("s.pfm"));
+      ADD_FAILURE() << "scale " << scale << " was read";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("s.pfm:3: scale: bad scale"), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+TEST(Pfm, HeaderSizeBeyondTheFileIsRefusedBeforeAllocating) {
+  test::TempDir dir;
+  WriteStringAtomic(dir.File("big.pfm"), "Pf\n1048576 1048576\n-1\n" + std::string(64, '\0'));
+  try {
+    ReadPfm(dir.File("big.pfm"));
+    ADD_FAILURE() << "a 1048576^2 header was accepted";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("big.pfm"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("1048576 x 1048576 x 1 floats"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("the file has 64 bytes"), std::string::npos) << msg;
+  }
+}
+
 }  // namespace
 }  // namespace mvr

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include "mvr/core/error.h"
 #include "mvr/core/random.h"
 #include "mvr/io/atomic_file.h"
@@ -91,7 +93,7 @@ TEST(Ply, MalformedInputNamesTheProblem) {
        "need properties x, y and z"},
       {"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty "
        "float z\nend_header\n1 2 3\n",
-       "element vertex[1].x: unexpected end of file"},
+       "element vertex: count 2 needs at least"},
       {"ply\nformat ascii 1.0\nelement vertex 1\nproperty half x\nend_header\n",
        ":4: property: unknown type 'half'"},
       {"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty "
@@ -113,6 +115,57 @@ TEST(Ply, MalformedInputNamesTheProblem) {
       EXPECT_NE(msg.find("bad.ply"), std::string::npos) << msg;
       EXPECT_NE(msg.find(c.expect), std::string::npos) << msg;
     }
+  }
+}
+
+TEST(Ply, NonFiniteVertexNamesTheElement) {
+  test::TempDir dir;
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty "
+      "float z\nend_header\n";
+  for (const char* bad : {"nan", "inf", "-inf"}) {
+    WriteStringAtomic(dir.File("nan.ply"), header + "0 0 0\n1 " + bad + " 0\n0 1 0\n");
+    try {
+      ReadPly(dir.File("nan.ply"));
+      ADD_FAILURE() << bad << " was read as a vertex";
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("nan.ply"), std::string::npos) << msg;
+      EXPECT_NE(msg.find("element vertex[1].y: not a finite number"), std::string::npos) << msg;
+    }
+  }
+  // The same in a binary file.
+  PlyData data;
+  data.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, std::numeric_limits<float>::quiet_NaN()}};
+  WritePly(dir.File("nan_bin.ply"), data, PlyFormat::kBinaryLittleEndian);
+  try {
+    ReadPly(dir.File("nan_bin.ply"));
+    ADD_FAILURE() << "a binary NaN vertex was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("element vertex[2].z"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Ply, CountBeyondTheFileIsRefusedBeforeAllocating) {
+  test::TempDir dir;
+  // 2^24 vertices claimed (200 MB of floats), 36 bytes given.
+  PlyData data;
+  data.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  WritePly(dir.File("ok.ply"), data, PlyFormat::kBinaryLittleEndian);
+  std::string bytes = ReadFileToString(dir.File("ok.ply"));
+  const std::string from = "element vertex 3\n", to = "element vertex 16777216\n";
+  bytes.replace(bytes.find(from), from.size(), to);
+  WriteStringAtomic(dir.File("big.ply"), bytes);
+  try {
+    ReadPly(dir.File("big.ply"));
+    ADD_FAILURE() << "a count beyond the file was accepted";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("big.ply"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("element vertex: count 16777216 needs at least 12 bytes each, more than "
+                       "the 36 bytes after the header"),
+              std::string::npos)
+        << msg;
   }
 }
 

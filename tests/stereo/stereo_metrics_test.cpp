@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "mvr/core/error.h"
+#include "mvr/io/pfm.h"
+#include "test_support.h"
 
 namespace mvr {
 namespace {
@@ -67,6 +70,24 @@ TEST(StereoMetrics, OccludedPixelsAreNotScored) {
 
 TEST(StereoMetrics, SizeMismatchIsAnInputError) {
   EXPECT_THROW(EvaluateDisparity(BitmapF(4, 4, 1), BitmapF(5, 4, 1)), InputError);
+}
+
+TEST(StereoMetrics, TruthWithoutAFiniteDisparityIsRefusedByName) {
+  test::TempDir dir;
+  BitmapF gt(8, 4, 1, std::numeric_limits<float>::quiet_NaN());
+  gt(3, 1) = std::numeric_limits<float>::infinity();
+  WritePfm(dir.File("nan.pfm"), gt);
+  try {
+    ReadTrueDisparity(dir.File("nan.pfm"));
+    ADD_FAILURE() << "an all-NaN truth was accepted (it scores every estimate bad-2 0 %)";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("nan.pfm"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no finite disparity"), std::string::npos) << e.what();
+  }
+  // One finite pixel is a truth to score against.
+  gt(5, 2) = 3.0f;
+  WritePfm(dir.File("one.pfm"), gt);
+  EXPECT_EQ(ReadTrueDisparity(dir.File("one.pfm"))(5, 2), 3.0f);
 }
 
 }  // namespace

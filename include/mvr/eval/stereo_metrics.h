@@ -49,6 +49,11 @@ struct DisparityEvaluationOptions {
   void Check() const;
 };
 
+// Reads a true disparity map (PFM, io/pfm.h) to score against. Throws InputError naming the file
+// if no pixel of it is finite: such a truth has nothing to score, and every estimate would score
+// bad-2 0 % against it.
+BitmapF ReadTrueDisparity(const std::string& path);
+
 // Throws InputError if the sizes differ or an image has more than one channel.
 DisparityMetrics EvaluateDisparity(const BitmapF& estimate, const BitmapF& gt_left_disparity,
                                    const DisparityEvaluationOptions& options = {});

@@ -26,7 +26,8 @@ class LineReader {
     throw InputError(path_, line_number_, field, message);
   }
 
-  // Token parsers that fail with the field name on a malformed value.
+  // Token parsers that fail with the field name on a malformed value (for ParseDouble also nan
+  // and inf).
   double ParseDouble(const std::string& token, const std::string& field) const;
   int64_t ParseInt(const std::string& token, const std::string& field) const;
   uint64_t ParseUint(const std::string& token, const std::string& field) const;
