@@ -1,5 +1,6 @@
 #include "mvr/core/parallel.h"
 
+#include <atomic>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -8,6 +9,8 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+
+#include "mvr/core/logging.h"
 
 namespace mvr {
 
@@ -27,9 +30,19 @@ tbb::task_arena& ArenaFor(int threads) {
 }  // namespace
 
 int ResolveNumThreads(int num_threads) {
-  if (num_threads > 0) return num_threads;
   const unsigned hw = std::thread::hardware_concurrency();
-  return hw > 0 ? static_cast<int>(hw) : 1;
+  const int all = hw > 0 ? static_cast<int>(hw) : 1;
+  if (num_threads <= 0) return all;
+  if (num_threads > all) {
+    // More threads than the machine runs gain nothing (TBB's worker pool is that size anyway),
+    // and an arena of 100000 slots ended the process in SIGSEGV at exit. Said once per process.
+    static std::atomic<bool> warned{false};
+    if (!warned.exchange(true)) {
+      LogWarning("{} threads asked for; capped to the {} this machine runs", num_threads, all);
+    }
+    return all;
+  }
+  return num_threads;
 }
 
 void ParallelFor(int64_t begin, int64_t end, const std::function<void(int64_t)>& fn,

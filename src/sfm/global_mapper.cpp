@@ -14,6 +14,7 @@
 
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
+#include "mvr/core/parallel.h"
 #include "mvr/core/timer.h"
 
 namespace mvr {
@@ -228,7 +229,7 @@ std::vector<double> RefineRotations(const std::vector<RotationAveragingPair>& pa
   so.logging_type = ceres::SILENT;
   so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
   so.max_num_iterations = options.max_num_iterations;
-  so.num_threads = std::max(1, num_threads);
+  so.num_threads = num_threads > 0 ? ResolveNumThreads(num_threads) : 1;  // capped to the machine
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   for (auto& [id, p] : params) {
@@ -355,7 +356,7 @@ PositioningResult PositionCamerasAndPoints(const std::vector<PositioningRay>& ra
   }
   so.max_num_iterations = options.max_num_iterations;
   so.function_tolerance = 1e-6;
-  so.num_threads = std::max(1, num_threads);
+  so.num_threads = num_threads > 0 ? ResolveNumThreads(num_threads) : 1;  // capped to the machine
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   result.num_iterations = static_cast<int>(summary.iterations.size());

@@ -87,6 +87,17 @@ TEST(Parallel, VisitsEveryItemOnceAndPropagatesExceptions) {
                Error);
 }
 
+TEST(Parallel, ThreadCountsBeyondTheMachineAreCapped) {
+  const int all = ResolveNumThreads(0);
+  EXPECT_GE(all, 1);
+  EXPECT_EQ(ResolveNumThreads(100000), all);
+  EXPECT_EQ(ResolveNumThreads(1), 1);
+  std::atomic<int> n{0};
+  ParallelFor(
+      0, 100, [&](int64_t) { ++n; }, 100000);
+  EXPECT_EQ(n.load(), 100);
+}
+
 TEST(Progress, CountsFromManyThreads) {
   Progress progress("test", 500);
   ParallelFor(

@@ -8,7 +8,8 @@
 
 namespace mvr {
 
-// num_threads <= 0 means all hardware threads.
+// num_threads <= 0 means all hardware threads; more than the hardware runs are capped to that
+// (with a warning, once per process).
 int ResolveNumThreads(int num_threads);
 
 // Calls fn(i) for every i in [begin, end), on up to num_threads threads, one item per task
