@@ -34,7 +34,8 @@ FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
   options.Check();
   Timer timer;
   const std::string images_dir = ws.ImagesDir();
-  const std::vector<std::string> names = ListImageFiles(images_dir);
+  std::vector<std::string> unreadable;
+  const std::vector<std::string> names = ListImageFiles(images_dir, &unreadable);
   fs::create_directories(ws.FeaturesDir());
   FeatureOptions per_image = options.features;
   per_image.num_threads = 1;
@@ -70,6 +71,13 @@ FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
       },
       options.num_threads);
   progress.Done();
+  for (const std::string& entry : unreadable) {
+    ImageFeatureResult r;
+    r.name = entry.substr(0, entry.find(": "));
+    r.error = "unreadable folder entry: " + entry.substr(entry.find(": ") + 2);
+    LogWarning("features: skipping {}: {}", (fs::path(images_dir) / r.name).string(), r.error);
+    report.images.push_back(r);
+  }
   for (const ImageFeatureResult& r : report.images) {
     if (r.success) {
       ++report.num_succeeded;

@@ -13,17 +13,36 @@ namespace fs = std::filesystem;
 
 namespace mvr {
 
-std::vector<std::string> ListImageFiles(const std::string& dir) {
+std::vector<std::string> ListImageFiles(const std::string& dir,
+                                        std::vector<std::string>* unreadable) {
   if (!fs::is_directory(dir)) throw InputError(dir, "not a folder of images");
   static const char* kExt[] = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"};
   std::vector<std::string> names;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) {
-    if (!e.is_regular_file()) continue;
+  // One entry whose status cannot be read (a symlink loop, a dangling link, no permission) is
+  // skipped and reported, never the end of the listing.
+  std::error_code ec;
+  fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec);
+  if (ec) throw InputError(dir, "cannot list the folder: " + ec.message());
+  for (; it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (ec) {
+      if (unreadable) unreadable->push_back(dir + ": cannot list: " + ec.message());
+      break;
+    }
+    const fs::directory_entry& e = *it;
+    const std::string name = e.path().lexically_relative(dir).generic_string();
+    std::error_code status_ec;
+    const bool regular = e.is_regular_file(status_ec);
+    if (status_ec) {
+      if (unreadable) unreadable->push_back(name + ": " + status_ec.message());
+      continue;
+    }
+    if (!regular) continue;
     const std::string ext = ToLower(e.path().extension().string());
     if (std::find(std::begin(kExt), std::end(kExt), ext) == std::end(kExt)) continue;
-    names.push_back(e.path().lexically_relative(dir).generic_string());
+    names.push_back(name);
   }
   std::sort(names.begin(), names.end());
+  if (unreadable) std::sort(unreadable->begin(), unreadable->end());
   return names;
 }
 

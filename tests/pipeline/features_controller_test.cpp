@@ -50,6 +50,31 @@ TEST(FeaturesController, CorruptImageIsSkippedAndTheRunGoesOn) {
   EXPECT_EQ(debug.width, 160);
 }
 
+TEST(FeaturesController, SymlinkLoopAndOversizedImageAreSkippedImages) {
+  test::TempDir dir;
+  const std::string images = dir.File("images");
+  std::filesystem::create_directories(images);
+  WriteBitmap(images + "/a.png", test::MakeBlobTexture(160, 120, 1));
+  WriteBitmap(images + "/big.png", test::MakeBlobTexture(200, 150, 2));
+  std::filesystem::create_symlink("loop.png", images + "/loop.png");  // points at itself
+  const Workspace ws(dir.File("ws"), WorkspaceInput::Below(dir.path()));
+  FeatureExtractionOptions o;
+  o.num_threads = 1;
+  o.max_image_pixels = 160 * 120;  // a.png passes, big.png does not
+  const FeatureExtractionReport r = ExtractWorkspaceFeatures(ws, o);
+  ASSERT_EQ(r.images.size(), 3u);
+  EXPECT_EQ(r.num_succeeded, 1);
+  EXPECT_EQ(r.num_failed, 2);
+  EXPECT_TRUE(r.images[0].success);
+  EXPECT_EQ(r.images[1].name, "big.png");
+  EXPECT_NE(r.images[1].error.find("over the limit of 19200 pixels"), std::string::npos)
+      << r.images[1].error;
+  EXPECT_EQ(r.images[2].name, "loop.png");
+  EXPECT_NE(r.images[2].error.find("unreadable folder entry"), std::string::npos)
+      << r.images[2].error;
+  EXPECT_TRUE(std::filesystem::exists(dir.File("ws/features/a.png.feat")));
+}
+
 TEST(FeaturesController, NoImageFolderIsAnInputError) {
   test::TempDir dir;
   const Workspace ws(dir.File("ws"));

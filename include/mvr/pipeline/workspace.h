@@ -33,8 +33,11 @@
 namespace mvr {
 
 // Image files below dir (recursively: png, jpg, jpeg, bmp, tif, tiff, pgm, ppm), as names
-// relative to dir, sorted. Throws InputError when dir is not a folder.
-std::vector<std::string> ListImageFiles(const std::string& dir);
+// relative to dir, sorted. Throws InputError when dir is not a folder. Entries whose status
+// cannot be read (a symlink loop, a dangling link) are left out, and listed in `unreadable` as
+// "NAME: why" when given.
+std::vector<std::string> ListImageFiles(const std::string& dir,
+                                        std::vector<std::string>* unreadable = nullptr);
 
 // What the input of a workspace is; input.json spells it as InputKindName() does.
 enum class InputKind {
