@@ -92,6 +92,20 @@ std::vector<SelectedPair> SelectImagePairs(const std::vector<std::string>& names
   // images outside it (where the loop closures are).
   auto add_retrieval = [&](bool skip_window) {
     MVR_CHECK(static_cast<int>(features.size()) == n);
+    // One vocabulary needs one descriptor length: name the first image that differs.
+    int first = -1;
+    for (int i = 0; i < n; ++i) {
+      if (features[i]->rows() == 0) continue;
+      if (first < 0) {
+        first = i;
+      } else if (features[i]->cols() != features[first]->cols()) {
+        throw InputError(names[i], 0, "descriptors",
+                         "descriptor length " + std::to_string(features[i]->cols()) +
+                             " differs from " + names[first] + "'s " +
+                             std::to_string(features[first]->cols()) +
+                             " (features of different detectors?); retrieval needs one length");
+      }
+    }
     RetrievalOptions ro = options.retrieval;
     if (skip_window) ro.num_neighbors += 2 * options.window;
     const RetrievalResult r = RetrieveSimilarImages(features, ro);

@@ -43,10 +43,20 @@ VisualVocabulary VisualVocabulary::Build(const std::vector<const FeatureDescript
   options.Check();
   Rng rng(options.random_seed);
   int dim = 0;
-  size_t total = 0;
-  for (const FeatureDescriptors* s : sets) {
+  size_t total = 0, first = 0;
+  for (size_t i = 0; i < sets.size(); ++i) {
+    const FeatureDescriptors* s = sets[i];
     if (s->rows() == 0) continue;
-    MVR_CHECK_MSG(dim == 0 || s->cols() == dim, "descriptor lengths differ between images");
+    // Descriptors come from files: sets of different lengths (features of different detectors)
+    // are bad input, not a bug.
+    if (dim != 0 && s->cols() != dim) {
+      throw InputError("", 0, "descriptors",
+                       "descriptor lengths differ between images: image " + std::to_string(i) +
+                           " has " + std::to_string(s->cols()) + ", image " +
+                           std::to_string(first) + " has " + std::to_string(dim) +
+                           " (features of different detectors?)");
+    }
+    if (dim == 0) first = i;
     dim = static_cast<int>(s->cols());
     total += s->rows();
   }

@@ -12,6 +12,8 @@
 #include "mvr/core/error.h"
 #include "mvr/estimators/essential_matrix.h"
 #include "mvr/io/feature_file.h"
+#include "mvr/matching/pair_selection.h"
+#include "mvr/matching/retrieval.h"
 #include "mvr/matching/synthetic_features.h"
 #include "mvr/synth/random_model.h"
 #include "test_support.h"
@@ -285,6 +287,33 @@ TEST(Matching, SequentialAndRetrievalSelectFewerPairs) {
   }
   EXPECT_EQ(found, strong);
   EXPECT_LT(m.pairs.size(), 276u);
+}
+
+TEST(Matching, RetrievalOverDescriptorsOfDifferentLengthsNamesTheImage) {
+  std::vector<FeatureDescriptors> sets(3);
+  sets[0] = FeatureDescriptors::Constant(10, 128, 7);
+  sets[1] = FeatureDescriptors::Constant(10, 128, 9);
+  sets[2] = FeatureDescriptors::Constant(10, 64, 9);  // another detector's features
+  const std::vector<const FeatureDescriptors*> ptrs = {&sets[0], &sets[1], &sets[2]};
+  PairSelectionOptions o;
+  o.mode = PairSelectionMode::kRetrieval;
+  try {
+    SelectImagePairs({"a.png", "b.png", "c.png"}, ptrs, o, nullptr);
+    ADD_FAILURE() << "descriptors of different lengths were accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("c.png: descriptors: descriptor length 64 differs from "
+                                         "a.png's 128"),
+              std::string::npos)
+        << e.what();
+  }
+  // The vocabulary alone says which sets differ.
+  try {
+    RetrieveSimilarImages(ptrs, RetrievalOptions());
+    ADD_FAILURE() << "descriptors of different lengths were accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("image 2 has 64, image 0 has 128"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Matching, PairListFileNamesTheBadLine) {
