@@ -24,6 +24,20 @@ constexpr int kExitOk = 0;
 constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
 
+// Checks the text of an unsigned 64-bit option (a seed) before CLI11 converts it, which would
+// wrap -1 to 2^64 - 1 and accept values beyond the type.
+inline CLI::Validator Uint64Text() {
+  return CLI::Validator(
+      [](const std::string& text) -> std::string {
+        const bool digits = !text.empty() && text.size() <= 20 &&
+                            text.find_first_not_of("0123456789") == std::string::npos;
+        // 20 digits reach past 2^64 - 1 = 18446744073709551615: compare as text.
+        if (digits && (text.size() < 20 || text <= "18446744073709551615")) return "";
+        return "expected an integer in [0, 18446744073709551615], got \"" + text + "\"";
+      },
+      "");
+}
+
 // Writes `text` to `path` atomically, or to stdout when path is "-" or empty.
 void WriteOutput(const std::string& path, const std::string& text);
 

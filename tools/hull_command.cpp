@@ -130,7 +130,8 @@ RunFn AddEvalHull(CLI::App* sub) {
       ->capture_default_str();
   sub->add_option("--samples", a->options.num_samples, "Surface samples per mesh")
       ->capture_default_str();
-  sub->add_option("--seed", a->options.random_seed, "Seed of the surface sampling");
+  sub->add_option("--seed", a->options.random_seed, "Seed of the surface sampling")
+      ->check(Uint64Text());
   sub->add_option("--threads", a->options.num_threads, "Threads (<= 0: all)");
   sub->add_flag("--json", a->json, "Print JSON instead of the table");
   sub->add_option("--json-out", a->json_out, "Also write the JSON to this file");

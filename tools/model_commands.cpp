@@ -28,7 +28,8 @@ RunFn AddCompareModels(CLI::App* sub) {
   sub->add_option("--robust-threshold", a->options.robust_threshold,
                   "RANSAC inlier threshold as a fraction of the scene extent")
       ->capture_default_str();
-  sub->add_option("--seed", a->options.random_seed, "Seed of the robust alignment");
+  sub->add_option("--seed", a->options.random_seed, "Seed of the robust alignment")
+      ->check(Uint64Text());
   return [a] {
     const Reconstruction gt = ReadColmapModel(a->gt_dir);
     const Reconstruction est = ReadColmapModel(a->est_dir);
@@ -84,7 +85,8 @@ RunFn AddModelTransform(CLI::App* sub) {
                   "Rotate every camera by this angle about a random axis");
   sub->add_option("--center-noise", a->options.center_noise,
                   "Move every camera centre by this distance in a random direction");
-  sub->add_option("--seed", a->options.random_seed, "Seed of the perturbation");
+  sub->add_option("--seed", a->options.random_seed, "Seed of the perturbation")
+      ->check(Uint64Text());
   return [a] {
     Reconstruction rec = ReadColmapModel(a->in);
     const Eigen::Vector3d aa(a->axis_angle_deg[0], a->axis_angle_deg[1], a->axis_angle_deg[2]);

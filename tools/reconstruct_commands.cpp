@@ -25,7 +25,7 @@ void AddCommonOptions(CLI::App* sub, ReconstructOptions* o) {
                   "Intrinsics in COLMAP's order, comma-separated");
   sub->add_option("--masks", o->masks_dir, "Masks folder (masks/NAME or masks/NAME.png)");
   sub->add_option("--threads", o->num_threads, "Threads (<= 0: all)");
-  sub->add_option("--seed", o->seed, "Seed of every random choice");
+  sub->add_option("--seed", o->seed, "Seed of every random choice")->check(Uint64Text());
   sub->add_option("--only", o->pipeline.only, "Run only these stages (comma-separated)")
       ->delimiter(',');
   sub->add_option("--from", o->pipeline.from, "Run this stage and all later ones");
@@ -82,7 +82,8 @@ RunFn AddColmapCompare(CLI::App* sub) {
   sub->add_option("--camera-params", r->camera_params,
                   "Intrinsics in COLMAP's order, comma-separated (both sides)");
   sub->add_option("--threads", r->num_threads, "Threads of both sides (<= 0: all)");
-  sub->add_option("--seed", r->seed, "Seed of every random choice (mvrecon side)");
+  sub->add_option("--seed", r->seed, "Seed of every random choice (mvrecon side)")
+      ->check(Uint64Text());
   sub->add_option("--colmap", o->colmap_path, "The COLMAP executable")->capture_default_str();
   sub->add_option("--exhaustive-max-images", o->exhaustive_max_images,
                   "COLMAP: exhaustive matching up to this many images, sequential beyond")
@@ -115,7 +116,8 @@ RunFn AddBench(CLI::App* sub) {
   sub->add_option("--colmap", o->colmap_path, "The COLMAP 3.8 executable")->capture_default_str();
   sub->add_flag("--quick", o->quick, "Fewer settings (a smoke run of the benchmark)");
   sub->add_option("--threads", o->num_threads, "Threads (<= 0: all)");
-  sub->add_option("--seed", o->seed, "Seed of the renders and of every random choice");
+  sub->add_option("--seed", o->seed, "Seed of the renders and of every random choice")
+      ->check(Uint64Text());
   return [o] {
     const BenchResult r = RunBench(*o);
     if (!o->datasets.empty()) {
@@ -134,7 +136,7 @@ RunFn AddStress(CLI::App* sub) {
   auto json_out = std::make_shared<std::string>();
   sub->add_option("--trials", o->trials, "Trials per cell")->capture_default_str();
   sub->add_flag("--quick", o->quick, "Fewer cells");
-  sub->add_option("--seed", o->seed, "Seed of every random choice");
+  sub->add_option("--seed", o->seed, "Seed of every random choice")->check(Uint64Text());
   sub->add_option("--threads", o->num_threads, "Threads (<= 0: all)");
   sub->add_option("--json-out", *json_out, "Also write the cells as JSON here");
   return [o, json_out] {

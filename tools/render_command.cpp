@@ -19,7 +19,8 @@ RunFn AddRender(CLI::App* sub) {
   sub->add_option("--out", a->out, "Output folder (replaced when it exists)")->required();
   sub->add_option("--seed", a->options.seed,
                   "Seed of sample jitter, sensor noise, ground-truth points")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(Uint64Text());
   sub->add_option("--spp", a->options.samples_per_pixel,
                   "Samples per pixel (0 = the scene's value)")
       ->capture_default_str();

@@ -41,7 +41,7 @@ void AddStageRunOptions(CLI::App* sub, ReconstructOptions* o, bool known_intrins
   sub->add_option("--config", o->config_file,
                   "JSON file of per-stage options, as for reconstruct (flags override it)");
   sub->add_option("--threads", o->num_threads, "Threads (<= 0: all)");
-  sub->add_option("--seed", o->seed, "Seed of every random choice");
+  sub->add_option("--seed", o->seed, "Seed of every random choice")->check(Uint64Text());
   sub->add_flag("--force", o->pipeline.force, "Run the stage even if its output is up to date");
   if (known_intrinsics) {
     sub->add_option("--camera-model", o->camera_model,

@@ -107,12 +107,25 @@ std::string Camera::ParamsToString() const {
   return s;
 }
 
-bool Camera::SetParamsFromString(const std::string& text) {
+bool Camera::SetParamsFromString(const std::string& text, std::string* why) {
   std::vector<double> values;
-  for (const std::string& token : Split(text, ", \t")) {
-    double v;
-    if (!ParseDouble(token, &v)) return false;
-    values.push_back(v);
+  const std::vector<std::string> fields = Split(text, ",", /*skip_empty=*/false);
+  for (size_t f = 0; f < fields.size(); ++f) {
+    // A comma with nothing before or after it is a value left out, not a separator to skip:
+    // counting the rest would report the wrong number of parameters.
+    const std::vector<std::string> tokens = Split(fields[f], " \t");
+    if (tokens.empty() && fields.size() > 1) {
+      if (why) *why = "field " + std::to_string(f + 1) + " of \"" + text + "\" is empty";
+      return false;
+    }
+    for (const std::string& token : tokens) {
+      double v;
+      if (!ParseDouble(token, &v)) {
+        if (why) *why = "'" + token + "' is not a number";
+        return false;
+      }
+      values.push_back(v);
+    }
   }
   params = std::move(values);
   return true;

@@ -22,7 +22,14 @@ InputError::InputError(std::string file, int line, std::string field, const std:
       field_(std::move(field)) {}
 
 OptionError::OptionError(const std::string& field, const std::string& message)
-    : Error("option " + field + ": " + message), field_(field) {}
+    : Error("option " + field + ": " + message), field_(field), message_(message) {}
+
+OptionError::OptionError(const std::string& file, const std::string& field,
+                         const std::string& message)
+    : Error(file + ": option " + field + ": " + message),
+      file_(file),
+      field_(field),
+      message_(message) {}
 
 void ThrowCheckFailure(const char* expr, const char* file, int line, const std::string& message) {
   std::string s = std::string("internal error (a bug in mvrecon): check failed: ") + expr + " at " +

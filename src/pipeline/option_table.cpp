@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cstdlib>
+#include <limits>
 
 #include "mvr/core/error.h"
 #include "mvr/core/string_util.h"
@@ -84,11 +85,14 @@ bool ParseText(OptionType type, const std::string& text, nlohmann::json* value,
     case OptionType::kUnsigned: {
       *expected = type == OptionType::kInt ? "an integer" : "a non-negative integer";
       if (text.empty()) return false;
-      char* end = nullptr;
-      errno = 0;
-      const long long v = std::strtoll(text.c_str(), &end, 10);
-      if (errno != 0 || *end != '\0') return false;
-      if (type == OptionType::kUnsigned && v < 0) return false;
+      if (type == OptionType::kUnsigned) {
+        uint64_t u = 0;
+        if (!ParseUint64(text, &u)) return false;
+        *value = u;
+        return true;
+      }
+      int64_t v = 0;
+      if (!ParseInt64(text, &v)) return false;
       *value = v;
       return true;
     }
@@ -113,7 +117,21 @@ std::string Assign(const OptionTable::Ref& ref, const nlohmann::json& v) {
           *p = v.get<double>();
         } else {
           if (!v.is_number_integer()) return "an integer";
-          if (std::is_unsigned_v<T> && v.get<int64_t>() < 0) return "a non-negative integer";
+          // In range of the field, never wrapped (4294967396 must not become 100 in an int).
+          constexpr auto lo = std::numeric_limits<T>::min();
+          constexpr auto hi = std::numeric_limits<T>::max();
+          const std::string range = "an integer in [" + std::to_string(lo) + ", " +
+                                    std::to_string(hi) + "], got " + v.dump();
+          if (v.is_number_unsigned()) {
+            if (v.get<uint64_t>() > static_cast<uint64_t>(hi)) return range;
+          } else {
+            const int64_t x = v.get<int64_t>();
+            if (x < 0 && std::is_unsigned_v<T>) return range;
+            if (!std::is_unsigned_v<T> &&
+                (x < static_cast<int64_t>(lo) || x > static_cast<int64_t>(hi))) {
+              return range;
+            }
+          }
           *p = v.get<T>();
         }
         return "";
@@ -169,15 +187,15 @@ std::string OptionTable::Violation(const Entry& e) const {
 
 void OptionTable::Read(const nlohmann::json& section, const std::string& file) const {
   if (section.is_null()) return;
-  if (!section.is_object()) throw InputError(file, 0, section_, "expected an object");
+  if (!section.is_object()) throw OptionError(file, section_, "expected an object");
   for (auto it = section.begin(); it != section.end(); ++it) {
     const std::string field = section_ + "." + it.key();
     const Entry* e = Find(it.key());
-    if (!e) throw InputError(file, 0, field, "unknown option (known: " + KnownKeys() + ")");
+    if (!e) throw OptionError(file, field, "unknown option (known: " + KnownKeys() + ")");
     const std::string wrong_type = Assign(e->ref, it.value());
-    if (!wrong_type.empty()) throw InputError(file, 0, field, "expected " + wrong_type);
+    if (!wrong_type.empty()) throw OptionError(file, field, "expected " + wrong_type);
     const std::string violation = Violation(*e);
-    if (!violation.empty()) throw InputError(file, 0, field, "expected " + violation);
+    if (!violation.empty()) throw OptionError(file, field, "expected " + violation);
   }
 }
 
@@ -194,7 +212,7 @@ void OptionTable::ReadText(const std::map<std::string, std::string>& values) con
       throw OptionError(FlagName(key), "expected " + expected + ", got \"" + text + "\"");
     }
     const std::string wrong_type = Assign(e->ref, value);
-    MVR_CHECK_MSG(wrong_type.empty(), "parsed " + key + " as the wrong type");
+    if (!wrong_type.empty()) throw OptionError(FlagName(key), "expected " + wrong_type);
     const std::string violation = Violation(*e);
     if (!violation.empty()) throw OptionError(FlagName(key), "expected " + violation);
   }

@@ -50,10 +50,12 @@ class OptionTable {
   OptionTable& Check(std::function<bool()> ok, std::string requirement);
 
   // Reads `section` of a config file (a JSON object; null = nothing to read). Unknown keys,
-  // values of the wrong type and failed checks throw InputError(file, 0, "<section>.<key>", ...).
+  // values of the wrong type or out of the field's range and failed checks throw
+  // OptionError(file, "<section>.<key>", ...): a usage error, as a bad flag is.
   void Read(const nlohmann::json& section, const std::string& file) const;
   // Reads values given on the command line as text (key -> text, parsed as the option's type).
-  // Unknown keys, malformed values and failed checks throw OptionError naming the flag.
+  // Unknown keys, malformed or out-of-range values and failed checks throw OptionError naming the
+  // flag.
   void ReadText(const std::map<std::string, std::string>& values) const;
 
   // "name=value;name=value;..." over every option, in declaration order.

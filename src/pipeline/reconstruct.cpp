@@ -179,6 +179,7 @@ HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions&
   internal::OptionTable table("hull");
   internal::DeclareHullOptions(&table, &o);
   context.ReadOptions(table);
+  context.CheckOptions(table, [&] { o.carving.Check(); });
   return RunHull(o);
 }
 

@@ -1,6 +1,7 @@
 // Internal: the stages of `mvrecon reconstruct` and the shared context they are built from.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,6 +28,10 @@ struct StageContext {
   // Sets the table's options from the stage's config section, then from the command line
   // (options->stage_options), which overrides the file.
   void ReadOptions(const OptionTable& table) const;
+  // Runs the stage's Check() of the options just read. An OptionError for a key that the config
+  // file set (and no flag overrode) is given again naming the file and "<section>.<key>", as an
+  // error of ReadOptions would be.
+  void CheckOptions(const OptionTable& table, const std::function<void()>& check) const;
 };
 
 // Known intrinsics given as text (--camera-model M --camera-params P1,P2,...): one camera shared

@@ -26,6 +26,26 @@ void StageContext::ReadOptions(const OptionTable& table) const {
   if (it != options->stage_options.end()) table.ReadText(it->second);
 }
 
+void StageContext::CheckOptions(const OptionTable& table,
+                                const std::function<void()>& check) const {
+  try {
+    check();
+  } catch (const OptionError& e) {
+    if (!e.file().empty() || config_file.empty()) throw;
+    // Check() names a field of the options struct ("max_orientations", "matcher.max_ratio"):
+    // its last part is the config key where the two agree.
+    const std::string key = e.field().substr(e.field().rfind('.') + 1);
+    const std::string& name = table.section();
+    const nlohmann::json& section = Section(name);
+    const auto flags = options->stage_options.find(name);
+    const bool from_flag = flags != options->stage_options.end() && flags->second.count(key) > 0;
+    if (!from_flag && section.is_object() && section.contains(key)) {
+      throw OptionError(config_file, name + "." + key, e.message());
+    }
+    throw;
+  }
+}
+
 void HashImageFolder(const std::string& dir, Hasher* hasher) {
   if (!fs::is_directory(dir)) {
     hasher->Add("no images");
@@ -50,7 +70,7 @@ class RenderStage : public Stage {
         .Add("gt_points_per_image", &options_.gt_points_per_image,
              "True 3-D points per image in gt/points3D.txt (-1: the scene's)");
     c.ReadOptions(table_);
-    options_.Check();
+    c.CheckOptions(table_, [&] { options_.Check(); });
   }
   std::string Name() const override { return "render"; }
   std::vector<std::string> DependsOn() const override { return {}; }
@@ -126,7 +146,7 @@ class FeaturesStage : public Stage {
              "An image whose header claims more pixels is skipped before decoding; <= 0: no "
              "limit");
     c.ReadOptions(table_);
-    f.Check();
+    c.CheckOptions(table_, [&] { f.Check(); });
   }
   std::string Name() const override { return "features"; }
   std::vector<std::string> DependsOn() const override { return {"render"}; }

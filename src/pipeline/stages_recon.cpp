@@ -75,14 +75,14 @@ Camera MakeKnownCamera(const std::string& model, const std::string& params) {
   if (c.model_id == CameraModelId::kInvalid) {
     throw OptionError("camera_model", "unknown camera model \"" + model + "\"");
   }
-  if (!c.SetParamsFromString(params)) {
-    throw OptionError("camera_params", "malformed parameter list \"" + params + "\"");
+  std::string why;
+  if (!c.SetParamsFromString(params, &why)) {
+    throw OptionError("camera_params", "malformed parameter list: " + why);
   }
   // The size comes from the images later; any size lets the parameters be checked now (count
   // for the model, finite, positive focal length), before a stage runs on them.
   Camera sized = c;
   sized.width = sized.height = 1;
-  std::string why;
   if (!sized.VerifyParams(&why)) {
     throw OptionError("camera_params", model + " \"" + params + "\": " + why);
   }
@@ -199,7 +199,7 @@ class MatchingStage : public Stage {
       }
       options_.debug_pairs = {{names[0], names[1]}};
     }
-    m.Check();
+    c.CheckOptions(table_, [&] { m.Check(); });
   }
   std::string Name() const override { return "matching"; }
   std::vector<std::string> DependsOn() const override { return {"features"}; }
@@ -321,8 +321,10 @@ class SparseStage : public Stage {
     m.local_ba_mode = local_ba_ == "new_image"
                           ? IncrementalMapperOptions::LocalBAMode::kNewImage
                           : IncrementalMapperOptions::LocalBAMode::kLocalImages;
-    options_.camera.Check();
-    m.Check();
+    c.CheckOptions(table_, [&] {
+      options_.camera.Check();
+      m.Check();
+    });
   }
   std::string Name() const override { return "sparse"; }
   std::vector<std::string> DependsOn() const override { return {"matching"}; }
@@ -481,7 +483,7 @@ class StereoStage : public Stage {
     options_.match.sgm.subpixel = subpixel_ == "none"       ? SubpixelFit::kNone
                                   : subpixel_ == "parabola" ? SubpixelFit::kParabola
                                                             : SubpixelFit::kEquiangular;
-    options_.Check();
+    c.CheckOptions(table_, [&] { options_.Check(); });
   }
   const StereoWorkspaceOptions& options() const { return options_; }
   std::string Name() const override { return "stereo"; }
@@ -574,6 +576,8 @@ class HullStage : public Stage {
     options_.carving.num_threads = c.options->num_threads;
     DeclareHullOptions(&table_, &options_);
     c.ReadOptions(table_);
+    // Checked now, so that `plan` refuses what the run would.
+    c.CheckOptions(table_, [&] { options_.carving.Check(); });
   }
   std::string Name() const override { return "hull"; }
   std::vector<std::string> DependsOn() const override { return {"sparse"}; }

@@ -135,7 +135,15 @@ TEST(Camera, ParamsStringRoundTrip) {
   ASSERT_TRUE(c.SetParamsFromString(c.ParamsToString()));
   EXPECT_EQ(c.params, before);
   EXPECT_FALSE(c.SetParamsFromString("1,2,x"));
+  // An empty field is named, not skipped (which would report "got 3" for four fields).
+  std::string why;
+  EXPECT_FALSE(c.SetParamsFromString("500,,240,0", &why));
+  EXPECT_EQ(why, "field 2 of \"500,,240,0\" is empty");
   EXPECT_EQ(c.params, before);
+  EXPECT_FALSE(c.SetParamsFromString("500,320,240,", &why));
+  EXPECT_EQ(why, "field 4 of \"500,320,240,\" is empty");
+  ASSERT_TRUE(c.SetParamsFromString("500, 320 240,0"));
+  EXPECT_EQ(c.params, (std::vector<double>{500, 320, 240, 0}));
 }
 
 }  // namespace

@@ -112,6 +112,10 @@ TEST(Errors, InputErrorNamesFileLineAndField) {
   EXPECT_EQ(e.line(), 7);
   const OptionError o("max_features", "must be > 0");
   EXPECT_STREQ(o.what(), "option max_features: must be > 0");
+  const OptionError f("c.json", "features.max_features", "must be > 0");
+  EXPECT_STREQ(f.what(), "c.json: option features.max_features: must be > 0");
+  EXPECT_EQ(f.file(), "c.json");
+  EXPECT_EQ(f.message(), "must be > 0");
   try {
     MVR_CHECK(1 == 2);
     FAIL();

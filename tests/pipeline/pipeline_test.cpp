@@ -7,6 +7,7 @@
 
 #include "mvr/core/error.h"
 #include "mvr/io/atomic_file.h"
+#include "mvr/pipeline/reconstruct.h"
 #include "test_support.h"
 
 namespace mvr {
@@ -212,6 +213,58 @@ TEST(Pipeline, KilledStageIsNotConsideredDone) {
   f.pipeline.Run(ws, {});
   EXPECT_EQ(f.b, 2);
   EXPECT_EQ(f.a, 1);
+}
+
+// Every stage reads its options when the pipeline is built, so `plan` refuses what the run would.
+OptionError PlanError(const std::string& config_text,
+                      const std::map<std::string, std::map<std::string, std::string>>& flags,
+                      const test::TempDir& dir) {
+  ReconstructOptions o;
+  o.input = test::SourceDir() + "/datasets-synthetic/smoke.json";
+  o.workspace = dir.File("ws");
+  if (!config_text.empty()) {
+    o.config_file = dir.File("c.json");
+    WriteStringAtomic(o.config_file, config_text);
+  }
+  o.stage_options = flags;
+  try {
+    PlanReconstruction(o);
+  } catch (const OptionError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "no OptionError for " << config_text;
+  return OptionError("", "");
+}
+
+TEST(StageOptions, ConfigValuesOutOfRangeAreUsageErrorsNamingFileAndField) {
+  test::TempDir dir;
+  const std::string config = dir.File("c.json");
+  // Wrapped to 100 in an int before.
+  OptionError e = PlanError(R"({"features": {"max_features": 4294967396}})", {}, dir);
+  EXPECT_EQ(e.file(), config);
+  EXPECT_EQ(e.field(), "features.max_features");
+  EXPECT_NE(e.message().find("[-2147483648, 2147483647], got 4294967396"), std::string::npos)
+      << e.what();
+  // A failed Check() of the stage names the file too.
+  e = PlanError(R"({"features": {"max_orientations": 9}})", {}, dir);
+  EXPECT_EQ(e.file(), config);
+  EXPECT_EQ(e.field(), "features.max_orientations");
+  // The hull's limit, at plan time.
+  e = PlanError(R"({"hull": {"resolution": 100000}})", {}, dir);
+  EXPECT_EQ(e.file(), config);
+  EXPECT_EQ(e.field(), "hull.resolution");
+  EXPECT_NE(e.message().find("4096"), std::string::npos) << e.what();
+  // An unknown key and a wrong type are the same kind of error.
+  e = PlanError(R"({"features": {"max_featurez": 1}})", {}, dir);
+  EXPECT_EQ(e.file(), config);
+  // The same value as a flag names the flag.
+  e = PlanError("", {{"features", {{"max_features", "4294967396"}}}}, dir);
+  EXPECT_EQ(e.file(), "");
+  EXPECT_EQ(e.field(), "--max-features");
+  // A flag overriding a good config value is blamed, not the file.
+  e = PlanError(R"({"features": {"max_orientations": 2}})",
+                {{"features", {{"max_orientations", "9"}}}}, dir);
+  EXPECT_EQ(e.file(), "");
 }
 
 }  // namespace

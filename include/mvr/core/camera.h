@@ -51,8 +51,8 @@ struct Camera {
   // "p1,p2,..." with full precision; ParamsFromString accepts the same (commas or spaces).
   std::string ParamsToString() const;
   // Parses a comma- or space-separated list; returns false (and leaves params unchanged) on a
-  // malformed number.
-  bool SetParamsFromString(const std::string& text);
+  // malformed number or an empty field between commas ("500,,240"), saying which in `why`.
+  bool SetParamsFromString(const std::string& text, std::string* why = nullptr);
 };
 
 }  // namespace mvr

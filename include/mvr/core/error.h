@@ -33,14 +33,20 @@ class InputError : public Error {
   std::string field_;
 };
 
-// An option that fails its Check(): what() reads "option FIELD: MESSAGE".
+// An option that fails its Check(): what() reads "option FIELD: MESSAGE", or for an option read
+// from a config file "FILE: option FIELD: MESSAGE". Either is a usage error (the same exit code).
 class OptionError : public Error {
  public:
   OptionError(const std::string& field, const std::string& message);
+  OptionError(const std::string& file, const std::string& field, const std::string& message);
   const std::string& field() const { return field_; }
+  const std::string& file() const { return file_; }  // "" when not from a file
+  const std::string& message() const { return message_; }
 
  private:
+  std::string file_;
   std::string field_;
+  std::string message_;
 };
 
 // A broken internal invariant: a bug in mvrecon, not in the input.
