@@ -87,6 +87,17 @@ TEST(Parallel, VisitsEveryItemOnceAndPropagatesExceptions) {
                Error);
 }
 
+TEST(Parallel, ThreadCountsBeyondTheMachineAreCapped) {
+  const int all = ResolveNumThreads(0);
+  EXPECT_GE(all, 1);
+  EXPECT_EQ(ResolveNumThreads(100000), all);
+  EXPECT_EQ(ResolveNumThreads(1), 1);
+  std::atomic<int> n{0};
+  ParallelFor(
+      0, 100, [&](int64_t) { ++n; }, 100000);
+  EXPECT_EQ(n.load(), 100);
+}
+
 TEST(Progress, CountsFromManyThreads) {
   Progress progress("test", 500);
   ParallelFor(
@@ -101,6 +112,10 @@ TEST(Errors, InputErrorNamesFileLineAndField) {
   EXPECT_EQ(e.line(), 7);
   const OptionError o("max_features", "must be > 0");
   EXPECT_STREQ(o.what(), "option max_features: must be > 0");
+  const OptionError f("c.json", "features.max_features", "must be > 0");
+  EXPECT_STREQ(f.what(), "c.json: option features.max_features: must be > 0");
+  EXPECT_EQ(f.file(), "c.json");
+  EXPECT_EQ(f.message(), "must be > 0");
   try {
     MVR_CHECK(1 == 2);
     FAIL();
