@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <set>
 
 #include "mvr/core/error.h"
@@ -63,6 +64,41 @@ TEST(Hasher, DistinguishesFieldBoundaries) {
   EXPECT_NE(Hasher().Add("ab").Add("c").Digest(), Hasher().Add("a").Add("bc").Digest());
   EXPECT_EQ(Hasher().Add("abc").HexDigest(), Hasher().Add("abc").HexDigest());
   EXPECT_EQ(Hasher().Add("abc").HexDigest().size(), 16u);
+}
+
+// The stamps' content digest: the same for any split of the bytes into Add calls and for the
+// file of those bytes; a flipped bit, one byte less or one zero byte more changes it.
+TEST(ContentHasher, StreamsAndDetectsSmallChanges) {
+  std::string data;
+  for (int i = 0; i < 1000; ++i) data.push_back(static_cast<char>((i * 131 + 7) % 256));
+  const uint64_t whole = ContentHasher().Add(data.data(), data.size()).Digest();
+  for (size_t split : {size_t{0}, size_t{1}, size_t{31}, size_t{32}, size_t{33}, size_t{999}}) {
+    ContentHasher h;
+    h.Add(data.data(), split).Add(data.data() + split, data.size() - split);
+    EXPECT_EQ(h.Digest(), whole) << split;
+  }
+  std::set<uint64_t> digests;
+  for (size_t n = 0; n <= 70; ++n) digests.insert(ContentHasher().Add(data.data(), n).Digest());
+  EXPECT_EQ(digests.size(), 71u);  // every length of a prefix differs
+  std::string zero_more = data + '\0';
+  EXPECT_NE(ContentHasher().Add(zero_more.data(), zero_more.size()).Digest(), whole);
+  for (size_t at : {size_t{0}, size_t{500}, size_t{999}}) {
+    std::string flipped = data;
+    flipped[at] ^= 0x10;
+    EXPECT_NE(ContentHasher().Add(flipped.data(), flipped.size()).Digest(), whole) << at;
+  }
+  const std::string path = ::testing::TempDir() + "/content_hash_test.bin";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    ASSERT_NE(f, nullptr);
+    std::fwrite(data.data(), 1, data.size(), f);
+    std::fclose(f);
+  }
+  const FileDigest d = DigestFile(path);
+  EXPECT_EQ(d.size, data.size());
+  EXPECT_EQ(d.hash, whole);
+  std::remove(path.c_str());
+  EXPECT_THROW(DigestFile(path), InputError);
 }
 
 TEST(Parallel, VisitsEveryItemOnceAndPropagatesExceptions) {
