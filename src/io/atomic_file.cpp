@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -24,18 +26,25 @@ std::string TempNameFor(const std::string& path) {
 void WriteFileAtomic(const std::string& path, const std::function<void(std::ostream&)>& writer) {
   const fs::path target(path);
   std::error_code ec;
-  if (target.has_parent_path()) fs::create_directories(target.parent_path(), ec);
+  if (target.has_parent_path()) {
+    fs::create_directories(target.parent_path(), ec);
+    if (ec) {
+      throw WriteError(
+          path, "cannot create folder " + target.parent_path().string() + ": " + ec.message());
+    }
+  }
   const std::string tmp = TempNameFor(path);
   try {
     {
       std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      if (!out) throw Error(path + ": cannot open for writing");
+      if (!out)
+        throw WriteError(path, std::string("cannot open for writing: ") + std::strerror(errno));
       writer(out);
       out.flush();
-      if (!out) throw Error(path + ": write failed (disk full?)");
+      if (!out) throw WriteError(path, "write failed (disk full?)");
     }
     fs::rename(tmp, target, ec);
-    if (ec) throw Error(path + ": cannot rename temporary file into place: " + ec.message());
+    if (ec) throw WriteError(path, "cannot rename temporary file into place: " + ec.message());
   } catch (...) {
     fs::remove(tmp, ec);
     throw;
@@ -67,11 +76,34 @@ void CommitDir(const std::string& temp_dir, const std::string& dir) {
   const std::string old = dir + ".old-" + std::to_string(getpid());
   if (fs::exists(dir)) {
     fs::rename(dir, old, ec);
-    if (ec) throw Error(dir + ": cannot move old folder aside: " + ec.message());
+    if (ec) throw WriteError(dir, "cannot move old folder aside: " + ec.message());
   }
   fs::rename(temp_dir, dir, ec);
-  if (ec) throw Error(dir + ": cannot rename temporary folder into place: " + ec.message());
+  if (ec) throw WriteError(dir, "cannot rename temporary folder into place: " + ec.message());
   fs::remove_all(old, ec);
+}
+
+void MergeDirInto(const std::string& temp_dir, const std::string& dir) {
+  const fs::path from(temp_dir), to(dir);
+  std::error_code ec;
+  fs::create_directories(to, ec);
+  if (ec) throw WriteError(dir, "cannot create folder: " + ec.message());
+  fs::recursive_directory_iterator it(from, ec), end;
+  for (; !ec && it != end; it.increment(ec)) {
+    const fs::path target = to / it->path().lexically_relative(from);
+    if (it->is_directory()) {
+      fs::create_directories(target, ec);
+      if (ec || !fs::is_directory(target)) {
+        throw WriteError(target.string(),
+                         "cannot create folder: " + (ec ? ec.message() : "a file is in the way"));
+      }
+    } else {
+      fs::rename(it->path(), target, ec);
+      if (ec) throw WriteError(target.string(), "cannot move into place: " + ec.message());
+    }
+  }
+  if (ec) throw WriteError(temp_dir, "cannot list: " + ec.message());
+  fs::remove_all(from, ec);
 }
 
 }  // namespace mvr

@@ -4,12 +4,15 @@
 #include <filesystem>
 #include <sstream>
 
+#include <fmt/format.h>
+
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/parallel.h"
 #include "mvr/core/progress.h"
 #include "mvr/core/timer.h"
 #include "mvr/features/batch.h"
+#include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/feature_file.h"
 
@@ -61,6 +64,11 @@ FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
             WriteBitmap(ws.FeatureDebugPath(r.name), DrawKeypoints(rgb, f.keypoints));
           }
           r.success = true;
+        } catch (const WriteError& e) {
+          // Not a bad image: the stage cannot finish (see below).
+          r.success = false;
+          r.error = e.what();
+          r.write_failed = true;
         } catch (const std::exception& e) {
           r.success = false;
           r.error = e.what();
@@ -70,6 +78,18 @@ FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
       },
       options.num_threads);
   progress.Done();
+  // A stage is done only when every image that could be read has its feature file.
+  size_t num_unwritten = 0;
+  const ImageFeatureResult* first_unwritten = nullptr;
+  for (const ImageFeatureResult& r : report.images) {
+    if (!r.write_failed) continue;
+    if (!first_unwritten) first_unwritten = &r;
+    ++num_unwritten;
+  }
+  if (first_unwritten) {
+    throw Error(fmt::format("features: the outputs of {} of {} images could not be written: {}",
+                            num_unwritten, names.size(), first_unwritten->error));
+  }
   for (const ImageFeatureResult& r : report.images) {
     if (r.success) {
       ++report.num_succeeded;

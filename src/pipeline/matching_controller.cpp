@@ -56,6 +56,8 @@ void WriteDebugPictures(const Workspace& ws, const MatchWorkspaceOptions& option
       LogInfo("debug picture of {} {}: {} ({} inliers of {} matches, {})", n1, n2, path,
               it->geometry.inlier_matches.size(), it->geometry.num_raw_matches,
               TwoViewConfigName(it->geometry.config));
+    } catch (const WriteError&) {
+      throw;  // an output of the stage that cannot be written fails it
     } catch (const Error& e) {
       LogWarning("debug picture of {} {} not written: {}", n1, n2, e.what());
     }

@@ -10,6 +10,7 @@
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/timer.h"
+#include "mvr/io/atomic_file.h"
 
 namespace mvr {
 
@@ -111,29 +112,119 @@ PlannedStage Decide(const Stage& stage, const Workspace& ws, const PipelineOptio
   (*keys)[p.name] = needed.needed                           ? p.key
                     : (skip_option || !skipped_dep.empty()) ? "--skip"
                                                             : "skipped";
-  const std::string stamp = ReadStageStamp(stage.OutputDir(ws));
+  const std::string out_dir = stage.OutputDir(ws);
+  const StageStamp st = ReadStageStampFile(out_dir);
+  const std::string stamp = st.state == StageStamp::State::kFinished ? st.key : "";
   const bool selected =
       std::find(options.only.begin(), options.only.end(), p.name) != options.only.end();
+  // A finished stage's outputs are checked where they would be used as they are (cached, or
+  // kept): a missing, truncated or edited file makes the stage run again.
+  auto damaged = [&](std::string* why) {
+    if (stamp.empty() || !st.has_outputs) return false;
+    *why = CheckStageOutputs(out_dir, st.outputs, ws.root());
+    return !why->empty();
+  };
+  std::string damage;
   if (!needed.needed) {
     p.action = StageAction::kSkipped;
     p.reason = needed.reason;
   } else if ((!options.only.empty() && !selected) || !*reached_from) {
-    p.action = StageAction::kKept;
-    p.reason = !options.only.empty() ? "not in --only" : "before --from " + options.from;
-    // Its output stays as it was made: the stages after it depend on that, not on the options
-    // of this run.
-    if (!stamp.empty()) (*keys)[p.name] = stamp;
+    if (damaged(&damage)) {
+      p.action = StageAction::kRun;
+      p.reason = "output damaged: " + damage;
+      p.damaged = true;
+    } else {
+      p.action = StageAction::kKept;
+      p.reason = !options.only.empty() ? "not in --only" : "before --from " + options.from;
+      // Its output stays as it was made: the stages after it depend on that, not on the options
+      // of this run.
+      if (!stamp.empty()) (*keys)[p.name] = stamp;
+    }
   } else if (options.force || (selected && !options.only_if_outdated) || !options.from.empty()) {
     p.action = StageAction::kRun;
     p.reason = options.force ? "--force" : selected ? "--only" : "--from " + options.from;
+  } else if (stamp == p.key && !st.has_outputs) {
+    p.action = StageAction::kRun;
+    p.reason = "its stamp records no outputs to check (an older mvrecon made it)";
+  } else if (stamp == p.key && damaged(&damage)) {
+    p.action = StageAction::kRun;
+    p.reason = "output damaged: " + damage;
+    p.damaged = true;
   } else if (stamp == p.key) {
     p.action = StageAction::kCached;
     p.reason = "up to date";
   } else {
     p.action = StageAction::kRun;
-    p.reason = stamp.empty() ? "not done yet" : "inputs or options changed";
+    switch (st.state) {
+      case StageStamp::State::kAbsent:
+        p.reason = "not done yet";
+        break;
+      case StageStamp::State::kRunning:
+        p.reason = "not finished by an earlier run";
+        break;
+      case StageStamp::State::kUnreadable:
+        p.reason = st.problem;
+        p.damaged = true;
+        break;
+      case StageStamp::State::kFinished:
+        p.reason = "inputs or options changed";
+        break;
+    }
   }
   return p;
+}
+
+// Files below dir that an earlier run of the stage wrote: those its stamp records, and those a
+// run that did not finish wrote after it started.
+std::set<std::string> EarlierOutputs(const std::string& dir, const StageStamp& stamp) {
+  std::set<std::string> paths;
+  for (const StageOutputRecord& o : stamp.outputs) paths.insert(o.path);
+  if (stamp.state == StageStamp::State::kRunning && stamp.started_ns > 0) {
+    for (const StageOutputRecord& o : RecordStageOutputs(dir, stamp.started_ns)) {
+      paths.insert(o.path);
+    }
+  }
+  return paths;
+}
+
+// Removes the files of earlier runs that this run did not write again (an image no longer in
+// the input, a model fewer), and the folders that leaves empty. Only mvrecon's own files are
+// candidates, so a user's file in a stage folder is never touched.
+void RemoveStaleOutputs(const std::string& dir, const std::set<std::string>& earlier,
+                        const std::vector<StageOutputRecord>& written) {
+  std::set<std::string> now;
+  for (const StageOutputRecord& o : written) now.insert(o.path);
+  size_t removed = 0;
+  for (const std::string& rel : earlier) {
+    if (now.count(rel)) continue;
+    std::error_code ec;
+    std::filesystem::path p = std::filesystem::path(dir) / rel;
+    if (!std::filesystem::remove(p, ec) || ec) continue;
+    ++removed;
+    for (p = p.parent_path(); p != std::filesystem::path(dir) && std::filesystem::is_empty(p, ec);
+         p = p.parent_path()) {
+      if (ec || !std::filesystem::remove(p, ec)) break;
+    }
+  }
+  if (removed > 0) LogInfo("{}: removed {} outputs of an earlier run", dir, removed);
+}
+
+// Runs one stage between its stamps: a running stamp first (a run killed inside the stage must
+// not look finished), the finished one, with the record of what it wrote, only when Run returned.
+void RunStage(Stage* stage, const Workspace& ws, const PlannedStage& p, StageReport* report) {
+  const std::string out_dir = stage->OutputDir(ws);
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) throw WriteError(out_dir, "cannot create the stage's folder: " + ec.message());
+  const std::set<std::string> earlier = EarlierOutputs(out_dir, ReadStageStampFile(out_dir));
+  const int64_t started_ns = FileSystemNow(out_dir);
+  std::vector<StageOutputRecord> carried;
+  for (const std::string& rel : earlier) carried.push_back({rel, 0, 0});
+  WriteRunningStamp(out_dir, p.name, started_ns, carried);
+  stage->Run(ws, report);
+  const std::vector<StageOutputRecord> written = RecordStageOutputs(out_dir, started_ns);
+  RemoveStaleOutputs(out_dir, earlier, written);
+  WriteStageStamp(out_dir, p.name, p.key, written);
 }
 
 }  // namespace
@@ -175,18 +266,17 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
       report.reason = "needs " + blocked_by + ", which failed";
       failed.insert(p.name);
     } else if (p.action == StageAction::kRun) {
-      LogInfo("stage {}: {} ({})", p.name, "running", p.reason);
-      const std::string out_dir = stage->OutputDir(ws);
-      std::error_code ec;
-      std::filesystem::create_directories(out_dir, ec);
-      // Invalidate the stamp first: a run killed inside the stage must not look finished.
-      std::filesystem::remove(std::filesystem::path(out_dir) / "stamp.json", ec);
+      if (p.damaged) {
+        LogWarning("stage {}: {}: running it again", p.name, p.reason);
+        report.warnings.push_back(p.reason);
+      } else {
+        LogInfo("stage {}: {} ({})", p.name, "running", p.reason);
+      }
       Timer timer;
       ResetPeakMemory();
       try {
-        stage->Run(ws, &report);
+        RunStage(stage, ws, p, &report);
         report.status = StageStatus::kRan;
-        WriteStageStamp(out_dir, p.name, p.key);
       } catch (const std::exception& e) {
         report.status = StageStatus::kFailed;
         report.reason = e.what();

@@ -101,7 +101,9 @@ void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction
     if (k == 0) WritePly((fs::path(temp) / "points.ply").string(), ply);
   }
   WriteStringAtomic((fs::path(temp) / "summary.json").string(), summary.ToJson());
-  CommitDir(temp, sparse_dir);
+  // File by file: a user's file in sparse/ stays; models of an earlier run that this one
+  // does not make again are removed by the runner (it knows which files were mvrecon's).
+  MergeDirInto(temp, sparse_dir);
 }
 
 namespace {
@@ -118,7 +120,7 @@ void WriteAlternativeModels(const std::string& sparse_dir, const std::string& na
     Reconstruction model = models[k];
     model.UpdatePointErrors();  // the ERROR column, as for the kept models
     WriteColmapText(temp, model);
-    CommitDir(temp, dir);
+    MergeDirInto(temp, dir);
   }
 }
 

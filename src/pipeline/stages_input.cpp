@@ -140,10 +140,9 @@ class FeaturesStage : public Stage {
     return {true, ""};
   }
   void Run(const Workspace& ws, StageReport* report) override {
-    // Start clean: feature files of images no longer in the input must not reach matching.
-    for (const auto& e : fs::directory_iterator(ws.FeaturesDir())) {
-      if (e.path().filename() != "stamp.json") fs::remove_all(e.path());
-    }
+    // Feature files of images no longer in the input are removed by the runner once the stage
+    // has finished (they are outputs of an earlier run it did not write again), before
+    // matching can see them; a file mvrecon did not write is never removed.
     FeatureExtractionOptions o = options_;
     const std::vector<std::string> names = ListImageFiles(ws.ImagesDir());
     o.debug_image = debug_image_;

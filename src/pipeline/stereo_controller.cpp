@@ -205,6 +205,8 @@ StereoWorkspaceSummary RunStereoWorkspace(const Workspace& ws,
         p.points = PlyData();
         results.push_back(std::move(p));
       }
+    } catch (const WriteError&) {
+      throw;  // an output that cannot be written is not a bad pair: the stage has failed
     } catch (const std::exception& e) {  // one bad pair must not take the run down
       s.success = false;
       s.error = e.what();

@@ -1,9 +1,12 @@
 #include "mvr/pipeline/pipeline.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include "mvr/core/error.h"
 #include "mvr/io/atomic_file.h"
@@ -37,6 +40,8 @@ class FakeStage : public Stage {
     ++*runs_;
     if (fail) throw Error("stage " + name_ + " failed on purpose");
     WriteStringAtomic(ws.Path(name_ + "/out.txt"), option_);
+    // One more file per option value, in a sub-folder (an output that a later run may not make).
+    WriteStringAtomic(ws.Path(name_ + "/by_option/" + option_ + ".txt"), "made with " + option_);
     report->counts["items"] = 3;
   }
   void set_option(std::string o) { option_ = std::move(o); }
@@ -212,6 +217,136 @@ TEST(Pipeline, KilledStageIsNotConsideredDone) {
   f.pipeline.Run(ws, {});
   EXPECT_EQ(f.b, 2);
   EXPECT_EQ(f.a, 1);
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// A finished stage's stamp records its outputs; a missing, truncated or edited one, or a stamp
+// that cannot be read, makes the planner run the stage again (with the reason, as a warning),
+// and nothing else.
+TEST(Pipeline, DamagedOutputOfAFinishedStageIsDetectedAndRerun) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  const StageStamp stamp = ReadStageStampFile(ws.Path("features"));
+  ASSERT_EQ(stamp.state, StageStamp::State::kFinished);
+  ASSERT_EQ(stamp.outputs.size(), 2u);  // by_option/a.txt, out.txt (not the stamp itself)
+  EXPECT_EQ(stamp.outputs[0].path, "by_option/a.txt");
+  EXPECT_EQ(stamp.outputs[1].path, "out.txt");
+  EXPECT_EQ(stamp.outputs[1].size, 1u);
+  const std::string out = ws.Path("features/out.txt");
+  struct Case {
+    const char* what;
+    std::function<void()> damage;
+    const char* reason;
+  };
+  const Case cases[] = {
+      {"deleted", [&] { std::filesystem::remove(out); }, "features/out.txt is missing"},
+      {"truncated", [&] { WriteStringAtomic(out, ""); }, "features/out.txt has 0 bytes, 1 when"},
+      {"edited", [&] { WriteStringAtomic(out, "z"); }, "features/out.txt was changed after"},
+      {"stamp cut short",
+       [&] {
+         const std::string p = ws.Path("features/stamp.json");
+         WriteStringAtomic(p, ReadText(p).substr(0, 40));
+       },
+       "features/stamp.json is unreadable"},
+  };
+  int runs = 1;
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    c.damage();
+    const std::vector<PlannedStage> plan = f.pipeline.MakePlan(ws, {});
+    EXPECT_EQ(plan[0].action, StageAction::kRun);
+    EXPECT_TRUE(plan[0].damaged);
+    EXPECT_NE(plan[0].reason.find(c.reason), std::string::npos) << plan[0].reason;
+    EXPECT_EQ(plan[2].action, StageAction::kCached);  // an independent stage is not disturbed
+    const std::vector<StageReport> reports = f.pipeline.Run(ws, {});
+    EXPECT_EQ(f.a, ++runs);
+    EXPECT_EQ(reports[0].status, StageStatus::kRan);
+    ASSERT_EQ(reports[0].warnings.size(), 1u);
+    EXPECT_NE(reports[0].warnings[0].find(c.reason), std::string::npos);
+    EXPECT_EQ(ReadText(out), "a");
+    EXPECT_EQ(f.pipeline.MakePlan(ws, {})[0].action, StageAction::kCached);
+  }
+  EXPECT_EQ(f.c, 1);
+}
+
+// --from and --only keep the stages before them as they are, but not a damaged one: a deleted
+// output of a kept stage would otherwise be silently missing downstream.
+TEST(Pipeline, KeptStageWithADamagedOutputRunsAgain) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  PipelineOptions from;
+  from.from = "matching";
+  EXPECT_EQ(f.pipeline.MakePlan(ws, from)[0].action, StageAction::kKept);
+  std::filesystem::remove(ws.Path("features/by_option/a.txt"));
+  const std::vector<PlannedStage> plan = f.pipeline.MakePlan(ws, from);
+  EXPECT_EQ(plan[0].action, StageAction::kRun);
+  EXPECT_NE(plan[0].reason.find("features/by_option/a.txt is missing"), std::string::npos)
+      << plan[0].reason;
+  f.pipeline.Run(ws, from);
+  EXPECT_EQ(f.a, 2);
+  EXPECT_TRUE(std::filesystem::exists(ws.Path("features/by_option/a.txt")));
+}
+
+// A stage whose output cannot be written fails, naming the path, and is not stamped done; the
+// stages before it keep their outputs and stamps; once the obstacle is gone the stage runs.
+TEST(Pipeline, WriteFailureFailsTheStageWithoutAStamp) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  f.sb->set_option("b2");
+  // A file where the stage needs a folder: unlike a read-only folder, this stops root too.
+  std::filesystem::remove_all(ws.Path("matching/by_option"));
+  WriteStringAtomic(ws.Path("matching/by_option"), "in the way");
+  const std::vector<StageReport> reports = f.pipeline.Run(ws, {});
+  EXPECT_EQ(reports[1].status, StageStatus::kFailed);
+  EXPECT_NE(reports[1].reason.find(ws.Path("matching/by_option/b2.txt")), std::string::npos)
+      << reports[1].reason;
+  EXPECT_EQ(ReadStageStampFile(ws.Path("matching")).state, StageStamp::State::kRunning);
+  EXPECT_EQ(f.pipeline.MakePlan(ws, {})[1].reason, "not finished by an earlier run");
+  EXPECT_EQ(f.pipeline.MakePlan(ws, {})[0].action, StageAction::kCached);
+  EXPECT_EQ(ReadText(ws.Path("features/out.txt")), "a");
+  std::filesystem::remove(ws.Path("matching/by_option"));
+  EXPECT_EQ(f.pipeline.Run(ws, {})[1].status, StageStatus::kRan);
+  EXPECT_EQ(ReadText(ws.Path("matching/by_option/b2.txt")), "made with b2");
+}
+
+// Outputs of an earlier run that a new run does not make again are removed (they were
+// mvrecon's); a file the user put into the stage's folder is never touched.
+TEST(Pipeline, OnlyFilesMvreconWroteAreRemoved) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  WriteStringAtomic(ws.Path("features/by_option/user.txt"), "mine");
+  WriteStringAtomic(ws.Path("features/user.txt"), "mine");
+  f.sa->set_option("a2");
+  f.pipeline.Run(ws, {});
+  EXPECT_FALSE(std::filesystem::exists(ws.Path("features/by_option/a.txt")));
+  EXPECT_EQ(ReadText(ws.Path("features/by_option/a2.txt")), "made with a2");
+  EXPECT_EQ(ReadText(ws.Path("features/by_option/user.txt")), "mine");
+  EXPECT_EQ(ReadText(ws.Path("features/user.txt")), "mine");
+  // A run killed inside the stage leaves no record of what it wrote but its start time: files
+  // newer than it are its own, and go when the next run does not make them.
+  const int64_t started = FileSystemNow(ws.Path("features"));
+  WriteRunningStamp(ws.Path("features"), "features", started, {});
+  const std::string killed = ws.Path("features/by_option/killed.txt");
+  WriteStringAtomic(killed, "half-done run");
+  // Written at the killed run's start, not within the file system's clock tick of the next run.
+  const struct timespec when[2] = {{started / 1000000000, started % 1000000000},
+                                   {started / 1000000000, started % 1000000000}};
+  ASSERT_EQ(utimensat(AT_FDCWD, killed.c_str(), when, 0), 0);
+  f.pipeline.Run(ws, {});
+  EXPECT_FALSE(std::filesystem::exists(ws.Path("features/by_option/killed.txt")));
+  EXPECT_EQ(ReadText(ws.Path("features/user.txt")), "mine");
 }
 
 }  // namespace

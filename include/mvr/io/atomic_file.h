@@ -8,11 +8,26 @@
 #include <ostream>
 #include <string>
 
+#include "mvr/core/error.h"
+
 namespace mvr {
+
+// A file or folder that could not be written (no space, no permission, a file where a folder
+// must be). Controllers that go on past a bad input item (a corrupt image) do not go on past
+// this: a stage with an unwritten output has failed.
+class WriteError : public Error {
+ public:
+  WriteError(const std::string& path, const std::string& message)
+      : Error(path + ": " + message), path_(path) {}
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
 
 // Calls writer(stream) on a temporary file and renames it to `path`. Creates the parent folder.
 // If the writer throws or the stream fails, the temporary file is removed, the target is left
-// untouched and an Error naming `path` is thrown (or the writer's exception rethrown).
+// untouched and a WriteError naming `path` is thrown (or the writer's exception rethrown).
 void WriteFileAtomic(const std::string& path, const std::function<void(std::ostream&)>& writer);
 void WriteStringAtomic(const std::string& path, const std::string& content);
 
@@ -23,5 +38,10 @@ std::string ReadFileToString(const std::string& path);
 // write a folder of files: write into TempDirFor(dir), then CommitDir(TempDirFor(dir), dir).
 std::string TempDirFor(const std::string& dir);
 void CommitDir(const std::string& temp_dir, const std::string& dir);
+// Like CommitDir, but file by file: every file below temp_dir is renamed to the same place below
+// dir (replacing a file of that name), and temp_dir is removed. Files of dir that temp_dir does
+// not have are left alone (a user's file in a workspace folder). Throws WriteError naming the
+// path that could not be made (e.g. a file where a folder must be).
+void MergeDirInto(const std::string& temp_dir, const std::string& dir);
 
 }  // namespace mvr

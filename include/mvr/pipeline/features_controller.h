@@ -1,7 +1,8 @@
 // The features stage's controller: reads the workspace's images, extracts each image's features
 // in memory (features/extraction.h), threads across images, and writes one feature file per image
 // (WS/features/NAME.feat, io/feature_file.h), optionally COLMAP's text feature files and a debug
-// picture. A corrupt or unreadable image is logged by name and skipped; the run goes on.
+// picture. A corrupt or unreadable image is logged by name and skipped; the run goes on. A feature
+// file that cannot be written ends the stage with an error (the next run does the stage again).
 #pragma once
 
 #include <string>
@@ -23,7 +24,8 @@ struct FeatureExtractionOptions {
 struct ImageFeatureResult {
   std::string name;
   bool success = false;
-  std::string error;  // why it failed
+  std::string error;          // why it failed
+  bool write_failed = false;  // its output could not be written (not a bad image)
   int num_keypoints = 0;
   double seconds = 0.0;  // extraction time (without reading and writing)
 };
@@ -38,7 +40,9 @@ struct FeatureExtractionReport {
 };
 
 // Every image of ws.ImagesDir() (ListImageFiles) to WS/features/NAME.feat. Throws InputError when
-// the image folder does not exist.
+// the image folder does not exist, and Error (naming the first file) when any image's output
+// could not be written: an image that cannot be read is skipped, an output that cannot be
+// written fails the stage.
 FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
                                                  const FeatureExtractionOptions& options);
 

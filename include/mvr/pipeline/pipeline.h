@@ -5,9 +5,11 @@
 //   * listed in --skip, or not needed by the scene (Stage::Needed) -> "skipped", with the reason;
 //   * --only given and the stage not in it, or before --from -> "kept" (its existing output is
 //     used as it is, stamped or not; what depends on it is keyed by its stamp, i.e. by what
-//     its output was made from);
+//     its output was made from) - unless its stamp's outputs are damaged: then "run";
 //   * --force, listed in --only (unless only_if_outdated), or at/after --from -> "run";
-//   * its stamp matches its cache key                   -> "cached";
+//   * its stamp matches its cache key                   -> "cached", unless an output the stamp
+//                                                           records is missing, truncated or
+//                                                           edited: then "run" (damaged);
 //   * otherwise                                         -> "run" (no stamp yet, or inputs or
 //                                                           options changed: the reason says
 //                                                           which).
@@ -48,6 +50,9 @@ struct PlannedStage {
   StageAction action = StageAction::kRun;
   std::string reason;
   std::string key;  // cache key (hex)
+  // Its stamp or a recorded output is missing, truncated or changed (the reason says which): it
+  // runs again, with a warning.
+  bool damaged = false;
 };
 
 class Pipeline {

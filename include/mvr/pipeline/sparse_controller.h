@@ -30,7 +30,8 @@ MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& opti
 
 // Writes models as DIR/0, DIR/1, ... (COLMAP text), DIR/points.ply and DIR/N/points.ply
 // (coloured from images_dir when it is not empty and holds the images) and DIR/summary.json,
-// replacing what DIR held.
+// replacing those files (file by file: other files in DIR stay; in a workspace the pipeline
+// removes the models of an earlier run that this one did not write again).
 void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction>* models,
                        const MappingSummary& summary, const std::string& images_dir);
 

@@ -76,9 +76,50 @@ class Stage {
   virtual void Run(const Workspace& ws, StageReport* report) = 0;
 };
 
-// Stamps: OutputDir/stamp.json = {"stage": NAME, "key": HEX, "finished": ISO time}.
-std::string ReadStageStamp(const std::string& output_dir);  // key, or "" if absent or unreadable
+// Stamps: OutputDir/stamp.json, written by the runner (Pipeline::Run), never by a stage.
+//   finished: {"stage": NAME, "key": HEX, "finished": ISO time,
+//              "outputs": [{"path": REL, "size": BYTES, "hash": HEX}, ...]}
+//   running:  {"stage": NAME, "state": "running", "started_ns": T, "outputs": [...]}
+// A finished stamp lists every file the stage wrote (paths relative to OutputDir, their size and
+// ContentHasher digest), so that the next run can tell a missing, truncated or edited output from
+// a good one (CheckStageOutputs). A running stamp replaces it while the stage runs: the stage is
+// not done, and the files the runs before it wrote (its "outputs", and files written since
+// started_ns by a run that was killed) are known as mvrecon's, which is what lets the runner
+// remove an output that a later run no longer makes without ever touching a file it did not write.
+struct StageOutputRecord {
+  std::string path;  // relative to the stage's output folder, '/'-separated
+  uint64_t size = 0;
+  uint64_t hash = 0;
+};
+
+struct StageStamp {
+  enum class State { kAbsent, kUnreadable, kRunning, kFinished };
+  State state = State::kAbsent;
+  std::string problem;       // kUnreadable: why
+  std::string key;           // kFinished
+  bool has_outputs = false;  // kFinished: false for a stamp of an older mvrecon (no record)
+  int64_t started_ns = 0;    // kRunning: when the run that wrote it started (file-system time)
+  std::vector<StageOutputRecord> outputs;
+};
+
+StageStamp ReadStageStampFile(const std::string& output_dir);
+std::string ReadStageStamp(const std::string& output_dir);  // key when finished, else ""
 void WriteStageStamp(const std::string& output_dir, const std::string& stage,
-                     const std::string& key);
+                     const std::string& key, const std::vector<StageOutputRecord>& outputs = {});
+void WriteRunningStamp(const std::string& output_dir, const std::string& stage, int64_t started_ns,
+                       const std::vector<StageOutputRecord>& outputs);
+
+// The modification time the file system gives a file written now in `dir` (a probe file, created
+// and removed): files the stage writes after it are at least as new, whatever the clocks say.
+int64_t FileSystemNow(const std::string& dir);
+// The files below output_dir modified at or after since_ns (stamp.json and temporary files of
+// atomic writes left out), with their digests, sorted by path.
+std::vector<StageOutputRecord> RecordStageOutputs(const std::string& output_dir, int64_t since_ns);
+// "" when every recorded output is there with its size and digest; else what is wrong with the
+// first one that is not, e.g. "features/a.png.feat is missing" (paths shown relative to
+// shown_from, usually the workspace root).
+std::string CheckStageOutputs(const std::string& output_dir,
+                              const std::vector<StageOutputRecord>& outputs,
+                              const std::string& shown_from);
 
 }  // namespace mvr
