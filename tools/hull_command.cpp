@@ -77,6 +77,7 @@ RunFn AddHull(CLI::App* sub) {
       if (!o.model_dir.empty() || !o.masks_dir.empty() || !o.out_dir.empty()) {
         throw OptionError("workspace", "give either --workspace or --model/--masks/--out");
       }
+      a->stage.named_workspace = true;
       return RunStageCommand(a->stage, "hull");
     }
     if (o.model_dir.empty() || o.out_dir.empty()) {

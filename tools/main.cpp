@@ -8,6 +8,7 @@
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/io/atomic_file.h"
+#include "mvr/pipeline/workspace.h"
 
 namespace mvr::tools {
 
@@ -92,6 +93,9 @@ int main(int argc, char** argv) {
       if (sub->parsed()) return run();
     }
   } catch (const mvr::OptionError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitUsage;
+  } catch (const mvr::WorkspaceBusyError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return kExitUsage;
   } catch (const mvr::Error& e) {

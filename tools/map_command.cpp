@@ -17,6 +17,7 @@ RunFn AddMap(CLI::App* sub) {
   auto flags = std::make_shared<StageFlags>(sub, "sparse");
   return [o, flags] {
     flags->Finish(o.get());
+    o->named_workspace = true;
     return RunStageCommand(*o, "sparse");
   };
 }

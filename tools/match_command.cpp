@@ -27,6 +27,7 @@ RunFn AddMatch(CLI::App* sub) {
   auto flags = std::make_shared<StageFlags>(sub, "matching");
   return [o, flags] {
     flags->Finish(o.get());
+    o->named_workspace = true;
     return RunStageCommand(*o, "matching");
   };
 }

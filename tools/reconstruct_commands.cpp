@@ -32,7 +32,9 @@ void AddCommonOptions(CLI::App* sub, ReconstructOptions* o) {
   sub->add_option("--skip", o->pipeline.skip,
                   "Never run these stages nor those that need them (comma-separated)")
       ->delimiter(',');
-  sub->add_flag("--force", o->pipeline.force, "Run every needed stage, even if up to date");
+  sub->add_flag("--force", o->pipeline.force,
+                "Run every needed stage, even if up to date; and accept as --out a non-empty "
+                "folder that mvrecon did not make (its files are left alone)");
 }
 
 }  // namespace

@@ -42,7 +42,9 @@ void AddStageRunOptions(CLI::App* sub, ReconstructOptions* o, bool known_intrins
                   "JSON file of per-stage options, as for reconstruct (flags override it)");
   sub->add_option("--threads", o->num_threads, "Threads (<= 0: all)");
   sub->add_option("--seed", o->seed, "Seed of every random choice");
-  sub->add_flag("--force", o->pipeline.force, "Run the stage even if its output is up to date");
+  sub->add_flag("--force", o->pipeline.force,
+                "Run the stage even if its output is up to date; and accept a non-empty folder "
+                "that mvrecon did not make as the workspace (its files are left alone)");
   if (known_intrinsics) {
     sub->add_option("--camera-model", o->camera_model,
                     "Known intrinsics: COLMAP camera model, e.g. SIMPLE_RADIAL (with "

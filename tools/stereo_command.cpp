@@ -112,6 +112,7 @@ RunFn AddStereo(CLI::App* sub) {
       if (!a->left.empty() || !a->right.empty() || !a->out.empty()) {
         throw OptionError("workspace", "give either --workspace or --left/--right/--out");
       }
+      a->options.named_workspace = true;
       return RunStageCommand(a->options, "stereo");
     }
     if (a->left.empty() || a->right.empty() || a->out.empty()) {

@@ -119,7 +119,7 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
   Timer timer;
   const Workspace ws = ResolveWorkspace(options);
   Pipeline pipeline = BuildPipeline(options);
-  ws.Create();
+  const std::unique_ptr<WorkspaceLock> lock = ClaimWorkspace(ws.root(), options.pipeline.force);
   ws.SaveInput();
   ReconstructResult result;
   result.plan = pipeline.MakePlan(ws, options.pipeline);
@@ -146,7 +146,8 @@ StageReport RunStage(const ReconstructOptions& options, const std::string& stage
   o.pipeline.from.clear();
   o.pipeline.only_if_outdated = !options.pipeline.force;
   o.pipeline.force = false;  // --force is for this stage only
-  ws.Create();
+  const std::unique_ptr<WorkspaceLock> lock =
+      ClaimWorkspace(ws.root(), options.pipeline.force || options.named_workspace);
   ws.SaveInput();
   for (const StageReport& r : pipeline.Run(ws, o.pipeline)) {
     if (r.name == stage) return r;

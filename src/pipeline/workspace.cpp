@@ -1,11 +1,22 @@
 #include "mvr/pipeline/workspace.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
 #include <filesystem>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/error.h"
+#include "mvr/core/logging.h"
 #include "mvr/core/string_util.h"
 #include "mvr/io/atomic_file.h"
 
@@ -144,6 +155,173 @@ void Workspace::Create() const {
   std::error_code ec;
   fs::create_directories(root_, ec);
   if (ec) throw Error(root_ + ": cannot create workspace folder: " + ec.message());
+}
+
+namespace {
+
+constexpr const char* kLockName = ".mvrecon.lock";
+constexpr const char* kMarkerName = ".mvrecon";
+
+std::string HostName() {
+  char host[256] = {};
+  if (gethostname(host, sizeof(host) - 1) != 0) return "?";
+  return host;
+}
+
+std::string UtcNow() {
+  char when[32];
+  const std::time_t now = std::time(nullptr);
+  std::strftime(when, sizeof(when), "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return when;
+}
+
+std::string ReadAll(int fd) {
+  std::string text;
+  char buf[4096];
+  for (off_t at = 0;;) {
+    const ssize_t n = pread(fd, buf, sizeof(buf), at);
+    if (n <= 0) break;
+    text.append(buf, static_cast<size_t>(n));
+    at += n;
+  }
+  return text;
+}
+
+// "pid 123 on host h since T" from the lock file's text (what is known of it).
+std::string DescribeHolder(const std::string& text) {
+  try {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    return fmt::format("pid {} on host {} since {}", j.value("pid", int64_t{0}),
+                       j.value("host", std::string("?")), j.value("since", std::string("?")));
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
+}  // namespace
+
+WorkspaceLock::WorkspaceLock(const std::string& root)
+    : path_((fs::path(root) / kLockName).string()) {
+  // A releasing holder removes the file while it still holds it: a lock won on a file that is
+  // no longer at path_ is worthless, so try again on the new one.
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    const int fd = open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) throw WriteError(path_, std::string("cannot create the lock: ") + strerror(errno));
+    if (flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      const std::string holder = DescribeHolder(ReadAll(fd));
+      close(fd);
+      if (err != EWOULDBLOCK) throw Error(path_ + ": cannot lock: " + strerror(err));
+      throw WorkspaceBusyError(
+          fmt::format("workspace {} is in use by another mvrecon run ({}; lock {}): wait for it "
+                      "to finish, or give another --out",
+                      root, holder.empty() ? "it is starting" : holder, path_));
+    }
+    struct stat held, named;
+    if (fstat(fd, &held) != 0 || stat(path_.c_str(), &named) != 0 || held.st_ino != named.st_ino ||
+        held.st_dev != named.st_dev) {
+      close(fd);
+      continue;
+    }
+    const std::string old = ReadAll(fd);
+    if (!old.empty()) taken_over_ = DescribeHolder(old);
+    if (!old.empty() && taken_over_.empty()) taken_over_ = "an unreadable lock file";
+    const nlohmann::json me = {
+        {"pid", static_cast<int64_t>(getpid())}, {"host", HostName()}, {"since", UtcNow()}};
+    const std::string text = me.dump() + "\n";
+    if (ftruncate(fd, 0) != 0 ||
+        pwrite(fd, text.data(), text.size(), 0) != static_cast<ssize_t>(text.size())) {
+      const int err = errno;
+      close(fd);
+      throw WriteError(path_, std::string("cannot write the lock: ") + strerror(err));
+    }
+    fd_ = fd;
+    if (!taken_over_.empty()) {
+      LogWarning("workspace {}: taking over the lock of {}, which is no longer running", root,
+                 taken_over_);
+    }
+    return;
+  }
+  throw WorkspaceBusyError("workspace " + root + ": its lock " + path_ +
+                           " keeps changing hands; try again");
+}
+
+WorkspaceLock::~WorkspaceLock() {
+  if (fd_ < 0) return;
+  unlink(path_.c_str());
+  close(fd_);
+}
+
+namespace {
+
+// Places that are never a workspace, whatever --force says: the file system's root, the home
+// folder and the top-level system folders.
+void CheckWorkspacePlace(const std::string& root) {
+  std::error_code ec;
+  const fs::path place = fs::weakly_canonical(fs::absolute(root, ec), ec);
+  auto refuse = [&](const std::string& what) {
+    throw OptionError(
+        "out", root + " is " + what + ", not a place for a workspace: give a new folder for it");
+  };
+  if (place == place.root_path()) refuse("the root of the file system");
+  if (const char* home = std::getenv("HOME"); home && *home) {
+    if (place == fs::weakly_canonical(home, ec)) refuse("your home folder");
+  }
+  static const char* kSystem[] = {"bin",   "boot", "dev", "etc",  "home", "lib", "lib64",
+                                  "media", "mnt",  "opt", "proc", "root", "run", "sbin",
+                                  "srv",   "sys",  "tmp", "usr",  "var"};
+  if (place.parent_path() == place.root_path()) {
+    for (const char* name : kSystem) {
+      if (place.filename() == name) refuse("a system folder");
+    }
+  }
+  if (fs::exists(place, ec) && !fs::is_directory(place, ec)) refuse("a file");
+}
+
+// The files an older mvrecon (before the marker) left in a workspace it made.
+bool LooksLikeOlderWorkspace(const fs::path& root) {
+  std::error_code ec;
+  if (fs::exists(root / "input.json", ec) || fs::exists(root / "report.json", ec)) return true;
+  for (const auto& e : fs::directory_iterator(root, ec)) {
+    if (e.is_directory(ec) && fs::exists(e.path() / "stamp.json", ec)) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::unique_ptr<WorkspaceLock> ClaimWorkspace(const std::string& root, bool allow_foreign) {
+  CheckWorkspacePlace(root);
+  std::error_code ec;
+  fs::create_directories(root, ec);
+  if (ec || !fs::is_directory(root)) {
+    throw WriteError(root, "cannot create the workspace folder: " +
+                               (ec ? ec.message() : std::string("a file is in the way")));
+  }
+  auto lock = std::make_unique<WorkspaceLock>(root);
+  const fs::path dir(root);
+  if (fs::exists(dir / kMarkerName, ec)) return lock;
+  bool empty = true;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.path().filename() != kLockName) empty = false;
+  }
+  nlohmann::json marker = {{"made_by", "mvrecon"}, {"created", UtcNow()}};
+  if (!empty && !LooksLikeOlderWorkspace(dir)) {
+    if (!allow_foreign) {
+      throw OptionError(
+          "out", fmt::format("{} is a folder with files that mvrecon did not make (it has no {} "
+                             "marker): give an empty or new folder, or --force to use it anyway "
+                             "(mvrecon never removes files it did not write)",
+                             root, kMarkerName));
+    }
+    LogWarning(
+        "workspace {}: taking a folder that mvrecon did not make as the workspace; its own "
+        "files are left alone",
+        root);
+    marker["adopted"] = true;
+  }
+  WriteStringAtomic((dir / kMarkerName).string(), marker.dump(2) + "\n");
+  return lock;
 }
 
 }  // namespace mvr

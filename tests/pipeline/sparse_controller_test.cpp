@@ -56,11 +56,12 @@ TEST(SparseController, WritesModelsPointsAndSummary) {
   test::TempDir dir;
   const std::string ws = dir.path();
   MakeWorkspace(ws, true);
-  // A stale model from an earlier run must not survive.
-  fs::create_directories(ws + "/sparse/7");
+  // A file mvrecon did not write stays (models of an earlier run that a new run does not make
+  // again are removed by the pipeline, which knows them: Pipeline.OnlyFilesMvreconWroteAreRemoved).
+  WriteStringAtomic(ws + "/sparse/7/notes.txt", "mine");
   const MappingSummary s = MapWorkspace(Workspace(ws), Known());
   ASSERT_TRUE(s.success) << s.Brief();
-  EXPECT_FALSE(fs::exists(ws + "/sparse/7"));
+  EXPECT_TRUE(fs::exists(ws + "/sparse/7/notes.txt"));
   const Reconstruction model = ReadColmapText(ws + "/sparse/0");
   EXPECT_EQ(model.NumRegImages(), 10u);
   EXPECT_GT(model.NumPoints3D(), 1000u);

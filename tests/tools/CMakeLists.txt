@@ -1,3 +1,7 @@
 # Tests of the mvrecon binary itself: exit codes, messages, subcommands end to end.
 mvr_test(cli_test LABELS unit DEPS mvr::io mvr::synth mvr::pipeline SOURCES cli_test.cpp)
 add_dependencies(cli_test mvrecon)
+# Faults through the binary (label fault): a workspace in use, stale locks, a user's folder as
+# --out, outputs that cannot be written, damaged outputs of finished stages. Seconds each.
+mvr_test(fault_test LABELS fault DEPS mvr::io mvr::pipeline SOURCES fault_test.cpp TIMEOUT 300)
+add_dependencies(fault_test mvrecon)

@@ -44,6 +44,10 @@ struct ReconstructOptions {
   int num_threads = -1;       // <= 0: all hardware threads
   uint64_t seed = 0;          // every random choice of every stage
   PipelineOptions pipeline;   // --only, --from, --force
+  // The folder was named as a workspace (`--workspace` of the per-stage tools, not `--out`): one
+  // without mvrecon's marker (its features made by the library or by hand) is taken as one, as
+  // --force takes it (ClaimWorkspace).
+  bool named_workspace = false;
   // Stage options given on the command line, as text: stage -> key -> value. They override the
   // config file's; a value is parsed as the option's declared type (stage_options.h).
   std::map<std::string, std::map<std::string, std::string>> stage_options;
@@ -62,13 +66,16 @@ Workspace ResolveWorkspace(const ReconstructOptions& options);
 // The plan only (nothing is run or written).
 std::vector<PlannedStage> PlanReconstruction(const ReconstructOptions& options);
 // Runs the pipeline; writes WORKSPACE/input.json and WORKSPACE/report.json (after every stage).
+// Holds the workspace's lock while it runs and refuses a place that is not a workspace
+// (ClaimWorkspace; options.pipeline.force adopts a user's non-empty folder).
 ReconstructResult Reconstruct(const ReconstructOptions& options);
 
 // Runs one stage on a workspace, as `reconstruct` runs it (the per-stage tools): the same
 // defaults, options (config file, then options.stage_options), files and stamp. The stage runs
 // unless its stamp says it is up to date (then "cached"), or always with options.pipeline.force;
 // the stages before it are used as they are. Empty options.input: the input recorded in the
-// workspace (input.json), else the folders below it. Writes no report.json.
+// workspace (input.json), else the folders below it. Writes no report.json. Claims the workspace
+// as Reconstruct does.
 StageReport RunStage(const ReconstructOptions& options, const std::string& stage);
 
 // Matches one rectified pair of image files outside a workspace with the stereo stage's options

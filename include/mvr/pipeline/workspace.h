@@ -21,14 +21,19 @@
 //     report.json        per stage: time, peak memory, counts, errors against ground truth
 //     report.html        the same for people, with pictures
 // Each stage folder holds a stamp.json written last, when the stage finished (stage.h).
+//     .mvrecon           marker: mvrecon made (or was told to adopt) this folder
+//     .mvrecon.lock      held by the run writing the workspace (pid, host, since)
 //
 // The input folders (images/, masks/, gt/, manifest.json, stereo_pairs.txt) may live elsewhere:
 // `mvrecon reconstruct` renders a scene into WORKSPACE/scene/ or reads a user's image folder in
 // place, and records where in WORKSPACE/input.json, which Workspace::Open() reads back.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "mvr/core/error.h"
 
 namespace mvr {
 
@@ -103,5 +108,45 @@ class Workspace {
   std::string root_;
   WorkspaceInput input_;
 };
+
+// Another live run holds the workspace (the CLI exits 2); what() names its pid, host and start.
+class WorkspaceBusyError : public Error {
+ public:
+  using Error::Error;
+};
+
+// Holds ROOT/.mvrecon.lock while it lives: an exclusive flock(2) on the file, which records the
+// holder's pid, host and start time for the message of a second run. The kernel releases the
+// lock when its process dies, however it dies, so a lock file left by a killed run is stale by
+// construction and is taken over (taken_over() says whose it was). The file is removed on
+// release.
+class WorkspaceLock {
+ public:
+  // Throws WorkspaceBusyError when a live process holds it, Error when it cannot be created.
+  explicit WorkspaceLock(const std::string& root);
+  ~WorkspaceLock();
+  WorkspaceLock(const WorkspaceLock&) = delete;
+  WorkspaceLock& operator=(const WorkspaceLock&) = delete;
+  const std::string& path() const { return path_; }
+  // "" or the holder of the stale lock taken over, e.g. "pid 123 on host h since 2026-...Z".
+  const std::string& taken_over() const { return taken_over_; }
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+  std::string taken_over_;
+};
+
+// Makes root the workspace of a run that writes it, or refuses with OptionError (field "out"):
+//   * never `/`, the home folder ($HOME) or a top-level system folder (/usr, /etc, /tmp, ...);
+//   * creates root if needed and takes its lock (WorkspaceLock; WorkspaceBusyError if held);
+//   * a folder that is not empty must carry mvrecon's marker (ROOT/.mvrecon) or be a
+//     workspace of an older mvrecon (input.json, report.json or a stage's stamp.json); any other
+//     non-empty folder is the user's and is refused unless allow_foreign (--force, or a folder
+//     named with --workspace), and even then
+//     mvrecon removes only files it wrote itself (stage.h);
+//   * writes the marker.
+// The returned lock is held until it is destroyed.
+std::unique_ptr<WorkspaceLock> ClaimWorkspace(const std::string& root, bool allow_foreign);
 
 }  // namespace mvr
