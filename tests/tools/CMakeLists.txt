@@ -4,4 +4,6 @@ add_dependencies(cli_test mvrecon)
 # Faults through the binary (label fault): a workspace in use, stale locks, a user's folder as
 # --out, outputs that cannot be written, damaged outputs of finished stages. Seconds each.
 mvr_test(fault_test LABELS fault DEPS mvr::io mvr::pipeline SOURCES fault_test.cpp TIMEOUT 300)
-add_dependencies(fault_test mvrecon)
+if(TARGET fault_test)  # not in the sanitizer build, which builds the unit tests only
+  add_dependencies(fault_test mvrecon)
+endif()
