@@ -1,5 +1,13 @@
 // A fixed-size, 64-byte aligned, uninitialised array (for the SIMD buffers of the stereo module).
+// Arrays of 2 MB and more are aligned to 2 MB and asked to be backed by huge pages (Linux
+// transparent huge pages, in its "madvise" mode too): the SGM volumes are touched once per
+// matcher, and with 4 KB pages their first-touch page faults cost a fresh process (one
+// `mvrecon stereo` per pair) more than the matching itself.
 #pragma once
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include <cstddef>
 #include <cstdlib>
@@ -28,9 +36,15 @@ class AlignedBuffer {
     size_ = n;
     capacity_ = n;
     if (n == 0) return;
-    const size_t bytes = (n * sizeof(T) + 63) / 64 * 64;
-    data_ = static_cast<T*>(std::aligned_alloc(64, bytes));
+    constexpr size_t kHuge = size_t{2} << 20;
+    const size_t raw = n * sizeof(T);
+    const size_t align = raw >= kHuge ? kHuge : 64;
+    const size_t bytes = (raw + align - 1) / align * align;
+    data_ = static_cast<T*>(std::aligned_alloc(align, bytes));
     if (!data_) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    if (align == kHuge) madvise(data_, bytes, MADV_HUGEPAGE);  // a hint: failure changes nothing
+#endif
   }
   // Keeps the allocation if it is large enough (the contents are then unspecified).
   void EnsureSize(size_t n) {
@@ -43,12 +57,24 @@ class AlignedBuffer {
   void Fill(T value) {
     for (size_t i = 0; i < size_; ++i) data_[i] = value;
   }
-  T* data() { return data_; }
-  const T* data() const { return data_; }
-  size_t size() const { return size_; }
-  size_t bytes() const { return capacity_ * sizeof(T); }
-  T& operator[](size_t i) { return data_[i]; }
-  const T& operator[](size_t i) const { return data_[i]; }
+  T* data() {
+    return data_;
+  }
+  const T* data() const {
+    return data_;
+  }
+  size_t size() const {
+    return size_;
+  }
+  size_t bytes() const {
+    return capacity_ * sizeof(T);
+  }
+  T& operator[](size_t i) {
+    return data_[i];
+  }
+  const T& operator[](size_t i) const {
+    return data_[i];
+  }
 
  private:
   T* data_ = nullptr;
