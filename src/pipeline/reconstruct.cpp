@@ -124,7 +124,6 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
   const std::unique_ptr<WorkspaceLock> lock = ClaimWorkspace(ws.root(), options.pipeline.force);
   ws.SaveInput();
   ReconstructResult result;
-  result.plan = pipeline.MakePlan(ws, options.pipeline);
   PipelineOptions po = options.pipeline;
   po.on_stage_done = [&](const std::vector<StageReport>& reports) {
     WriteReportJson(ws, reports, timer.ElapsedSeconds());

@@ -25,6 +25,14 @@
 
 #include "stereo/sgm_kernels.h"
 
+// The AVX-512 build: Hamming weights by vpopcnt (the AVX2 build uses nibble tables and, for the
+// 32-bit census, byte planes).
+#if defined(__AVX512VPOPCNTDQ__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+#define MVR_SGM_VPOPCNT 1
+#else
+#define MVR_SGM_VPOPCNT 0
+#endif
+
 namespace mvr::sgm {
 namespace {
 
@@ -193,7 +201,7 @@ inline __m256i PopcountBytes(__m256i v) {
   return _mm256_add_epi8(_mm256_shuffle_epi8(lut, lo), _mm256_shuffle_epi8(lut, hi));
 }
 
-#if defined(__AVX512VPOPCNTDQ__) && defined(__AVX512BW__) && defined(__AVX512VL__)
+#if MVR_SGM_VPOPCNT
 // Hamming weights of 16 consecutive 64-bit words xor cl, as 16 bytes in order.
 inline __m128i Hamming64x16(const uint64_t* r, __m256i cl) {
   const __m512i c = _mm512_broadcast_i64x4(cl);
@@ -229,22 +237,6 @@ inline __m128i Hamming64x16(const uint64_t* r, __m256i cl) {
   return _mm_unpacklo_epi16(_mm256_castsi256_si128(compact), _mm256_extracti128_si256(compact, 1));
 }
 
-// Hamming weights (x2) of 16 consecutive 32-bit words xor cl, as 16 bytes in order.
-inline __m128i Hamming32x16(const uint32_t* r, __m256i cl) {
-  const __m256i ones8 = _mm256_set1_epi8(1);
-  const __m256i ones16 = _mm256_set1_epi16(1);
-  __m256i s[2];
-  for (int i = 0; i < 2; ++i) {
-    const __m256i v =
-        _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(r + 8 * i)), cl);
-    s[i] = _mm256_madd_epi16(_mm256_maddubs_epi16(PopcountBytes(v), ones8), ones16);
-  }
-  // u16: lane 0 = c0..c3 c8..c11, lane 1 = c4..c7 c12..c15
-  const __m256i p = _mm256_permute4x64_epi64(_mm256_packus_epi32(s[0], s[1]), 0xD8);
-  const __m128i b = _mm_packus_epi16(_mm256_castsi256_si128(p), _mm256_extracti128_si256(p, 1));
-  return _mm_add_epi8(b, b);
-}
-
 #endif
 
 inline __m128i AbsDiffU8(__m128i a, __m128i b) {
@@ -267,7 +259,13 @@ inline __m128i Cost16(const CostRowArgs& a, int x, int j, __m256i cl) {
   if constexpr (kKind == CostKind::kCensus9x7) {
     return Hamming64x16(a.census64_right_rev + j, cl);
   } else if constexpr (kKind == CostKind::kCensus9x7Sparse || kKind == CostKind::kCensus5x5) {
+#if MVR_SGM_VPOPCNT
     return Hamming32x16(a.census32_right_rev + j, cl);
+#else
+    static_assert(kKind == CostKind::kCensus9x7,
+                  "the AVX2 build costs the 32-bit census by planes");
+    return __m128i{};
+#endif
   } else if constexpr (kKind == CostKind::kAdGradient) {
     return AdGradient16(a, x, j);
   } else {
@@ -322,7 +320,7 @@ void CostRowT(const CostRowArgs& a) {
   }
 }
 
-#if !(defined(__AVX512VPOPCNTDQ__) && defined(__AVX512BW__) && defined(__AVX512VL__))
+#if !MVR_SGM_VPOPCNT
 // Without vpopcnt, the 32-bit census costs from byte planes: the reversed right census row split
 // into its four bytes (plane b holds byte b of every word), so that 32 consecutive disparities are
 // 32 consecutive bytes of each plane. The Hamming weight is then the sum of four byte-wise
@@ -387,15 +385,16 @@ void CostRowCensus32Planes(const CostRowArgs& args) {
   const CostRowArgs a = args;  // (the byte stores below may alias the caller's struct)
   const int w = a.width, dp = a.dp;
   // Every word the row reads: base + k for base <= w - 1 + min_disparity + rev_pad, k < dp.
-  const int n = (w + a.min_disparity + a.rev_pad + dp + 7) / 8 * 8;
+  const int num_read = w + a.min_disparity + a.rev_pad + dp;
+  const int n = (num_read + 7) / 8 * 8;
   thread_local std::vector<uint8_t> storage;
   if (storage.size() < 4 * static_cast<size_t>(n)) storage.resize(4 * static_cast<size_t>(n));
   uint8_t* planes[4] = {storage.data(), storage.data() + n, storage.data() + 2 * n,
                         storage.data() + 3 * n};
   // The last block of 8 may reach past the caller's row (its length is only a bound on reads).
-  const int whole = (w + a.min_disparity + a.rev_pad + dp) / 8 * 8;
+  const int whole = num_read / 8 * 8;
   SplitBytePlanes(a.census32_right_rev, whole, planes);
-  for (int i = whole; i < w + a.min_disparity + a.rev_pad + dp; ++i) {
+  for (int i = whole; i < num_read; ++i) {
     const uint32_t v = a.census32_right_rev[i];
     for (int b = 0; b < 4; ++b) planes[b][i] = static_cast<uint8_t>(v >> (8 * b));
   }
@@ -457,7 +456,7 @@ void CostRow(const CostRowArgs& a) {
   switch (a.kind) {
     case CostKind::kCensus9x7:
       return CostRowT<CostKind::kCensus9x7>(a);
-#if !(defined(__AVX512VPOPCNTDQ__) && defined(__AVX512BW__) && defined(__AVX512VL__))
+#if !MVR_SGM_VPOPCNT
     case CostKind::kCensus9x7Sparse:
       return CostRowCensus32Planes<4>(a);
     case CostKind::kCensus5x5:

@@ -56,7 +56,6 @@ struct ReconstructOptions {
 };
 
 struct ReconstructResult {
-  std::vector<PlannedStage> plan;
   std::vector<StageReport> reports;
   double seconds = 0.0;
 };
