@@ -283,7 +283,8 @@ class SparseStage : public Stage {
         .Add("mapper", &mapper_, std::string("auto"),
              "incremental, global, or auto (with known focal lengths - given, EXIF or from the "
              "view graph - global where the incremental mapper leaves connected views "
-             "unregistered or gives several models; the better model is kept)")
+             "unregistered or gives several models; its model is kept if it holds and agrees with "
+             "the incremental one and registers more)")
         .Choices({"incremental", "global", "auto"})
         .Add("loop_closing", &loop_closing_, std::string("auto"),
              "auto: unless the manifest says the path does not close a loop; on; off")

@@ -1,6 +1,7 @@
 #include "mvr/sfm/mapping.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <numeric>
 #include <tuple>
@@ -220,16 +221,33 @@ size_t NumConnectedImages(const std::vector<ImagePairMatches>& pairs, int min_nu
   return ids.size();
 }
 
-// Whether the global model beats the incremental models: more registered views than the largest
-// of them, then (against a single model) the lower mean reprojection error. The global mapper
-// returns one component only: incremental models of other components count for them.
-bool GlobalIsBetter(const std::vector<Reconstruction>& global,
-                    const std::vector<Reconstruction>& incremental) {
-  const size_t ng = global.empty() ? 0 : global[0].NumRegImages();
-  const size_t ni = incremental.empty() ? 0 : incremental[0].NumRegImages();
-  if (ng != ni) return ng > ni;
-  if (global.empty() || incremental.size() != 1) return false;
-  return global[0].ComputeMeanReprojectionError() < incremental[0].ComputeMeanReprojectionError();
+// Median angle between the relative rotations of the images two models share (gauge-free: each
+// pair of shared images compared, at most kMaxShared of them); -1 with fewer than two.
+double MedianRotationDisagreementDeg(const Reconstruction& a, const Reconstruction& b) {
+  constexpr size_t kMaxShared = 64;
+  std::vector<image_t> shared;
+  for (image_t id : a.RegImageIds()) {
+    if (b.HasImage(id) && b.GetImage(id).registered) shared.push_back(id);
+  }
+  if (shared.size() < 2) return -1.0;
+  if (shared.size() > kMaxShared) {
+    std::vector<image_t> spread;
+    for (size_t k = 0; k < kMaxShared; ++k)
+      spread.push_back(shared[k * shared.size() / kMaxShared]);
+    shared.swap(spread);
+  }
+  std::vector<double> angles;
+  for (size_t i = 0; i < shared.size(); ++i) {
+    for (size_t j = i + 1; j < shared.size(); ++j) {
+      const Eigen::Quaterniond ra = a.GetImage(shared[j]).cam_from_world.rotation *
+                                    a.GetImage(shared[i]).cam_from_world.rotation.inverse();
+      const Eigen::Quaterniond rb = b.GetImage(shared[j]).cam_from_world.rotation *
+                                    b.GetImage(shared[i]).cam_from_world.rotation.inverse();
+      angles.push_back(ra.angularDistance(rb) * 180.0 / M_PI);
+    }
+  }
+  std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
+  return angles[angles.size() / 2];
 }
 
 MappingModelSummary SummarizeModel(const Reconstruction& model) {
@@ -264,6 +282,44 @@ nlohmann::json BAJson(const MapperBAEntry& e) {
 }
 
 }  // namespace
+
+GlobalModelChoice ChooseGlobalModel(const std::vector<Reconstruction>& global,
+                                    const std::vector<Reconstruction>& incremental) {
+  // Wider than the rotation error of a drifting but usable incremental model, far below that of
+  // a mirrored one.
+  constexpr double kMaxDisagreementDeg = 3.0;
+  const size_t ng = global.empty() ? 0 : global[0].NumRegImages();
+  const size_t ni = incremental.empty() ? 0 : incremental[0].NumRegImages();
+  if (ng == 0) return {false, "the global mapper gave no model"};
+  if (ni == 0) return {true, "the incremental mapper gave no model"};
+  size_t shared = 0;
+  for (image_t id : incremental[0].RegImageIds()) {
+    if (global[0].HasImage(id) && global[0].GetImage(id).registered) ++shared;
+  }
+  if (2 * shared < ni) {
+    return {false, fmt::format("the global model holds only {} of the incremental model's {} views",
+                               shared, ni)};
+  }
+  const double disagreement = MedianRotationDisagreementDeg(global[0], incremental[0]);
+  if (disagreement > kMaxDisagreementDeg) {
+    return {false,
+            fmt::format("the two models' rotations of their {} shared views differ by {:.2f} "
+                        "deg (median), more than {:.1f}",
+                        shared, disagreement, kMaxDisagreementDeg)};
+  }
+  const std::string agree =
+      disagreement < 0
+          ? std::string()
+          : fmt::format(", agreeing to {:.2f} deg on {} shared views", disagreement, shared);
+  if (ng != ni) {
+    return {ng > ni, fmt::format("{} against {} views{}", ng, ni, agree)};
+  }
+  if (incremental.size() != 1) return {false, fmt::format("{} views each", ng)};
+  const double eg = global[0].ComputeMeanReprojectionError();
+  const double ei = incremental[0].ComputeMeanReprojectionError();
+  return {eg < ei, fmt::format("{} views each{}, mean reprojection error {:.3f} against {:.3f} px",
+                               ng, agree, eg, ei)};
+}
 
 MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>& features,
                          const MappingOptions& options) {
@@ -315,11 +371,9 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
         MapperResult global =
             RunGlobalMapper(input, merged, ResolveGlobalOptions(options, m), &summary.global);
         summary.ran_global = true;
-        const bool take = GlobalIsBetter(global.models, mapped.models);
-        summary.mapper_reason =
-            fmt::format("auto: {}; kept the {} model ({} against {} views)", why,
-                        take ? "global" : "incremental",
-                        global.models.empty() ? 0 : global.models[0].NumRegImages(), registered);
+        const auto [take, because] = ChooseGlobalModel(global.models, mapped.models);
+        summary.mapper_reason = fmt::format("auto: {}; kept the {} model ({})", why,
+                                            take ? "global" : "incremental", because);
         LogInfo("mapping: {}", summary.mapper_reason);
         if (take) {
           std::swap(mapped, global);

@@ -118,6 +118,64 @@ TEST(GlobalMapper, AutoKeepsTheIncrementalModelWhenItRegistersEverything) {
   EXPECT_EQ(result.models[0].NumRegImages(), 10u);
 }
 
+// A model of the given images on a ring, each rotated by `twist` about its optical axis.
+Reconstruction RingModel(const std::vector<image_t>& ids, double twist_deg = 0.0) {
+  Reconstruction r;
+  Camera c;
+  c.camera_id = 1;
+  c.model_id = CameraModelId::kPinhole;
+  c.width = 640;
+  c.height = 480;
+  c.params = {500, 500, 320, 240};
+  r.AddCamera(c);
+  for (image_t id : ids) {
+    Image im;
+    im.image_id = id;
+    im.camera_id = 1;
+    im.name = std::to_string(id) + ".png";
+    r.AddImage(im);
+    const double a = 0.3 * id;
+    const Eigen::Quaterniond yaw(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()));
+    const Eigen::Quaterniond roll(
+        Eigen::AngleAxisd(twist_deg * M_PI / 180 * (id % 2 ? 1 : -1), Eigen::Vector3d::UnitZ()));
+    r.RegisterImage(id, Rigid3d(roll * yaw, Eigen::Vector3d(0, 0, 4)));
+  }
+  return r;
+}
+
+TEST(GlobalModelChoice, TakesAGlobalModelThatExtendsAndAgreesWithTheIncrementalOne) {
+  const std::vector<Reconstruction> inc = {RingModel({1, 2, 3, 4, 5, 6})};
+  // The same views in another gauge, plus four more.
+  Reconstruction global = RingModel({1, 2, 3, 4, 5, 6, 7, 8, 9, 10});
+  global.Transform(Sim3d(2.0, Eigen::Quaterniond(Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitX())),
+                         Eigen::Vector3d(1, 2, 3)));
+  const GlobalModelChoice c = ChooseGlobalModel({global}, inc);
+  EXPECT_TRUE(c.take_global) << c.reason;
+  EXPECT_NE(c.reason.find("10 against 6 views"), std::string::npos) << c.reason;
+  // Nothing incremental to lose, nothing global to gain.
+  EXPECT_TRUE(ChooseGlobalModel({global}, {}).take_global);
+  EXPECT_FALSE(ChooseGlobalModel({}, inc).take_global);
+  // Fewer views: the incremental model stays.
+  EXPECT_FALSE(
+      ChooseGlobalModel({RingModel({1, 2, 3, 4})}, {RingModel({1, 2, 3, 4, 5})}).take_global);
+}
+
+TEST(GlobalModelChoice, KeepsTheIncrementalModelAgainstADisjointOrDisagreeingGlobalOne) {
+  const std::vector<Reconstruction> inc = {RingModel({1, 2, 3, 4, 5, 6})};
+  // More views, but of another part of the view graph (the mirrored cluster of a near-affine ring).
+  const GlobalModelChoice disjoint = ChooseGlobalModel({RingModel({7, 8, 9, 10, 11, 12, 13})}, inc);
+  EXPECT_FALSE(disjoint.take_global);
+  EXPECT_NE(disjoint.reason.find("only 0 of the incremental model's 6 views"), std::string::npos)
+      << disjoint.reason;
+  // More views holding the same ones, but turned about 10 degrees against each other there.
+  const GlobalModelChoice twisted =
+      ChooseGlobalModel({RingModel({1, 2, 3, 4, 5, 6, 7, 8}, 5.0)}, inc);
+  EXPECT_FALSE(twisted.take_global);
+  EXPECT_NE(twisted.reason.find("differ by"), std::string::npos) << twisted.reason;
+  // Within the tolerance: taken.
+  EXPECT_TRUE(ChooseGlobalModel({RingModel({1, 2, 3, 4, 5, 6, 7, 8}, 1.0)}, inc).take_global);
+}
+
 TEST(MapperType, NamesRoundTrip) {
   for (MapperType t : {MapperType::kIncremental, MapperType::kGlobal, MapperType::kAuto}) {
     MapperType back;

@@ -38,7 +38,7 @@ struct CameraOptions {
 
 // kAuto: the incremental mapper first; when it leaves views of the view graph unregistered or
 // the scene falls apart into several models, the global mapper on the same matches too, and
-// the better model is kept (more registered views, then the lower mean reprojection error).
+// the global model is kept where ChooseGlobalModel says so (below).
 enum class MapperType { kIncremental, kGlobal, kAuto };
 const char* MapperTypeName(MapperType type);
 bool ParseMapperType(const std::string& name, MapperType* type);
@@ -116,6 +116,21 @@ struct MappingResult {
 // are used. Throws InputError for inconsistent input (counts, sizes, camera parameters).
 MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>& features,
                          const MappingOptions& options);
+
+// sparse.mapper auto: whether the global model replaces the incremental models, and why. The
+// incremental model is the trusted one where it exists (every image it holds was resected against
+// points of three or more views); the global model sees only pairwise rotations, and a
+// self-consistent cluster of wrong ones (the mirrored relative poses of near-affine views: long
+// focal lengths, a small object) passes every triangle check. So the global model must hold most of
+// the largest incremental model's views and agree with it there, and then register more views
+// (ties: the lower mean reprojection error against a single model). The global mapper returns one
+// component only: incremental models of other components count for them.
+struct GlobalModelChoice {
+  bool take_global = false;
+  std::string reason;
+};
+GlobalModelChoice ChooseGlobalModel(const std::vector<Reconstruction>& global,
+                                    const std::vector<Reconstruction>& incremental);
 
 // Known poses (e.g. from a calibrated rig or a motion-capture system): instead of mapping, the
 // images of `known` (matched by name; its cameras and cam_from_world are used as they are) are
