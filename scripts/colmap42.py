@@ -2,7 +2,12 @@
 tests labelled colmap. Run it with the python of the venv made by scripts/setup-colmap42.sh.
 
 Steps: CPU SIFT extraction (one camera for the whole folder), exhaustive matching with geometric
-verification, then the incremental mapper or the global one (GLOMAP). With --camera-params the
+verification, then the incremental mapper or the global one (GLOMAP). For the stage-swap ablation
+of `mvrecon bench --ablation`, --features-from takes another program's keypoints and descriptors
+(COLMAP's text feature format, one NAME.txt per image) instead of the extraction, and
+--matches-from its matches (COLMAP's raw match list: "NAME1 NAME2", one "IDX1 IDX2" line per
+match, a blank line between pairs) instead of the matching; COLMAP's geometric verification then
+runs on those matches, as `colmap matches_importer` does. With --camera-params the
 intrinsics are known (as COLMAP's --ImageReader.camera_params) and held fixed by every bundle
 adjustment; without them COLMAP makes its own focal-length guess and refines the intrinsics.
 
@@ -37,7 +42,17 @@ def parse_args(argv):
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--max-features", type=int, default=8192)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--features-from", default="",
+                   help="folder of NAME.txt feature files (COLMAP text) used instead of extraction")
+    p.add_argument("--matches-from", default="",
+                   help="raw match list used instead of matching (needs --features-from)")
     a = p.parse_args(argv)
+    if a.features_from and not os.path.isdir(a.features_from):
+        p.error(f"--features-from: no such folder: {a.features_from}")
+    if a.matches_from and not a.features_from:
+        p.error("--matches-from needs --features-from (the match indices refer to those features)")
+    if a.matches_from and not os.path.isfile(a.matches_from):
+        p.error(f"--matches-from: no such file: {a.matches_from}")
     if not os.path.isdir(a.images):
         p.error(f"--images: no such folder: {a.images}")
     if a.camera_params and not a.camera_model:
@@ -75,6 +90,70 @@ def extract(pycolmap, a, db_path, known):
     pycolmap.extract_features(db_path, a.images, camera_mode=pycolmap.CameraMode.SINGLE,
                               reader_options=reader, extraction_options=ex,
                               device=pycolmap.Device.cpu)
+
+
+def read_feature_text(path):
+    """COLMAP's text features: "N D", then N lines "x y scale orientation d_1 ... d_D"."""
+    import numpy as np
+    with open(path) as f:
+        head = f.readline().split()
+        if len(head) != 2:
+            raise ValueError(f"{path}:1: expected 'N D'")
+        n, d = int(head[0]), int(head[1])
+        rows = np.loadtxt(f, dtype=np.float64, ndmin=2) if n > 0 else np.zeros((0, 4 + d))
+    if rows.shape != (n, 4 + d):
+        raise ValueError(f"{path}: {rows.shape[0]} rows of {rows.shape[1] if rows.ndim == 2 else 0} "
+                         f"values, the header says {n} of {4 + d}")
+    return rows[:, :4].astype(np.float32), rows[:, 4:].astype(np.uint8)
+
+
+def import_features(pycolmap, a, db_path, known):
+    reader = pycolmap.ImageReaderOptions()
+    reader.camera_model = a.camera_model or "SIMPLE_RADIAL"
+    if known:
+        reader.camera_params = a.camera_params
+    pycolmap.Database.open(db_path).close()  # import_images needs the file to exist
+    pycolmap.import_images(db_path, a.images, camera_mode=pycolmap.CameraMode.SINGLE,
+                           options=reader)
+    db = pycolmap.Database.open(db_path)
+    try:
+        for image in db.read_all_images():
+            path = os.path.join(a.features_from, image.name + ".txt")
+            if not os.path.isfile(path):
+                raise ValueError(f"{path}: no feature file for image {image.name}")
+            keypoints, descriptors = read_feature_text(path)
+            db.write_keypoints(image.image_id, keypoints)
+            db.write_descriptors(image.image_id, pycolmap.FeatureDescriptors(
+                pycolmap.FeatureExtractorType.SIFT, descriptors))
+    finally:
+        db.close()
+
+
+def import_matches(pycolmap, a, db_path):
+    import numpy as np
+    db = pycolmap.Database.open(db_path)
+    pairs_path = os.path.join(a.out, "pairs.txt")
+    try:
+        ids = {image.name: image.image_id for image in db.read_all_images()}
+        pairs = []
+        with open(a.matches_from) as f:
+            blocks = f.read().split("\n\n")
+        for block in blocks:
+            lines = [line.split() for line in block.strip().split("\n") if line.strip()]
+            if not lines:
+                continue
+            if len(lines[0]) != 2 or lines[0][0] not in ids or lines[0][1] not in ids:
+                raise ValueError(f"{a.matches_from}: bad pair line {' '.join(lines[0])}")
+            m = np.array([[int(i), int(j)] for i, j in lines[1:]], dtype=np.uint32).reshape(-1, 2)
+            db.write_matches(ids[lines[0][0]], ids[lines[0][1]], m)
+            pairs.append(f"{lines[0][0]} {lines[0][1]}")
+    finally:
+        db.close()
+    with open(pairs_path, "w") as f:
+        f.write("\n".join(pairs) + "\n")
+    vo = pycolmap.TwoViewGeometryOptions()
+    vo.ransac.random_seed = a.seed
+    pycolmap.verify_matches(db_path, pairs_path, options=vo)
 
 
 def match(pycolmap, a, db_path):
@@ -153,6 +232,8 @@ def main(argv):
             "threads": a.threads,
             "max_num_features": a.max_features,
             "seed": a.seed,
+            "features_from": a.features_from,
+            "matches_from": a.matches_from,
         },
         "seconds": {"extraction": 0.0, "matching": 0.0, "mapping": 0.0, "total": 0.0},
         "counts": {},
@@ -180,8 +261,10 @@ def main(argv):
     pycolmap.set_random_seed(a.seed)
 
     steps = [
-        ("extraction", lambda: extract(pycolmap, a, db_path, known)),
-        ("matching", lambda: match(pycolmap, a, db_path)),
+        ("extraction", lambda: import_features(pycolmap, a, db_path, known) if a.features_from
+         else extract(pycolmap, a, db_path, known)),
+        ("matching", lambda: import_matches(pycolmap, a, db_path) if a.matches_from
+         else match(pycolmap, a, db_path)),
         ("mapping", lambda: map_images(pycolmap, a, db_path, models_dir, known)),
     ]
     models = {}

@@ -110,6 +110,9 @@ RunFn AddBench(CLI::App* sub) {
       ->delimiter(',');
   sub->add_flag("--unknown-intrinsics", o->unknown_intrinsics,
                 "With --datasets: no side gets the intrinsics of gt/cameras.txt");
+  sub->add_flag("--ablation", o->ablation,
+                "With --datasets: also swap stages with COLMAP 4.2 (mvrecon's features or "
+                "matches into COLMAP, COLMAP's into mvrecon) to see where the error enters");
   sub->add_option("--colmap42-python", o->colmap42_python,
                   "Python of the COLMAP 4.2 venv (default: scripts/setup-colmap42.sh --check)");
   sub->add_option("--out", o->out_dir, "Output folder (bench.json, bench.md, bench.html)")

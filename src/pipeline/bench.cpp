@@ -14,8 +14,13 @@
 #include "mvr/core/logging.h"
 #include "mvr/core/progress.h"
 #include "mvr/eval/pose_metrics.h"
+#include "mvr/features/batch.h"
+#include "mvr/features/evaluation.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/colmap_model.h"
+#include "mvr/io/feature_file.h"
+#include "mvr/io/match_file.h"
+#include "mvr/matching/colmap_matcher.h"
 #include "mvr/pipeline/colmap_compare.h"
 #include "mvr/pipeline/colmap_runner.h"
 #include "mvr/pipeline/hull_controller.h"
@@ -342,6 +347,142 @@ void WriteDatasetBench(const BenchOptions& o, const std::string& colmap42,
   WriteStringAtomic(result->markdown_path, FormatDatasetBench(o, colmap42, datasets));
 }
 
+// mvrecon's matching (features only given) or mapper alone on another program's features and
+// verified matches, written into a fresh workspace beside ours: the input stage first, then the
+// imported files in place of the stages they stand for, then the stages after them. The image
+// sizes come from our own feature files (the same images).
+ComparedRun RunOursOnImported(const ReconstructOptions& base, const Workspace& ours,
+                              const std::string& workspace, const std::string& name,
+                              const std::map<std::string, FeatureSet>& features,
+                              const MatchSet* matches) {
+  ReconstructOptions ro = base;
+  ro.workspace = workspace;
+  ro.pipeline = PipelineOptions();
+  ro.pipeline.skip = {"features"};
+  Reconstruct(ro);
+  const Workspace ws = Workspace::Open(workspace);
+  const std::vector<std::string> names = ReadMatchFile(ours.MatchFilePath()).image_names;
+  fs::create_directories(ws.FeaturesDir());
+  for (const std::string& image : names) {
+    const auto it = features.find(image);
+    if (it == features.end()) throw InputError(name, "no imported features of " + image);
+    FeatureSet f = it->second;
+    const FeatureSet mine = ReadFeatureFile(ours.FeaturePath(image));
+    f.image_width = mine.image_width;
+    f.image_height = mine.image_height;
+    WriteFeatureFile(ws.FeaturePath(image), f);
+  }
+  if (matches != nullptr) {
+    fs::create_directories(ws.MatchesDir());
+    WriteMatchFile(ws.MatchFilePath(), *matches);
+  }
+  ro.pipeline = PipelineOptions();
+  ro.pipeline.skip = {"stereo", "hull"};
+  ro.pipeline.only = matches != nullptr ? std::vector<std::string>{"sparse"}
+                                        : std::vector<std::string>{"matching", "sparse"};
+  return SummarizeOurSparseRun(name, Reconstruct(ro), ws);
+}
+
+// The stage swaps with COLMAP 4.2 (BenchOptions::ablation), after the normal sides: which
+// program's features, matches and mapper make the difference. The imported stages' times are
+// those of the program that made them.
+void AddAblationSides(const Workspace& ws, const ReconstructOptions& ro, const ColmapOptions& co,
+                      const std::string& python42, uint64_t seed, const fs::path& runs,
+                      DatasetBench* d, Progress* progress) {
+  const fs::path dir = runs / "ablation";
+  fs::create_directories(dir);
+  const ComparedRun mine = d->runs.front();  // a copy: runs grows below
+  // mvrecon's features and verified matches in COLMAP's text formats.
+  const fs::path feature_text = dir / "mvrecon-features";
+  const fs::path match_list = dir / "mvrecon-matches.txt";
+  bool exported = false;
+  if (mine.success) {
+    fs::create_directories(feature_text);
+    const MatchSet matches = ReadMatchFile(ws.MatchFilePath());
+    for (const std::string& image : matches.image_names) {
+      WriteColmapFeatureText((feature_text / (image + ".txt")).string(),
+                             ReadFeatureFile(ws.FeaturePath(image)));
+    }
+    WriteColmapMatchList(match_list.string(), matches, /*verified=*/true);
+    exported = true;
+  }
+  struct Swap {
+    std::string name, header, mapper;
+    bool matches;
+  };
+  const std::vector<Swap> into_colmap = {
+      {"mvrecon-features+colmap42-incremental", "mvrecon features, COLMAP 4.2 matching + inc.",
+       "incremental", false},
+      {"mvrecon-matches+colmap42-incremental", "mvrecon matches, COLMAP 4.2 inc.", "incremental",
+       true},
+      {"mvrecon-matches+colmap42-global", "mvrecon matches, COLMAP 4.2 global", "global", true}};
+  for (const Swap& w : into_colmap) {
+    d->headers.push_back(w.header);
+    if (!exported) {
+      d->runs.push_back(
+          NotRun(w.name, "mvrecon built no model to take stages from", d->num_images));
+      continue;
+    }
+    LogInfo("bench {}: ablation, {}", d->name, w.header);
+    Colmap42Options c42;
+    c42.settings = co;
+    c42.python_path = python42;
+    c42.mapper = w.mapper;
+    c42.seed = seed;
+    c42.features_from = feature_text.string();
+    if (w.matches) c42.matches_from = match_list.string();
+    const ColmapRun run = RunColmap42(ws.ImagesDir(), (dir / w.name).string(), c42);
+    ComparedRun r = ScoreColmapRun(ws, w.name, run, d->num_images);
+    // The imported stages took mvrecon's time.
+    r.feature_seconds = mine.feature_seconds;
+    if (w.matches) r.matching_seconds = mine.matching_seconds + r.matching_seconds;
+    r.total_seconds = r.feature_seconds + r.matching_seconds + r.mapping_seconds;
+    d->runs.push_back(r);
+    progress->Advance();
+  }
+  // COLMAP 4.2's features and verified matches (its incremental side's database) into mvrecon.
+  const fs::path db = runs / "colmap42-incremental" / "database.db";
+  ComparedRun colmap_inc;
+  for (const ComparedRun& r : d->runs) {
+    if (r.name == "colmap42-incremental") colmap_inc = r;
+  }
+  const bool have_db = mine.success && colmap_inc.name == "colmap42-incremental" && fs::exists(db);
+  std::map<std::string, FeatureSet> colmap_features;
+  MatchSet colmap_matches;
+  if (have_db) {
+    colmap_features = ReadColmapDatabaseFeatures(db.string());
+    colmap_matches =
+        ReadColmapDatabaseMatches(db.string(), ReadMatchFile(ws.MatchFilePath()).image_names);
+  }
+  const double colmap_features_s = colmap_inc.feature_seconds;
+  const double colmap_matching_s = colmap_inc.matching_seconds;
+  for (const bool with_matches : {false, true}) {
+    const std::string name =
+        with_matches ? "colmap42-matches+mvrecon" : "colmap42-features+mvrecon";
+    d->headers.push_back(with_matches ? "COLMAP 4.2 matches, mvrecon mapper"
+                                      : "COLMAP 4.2 features, mvrecon matching + mapper");
+    if (!have_db) {
+      d->runs.push_back(
+          NotRun(name, "no COLMAP 4.2 incremental database to take stages from", d->num_images));
+      continue;
+    }
+    LogInfo("bench {}: ablation, {}", d->name, d->headers.back());
+    ComparedRun r;
+    try {
+      r = RunOursOnImported(ro, ws, (dir / name).string(), name, colmap_features,
+                            with_matches ? &colmap_matches : nullptr);
+    } catch (const std::exception& e) {
+      r = NotRun(name, e.what(), d->num_images);
+      r.ran = true;
+    }
+    r.feature_seconds = colmap_features_s;
+    if (with_matches) r.matching_seconds = colmap_matching_s;
+    r.total_seconds = r.feature_seconds + r.matching_seconds + r.mapping_seconds;
+    d->runs.push_back(r);
+    progress->Advance();
+  }
+}
+
 DatasetBench BenchDataset(const std::string& dir, const BenchOptions& o,
                           const std::string& python42, const std::string& why42, bool colmap38,
                           Progress* progress) {
@@ -427,6 +568,13 @@ DatasetBench BenchDataset(const std::string& dir, const BenchOptions& o,
         d.num_images));
   }
   progress->Advance();
+  if (o.ablation) {
+    if (python42.empty() || co.matcher != "exhaustive") {
+      d.notes.push_back("ablation left out: it needs COLMAP 4.2 with exhaustive matching");
+    } else {
+      AddAblationSides(ws, ro, co, python42, o.seed, runs, &d, progress);
+    }
+  }
   for (const ComparedRun& r : d.runs) {
     if (!r.error.empty()) d.notes.push_back(r.name + ": " + BriefError(r.error));
   }
@@ -443,7 +591,7 @@ BenchResult RunDatasetBench(const BenchOptions& o) {
   if (o.colmap && !colmap38)
     LogWarning("bench: COLMAP 3.8 ({}) cannot be run; left out", o.colmap_path);
   BenchResult result;
-  Progress progress("bench datasets (sides)", 4 * o.datasets.size());
+  Progress progress("bench datasets (sides)", (o.ablation ? 9 : 4) * o.datasets.size());
   for (const std::string& dir : o.datasets) {
     result.datasets.push_back(BenchDataset(dir, o, python42, why42, colmap38, &progress));
     // Written after every dataset: a killed run keeps what it measured.
@@ -459,6 +607,7 @@ void BenchOptions::Check() const {
   MVR_CHECK_OPTION(!scenes.empty() || !datasets.empty(), "scenes", "give at least one scene");
   MVR_CHECK_OPTION(!unknown_intrinsics || !datasets.empty(), "unknown-intrinsics",
                    "only with --datasets");
+  MVR_CHECK_OPTION(!ablation || !datasets.empty(), "ablation", "only with --datasets");
 }
 
 std::string FormatDatasetBench(const BenchOptions& o, const std::string& colmap42,

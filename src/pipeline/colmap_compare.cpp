@@ -72,10 +72,19 @@ ComparedRun RunOursToSparse(const ReconstructOptions& options, Workspace* ws_out
   ro.pipeline.from = "features";  // then timed afresh
   const ReconstructResult rr = Reconstruct(ro);
   const Workspace ws = Workspace::Open(ro.workspace);
+  ComparedRun ours = SummarizeOurSparseRun("mvrecon", rr, ws);
+  if (ws_out != nullptr) *ws_out = ws;
+  if (result != nullptr) *result = rr;
+  return ours;
+}
+
+ComparedRun SummarizeOurSparseRun(const std::string& name, const ReconstructResult& rr,
+                                  const Workspace& ws) {
   ComparedRun ours;
-  ours.name = "mvrecon";
+  ours.name = name;
   for (const StageReport& s : rr.reports) {
     if (s.status == "failed") ours.error += s.name + ": " + s.reason + "; ";
+    if (s.status != "ran") continue;
     if (s.name == "features") ours.feature_seconds = s.seconds;
     if (s.name == "matching") ours.matching_seconds = s.seconds;
     if (s.name == "sparse") ours.mapping_seconds = s.seconds;
@@ -91,8 +100,6 @@ ComparedRun RunOursToSparse(const ReconstructOptions& options, Workspace* ws_out
     }
     ScoreComparedRun(ws, ReadColmapModel(our_model.string()), &ours);
   }
-  if (ws_out != nullptr) *ws_out = ws;
-  if (result != nullptr) *result = rr;
   return ours;
 }
 

@@ -178,6 +178,8 @@ void Colmap42Options::Check() const {
   MVR_CHECK_OPTION(settings.max_num_features >= 1, "colmap42.max_num_features", "must be >= 1");
   MVR_CHECK_OPTION(seed <= static_cast<uint64_t>(std::numeric_limits<int>::max()), "seed",
                    "COLMAP 4.2 takes seeds up to 2^31 - 1");
+  MVR_CHECK_OPTION(matches_from.empty() || !features_from.empty(), "colmap42.matches_from",
+                   "imported matches need the features they index (features_from)");
 }
 
 std::string FindProjectScript(const std::string& name) {
@@ -246,6 +248,8 @@ ColmapRun RunColmap42(const std::string& images_dir, const std::string& work_dir
                      std::to_string(s.max_num_features) + " --seed " + std::to_string(o.seed) +
                      " --camera-model " + s.camera_model;
   if (!s.camera_params.empty()) args += " --camera-params " + Quote(s.camera_params);
+  if (!o.features_from.empty()) args += " --features-from " + Quote(o.features_from);
+  if (!o.matches_from.empty()) args += " --matches-from " + Quote(o.matches_from);
   {
     std::ofstream l(run.log_path, std::ios::app);
     l << "$ " << o.python_path << " " << script << args << "\n";

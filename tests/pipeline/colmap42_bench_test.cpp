@@ -2,7 +2,9 @@
 // rendered here: no shared data): mvrecon and COLMAP 4.2 (pycolmap 4.2.1 in the venv of
 // scripts/setup-colmap42.sh, incremental and global mappers) reconstruct it with the intrinsics
 // of gt/cameras.txt held fixed, every side is scored, and the table has its rows and columns.
-// COLMAP 3.8 is left out (--no-colmap) to keep the test short. Skipped when the venv is absent.
+// COLMAP 3.8 is left out (--no-colmap) to keep the test short. With --ablation, the stage swaps
+// too: mvrecon's features and matches into COLMAP 4.2, COLMAP 4.2's into mvrecon. Skipped when
+// the venv is absent.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -57,7 +59,7 @@ TEST(Colmap42Bench, SmallArcRegisteredByMvreconAndBothColmap42Mappers) {
   const std::string b = dir.File("b");
   std::string out;
   ASSERT_EQ(test::RunCommand(test::MvreconBinary() + " -q bench --datasets " + arc +
-                                 " --no-colmap --threads 2 --colmap42-python " + python +
+                                 " --no-colmap --ablation --threads 2 --colmap42-python " + python +
                                  " --out " + b + " 2>&1",
                              &out),
             0)
@@ -69,9 +71,9 @@ TEST(Colmap42Bench, SmallArcRegisteredByMvreconAndBothColmap42Mappers) {
   EXPECT_EQ(d.at("name").get<std::string>(), "arc");
   EXPECT_EQ(d.at("num_images").get<int>(), 10);
   const nlohmann::json& runs = d.at("runs");
-  ASSERT_EQ(runs.size(), 4u);
+  ASSERT_EQ(runs.size(), 9u);
   const std::string md = ReadFileToString(b + "/bench.md");
-  for (int i = 0; i < 3; ++i) {
+  for (int i : {0, 1, 2, 4, 5, 6, 7, 8}) {
     const nlohmann::json& r = runs[i];
     SCOPED_TRACE(r.at("name").get<std::string>());
     ASSERT_TRUE(r.at("success").get<bool>()) << r.dump(2) << "\n" << md;
@@ -88,6 +90,25 @@ TEST(Colmap42Bench, SmallArcRegisteredByMvreconAndBothColmap42Mappers) {
   EXPECT_EQ(runs[2].at("name").get<std::string>(), "colmap42-global");
   EXPECT_EQ(runs[3].at("name").get<std::string>(), "colmap38");
   EXPECT_FALSE(runs[3].at("ran").get<bool>());
+  const char* swaps[] = {"mvrecon-features+colmap42-incremental",
+                         "mvrecon-matches+colmap42-incremental", "mvrecon-matches+colmap42-global",
+                         "colmap42-features+mvrecon", "colmap42-matches+mvrecon"};
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(runs[4 + i].at("name").get<std::string>(), swaps[i]);
+  // COLMAP took mvrecon's features (and matches) instead of extracting (and matching) its own.
+  for (const char* swap :
+       {"mvrecon-features+colmap42-incremental", "mvrecon-matches+colmap42-global"}) {
+    const nlohmann::json s = nlohmann::json::parse(
+        ReadFileToString(b + "/runs/arc/ablation/" + swap + "/timings.json"))["settings"];
+    EXPECT_NE(s.at("features_from").get<std::string>(), "") << swap;
+    EXPECT_EQ(s.at("matches_from").get<std::string>() != "",
+              std::string(swap).find("matches") != std::string::npos)
+        << swap;
+  }
+  // mvrecon's mapper ran on COLMAP's keypoints: its feature files say who detected them.
+  EXPECT_NE(ReadFileToString(b + "/runs/arc/ablation/colmap42-matches+mvrecon/features/" +
+                             "0000.png.feat")
+                .find("colmap"),
+            std::string::npos);
   EXPECT_TRUE(d.at("speed_ratio_mvrecon_over_peer").contains("colmap42-global"));
 
   // COLMAP 4.2 was given the intrinsics of gt/cameras.txt and held them.
@@ -103,7 +124,10 @@ TEST(Colmap42Bench, SmallArcRegisteredByMvreconAndBothColmap42Mappers) {
         "| status | ok | ok | ok | not run |",
         "| registered images | 10 / 10 | 10 / 10 | 10 / 10 |", "| rotation error, max [deg] |",
         "| relative pose AUC@1deg |", "| mean track length |", "| total [s] |",
-        "| speed ratio mvrecon / this | 1 |"}) {
+        "| speed ratio mvrecon / this | 1 |",
+        "| mvrecon features, COLMAP 4.2 matching + inc. | mvrecon matches, COLMAP 4.2 inc. | "
+        "mvrecon matches, COLMAP 4.2 global | COLMAP 4.2 features, mvrecon matching + mapper | "
+        "COLMAP 4.2 matches, mvrecon mapper |"}) {
     EXPECT_NE(md.find(row), std::string::npos) << row << "\n" << md;
   }
 }

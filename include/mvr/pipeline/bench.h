@@ -35,6 +35,11 @@ struct BenchOptions {
   std::vector<std::string> datasets;
   bool unknown_intrinsics = false;  // no side is given the intrinsics of gt/cameras.txt
   std::string colmap42_python;      // empty: what scripts/setup-colmap42.sh --check prints
+  // Real-photo mode: also the stage swaps with COLMAP 4.2 (where the error enters): mvrecon's
+  // features into COLMAP's matching and mapper, mvrecon's verified matches into COLMAP's
+  // verification and mappers, COLMAP's features into mvrecon's matching and mapper, COLMAP's
+  // verified matches into mvrecon's mapper.
+  bool ablation = false;
   void Check() const;
 };
 

@@ -59,6 +59,10 @@ void ScoreComparedRun(const Workspace& ws, const Reconstruction& model, Compared
 // workspace; *ws and *result (optional) receive it and the stage reports.
 ComparedRun RunOursToSparse(const ReconstructOptions& options, Workspace* ws = nullptr,
                             ReconstructResult* result = nullptr);
+// The counts, stage times (of the stages that ran) and ground-truth scores of a workspace's
+// sparse/0 after a run: the mvrecon side of every comparison.
+ComparedRun SummarizeOurSparseRun(const std::string& name, const ReconstructResult& result,
+                                  const Workspace& ws);
 // A COLMAP run (3.8 or 4.2) as a side of the table, scored with ScoreComparedRun.
 ComparedRun ScoreColmapRun(const Workspace& ws, const std::string& name, const ColmapRun& run,
                            size_t num_images);

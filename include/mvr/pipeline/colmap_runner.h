@@ -50,6 +50,11 @@ struct Colmap42Options {
   std::string script_path;             // empty: scripts/colmap42.py of this checkout
   std::string mapper = "incremental";  // or "global" (GLOMAP)
   uint64_t seed = 0;
+  // Stage swaps (bench --ablation): another program's features (a folder of COLMAP text feature
+  // files, NAME.txt) instead of COLMAP's extraction, and its matches (COLMAP's raw match list,
+  // needs features_from) instead of COLMAP's matching; COLMAP still verifies them.
+  std::string features_from;
+  std::string matches_from;
   void Check() const;
 };
 
