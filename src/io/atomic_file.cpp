@@ -21,7 +21,53 @@ std::string TempNameFor(const std::string& path) {
   return path + ".tmp-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
 }
 
+// Whether `s` ends in `tag` followed by one or more groups of digits joined by '-' (as many
+// groups as given): ".tmp-" + "PID-N", ".tmp-" + "PID", ".old-" + "PID".
+bool EndsWithNumbers(const std::string& s, const std::string& tag, int groups) {
+  const size_t at = s.rfind(tag);
+  if (at == std::string::npos) return false;
+  size_t i = at + tag.size();
+  for (int g = 0; g < groups; ++g) {
+    const size_t begin = i;
+    while (i < s.size() && s[i] >= '0' && s[i] <= '9') ++i;
+    if (i == begin) return false;
+    if (g + 1 < groups) {
+      if (i >= s.size() || s[i] != '-') return false;
+      ++i;
+    }
+  }
+  return i == s.size();
+}
+
 }  // namespace
+
+bool IsStaleTemporaryName(const std::string& name, bool is_directory) {
+  if (!is_directory) return EndsWithNumbers(name, ".tmp-", 2);
+  return (!name.empty() && name[0] == '.' && EndsWithNumbers(name, ".tmp-", 1)) ||
+         EndsWithNumbers(name, ".old-", 1);
+}
+
+std::vector<std::string> RemoveStaleTemporaries(const std::string& dir) {
+  std::vector<std::string> removed;
+  std::error_code ec;
+  std::vector<fs::path> doomed;
+  for (auto it =
+           fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    const bool is_dir = it->is_directory(ec) && !it->is_symlink(ec);
+    if (!is_dir && !it->is_regular_file(ec)) continue;
+    if (IsStaleTemporaryName(it->path().filename().string(), is_dir)) {
+      doomed.push_back(it->path());
+      if (is_dir) it.disable_recursion_pending();
+    }
+  }
+  for (const fs::path& p : doomed) {
+    std::error_code rm;
+    fs::remove_all(p, rm);
+    if (!rm) removed.push_back(p.string());
+  }
+  return removed;
+}
 
 void WriteFileAtomic(const std::string& path, const std::function<void(std::ostream&)>& writer) {
   const fs::path target(path);

@@ -319,7 +319,25 @@ std::unique_ptr<WorkspaceLock> ClaimWorkspace(const std::string& root, bool allo
   }
   auto lock = std::make_unique<WorkspaceLock>(root);
   const fs::path dir(root);
-  if (fs::exists(dir / kMarkerName, ec)) return lock;
+  if (fs::exists(dir / kMarkerName, ec)) {
+    // Holding the lock, no other run writes here: temporaries are what a killed run left. Not in
+    // a folder mvrecon adopted (--force), where a user's file might have such a name.
+    bool adopted = false;
+    try {
+      adopted = nlohmann::json::parse(ReadFileToString((dir / kMarkerName).string()))
+                    .value("adopted", false);
+    } catch (const std::exception&) {
+      adopted = true;  // unreadable: leave everything alone
+    }
+    if (!adopted) {
+      const std::vector<std::string> stale = RemoveStaleTemporaries(root);
+      if (!stale.empty()) {
+        LogWarning("workspace {}: removed {} temporary file(s) of an interrupted run (e.g. {})",
+                   root, stale.size(), fs::relative(stale.front(), root, ec).string());
+      }
+    }
+    return lock;
+  }
   bool empty = true;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     if (e.path().filename() != kLockName) empty = false;

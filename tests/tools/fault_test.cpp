@@ -1,16 +1,26 @@
 // Faults a batch tool meets, through the mvrecon binary: a second run on a workspace in use, a
 // stale lock, a user's folder given as --out, an output that cannot be written, and outputs of
-// finished stages that were deleted, truncated or edited afterwards.
+// finished stages that were deleted, truncated or edited afterwards, and SIGKILL at seeded points
+// of a whole run.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <thread>
 
 #include "mvr/core/random.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
+#include "mvr/io/colmap_model.h"
+#include "mvr/io/feature_file.h"
+#include "mvr/io/match_file.h"
+#include "mvr/io/pfm.h"
+#include "mvr/io/ply.h"
 #include "mvr/pipeline/workspace.h"
 #include "test_support.h"
 
@@ -186,6 +196,127 @@ TEST(Fault, DamagedOutputsOfFinishedStagesAreRecomputed) {
   EXPECT_NE(out.find("registered=16"), std::string::npos) << out;
   ASSERT_EQ(test::RunCommand(Mvrecon("plan " + args), &out), 0) << out;
   EXPECT_EQ(out.find("run  "), std::string::npos) << out;  // everything up to date again
+}
+
+// The outputs two runs of the same input and seed must agree on byte for byte: everything but
+// what records times or holds the run's own bookkeeping (summaries, stamps, reports, the lock).
+std::map<std::string, std::string> DeterministicOutputs(const std::string& ws) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(ws)) {
+    if (!e.is_regular_file()) continue;
+    const std::string rel = fs::relative(e.path(), ws).string();
+    const std::string ext = e.path().extension().string();
+    if (ext == ".json" || ext == ".html" || ext == ".lock" || rel.rfind("report", 0) == 0 ||
+        rel.rfind(".mvrecon", 0) == 0) {
+      continue;
+    }
+    out[rel] = ReadText(e.path().string());
+  }
+  return out;
+}
+
+// Every file under a final name is whole: each kind is read back by its own reader (which checks
+// sizes, checksums and counts). Returns the problems.
+std::vector<std::string> HalfWrittenFiles(const std::string& ws) {
+  std::vector<std::string> bad;
+  for (const auto& e : fs::recursive_directory_iterator(ws)) {
+    if (!e.is_regular_file()) continue;
+    const std::string path = e.path().string(), ext = e.path().extension().string();
+    try {
+      if (ext == ".feat") ReadFeatureFile(path);
+      if (ext == ".bin" && e.path().filename() == "matches.bin") ReadMatchFile(path);
+      if (ext == ".ply") ReadPly(path);
+      if (ext == ".pfm") ReadPfm(path);
+      if (e.path().filename() == "points3D.txt") ReadColmapModel(e.path().parent_path().string());
+    } catch (const std::exception& x) {
+      bad.push_back(path + ": " + x.what());
+    }
+  }
+  return bad;
+}
+
+// Starts `command` (exec'd by sh, so the pid is mvrecon's), kills it with SIGKILL after
+// `seconds` unless it finished; returns whether it was still running.
+bool RunAndKill(const std::string& command, double seconds) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execl("/bin/sh", "sh", "-c", ("exec " + command + " >/dev/null 2>&1").c_str(),
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::microseconds(int64_t(seconds * 1e6));
+  int status = 0;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (waitpid(pid, &status, WNOHANG) == pid) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &status, 0);
+  return true;
+}
+
+TEST(Fault, KilledAtTwentyPointsEveryRerunGivesTheUninterruptedOutputs) {
+  test::TempDir dir;
+  std::string out;
+  // The input once (rendering is not a stage of a folder's run; without gt/ no stage spends its
+  // time scoring), then an uninterrupted run of every stage: features, matching, sparse, stereo
+  // (two pairs of the model) and the hull. One thread: the sparse stage's multi-threaded sums
+  // (bundle adjustment) run in a thread-dependent order, and two-thread runs differ from each
+  // other in the last digits of the poses.
+  const std::string scene = dir.File("scene");
+  ASSERT_EQ(test::RunCommand(Mvrecon("-q render " + SmokeScene() + " --out " + scene), &out), 0)
+      << out;
+  fs::remove_all(scene + "/gt");
+  const std::string config = dir.File("config.json");
+  WriteStringAtomic(
+      config, R"({"stereo": {"pairs": "model", "max_pairs": 2}, "hull": {"resolution": 64}})");
+  auto args = [&](const std::string& ws) {
+    return "-q reconstruct " + scene + " --out " + ws + " --threads 1 --config " + config;
+  };
+  const std::string ref = dir.File("ref");
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_EQ(test::RunCommand(Mvrecon(args(ref)), &out), 0) << out;
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const std::map<std::string, std::string> expected = DeterministicOutputs(ref);
+  for (const char* must : {"features/0003.png.feat", "matches/matches.bin", "sparse/0/points3D.txt",
+                           "hull/hull.ply"}) {
+    ASSERT_TRUE(expected.count(must)) << must << "\n" << out;
+  }
+  bool stereo = false;
+  for (const auto& [rel, bytes] : expected) stereo |= rel.rfind("stereo/", 0) == 0;
+  ASSERT_TRUE(stereo) << "no stereo output to check";
+
+  // Twenty kill points spread over the run (one in each twentieth, seeded), each in a workspace
+  // of its own; then the same command again, to the end.
+  constexpr int kPoints = 20;
+  Rng rng(20261221);
+  int killed = 0;
+  for (int k = 0; k < kPoints; ++k) {
+    const double at = seconds * (k + rng.Uniform()) / kPoints;
+    const std::string ws = dir.File("ws" + std::to_string(k));
+    SCOPED_TRACE("killed after " + std::to_string(at) + " s of " + std::to_string(seconds));
+    killed += RunAndKill(test::MvreconBinary() + " " + args(ws), at);
+    if (fs::exists(ws)) {
+      for (const std::string& b : HalfWrittenFiles(ws)) ADD_FAILURE() << "half-written: " << b;
+    }
+    ASSERT_EQ(test::RunCommand(Mvrecon(args(ws)), &out), 0) << out;
+    const std::map<std::string, std::string> got = DeterministicOutputs(ws);
+    for (const auto& [rel, bytes] : expected) {
+      const auto it = got.find(rel);
+      if (it == got.end()) {
+        ADD_FAILURE() << rel << " missing after the rerun";
+      } else if (it->second != bytes) {
+        ADD_FAILURE() << rel << " differs from the uninterrupted run's";
+      }
+    }
+    for (const auto& [rel, bytes] : got) {
+      if (!expected.count(rel)) ADD_FAILURE() << rel << " is not in the uninterrupted run";
+    }
+  }
+  // Most points fell inside the run (a faster rerun may finish before the last ones).
+  EXPECT_GE(killed, kPoints / 2);
 }
 
 }  // namespace

@@ -1,12 +1,13 @@
 // Writes that are never half-done: data goes to a temporary file beside the target, which is
 // flushed, closed and renamed over the target only when the writer succeeded. A killed run leaves
 // either the old file or the new one, never a truncated one (plus, at worst, a stray
-// "*.tmp-*" file that later runs ignore and overwrite).
+// "*.tmp-*" file, which the next run on the workspace removes: RemoveStaleTemporaries).
 #pragma once
 
 #include <functional>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "mvr/core/error.h"
 
@@ -43,5 +44,12 @@ void CommitDir(const std::string& temp_dir, const std::string& dir);
 // not have are left alone (a user's file in a workspace folder). Throws WriteError naming the
 // path that could not be made (e.g. a file where a folder must be).
 void MergeDirInto(const std::string& temp_dir, const std::string& dir);
+
+// The names the writers above give their temporaries: files NAME.tmp-PID-N (WriteFileAtomic),
+// folders .NAME.tmp-PID (TempDirFor) and NAME.old-PID (CommitDir's old folder).
+bool IsStaleTemporaryName(const std::string& name, bool is_directory);
+// Removes what a killed writer left below dir: every file and folder with such a name. Only for a
+// folder no other writer uses now (the caller holds its lock). Returns the paths removed.
+std::vector<std::string> RemoveStaleTemporaries(const std::string& dir);
 
 }  // namespace mvr
