@@ -319,5 +319,54 @@ TEST(Fault, KilledAtTwentyPointsEveryRerunGivesTheUninterruptedOutputs) {
   EXPECT_GE(killed, kPoints / 2);
 }
 
+// Determinism across thread counts (the documented exception): one and two threads give the same
+// feature and match files byte for byte, and the same model up to the last digits (bundle
+// adjustment sums in a thread-dependent order): the same images, the same number of points, and
+// poses and points within 1e-6 of the scene's size (bundle adjustment stops at a relative cost
+// change, so the last digits can move that far; the errors that matter are 1e-3 and up).
+TEST(Fault, OneAndTwoThreadsGiveTheSameFeaturesMatchesAndModel) {
+  test::TempDir dir;
+  std::string out;
+  const std::string scene = dir.File("scene");
+  ASSERT_EQ(test::RunCommand(Mvrecon("-q render " + SmokeScene() + " --out " + scene), &out), 0)
+      << out;
+  fs::remove_all(scene + "/gt");
+  const std::string one = dir.File("one"), two = dir.File("two");
+  for (const auto& [ws, threads] : {std::pair<std::string, int>{one, 1}, {two, 2}}) {
+    ASSERT_EQ(test::RunCommand(Mvrecon("-q reconstruct " + scene + " --out " + ws +
+                                       " --skip stereo,hull --threads " + std::to_string(threads)),
+                               &out),
+              0)
+        << out;
+  }
+  size_t compared = 0;
+  for (const auto& e : fs::recursive_directory_iterator(one)) {
+    const std::string rel = fs::relative(e.path(), one).string();
+    if (e.path().extension() != ".feat" && e.path().filename() != "matches.bin") continue;
+    EXPECT_EQ(ReadText(e.path().string()), ReadText(two + "/" + rel)) << rel;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 17u);  // 16 feature files and the match file
+  const Reconstruction a = ReadColmapModel(one + "/sparse/0");
+  const Reconstruction b = ReadColmapModel(two + "/sparse/0");
+  ASSERT_EQ(a.RegImageIds(), b.RegImageIds());
+  ASSERT_EQ(a.NumPoints3D(), b.NumPoints3D());
+  double size = 0;
+  for (image_t id : a.RegImageIds()) {
+    size = std::max(size, a.GetImage(id).ProjectionCenter().norm());
+  }
+  for (image_t id : a.RegImageIds()) {
+    const Image& ia = a.GetImage(id);
+    const Image& ib = b.GetImage(id);
+    EXPECT_LT(ia.cam_from_world.rotation.angularDistance(ib.cam_from_world.rotation), 1e-7)
+        << ia.name;
+    EXPECT_LT((ia.ProjectionCenter() - ib.ProjectionCenter()).norm(), 1e-6 * size) << ia.name;
+  }
+  for (const auto& [id, p] : a.Points3D()) {
+    ASSERT_TRUE(b.HasPoint3D(id));
+    EXPECT_LT((p.xyz - b.GetPoint3D(id).xyz).norm(), 1e-6 * size) << "point " << id;
+  }
+}
+
 }  // namespace
 }  // namespace mvr
