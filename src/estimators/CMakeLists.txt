@@ -1,1 +1,1 @@
-mvr_module(estimators DEPS mvr::core PRIVATE_DEPS opengv)
+mvr_module(estimators DEPS mvr::core PRIVATE_DEPS opengv Ceres::ceres)

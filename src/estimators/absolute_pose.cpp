@@ -3,9 +3,13 @@
 #include <cmath>
 #include <limits>
 
+#include <ceres/tiny_solver.h>
 #include <Eigen/Dense>
 #include <opengv/absolute_pose/CentralAbsoluteAdapter.hpp>
 #include <opengv/absolute_pose/methods.hpp>
+
+#include "estimators/absolute_pose_cost.h"
+#include "estimators/geometry_util.h"
 
 namespace mvr {
 namespace {
@@ -47,12 +51,6 @@ void EstimateP3P(const std::vector<Eigen::Vector2d>& points2D,
     Rigid3d pose;
     if (FromOpenGV(T, &pose)) models->push_back(pose);
   }
-}
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
 }
 
 }  // namespace
@@ -103,70 +101,24 @@ bool RefineAbsolutePose(const std::vector<Eigen::Vector2d>& points2D,
   MVR_CHECK(points2D.size() == points3D.size());
   const size_t n = points2D.size();
   if (n < 3) return false;
-  Eigen::Matrix3d R = cam_from_world->rotation.toRotationMatrix();
-  Eigen::Vector3d t = cam_from_world->translation;
-  const double s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
-  // Robust cost sum rho(|r_i|^2), rho(x) = s^2 log(1 + x / s^2) (Cauchy) or x.
-  auto cost_of = [&](const Eigen::Matrix3d& Rc, const Eigen::Vector3d& tc) {
-    double c = 0;
-    for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d p = Rc * points3D[i] + tc;
-      if (!(p.z() > 0)) return std::numeric_limits<double>::infinity();
-      const double r2 = (p.head<2>() / p.z() - points2D[i]).squaredNorm();
-      c += s2 > 0 ? s2 * std::log1p(r2 / s2) : r2;
-    }
-    return c;
-  };
-  double cost = cost_of(R, t);
-  if (!std::isfinite(cost)) return false;
-  double lambda = 1e-4;
-  for (int iter = 0; iter < max_iterations; ++iter) {
-    // Gauss-Newton normal equations with IRLS weights; left perturbation of the pose:
-    // (R, t) <- (exp(w) R, exp(w) t + dt), so that p = R X + t moves by -[p]x w + dt.
-    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-    for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d p = R * points3D[i] + t;
-      const double iz = 1.0 / p.z();
-      const Eigen::Vector2d r = p.head<2>() * iz - points2D[i];
-      Eigen::Matrix<double, 2, 3> Jp;
-      Jp << iz, 0, -p.x() * iz * iz, 0, iz, -p.y() * iz * iz;
-      Eigen::Matrix<double, 2, 6> J;
-      J.leftCols<3>() = -Jp * Skew(p);
-      J.rightCols<3>() = Jp;
-      const double w = s2 > 0 ? 1.0 / (1.0 + r.squaredNorm() / s2) : 1.0;
-      H.noalias() += w * J.transpose() * J;
-      g.noalias() += w * J.transpose() * r;
-    }
-    bool stepped = false;
-    for (int attempt = 0; attempt < 10; ++attempt) {
-      Eigen::Matrix<double, 6, 6> A = H;
-      A.diagonal() += lambda * H.diagonal().cwiseMax(1e-12);
-      const Eigen::Matrix<double, 6, 1> d = -A.ldlt().solve(g);
-      if (!d.allFinite()) return false;
-      const Eigen::Vector3d w = d.head<3>();
-      const double angle = w.norm();
-      const Eigen::Matrix3d dR = angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix()
-                                           : Eigen::Matrix3d::Identity();
-      const Eigen::Matrix3d Rn = dR * R;
-      const Eigen::Vector3d tn = dR * t + d.tail<3>();
-      const double c = cost_of(Rn, tn);
-      if (c < cost) {
-        const double rel = (cost - c) / std::max(cost, 1e-300);
-        R = Rn;
-        t = tn;
-        cost = c;
-        lambda = std::max(1e-10, lambda * 0.3);
-        stepped = true;
-        if (rel < 1e-9) iter = max_iterations;  // converged
-        break;
-      }
-      lambda *= 10;
-    }
-    if (!stepped) break;
-  }
-  Eigen::Quaterniond q(R);
-  *cam_from_world = Rigid3d(q.normalized(), t);
+  internal::ReprojectionCost cost{points2D,
+                                  points3D,
+                                  cam_from_world->rotation.toRotationMatrix(),
+                                  cam_from_world->translation,
+                                  {}};
+  cost.weights.s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
+  Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+  Eigen::VectorXd residuals(cost.NumResiduals());
+  cost(d.data(), residuals.data(), nullptr);
+  const double squared_norm0 = cost.weights.WeightedSquaredNorm(residuals, 2);
+  if (!std::isfinite(squared_norm0)) return false;
+  ceres::TinySolver<internal::ReprojectionCost> solver;
+  internal::SetRefinementOptions(max_iterations, squared_norm0, &solver);
+  solver.Solve(cost, &d);
+  if (!d.allFinite()) return false;
+  const Eigen::Matrix3d dR = internal::RotationFromAxisAngle(d.head<3>());
+  const Eigen::Quaterniond q(dR * cost.R0);
+  *cam_from_world = Rigid3d(q.normalized(), dR * cost.t0 + d.tail<3>());
   return cam_from_world->translation.allFinite();
 }
 

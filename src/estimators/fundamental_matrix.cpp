@@ -3,8 +3,10 @@
 #include <cmath>
 #include <limits>
 
+#include <ceres/tiny_solver.h>
 #include <Eigen/Dense>
 
+#include "estimators/fundamental_matrix_cost.h"
 #include "estimators/geometry_util.h"
 
 namespace mvr {
@@ -12,8 +14,6 @@ namespace {
 
 using internal::HartleyNormalization;
 using internal::InverseNormalization;
-using internal::RotationFromAxisAngle;
-using internal::SkewMatrix;
 
 // Row of the linear system b^T F a = 0 in the entries of F (row-major).
 inline Eigen::Matrix<double, 1, 9> EpipolarRow(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -27,18 +27,6 @@ inline Eigen::Matrix3d MatrixFromRowMajor(const Eigen::Matrix<double, 9, 1>& v) 
   Eigen::Matrix3d m;
   m << v(0), v(1), v(2), v(3), v(4), v(5), v(6), v(7), v(8);
   return m;
-}
-
-// Signed Sampson distances of all correspondences to x2^T F x1 = 0.
-void SignedSampson(const Eigen::Matrix3d& F, const std::vector<Eigen::Vector2d>& x1,
-                   const std::vector<Eigen::Vector2d>& x2, Eigen::VectorXd* r) {
-  r->resize(x1.size());
-  for (size_t i = 0; i < x1.size(); ++i) {
-    const Eigen::Vector3d a = x1[i].homogeneous(), b = x2[i].homogeneous();
-    const Eigen::Vector3d Fa = F * a, Ftb = F.transpose() * b;
-    const double den = Fa.head<2>().squaredNorm() + Ftb.head<2>().squaredNorm();
-    (*r)[i] = den > 0 ? b.dot(Fa) / std::sqrt(den) : 0.0;
-  }
 }
 
 }  // namespace
@@ -148,97 +136,16 @@ bool RefineFundamentalMatrix(const std::vector<Eigen::Vector2d>& x1,
   Eigen::Matrix3d U = svd.matrixU(), V = svd.matrixV();
   if (U.determinant() < 0) U.col(2) *= -1;  // the third singular value is dropped, so the sign of
   if (V.determinant() < 0) V.col(2) *= -1;  // the third columns does not matter
-  double s = sv(1) / sv(0);
-
-  auto compose = [&](const Eigen::Matrix3d& u, const Eigen::Matrix3d& v, double ss) {
-    return Eigen::Matrix3d(T2.transpose() * u * Eigen::Vector3d(1, ss, 0).asDiagonal() *
-                           v.transpose() * T1);
-  };
-  const double s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
-  auto robust_cost = [&](const Eigen::VectorXd& res) {
-    if (s2 == 0) return res.squaredNorm();
-    double c = 0;
-    for (int i = 0; i < res.size(); ++i) c += s2 * std::log1p(res[i] * res[i] / s2);
-    return c;
-  };
-
-  Eigen::Matrix3d F = compose(U, V, s);
-  Eigen::VectorXd r, rn;
-  SignedSampson(F, x1, x2, &r);
-  double cost = robust_cost(r);
-  double lambda = 1e-4;
-  for (int iter = 0; iter < max_iterations; ++iter) {
-    // dF/dtheta (9 x 7, row-major entries of F): rotations of U, rotations of V, s.
-    const Eigen::Matrix3d Fn = U * Eigen::Vector3d(1, s, 0).asDiagonal() * V.transpose();
-    Eigen::Matrix<double, 9, 7> G;
-    for (int k = 0; k < 7; ++k) {
-      Eigen::Matrix3d dFn;
-      if (k < 3) {
-        dFn = SkewMatrix(Eigen::Vector3d::Unit(k)) * Fn;
-      } else if (k < 6) {
-        dFn = -Fn * SkewMatrix(Eigen::Vector3d::Unit(k - 3));
-      } else {
-        dFn = U.col(1) * V.col(1).transpose();
-      }
-      const Eigen::Matrix3d dF = T2.transpose() * dFn * T1;
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) G(3 * a + b, k) = dF(a, b);
-    }
-    Eigen::Matrix<double, 7, 7> JtJ = Eigen::Matrix<double, 7, 7>::Zero();
-    Eigen::Matrix<double, 7, 1> Jtr = Eigen::Matrix<double, 7, 1>::Zero();
-    for (size_t i = 0; i < n; ++i) {
-      const Eigen::Vector3d a = x1[i].homogeneous(), b = x2[i].homogeneous();
-      const Eigen::Vector3d Fa = F * a, Ftb = F.transpose() * b;
-      const double g = Fa.head<2>().squaredNorm() + Ftb.head<2>().squaredNorm();
-      if (!(g > 0)) continue;
-      const double e = b.dot(Fa);
-      const double inv_sqrt_g = 1.0 / std::sqrt(g);
-      const double e_over_g = e / g;
-      // d r / d F_ij = (b_i a_j - (e/g) ([i<2] Fa_i a_j + [j<2] Ftb_j b_i)) / sqrt(g)
-      Eigen::Matrix<double, 1, 9> drdF;
-      for (int ii = 0; ii < 3; ++ii) {
-        for (int jj = 0; jj < 3; ++jj) {
-          double v = b[ii] * a[jj];
-          if (ii < 2) v -= e_over_g * Fa[ii] * a[jj];
-          if (jj < 2) v -= e_over_g * Ftb[jj] * b[ii];
-          drdF(3 * ii + jj) = v * inv_sqrt_g;
-        }
-      }
-      const Eigen::Matrix<double, 1, 7> J = drdF * G;
-      const double w = s2 == 0 ? 1.0 : 1.0 / (1.0 + r[i] * r[i] / s2);
-      JtJ.selfadjointView<Eigen::Upper>().rankUpdate(J.transpose(), w);
-      Jtr += w * r[i] * J.transpose();
-    }
-    JtJ = JtJ.selfadjointView<Eigen::Upper>();
-    bool improved = false;
-    for (int attempt = 0; attempt < 8; ++attempt) {
-      Eigen::Matrix<double, 7, 7> A = JtJ;
-      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
-      const Eigen::Matrix<double, 7, 1> d = -A.ldlt().solve(Jtr);
-      if (!d.allFinite()) return false;
-      const Eigen::Matrix3d Un = RotationFromAxisAngle(d.head<3>()) * U;
-      const Eigen::Matrix3d Vn = RotationFromAxisAngle(d.segment<3>(3)) * V;
-      const double sn = s + d(6);
-      const Eigen::Matrix3d Fnew = compose(Un, Vn, sn);
-      SignedSampson(Fnew, x1, x2, &rn);
-      const double c = robust_cost(rn);
-      if (c < cost) {
-        const double gain = (cost - c) / std::max(cost, 1e-300);
-        U = Un;
-        V = Vn;
-        s = sn;
-        F = Fnew;
-        r = rn;
-        cost = c;
-        lambda = std::max(1e-10, lambda * 0.3);
-        improved = true;
-        if (gain < 1e-10) iter = max_iterations;
-        break;
-      }
-      lambda *= 10;
-    }
-    if (!improved) break;
-  }
+  internal::FundamentalSampsonCost cost{x1, x2, T1, T2, U, V, sv(1) / sv(0), {}};
+  cost.weights.s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
+  Eigen::Matrix<double, 7, 1> d = Eigen::Matrix<double, 7, 1>::Zero();
+  Eigen::VectorXd residuals(cost.NumResiduals());
+  cost(d.data(), residuals.data(), nullptr);
+  ceres::TinySolver<internal::FundamentalSampsonCost> solver;
+  internal::SetRefinementOptions(max_iterations, cost.weights.WeightedSquaredNorm(residuals, 1),
+                                 &solver);
+  solver.Solve(cost, &d);
+  const Eigen::Matrix3d F = cost.Compose(d.data());
   const double norm = F.norm();
   if (!F.allFinite() || !(norm > 0)) return false;
   *F_inout = F / norm;

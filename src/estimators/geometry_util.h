@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include <ceres/tiny_solver.h>
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -41,6 +42,51 @@ inline Eigen::Matrix3d RotationFromAxisAngle(const Eigen::Vector3d& w) {
   const double angle = w.norm();
   if (!(angle > 0)) return Eigen::Matrix3d::Identity();
   return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+}
+
+// Iteratively reweighted Cauchy loss rho(x) = s2 log(1 + x / s2) for TinySolver, which has no loss
+// functions: each residual block r is returned as sqrt(w) r with w = rho'(|r|^2) = 1 / (1 + |r|^2 /
+// s2) taken at the last point where the Jacobian was evaluated (the accepted iterate); evaluations
+// without a Jacobian (TinySolver's trial steps) keep those weights. A step that lowers the weighted
+// sum of squares lowers the robust cost too (rho is concave, so the weighted quadratic majorises
+// it), and the step model is the Gauss-Newton one of IRLS, which stays good for residuals far
+// beyond the scale. s2 = 0: plain least squares.
+struct CauchyWeights {
+  double s2 = 0.0;
+  mutable std::vector<double> sqrt_w;
+
+  void BeginUpdate(int num_blocks) const {
+    if (s2 > 0) sqrt_w.resize(num_blocks);
+  }
+  void Set(int block, double squared_norm) const {
+    if (s2 > 0) sqrt_w[block] = 1.0 / std::sqrt(1.0 + squared_norm / s2);
+  }
+  double SqrtWeight(int block) const {
+    return s2 > 0 && block < static_cast<int>(sqrt_w.size()) ? sqrt_w[block] : 1.0;
+  }
+  // The weighted squared norm at unweighted residuals r (blocks of block_size entries).
+  double WeightedSquaredNorm(const Eigen::VectorXd& r, int block_size) const {
+    double sum = 0;
+    for (int i = 0; i + block_size <= r.size(); i += block_size) {
+      const double x = r.segment(i, block_size).squaredNorm();
+      sum += s2 > 0 ? x / (1.0 + x / s2) : x;
+    }
+    return sum;
+  }
+};
+
+// Fills TinySolver's options for the refinements of this module: at most max_steps
+// Levenberg-Marquardt steps (TinySolver counts rejected ones too). It stops
+// when a step changes |f|^2 by less than 1e-10 of its initial value squared_norm0. The gradient and
+// absolute cost tests are off (the residuals' scale differs between pixels and normalised
+// coordinates); a step too small to change the parameters still stops.
+template <typename Solver>
+void SetRefinementOptions(int max_steps, double squared_norm0, Solver* solver) {
+  solver->options.max_num_iterations = max_steps + 1;  // TinySolver counts from 1
+  solver->options.gradient_tolerance = 0.0;
+  solver->options.cost_threshold = 0.0;
+  solver->options.function_tolerance = 1e-10 * squared_norm0;
+  solver->options.parameter_tolerance = 1e-12;
 }
 
 // Real roots of c3 x^3 + c2 x^2 + c1 x + c0 (degrades to the quadratic or linear case when the

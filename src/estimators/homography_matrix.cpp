@@ -3,9 +3,11 @@
 #include <cmath>
 #include <limits>
 
+#include <ceres/tiny_solver.h>
 #include <Eigen/Dense>
 
 #include "estimators/geometry_util.h"
+#include "estimators/homography_matrix_cost.h"
 
 namespace mvr {
 namespace {
@@ -141,116 +143,29 @@ bool RefineHomography(const std::vector<Eigen::Vector2d>& x1,
   if (n < 4 || !H_inout->allFinite()) return false;
   const Eigen::Matrix3d T1 = HartleyNormalization(x1);
   const Eigen::Matrix3d T2 = HartleyNormalization(x2);
-  const Eigen::Matrix3d T2inv = InverseNormalization(T2);
-  const Eigen::Matrix3d T1inv = InverseNormalization(T1);
-  // H = T2^-1 Hn T1, Hn a unit 9-vector moved in its tangent space.
-  Eigen::Matrix3d Hn = T2 * (*H_inout) * T1inv;
+  // H = T2^-1 Hn T1, vec(Hn) a unit 9-vector.
+  Eigen::Matrix3d Hn = T2 * (*H_inout) * InverseNormalization(T1);
   if (!(Hn.norm() > 0)) return false;
   Hn /= Hn.norm();
-  const double s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
-  auto rho = [&](double e2) { return s2 == 0 ? e2 : s2 * std::log1p(e2 / s2); };
-  // Per-correspondence squared errors and robust cost; +inf when a point maps to infinity.
-  auto evaluate = [&](const Eigen::Matrix3d& Hp, std::vector<double>* e2) {
-    e2->resize(n);
-    Eigen::Matrix3d Hinv;
-    if (symmetric) {
-      const Eigen::FullPivLU<Eigen::Matrix3d> lu(Hp);
-      if (!lu.isInvertible()) return std::numeric_limits<double>::infinity();
-      Hinv = lu.inverse();
-    }
-    double c = 0;
-    for (size_t i = 0; i < n; ++i) {
-      Eigen::Vector2d y;
-      if (!Project(Hp, x1[i], &y)) return std::numeric_limits<double>::infinity();
-      double e = (y - x2[i]).squaredNorm();
-      if (symmetric) {
-        if (!Project(Hinv, x2[i], &y)) return std::numeric_limits<double>::infinity();
-        e += (y - x1[i]).squaredNorm();
-      }
-      (*e2)[i] = e;
-      c += rho(e);
-    }
-    return c;
-  };
-  auto to_pixels = [&](const Eigen::Matrix3d& hn) { return Eigen::Matrix3d(T2inv * hn * T1); };
-
-  Eigen::Matrix3d H = to_pixels(Hn);
-  std::vector<double> e2, e2n;
-  double cost = evaluate(H, &e2);
-  if (!std::isfinite(cost)) return false;
-  double lambda = 1e-4;
-  for (int iter = 0; iter < max_iterations; ++iter) {
-    // Orthonormal basis of the tangent space of the unit sphere at vec(Hn) (Householder).
-    Eigen::Matrix<double, 9, 1> h;
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) h(3 * a + b) = Hn(a, b);
-    const Eigen::HouseholderQR<Eigen::Matrix<double, 9, 1>> qr(h);
-    const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
-    const Eigen::Matrix<double, 9, 8> B = Q.rightCols<8>();
-    // dH/d(delta_k) in pixels.
-    Eigen::Matrix3d dH[8];
-    for (int k = 0; k < 8; ++k) {
-      Eigen::Matrix3d m;
-      m << B(0, k), B(1, k), B(2, k), B(3, k), B(4, k), B(5, k), B(6, k), B(7, k), B(8, k);
-      dH[k] = T2inv * m * T1;
-    }
-    Eigen::Matrix3d Hinv;
-    if (symmetric) Hinv = H.inverse();
-    Eigen::Matrix<double, 8, 8> JtJ = Eigen::Matrix<double, 8, 8>::Zero();
-    Eigen::Matrix<double, 8, 1> Jtr = Eigen::Matrix<double, 8, 1>::Zero();
-    for (size_t i = 0; i < n; ++i) {
-      const double w = s2 == 0 ? 1.0 : 1.0 / (1.0 + e2[i] / s2);
-      const Eigen::Vector3d a = x1[i].homogeneous();
-      const Eigen::Vector3d p = H * a;
-      const Eigen::Vector2d r(p.x() / p.z() - x2[i].x(), p.y() / p.z() - x2[i].y());
-      Eigen::Matrix<double, 2, 8> J;
-      for (int k = 0; k < 8; ++k) {
-        const Eigen::Vector3d dp = dH[k] * a;
-        J(0, k) = (dp.x() - p.x() / p.z() * dp.z()) / p.z();
-        J(1, k) = (dp.y() - p.y() / p.z() * dp.z()) / p.z();
-      }
-      JtJ.noalias() += w * J.transpose() * J;
-      Jtr.noalias() += w * J.transpose() * r;
-      if (symmetric) {
-        const Eigen::Vector3d q = Hinv * x2[i].homogeneous();
-        const Eigen::Vector2d rb(q.x() / q.z() - x1[i].x(), q.y() / q.z() - x1[i].y());
-        Eigen::Matrix<double, 2, 8> Jb;
-        for (int k = 0; k < 8; ++k) {
-          const Eigen::Vector3d dq = -(Hinv * (dH[k] * q));
-          Jb(0, k) = (dq.x() - q.x() / q.z() * dq.z()) / q.z();
-          Jb(1, k) = (dq.y() - q.y() / q.z() * dq.z()) / q.z();
-        }
-        JtJ.noalias() += w * Jb.transpose() * Jb;
-        Jtr.noalias() += w * Jb.transpose() * rb;
-      }
-    }
-    bool improved = false;
-    for (int attempt = 0; attempt < 8; ++attempt) {
-      Eigen::Matrix<double, 8, 8> A = JtJ;
-      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
-      const Eigen::Matrix<double, 8, 1> d = -A.ldlt().solve(Jtr);
-      if (!d.allFinite()) return false;
-      Eigen::Matrix<double, 9, 1> hn = h + B * d;
-      hn.normalize();
-      Eigen::Matrix3d Hnn;
-      Hnn << hn(0), hn(1), hn(2), hn(3), hn(4), hn(5), hn(6), hn(7), hn(8);
-      const Eigen::Matrix3d Hnew = to_pixels(Hnn);
-      const double c = evaluate(Hnew, &e2n);
-      if (c < cost) {
-        const double gain = (cost - c) / std::max(cost, 1e-300);
-        Hn = Hnn;
-        H = Hnew;
-        e2.swap(e2n);
-        cost = c;
-        lambda = std::max(1e-10, lambda * 0.3);
-        improved = true;
-        if (gain < 1e-10) iter = max_iterations;
-        break;
-      }
-      lambda *= 10;
-    }
-    if (!improved) break;
-  }
+  internal::HomographyTransferCost cost{x1, x2, symmetric, T1, InverseNormalization(T2),
+                                        {}, {}, {}};
+  cost.weights.s2 = cauchy_scale > 0 ? cauchy_scale * cauchy_scale : 0.0;
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) cost.h0(3 * a + b) = Hn(a, b);
+  // The tangent space at h0: the last 8 columns of the Householder reflection taking h0 to e1.
+  const Eigen::HouseholderQR<Eigen::Matrix<double, 9, 1>> qr(cost.h0);
+  const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
+  cost.B = Q.rightCols<8>();
+  Eigen::Matrix<double, 8, 1> d = Eigen::Matrix<double, 8, 1>::Zero();
+  Eigen::VectorXd residuals(cost.NumResiduals());
+  cost(d.data(), residuals.data(), nullptr);
+  const double squared_norm0 =
+      cost.weights.WeightedSquaredNorm(residuals, cost.ResidualsPerPoint());
+  if (!std::isfinite(squared_norm0)) return false;
+  ceres::TinySolver<internal::HomographyTransferCost> solver;
+  internal::SetRefinementOptions(max_iterations, squared_norm0, &solver);
+  solver.Solve(cost, &d);
+  const Eigen::Matrix3d H = cost.Compose(d.data());
   const double norm = H.norm();
   if (!H.allFinite() || !(norm > 0)) return false;
   *H_inout = H / norm;

@@ -16,6 +16,7 @@
 #include "mvr/core/error.h"
 #include "mvr/core/parallel.h"
 #include "mvr/core/random.h"
+#include "mvr/core/triangle_distance.h"
 
 namespace mvr {
 namespace {
@@ -75,39 +76,6 @@ DistanceStats Stats(const std::vector<double>& d) {
   return s;
 }
 
-// Distance from a point to a triangle, by the Voronoi regions of its vertices, edges and face.
-double TriangleDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                        const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return ap.norm();
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return bp.norm();
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
-    const double t = d1 / (d1 - d3);
-    return (p - (a + t * ab)).norm();
-  }
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return cp.norm();
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
-    const double t = d2 / (d2 - d6);
-    return (p - (a + t * ac)).norm();
-  }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
-    const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    return (p - (b + t * (c - b))).norm();
-  }
-  const double denom = va + vb + vc;
-  if (!(std::abs(denom) > 0)) return std::min({ap.norm(), bp.norm(), cp.norm()});  // degenerate
-  const double v = vb / denom, w = vc / denom;
-  return (p - (a + v * ab + w * ac)).norm();
-}
-
 // Distances from query points to a mesh: the kd-tree holds the mesh's vertices (standing for their
 // incident faces) and surface samples (standing for their face); the exact point-to-triangle
 // distance is taken over the faces of the k nearest of these proxies.
@@ -162,7 +130,8 @@ class MeshDistance {
     double best = std::numeric_limits<double>::infinity();
     for (int fi : *candidates) {
       const auto& f = mesh_.faces[fi];
-      best = std::min(best, TriangleDistance(p, V(mesh_, f[0]), V(mesh_, f[1]), V(mesh_, f[2])));
+      best =
+          std::min(best, PointTriangleDistance(p, V(mesh_, f[0]), V(mesh_, f[1]), V(mesh_, f[2])));
     }
     return best;
   }

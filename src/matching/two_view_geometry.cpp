@@ -161,6 +161,312 @@ Eigen::Quaterniond ClosestRotation(const Eigen::Matrix3d& Hn) {
   return Eigen::Quaterniond(R).normalized();
 }
 
+// The matched keypoints in pixels for F and H (undistorted when the intrinsics are known and have
+// distortion), and in normalised coordinates for E and the poses.
+struct MatchedPoints {
+  std::vector<Eigen::Vector2d> x1, x2, n1, n2;
+};
+
+MatchedPoints PointsOfMatches(const Camera& camera1, const Camera& camera2, bool calibrated,
+                              const std::vector<Keypoint>& keypoints1,
+                              const std::vector<Keypoint>& keypoints2,
+                              const FeatureMatches& matches) {
+  const size_t n = matches.size();
+  MatchedPoints p;
+  p.x1.resize(n), p.x2.resize(n), p.n1.resize(n), p.n2.resize(n);
+  const bool undistort1 = calibrated && camera1.HasDistortion();
+  const bool undistort2 = calibrated && camera2.HasDistortion();
+  const Eigen::Matrix3d K1 = camera1.CalibrationMatrix(), K2 = camera2.CalibrationMatrix();
+  for (size_t i = 0; i < n; ++i) {
+    MVR_CHECK(matches[i].idx1 < keypoints1.size() && matches[i].idx2 < keypoints2.size());
+    const Keypoint& a = keypoints1[matches[i].idx1];
+    const Keypoint& b = keypoints2[matches[i].idx2];
+    p.n1[i] = camera1.CamFromImg(Eigen::Vector2d(a.x, a.y));
+    p.n2[i] = camera2.CamFromImg(Eigen::Vector2d(b.x, b.y));
+    p.x1[i] = undistort1 ? Eigen::Vector2d((K1 * p.n1[i].homogeneous()).hnormalized())
+                         : Eigen::Vector2d(a.x, a.y);
+    p.x2[i] = undistort2 ? Eigen::Vector2d((K2 * p.n2[i].homogeneous()).hnormalized())
+                         : Eigen::Vector2d(b.x, b.y);
+  }
+  return p;
+}
+
+RansacOptions BaseRansacOptions(const TwoViewGeometryOptions& options) {
+  RansacOptions ro;
+  ro.max_error = options.max_error_px;
+  ro.confidence = options.confidence;
+  ro.max_num_trials = options.max_num_trials;
+  ro.random_seed = options.random_seed;
+  return ro;
+}
+
+// The three robust fits of a pair and their inlier counts (0 for a fit that failed or was not
+// tried).
+struct TwoViewModels {
+  RansacReport<Eigen::Matrix3d> F, H, E;
+  int nF = 0, nH = 0, nE = 0;
+};
+
+// F first: when even F (7 degrees of freedom, which also fits planar and rotational
+// configurations) finds too few inliers, the pair is degenerate and E, H are not tried.
+void EstimateFundamental(const MatchedPoints& p, const TwoViewGeometryOptions& options,
+                         TwoViewModels* m, TwoViewGeometryReport* report) {
+  m->F = EstimateFundamentalMatrix(p.x1, p.x2, BaseRansacOptions(options));
+  m->nF = m->F.success ? static_cast<int>(m->F.num_inliers) : 0;
+  report->num_inliers_F = m->nF;
+  report->num_trials_F = m->F.num_trials;
+}
+
+// H matters only if it explains max_H_inlier_ratio of F's inliers: if it did, this many trials
+// would find it with the requested confidence.
+void EstimateHomographyAfterF(const MatchedPoints& p, const TwoViewGeometryOptions& options,
+                              TwoViewModels* m, TwoViewGeometryReport* report) {
+  const int n = static_cast<int>(p.x1.size());
+  RansacOptions ro = BaseRansacOptions(options);
+  ro.random_seed = options.random_seed + 1;
+  ro.max_num_trials =
+      RansacRequiredTrials(options.max_H_inlier_ratio * static_cast<double>(m->nF) / n, 4,
+                           options.confidence, options.max_num_trials);
+  m->H = EstimateHomography(p.x1, p.x2, ro, options.symmetric_homography_error);
+  m->nH = m->H.success ? static_cast<int>(m->H.num_inliers) : 0;
+  report->num_inliers_H = m->nH;
+  report->num_trials_H = m->H.num_trials;
+}
+
+void EstimateEssential(const MatchedPoints& p, const TwoViewGeometryOptions& options, double focal,
+                       TwoViewModels* m, TwoViewGeometryReport* report) {
+  const int n = static_cast<int>(p.x1.size());
+  RansacOptions ro = BaseRansacOptions(options);
+  ro.random_seed = options.random_seed + 2;
+  ro.max_error = options.max_error_px / focal;
+  // F's support tells how many trials the 5-point sample needs: allow up to 5 times the budget
+  // for pairs that passed F's significance test with a low inlier ratio.
+  ro.max_num_trials =
+      std::clamp(RansacRequiredTrials(static_cast<double>(m->nF) / n, 5, options.confidence,
+                                      5 * options.max_num_trials),
+                 options.max_num_trials, 5 * options.max_num_trials);
+  // Local optimisation by the linear eight-point fit on the inliers: the non-linear polish
+  // (RefineRelativePose) runs once on the final inliers below, instead of at every new best
+  // model inside RANSAC, which is where most of the time went.
+  m->E = Ransac<EssentialMatrixFivePointEstimator, EssentialMatrixEightPointEstimator>(ro).Estimate(
+      p.n1, p.n2);
+  if (m->E.success) PolishEssentialMatrix(p.n1, p.n2, ro.max_error, &m->E);
+  m->nE = m->E.success ? static_cast<int>(m->E.num_inliers) : 0;
+  report->num_inliers_E = m->nE;
+  report->num_trials_E = m->E.num_trials;
+}
+
+// Support of H against E / F, compared fairly (COLMAP compares the raw inlier counts, which at
+// low noise and few outliers is the same):
+//  * H's matches are recounted with the first-order (Mahalanobis) transfer error, which
+//    accounts for the noise of both images through H's local Jacobian, so that the count does
+//    not depend on how H scales image 1;
+//  * both counts are divided by the share of correct matches their residual keeps at the noise
+//    level estimated from the epipolar inliers (1-D Sampson distances vs 2-D transfer errors);
+//  * the epipolar count loses the matches it is expected to absorb by chance from the others
+//    (a band around each epipolar line), which H hardly does.
+struct FairSupport {
+  double nH = 0, nE = 0, nF = 0;
+};
+
+FairSupport CompareSupportFairly(const MatchedPoints& p, bool calibrated, double focal,
+                                 const TwoViewModels& m, const TwoViewGeometryOptions& options,
+                                 TwoViewGeometryReport* report) {
+  FairSupport fair{static_cast<double>(m.nH), static_cast<double>(m.nE), static_cast<double>(m.nF)};
+  if (!m.H.success) return fair;
+  const int n = static_cast<int>(p.x1.size());
+  std::vector<double> r2;
+  const bool use_e = calibrated && m.E.success;
+  if (use_e) {
+    EssentialMatrixFivePointEstimator::Residuals(p.n1, p.n2, m.E.model, &r2);
+  } else {
+    FundamentalMatrixSevenPointEstimator::Residuals(p.x1, p.x2, m.F.model, &r2);
+  }
+  const std::vector<char>& mask = use_e ? m.E.inlier_mask : m.F.inlier_mask;
+  std::vector<double> res;
+  for (int i = 0; i < n; ++i)
+    if (mask[i]) res.push_back(std::sqrt(r2[i]) * (use_e ? focal : 1.0));
+  const double t = options.max_error_px;
+  const double sigma = SigmaFromTruncatedMedian(Median(res), t);
+  const double pe = std::isfinite(sigma) ? ShareWithinSampson(t, sigma) : 1.0;
+  const double ph = std::isfinite(sigma) ? ShareWithinMahalanobis2(t, sigma) : 1.0;
+  int count = 0;
+  for (int i = 0; i < n; ++i) count += HomographyMahalanobis2(m.H.model, p.x1[i], p.x2[i]) <= t * t;
+  fair.nH = count / std::max(ph, 1e-3);
+  const double chance = options.epipolar_chance_share;
+  fair.nE = std::max(0.0, m.nE - chance * (n - m.nE)) / std::max(pe, 1e-3);
+  fair.nF = std::max(0.0, m.nF - chance * (n - m.nF)) / std::max(pe, 1e-3);
+  report->h_support_correction = m.nH > 0 ? fair.nH / m.nH : 1.0;
+  return fair;
+}
+
+struct Classification {
+  Model model = Model::kNone;  // kNone: the pair is rejected
+  TwoViewConfig config = TwoViewConfig::kDegenerate;
+  bool planar_or_panoramic = false;
+};
+
+// Classification by the models' support (COLMAP's rules; planar vs panoramic is resolved later
+// by the rotation spread of the calibrated homography).
+Classification ClassifyBySupport(bool calibrated, int n, const TwoViewModels& m,
+                                 const FairSupport& fair, const TwoViewGeometryOptions& options) {
+  Classification c;
+  const bool e_significant = calibrated && m.nE >= MinSignificantInliers(n, 5, options);
+  if (calibrated && options.trust_intrinsics && !e_significant) {
+    // Known intrinsics and no essential matrix: whatever F fits is chance or lens trouble.
+    return c;
+  }
+  if (e_significant && (options.trust_intrinsics || m.nE >= options.min_E_F_inlier_ratio * m.nF)) {
+    c.model = Model::kE;
+    c.config = TwoViewConfig::kCalibrated;
+    if (fair.nH > options.max_H_inlier_ratio * fair.nE) {
+      c.planar_or_panoramic = true;
+      // The homography's inliers unless E (fairly counted) explains more: off-plane points.
+      if (fair.nH >= fair.nE) c.model = Model::kH;
+    }
+  } else {
+    c.model = Model::kF;
+    c.config = TwoViewConfig::kUncalibrated;
+    if (fair.nH > options.max_H_inlier_ratio * fair.nF) {
+      c.planar_or_panoramic = true;
+      if (fair.nH >= fair.nF) c.model = Model::kH;
+    }
+  }
+  return c;
+}
+
+// The inliers kept of the winning model: below the RANSAC threshold and below
+// max(inlier_max_error_px, 3 sigma), sigma estimated from the inliers' residuals (in pixels).
+// Returns the mask; *keep is that threshold.
+std::vector<char> KeepInliersAtTheNoiseLevel(const MatchedPoints& p, Model model, double focal,
+                                             const TwoViewModels& m,
+                                             const TwoViewGeometryOptions& options, double* keep) {
+  const int n = static_cast<int>(p.x1.size());
+  std::vector<double> r2;
+  const std::vector<char>* mask = nullptr;
+  if (model == Model::kE) {
+    EssentialMatrixFivePointEstimator::Residuals(p.n1, p.n2, m.E.model, &r2);
+    for (double& v : r2) v *= focal * focal;
+    mask = &m.E.inlier_mask;
+  } else if (model == Model::kF) {
+    FundamentalMatrixSevenPointEstimator::Residuals(p.x1, p.x2, m.F.model, &r2);
+    mask = &m.F.inlier_mask;
+  } else {
+    if (options.symmetric_homography_error) {
+      HomographySymmetricEstimator::Residuals(p.x1, p.x2, m.H.model, &r2);
+    } else {
+      HomographyFourPointEstimator::Residuals(p.x1, p.x2, m.H.model, &r2);
+    }
+    mask = &m.H.inlier_mask;
+  }
+  std::vector<double> abs_res;
+  for (int i = 0; i < n; ++i)
+    if ((*mask)[i]) abs_res.push_back(std::sqrt(r2[i]));
+  // The 99.7% quantile of the residuals of correct matches at the noise estimated from the
+  // median: Sampson distances are 1-D Gaussian (3 sigma, sigma = 1.4826 median), transfer errors
+  // 2-D with the noise of both images (Rayleigh: 3.41 s, s = median / 1.1774); the floor
+  // inlier_max_error_px is for Sampson distances and scaled alike for transfer errors.
+  const double median = Median(abs_res);
+  const bool transfer = model == Model::kH;
+  const double floor = options.inlier_max_error_px * (transfer ? 1.67 : 1.0);
+  *keep = std::min(options.max_error_px, std::max(floor, (transfer ? 2.9 : 4.45) * median));
+  std::vector<char> inlier(n, 0);
+  for (int i = 0; i < n; ++i) inlier[i] = (*mask)[i] && r2[i] <= *keep * *keep;
+  return inlier;
+}
+
+// Off-plane points make the essential matrix the better reading of a planar pair's pose (the
+// homography has a twofold ambiguity): replaces g's pose by E's if it explains the inliers best.
+void PreferEssentialPoseIfBetter(const std::vector<Eigen::Vector2d>& i1,
+                                 const std::vector<Eigen::Vector2d>& i2, const Eigen::Matrix3d& E,
+                                 double keep_normalized, TwoViewGeometry* g) {
+  Rigid3d e_pose;
+  if (PoseFromEssentialMatrix(E, i1, i2, &e_pose) < 5) return;
+  RefineRelativePose(i1, i2, &e_pose, 20);
+  const double t2 = keep_normalized * keep_normalized;
+  auto cost = [&](const Rigid3d& pose) {
+    const Eigen::Matrix3d Ep = EssentialMatrixFromPose(pose);
+    double c = 0;
+    for (size_t k = 0; k < i1.size(); ++k) c += std::min(t2, SquaredSampsonError(Ep, i1[k], i2[k]));
+    return c;
+  };
+  if (cost(e_pose) < cost(g->cam2_from_cam1)) {
+    g->cam2_from_cam1 = e_pose;
+    g->E = EssentialMatrixFromPose(e_pose);
+  }
+}
+
+// A pair that a homography explains: panoramic when (plausible) intrinsics make H a rotation,
+// planar (with the pose from H, or E's when better) otherwise.
+void PoseOfPlanarOrPanoramicPair(const Camera& camera1, const Camera& camera2, bool calibrated,
+                                 const std::vector<Eigen::Vector2d>& i1,
+                                 const std::vector<Eigen::Vector2d>& i2, const TwoViewModels& m,
+                                 double keep_normalized, const TwoViewGeometryOptions& options,
+                                 TwoViewGeometry* g, TwoViewGeometryReport* report) {
+  const RansacReport<Eigen::Matrix3d>& H = m.H;
+  double spread = std::numeric_limits<double>::infinity();
+  Eigen::Matrix3d Hn_rot;
+  if (H.success) {
+    if (calibrated) {
+      Hn_rot = camera2.CalibrationMatrix().inverse() * H.model * camera1.CalibrationMatrix();
+      spread = RotationSpread(Hn_rot);
+    } else {
+      double s1 = 1, s2 = 1;
+      spread = MinRotationSpread(H.model, camera1, camera2, &s1, &s2);
+      Hn_rot = ScaledK(camera2, s2).inverse() * H.model * ScaledK(camera1, s1);
+    }
+  }
+  report->planar_parallax = spread;
+  const Eigen::Matrix3d Hn =
+      camera2.CalibrationMatrix().inverse() * H.model * camera1.CalibrationMatrix();
+  Rigid3d pose;
+  if (!H.success) {
+    g->config = TwoViewConfig::kPlanarOrPanoramic;
+  } else if (spread < (calibrated ? options.min_planar_parallax
+                                  : options.min_planar_parallax_uncalibrated)) {
+    g->config = TwoViewConfig::kPanoramic;
+    g->cam2_from_cam1 = Rigid3d(ClosestRotation(Hn_rot), Eigen::Vector3d::Zero());
+    g->tri_angle_deg = 0.0;
+  } else if (PoseFromHomographyMatrix(Hn, i1, i2, &pose) > 0 && pose.translation.norm() > 0) {
+    g->config = TwoViewConfig::kPlanar;
+    g->cam2_from_cam1 = Rigid3d(pose.rotation, pose.translation.normalized());
+    if (calibrated && m.E.success)
+      PreferEssentialPoseIfBetter(i1, i2, m.E.model, keep_normalized, g);
+    g->tri_angle_deg = MedianTriangulationAngleDeg(g->cam2_from_cam1, i1, i2);
+  } else {
+    g->config = TwoViewConfig::kPlanarOrPanoramic;
+  }
+}
+
+// The pose of an epipolar pair from E (or F with the guessed intrinsics). With E, the pose is
+// polished on the inliers in front of both cameras, and those behind leave the inlier mask.
+void PoseOfEpipolarPair(const Camera& camera1, const Camera& camera2, Model model,
+                        const MatchedPoints& p, const std::vector<Eigen::Vector2d>& i1,
+                        const std::vector<Eigen::Vector2d>& i2, const TwoViewModels& m,
+                        std::vector<char>* inlier, TwoViewGeometry* g) {
+  const Eigen::Matrix3d Ep = model == Model::kE
+                                 ? m.E.model
+                                 : Eigen::Matrix3d(camera2.CalibrationMatrix().transpose() *
+                                                   m.F.model * camera1.CalibrationMatrix());
+  Rigid3d pose;
+  std::vector<char> in_front;
+  if (PoseFromEssentialMatrix(Ep, i1, i2, &pose, &in_front) < 5) return;
+  if (model == Model::kE) {
+    // Plain least squares: the inliers are already filtered, so it is the efficient choice.
+    const std::vector<Eigen::Vector2d> f1 = Select(i1, in_front), f2 = Select(i2, in_front);
+    Rigid3d refined = pose;
+    if (RefineRelativePose(f1, f2, &refined, 20)) pose = refined;
+    g->E = EssentialMatrixFromPose(pose);
+    size_t k = 0;
+    for (size_t i = 0; i < inlier->size(); ++i) {
+      if ((*inlier)[i]) (*inlier)[i] = in_front[k++];
+    }
+  }
+  g->cam2_from_cam1 = pose;
+  g->tri_angle_deg =
+      MedianTriangulationAngleDeg(pose, Select(p.n1, *inlier), Select(p.n2, *inlier));
+}
+
 }  // namespace
 
 void TwoViewGeometryOptions::Check() const {
@@ -237,248 +543,34 @@ TwoViewGeometry EstimateTwoViewGeometry(const Camera& camera1, const Camera& cam
   };
   if (n < options.min_num_inliers) return finish();
 
-  // Pixels for F and H (undistorted when the intrinsics are known and have distortion), and
-  // normalised coordinates for E and the poses.
-  std::vector<Eigen::Vector2d> x1(n), x2(n), n1(n), n2(n);
-  const bool undistort1 = calibrated && camera1.HasDistortion();
-  const bool undistort2 = calibrated && camera2.HasDistortion();
-  const Eigen::Matrix3d K1 = camera1.CalibrationMatrix(), K2 = camera2.CalibrationMatrix();
-  for (int i = 0; i < n; ++i) {
-    MVR_CHECK(matches[i].idx1 < keypoints1.size() && matches[i].idx2 < keypoints2.size());
-    const Keypoint& a = keypoints1[matches[i].idx1];
-    const Keypoint& b = keypoints2[matches[i].idx2];
-    n1[i] = camera1.CamFromImg(Eigen::Vector2d(a.x, a.y));
-    n2[i] = camera2.CamFromImg(Eigen::Vector2d(b.x, b.y));
-    x1[i] = undistort1 ? Eigen::Vector2d((K1 * n1[i].homogeneous()).hnormalized())
-                       : Eigen::Vector2d(a.x, a.y);
-    x2[i] = undistort2 ? Eigen::Vector2d((K2 * n2[i].homogeneous()).hnormalized())
-                       : Eigen::Vector2d(b.x, b.y);
-  }
-
-  RansacOptions ro;
-  ro.max_error = options.max_error_px;
-  ro.confidence = options.confidence;
-  ro.max_num_trials = options.max_num_trials;
-  ro.random_seed = options.random_seed;
-
-  // F first: when even F (7 degrees of freedom, which also fits planar and rotational
-  // configurations) finds too few inliers, the pair is degenerate and E, H are not tried.
-  const RansacReport<Eigen::Matrix3d> F = EstimateFundamentalMatrix(x1, x2, ro);
-  const int nF = F.success ? static_cast<int>(F.num_inliers) : 0;
-  report.num_inliers_F = nF;
-  report.num_trials_F = F.num_trials;
-  if (nF < MinSignificantInliers(n, 7, options)) return finish();
-  g.F = F.model;
-
-  ro.random_seed = options.random_seed + 1;
-  // H matters only if it explains max_H_inlier_ratio of F's inliers: if it did, this many trials
-  // would find it with the requested confidence.
-  ro.max_num_trials = RansacRequiredTrials(options.max_H_inlier_ratio * static_cast<double>(nF) / n,
-                                           4, options.confidence, options.max_num_trials);
-  const RansacReport<Eigen::Matrix3d> H =
-      EstimateHomography(x1, x2, ro, options.symmetric_homography_error);
-  const int nH = H.success ? static_cast<int>(H.num_inliers) : 0;
-  report.num_inliers_H = nH;
-  report.num_trials_H = H.num_trials;
-  if (H.success) g.H = H.model;
-
+  const MatchedPoints p =
+      PointsOfMatches(camera1, camera2, calibrated, keypoints1, keypoints2, matches);
+  TwoViewModels m;
+  EstimateFundamental(p, options, &m, &report);
+  if (m.nF < MinSignificantInliers(n, 7, options)) return finish();
+  g.F = m.F.model;
+  EstimateHomographyAfterF(p, options, &m, &report);
+  if (m.H.success) g.H = m.H.model;
   const double focal = 0.5 * (camera1.MeanFocalLength() + camera2.MeanFocalLength());
-  RansacReport<Eigen::Matrix3d> E;
-  int nE = 0;
   if (calibrated) {
-    ro.random_seed = options.random_seed + 2;
-    ro.max_error = options.max_error_px / focal;
-    // F's support tells how many trials the 5-point sample needs: allow up to 5 times the budget
-    // for pairs that passed F's significance test with a low inlier ratio.
-    ro.max_num_trials =
-        std::clamp(RansacRequiredTrials(static_cast<double>(nF) / n, 5, options.confidence,
-                                        5 * options.max_num_trials),
-                   options.max_num_trials, 5 * options.max_num_trials);
-    // Local optimisation by the linear eight-point fit on the inliers: the non-linear polish
-    // (RefineRelativePose) runs once on the final inliers below, instead of at every new best
-    // model inside RANSAC, which is where most of the time went.
-    E = Ransac<EssentialMatrixFivePointEstimator, EssentialMatrixEightPointEstimator>(ro).Estimate(
-        n1, n2);
-    if (E.success) PolishEssentialMatrix(n1, n2, ro.max_error, &E);
-    nE = E.success ? static_cast<int>(E.num_inliers) : 0;
-    report.num_inliers_E = nE;
-    report.num_trials_E = E.num_trials;
-    if (E.success) g.E = E.model;
+    EstimateEssential(p, options, focal, &m, &report);
+    if (m.E.success) g.E = m.E.model;
   }
 
-  // Classification by the models' support (COLMAP's rules; planar vs panoramic is resolved below
-  // by the rotation spread of the calibrated homography). Support of H against E / F, compared
-  // fairly (COLMAP compares the raw inlier counts, which at low noise and few outliers is the
-  // same):
-  //  * H's matches are recounted with the first-order (Mahalanobis) transfer error, which
-  //    accounts for the noise of both images through H's local Jacobian, so that the count does
-  //    not depend on how H scales image 1;
-  //  * both counts are divided by the share of correct matches their residual keeps at the noise
-  //    level estimated from the epipolar inliers (1-D Sampson distances vs 2-D transfer errors);
-  //  * the epipolar count loses the matches it is expected to absorb by chance from the others
-  //    (a band around each epipolar line), which H hardly does.
-  double nH_fair = nH, nE_fair = nE, nF_fair = nF;
-  if (H.success) {
-    std::vector<double> r2;
-    const bool use_e = calibrated && E.success;
-    if (use_e) {
-      EssentialMatrixFivePointEstimator::Residuals(n1, n2, E.model, &r2);
+  const FairSupport fair = CompareSupportFairly(p, calibrated, focal, m, options, &report);
+  const Classification c = ClassifyBySupport(calibrated, n, m, fair, options);
+  if (c.model == Model::kNone) return finish();
+  g.config = c.config;
+  double keep = 0;
+  std::vector<char> inlier = KeepInliersAtTheNoiseLevel(p, c.model, focal, m, options, &keep);
+
+  if (options.compute_relative_pose || c.planar_or_panoramic) {
+    const std::vector<Eigen::Vector2d> i1 = Select(p.n1, inlier), i2 = Select(p.n2, inlier);
+    if (c.planar_or_panoramic) {
+      PoseOfPlanarOrPanoramicPair(camera1, camera2, calibrated, i1, i2, m, keep / focal, options,
+                                  &g, &report);
     } else {
-      FundamentalMatrixSevenPointEstimator::Residuals(x1, x2, F.model, &r2);
-    }
-    const std::vector<char>& m = use_e ? E.inlier_mask : F.inlier_mask;
-    std::vector<double> res;
-    for (int i = 0; i < n; ++i)
-      if (m[i]) res.push_back(std::sqrt(r2[i]) * (use_e ? focal : 1.0));
-    const double t = options.max_error_px;
-    const double sigma = SigmaFromTruncatedMedian(Median(res), t);
-    const double pe = std::isfinite(sigma) ? ShareWithinSampson(t, sigma) : 1.0;
-    const double ph = std::isfinite(sigma) ? ShareWithinMahalanobis2(t, sigma) : 1.0;
-    int count = 0;
-    for (int i = 0; i < n; ++i) count += HomographyMahalanobis2(H.model, x1[i], x2[i]) <= t * t;
-    nH_fair = count / std::max(ph, 1e-3);
-    const double chance = options.epipolar_chance_share;
-    nE_fair = std::max(0.0, nE - chance * (n - nE)) / std::max(pe, 1e-3);
-    nF_fair = std::max(0.0, nF - chance * (n - nF)) / std::max(pe, 1e-3);
-    report.h_support_correction = nH > 0 ? nH_fair / nH : 1.0;
-  }
-
-  Model model = Model::kNone;
-  bool planar_or_panoramic = false;
-  const bool e_significant = calibrated && nE >= MinSignificantInliers(n, 5, options);
-  if (calibrated && options.trust_intrinsics && !e_significant) {
-    // Known intrinsics and no essential matrix: whatever F fits is chance or lens trouble.
-    return finish();
-  }
-  if (e_significant && (options.trust_intrinsics || nE >= options.min_E_F_inlier_ratio * nF)) {
-    model = Model::kE;
-    g.config = TwoViewConfig::kCalibrated;
-    if (nH_fair > options.max_H_inlier_ratio * nE_fair) {
-      planar_or_panoramic = true;
-      // The homography's inliers unless E (fairly counted) explains more: off-plane points.
-      if (nH_fair >= nE_fair) model = Model::kH;
-    }
-  } else {
-    model = Model::kF;
-    g.config = TwoViewConfig::kUncalibrated;
-    if (nH_fair > options.max_H_inlier_ratio * nF_fair) {
-      planar_or_panoramic = true;
-      if (nH_fair >= nF_fair) model = Model::kH;
-    }
-  }
-
-  // Residuals of the winning model in pixels, and the inliers kept: below the RANSAC threshold
-  // and below max(inlier_max_error_px, 3 sigma), sigma estimated from the inliers' residuals.
-  std::vector<double> r2;
-  const std::vector<char>* mask = nullptr;
-  if (model == Model::kE) {
-    EssentialMatrixFivePointEstimator::Residuals(n1, n2, E.model, &r2);
-    for (double& v : r2) v *= focal * focal;
-    mask = &E.inlier_mask;
-  } else if (model == Model::kF) {
-    FundamentalMatrixSevenPointEstimator::Residuals(x1, x2, F.model, &r2);
-    mask = &F.inlier_mask;
-  } else {
-    if (options.symmetric_homography_error) {
-      HomographySymmetricEstimator::Residuals(x1, x2, H.model, &r2);
-    } else {
-      HomographyFourPointEstimator::Residuals(x1, x2, H.model, &r2);
-    }
-    mask = &H.inlier_mask;
-  }
-  std::vector<double> abs_res;
-  for (int i = 0; i < n; ++i)
-    if ((*mask)[i]) abs_res.push_back(std::sqrt(r2[i]));
-  // The 99.7% quantile of the residuals of correct matches at the noise estimated from the
-  // median: Sampson distances are 1-D Gaussian (3 sigma, sigma = 1.4826 median), transfer errors
-  // 2-D with the noise of both images (Rayleigh: 3.41 s, s = median / 1.1774); the floor
-  // inlier_max_error_px is for Sampson distances and scaled alike for transfer errors.
-  const double median = Median(abs_res);
-  const bool transfer = model == Model::kH;
-  const double floor = options.inlier_max_error_px * (transfer ? 1.67 : 1.0);
-  const double keep =
-      std::min(options.max_error_px, std::max(floor, (transfer ? 2.9 : 4.45) * median));
-  std::vector<char> inlier(n, 0);
-  for (int i = 0; i < n; ++i) inlier[i] = (*mask)[i] && r2[i] <= keep * keep;
-
-  if (options.compute_relative_pose || planar_or_panoramic) {
-    const std::vector<Eigen::Vector2d> i1 = Select(n1, inlier), i2 = Select(n2, inlier);
-    if (planar_or_panoramic) {
-      // Panoramic when (plausible) intrinsics make H a rotation; planar otherwise.
-      double spread = std::numeric_limits<double>::infinity();
-      Eigen::Matrix3d Hn_rot;
-      if (H.success) {
-        if (calibrated) {
-          Hn_rot = camera2.CalibrationMatrix().inverse() * H.model * camera1.CalibrationMatrix();
-          spread = RotationSpread(Hn_rot);
-        } else {
-          double s1 = 1, s2 = 1;
-          spread = MinRotationSpread(H.model, camera1, camera2, &s1, &s2);
-          Hn_rot = ScaledK(camera2, s2).inverse() * H.model * ScaledK(camera1, s1);
-        }
-      }
-      report.planar_parallax = spread;
-      const Eigen::Matrix3d Hn =
-          camera2.CalibrationMatrix().inverse() * H.model * camera1.CalibrationMatrix();
-      Rigid3d pose;
-      if (!H.success) {
-        g.config = TwoViewConfig::kPlanarOrPanoramic;
-      } else if (spread < (calibrated ? options.min_planar_parallax
-                                      : options.min_planar_parallax_uncalibrated)) {
-        g.config = TwoViewConfig::kPanoramic;
-        g.cam2_from_cam1 = Rigid3d(ClosestRotation(Hn_rot), Eigen::Vector3d::Zero());
-        g.tri_angle_deg = 0.0;
-      } else if (PoseFromHomographyMatrix(Hn, i1, i2, &pose) > 0 && pose.translation.norm() > 0) {
-        g.config = TwoViewConfig::kPlanar;
-        g.cam2_from_cam1 = Rigid3d(pose.rotation, pose.translation.normalized());
-        if (calibrated && E.success) {
-          // Off-plane points make the essential matrix the better reading of the pose (the
-          // homography has a twofold ambiguity): keep whichever pose explains the inliers best.
-          Rigid3d e_pose;
-          if (PoseFromEssentialMatrix(E.model, i1, i2, &e_pose) >= 5) {
-            RefineRelativePose(i1, i2, &e_pose, 20);
-            const double t2 = std::pow(keep / focal, 2);
-            auto cost = [&](const Rigid3d& p) {
-              const Eigen::Matrix3d Ep = EssentialMatrixFromPose(p);
-              double c = 0;
-              for (size_t k = 0; k < i1.size(); ++k) {
-                c += std::min(t2, SquaredSampsonError(Ep, i1[k], i2[k]));
-              }
-              return c;
-            };
-            if (cost(e_pose) < cost(g.cam2_from_cam1)) {
-              g.cam2_from_cam1 = e_pose;
-              g.E = EssentialMatrixFromPose(e_pose);
-            }
-          }
-        }
-        g.tri_angle_deg = MedianTriangulationAngleDeg(g.cam2_from_cam1, i1, i2);
-      } else {
-        g.config = TwoViewConfig::kPlanarOrPanoramic;
-      }
-    } else {
-      Eigen::Matrix3d Ep = model == Model::kE
-                               ? E.model
-                               : Eigen::Matrix3d(camera2.CalibrationMatrix().transpose() * F.model *
-                                                 camera1.CalibrationMatrix());
-      Rigid3d pose;
-      std::vector<char> in_front;
-      if (PoseFromEssentialMatrix(Ep, i1, i2, &pose, &in_front) >= 5) {
-        if (model == Model::kE) {
-          // Polish on the inliers in front of both cameras (those behind are wrong matches) by
-          // plain least squares: the inliers are already filtered, so it is the efficient choice.
-          const std::vector<Eigen::Vector2d> f1 = Select(i1, in_front), f2 = Select(i2, in_front);
-          Rigid3d refined = pose;
-          if (RefineRelativePose(f1, f2, &refined, 20)) pose = refined;
-          g.E = EssentialMatrixFromPose(pose);
-          size_t k = 0;
-          for (int i = 0; i < n; ++i) {
-            if (inlier[i]) inlier[i] = in_front[k++];
-          }
-        }
-        g.cam2_from_cam1 = pose;
-        g.tri_angle_deg = MedianTriangulationAngleDeg(pose, Select(n1, inlier), Select(n2, inlier));
-      }
+      PoseOfEpipolarPair(camera1, camera2, c.model, p, i1, i2, m, &inlier, &g);
     }
   }
 

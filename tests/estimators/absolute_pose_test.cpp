@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "estimators/absolute_pose_cost.h"
 #include "mvr/core/random.h"
 
 namespace mvr {
@@ -47,6 +48,30 @@ PnPProblem MakeProblem(Rng* rng, int n, double noise = 0.0, double outliers = 0.
 double PoseDistance(const Rigid3d& a, const Rigid3d& b) {
   return std::max(RotationDistanceDeg(a.rotation, b.rotation) * M_PI / 180.0,
                   (a.Center() - b.Center()).norm() / (1.0 + b.Center().norm()));
+}
+
+// The analytic Jacobian of a TinySolver cost against central differences, at a point off the
+// chart's centre (so that the chart's own derivative is exercised too). The Cauchy weights are
+// those of the point of the Jacobian, which the differences' evaluations keep.
+template <typename Cost, int P>
+void ExpectJacobianMatchesFiniteDifferences(const Cost& cost,
+                                            const Eigen::Matrix<double, P, 1>& x) {
+  const int m = cost.NumResiduals();
+  Eigen::VectorXd r(m), rp(m), rm(m);
+  Eigen::MatrixXd J(m, P);
+  ASSERT_TRUE(cost(x.data(), r.data(), J.data()));
+  ASSERT_TRUE(r.allFinite());
+  for (int k = 0; k < P; ++k) {
+    const double h = 1e-6;
+    Eigen::Matrix<double, P, 1> xp = x, xm = x;
+    xp[k] += h;
+    xm[k] -= h;
+    cost(xp.data(), rp.data(), nullptr);
+    cost(xm.data(), rm.data(), nullptr);
+    const Eigen::VectorXd numeric = (rp - rm) / (2 * h);
+    EXPECT_GT(numeric.norm(), 1e-3) << "parameter " << k;
+    EXPECT_LT((J.col(k) - numeric).norm(), 1e-5 * (1 + numeric.norm())) << "parameter " << k;
+  }
 }
 
 template <typename Estimator>
@@ -146,6 +171,42 @@ TEST(AbsolutePose, RefinementConvergesInAFewIterationsWithARobustLoss) {
   }
 }
 
+double ReprojectionCost(const PnPProblem& p, const Rigid3d& pose) {
+  std::vector<double> r;
+  AbsolutePoseResiduals(p.x, p.X, pose, &r);
+  double c = 0;
+  for (double v : r) c += v;
+  return c;
+}
+
+TEST(AbsolutePose, RefinementRecoversTheTruthOnNoiseFreeData) {
+  Rng rng(8);
+  for (double cauchy_scale : {0.0, 1e-3}) {
+    for (int t = 0; t < 20; ++t) {
+      const PnPProblem p = MakeProblem(&rng, 50);
+      Rigid3d start = p.cam_from_world;
+      start.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(
+                           3.0 * M_PI / 180, Eigen::Vector3d(0, 1, 1).normalized())) *
+                       start.rotation;
+      start.translation += 0.1 * Eigen::Vector3d(0.5, -1, 1);
+      Rigid3d refined = start;
+      ASSERT_TRUE(RefineAbsolutePose(p.x, p.X, &refined, 30, cauchy_scale));
+      EXPECT_LT(ReprojectionCost(p, refined), 1e-12 * ReprojectionCost(p, start));
+      EXPECT_LT(PoseDistance(refined, p.cam_from_world), 1e-8);
+    }
+  }
+}
+
+TEST(AbsolutePose, RefinementRejectsAStartWithPointsBehindTheCamera) {
+  Rng rng(9);
+  const PnPProblem p = MakeProblem(&rng, 20);
+  Rigid3d flipped = p.cam_from_world;
+  flipped.translation += Eigen::Vector3d(0, 0, -100);  // every point now behind the camera
+  const Rigid3d before = flipped;
+  EXPECT_FALSE(RefineAbsolutePose(p.x, p.X, &flipped));
+  EXPECT_EQ(flipped.translation, before.translation);
+}
+
 TEST(AbsolutePose, RansacFindsThePoseAmongOutliers) {
   Rng rng(6);
   for (const P3PSolver solver : {P3PSolver::kKneip, P3PSolver::kGao}) {
@@ -185,6 +246,19 @@ TEST(AbsolutePose, DegenerateInputGivesNoNonFinitePose) {
     // If a model is returned it must at least be finite.
     EXPECT_TRUE(report.model.translation.allFinite());
     EXPECT_TRUE(report.model.rotation.coeffs().allFinite());
+  }
+}
+
+TEST(AbsolutePose, ReprojectionCostJacobianMatchesFiniteDifferences) {
+  Rng rng(31);
+  for (double s : {0.0, 1e-2}) {
+    const PnPProblem p = MakeProblem(&rng, 30, 1e-3, 0.2);
+    internal::ReprojectionCost cost{
+        p.x, p.X, p.cam_from_world.rotation.toRotationMatrix(), p.cam_from_world.translation, {}};
+    cost.weights.s2 = s * s;
+    Eigen::Matrix<double, 6, 1> x;
+    x << 0.02, -0.03, 0.01, 0.05, -0.04, 0.03;
+    ExpectJacobianMatchesFiniteDifferences(cost, x);
   }
 }
 

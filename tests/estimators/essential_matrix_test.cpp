@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "estimators/essential_matrix_cost.h"
 #include "mvr/core/random.h"
 
 namespace mvr {
@@ -45,6 +46,30 @@ TwoViewProblem MakeProblem(Rng* rng, int n, double noise = 0.0, double outliers 
 double EssentialDistance(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   const Eigen::Matrix3d an = a / a.norm(), bn = b / b.norm();
   return std::min((an - bn).norm(), (an + bn).norm());
+}
+
+// The analytic Jacobian of a TinySolver cost against central differences, at a point off the
+// chart's centre (so that the chart's own derivative is exercised too). The Cauchy weights are
+// those of the point of the Jacobian, which the differences' evaluations keep.
+template <typename Cost, int P>
+void ExpectJacobianMatchesFiniteDifferences(const Cost& cost,
+                                            const Eigen::Matrix<double, P, 1>& x) {
+  const int m = cost.NumResiduals();
+  Eigen::VectorXd r(m), rp(m), rm(m);
+  Eigen::MatrixXd J(m, P);
+  ASSERT_TRUE(cost(x.data(), r.data(), J.data()));
+  ASSERT_TRUE(r.allFinite());
+  for (int k = 0; k < P; ++k) {
+    const double h = 1e-6;
+    Eigen::Matrix<double, P, 1> xp = x, xm = x;
+    xp[k] += h;
+    xm[k] -= h;
+    cost(xp.data(), rp.data(), nullptr);
+    cost(xm.data(), rm.data(), nullptr);
+    const Eigen::VectorXd numeric = (rp - rm) / (2 * h);
+    EXPECT_GT(numeric.norm(), 1e-3) << "parameter " << k;
+    EXPECT_LT((J.col(k) - numeric).norm(), 1e-5 * (1 + numeric.norm())) << "parameter " << k;
+  }
 }
 
 TEST(EssentialMatrix, FivePointSolvesNoiseFreeInstances) {
@@ -133,6 +158,48 @@ TEST(EssentialMatrix, RansacIsAsAccurateAsTheKnownInlierOptimum) {
   }
 }
 
+double SampsonCost(const TwoViewProblem& p, const Rigid3d& pose) {
+  const Eigen::Matrix3d E = EssentialMatrixFromPose(pose);
+  double c = 0;
+  for (size_t i = 0; i < p.x1.size(); ++i) c += SquaredSampsonError(E, p.x1[i], p.x2[i]);
+  return c;
+}
+
+TEST(EssentialMatrix, RefineRelativePoseRecoversTheTruthFromAPerturbedStart) {
+  Rng rng(41);
+  // The robust scale is of the start's residuals: with a scale far below them the Cauchy cost is
+  // not convex there and another minimum may be nearer.
+  for (double cauchy_scale : {0.0, 2e-2}) {
+    for (int t = 0; t < 20; ++t) {
+      const TwoViewProblem p = MakeProblem(&rng, 80);
+      Rigid3d start = p.cam2_from_cam1;
+      start.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(
+                           2.0 * M_PI / 180, Eigen::Vector3d(1, 2, 0).normalized())) *
+                       start.rotation;
+      start.translation =
+          (start.translation.normalized() + Eigen::Vector3d(0.05, -0.05, 0.1)).normalized();
+      Rigid3d refined = start;
+      ASSERT_TRUE(RefineRelativePose(p.x1, p.x2, &refined, 50, cauchy_scale));
+      EXPECT_LT(SampsonCost(p, refined), 1e-6 * SampsonCost(p, start));
+      EXPECT_LT(RotationDistanceDeg(refined.rotation, p.cam2_from_cam1.rotation), 1e-6)
+          << cauchy_scale;
+      EXPECT_LT(TranslationAngleDeg(refined, p.cam2_from_cam1), 1e-5);
+      EXPECT_NEAR(refined.translation.norm(), 1.0, 1e-12);
+    }
+  }
+}
+
+TEST(EssentialMatrix, RefineRelativePoseRejectsADegenerateStart) {
+  Rng rng(42);
+  const TwoViewProblem p = MakeProblem(&rng, 20);
+  Rigid3d pose = p.cam2_from_cam1;
+  pose.translation.setZero();
+  EXPECT_FALSE(RefineRelativePose(p.x1, p.x2, &pose));
+  pose = p.cam2_from_cam1;
+  const std::vector<Eigen::Vector2d> four(p.x1.begin(), p.x1.begin() + 4);
+  EXPECT_FALSE(RefineRelativePose(four, four, &pose));
+}
+
 TEST(EssentialMatrix, SampsonErrorOfAnExactMatchIsZero) {
   Rng rng(5);
   const TwoViewProblem p = MakeProblem(&rng, 10);
@@ -147,6 +214,25 @@ TEST(EssentialMatrix, SampsonErrorOfAnExactMatchIsZero) {
   const double s = std::sqrt(SquaredSampsonError(E, p.x1[0], p.x2[0] + d * normal));
   EXPECT_GT(s, 0.3 * d);
   EXPECT_LT(s, 1.01 * d);
+}
+
+TEST(EssentialMatrix, SampsonCostJacobianMatchesFiniteDifferences) {
+  Rng rng(29);
+  for (double s : {0.0, 2e-3}) {
+    const TwoViewProblem p = MakeProblem(&rng, 40, 1e-3, 0.2);
+    internal::RelativePoseSampsonCost cost{p.x1,
+                                           p.x2,
+                                           p.cam2_from_cam1.rotation.toRotationMatrix(),
+                                           p.cam2_from_cam1.translation.normalized(),
+                                           {},
+                                           {},
+                                           {}};
+    cost.weights.s2 = s * s;
+    internal::TangentBasis(cost.t0, &cost.b1, &cost.b2);
+    Eigen::Matrix<double, 5, 1> x;
+    x << 0.05, -0.1, 0.08, 0.1, -0.07;
+    ExpectJacobianMatchesFiniteDifferences(cost, x);
+  }
 }
 
 }  // namespace

@@ -4,6 +4,8 @@
 
 #include <Eigen/Dense>
 
+#include "estimators/fundamental_matrix_cost.h"
+#include "estimators/homography_matrix_cost.h"
 #include "mvr/estimators/essential_matrix.h"
 #include "two_view_test_problem.h"
 
@@ -99,7 +101,7 @@ TEST(FundamentalMatrix, RefineRecoversTheTruthFromAPerturbedStart) {
         s.matrixV().transpose();
     std::vector<double> r0, r1;
     FundamentalMatrixSevenPointEstimator::Residuals(p.x1, p.x2, F, &r0);
-    ASSERT_TRUE(RefineFundamentalMatrix(p.x1, p.x2, &F, 50));
+    ASSERT_TRUE(RefineFundamentalMatrix(p.x1, p.x2, &F, 50, t % 2 == 1 ? 2.0 : 0.0));
     FundamentalMatrixSevenPointEstimator::Residuals(p.x1, p.x2, F, &r1);
     double max_r = 0;
     for (double v : r1) max_r = std::max(max_r, v);
@@ -168,6 +170,67 @@ TEST(FundamentalMatrix, AgreesWithTheEssentialMatrixOfTheTruePose) {
   const Eigen::Matrix3d F =
       FundamentalFromEssentialMatrix(EssentialMatrixFromPose(p.cam2_from_cam1), p.K1, p.K2);
   EXPECT_LT(ProjectiveDistance(F, TrueFundamental(p)), 1e-12);
+}
+
+// The analytic Jacobian of a TinySolver cost against central differences, at a point off the
+// chart's centre (so that the chart's own derivative is exercised too).
+template <typename Cost, int P>
+void ExpectJacobianMatchesFiniteDifferences(const Cost& cost,
+                                            const Eigen::Matrix<double, P, 1>& x) {
+  const int m = cost.NumResiduals();
+  Eigen::VectorXd r(m), rp(m), rm(m);
+  Eigen::MatrixXd J(m, P);
+  ASSERT_TRUE(cost(x.data(), r.data(), J.data()));
+  for (int k = 0; k < P; ++k) {
+    const double h = 1e-6;
+    Eigen::Matrix<double, P, 1> xp = x, xm = x;
+    xp[k] += h;
+    xm[k] -= h;
+    cost(xp.data(), rp.data(), nullptr);
+    cost(xm.data(), rm.data(), nullptr);
+    const Eigen::VectorXd numeric = (rp - rm) / (2 * h);
+    EXPECT_LT((J.col(k) - numeric).norm(), 1e-5 * (1 + numeric.norm())) << "parameter " << k;
+  }
+}
+
+TEST(FundamentalMatrix, SampsonCostJacobianMatchesFiniteDifferences) {
+  Rng rng(17);
+  for (double s : {0.0, 2.0}) {
+    const auto p = MakePixelProblem(&rng, 30, SceneKind::kGeneral, 1.0);
+    const Eigen::Matrix3d T1 = internal::HartleyNormalization(p.x1);
+    const Eigen::Matrix3d T2 = internal::HartleyNormalization(p.x2);
+    const Eigen::Matrix3d U = internal::RotationFromAxisAngle(Eigen::Vector3d(0.3, -0.2, 0.1));
+    const Eigen::Matrix3d V = internal::RotationFromAxisAngle(Eigen::Vector3d(-0.1, 0.4, 0.2));
+    internal::FundamentalSampsonCost cost{p.x1, p.x2, T1, T2, U, V, 0.6, {}};
+    cost.weights.s2 = s * s;
+    Eigen::Matrix<double, 7, 1> x;
+    x << 0.05, -0.1, 0.2, 0.1, 0.03, -0.07, 0.05;
+    ExpectJacobianMatchesFiniteDifferences(cost, x);
+  }
+}
+
+TEST(Homography, TransferCostJacobianMatchesFiniteDifferences) {
+  Rng rng(25);
+  for (bool symmetric : {false, true}) {
+    for (double s : {0.0, 2.0}) {
+      const auto p = MakePixelProblem(&rng, 30, SceneKind::kPlanar, 1.0);
+      const Eigen::Matrix3d T1 = internal::HartleyNormalization(p.x1);
+      const Eigen::Matrix3d T2 = internal::HartleyNormalization(p.x2);
+      Eigen::Matrix3d Hn = T2 * TrueHomography(p) * internal::InverseNormalization(T1);
+      Hn /= Hn.norm();
+      internal::HomographyTransferCost cost{
+          p.x1, p.x2, symmetric, T1, internal::InverseNormalization(T2), {}, {}, {}};
+      cost.weights.s2 = s * s;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) cost.h0(3 * a + b) = Hn(a, b);
+      const Eigen::HouseholderQR<Eigen::Matrix<double, 9, 1>> qr(cost.h0);
+      const Eigen::Matrix<double, 9, 9> Q = qr.householderQ();
+      cost.B = Q.rightCols<8>();
+      Eigen::Matrix<double, 8, 1> x;
+      x << 0.01, -0.02, 0.015, 0.0, 0.01, -0.005, 0.02, 0.01;
+      ExpectJacobianMatchesFiniteDifferences(cost, x);
+    }
+  }
 }
 
 }  // namespace

@@ -68,7 +68,13 @@ TEST(Homography, RefineRecoversTheTruthFromAPerturbedStart) {
       Eigen::Matrix3d H = truth;
       H(0, 2) *= 1.02;
       H(1, 0) += 1e-3 * truth.norm();
-      ASSERT_TRUE(RefineHomography(p.x1, p.x2, &H, symmetric, 50));
+      std::vector<double> r0, r1;
+      HomographySymmetricEstimator::Residuals(p.x1, p.x2, H, &r0);
+      ASSERT_TRUE(RefineHomography(p.x1, p.x2, &H, symmetric, 50, t % 2 == 1 ? 2.0 : 0.0));
+      HomographySymmetricEstimator::Residuals(p.x1, p.x2, H, &r1);
+      double c0 = 0, c1 = 0;
+      for (size_t i = 0; i < r0.size(); ++i) c0 += r0[i], c1 += r1[i];
+      EXPECT_LT(c1, 1e-12 * c0) << symmetric;
       EXPECT_LT(ProjectiveDistance(H, truth), 1e-7) << symmetric;
     }
   }

@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 
+#include "estimators/triangulation_cost.h"
 #include "mvr/core/random.h"
 #include "mvr/core/rigid3.h"
 
@@ -67,6 +68,69 @@ TEST(Triangulation, RefinementReducesReprojectionError) {
     EXPECT_LT((est - X).norm(), 0.05);
   }
   EXPECT_LE(ref_err, dlt_err);
+}
+
+TEST(Triangulation, RefinementRecoversTheTruthOnNoiseFreeData) {
+  const auto poses = RingOfCameras(4, 10);
+  const std::vector<double> weights = {500, 800, 500, 1000};
+  Rng rng(2);
+  for (int t = 0; t < 50; ++t) {
+    const Eigen::Vector3d X(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    std::vector<Eigen::Vector2d> obs;
+    for (const auto& P : poses) obs.push_back((P * X.homogeneous()).hnormalized());
+    auto cost = [&](const Eigen::Vector3d& p) {
+      double e = 0;
+      for (size_t i = 0; i < poses.size(); ++i)
+        e += std::pow(weights[i], 2) *
+             ((poses[i] * p.homogeneous()).hnormalized() - obs[i]).squaredNorm();
+      return e;
+    };
+    const Eigen::Vector3d start = X + Eigen::Vector3d(0.2, -0.1, 0.15);
+    Eigen::Vector3d est = start;
+    ASSERT_TRUE(RefinePoint(poses, obs, &est, 20, &weights));
+    EXPECT_LT(cost(est), 1e-12 * cost(start));
+    EXPECT_LT((est - X).norm(), 1e-8);
+  }
+}
+
+TEST(Triangulation, RefinementRejectsAPointBehindACamera) {
+  const auto poses = RingOfCameras(3, 10);
+  const Eigen::Vector3d X(0.1, 0.2, 0.3);
+  std::vector<Eigen::Vector2d> obs;
+  for (const auto& P : poses) obs.push_back((P * X.homogeneous()).hnormalized());
+  Eigen::Vector3d behind = 3.0 * (-poses[0].leftCols<3>().transpose() * poses[0].col(3));
+  behind -= 2.5 * X;  // beyond camera 0, opposite the point
+  ASSERT_LT(PointDepth(poses[0], behind), 0);
+  const Eigen::Vector3d before = behind;
+  EXPECT_FALSE(RefinePoint(poses, obs, &behind));
+  EXPECT_EQ(behind, before);
+}
+
+TEST(Triangulation, ReprojectionCostJacobianMatchesFiniteDifferences) {
+  const auto poses = RingOfCameras(5, 10);
+  const std::vector<double> weights = {1, 2, 3, 0.5, 1.5};
+  Rng rng(3);
+  for (int t = 0; t < 20; ++t) {
+    std::vector<Eigen::Vector2d> obs;
+    for (size_t i = 0; i < poses.size(); ++i)
+      obs.emplace_back(rng.Uniform(-0.2, 0.2), rng.Uniform(-0.2, 0.2));
+    const internal::PointReprojectionCost cost{poses, obs, t % 2 ? &weights : nullptr};
+    const int m = cost.NumResiduals();
+    const Eigen::Vector3d X(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+    Eigen::VectorXd r(m), rp(m), rm(m);
+    Eigen::MatrixXd J(m, 3);  // column-major, as TinySolver asks
+    ASSERT_TRUE(cost(X.data(), r.data(), J.data()));
+    for (int k = 0; k < 3; ++k) {
+      const double h = 1e-6;
+      Eigen::Vector3d Xp = X, Xm = X;
+      Xp[k] += h;
+      Xm[k] -= h;
+      cost(Xp.data(), rp.data(), nullptr);
+      cost(Xm.data(), rm.data(), nullptr);
+      const Eigen::VectorXd numeric = (rp - rm) / (2 * h);
+      EXPECT_LT((J.col(k) - numeric).norm(), 1e-7 * (1 + numeric.norm())) << k;
+    }
+  }
 }
 
 TEST(Triangulation, DegenerateRaysAreRejectedOrFarAway) {

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/random.h"
+#include "mvr/core/triangle_distance.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"

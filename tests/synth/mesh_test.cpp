@@ -6,6 +6,7 @@
 #include "mvr/core/cpu.h"
 #include "mvr/core/error.h"
 #include "mvr/core/random.h"
+#include "mvr/core/triangle_distance.h"
 #include "mvr/synth/mesh.h"
 #include "synth/noise.h"
 #include "test_support.h"

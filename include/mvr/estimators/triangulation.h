@@ -17,9 +17,10 @@ using Matrix3x4d = Eigen::Matrix<double, 3, 4>;
 bool TriangulatePointDLT(const std::vector<Matrix3x4d>& cams_from_world,
                          const std::vector<Eigen::Vector2d>& points, Eigen::Vector3d* xyz);
 
-// Gauss-Newton refinement of a point by minimising the squared reprojection errors on the
-// normalised image planes (optionally weighted per view, e.g. by focal length so that the cost is
-// in pixels). Returns false if a step would put the point behind a camera.
+// Levenberg-Marquardt (ceres::TinySolver) refinement of a point by minimising the squared
+// reprojection errors on the normalised image planes (optionally weighted per view, e.g. by focal
+// length so that the cost is in pixels); steps that would put the point behind a camera are
+// rejected. Returns false if it starts behind a camera.
 bool RefinePoint(const std::vector<Matrix3x4d>& cams_from_world,
                  const std::vector<Eigen::Vector2d>& points, Eigen::Vector3d* xyz,
                  int max_iterations = 10, const std::vector<double>* weights = nullptr);

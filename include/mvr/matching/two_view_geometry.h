@@ -33,8 +33,8 @@ struct TwoViewGeometryOptions {
   // than the RANSAC threshold, so that wrong matches lying near an epipolar line are dropped.
   double inlier_max_error_px = 1.0;
   // Significance of the support: RANSAC on n random matches still finds a model that fits its
-  // sample plus a share of the others by chance (about 6 to 10% for F and E at 4 px after local
-  // optimisation). A pair is verified only if its inliers exceed
+  // sample plus a share of the others by chance (the README's results give the share measured
+  // for F and E at 4 px after local optimisation). A pair is verified only if its inliers exceed
   //   s + c (n - s) + z sqrt(c (1 - c) (n - s))     (s = sample size, c = chance_inlier_share,
   //                                                   z = significance_sigmas),
   // which removes the pairs that do not overlap at all (the main source of wrong "verified"

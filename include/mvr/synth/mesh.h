@@ -86,8 +86,4 @@ TriangleMesh LoadMeshFile(const std::string& path);
 // Vertices and faces as PLY data (for gt/mesh.ply).
 PlyData MeshToPly(const TriangleMesh& mesh);
 
-// Point-to-triangle distance (for tests and ground-truth checks).
-double PointTriangleDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
-                             const Eigen::Vector3d& b, const Eigen::Vector3d& c);
-
 }  // namespace mvr
