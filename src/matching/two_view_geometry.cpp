@@ -375,8 +375,18 @@ std::vector<char> KeepInliersAtTheNoiseLevel(const MatchedPoints& p, Model model
   return inlier;
 }
 
+// Median of the chi-square distribution with 1 degree of freedom, and its 99% quantile with 5.
+constexpr double kChiSquare1Median = 0.454936;
+constexpr double kChiSquare5Quantile99 = 15.0863;
+
 // Off-plane points make the essential matrix the better reading of a planar pair's pose (the
-// homography has a twofold ambiguity): replaces g's pose by E's if it explains the inliers best.
+// homography has a twofold ambiguity): replaces g's pose by E's if it explains the inliers
+// significantly better. E's pose is fitted to the very cost they are compared on, H's is not: on
+// points of one plane (where the epipolar geometry is near degenerate) the fit of its 5
+// parameters lowers the sum of squared Sampson distances by chi-square(5) sigma^2 on average
+// however wrong it goes along the degenerate direction, so it must win by more than that (at 99%,
+// sigma from the median Sampson distance of its fit). Off-plane points, which only E's pose
+// explains, give it a lead of whole thresholds.
 void PreferEssentialPoseIfBetter(const std::vector<Eigen::Vector2d>& i1,
                                  const std::vector<Eigen::Vector2d>& i2, const Eigen::Matrix3d& E,
                                  double keep_normalized, TwoViewGeometry* g) {
@@ -390,9 +400,13 @@ void PreferEssentialPoseIfBetter(const std::vector<Eigen::Vector2d>& i1,
     for (size_t k = 0; k < i1.size(); ++k) c += std::min(t2, SquaredSampsonError(Ep, i1[k], i2[k]));
     return c;
   };
-  if (cost(e_pose) < cost(g->cam2_from_cam1)) {
+  const Eigen::Matrix3d E_refined = EssentialMatrixFromPose(e_pose);
+  std::vector<double> r2(i1.size());
+  for (size_t k = 0; k < i1.size(); ++k) r2[k] = SquaredSampsonError(E_refined, i1[k], i2[k]);
+  const double overfit = kChiSquare5Quantile99 * Median(r2) / kChiSquare1Median;
+  if (cost(e_pose) + overfit < cost(g->cam2_from_cam1)) {
     g->cam2_from_cam1 = e_pose;
-    g->E = EssentialMatrixFromPose(e_pose);
+    g->E = E_refined;
   }
 }
 
