@@ -7,6 +7,10 @@ set -euo pipefail
 PACKAGES=(
   # toolchain
   build-essential cmake ninja-build ccache pkg-config clang-format git
+  # the fuzz build (scripts/fuzz.sh): libFuzzer exists only for clang; Debian 12's clang is 14,
+  # whose libFuzzer and sanitizer runtimes (libclang_rt.fuzzer-x86_64.a, ...) are in
+  # libclang-rt-14-dev, not in clang itself
+  clang libclang-rt-14-dev
   # core numeric + vision stack
   libeigen3-dev libopencv-dev libceres-dev libopengv-dev libflann-dev libpcl-dev
   # helpers (see README "Dependencies")
