@@ -17,9 +17,18 @@ option(MVR_UNIT_TESTS_ONLY "Build only the tests labelled unit (the sanitizer bu
 option(MVR_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(MVR_WERROR "Treat compiler warnings as errors" OFF)
 option(MVR_CCACHE "Use ccache when it is installed" ON)
+option(MVR_BUILD_FUZZERS "Build only the libFuzzer targets of the parsers (clang; scripts/fuzz.sh)" OFF)
 
 include(cmake/MvrHelpers.cmake)
 mvr_setup_build()
+
+# The fuzz build is a build of its own (build-fuzz/, scripts/fuzz.sh): the libraries that hold the
+# parsers of outside bytes and one libFuzzer target per parser, nothing else. It needs none of the
+# heavy dependencies below (PCL, Ceres, ...).
+if(MVR_BUILD_FUZZERS)
+  include(cmake/MvrFuzz.cmake)
+  return()
+endif()
 
 # --- dependencies (all Debian 12 packages, see scripts/setup.sh and README) -------------------
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

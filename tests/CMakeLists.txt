@@ -13,7 +13,8 @@ target_compile_definitions(mvr_test_support PRIVATE
 # Every folder with a CMakeLists.txt is a module's tests (one binary per module and label).
 file(GLOB MVR_TEST_DIRS LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(dir ${MVR_TEST_DIRS})
-  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt)
+  # tests/fuzz is the fuzz build's (cmake/MvrFuzz.cmake), not a module's unit tests.
+  if(IS_DIRECTORY ${dir} AND EXISTS ${dir}/CMakeLists.txt AND NOT dir MATCHES "/fuzz$")
     add_subdirectory(${dir})
   endif()
 endforeach()

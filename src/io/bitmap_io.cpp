@@ -136,10 +136,9 @@ bool HeaderSize(const std::string& b, int64_t* width, int64_t* height) {
   return false;
 }
 
-cv::Mat Decode(const std::string& path, int flags, int64_t max_pixels) {
-  if (!std::filesystem::exists(path)) throw InputError(path, "image file does not exist");
-  // Decode from memory: imread would print codec warnings and return empty for many failures.
-  const std::string bytes = ReadFileToString(path);
+// Decodes from memory: imread would print codec warnings and return empty for many failures.
+cv::Mat DecodeBytes(const std::string& bytes, const std::string& path, int flags,
+                    int64_t max_pixels) {
   if (bytes.empty()) throw InputError(path, "image file is empty");
   // The size the header claims is checked before decoding: a small file may claim a huge image,
   // and the decoder would allocate all of it.
@@ -172,19 +171,19 @@ cv::Mat Decode(const std::string& path, int flags, int64_t max_pixels) {
   return img;
 }
 
-std::string EncodeExt(const std::string& path) {
-  std::string ext = ToLower(std::filesystem::path(path).extension().string());
-  if (ext.empty()) ext = ".png";
-  return ext;
+cv::Mat Decode(const std::string& path, int flags, int64_t max_pixels) {
+  if (!std::filesystem::exists(path)) throw InputError(path, "image file does not exist");
+  return DecodeBytes(ReadFileToString(path), path, flags, max_pixels);
 }
 
-}  // namespace
-
-BitmapU8 ReadBitmap(const std::string& path, int channels, int64_t max_pixels) {
+int ChannelFlags(int channels) {
   MVR_CHECK(channels == 0 || channels == 1 || channels == 3);
-  int flags = channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR;
-  if (channels == 0) flags = cv::IMREAD_ANYCOLOR;
-  cv::Mat img = Decode(path, flags, max_pixels);
+  if (channels == 0) return cv::IMREAD_ANYCOLOR;
+  return channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR;
+}
+
+// OpenCV's decoded image as 8-bit grey or RGB.
+BitmapU8 ToBitmap(cv::Mat img) {
   if (img.depth() != CV_8U) {
     cv::Mat tmp;
     img.convertTo(tmp, CV_8U, img.depth() == CV_16U ? 1.0 / 257.0 : 1.0);
@@ -197,6 +196,23 @@ BitmapU8 ReadBitmap(const std::string& path, int channels, int64_t max_pixels) {
     std::memcpy(out.Row(r), img.ptr(r), static_cast<size_t>(img.cols) * img.channels());
   }
   return out;
+}
+
+std::string EncodeExt(const std::string& path) {
+  std::string ext = ToLower(std::filesystem::path(path).extension().string());
+  if (ext.empty()) ext = ".png";
+  return ext;
+}
+
+}  // namespace
+
+BitmapU8 ReadBitmap(const std::string& path, int channels, int64_t max_pixels) {
+  return ToBitmap(Decode(path, ChannelFlags(channels), max_pixels));
+}
+
+BitmapU8 DecodeBitmap(const std::string& bytes, const std::string& path, int channels,
+                      int64_t max_pixels) {
+  return ToBitmap(DecodeBytes(bytes, path, ChannelFlags(channels), max_pixels));
 }
 
 void ReadBitmapSize(const std::string& path, int* width, int* height) {

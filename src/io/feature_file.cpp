@@ -46,7 +46,10 @@ void WriteFeatureFile(const std::string& path, const FeatureSet& f) {
 }
 
 FeatureSet ReadFeatureFile(const std::string& path) {
-  const std::string buf = ReadFileToString(path);
+  return ParseFeatureFile(ReadFileToString(path), path);
+}
+
+FeatureSet ParseFeatureFile(const std::string& buf, const std::string& path) {
   size_t pos = 0;
   auto need = [&](size_t n, const char* field) {
     if (buf.size() < pos + n) throw InputError(path, 0, field, "file is truncated");

@@ -113,7 +113,10 @@ void WriteMatchFile(const std::string& path, const MatchSet& m) {
 }
 
 MatchSet ReadMatchFile(const std::string& path) {
-  const std::string buf = ReadFileToString(path);
+  return ParseMatchFile(ReadFileToString(path), path);
+}
+
+MatchSet ParseMatchFile(const std::string& buf, const std::string& path) {
   if (buf.size() < 8 + 4 + 8 || std::memcmp(buf.data(), kMagic, 8) != 0) {
     throw InputError(path, 0, "magic", "not an mvrecon match file");
   }

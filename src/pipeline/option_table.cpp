@@ -34,6 +34,18 @@ std::string FlagName(const std::string& key) {
 }
 
 namespace internal {
+
+nlohmann::json ParseConfigText(const std::string& text, const std::string& file) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text, nullptr, true, /*ignore_comments=*/true);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(file, 0, "", std::string("malformed JSON: ") + e.what());
+  }
+  if (!j.is_object()) throw InputError(file, 0, "", "expected a JSON object of stage sections");
+  return j;
+}
+
 namespace {
 
 nlohmann::json ValueOf(const OptionTable::Ref& ref) {

@@ -19,6 +19,11 @@
 
 namespace mvr::internal {
 
+// The text of a --config file (JSON, comments allowed) as its object of stage sections; a syntax
+// error or anything but an object throws InputError naming the file. The sections are read by the
+// stages' tables (OptionTable::Read).
+nlohmann::json ParseConfigText(const std::string& text, const std::string& file);
+
 // Keeps T of OptionTable::Add deduced from the field alone (so that "auto" sets a std::string).
 template <typename T>
 struct NonDeduced {

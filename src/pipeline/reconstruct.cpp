@@ -20,14 +20,7 @@ namespace {
 
 nlohmann::json LoadConfig(const std::string& path) {
   if (path.empty()) return nlohmann::json::object();
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(ReadFileToString(path), nullptr, true, /*ignore_comments=*/true);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(path, 0, "", std::string("malformed JSON: ") + e.what());
-  }
-  if (!j.is_object()) throw InputError(path, 0, "", "expected a JSON object of stage sections");
-  return j;
+  return internal::ParseConfigText(ReadFileToString(path), path);
 }
 
 Pipeline BuildPipeline(const ReconstructOptions& options) {

@@ -19,6 +19,9 @@ constexpr int64_t kDefaultMaxImagePixels = 150'000'000;
 // formats read are PNG, JPEG, BMP, TIFF and PBM/PGM/PPM (those whose header size is checked).
 BitmapU8 ReadBitmap(const std::string& path, int channels = 0,
                     int64_t max_pixels = kDefaultMaxImagePixels);
+// The same from the file's bytes (all checks as above); `path` is the name errors give.
+BitmapU8 DecodeBitmap(const std::string& bytes, const std::string& path, int channels = 0,
+                      int64_t max_pixels = kDefaultMaxImagePixels);
 // Width and height without decoding the whole image where the format allows; throws InputError.
 void ReadBitmapSize(const std::string& path, int* width, int* height);
 // Writes atomically; the format follows the extension (.png, .jpg). 16-bit PNGs via WriteBitmap16.

@@ -24,5 +24,7 @@ constexpr uint32_t kFeatureFileVersion = 1;
 
 void WriteFeatureFile(const std::string& path, const FeatureSet& features);  // atomic
 FeatureSet ReadFeatureFile(const std::string& path);  // throws InputError naming file and field
+// The same from the file's bytes; `path` is the name errors give.
+FeatureSet ParseFeatureFile(const std::string& bytes, const std::string& path);
 
 }  // namespace mvr

@@ -40,6 +40,8 @@ struct MatchSet {
 
 void WriteMatchFile(const std::string& path, const MatchSet& matches);  // atomic
 MatchSet ReadMatchFile(const std::string& path);  // throws InputError naming file and field
+// The same from the file's bytes; `path` is the name errors give.
+MatchSet ParseMatchFile(const std::string& bytes, const std::string& path);
 
 // COLMAP's raw match list, the input of `colmap matches_importer --match_type raw`: per pair a line
 // "NAME1 NAME2", then one line "IDX1 IDX2" per match (0-based keypoint indices), and a blank line
