@@ -2,7 +2,9 @@
 # Installs what is missing, builds, and runs the whole test suite:
 #   1. Release build, every ctest label (unit, accuracy, colmap, stress, fault);
 #   2. ASan+UBSan build, the unit tests;
-#   3. clang-format check of every C++ file.
+#   3. clang-format check of every C++ file;
+#   4. the fuzz build (clang, libFuzzer): every parser's fuzz target for MVR_FUZZ_SECONDS seconds
+#      (default 20; 0 skips it), scripts/fuzz.sh.
 # Usage: scripts/test.sh [--no-sanitize] [ctest args...]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -40,5 +42,10 @@ if [ "$SANITIZE" = 1 ]; then
   echo "== unit tests under sanitizers"
   (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
      ctest -j "$JOBS" -L unit --no-tests=error --output-on-failure --timeout 900)
+fi
+FUZZ_SECONDS=${MVR_FUZZ_SECONDS:-20}
+if [ "$FUZZ_SECONDS" != 0 ]; then
+  echo "== fuzz build and a bounded run of every fuzz target (ctest -L fuzz)"
+  ./scripts/fuzz.sh "$FUZZ_SECONDS"
 fi
 echo "== all tests passed in $(( $(date +%s) - start )) s"

@@ -146,7 +146,9 @@ cv::Mat DecodeBytes(const std::string& bytes, const std::string& path, int flags
   if (!HeaderSize(bytes, &w, &h)) {
     throw InputError(path, "not an image mvrecon reads (PNG, JPEG, BMP, TIFF, PBM/PGM/PPM)");
   }
-  if (max_pixels > 0 && w * h > max_pixels) {
+  // w * h in 64 bits can overflow (a PNG header holds two 32-bit sizes, a PBM header any digits):
+  // compared by division.
+  if (max_pixels > 0 && w > 0 && h > 0 && w > max_pixels / h) {
     throw InputError(path, 0, "size",
                      fmt::format("the header claims {} x {} pixels, over the limit of {} "
                                  "pixels (max_image_pixels); image not read",

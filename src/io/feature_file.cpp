@@ -102,7 +102,8 @@ FeatureSet ParseFeatureFile(const std::string& buf, const std::string& path) {
     pos += 20;
   }
   f.descriptors.resize(dim ? n : 0, dim);
-  if (dim) std::memcpy(f.descriptors.data(), buf.data() + pos, static_cast<size_t>(n) * dim);
+  // No keypoints: no descriptor data (data() may be null), whatever the length says.
+  if (dim && n) std::memcpy(f.descriptors.data(), buf.data() + pos, static_cast<size_t>(n) * dim);
   return f;
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "mvr/core/error.h"
@@ -176,9 +177,16 @@ PlyData ReadPly(const std::string& path) {
         fail("format", "unknown format '" + t[1] + "'");
       have_format = true;
     } else if (t[0] == "element") {
-      uint64_t count;
+      uint64_t count = 0;
       if (t.size() < 3 || !ParseUint64(t[2], &count))
         fail("element", "expected 'element NAME COUNT'");
+      // One list of vertices and one of faces: a second would replace the first half-way (its
+      // vertices without the normals or colours of the first).
+      for (const PlyElement& el : elements) {
+        if (el.name == t[1] && (el.name == "vertex" || el.name == "face")) {
+          fail("element", "a second '" + t[1] + "' element");
+        }
+      }
       elements.push_back({t[1], count, {}});
     } else if (t[0] == "property") {
       if (elements.empty()) fail("property", "property before any element");
@@ -269,6 +277,9 @@ PlyData ReadPly(const std::string& path) {
     }
     if (is_face && el.count > (1ull << 31))
       throw InputError(path, 0, "element face", "too many faces");
+    // An element without properties has nothing to read, however many it claims (the count
+    // check above cannot bound it: it takes no bytes).
+    if (el.properties.empty()) continue;
     std::vector<double> values(el.properties.size());
     std::vector<int> list;
     for (uint64_t k = 0; k < el.count; ++k) {
@@ -278,10 +289,19 @@ PlyData ReadPly(const std::string& path) {
         const PlyProperty& prop = el.properties[p];
         if (prop.is_list) {
           const double count = reader.Read(prop.count_type, where + "." + prop.name);
-          if (count < 0 || count > 1024) reader.Fail(where + "." + prop.name, "bad list length");
+          // Negated, so that nan fails too.
+          if (!(count >= 0 && count <= 1024)) {
+            reader.Fail(where + "." + prop.name, "bad list length");
+          }
           for (int c = 0; c < static_cast<int>(count); ++c) {
             const double v = reader.Read(prop.type, where + "." + prop.name);
-            if (static_cast<int>(p) == iface) list.push_back(static_cast<int>(v));
+            if (static_cast<int>(p) != iface) continue;
+            // Checked before the conversion: a double outside int's range does not convert.
+            if (!(v >= 0 && v <= std::numeric_limits<int>::max() && v == std::floor(v))) {
+              reader.Fail(where + "." + prop.name,
+                          "vertex index " + std::to_string(v) + " is not a vertex");
+            }
+            list.push_back(static_cast<int>(v));
           }
         } else {
           values[p] = reader.Read(prop.type, where + "." + prop.name);
@@ -294,6 +314,11 @@ PlyData ReadPly(const std::string& path) {
           if (i >= 0 && !std::isfinite(values[i])) {
             reader.Fail(where + "." + el.properties[i].name,
                         "not a finite number (" + std::to_string(values[i]) + ")");
+          }
+          // Vertices are kept as float: a double beyond its range would become inf.
+          if (i >= 0 && std::abs(values[i]) > std::numeric_limits<float>::max()) {
+            reader.Fail(where + "." + el.properties[i].name,
+                        "out of the float range (" + std::to_string(values[i]) + ")");
           }
         }
         data.vertices[k] = Eigen::Vector3f(values[ix], values[iy], values[iz]);

@@ -39,7 +39,8 @@ nlohmann::json ParseConfigText(const std::string& text, const std::string& file)
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text, nullptr, true, /*ignore_comments=*/true);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for a number beyond double's range ("1e400").
     throw InputError(file, 0, "", std::string("malformed JSON: ") + e.what());
   }
   if (!j.is_object()) throw InputError(file, 0, "", "expected a JSON object of stage sections");

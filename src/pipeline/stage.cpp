@@ -70,17 +70,35 @@ std::string StampText(nlohmann::json head, const std::vector<StageOutputRecord>&
   return text;
 }
 
+// A recorded path is one the stage can have written: relative, below its folder. The runner
+// removes recorded files that a later run no longer makes, so an edited stamp naming
+// "../../somewhere" or "/home/..." must not be taken as mvrecon's.
+bool IsOutputPath(const std::string& path) {
+  const fs::path p(path);
+  if (path.empty() || p.is_absolute() || p.has_root_name()) return false;
+  for (const fs::path& part : p) {
+    if (part == ".." || part == ".") return false;
+  }
+  return true;
+}
+
 // Throws nlohmann::json exceptions or std::invalid_argument for a malformed list.
 std::vector<StageOutputRecord> OutputsFromJson(const nlohmann::json& a) {
+  if (!a.is_array()) throw std::invalid_argument("outputs is not a list");
   std::vector<StageOutputRecord> outputs;
   for (const nlohmann::json& o : a) {
     StageOutputRecord r;
     r.path = o.at("path").get<std::string>();
+    if (!IsOutputPath(r.path)) {
+      throw std::invalid_argument("output path \"" + r.path + "\" is not below the stage's folder");
+    }
+    // get<uint64_t>() of a negative or fractional number would convert it, or be undefined.
+    if (!o.at("size").is_number_unsigned()) throw std::invalid_argument("bad output size");
     r.size = o.at("size").get<uint64_t>();
     const std::string hash = o.at("hash").get<std::string>();
     size_t used = 0;
     r.hash = std::stoull(hash, &used, 16);
-    if (used != hash.size() || r.path.empty()) throw std::invalid_argument("bad output record");
+    if (used != hash.size()) throw std::invalid_argument("bad output record");
     outputs.push_back(r);
   }
   return outputs;
@@ -116,6 +134,9 @@ StageStamp ReadStageStampFile(const std::string& output_dir) {
     if (!j.is_object()) throw std::invalid_argument("not a JSON object");
     if (j.value("state", "") == "running") {
       stamp.state = StageStamp::State::kRunning;
+      if (j.contains("started_ns") && !j.at("started_ns").is_number_integer()) {
+        throw std::invalid_argument("started_ns is not an integer");
+      }
       stamp.started_ns = j.value("started_ns", int64_t{0});
     } else {
       stamp.key = j.at("key").get<std::string>();

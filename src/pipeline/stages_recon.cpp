@@ -34,7 +34,7 @@ nlohmann::json ReadManifest(const Workspace& ws) {
   try {
     nlohmann::json j = nlohmann::json::parse(ReadFileToString(ws.ManifestPath()));
     return j.is_object() ? j : nlohmann::json::object();
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw InputError(ws.ManifestPath(), 0, "", std::string("malformed JSON: ") + e.what());
   }
 }

@@ -208,6 +208,9 @@ nlohmann::json ParseJsonText(const std::string& text, const std::string& file) {
     const size_t pos = what.find("syntax error");
     throw InputError(file, line, "",
                      "invalid JSON: " + (pos != std::string::npos ? what.substr(pos) : what));
+  } catch (const nlohmann::json::exception& e) {
+    // Not a parse_error: a number beyond double's range ("1e400", out_of_range.406).
+    throw InputError(file, 0, "", std::string("invalid JSON: ") + e.what());
   }
 }
 

@@ -20,6 +20,8 @@ namespace {
 using synth::JsonValue;
 
 constexpr double kPi = 3.14159265358979323846;
+// The most triangles one generated shape (sphere, torus, plane, heightfield, lathe) may have.
+constexpr int64_t kMaxShapeTriangles = 4'000'000;
 
 struct Loader {
   std::string file;
@@ -246,11 +248,21 @@ struct Loader {
 
   TriangleMesh ReadShape(const JsonValue& j) {
     const std::string shape = j["shape"].String();
+    // A few small numbers must not make a mesh of billions of triangles (a sphere of 100000 x
+    // 100000 segments): every generated shape is limited.
+    auto check_triangles = [](const JsonValue& v, int64_t a, int64_t b) {
+      if (2 * a * b > kMaxShapeTriangles) {
+        v.Fail(std::to_string(a) + " x " + std::to_string(b) + " segments make " +
+               std::to_string(2 * a * b) + " triangles, over the limit of " +
+               std::to_string(kMaxShapeTriangles) + " per shape");
+      }
+    };
     auto segments2 = [&](const JsonValue& v, int a, int b) {
       if (!v.Exists()) return Eigen::Vector2i(a, b);
       const Eigen::Vector2d s = v.Vec2();
       if (s.minCoeff() < 1 || s.maxCoeff() > 100000 || s != s.array().floor().matrix())
         v.Fail("expected two positive integers");
+      check_triangles(v, static_cast<int64_t>(s.x()), static_cast<int64_t>(s.y()));
       return Eigen::Vector2i(static_cast<int>(s.x()), static_cast<int>(s.y()));
     };
     auto positive = [](const JsonValue& v) {
@@ -277,6 +289,7 @@ struct Loader {
       const double radius = positive(j["radius"]);
       const int segments = j["segments"].Int(64, 3, 100000);
       const int rings = j["rings"].Int(std::max(2, segments / 2), 2, 100000);
+      check_triangles(j["segments"].Exists() ? j["segments"] : j["rings"], segments, rings);
       return MakeSphere(radius, segments, rings);
     }
     if (shape == "torus") {
@@ -317,6 +330,7 @@ struct Loader {
       for (size_t i = 0; i < profile.size(); ++i)
         if (profile[i].x() < 0) j["profile"].At(i).Fail("the radius must be >= 0");
       const int segments = j["segments"].Int(64, 3, 100000);
+      check_triangles(j["segments"], segments, static_cast<int64_t>(profile.size()));
       return MakeLathe(profile, segments);
     }
     if (shape == "mesh") {

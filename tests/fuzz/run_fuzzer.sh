@@ -11,13 +11,15 @@ name=$(basename "$bin")
 name=${name#fuzz_}
 mkdir -p "$work/corpus/$name" "$work/crashes"
 log="$work/$name.log"
+t0=$(date +%s)
 ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1} UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1} \
   "$bin" -max_total_time="$seconds" -max_len="$max_len" -rss_limit_mb="$rss" \
   -malloc_limit_mb="$malloc" -timeout=10 -print_final_stats=1 \
   -artifact_prefix="$work/crashes/$name-" "$work/corpus/$name" "$seeds" >"$log" 2>&1
 rc=$?
-execs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | tail -1 | awk '{print $2}')
-status=$(grep -E '^#[0-9]+' "$log" | grep ' cov: ' | tail -1)
+elapsed=$(( $(date +%s) - t0 ))
+execs=$(grep -ao 'stat::number_of_executed_units: [0-9]*' "$log" | tail -1 | awk '{print $2}')
+status=$(grep -aE '^#[0-9]+' "$log" | grep -a ' cov: ' | tail -1)
 cov=$(sed -n 's/.* cov: \([0-9]*\).*/\1/p' <<<"$status")
 ft=$(sed -n 's/.* ft: \([0-9]*\).*/\1/p' <<<"$status")
 corp=$(sed -n 's/.* corp: \([0-9]*\/[0-9]*[a-zA-Z]*\).*/\1/p' <<<"$status")
@@ -26,14 +28,14 @@ crashes=0
 artifact=""
 if [ $rc -ne 0 ]; then
   crashes=1
-  artifact=$(grep -o "Test unit written to .*" "$log" | tail -1 | sed 's/Test unit written to //')
+  artifact=$(grep -ao "Test unit written to .*" "$log" | tail -1 | sed 's/Test unit written to //')
 fi
 summary=$(printf 'fuzz %-14s %9s execs in %ss  cov %-6s ft %-6s corpus %-12s crashes %s%s\n' "$name" \
-  "${execs:-?}" "$seconds" "${cov:-?}" "${ft:-?}" "${corp:-?}" "$crashes" \
+  "${execs:-?}" "$elapsed" "${cov:-?}" "${ft:-?}" "${corp:-?}" "$crashes" \
   "${artifact:+ ($artifact)}")
 echo "$summary" | tee "$work/$name.summary"
 if [ $rc -ne 0 ]; then
   echo "--- $log (the finding):"
-  grep -E -A40 '==ERROR|ERROR: libFuzzer|runtime error|^fuzz: |terminate called|Assertion' "$log" | head -60
+  grep -aE -A40 '==ERROR|ERROR: libFuzzer|runtime error|^fuzz: |terminate called|Assertion' "$log" | head -60
 fi
 exit $rc

@@ -92,6 +92,35 @@ TEST(BitmapIo, PixelLimitIsReadFromEveryFormatsHeaderAndCanBeRaised) {
   }
 }
 
+// Found by fuzzing (tests/fuzz/fuzz_image.cpp): width x height of a PNG (two 32-bit sizes) or
+// a PBM header (any digits) overflowed the 64-bit product the limit was compared with.
+TEST(BitmapIo, HeaderSizesWhoseProductOverflowsAreRefused) {
+  test::TempDir dir;
+  const std::string ppm = "P6\n999999999999 999999999999\n255\n" + std::string(12, 'x');
+  for (const std::string& bytes : {PngClaiming(0xFFFFFFFFu, 0xFFFFFFFFu), ppm}) {
+    try {
+      DecodeBitmap(bytes, "huge.img", 0, kDefaultMaxImagePixels);
+      ADD_FAILURE() << "an overflowing header size was decoded";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), "huge.img");
+      EXPECT_EQ(e.field(), "size");
+      EXPECT_NE(std::string(e.what()).find("over the limit"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(BitmapIo, DecodingBytesIsReadingTheFile) {
+  test::TempDir dir;
+  BitmapU8 img(9, 7, 3);
+  for (size_t i = 0; i < img.data.size(); ++i) img.data[i] = static_cast<uint8_t>(i * 11);
+  WriteBitmap(dir.File("a.png"), img);
+  const std::string bytes = ReadFileToString(dir.File("a.png"));
+  EXPECT_EQ(DecodeBitmap(bytes, "a.png", 3).data, ReadBitmap(dir.File("a.png"), 3).data);
+  EXPECT_EQ(DecodeBitmap(bytes, "a.png", 1).data, ReadBitmap(dir.File("a.png"), 1).data);
+  EXPECT_THROW(DecodeBitmap(bytes, "a.png", 3, 9 * 7 - 1), InputError);
+  EXPECT_THROW(DecodeBitmap("", "empty.png"), InputError);
+}
+
 TEST(BitmapIo, TruncatedJpegIsRefusedByName) {
   test::TempDir dir;
   BitmapU8 img(64, 48, 3);

@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include "mvr/core/error.h"
+#include "mvr/core/hash.h"
 #include "mvr/io/atomic_file.h"
 #include "test_support.h"
 
@@ -65,6 +68,23 @@ TEST(FeatureFile, CorruptionIsDetected) {
   version[8] = 9;
   expect_error(version, "version");
   expect_error("", "magic");
+}
+
+// Found by fuzzing (tests/fuzz/fuzz_feature_file.cpp): a file of no keypoints whose descriptor
+// length is not 0 (the writer writes 0 then) copied 0 bytes to a null pointer (undefined; the
+// sanitizer build reports it).
+TEST(FeatureFile, NoKeypointsWithADescriptorLengthReadsAsEmpty) {
+  test::TempDir dir;
+  WriteFeatureFile(dir.File("a.feat"), MakeFeatures(0));
+  std::string bytes = ReadFileToString(dir.File("a.feat"));
+  const uint32_t dim = 128;
+  std::memcpy(&bytes[16], &dim, 4);
+  const uint64_t hash = Hasher().Add(bytes.data(), bytes.size() - 8).Digest();
+  std::memcpy(&bytes[bytes.size() - 8], &hash, 8);
+  const FeatureSet f = ParseFeatureFile(bytes, "a.feat");
+  EXPECT_TRUE(f.keypoints.empty());
+  EXPECT_EQ(f.descriptors.size(), 0);
+  EXPECT_EQ(f.detector, "sift");
 }
 
 }  // namespace

@@ -146,6 +146,61 @@ TEST(Ply, NonFiniteVertexNamesTheElement) {
   }
 }
 
+// Found with the PLY fuzz target (tests/fuzz/fuzz_ply.cpp; the first four while writing it):
+// values that did not fit where they were converted (a face index beyond int, a list length of
+// nan: undefined behaviour, reported by the sanitizer build), a double vertex beyond float's
+// range (read as inf), an element without properties claiming 2^64 - 1 entries (a loop of as
+// many empty reads), and, by the fuzzer, a second vertex element.
+TEST(Ply, ValuesThatDoNotFitTheirTypeAreRefused) {
+  test::TempDir dir;
+  const std::string vertices =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty "
+      "double z\n";
+  const std::string faces = "element face 1\nproperty list float float vertex_indices\n";
+  const std::string points = "end_header\n0 0 0\n1 0 0\n0 1 0\n";
+  struct Case {
+    std::string content, expect;
+  };
+  const std::vector<Case> cases = {
+      {vertices + faces + points + "3 0 1 1e10\n", "vertex_indices: vertex index 10000000000"},
+      {vertices + faces + points + "3 0 1 -1\n", "vertex_indices: vertex index -1"},
+      {vertices + faces + points + "3 0 1 1.5\n", "vertex_indices: vertex index 1.5"},
+      {vertices + faces + points + "nan 0 1 2\n",
+       "element face[0].vertex_indices: bad list length"},
+      {vertices + "end_header\n0 0 0\n1 1e300 0\n0 1 0\n",
+       "element vertex[1].y: out of the float range"},
+  };
+  for (const Case& c : cases) {
+    WriteStringAtomic(dir.File("bad.ply"), c.content);
+    try {
+      ReadPly(dir.File("bad.ply"));
+      ADD_FAILURE() << "no error for: " << c.content;
+    } catch (const InputError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("bad.ply"), std::string::npos) << msg;
+      EXPECT_NE(msg.find(c.expect), std::string::npos) << msg;
+    }
+  }
+  // Two vertex elements, the first with normals: the second's vertices were read with the normal
+  // indices of the first (at index -1 of its values).
+  WriteStringAtomic(dir.File("two.ply"),
+                    "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float "
+                    "y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float "
+                    "nz\nelement vertex 1\nproperty float x\nproperty float y\nproperty float "
+                    "z\nend_header\n0 0 0 0 0 1\n1 1 1\n");
+  try {
+    ReadPly(dir.File("two.ply"));
+    ADD_FAILURE() << "a second vertex element was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("two.ply:10: element: a second 'vertex' element"),
+              std::string::npos)
+        << e.what();
+  }
+  WriteStringAtomic(dir.File("empty_element.ply"),
+                    vertices + "element nothing 18446744073709551615\n" + points);
+  EXPECT_EQ(ReadPly(dir.File("empty_element.ply")).vertices.size(), 3u);
+}
+
 TEST(Ply, CountBeyondTheFileIsRefusedBeforeAllocating) {
   test::TempDir dir;
   // 2^24 vertices claimed (200 MB of floats), 36 bytes given.

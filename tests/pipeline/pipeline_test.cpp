@@ -272,6 +272,24 @@ TEST(StageOptions, ConfigValuesOutOfRangeAreUsageErrorsNamingFileAndField) {
   EXPECT_EQ(e.file(), "");
 }
 
+// Found by fuzzing (tests/fuzz/fuzz_config.cpp, "55e5555"): a number beyond double's range is the
+// JSON library's out_of_range, not its parse_error, and ended `mvrecon` as an uncaught exception.
+TEST(StageOptions, ConfigNumberBeyondDoubleIsAnInputErrorNamingTheFile) {
+  test::TempDir dir;
+  ReconstructOptions o;
+  o.input = test::SourceDir() + "/datasets-synthetic/smoke.json";
+  o.workspace = dir.File("ws");
+  o.config_file = dir.File("c.json");
+  WriteStringAtomic(o.config_file, R"({"features": {"max_features": 1e400}})");
+  try {
+    PlanReconstruction(o);
+    ADD_FAILURE() << "1e400 was read";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), o.config_file);
+    EXPECT_NE(std::string(e.what()).find("number overflow"), std::string::npos) << e.what();
+  }
+}
+
 std::string ReadText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(in), {});
@@ -400,6 +418,43 @@ TEST(Pipeline, OnlyFilesMvreconWroteAreRemoved) {
   f.pipeline.Run(ws, {});
   EXPECT_FALSE(std::filesystem::exists(ws.Path("features/by_option/killed.txt")));
   EXPECT_EQ(ReadText(ws.Path("features/user.txt")), "mine");
+}
+
+// Found while writing the stamp's fuzz target (tests/fuzz/fuzz_stamp.cpp, which now checks it): a
+// record's path was taken as it is, so an edited stamp naming a file outside the stage's folder
+// made the next run delete it as an output of an earlier run.
+TEST(Pipeline, StampRecordsOutsideTheStageFolderAreRefused) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  WriteStringAtomic(ws.Path("user.txt"), "mine");
+  int round = 0;
+  for (const std::string& bad :
+       {std::string("../user.txt"), ws.Path("user.txt"), std::string("sub/../../user.txt")}) {
+    WriteRunningStamp(ws.Path("features"), "features", 0, {{"out.txt", 1, 0}, {bad, 4, 0}});
+    const StageStamp stamp = ReadStageStampFile(ws.Path("features"));
+    EXPECT_EQ(stamp.state, StageStamp::State::kUnreadable) << bad;
+    EXPECT_TRUE(stamp.outputs.empty()) << bad;
+    EXPECT_NE(stamp.problem.find("is not below the stage's folder"), std::string::npos)
+        << stamp.problem;
+    const int runs = f.a;
+    f.sa->set_option("b" + std::to_string(round++));
+    f.pipeline.Run(ws, {});
+    EXPECT_EQ(f.a, runs + 1) << bad;
+    EXPECT_EQ(ReadText(ws.Path("user.txt")), "mine") << bad;
+  }
+  // Sizes that are not byte counts (negative, fractional) make the stamp unreadable too, as
+  // does a non-integer start time.
+  for (
+      const char* text :
+      {R"({"stage": "features", "key": "ab", "outputs": [{"path": "out.txt", "size": -1, "hash": "0"}]})",
+       R"({"stage": "features", "key": "ab", "outputs": [{"path": "out.txt", "size": 1.5, "hash": "0"}]})",
+       R"({"stage": "features", "state": "running", "started_ns": 1e300, "outputs": []})"}) {
+    WriteStringAtomic(ws.Path("features/stamp.json"), text);
+    EXPECT_EQ(ReadStageStampFile(ws.Path("features")).state, StageStamp::State::kUnreadable)
+        << text;
+  }
 }
 
 }  // namespace

@@ -44,6 +44,31 @@ std::string ParseError(const std::string& json) {
   return "";
 }
 
+// Found with the fuzz targets (tests/fuzz/fuzz_scene.cpp): a number beyond double's range is the
+// JSON library's out_of_range, not its parse_error, and left the reader as an uncaught exception.
+TEST(SceneFile, NumberBeyondDoubleIsAnInputError) {
+  const std::string e = ParseError(Edit(R"("focal": 60)", R"("focal": 1e400)"));
+  EXPECT_NE(e.find("dir/test.json"), std::string::npos) << e;
+  EXPECT_NE(e.find("number overflow"), std::string::npos) << e;
+}
+
+// Found with the scene's fuzz target: a sphere of 100000 x 100000 segments (within each field's
+// range) asked for 2e10 triangles from a few bytes of JSON.
+TEST(SceneFile, GeneratedShapesAreLimitedInTriangles) {
+  std::string e = ParseError(Edit(R"("radius": 0.5,)", R"("radius": 0.5, "segments": 100000,)"));
+  EXPECT_NE(e.find("objects[1].segments: 100000 x 50000 segments make 10000000000 triangles, "
+                   "over the limit of 4000000 per shape"),
+            std::string::npos)
+      << e;
+  e = ParseError(Edit(R"("size": [10, 10]})", R"("size": [10, 10], "segments": [3000, 1000]})"));
+  EXPECT_NE(e.find("objects[0].segments: 3000 x 1000 segments make 6000000 triangles"),
+            std::string::npos)
+      << e;
+  // Within the limit: read.
+  EXPECT_EQ(
+      ParseError(Edit(R"("size": [10, 10]})", R"("size": [10, 10], "segments": [200, 100]})")), "");
+}
+
 TEST(SceneFile, MinimalSceneParses) {
   const SceneDescription s = ParseScene(kMinimal, "dir/test.json");
   EXPECT_EQ(s.name, "mini");
