@@ -15,8 +15,12 @@ t0=$(date +%s)
 ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1} UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1} \
   "$bin" -max_total_time="$seconds" -max_len="$max_len" -rss_limit_mb="$rss" \
   -malloc_limit_mb="$malloc" -timeout=10 -print_final_stats=1 \
-  -artifact_prefix="$work/crashes/$name-" "$work/corpus/$name" "$seeds" >"$log" 2>&1
+  -artifact_prefix="$work/crashes/$name-" "$work/corpus/$name" "$seeds" >"$log" 2>&1 &
+pid=$!
+wait $pid
 rc=$?
+# The target's scratch folder (fuzz_support.h), which a crash leaves behind.
+rm -rf "/dev/shm/mvr-fuzz-$pid" "/tmp/mvr-fuzz-$pid"
 elapsed=$(( $(date +%s) - t0 ))
 execs=$(grep -ao 'stat::number_of_executed_units: [0-9]*' "$log" | tail -1 | awk '{print $2}')
 status=$(grep -aE '^#[0-9]+' "$log" | grep -a ' cov: ' | tail -1)
