@@ -420,9 +420,9 @@ TEST(Pipeline, OnlyFilesMvreconWroteAreRemoved) {
   EXPECT_EQ(ReadText(ws.Path("features/user.txt")), "mine");
 }
 
-// Found while writing the stamp's fuzz target (tests/fuzz/fuzz_stamp.cpp, which now checks it): a
-// record's path was taken as it is, so an edited stamp naming a file outside the stage's folder
-// made the next run delete it as an output of an earlier run.
+// Found by fuzzing the stamp reader (tests/fuzz/fuzz_stamp.cpp checks every record; the reader
+// before this fix gave it "/a.feat"): a record's path was taken as it is, so an edited stamp
+// naming a file outside the stage's folder made the next run delete it as an earlier output.
 TEST(Pipeline, StampRecordsOutsideTheStageFolderAreRefused) {
   test::TempDir dir;
   Workspace ws(dir.path());
