@@ -96,6 +96,18 @@ Workspace ResolveWorkspace(const ReconstructOptions& options) {
     }
     in.kind = InputKind::kFolder;
     in.source = dir.string();
+    // A bare name that is both a folder here and a built-in scene: the folder wins, said aloud.
+    if (options.input.find('/') == std::string::npos) {
+      try {
+        const std::string scene = ResolveSceneFile(options.input);
+        LogWarning(
+            "{}: taking the folder {}, not the built-in scene {} of the same name (give "
+            "the scene's path to use it)",
+            options.input, dir.string(), fs::absolute(scene).string());
+      } catch (const std::exception&) {
+        // No scene of that name: nothing to mix up.
+      }
+    }
     if (!options.masks_dir.empty()) in.masks_dir = fs::absolute(options.masks_dir).string();
   } else {
     in = WorkspaceInput::Below((fs::path(options.workspace) / "scene").string());

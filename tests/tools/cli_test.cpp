@@ -25,6 +25,31 @@ TEST(Cli, HelpAndUsageErrors) {
   EXPECT_EQ(test::RunCommand(Mvrecon("compare-models onlyone"), &out), 2) << out;
 }
 
+// A bare INPUT that is a folder here and also a built-in scene's name: the folder is used, and
+// the run says so.
+TEST(Cli, AFolderNamedLikeABuiltInSceneIsUsedWithAWarning) {
+  test::TempDir dir;
+  for (const char* name : {"a.png", "b.png"}) {
+    WriteBitmap(dir.File("smoke/") + name, BitmapU8(64, 48, 1, 128));
+  }
+  std::string out;
+  ASSERT_EQ(test::RunCommand("cd " + dir.path() + " && " +
+                                 Mvrecon("plan smoke --out " + dir.File("ws") + " 2>&1"),
+                             &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("smoke: taking the folder " + dir.File("smoke") + ", not the built-in scene"),
+            std::string::npos)
+      << out;
+  // A folder without a scene of its name: no warning.
+  ASSERT_EQ(test::RunCommand("cd " + dir.path() + " && mv smoke mine && " +
+                                 Mvrecon("plan mine --out " + dir.File("ws2") + " 2>&1"),
+                             &out),
+            0)
+      << out;
+  EXPECT_EQ(out.find("not the built-in scene"), std::string::npos) << out;
+}
+
 // One declaration per stage option gives the reference, the config key and the per-stage tool's
 // flag, with the stage's default.
 TEST(Cli, StageOptionsAreDeclaredOnceWithOneSpelling) {
