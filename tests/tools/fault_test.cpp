@@ -256,18 +256,25 @@ bool RunAndKill(const std::string& command, double seconds) {
   return true;
 }
 
+// The smoke scene rendered into dir/scene without its gt/ (so that no stage spends its time
+// scoring): a folder input; returns its path.
+std::string RenderSmokeWithoutTruth(const test::TempDir& dir) {
+  const std::string scene = dir.File("scene");
+  std::string out;
+  EXPECT_EQ(test::RunCommand(Mvrecon("-q render " + SmokeScene() + " --out " + scene), &out), 0)
+      << out;
+  fs::remove_all(scene + "/gt");
+  return scene;
+}
+
 TEST(Fault, KilledAtTwentyPointsEveryRerunGivesTheUninterruptedOutputs) {
   test::TempDir dir;
   std::string out;
-  // The input once (rendering is not a stage of a folder's run; without gt/ no stage spends its
-  // time scoring), then an uninterrupted run of every stage: features, matching, sparse, stereo
-  // (two pairs of the model) and the hull. One thread: the sparse stage's multi-threaded sums
-  // (bundle adjustment) run in a thread-dependent order, and two-thread runs differ from each
-  // other in the last digits of the poses.
-  const std::string scene = dir.File("scene");
-  ASSERT_EQ(test::RunCommand(Mvrecon("-q render " + SmokeScene() + " --out " + scene), &out), 0)
-      << out;
-  fs::remove_all(scene + "/gt");
+  // The input once (rendering is not a stage of a folder's run), then an uninterrupted run of
+  // every stage: features, matching, sparse, stereo (two pairs of the model) and the hull. One
+  // thread: the sparse stage's multi-threaded sums (bundle adjustment) run in a thread-dependent
+  // order, and two-thread runs differ from each other in the last digits of the poses.
+  const std::string scene = RenderSmokeWithoutTruth(dir);
   const std::string config = dir.File("config.json");
   WriteStringAtomic(
       config, R"({"stereo": {"pairs": "model", "max_pairs": 2}, "hull": {"resolution": 64}})");
@@ -327,10 +334,7 @@ TEST(Fault, KilledAtTwentyPointsEveryRerunGivesTheUninterruptedOutputs) {
 TEST(Fault, OneAndTwoThreadsGiveTheSameFeaturesMatchesAndModel) {
   test::TempDir dir;
   std::string out;
-  const std::string scene = dir.File("scene");
-  ASSERT_EQ(test::RunCommand(Mvrecon("-q render " + SmokeScene() + " --out " + scene), &out), 0)
-      << out;
-  fs::remove_all(scene + "/gt");
+  const std::string scene = RenderSmokeWithoutTruth(dir);
   const std::string one = dir.File("one"), two = dir.File("two");
   for (const auto& [ws, threads] : {std::pair<std::string, int>{one, 1}, {two, 2}}) {
     ASSERT_EQ(test::RunCommand(Mvrecon("-q reconstruct " + scene + " --out " + ws +
