@@ -316,8 +316,12 @@ class SparseStage : public Stage {
              "Start new models from the images left over (sparse/1, ...)")
         .Add("final_ba_min_track_length", &m.final_ba_min_track_length,
              "The final adjustments take the poses from tracks of at least this many images "
-             "(2: every point)");
+             "(2: every point)")
+        .Add("two_view_tracks", &two_view_tracks_,
+             "Also triangulate tracks seen in only two images (unconfirmed matches; off as in "
+             "COLMAP; the initial pair's points are kept either way)");
     c.ReadOptions(table_);
+    m.triangulation.ignore_two_view_tracks = !two_view_tracks_;
     MVR_CHECK(ParseMapperType(mapper_, &options_.mapper_type));  // one of the declared choices
     m.local_ba_mode = local_ba_ == "new_image"
                           ? IncrementalMapperOptions::LocalBAMode::kNewImage
@@ -420,6 +424,7 @@ class SparseStage : public Stage {
   std::string mapper_;
   std::string known_poses_;
   std::string local_ba_;
+  bool two_view_tracks_ = false;
   OptionTable table_{"sparse"};
 };
 

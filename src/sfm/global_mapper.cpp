@@ -498,7 +498,12 @@ class GlobalModelBuilder {
           track.push_back(*el);
         }
       }
-      if (track.size() >= 2 && p.points[k].allFinite()) rec_.AddPoint3D(p.points[k], track);
+      // Two-view tracks help place the cameras; as points they are left out like the
+      // triangulator's (TriangulationOptions::ignore_two_view_tracks).
+      const size_t min_size = o_.triangulation.ignore_two_view_tracks ? 3 : 2;
+      if (track.size() >= min_size && p.points[k].allFinite()) {
+        rec_.AddPoint3D(p.points[k], track);
+      }
     }
   }
 

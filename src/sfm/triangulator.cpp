@@ -281,6 +281,7 @@ TriangulationStats Triangulator::TriangulateImage(image_t image_id) {
       continue;
     }
     // Otherwise a new point from the track's free keypoints in registered images.
+    if (options_.ignore_two_view_tracks && tracks.TrackLength(t) < 3) continue;
     free.clear();
     free.push_back({image_id, idx});
     CollectFree(t, image_id, &free);
@@ -380,6 +381,7 @@ TriangulationStats Triangulator::Retriangulate() {
   const FeatureTracks& tracks = graph_.tracks();
   std::vector<TrackElement> free;
   for (track_t t = 0; t < tracks.NumTracks(); ++t) {
+    if (options_.ignore_two_view_tracks && tracks.TrackLength(t) < 3) continue;
     free.clear();
     CollectFree(t, kInvalidImageId, &free);
     if (free.size() < 2) continue;

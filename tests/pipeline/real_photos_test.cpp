@@ -36,7 +36,10 @@ TEST(RealPhotos, TumOfficeFramesRegisterAsAccuratelyAsColmap) {
   EXPECT_LT(c.rotation_error_deg.median, 0.55);
   EXPECT_LT(c.center_error_rel.median, 0.004);
   EXPECT_LT(model.ComputeMeanReprojectionError(), 0.6);
-  EXPECT_GT(model.NumPoints3D(), 2000u);
+  // Points of three or more views only (two-view tracks are not triangulated, as in COLMAP,
+  // which keeps about 1,800 points of 4.05 views here).
+  EXPECT_GT(model.NumPoints3D(), 1400u);
+  EXPECT_GT(model.ComputeMeanTrackLength(), 3.8);
 }
 
 }  // namespace

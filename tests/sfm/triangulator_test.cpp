@@ -91,7 +91,13 @@ TEST(Triangulator, TriangulatesRegisteredImagesWithinTheNoise) {
     total += triangulator.TriangulateImage(id);
   }
   f.rec.Validate();
-  EXPECT_GT(total.num_created, 800u);
+  // A point for (almost) every track of three or more images (two-view tracks are left out).
+  size_t long_tracks = 0;
+  for (track_t t = 0; t < f.graph.tracks().NumTracks(); ++t) {
+    long_tracks += f.graph.tracks().TrackLength(t) >= 3;
+  }
+  ASSERT_GT(long_tracks, 250u);
+  EXPECT_GT(total.num_created, 0.95 * long_tracks);
   // Each point's observations lie in one track.
   for (const auto& [pid, point] : f.rec.Points3D()) {
     const track_t t = f.graph.tracks().TrackOf(point.track[0].image_id, point.track[0].point2D_idx);
@@ -109,6 +115,36 @@ TEST(Triangulator, TriangulatesRegisteredImagesWithinTheNoise) {
   const TriangulationStats again = triangulator.Retriangulate();
   EXPECT_LE(f.rec.NumPoints3D(), before + again.num_created);
   f.rec.Validate();
+}
+
+TEST(Triangulator, LeavesTwoViewTracksOutUnlessAsked) {
+  const Reconstruction gt = test::MakeOrbitGroundTruth(8, 1500, 500, 640, 480, 3);
+  test::GraphFixture f(gt);
+  const FeatureTracks& tracks = f.graph.tracks();
+  size_t two_view = 0;
+  for (track_t t = 0; t < tracks.NumTracks(); ++t) two_view += tracks.TrackLength(t) == 2;
+  ASSERT_GT(two_view, 20u);  // the fixture has tracks that only two images see
+  for (image_t id = 1; id <= 8; ++id) f.RegisterAtTruth(id);
+  const auto count_two_view_points = [&](const Reconstruction& rec) {
+    size_t n = 0;
+    for (const auto& [pid, p] : rec.Points3D()) {
+      n += tracks.TrackLength(tracks.TrackOf(p.track[0].image_id, p.track[0].point2D_idx)) == 2;
+    }
+    return n;
+  };
+  Reconstruction with = f.rec;
+  Triangulator skipping(f.graph, &f.rec, {});
+  for (image_t id = 1; id <= 8; ++id) skipping.TriangulateImage(id);
+  skipping.Retriangulate();
+  EXPECT_GT(f.rec.NumPoints3D(), 200u);
+  EXPECT_EQ(count_two_view_points(f.rec), 0u);
+  TriangulationOptions keep;
+  keep.ignore_two_view_tracks = false;
+  Triangulator keeping(f.graph, &with, keep);
+  for (image_t id = 1; id <= 8; ++id) keeping.TriangulateImage(id);
+  keeping.Retriangulate();
+  EXPECT_GT(count_two_view_points(with), two_view / 2);
+  EXPECT_EQ(with.NumPoints3D() - count_two_view_points(with), f.rec.NumPoints3D());
 }
 
 TEST(Triangulator, MergesDuplicatesOfOnePointOnly) {

@@ -25,6 +25,11 @@ struct TriangulationOptions {
   double complete_max_error = 4.0;  // pixels: completing a point with a free keypoint
   int max_ransac_views = 12;        // tracks with more views are sampled for outlier views
   int refine_iterations = 10;       // Gauss-Newton iterations on the point after the DLT
+  // New points only from tracks of three or more images: a match that no third view confirms
+  // is where most wrong matches that survive verification live, and its point can never help
+  // register another image (COLMAP's ignore_two_view_tracks). The initial pair's points are
+  // kept regardless, so a two-image set still has a model.
+  bool ignore_two_view_tracks = true;
   void Check() const;
 };
 
@@ -72,14 +77,15 @@ class Triangulator {
 
   // After `image_id` was registered: for every keypoint of it without a point, continue the best
   // existing point of its track (then complete that point), or create a new point from the
-  // track's free keypoints in registered images.
+  // track's free keypoints in registered images (not from a two-view track, see the options).
   TriangulationStats TriangulateImage(image_t image_id);
   // Adds the free keypoints of the points' tracks (in registered images) that fit the points.
   TriangulationStats CompleteTracks(const std::vector<point3D_t>& point_ids);
   // Merges points of one track whose merged position fits all their observations.
   TriangulationStats MergeTracks(const std::vector<point3D_t>& point_ids);
   // After a global bundle adjustment: completes and merges every point, then triangulates every
-  // track that still has at least two free keypoints in registered images.
+  // track that still has at least two free keypoints in registered images (and, with
+  // ignore_two_view_tracks, at least three images in all).
   TriangulationStats Retriangulate();
 
   // Merges two points of one track if the merged position fits every observation; returns the
