@@ -129,18 +129,15 @@ std::string MatchingSummary::ToJson() const {
   return j.dump(2) + "\n";
 }
 
-MatchSet MatchFeatureSets(const std::vector<std::string>& names,
-                          const std::vector<FeatureSet>& features, const MatchingOptions& options,
-                          MatchingSummary* summary_out) {
-  options.Check();
-  MVR_CHECK(names.size() == features.size());
-  Timer timer;
-  const int n = static_cast<int>(names.size());
-  MatchingSummary summary;
-  summary.num_images = n;
-  summary.kernel = BruteForceKernelName();
+namespace {
+
+// The cameras of the verification: the given intrinsics (one for all images or one per image,
+// the image size from the features where the camera has none), or a guess from the image size
+// (the keypoints' extent when the size is unknown too).
+std::vector<Camera> ResolveCameras(const std::vector<FeatureSet>& features,
+                                   const MatchingOptions& options) {
+  const int n = static_cast<int>(features.size());
   const bool calibrated = !options.cameras.empty();
-  summary.calibrated = calibrated;
   if (calibrated && options.cameras.size() != 1 && static_cast<int>(options.cameras.size()) != n) {
     throw OptionError(
         "matching.cameras",
@@ -165,38 +162,114 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
       cameras[i] = GuessCamera(w, h);
     }
   }
+  return cameras;
+}
 
-  std::vector<const FeatureDescriptors*> descriptors(n);
-  for (int i = 0; i < n; ++i) descriptors[i] = &features[i].descriptors;
-  const std::vector<SelectedPair> pairs =
-      SelectImagePairs(names, descriptors, options.pairs, &summary.pair_selection);
+// What matching one pair cost and used (per pair, summed into the summary afterwards).
+struct PairRun {
+  bool ok = false;
+  std::string error;
+  double seconds_matching = 0.0;
+  double seconds_verification = 0.0;
+  MatcherType matcher = MatcherType::kBruteForce;
+};
 
-  // FLANN forests are built once per image, on first use.
-  std::vector<std::unique_ptr<FlannDescriptorIndex>> flann(n);
-  std::unique_ptr<std::once_flag[]> flann_once(new std::once_flag[n]);
-  auto flann_index = [&](int i) {
-    std::call_once(flann_once[i], [&] {
-      flann[i] = std::make_unique<FlannDescriptorIndex>(features[i].descriptors, options.matcher);
-    });
-    return flann[i].get();
-  };
+// Matches and verifies pairs of one image set, from any thread. Holds what pairs share, built
+// per image on first use: FLANN forests and the guided matching's prescreen subsets.
+class PairMatcher {
+ public:
+  PairMatcher(const std::vector<std::string>& names, const std::vector<FeatureSet>& features,
+              const MatchingOptions& options)
+      : names_(names),
+        features_(features),
+        options_(options),
+        cameras_(ResolveCameras(features, options)),
+        calibrated_(!options.cameras.empty()),
+        flann_(features.size()),
+        flann_once_(new std::once_flag[features.size()]),
+        prescreen_(features.size()),
+        prescreen_once_(new std::once_flag[features.size()]) {}
 
-  // Guided matching: per image (on first use) the prescreen subset, its strongest features (ties
-  // by index), and the descriptors in the guided matcher's form.
-  const int prescreen = options.guided_prescreen_features;
-  struct Prescreen {
+  // Fills `out` (ids, geometry, raw matches if kept) and `run`; an inconsistent feature set
+  // leaves run->ok false with the error.
+  void Match(ImagePair ids, ImagePairMatches* out, PairRun* run) {
+    const int i = static_cast<int>(ids.image_id1) - 1, j = static_cast<int>(ids.image_id2) - 1;
+    try {
+      CheckFeatureSets(i, j);
+      TwoViewGeometryOptions vo = options_.verification;
+      vo.random_seed = PairSeed(options_.verification.random_seed, ids.image_id1, ids.image_id2);
+      out->image_id1 = ids.image_id1;
+      out->image_id2 = ids.image_id2;
+      TwoViewGeometryReport report;
+      FeatureMatches raw;
+      bool have_raw = false;
+      if (UsesPrescreen(i, j) && Prescreen(i, j, vo, out, &raw, &have_raw, run)) {
+        // The prescreen rejected the pair: its geometry and matches are the result.
+      } else {
+        if (!have_raw) raw = BruteForceOrFlann(i, j, run);
+        Timer t;
+        out->geometry =
+            EstimateTwoViewGeometry(cameras_[i], cameras_[j], calibrated_, features_[i].keypoints,
+                                    features_[j].keypoints, raw, vo, &report);
+        run->seconds_verification += t.ElapsedSeconds();
+      }
+      LogDebug(
+          "{} {}: {} matches, inliers F {} E {} H {} (trials {} {} {}), parallax {:.4f} -> {} "
+          "with {} inliers",
+          names_[i], names_[j], raw.size(), report.num_inliers_F, report.num_inliers_E,
+          report.num_inliers_H, report.num_trials_F, report.num_trials_E, report.num_trials_H,
+          report.planar_parallax, TwoViewConfigName(out->geometry.config),
+          out->geometry.inlier_matches.size());
+      if (options_.keep_raw_matches) out->raw_matches = std::move(raw);
+      run->ok = true;
+    } catch (const std::exception& e) {
+      run->error = e.what();
+    }
+  }
+
+  bool calibrated() const { return calibrated_; }
+  int num_prescreened() const { return num_prescreened_.load(); }
+  int num_prescreen_failed() const { return num_prescreen_failed_.load(); }
+  int num_guided() const { return num_guided_.load(); }
+
+ private:
+  struct PrescreenSet {
     std::vector<int> index;  // into the image's features, ascending
     FeatureDescriptors descriptors;
     std::unique_ptr<internal::GuidedDescriptors> guided;
   };
-  std::vector<Prescreen> pre(n);
-  std::unique_ptr<std::once_flag[]> pre_once(new std::once_flag[n]);
-  auto prescreen_of = [&](int i) -> const Prescreen& {
-    std::call_once(pre_once[i], [&] {
-      const FeatureSet& f = features[i];
+
+  void CheckFeatureSets(int i, int j) const {
+    const FeatureSet& a = features_[i];
+    const FeatureSet& b = features_[j];
+    if (a.descriptors.rows() != static_cast<Eigen::Index>(a.keypoints.size()) ||
+        b.descriptors.rows() != static_cast<Eigen::Index>(b.keypoints.size())) {
+      throw InputError(names_[a.descriptors.rows() != Eigen::Index(a.keypoints.size()) ? i : j],
+                       "number of descriptors differs from the number of keypoints");
+    }
+    if (a.descriptors.rows() > 0 && b.descriptors.rows() > 0 &&
+        a.descriptors.cols() != b.descriptors.cols()) {
+      throw InputError(
+          names_[j], fmt::format("descriptor length {} differs from {}'s {}", b.descriptors.cols(),
+                                 names_[i], a.descriptors.cols()));
+    }
+  }
+
+  // Guided matching pays off only where both images have many more features than the prescreen.
+  bool UsesPrescreen(int i, int j) const {
+    const size_t k = static_cast<size_t>(options_.guided_prescreen_features);
+    return k > 0 && features_[i].keypoints.size() > 2 * k && features_[j].keypoints.size() > 2 * k;
+  }
+
+  // The image's strongest features (ties by index) and its descriptors in the guided matcher's
+  // form.
+  const PrescreenSet& PrescreenOf(int i) {
+    std::call_once(prescreen_once_[i], [&] {
+      const FeatureSet& f = features_[i];
       std::vector<int> idx(f.keypoints.size());
       std::iota(idx.begin(), idx.end(), 0);
-      const size_t k = std::min(idx.size(), static_cast<size_t>(prescreen));
+      const size_t k =
+          std::min(idx.size(), static_cast<size_t>(options_.guided_prescreen_features));
       std::partial_sort(idx.begin(), idx.begin() + k, idx.end(), [&](int x, int y) {
         const Keypoint &a = f.keypoints[x], &b = f.keypoints[y];
         if (a.response != b.response) return a.response > b.response;
@@ -204,152 +277,198 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
       });
       idx.resize(k);
       std::sort(idx.begin(), idx.end());
-      pre[i].descriptors.resize(static_cast<Eigen::Index>(k), f.descriptors.cols());
+      PrescreenSet& p = prescreen_[i];
+      p.descriptors.resize(static_cast<Eigen::Index>(k), f.descriptors.cols());
       for (size_t r = 0; r < k; ++r) {
-        pre[i].descriptors.row(static_cast<Eigen::Index>(r)) = f.descriptors.row(idx[r]);
+        p.descriptors.row(static_cast<Eigen::Index>(r)) = f.descriptors.row(idx[r]);
       }
-      pre[i].index = std::move(idx);
-      pre[i].guided = std::make_unique<internal::GuidedDescriptors>(f.descriptors);
+      p.index = std::move(idx);
+      p.guided = std::make_unique<internal::GuidedDescriptors>(f.descriptors);
     });
-    return pre[i];
-  };
-  std::atomic<int> num_prescreened{0}, num_prescreen_failed{0}, num_guided{0};
+    return prescreen_[i];
+  }
 
-  // Rounds: the selected pairs, then (with expand_loops) the neighbours in the sequence of every
-  // verified pair farther apart than the window, until no new pair verifies.
-  std::vector<SelectedPair> all_pairs = pairs;
+  // Matches the prescreen subsets and verifies them leniently (the pair only gets a guided
+  // matching, which the full verification then judges). Returns true when that settles the pair
+  // (rejected: `out` holds the prescreen's geometry, `raw` its matches); otherwise, where the
+  // geometry can guide, `raw` holds the matches along its epipolar lines (*have_raw).
+  bool Prescreen(int i, int j, const TwoViewGeometryOptions& vo, ImagePairMatches* out,
+                 FeatureMatches* raw, bool* have_raw, PairRun* run) {
+    ++num_prescreened_;
+    Timer t;
+    const PrescreenSet& pa = PrescreenOf(i);
+    const PrescreenSet& pb = PrescreenOf(j);
+    FeatureMatches small = MatchDescriptors(pa.descriptors, pb.descriptors, options_.matcher);
+    for (FeatureMatch& m : small) {
+      m.idx1 = static_cast<point2D_t>(pa.index[m.idx1]);
+      m.idx2 = static_cast<point2D_t>(pb.index[m.idx2]);
+    }
+    run->seconds_matching += t.ElapsedSeconds();
+    t.Restart();
+    TwoViewGeometryOptions pvo = vo;
+    pvo.min_num_inliers = std::min(vo.min_num_inliers, options_.guided_min_inliers);
+    pvo.significance_sigmas = std::min(vo.significance_sigmas, options_.guided_significance_sigmas);
+    pvo.compute_relative_pose = true;
+    pvo.max_num_trials = std::min(vo.max_num_trials, options_.guided_max_trials);
+    TwoViewGeometryReport report;
+    TwoViewGeometry g =
+        EstimateTwoViewGeometry(cameras_[i], cameras_[j], calibrated_, features_[i].keypoints,
+                                features_[j].keypoints, small, pvo, &report);
+    run->seconds_verification += t.ElapsedSeconds();
+    t.Restart();
+    if (g.config == TwoViewConfig::kDegenerate) {
+      ++num_prescreen_failed_;
+      out->geometry = std::move(g);
+      *raw = std::move(small);
+      return true;
+    }
+    if (options_.guided_epipolar && GuidableGeometry(calibrated_, &g)) {
+      ++num_guided_;
+      MatcherOptions gm = options_.matcher;
+      gm.max_ratio = std::min(gm.max_ratio, options_.guided_max_ratio);
+      *raw = internal::GuidedMatch(features_[i], *pa.guided, cameras_[i], features_[j], *pb.guided,
+                                   cameras_[j], calibrated_, g, gm, options_.guided_band_px);
+      if (options_.guided_global_check) {
+        *raw = internal::KeepGlobalNearest(features_[i].descriptors, features_[j].descriptors, *raw,
+                                           options_.matcher);
+      }
+      *have_raw = true;
+      run->seconds_matching += t.ElapsedSeconds();
+    }
+    return false;
+  }
+
+  // The putative matches of the whole feature sets (brute force or FLANN by their sizes).
+  FeatureMatches BruteForceOrFlann(int i, int j, PairRun* run) {
+    Timer t;
+    const FeatureSet& a = features_[i];
+    const FeatureSet& b = features_[j];
+    const MatcherType type =
+        ResolveMatcherType(options_.matcher, static_cast<int>(a.keypoints.size()),
+                           static_cast<int>(b.keypoints.size()));
+    const FlannDescriptorIndex* fi = nullptr;
+    const FlannDescriptorIndex* fj = nullptr;
+    if (type == MatcherType::kFlann) {
+      fj = FlannOf(j);
+      if (options_.matcher.cross_check) fi = FlannOf(i);
+    }
+    FeatureMatches raw =
+        MatchDescriptors(a.descriptors, b.descriptors, options_.matcher, fi, fj, &run->matcher);
+    run->seconds_matching += t.ElapsedSeconds();
+    return raw;
+  }
+
+  const FlannDescriptorIndex* FlannOf(int i) {
+    std::call_once(flann_once_[i], [&] {
+      flann_[i] =
+          std::make_unique<FlannDescriptorIndex>(features_[i].descriptors, options_.matcher);
+    });
+    return flann_[i].get();
+  }
+
+  const std::vector<std::string>& names_;
+  const std::vector<FeatureSet>& features_;
+  const MatchingOptions& options_;
+  const std::vector<Camera> cameras_;
+  const bool calibrated_;
+  std::vector<std::unique_ptr<FlannDescriptorIndex>> flann_;
+  std::unique_ptr<std::once_flag[]> flann_once_;
+  std::vector<PrescreenSet> prescreen_;
+  std::unique_ptr<std::once_flag[]> prescreen_once_;
+  std::atomic<int> num_prescreened_{0}, num_prescreen_failed_{0}, num_guided_{0};
+};
+
+// Loop expansion: the sequence neighbours of every verified pair of [begin, end) farther apart
+// than the window, those not tested yet (added to `tested`), sorted.
+std::vector<ImagePair> ExpandLoopPairs(const std::vector<SelectedPair>& pairs,
+                                       const std::vector<ImagePairMatches>& results,
+                                       const std::vector<PairRun>& runs, size_t begin, size_t end,
+                                       int num_images, int window, std::set<ImagePair>* tested) {
+  std::vector<ImagePair> next;
+  for (size_t p = begin; p < end; ++p) {
+    if (!runs[p].ok || results[p].geometry.config == TwoViewConfig::kDegenerate) continue;
+    const int i = static_cast<int>(pairs[p].pair.image_id1) - 1;
+    const int j = static_cast<int>(pairs[p].pair.image_id2) - 1;
+    if (j - i <= window) continue;
+    for (const auto& [di, dj] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
+      const int a = i + di, b = j + dj;
+      if (a < 0 || b >= num_images || b - a <= window) continue;
+      const ImagePair q = ImagePair::Ordered(a + 1, b + 1);
+      if (tested->insert(q).second) next.push_back(q);
+    }
+  }
+  std::sort(next.begin(), next.end());
+  return next;
+}
+
+// Counts the pairs into the summary and keeps those that ran (a failed pair is a warning).
+MatchSet CollectPairs(const std::vector<std::string>& names, const std::vector<SelectedPair>& pairs,
+                      std::vector<ImagePairMatches>* results, const std::vector<PairRun>& runs,
+                      MatchingSummary* summary) {
+  MatchSet kept;
+  kept.image_names = names;
+  for (size_t p = 0; p < pairs.size(); ++p) {
+    summary->seconds_matching += runs[p].seconds_matching;
+    summary->seconds_verification += runs[p].seconds_verification;
+    if (!runs[p].ok) {
+      ++summary->num_pairs_failed;
+      const std::string msg =
+          fmt::format("pair {} {} failed: {}", names[pairs[p].pair.image_id1 - 1],
+                      names[pairs[p].pair.image_id2 - 1], runs[p].error);
+      LogWarning("{}", msg);
+      summary->warnings.push_back(msg);
+      continue;
+    }
+    ImagePairMatches& m = (*results)[p];
+    ++summary->num_pairs_matched;
+    (runs[p].matcher == MatcherType::kFlann ? summary->num_pairs_flann
+                                            : summary->num_pairs_bruteforce)++;
+    ++summary->num_pairs_by_config[TwoViewConfigName(m.geometry.config)];
+    if (m.geometry.config != TwoViewConfig::kDegenerate) ++summary->num_pairs_verified;
+    summary->num_raw_matches += m.geometry.num_raw_matches;
+    summary->num_inlier_matches += m.geometry.inlier_matches.size();
+    kept.pairs.push_back(std::move(m));
+  }
+  return kept;
+}
+
+}  // namespace
+
+// Steps: select the pairs; match and verify them in parallel (PairMatcher); with loop
+// expansion, further rounds on the neighbours of verified loop pairs until none is new; collect.
+MatchSet MatchFeatureSets(const std::vector<std::string>& names,
+                          const std::vector<FeatureSet>& features, const MatchingOptions& options,
+                          MatchingSummary* summary_out) {
+  options.Check();
+  MVR_CHECK(names.size() == features.size());
+  Timer timer;
+  const int n = static_cast<int>(names.size());
+  MatchingSummary summary;
+  summary.num_images = n;
+  summary.kernel = BruteForceKernelName();
+  PairMatcher matcher(names, features, options);
+  summary.calibrated = matcher.calibrated();
+
+  std::vector<const FeatureDescriptors*> descriptors(n);
+  for (int i = 0; i < n; ++i) descriptors[i] = &features[i].descriptors;
+  std::vector<SelectedPair> all_pairs =
+      SelectImagePairs(names, descriptors, options.pairs, &summary.pair_selection);
   std::set<ImagePair> tested;
   for (const SelectedPair& sp : all_pairs) tested.insert(sp.pair);
-  MatchSet result;
-  result.image_names = names;
-  std::vector<char> ok;
-  std::vector<std::string> errors;
-  std::vector<double> t_match, t_verify;
-  std::vector<MatcherType> used;
+
+  std::vector<ImagePairMatches> results;
+  std::vector<PairRun> runs;
   std::unique_ptr<Progress> progress;
   if (options.show_progress) progress = std::make_unique<Progress>("matching", all_pairs.size());
   size_t round_begin = 0;
   while (round_begin < all_pairs.size()) {
     const size_t begin = round_begin, round_end = all_pairs.size();
-    result.pairs.resize(round_end);
-    ok.resize(round_end, 0);
-    errors.resize(round_end);
-    t_match.resize(round_end, 0.0);
-    t_verify.resize(round_end, 0.0);
-    used.resize(round_end, MatcherType::kBruteForce);
+    results.resize(round_end);
+    runs.resize(round_end);
     ParallelFor(
-        static_cast<int64_t>(round_begin), static_cast<int64_t>(round_end),
+        static_cast<int64_t>(begin), static_cast<int64_t>(round_end),
         [&](int64_t p) {
-          const ImagePair ids = all_pairs[p].pair;
-          const int i = static_cast<int>(ids.image_id1) - 1,
-                    j = static_cast<int>(ids.image_id2) - 1;
-          try {
-            Timer t;
-            const FeatureSet& a = features[i];
-            const FeatureSet& b = features[j];
-            if (a.descriptors.rows() != static_cast<Eigen::Index>(a.keypoints.size()) ||
-                b.descriptors.rows() != static_cast<Eigen::Index>(b.keypoints.size())) {
-              throw InputError(
-                  names[a.descriptors.rows() != Eigen::Index(a.keypoints.size()) ? i : j],
-                  "number of descriptors differs from the number of keypoints");
-            }
-            if (a.descriptors.rows() > 0 && b.descriptors.rows() > 0 &&
-                a.descriptors.cols() != b.descriptors.cols()) {
-              throw InputError(names[j],
-                               fmt::format("descriptor length {} differs from {}'s {}",
-                                           b.descriptors.cols(), names[i], a.descriptors.cols()));
-            }
-            TwoViewGeometryOptions vo = options.verification;
-            vo.random_seed =
-                PairSeed(options.verification.random_seed, ids.image_id1, ids.image_id2);
-            ImagePairMatches& out = result.pairs[p];
-            out.image_id1 = ids.image_id1;
-            out.image_id2 = ids.image_id2;
-            TwoViewGeometryReport report;
-            // With guided matching: prescreen first; `done` when it settles the pair,
-            // `have_raw` when the guided matcher gave the putative matches.
-            FeatureMatches raw;
-            bool done = false, have_raw = false;
-            const bool guided = prescreen > 0 &&
-                                a.keypoints.size() > 2 * static_cast<size_t>(prescreen) &&
-                                b.keypoints.size() > 2 * static_cast<size_t>(prescreen);
-            if (guided) {
-              ++num_prescreened;
-              const Prescreen& pa = prescreen_of(i);
-              const Prescreen& pb = prescreen_of(j);
-              FeatureMatches small =
-                  MatchDescriptors(pa.descriptors, pb.descriptors, options.matcher);
-              for (FeatureMatch& m : small) {
-                m.idx1 = static_cast<point2D_t>(pa.index[m.idx1]);
-                m.idx2 = static_cast<point2D_t>(pb.index[m.idx2]);
-              }
-              t_match[p] += t.ElapsedSeconds();
-              t.Restart();
-              // A lenient test: the pair only gets a guided matching, which the full
-              // verification below then judges.
-              TwoViewGeometryOptions pvo = vo;
-              pvo.min_num_inliers = std::min(vo.min_num_inliers, options.guided_min_inliers);
-              pvo.significance_sigmas =
-                  std::min(vo.significance_sigmas, options.guided_significance_sigmas);
-              pvo.compute_relative_pose = true;
-              pvo.max_num_trials = std::min(vo.max_num_trials, options.guided_max_trials);
-              TwoViewGeometry g =
-                  EstimateTwoViewGeometry(cameras[i], cameras[j], calibrated, a.keypoints,
-                                          b.keypoints, small, pvo, &report);
-              t_verify[p] += t.ElapsedSeconds();
-              t.Restart();
-              if (g.config == TwoViewConfig::kDegenerate) {
-                ++num_prescreen_failed;
-                out.geometry = std::move(g);
-                raw = std::move(small);
-                done = true;
-              } else if (options.guided_epipolar && GuidableGeometry(calibrated, &g)) {
-                ++num_guided;
-                MatcherOptions gm = options.matcher;
-                gm.max_ratio = std::min(gm.max_ratio, options.guided_max_ratio);
-                raw = internal::GuidedMatch(a, *pa.guided, cameras[i], b, *pb.guided, cameras[j],
-                                            calibrated, g, gm, options.guided_band_px);
-                if (options.guided_global_check) {
-                  raw = internal::KeepGlobalNearest(a.descriptors, b.descriptors, raw,
-                                                    options.matcher);
-                }
-                have_raw = true;
-                t_match[p] += t.ElapsedSeconds();
-                t.Restart();
-              }
-            }
-            if (!done) {
-              if (!have_raw) {
-                const MatcherType type =
-                    ResolveMatcherType(options.matcher, static_cast<int>(a.keypoints.size()),
-                                       static_cast<int>(b.keypoints.size()));
-                const FlannDescriptorIndex* fi = nullptr;
-                const FlannDescriptorIndex* fj = nullptr;
-                if (type == MatcherType::kFlann) {
-                  fj = flann_index(j);
-                  if (options.matcher.cross_check) fi = flann_index(i);
-                }
-                raw = MatchDescriptors(a.descriptors, b.descriptors, options.matcher, fi, fj,
-                                       &used[p]);
-                t_match[p] += t.ElapsedSeconds();
-                t.Restart();
-              }
-              out.geometry = EstimateTwoViewGeometry(cameras[i], cameras[j], calibrated,
-                                                     a.keypoints, b.keypoints, raw, vo, &report);
-            }
-            LogDebug(
-                "{} {}: {} matches, inliers F {} E {} H {} (trials {} {} {}), parallax {:.4f} -> "
-                "{} with {} inliers",
-                names[i], names[j], raw.size(), report.num_inliers_F, report.num_inliers_E,
-                report.num_inliers_H, report.num_trials_F, report.num_trials_E, report.num_trials_H,
-                report.planar_parallax, TwoViewConfigName(out.geometry.config),
-                out.geometry.inlier_matches.size());
-            if (options.keep_raw_matches) out.raw_matches = std::move(raw);
-            t_verify[p] += t.ElapsedSeconds();
-            ok[p] = 1;
-          } catch (const std::exception& e) {
-            errors[p] = e.what();
-          }
+          matcher.Match(all_pairs[p].pair, &results[p], &runs[p]);
           if (progress) progress->Advance();
         },
         options.num_threads);
@@ -358,21 +477,8 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
         options.pairs.mode == PairSelectionMode::kFile) {
       break;
     }
-    // Verified loop pairs (farther apart than the window) propose their neighbours.
-    std::vector<ImagePair> next;
-    for (size_t p = begin; p < round_end; ++p) {
-      if (!ok[p] || result.pairs[p].geometry.config == TwoViewConfig::kDegenerate) continue;
-      const int i = static_cast<int>(all_pairs[p].pair.image_id1) - 1;
-      const int j = static_cast<int>(all_pairs[p].pair.image_id2) - 1;
-      if (j - i <= options.pairs.window) continue;
-      for (const auto& [di, dj] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
-        const int a = i + di, b = j + dj;
-        if (a < 0 || b >= n || b - a <= options.pairs.window) continue;
-        const ImagePair q = ImagePair::Ordered(a + 1, b + 1);
-        if (tested.insert(q).second) next.push_back(q);
-      }
-    }
-    std::sort(next.begin(), next.end());
+    const std::vector<ImagePair> next = ExpandLoopPairs(all_pairs, results, runs, begin, round_end,
+                                                        n, options.pairs.window, &tested);
     for (const ImagePair& q : next)
       all_pairs.push_back(SelectedPair{q, PairSource::kExpansion, 0.0});
     summary.pair_selection.num_expanded += static_cast<int>(next.size());
@@ -382,35 +488,12 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
     }
   }
   if (progress) progress->Done();
-  const int num_pairs = static_cast<int>(all_pairs.size());
-  summary.pair_selection.num_pairs = num_pairs;
+  summary.pair_selection.num_pairs = static_cast<int>(all_pairs.size());
 
-  MatchSet kept;
-  kept.image_names = names;
-  for (int p = 0; p < num_pairs; ++p) {
-    summary.seconds_matching += t_match[p];
-    summary.seconds_verification += t_verify[p];
-    if (!ok[p]) {
-      ++summary.num_pairs_failed;
-      const std::string msg =
-          fmt::format("pair {} {} failed: {}", names[all_pairs[p].pair.image_id1 - 1],
-                      names[all_pairs[p].pair.image_id2 - 1], errors[p]);
-      LogWarning("{}", msg);
-      summary.warnings.push_back(msg);
-      continue;
-    }
-    ImagePairMatches& m = result.pairs[p];
-    ++summary.num_pairs_matched;
-    (used[p] == MatcherType::kFlann ? summary.num_pairs_flann : summary.num_pairs_bruteforce)++;
-    ++summary.num_pairs_by_config[TwoViewConfigName(m.geometry.config)];
-    if (m.geometry.config != TwoViewConfig::kDegenerate) ++summary.num_pairs_verified;
-    summary.num_raw_matches += m.geometry.num_raw_matches;
-    summary.num_inlier_matches += m.geometry.inlier_matches.size();
-    kept.pairs.push_back(std::move(m));
-  }
-  summary.num_pairs_prescreened = num_prescreened.load();
-  summary.num_pairs_prescreen_failed = num_prescreen_failed.load();
-  summary.num_pairs_guided = num_guided.load();
+  MatchSet kept = CollectPairs(names, all_pairs, &results, runs, &summary);
+  summary.num_pairs_prescreened = matcher.num_prescreened();
+  summary.num_pairs_prescreen_failed = matcher.num_prescreen_failed();
+  summary.num_pairs_guided = matcher.num_guided();
   summary.seconds_total = timer.ElapsedSeconds();
   if (summary_out) *summary_out = summary;
   return kept;
