@@ -7,10 +7,8 @@
 #include "mvr/core/logging.h"
 #include "mvr/core/string_util.h"
 #include "mvr/eval/pose_metrics.h"
-#include "mvr/eval/stereo_metrics.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/colmap_model.h"
-#include "mvr/io/pfm.h"
 #include "mvr/io/ply.h"
 #include "mvr/matching/matching.h"
 #include "mvr/pipeline/hull_controller.h"
@@ -532,19 +530,12 @@ class StereoStage : public Stage {
       }
       valid += p.stats.valid_fraction;
       compute_ms += p.stats.compute_ms;
-      const fs::path gt =
-          fs::path(ws.GtDir()) / "disparity" / (fs::path(p.left_path).stem().string() + ".pfm");
-      if (!s.given_pairs || p.rectified || !fs::exists(gt)) continue;
-      try {
-        const DisparityMetrics d =
-            EvaluateDisparity(ReadPfm((fs::path(p.output_dir) / "disparity.pfm").string()),
-                              ReadTrueDisparity(gt.string()));
-        bad2 += d.bad2;
-        epe += d.epe;
-        ++scored;
-      } catch (const Error& e) {
-        report->warnings.push_back(p.name + ": not scored: " + e.what());
-      }
+      if (!p.truth_error.empty())
+        report->warnings.push_back(p.name + ": not scored: " + p.truth_error);
+      if (!p.scored) continue;
+      bad2 += p.truth.bad2;
+      epe += p.truth.epe;
+      ++scored;
     }
     const size_t ok = s.pairs.size() - s.num_failed;
     if (ok > 0) {

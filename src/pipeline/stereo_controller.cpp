@@ -53,6 +53,14 @@ nlohmann::json PairJson(const StereoPairSummary& s) {
   };
   if (!s.error.empty()) j["error"] = s.error;
   if (s.has_depth) j["calibration"] = CalibrationJson(s.calibration);
+  if (s.scored) {
+    j["truth"] = {{"bad1", s.truth.bad1},
+                  {"bad2", s.truth.bad2},
+                  {"epe_px", s.truth.epe},
+                  {"coverage", s.truth.coverage},
+                  {"num_pixels", s.truth.num_pixels}};
+  }
+  if (!s.truth_error.empty()) j["truth_error"] = s.truth_error;
   if (st.method == StereoMethod::kSgm) {
     const SgmStats& g = st.sgm;
     j["sgm"] = {{"simd", g.simd},
@@ -75,6 +83,21 @@ std::string FindModelDir(const Workspace& ws, bool prefer_gt) {
     if (fs::is_directory(c) && IsColmapModelDir(c)) return c;
   }
   return "";
+}
+
+// Scores a given (rectified) pair's disparity, still in memory, against the input's truth of
+// its left view where there is one; a truth that cannot be read is a note, not a failed pair.
+void ScoreAgainstTruth(const Workspace& ws, bool given_pairs, const BitmapF& disparity,
+                       StereoPairSummary* s) {
+  const fs::path gt =
+      fs::path(ws.GtDir()) / "disparity" / (fs::path(s->left_path).stem().string() + ".pfm");
+  if (!given_pairs || s->rectified || !fs::exists(gt)) return;
+  try {
+    s->truth = EvaluateDisparity(disparity, ReadTrueDisparity(gt.string()));
+    s->scored = true;
+  } catch (const Error& e) {
+    s->truth_error = e.what();
+  }
 }
 
 }  // namespace
@@ -198,6 +221,7 @@ StereoWorkspaceSummary RunStereoWorkspace(const Workspace& ws,
           rec, job.left, job.right, ReadBitmap(s.left_path), ReadBitmap(s.right_path),
           summary.given_pairs, job.baseline, options, &matcher, &s);
       WriteStereoPairOutputs(out_dir, p, &s);
+      ScoreAgainstTruth(ws, summary.given_pairs, p.disparity, &s);
       s.success = true;
       WriteStereoPairSummary(s);
       if (s.has_depth && options.fuse) {

@@ -26,8 +26,9 @@ struct StereoWorkspaceSummary {
 // Runs every pair of the workspace: its stereo_pairs.txt (rectified pairs, cameras from WS/gt/
 // or WS/sparse/; only when use_given_pairs) or, without it, neighbouring pairs of the SfM model
 // in WS/sparse/ (rectified here). Writes WS/stereo/<pair>/..., WS/stereo/fused.ply and
-// WS/stereo/stereo.json. A pair that fails is reported and skipped. Throws InputError if the
-// workspace has neither pairs nor a model.
+// WS/stereo/stereo.json. A given pair whose left image has a true disparity
+// (WS/gt/disparity/<left stem>.pfm) is scored against it (StereoPairSummary::truth). A pair that
+// fails is reported and skipped. Throws InputError if the workspace has neither pairs nor a model.
 StereoWorkspaceSummary RunStereoWorkspace(const Workspace& ws,
                                           const StereoWorkspaceOptions& options,
                                           bool use_given_pairs = true);

@@ -15,6 +15,7 @@
 
 #include "mvr/core/bitmap.h"
 #include "mvr/core/reconstruction.h"
+#include "mvr/eval/stereo_metrics.h"
 #include "mvr/io/ply.h"
 #include "mvr/stereo/fusion.h"
 #include "mvr/stereo/rectification.h"
@@ -43,6 +44,11 @@ struct StereoPairSummary {
   StereoCalibration calibration;
   bool has_depth = false;
   size_t num_points = 0;  // points.ply
+  // Against the true disparity of the left view (given rectified pairs whose input has one),
+  // scored on the disparity in memory; truth_error says why a pair with a truth file was not.
+  bool scored = false;
+  DisparityMetrics truth;
+  std::string truth_error;
 };
 
 // What a pair gives in memory: the disparity of the left view, and with a known calibration its
