@@ -57,7 +57,7 @@ struct HomographyTransferCost {
       if (jacobian) std::fill(jacobian, jacobian + 8 * m, 0.0);
       return true;
     };
-    Eigen::Matrix3d Hinv;
+    Eigen::Matrix3d Hinv = Eigen::Matrix3d::Zero();  // used only when symmetric
     if (symmetric) {
       const double det = H.determinant();
       if (!(std::abs(det) > 0)) return fail();

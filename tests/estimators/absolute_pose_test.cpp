@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "estimators/absolute_pose_cost.h"
+#include "jacobian_check.h"
 #include "mvr/core/random.h"
 
 namespace mvr {
@@ -48,30 +49,6 @@ PnPProblem MakeProblem(Rng* rng, int n, double noise = 0.0, double outliers = 0.
 double PoseDistance(const Rigid3d& a, const Rigid3d& b) {
   return std::max(RotationDistanceDeg(a.rotation, b.rotation) * M_PI / 180.0,
                   (a.Center() - b.Center()).norm() / (1.0 + b.Center().norm()));
-}
-
-// The analytic Jacobian of a TinySolver cost against central differences, at a point off the
-// chart's centre (so that the chart's own derivative is exercised too). The Cauchy weights are
-// those of the point of the Jacobian, which the differences' evaluations keep.
-template <typename Cost, int P>
-void ExpectJacobianMatchesFiniteDifferences(const Cost& cost,
-                                            const Eigen::Matrix<double, P, 1>& x) {
-  const int m = cost.NumResiduals();
-  Eigen::VectorXd r(m), rp(m), rm(m);
-  Eigen::MatrixXd J(m, P);
-  ASSERT_TRUE(cost(x.data(), r.data(), J.data()));
-  ASSERT_TRUE(r.allFinite());
-  for (int k = 0; k < P; ++k) {
-    const double h = 1e-6;
-    Eigen::Matrix<double, P, 1> xp = x, xm = x;
-    xp[k] += h;
-    xm[k] -= h;
-    cost(xp.data(), rp.data(), nullptr);
-    cost(xm.data(), rm.data(), nullptr);
-    const Eigen::VectorXd numeric = (rp - rm) / (2 * h);
-    EXPECT_GT(numeric.norm(), 1e-3) << "parameter " << k;
-    EXPECT_LT((J.col(k) - numeric).norm(), 1e-5 * (1 + numeric.norm())) << "parameter " << k;
-  }
 }
 
 template <typename Estimator>
@@ -258,7 +235,7 @@ TEST(AbsolutePose, ReprojectionCostJacobianMatchesFiniteDifferences) {
     cost.weights.s2 = s * s;
     Eigen::Matrix<double, 6, 1> x;
     x << 0.02, -0.03, 0.01, 0.05, -0.04, 0.03;
-    ExpectJacobianMatchesFiniteDifferences(cost, x);
+    test::ExpectJacobianMatchesFiniteDifferences(cost, x);
   }
 }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "estimators/essential_matrix_cost.h"
+#include "jacobian_check.h"
 #include "mvr/core/random.h"
 
 namespace mvr {
@@ -46,30 +47,6 @@ TwoViewProblem MakeProblem(Rng* rng, int n, double noise = 0.0, double outliers 
 double EssentialDistance(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
   const Eigen::Matrix3d an = a / a.norm(), bn = b / b.norm();
   return std::min((an - bn).norm(), (an + bn).norm());
-}
-
-// The analytic Jacobian of a TinySolver cost against central differences, at a point off the
-// chart's centre (so that the chart's own derivative is exercised too). The Cauchy weights are
-// those of the point of the Jacobian, which the differences' evaluations keep.
-template <typename Cost, int P>
-void ExpectJacobianMatchesFiniteDifferences(const Cost& cost,
-                                            const Eigen::Matrix<double, P, 1>& x) {
-  const int m = cost.NumResiduals();
-  Eigen::VectorXd r(m), rp(m), rm(m);
-  Eigen::MatrixXd J(m, P);
-  ASSERT_TRUE(cost(x.data(), r.data(), J.data()));
-  ASSERT_TRUE(r.allFinite());
-  for (int k = 0; k < P; ++k) {
-    const double h = 1e-6;
-    Eigen::Matrix<double, P, 1> xp = x, xm = x;
-    xp[k] += h;
-    xm[k] -= h;
-    cost(xp.data(), rp.data(), nullptr);
-    cost(xm.data(), rm.data(), nullptr);
-    const Eigen::VectorXd numeric = (rp - rm) / (2 * h);
-    EXPECT_GT(numeric.norm(), 1e-3) << "parameter " << k;
-    EXPECT_LT((J.col(k) - numeric).norm(), 1e-5 * (1 + numeric.norm())) << "parameter " << k;
-  }
 }
 
 TEST(EssentialMatrix, FivePointSolvesNoiseFreeInstances) {
@@ -231,7 +208,7 @@ TEST(EssentialMatrix, SampsonCostJacobianMatchesFiniteDifferences) {
     internal::TangentBasis(cost.t0, &cost.b1, &cost.b2);
     Eigen::Matrix<double, 5, 1> x;
     x << 0.05, -0.1, 0.08, 0.1, -0.07;
-    ExpectJacobianMatchesFiniteDifferences(cost, x);
+    test::ExpectJacobianMatchesFiniteDifferences(cost, x);
   }
 }
 

@@ -6,6 +6,7 @@
 
 #include "estimators/fundamental_matrix_cost.h"
 #include "estimators/homography_matrix_cost.h"
+#include "jacobian_check.h"
 #include "mvr/estimators/essential_matrix.h"
 #include "two_view_test_problem.h"
 
@@ -172,27 +173,6 @@ TEST(FundamentalMatrix, AgreesWithTheEssentialMatrixOfTheTruePose) {
   EXPECT_LT(ProjectiveDistance(F, TrueFundamental(p)), 1e-12);
 }
 
-// The analytic Jacobian of a TinySolver cost against central differences, at a point off the
-// chart's centre (so that the chart's own derivative is exercised too).
-template <typename Cost, int P>
-void ExpectJacobianMatchesFiniteDifferences(const Cost& cost,
-                                            const Eigen::Matrix<double, P, 1>& x) {
-  const int m = cost.NumResiduals();
-  Eigen::VectorXd r(m), rp(m), rm(m);
-  Eigen::MatrixXd J(m, P);
-  ASSERT_TRUE(cost(x.data(), r.data(), J.data()));
-  for (int k = 0; k < P; ++k) {
-    const double h = 1e-6;
-    Eigen::Matrix<double, P, 1> xp = x, xm = x;
-    xp[k] += h;
-    xm[k] -= h;
-    cost(xp.data(), rp.data(), nullptr);
-    cost(xm.data(), rm.data(), nullptr);
-    const Eigen::VectorXd numeric = (rp - rm) / (2 * h);
-    EXPECT_LT((J.col(k) - numeric).norm(), 1e-5 * (1 + numeric.norm())) << "parameter " << k;
-  }
-}
-
 TEST(FundamentalMatrix, SampsonCostJacobianMatchesFiniteDifferences) {
   Rng rng(17);
   for (double s : {0.0, 2.0}) {
@@ -205,7 +185,7 @@ TEST(FundamentalMatrix, SampsonCostJacobianMatchesFiniteDifferences) {
     cost.weights.s2 = s * s;
     Eigen::Matrix<double, 7, 1> x;
     x << 0.05, -0.1, 0.2, 0.1, 0.03, -0.07, 0.05;
-    ExpectJacobianMatchesFiniteDifferences(cost, x);
+    test::ExpectJacobianMatchesFiniteDifferences(cost, x);
   }
 }
 
@@ -228,7 +208,7 @@ TEST(Homography, TransferCostJacobianMatchesFiniteDifferences) {
       cost.B = Q.rightCols<8>();
       Eigen::Matrix<double, 8, 1> x;
       x << 0.01, -0.02, 0.015, 0.0, 0.01, -0.005, 0.02, 0.01;
-      ExpectJacobianMatchesFiniteDifferences(cost, x);
+      test::ExpectJacobianMatchesFiniteDifferences(cost, x);
     }
   }
 }
