@@ -1,5 +1,6 @@
 #include "mvr/io/atomic_file.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -8,6 +9,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <streambuf>
+#include <vector>
 
 #include "mvr/core/error.h"
 
@@ -38,6 +41,71 @@ bool EndsWithNumbers(const std::string& s, const std::string& tag, int groups) {
   }
   return i == s.size();
 }
+
+// An output stream buffer over a file descriptor that keeps the errno of the first failed
+// write(2) or close(2), so that a failed write says why (no space left on the device, a
+// read-only file system, a file size limit) rather than guessing: std::ofstream loses errno.
+class FdOutBuf : public std::streambuf {
+ public:
+  explicit FdOutBuf(int fd) : fd_(fd), buffer_(1 << 16) { ResetPut(); }
+  ~FdOutBuf() override {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  // Writes what is buffered and closes the file; false (and error() set) if either failed.
+  bool Close() {
+    const bool drained = Drain();
+    const int rc = ::close(fd_);
+    if (rc != 0 && error_ == 0) error_ = errno;
+    fd_ = -1;
+    return drained && rc == 0;
+  }
+  int error() const { return error_; }
+
+ protected:
+  int_type overflow(int_type ch) override {
+    if (!Drain()) return traits_type::eof();
+    if (!traits_type::eq_int_type(ch, traits_type::eof())) {
+      *pptr() = traits_type::to_char_type(ch);
+      pbump(1);
+    }
+    return traits_type::not_eof(ch);
+  }
+  std::streamsize xsputn(const char* s, std::streamsize n) override {
+    if (n < epptr() - pptr()) {
+      std::memcpy(pptr(), s, static_cast<size_t>(n));
+      pbump(static_cast<int>(n));
+      return n;
+    }
+    return Drain() && WriteAll(s, static_cast<size_t>(n)) ? n : 0;
+  }
+  int sync() override { return Drain() ? 0 : -1; }
+
+ private:
+  void ResetPut() { setp(buffer_.data(), buffer_.data() + buffer_.size()); }
+  bool Drain() {
+    const bool ok = WriteAll(pbase(), static_cast<size_t>(pptr() - pbase()));
+    ResetPut();
+    return ok;
+  }
+  bool WriteAll(const char* p, size_t n) {
+    if (error_ != 0) return false;
+    while (n > 0) {
+      const ssize_t w = ::write(fd_, p, n);
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        error_ = errno;
+        return false;
+      }
+      p += w;
+      n -= static_cast<size_t>(w);
+    }
+    return true;
+  }
+
+  int fd_;
+  std::vector<char> buffer_;
+  int error_ = 0;
+};
 
 }  // namespace
 
@@ -80,14 +148,20 @@ void WriteFileAtomic(const std::string& path, const std::function<void(std::ostr
     }
   }
   const std::string tmp = TempNameFor(path);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw WriteError(path, std::string("cannot create: ") + std::strerror(errno));
   try {
     {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      if (!out)
-        throw WriteError(path, std::string("cannot open for writing: ") + std::strerror(errno));
+      FdOutBuf buf(fd);
+      std::ostream out(&buf);
       writer(out);
       out.flush();
-      if (!out) throw WriteError(path, "write failed (disk full?)");
+      const bool closed = buf.Close();
+      if (!out || !closed) {
+        const int err = buf.error();
+        throw WriteError(path, err != 0 ? std::string("cannot write: ") + std::strerror(err)
+                                        : std::string("the writer's stream failed"));
+      }
     }
     fs::rename(tmp, target, ec);
     if (ec) throw WriteError(path, "cannot rename temporary file into place: " + ec.message());
@@ -127,6 +201,28 @@ void CommitDir(const std::string& temp_dir, const std::string& dir) {
   fs::rename(temp_dir, dir, ec);
   if (ec) throw WriteError(dir, "cannot rename temporary folder into place: " + ec.message());
   fs::remove_all(old, ec);
+}
+
+void WriteDirMerged(const std::string& dir,
+                    const std::function<void(const std::string& temp_dir)>& writer) {
+  const std::string temp = TempDirFor(dir);
+  std::error_code ec;
+  fs::remove_all(temp, ec);
+  fs::create_directories(temp, ec);
+  if (ec) throw WriteError(dir, "cannot create the temporary folder " + temp + ": " + ec.message());
+  try {
+    writer(temp);
+  } catch (const WriteError& e) {
+    fs::remove_all(temp, ec);
+    // The place the file was meant for, not the temporary folder that is gone now.
+    const fs::path rel = fs::path(e.path()).lexically_relative(temp);
+    if (rel.empty() || *rel.begin() == "..") throw;
+    throw WriteError((fs::path(dir) / rel).string(), e.reason());
+  } catch (...) {
+    fs::remove_all(temp, ec);
+    throw;
+  }
+  MergeDirInto(temp, dir);
 }
 
 void MergeDirInto(const std::string& temp_dir, const std::string& dir) {

@@ -130,12 +130,29 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
   ws.SaveInput();
   ReconstructResult result;
   PipelineOptions po = options.pipeline;
+  // The report after each stage is a progress view: when it cannot be written (the disk is full)
+  // the stages still run, and the failure is said once.
+  bool report_warned = false;
   po.on_stage_done = [&](const std::vector<StageReport>& reports) {
-    WriteReportJson(ws, reports, timer.ElapsedSeconds());
+    try {
+      WriteReportJson(ws, reports, timer.ElapsedSeconds());
+    } catch (const WriteError& e) {
+      if (!report_warned) LogWarning("report.json not written: {}", e.what());
+      report_warned = true;
+    }
   };
   result.reports = pipeline.Run(ws, po);
   result.seconds = timer.ElapsedSeconds();
-  WriteReportJson(ws, result.reports, result.seconds);
+  bool stage_failed = false;
+  for (const StageReport& r : result.reports) stage_failed |= r.status == StageStatus::kFailed;
+  try {
+    WriteReportJson(ws, result.reports, result.seconds);
+  } catch (const WriteError& e) {
+    // After a failed stage, whose error is the one to act on (usually the same full disk), the
+    // report's failure is a consequence; after a run whose stages all ran it is the error.
+    if (!stage_failed) throw;
+    if (!report_warned) LogWarning("report.json not written: {}", e.what());
+  }
   try {
     internal::WriteReportHtml(ws, result.reports, result.seconds);
   } catch (const std::exception& e) {

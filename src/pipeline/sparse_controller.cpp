@@ -81,29 +81,25 @@ PlyData PointsToPly(const Reconstruction& rec) {
 
 void WriteSparseModels(const std::string& sparse_dir, std::vector<Reconstruction>* models,
                        const MappingSummary& summary, const std::string& images_dir) {
-  const std::string temp = TempDirFor(sparse_dir);
-  std::error_code ec;
-  fs::remove_all(temp, ec);
-  fs::create_directories(temp);
   const bool have_images = !images_dir.empty() && fs::is_directory(images_dir);
-  for (size_t k = 0; k < models->size(); ++k) {
-    Reconstruction& model = (*models)[k];
-    if (have_images) ColorPointsFromImages(images_dir, &model);
-    // COLMAP's ERROR column is each point's mean reprojection error; readers such as pycolmap
-    // average it into the model's mean reprojection error, so -1 ("not computed") must not reach
-    // the file.
-    model.UpdatePointErrors();
-    const std::string dir = (fs::path(temp) / std::to_string(k)).string();
-    fs::create_directories(dir);
-    WriteColmapText(dir, model);
-    const PlyData ply = PointsToPly(model);
-    WritePly((fs::path(dir) / "points.ply").string(), ply);
-    if (k == 0) WritePly((fs::path(temp) / "points.ply").string(), ply);
-  }
-  WriteStringAtomic((fs::path(temp) / "summary.json").string(), summary.ToJson());
   // File by file: a user's file in sparse/ stays; models of an earlier run that this one
   // does not make again are removed by the runner (it knows which files were mvrecon's).
-  MergeDirInto(temp, sparse_dir);
+  WriteDirMerged(sparse_dir, [&](const std::string& temp) {
+    for (size_t k = 0; k < models->size(); ++k) {
+      Reconstruction& model = (*models)[k];
+      if (have_images) ColorPointsFromImages(images_dir, &model);
+      // COLMAP's ERROR column is each point's mean reprojection error; readers such as pycolmap
+      // average it into the model's mean reprojection error, so -1 ("not computed") must not
+      // reach the file.
+      model.UpdatePointErrors();
+      const std::string dir = (fs::path(temp) / std::to_string(k)).string();
+      WriteColmapText(dir, model);
+      const PlyData ply = PointsToPly(model);
+      WritePly((fs::path(dir) / "points.ply").string(), ply);
+      if (k == 0) WritePly((fs::path(temp) / "points.ply").string(), ply);
+    }
+    WriteStringAtomic((fs::path(temp) / "summary.json").string(), summary.ToJson());
+  });
 }
 
 namespace {
@@ -113,14 +109,9 @@ void WriteAlternativeModels(const std::string& sparse_dir, const std::string& na
                             const std::vector<Reconstruction>& models) {
   for (size_t k = 0; k < models.size(); ++k) {
     const std::string dir = (fs::path(sparse_dir) / name / std::to_string(k)).string();
-    const std::string temp = TempDirFor(dir);
-    std::error_code ec;
-    fs::remove_all(temp, ec);
-    fs::create_directories(temp);
     Reconstruction model = models[k];
     model.UpdatePointErrors();  // the ERROR column, as for the kept models
-    WriteColmapText(temp, model);
-    MergeDirInto(temp, dir);
+    WriteDirMerged(dir, [&](const std::string& temp) { WriteColmapText(temp, model); });
   }
 }
 

@@ -1,16 +1,20 @@
 // Faults a batch tool meets, through the mvrecon binary: a second run on a workspace in use, a
-// stale lock, a user's folder given as --out, an output that cannot be written, and outputs of
-// finished stages that were deleted, truncated or edited afterwards, and SIGKILL at seeded points
-// of a whole run.
+// stale lock, a user's folder given as --out, an output that cannot be written, outputs of
+// finished stages that were deleted, truncated or edited afterwards, SIGKILL at seeded points of
+// a whole run, and a full disk or a read-only place (a tmpfs mounted by the test, as root).
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/mount.h>
+#include <sys/statvfs.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <thread>
 
 #include "mvr/core/random.h"
@@ -369,6 +373,268 @@ TEST(Fault, OneAndTwoThreadsGiveTheSameFeaturesMatchesAndModel) {
   for (const auto& [id, p] : a.Points3D()) {
     ASSERT_TRUE(b.HasPoint3D(id));
     EXPECT_LT((p.xyz - b.GetPoint3D(id).xyz).norm(), 1e-6 * size) << "point " << id;
+  }
+}
+
+// A tmpfs mounted for one test (mount(2) needs root or CAP_SYS_ADMIN: without it, Mount says why
+// and the test skips); unmounted when it goes.
+class TmpfsMount {
+ public:
+  explicit TmpfsMount(std::string dir) : dir_(std::move(dir)) { fs::create_directories(dir_); }
+  ~TmpfsMount() {
+    if (mounted_) umount2(dir_.c_str(), MNT_DETACH);
+  }
+  // "" when mounted, else the reason.
+  std::string Mount(const std::string& options) {
+    if (mount("tmpfs", dir_.c_str(), "tmpfs", 0, options.c_str()) != 0) {
+      return "cannot mount a tmpfs at " + dir_ + " (" + std::strerror(errno) + ")";
+    }
+    mounted_ = true;
+    return "";
+  }
+  // A new size ("size=123k") or read-only / writable again (MS_RDONLY in flags or not).
+  void Remount(unsigned long flags, const std::string& options) {
+    ASSERT_EQ(mount("tmpfs", dir_.c_str(), "tmpfs", MS_REMOUNT | flags, options.c_str()), 0)
+        << dir_ << " " << options << ": " << std::strerror(errno);
+  }
+  uint64_t UsedBytes() const {
+    struct statvfs st {};
+    statvfs(dir_.c_str(), &st);
+    return static_cast<uint64_t>(st.f_blocks - st.f_bfree) * st.f_frsize;
+  }
+  const std::string& dir() const { return dir_; }
+
+ private:
+  std::string dir_;
+  bool mounted_ = false;
+};
+
+// A read-only bind mount of a folder onto itself (root ignores chmod 0555); unmounted when it
+// goes.
+class ReadOnlyBind {
+ public:
+  explicit ReadOnlyBind(std::string dir) : dir_(std::move(dir)) {
+    fs::create_directories(dir_);
+    if (mount(dir_.c_str(), dir_.c_str(), nullptr, MS_BIND, nullptr) != 0) {
+      problem_ = "cannot bind-mount " + dir_ + " (" + std::strerror(errno) + ")";
+      return;
+    }
+    mounted_ = true;
+    if (mount(nullptr, dir_.c_str(), nullptr, MS_REMOUNT | MS_BIND | MS_RDONLY, nullptr) != 0) {
+      problem_ = "cannot remount " + dir_ + " read-only (" + std::strerror(errno) + ")";
+    }
+  }
+  ~ReadOnlyBind() { Release(); }
+  void Release() {
+    if (mounted_) umount2(dir_.c_str(), MNT_DETACH);
+    mounted_ = false;
+  }
+  const std::string& problem() const { return problem_; }
+
+ private:
+  std::string dir_;
+  std::string problem_;
+  bool mounted_ = false;
+};
+
+// Every file below ws/DIR for each DIR, with its bytes (stamps included).
+std::map<std::string, std::string> FilesOf(const std::string& ws,
+                                           const std::vector<std::string>& dirs) {
+  std::map<std::string, std::string> out;
+  for (const std::string& d : dirs) {
+    if (!fs::exists(ws + "/" + d)) continue;
+    for (const auto& e : fs::recursive_directory_iterator(ws + "/" + d)) {
+      if (e.is_regular_file()) out[fs::relative(e.path(), ws).string()] = ReadText(e.path());
+    }
+  }
+  return out;
+}
+
+// The files and folders named as the atomic writers name their temporaries.
+std::vector<std::string> Temporaries(const std::string& ws) {
+  std::vector<std::string> found;
+  for (const auto& e : fs::recursive_directory_iterator(ws)) {
+    if (IsStaleTemporaryName(e.path().filename().string(), e.is_directory())) {
+      found.push_back(e.path().string());
+    }
+  }
+  return found;
+}
+
+// The lines of a run's output that report an error ("[error] ..." from the log, "error: ..." from
+// the binary's last word).
+std::vector<std::string> ErrorLines(const std::string& out) {
+  std::vector<std::string> lines;
+  std::istringstream in(out);
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("[error]", 0) == 0 || line.rfind("error:", 0) == 0) lines.push_back(line);
+  }
+  return lines;
+}
+
+// The stages of a whole run in order, with their folders; the smoke scene rendered once without
+// its truth and an uninterrupted run of it, shared by the tests of full disks and read-only places.
+const std::vector<std::pair<std::string, std::string>> kStageDirs = {{"features", "features"},
+                                                                     {"matching", "matches"},
+                                                                     {"sparse", "sparse"},
+                                                                     {"stereo", "stereo"},
+                                                                     {"hull", "hull"}};
+
+class FaultDisk : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir;
+    scene_ = RenderSmokeWithoutTruth(*dir_);
+    config_ = dir_->File("config.json");
+    WriteStringAtomic(
+        config_, R"({"stereo": {"pairs": "model", "max_pairs": 2}, "hull": {"resolution": 64}})");
+    ref_ = dir_->File("ref");
+    std::string out;
+    ASSERT_EQ(test::RunCommand(Mvrecon(Args(ref_)), &out), 0) << out;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  // One thread: byte-identical models run to run (see the kill test).
+  static std::string Args(const std::string& ws) {
+    return "-q reconstruct " + scene_ + " --out " + ws + " --threads 1 --config " + config_;
+  }
+  // The rerun after the fault: it says the stages before `first_rerun` are cached and gives the
+  // uninterrupted run's outputs.
+  static void ExpectResumes(const std::string& ws, size_t first_rerun) {
+    std::string out;
+    ASSERT_EQ(test::RunCommand(Mvrecon(Args(ws).substr(3)), &out), 0) << out;
+    for (size_t s = 0; s < first_rerun; ++s) {
+      EXPECT_NE(out.find("stage " + kStageDirs[s].first + ": cached"), std::string::npos)
+          << kStageDirs[s].first << " not cached\n"
+          << out;
+    }
+    EXPECT_NE(out.find("stage " + kStageDirs[first_rerun].first + ": running"), std::string::npos)
+        << out;
+    const std::map<std::string, std::string> expected = DeterministicOutputs(ref_);
+    const std::map<std::string, std::string> got = DeterministicOutputs(ws);
+    for (const auto& [rel, bytes] : expected) {
+      const auto it = got.find(rel);
+      if (it == got.end()) {
+        ADD_FAILURE() << rel << " missing after the rerun";
+      } else if (it->second != bytes) {
+        ADD_FAILURE() << rel << " differs from the uninterrupted run's";
+      }
+    }
+    for (const auto& [rel, bytes] : got) {
+      if (!expected.count(rel)) ADD_FAILURE() << rel << " is not in the uninterrupted run";
+    }
+  }
+  // The stages before `stage` as a --only list ("" for the first).
+  static std::string StagesBefore(size_t stage) {
+    std::string only;
+    for (size_t s = 0; s < stage; ++s) only += (s ? "," : "") + kStageDirs[s].first;
+    return only;
+  }
+  static std::vector<std::string> DirsBefore(size_t stage) {
+    std::vector<std::string> dirs;
+    for (size_t s = 0; s < stage; ++s) dirs.push_back(kStageDirs[s].second);
+    return dirs;
+  }
+
+  static test::TempDir* dir_;
+  static std::string scene_, config_, ref_;
+};
+test::TempDir* FaultDisk::dir_ = nullptr;
+std::string FaultDisk::scene_, FaultDisk::config_, FaultDisk::ref_;
+
+// For each stage: the stages before it run on a tmpfs, which is then shrunk to what they use
+// plus half of what the stage writes. The whole run fails in that stage with one error naming
+// the file and the reason, the earlier stages' files and stamps are as they were, no file under a
+// final name is half-written and no temporary is left; after the tmpfs is made bigger, the next
+// run takes the earlier stages as cached and ends with the uninterrupted run's outputs.
+TEST_F(FaultDisk, AFullDiskFailsTheStageThatDoesNotFitAndTheNextRunResumes) {
+  for (size_t stage = 0; stage < kStageDirs.size(); ++stage) {
+    const auto& [name, folder] = kStageDirs[stage];
+    SCOPED_TRACE("full in stage " + name);
+    TmpfsMount disk(dir_->File("disk-" + name));
+    const std::string problem = disk.Mount("size=64m");
+    if (!problem.empty()) GTEST_SKIP() << problem;
+    const std::string ws = disk.dir() + "/ws";
+    std::string out;
+    if (stage > 0) {
+      ASSERT_EQ(test::RunCommand(Mvrecon(Args(ws) + " --only " + StagesBefore(stage)), &out), 0)
+          << out;
+    }
+    const std::map<std::string, std::string> before = FilesOf(ws, DirsBefore(stage));
+    uint64_t stage_bytes = 0;
+    for (const auto& e : fs::recursive_directory_iterator(ref_ + "/" + folder)) {
+      if (e.is_regular_file()) stage_bytes += e.file_size();
+    }
+    ASSERT_GT(stage_bytes, 64u * 1024) << name << " writes too little to fill a disk with";
+    disk.Remount(0, "size=" + std::to_string((disk.UsedBytes() + stage_bytes / 2) / 1024) + "k");
+
+    EXPECT_EQ(test::RunCommand(Mvrecon(Args(ws)), &out), 1) << out;
+    // One line for the stage, naming the file and the reason (a later stage that does not need
+    // it, the hull after stereo, may find the disk full too: a line of its own).
+    const std::vector<std::string> errors = ErrorLines(out);
+    ASSERT_GE(errors.size(), 1u) << out;
+    EXPECT_EQ(errors[0].find("[error] stage " + name + " failed: "), 0u) << errors[0];
+    EXPECT_NE(errors[0].find(" " + ws + "/" + folder + "/"), std::string::npos) << errors[0];
+    for (const std::string& e : errors) {
+      EXPECT_EQ(e.find("[error] stage "), 0u) << "not a stage's error: " << e;
+      EXPECT_NE(e.find(std::strerror(ENOSPC)), std::string::npos) << e;
+      EXPECT_EQ(e.find(".tmp-"), std::string::npos) << "names a temporary: " << e;
+    }
+    EXPECT_LE(errors.size(), stage == 3 ? 2u : 1u) << out;
+    EXPECT_TRUE(FilesOf(ws, DirsBefore(stage)) == before) << "an earlier stage's files changed";
+    for (const std::string& b : HalfWrittenFiles(ws)) ADD_FAILURE() << "half-written: " << b;
+    for (const std::string& t : Temporaries(ws)) ADD_FAILURE() << "temporary left: " << t;
+    EXPECT_FALSE(fs::exists(ws + "/" + folder + "/stamp.json") &&
+                 ReadText(ws + "/" + folder + "/stamp.json").find("\"key\"") != std::string::npos)
+        << name << " is stamped finished";
+
+    disk.Remount(0, "size=64m");
+    ExpectResumes(ws, stage);
+  }
+}
+
+// A workspace on a file system made read-only after its first stages, and a stage's folder that
+// is read-only (a bind mount): one error naming the path, nothing changed, and once writable
+// again the next run resumes.
+TEST_F(FaultDisk, AReadOnlyWorkspaceOrStageFolderFailsNamingItAndTheNextRunResumes) {
+  std::string out;
+  {
+    SCOPED_TRACE("a read-only workspace");
+    TmpfsMount disk(dir_->File("ro"));
+    const std::string problem = disk.Mount("size=64m");
+    if (!problem.empty()) GTEST_SKIP() << problem;
+    const std::string ws = disk.dir() + "/ws";
+    ASSERT_EQ(test::RunCommand(Mvrecon(Args(ws) + " --only " + StagesBefore(2)), &out), 0) << out;
+    const std::map<std::string, std::string> before = FilesOf(ws, {"."});
+    disk.Remount(MS_RDONLY, "");
+    EXPECT_EQ(test::RunCommand(Mvrecon(Args(ws)), &out), 1) << out;
+    const std::vector<std::string> errors = ErrorLines(out);
+    ASSERT_EQ(errors.size(), 1u) << out;
+    EXPECT_NE(errors[0].find(ws + "/"), std::string::npos) << errors[0];
+    EXPECT_NE(errors[0].find(std::strerror(EROFS)), std::string::npos) << errors[0];
+    disk.Remount(0, "");
+    EXPECT_TRUE(FilesOf(ws, {"."}) == before) << "the workspace changed";
+    ExpectResumes(ws, 2);
+  }
+  {
+    SCOPED_TRACE("a read-only stage folder");
+    const std::string ws = dir_->File("ro-stage");
+    ASSERT_EQ(test::RunCommand(Mvrecon(Args(ws) + " --only " + StagesBefore(3)), &out), 0) << out;
+    const std::map<std::string, std::string> before = FilesOf(ws, DirsBefore(3));
+    ReadOnlyBind stereo(ws + "/stereo");
+    if (!stereo.problem().empty()) GTEST_SKIP() << stereo.problem();
+    EXPECT_EQ(test::RunCommand(Mvrecon(Args(ws)), &out), 1) << out;
+    const std::vector<std::string> errors = ErrorLines(out);
+    ASSERT_EQ(errors.size(), 1u) << out;
+    EXPECT_NE(errors[0].find("stage stereo failed: " + ws + "/stereo/"), std::string::npos)
+        << errors[0];
+    EXPECT_NE(errors[0].find(std::strerror(EROFS)), std::string::npos) << errors[0];
+    EXPECT_TRUE(FilesOf(ws, DirsBefore(3)) == before) << "an earlier stage's files changed";
+    stereo.Release();
+    // The hull does not need stereo and ran; the rerun does the stereo stage only.
+    ExpectResumes(ws, 3);
   }
 }
 

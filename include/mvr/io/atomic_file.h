@@ -19,11 +19,13 @@ namespace mvr {
 class WriteError : public Error {
  public:
   WriteError(const std::string& path, const std::string& message)
-      : Error(path + ": " + message), path_(path) {}
+      : Error(path + ": " + message), path_(path), reason_(message) {}
   const std::string& path() const { return path_; }
+  const std::string& reason() const { return reason_; }  // what() without the path
 
  private:
   std::string path_;
+  std::string reason_;
 };
 
 // Calls writer(stream) on a temporary file and renames it to `path`. Creates the parent folder.
@@ -44,6 +46,13 @@ void CommitDir(const std::string& temp_dir, const std::string& dir);
 // not have are left alone (a user's file in a workspace folder). Throws WriteError naming the
 // path that could not be made (e.g. a file where a folder must be).
 void MergeDirInto(const std::string& temp_dir, const std::string& dir);
+
+// A folder of files written as a whole and merged into dir: writer(temp) fills TempDirFor(dir),
+// then MergeDirInto(temp, dir). If the writer throws, the temporary folder is removed (its space
+// is free again for what the run writes next) and a WriteError names the file's place below dir,
+// not the temporary folder; dir is left as it was.
+void WriteDirMerged(const std::string& dir,
+                    const std::function<void(const std::string& temp_dir)>& writer);
 
 // The names the writers above give their temporaries: files NAME.tmp-PID-N (WriteFileAtomic),
 // folders .NAME.tmp-PID (TempDirFor) and NAME.old-PID (CommitDir's old folder).
