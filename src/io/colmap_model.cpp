@@ -1,5 +1,6 @@
 #include "mvr/io/colmap_model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -15,6 +16,22 @@ namespace fs = std::filesystem;
 
 namespace mvr {
 namespace {
+
+// The first observation a track lists twice, or nullptr. Every entry refers back to the same
+// 2-D point, so the reader's other checks pass, but bundle adjustment would count that
+// observation twice and the track length would be wrong.
+const TrackElement* FindRepeatedTrackElement(const Track& track) {
+  std::vector<std::pair<image_t, point2D_t>> sorted;
+  sorted.reserve(track.size());
+  for (const TrackElement& el : track) sorted.emplace_back(el.image_id, el.point2D_idx);
+  std::sort(sorted.begin(), sorted.end());
+  const auto it = std::adjacent_find(sorted.begin(), sorted.end());
+  if (it == sorted.end()) return nullptr;
+  for (const TrackElement& el : track) {
+    if (el.image_id == it->first && el.point2D_idx == it->second) return &el;
+  }
+  return nullptr;
+}
 
 std::string Join(const std::string& dir, const char* name) {
   return (fs::path(dir) / name).string();
@@ -178,6 +195,11 @@ void ReadPoints3DText(const std::string& path, Reconstruction* rec) {
       el.image_id = static_cast<image_t>(img);
       el.point2D_idx = static_cast<point2D_t>(idx);
       point.track.push_back(el);
+    }
+    if (const TrackElement* el = FindRepeatedTrackElement(point.track)) {
+      reader.Fail("TRACK[]", "image " + rec->GetImage(el->image_id).name + " 2-D point " +
+                                 std::to_string(el->point2D_idx) +
+                                 " is listed twice in the track of point " + t[0]);
     }
     rec->AddPoint3DWithId(id, std::move(point));
   }
@@ -458,6 +480,11 @@ Reconstruction ReadColmapBinary(const std::string& dir) {
                               " does not match images.bin");
         }
         point.track.push_back(el);
+      }
+      if (const TrackElement* el = FindRepeatedTrackElement(point.track)) {
+        r.Fail("track", "track element (" + std::to_string(el->image_id) + ", " +
+                            std::to_string(el->point2D_idx) +
+                            ") is listed twice in the track of point " + std::to_string(id));
       }
       if (id == kInvalidPoint3DId || rec.HasPoint3D(id))
         r.Fail("point3D_id", "bad or duplicate id");

@@ -71,6 +71,17 @@ Reconstruction SmallModel(CameraModelId second_model) {
   return rec;
 }
 
+// points3D.txt with its first point's last track element listed again: the readers' error for a
+// repeated observation.
+std::string RepeatLastTrackElementOfFirstPoint(const std::string& points) {
+  size_t begin = 0;
+  while (begin < points.size() && points[begin] == '#') begin = points.find('\n', begin) + 1;
+  const size_t end = points.find('\n', begin);
+  const std::string line = points.substr(begin, end - begin);
+  const size_t last_pair = line.rfind(' ', line.rfind(' ') - 1);
+  return points.substr(0, end) + line.substr(last_pair) + points.substr(end);
+}
+
 void ColmapSeeds() {
   const std::string dir = g_tmp + "/model";
   int n = 0;
@@ -87,6 +98,8 @@ void ColmapSeeds() {
     Put("colmap_binary", "model" + std::to_string(n) + ".bin",
         cb + "%%BIN%%" + ib + "%%BIN%%" + pb);
     if (n == 0) {
+      Put("colmap_text", "repeated_track.txt",
+          c + "\n%%\n" + i + "\n%%\n" + RepeatLastTrackElementOfFirstPoint(p));
       // Cameras and poses only (no points3D file).
       Reconstruction poses;
       for (const auto& [id, cam] : rec.Cameras()) poses.AddCamera(cam);

@@ -214,6 +214,10 @@ INSTANTIATE_TEST_SUITE_P(
                               "images.txt:3: TY: expected a finite number, got 'inf'"},
                       BadCase{"nan_point", "points3D.txt", "1 0 -nan 1 0 0 0 0 1 0 2 0\n",
                               "points3D.txt:1: Y: expected a finite number, got '-nan'"},
+                      BadCase{"repeated_track_element", "points3D.txt",
+                              "# a point\n1 0 0 1 0 0 0 0 1 0 2 0 1 0\n",
+                              "points3D.txt:2: TRACK[]: image a.png 2-D point 0 is listed twice "
+                              "in the track of point 1"},
                       BadCase{"missing_point", "points3D.txt", "# nothing\n",
                               "images.txt: POINTS2D[0].POINT3D_ID"}),
     [](const auto& info) { return std::string(info.param.name); });
@@ -297,6 +301,34 @@ TEST(ColmapBinary, NonFiniteNumbersNameTheElementAndOffset) {
       EXPECT_NE(msg.find(c.file), std::string::npos) << msg;
       EXPECT_NE(msg.find(c.expect), std::string::npos) << msg;
     }
+  }
+}
+
+// points3D.bin: count(8) id(8) xyz(24) rgb(3) error(8) track_length(8), then (image_id(4),
+// point2D_idx(4)) per element. The second element of the first point made a copy of the first.
+TEST(ColmapBinary, ARepeatedTrackElementNamesThePoint) {
+  const Reconstruction model = test::MakeTestModel();
+  const auto& [first_point, point] = *model.Points3D().begin();
+  ASSERT_GE(point.track.size(), 2u);
+  test::TempDir dir;
+  WriteColmapBinary(dir.path(), model);
+  ASSERT_NO_THROW(ReadColmapBinary(dir.path()));
+  std::string bytes = ReadFileToString(dir.File("points3D.bin"));
+  constexpr size_t kTrack = 8 + 8 + 24 + 3 + 8 + 8;
+  bytes.replace(kTrack + 8, 8, bytes.substr(kTrack, 8));
+  WriteStringAtomic(dir.File("points3D.bin"), bytes);
+  const TrackElement& el = point.track[0];
+  try {
+    ReadColmapBinary(dir.path());
+    FAIL() << "a repeated track element was accepted";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("points3D.bin"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("track element (" + std::to_string(el.image_id) + ", " +
+                       std::to_string(el.point2D_idx) + ") is listed twice in the track of point " +
+                       std::to_string(first_point)),
+              std::string::npos)
+        << msg;
   }
 }
 
