@@ -23,6 +23,13 @@ double Number(const Exiv2::ExifData& data, const char* key) {
   return std::isfinite(v) ? v : 0.0;
 }
 
+// A count or code that must fit an int (image sizes, enumerations): 0, "absent", when it is
+// negative, fractional or too large. A LONG tag may hold up to 2^32 - 1, and converting a double
+// beyond int's range is undefined.
+int SmallCount(double v) {
+  return v >= 0 && v <= 1e9 && v == std::floor(v) ? static_cast<int>(v) : 0;
+}
+
 std::string Text(const Exiv2::ExifData& data, const char* key) {
   const auto it = data.findKey(Exiv2::ExifKey(key));
   if (it == data.end()) return "";
@@ -54,11 +61,11 @@ ExifCamera ReadExifCamera(const std::string& path, std::string* why) {
     e.focal_length_mm = Number(data, "Exif.Photo.FocalLength");
     e.focal_length_35mm = Number(data, "Exif.Photo.FocalLengthIn35mmFilm");
     e.focal_plane_x_resolution = Number(data, "Exif.Photo.FocalPlaneXResolution");
-    const int unit = static_cast<int>(Number(data, "Exif.Photo.FocalPlaneResolutionUnit"));
+    const int unit = SmallCount(Number(data, "Exif.Photo.FocalPlaneResolutionUnit"));
     e.focal_plane_unit_mm = unit == 2 ? 25.4 : unit == 3 ? 10.0 : unit == 4 ? 1.0 : 0.0;
-    e.exif_width = static_cast<int>(Number(data, "Exif.Photo.PixelXDimension"));
-    e.exif_height = static_cast<int>(Number(data, "Exif.Photo.PixelYDimension"));
-    const int orientation = static_cast<int>(Number(data, "Exif.Image.Orientation"));
+    e.exif_width = SmallCount(Number(data, "Exif.Photo.PixelXDimension"));
+    e.exif_height = SmallCount(Number(data, "Exif.Photo.PixelYDimension"));
+    const int orientation = SmallCount(Number(data, "Exif.Image.Orientation"));
     e.orientation = orientation >= 1 && orientation <= 8 ? orientation : 1;
   } catch (const std::exception& ex) {
     if (why) *why = fmt::format("unreadable EXIF: {}", ex.what());

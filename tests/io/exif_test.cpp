@@ -137,5 +137,33 @@ TEST(Exif, ContradictionsAreReportedAndAbsentOrImplausibleValuesGiveNothing) {
   EXPECT_FALSE(why.empty());
 }
 
+// Sizes and codes beyond int (a LONG tag holds up to 2^32 - 1) or negative (an SRATIONAL) are
+// absent, not wrapped: the sensor estimate is then not rescaled by a garbage size.
+TEST(Exif, CountsBeyondIntOrNegativeAreAbsent) {
+  const test::TempDir dir;
+  Exiv2::ExifData data;
+  const std::string path = dir.File("g.jpg");
+  WriteBitmap(path, BitmapU8(64, 48, 3, 128));
+  auto image = Exiv2::ImageFactory::open(path);
+  image->readMetadata();
+  data["Exif.Photo.FocalLength"] = Exiv2::Rational(24, 1);
+  data["Exif.Photo.FocalPlaneXResolution"] = Exiv2::Rational(100, 1);
+  data["Exif.Photo.FocalPlaneResolutionUnit"] = uint16_t(4);
+  data["Exif.Photo.PixelXDimension"] = uint32_t(4000000000u);
+  data["Exif.Photo.PixelYDimension"] = uint32_t(3000000000u);
+  data["Exif.Image.Orientation"] = Exiv2::Rational(-6, 1);  // signed rational
+  image->setExifData(data);
+  image->writeMetadata();
+  std::string why;
+  const ExifCamera e = ReadExifCamera(path, &why);
+  ASSERT_TRUE(e.available) << why;
+  EXPECT_EQ(e.exif_width, 0);
+  EXPECT_EQ(e.exif_height, 0);
+  EXPECT_EQ(e.orientation, 1);
+  EXPECT_DOUBLE_EQ(e.focal_plane_unit_mm, 1.0);
+  // 24 mm at 100 px/mm, not rescaled by the claimed size.
+  EXPECT_NEAR(ExifFocalLengthPixels(e, 3000, 2000), 2400.0, 1e-9);
+}
+
 }  // namespace
 }  // namespace mvr
