@@ -16,7 +16,9 @@ RunFn AddRender(CLI::App* sub) {
   sub->add_option("SCENE", a->scene,
                   "Scene file (JSON), or the name of a scene in datasets-synthetic/ (e.g. smoke)")
       ->required();
-  sub->add_option("--out", a->out, "Output folder (replaced when it exists)")->required();
+  sub->add_option("--out", a->out,
+                  "Output folder (an earlier render there is replaced; other files are left alone)")
+      ->required();
   sub->add_option("--seed", a->options.seed,
                   "Seed of sample jitter, sensor noise, ground-truth points")
       ->capture_default_str()

@@ -4,11 +4,14 @@
 
 #include <cerrno>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <set>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -35,6 +38,49 @@ namespace {
 
 std::string Stem(const std::string& name) {
   return fs::path(name).replace_extension().string();
+}
+
+// The files a render wrote into its folder, one relative path a line: the only files of that
+// folder the next render there may replace or remove.
+constexpr char kRenderFileList[] = ".mvrecon-render-files";
+
+std::vector<std::string> FilesBelow(const std::string& dir) {
+  std::vector<std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (e.is_regular_file()) files.push_back(e.path().lexically_relative(dir).generic_string());
+  }
+  files.push_back(kRenderFileList);
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// The earlier render's list; only plain relative paths below the folder count (an edited list
+// must not reach outside it).
+std::set<std::string> ReadRenderFileList(const std::string& dir) {
+  std::set<std::string> files;
+  std::ifstream in(fs::path(dir) / kRenderFileList);
+  for (std::string line; std::getline(in, line);) {
+    const fs::path p = fs::path(line).lexically_normal();
+    if (line.empty() || p.is_absolute() || p.empty() || *p.begin() == "..") continue;
+    files.insert(p.generic_string());
+  }
+  return files;
+}
+
+// Removes the files of the earlier render that this one did not write again (views fewer, no
+// masks now), and the folders that leaves empty.
+void RemoveEarlierRenderFiles(const std::string& dir, const std::set<std::string>& earlier,
+                              const std::vector<std::string>& written) {
+  const std::set<std::string> now(written.begin(), written.end());
+  for (const std::string& rel : earlier) {
+    if (now.count(rel)) continue;
+    std::error_code ec;
+    fs::path p = fs::path(dir) / rel;
+    if (!fs::is_regular_file(fs::symlink_status(p, ec)) || !fs::remove(p, ec)) continue;
+    for (p = p.parent_path(); p != fs::path(dir) && fs::is_empty(p, ec); p = p.parent_path()) {
+      if (ec || !fs::remove(p, ec)) break;
+    }
+  }
 }
 
 // A fresh temporary folder beside `dir` (unique per process and call).
@@ -299,7 +345,15 @@ RenderReport RenderScene(const SceneDescription& scene, const RenderOptions& opt
   const std::string tmp = UniqueTempDir(out_dir);
   try {
     RenderSceneInto(scene, options, tmp, &report);
-    CommitDir(tmp, out_dir);
+    const std::vector<std::string> written = FilesBelow(tmp);
+    std::string list;
+    for (const std::string& rel : written) list += rel + "\n";
+    WriteStringAtomic((fs::path(tmp) / kRenderFileList).string(), list);
+    const std::set<std::string> earlier = ReadRenderFileList(out_dir);
+    // File by file, never the folder as a whole: out_dir may hold files that are not the
+    // render's (a workspace's scene/ folder, a user's folder given as --out).
+    MergeDirInto(tmp, out_dir);
+    RemoveEarlierRenderFiles(out_dir, earlier, written);
   } catch (...) {
     std::error_code ec;
     fs::remove_all(tmp, ec);

@@ -218,7 +218,7 @@ TEST(Render, SameSceneAndSeedGiveByteIdenticalFolders) {
   o.num_threads = 1;
   RenderScene(s, o, dir.File("b"));
   const auto a = ReadTree(dir.File("a")), b = ReadTree(dir.File("b"));
-  EXPECT_EQ(a.size(), 54u);  // 16 images, masks, depths; 3 + 2 gt files; manifest
+  EXPECT_EQ(a.size(), 55u);  // 16 images, masks, depths; 3 + 2 gt files; manifest; file list
   ASSERT_EQ(a.size(), b.size());
   for (const auto& [name, bytes] : a) {
     ASSERT_TRUE(b.count(name)) << name;
@@ -410,6 +410,43 @@ TEST(Render, CacheRendersOnceAndSurvivesARace) {
   fs::remove_all(a);
   EXPECT_EQ(EnsureSceneRendered(scene, 99, cache.path()), a);
   EXPECT_FALSE(fs::exists(stale));
+}
+
+// A render into a folder that holds other files (a workspace's scene/, a user's folder): they
+// stay, also on a second render; what the first render wrote and the second does not is removed.
+TEST(Render, AFolderIsRenderedIntoFileByFileAndOtherFilesStay) {
+  test::TempDir dir;
+  const std::string three = TinySceneFile(dir);
+  std::string text = ReadFileToString(three);
+  text.replace(text.find("\"num_views\": 3"), 14, "\"num_views\": 2");
+  WriteStringAtomic(dir.File("two.json"), text);
+  const std::string out = dir.File("out");
+  WriteStringAtomic(out + "/notes.txt", "mine");
+  WriteStringAtomic(out + "/images/mine.txt", "mine too");
+  RenderOptions o;
+  o.samples_per_pixel = 1;
+  o.show_progress = false;
+  RenderScene(LoadScene(three), o, out);
+  EXPECT_TRUE(fs::exists(out + "/images/0002.png"));
+  EXPECT_TRUE(fs::exists(out + "/gt/depth/0002.pfm"));
+  RenderScene(LoadScene(dir.File("two.json")), o, out);
+  EXPECT_EQ(ReadFileToString(out + "/notes.txt"), "mine");
+  EXPECT_EQ(ReadFileToString(out + "/images/mine.txt"), "mine too");
+  EXPECT_TRUE(fs::exists(out + "/images/0001.png"));
+  EXPECT_FALSE(fs::exists(out + "/images/0002.png")) << "the first render's third view stayed";
+  EXPECT_FALSE(fs::exists(out + "/gt/depth/0002.pfm"));
+  EXPECT_EQ(nlohmann::json::parse(ReadFileToString(out + "/manifest.json")).at("images").size(),
+            2u);
+  // The second render's files are those of a render into an empty folder, byte for byte.
+  RenderScene(LoadScene(dir.File("two.json")), o, dir.File("fresh"));
+  std::map<std::string, std::string> got = ReadTree(out);
+  got.erase("notes.txt");
+  got.erase("images/mine.txt");
+  EXPECT_TRUE(got == ReadTree(dir.File("fresh")));
+  // Nothing is left beside the folder but the folders of the test.
+  for (const auto& e : fs::directory_iterator(dir.path())) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  }
 }
 
 TEST(RenderCli, RendersASceneAndReportsMalformedFiles) {

@@ -24,7 +24,10 @@
 //   DIR/gt/nonocc/STEM.png         255 where the left pixel's surface point is visible in the right
 //                                  image (not occluded, inside it), else 0
 //   DIR/manifest.json              what the scene provides (see datasets-synthetic/README.md)
-// Everything is written into a temporary folder beside DIR and renamed into place at the end.
+//   DIR/.mvrecon-render-files      the files above that this render wrote, one a line
+// Everything is written into a temporary folder beside DIR and moved into place file by file at
+// the end: files of DIR that no render wrote (a user's) are left alone; the files of an earlier
+// render that this one does not write again are removed.
 #pragma once
 
 #include <cstdint>
@@ -93,7 +96,8 @@ class SceneRenderer {
   std::unique_ptr<Impl> impl_;
 };
 
-// Renders every view of the scene with its ground truth into out_dir (replacing it).
+// Renders every view of the scene with its ground truth into out_dir (replacing an earlier
+// render there, not other files).
 RenderReport RenderScene(const SceneDescription& scene, const RenderOptions& options,
                          const std::string& out_dir);
 
