@@ -111,7 +111,9 @@ class FdOutBuf : public std::streambuf {
 
 bool IsStaleTemporaryName(const std::string& name, bool is_directory) {
   if (!is_directory) return EndsWithNumbers(name, ".tmp-", 2);
-  return (!name.empty() && name[0] == '.' && EndsWithNumbers(name, ".tmp-", 1)) ||
+  // .NAME.tmp-PID (TempDirFor) and .NAME.tmp-PID-N (a render's folder, RenderScene).
+  return (!name.empty() && name[0] == '.' &&
+          (EndsWithNumbers(name, ".tmp-", 1) || EndsWithNumbers(name, ".tmp-", 2))) ||
          EndsWithNumbers(name, ".old-", 1);
 }
 

@@ -37,6 +37,8 @@ TEST(AtomicFile, StaleTemporaryNamesAreTheWritersOwnOnly) {
   EXPECT_TRUE(IsStaleTemporaryName("0002.png.feat.tmp-6510-7", false));
   EXPECT_TRUE(IsStaleTemporaryName(".sparse.tmp-6510", true));
   EXPECT_TRUE(IsStaleTemporaryName("sparse.old-6510", true));
+  EXPECT_TRUE(IsStaleTemporaryName(".scene.tmp-6510-0", true));         // a killed render's
+  EXPECT_FALSE(IsStaleTemporaryName("scene.tmp-6510-0", true));         // no leading dot
   EXPECT_FALSE(IsStaleTemporaryName("0002.png.feat.tmp-6510", false));  // no counter
   EXPECT_FALSE(IsStaleTemporaryName("notes.tmp-a-7", false));
   EXPECT_FALSE(IsStaleTemporaryName("data.tmp-1-2x", false));
@@ -52,13 +54,15 @@ TEST(AtomicFile, RemoveStaleTemporariesRemovesWhatAKilledWriterLeftAndNothingEls
   WriteStringAtomic(root + "/features/b.feat.tmp-12-3", "half");
   WriteStringAtomic(root + "/.sparse.tmp-12/0/images.txt", "half");
   WriteStringAtomic(root + "/stereo.old-12/x.pfm", "old");
+  WriteStringAtomic(root + "/.scene.tmp-12-0/images/0000.png", "half");
   WriteStringAtomic(root + "/notes.tmp-12", "a user's file");
   std::vector<std::string> removed = RemoveStaleTemporaries(root);
   std::sort(removed.begin(), removed.end());
-  ASSERT_EQ(removed.size(), 3u);
-  EXPECT_EQ(removed[0], root + "/.sparse.tmp-12");
-  EXPECT_EQ(removed[1], root + "/features/b.feat.tmp-12-3");
-  EXPECT_EQ(removed[2], root + "/stereo.old-12");
+  ASSERT_EQ(removed.size(), 4u);
+  EXPECT_EQ(removed[0], root + "/.scene.tmp-12-0");
+  EXPECT_EQ(removed[1], root + "/.sparse.tmp-12");
+  EXPECT_EQ(removed[2], root + "/features/b.feat.tmp-12-3");
+  EXPECT_EQ(removed[3], root + "/stereo.old-12");
   EXPECT_TRUE(fs::exists(root + "/features/a.feat"));
   EXPECT_TRUE(fs::exists(root + "/notes.tmp-12"));
   EXPECT_FALSE(fs::exists(root + "/.sparse.tmp-12"));

@@ -55,7 +55,8 @@ void WriteDirMerged(const std::string& dir,
                     const std::function<void(const std::string& temp_dir)>& writer);
 
 // The names the writers above give their temporaries: files NAME.tmp-PID-N (WriteFileAtomic),
-// folders .NAME.tmp-PID (TempDirFor) and NAME.old-PID (CommitDir's old folder).
+// folders .NAME.tmp-PID (TempDirFor), .NAME.tmp-PID-N (a render's, synth's RenderScene) and
+// NAME.old-PID (CommitDir's old folder).
 bool IsStaleTemporaryName(const std::string& name, bool is_directory);
 // Removes what a killed writer left below dir: every file and folder with such a name. Only for a
 // folder no other writer uses now (the caller holds its lock). Returns the paths removed.
