@@ -11,6 +11,7 @@
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
+#include "mvr/pipeline/hull_views.h"
 #include "truth_scoring.h"
 
 namespace fs = std::filesystem;

@@ -46,6 +46,7 @@ if(TARGET sparse_controller_test)
 endif()
 mvr_test(stereo_controller_accuracy_test LABELS accuracy DEPS mvr::pipeline mvr::synth mvr::io
          SOURCES stereo_controller_accuracy_test.cpp TIMEOUT 1800)
+mvr_test(hull_views_test LABELS unit DEPS mvr::pipeline mvr::hull mvr::io SOURCES hull_views_test.cpp)
 # The hull stage's controller: rendered scenes with masks against their true object meshes
 # (renders them once into build/fixtures/synth).
 mvr_test(hull_accuracy_test LABELS accuracy TIMEOUT 3600 DEPS mvr::pipeline mvr::hull mvr::synth
