@@ -8,6 +8,7 @@
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/synth/scene.h"
+#include "mvr/synth/street_scene.h"
 #include "synth/camera_paths.h"
 #include "synth/json_reader.h"
 #include "synth/noise.h"
@@ -463,9 +464,33 @@ struct Loader {
     return views;
   }
 
+  // A scene file naming a generator: its few fields, expanded into the generated scene.
+  std::string ExpandGenerator(const nlohmann::json& root, synth::JsonContext* ctx) const {
+    const JsonValue top(&root, "", ctx);
+    const std::string generator = top["generator"].String();
+    if (generator != "street") top["generator"].Fail("unknown generator \"" + generator + "\" (street)");
+    StreetSceneOptions o;
+    o.num_views = top["num_views"].Required("number of views").Int(0, 20, 100000);
+    const std::string order = top["order"].String("sequential");
+    if (order != "sequential" && order != "shuffled")
+      top["order"].Fail("expected sequential or shuffled");
+    o.shuffled = order == "shuffled";
+    o.seed = top["seed"].Uint64(0);
+    o.view_spacing = top["view_spacing"].Number(o.view_spacing, 0.1, 10.0);
+    o.name = top["name"].String("");
+    CheckAllFieldsUsed(root, *ctx);
+    return StreetSceneJson(o);
+  }
+
   SceneDescription Read(const nlohmann::json& root, synth::JsonContext* ctx) {
     const JsonValue top(&root, "", ctx);
     if (!root.is_object()) top.Fail("a scene file holds a JSON object");
+    if (root.contains("generator")) {
+      const nlohmann::json generated = synth::ParseJsonText(ExpandGenerator(root, ctx), file);
+      synth::JsonContext generated_ctx;
+      generated_ctx.file = file + " (generated)";
+      return Read(generated, &generated_ctx);
+    }
     SceneDescription scene;
     scene.source_path = file;
     scene.name = top["name"].String(fs::path(file).stem().string());
