@@ -1,4 +1,5 @@
 // reconstruct, plan.
+#include <filesystem>
 #include <memory>
 
 #include "commands.h"
@@ -113,6 +114,19 @@ RunFn AddBench(CLI::App* sub) {
   sub->add_flag("--ablation", o->ablation,
                 "With --datasets: also swap stages with COLMAP 4.2 (mvrecon's features or "
                 "matches into COLMAP, COLMAP's into mvrecon) to see where the error enters");
+  sub->add_flag("--scaling", o->scaling,
+                "Cost curves: the street family (datasets-synthetic/street.json) at each of "
+                "--scaling-views, ordered and unordered; time and peak memory per stage, log-log "
+                "charts with fitted exponents");
+  sub->add_option("--scaling-views", o->scaling_views, "With --scaling: the sizes (views)")
+      ->delimiter(',')
+      ->capture_default_str();
+  sub->add_flag("!--scaling-ordered-only", o->scaling_unordered,
+                "With --scaling: leave the unordered (shuffled-name) members out");
+  sub->add_option("--scaling-colmap42-max-views", o->scaling_colmap42_max_views,
+                  "With --scaling: also COLMAP 4.2 incremental (exhaustive matching) on the "
+                  "ordered sizes up to this many views (0: none)")
+      ->capture_default_str();
   sub->add_option("--colmap42-python", o->colmap42_python,
                   "Python of the COLMAP 4.2 venv (default: scripts/setup-colmap42.sh --check)");
   sub->add_option("--out", o->out_dir, "Output folder (bench.json, bench.md, bench.html)")
@@ -124,10 +138,17 @@ RunFn AddBench(CLI::App* sub) {
   sub->add_option("--seed", o->seed, "Seed of the renders and of every random choice")
       ->check(Uint64Text());
   return [o] {
+    if (o->scaling) {
+      // Each size in a child process of this very binary (a fresh heap for its peak memory).
+      std::error_code ec;
+      const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+      if (!ec) o->mvrecon_path = self.string();
+    }
     const BenchResult r = RunBench(*o);
-    if (!o->datasets.empty()) {
+    if (!o->datasets.empty() || o->scaling) {
       WriteOutput("-", ReadFileToString(r.markdown_path));
-      LogInfo("wrote {} and {}", r.json_path, r.markdown_path);
+      LogInfo("wrote {} and {}{}", r.json_path, r.markdown_path,
+              r.html_path.empty() ? "" : " and " + r.html_path);
       return kExitOk;
     }
     WriteOutput("-", FormatBenchTable(r.rows));

@@ -10,6 +10,7 @@
 
 #include "mvr/core/cpu.h"
 
+#include "bench_scaling.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/progress.h"
@@ -608,6 +609,10 @@ void BenchOptions::Check() const {
   MVR_CHECK_OPTION(!unknown_intrinsics || !datasets.empty(), "unknown-intrinsics",
                    "only with --datasets");
   MVR_CHECK_OPTION(!ablation || !datasets.empty(), "ablation", "only with --datasets");
+  MVR_CHECK_OPTION(!scaling || datasets.empty(), "scaling", "either --scaling or --datasets");
+  MVR_CHECK_OPTION(!scaling || !scaling_views.empty(), "scaling-views", "give at least one size");
+  for (const int v : scaling_views)
+    MVR_CHECK_OPTION(v >= 20 && v <= 100000, "scaling-views", "sizes must be in 20..100000");
 }
 
 std::string FormatDatasetBench(const BenchOptions& o, const std::string& colmap42,
@@ -641,6 +646,7 @@ BenchResult RunBench(const BenchOptions& o) {
   o.Check();
   fs::create_directories(o.out_dir);
   if (!o.datasets.empty()) return RunDatasetBench(o);
+  if (o.scaling) return internal::RunScalingBench(o);
   const bool colmap = o.colmap && ColmapAvailable(o.colmap_path);
   if (o.colmap && !colmap) LogWarning("bench: COLMAP ({}) cannot be run; left out", o.colmap_path);
   BenchOptions opts = o;

@@ -468,7 +468,8 @@ struct Loader {
   std::string ExpandGenerator(const nlohmann::json& root, synth::JsonContext* ctx) const {
     const JsonValue top(&root, "", ctx);
     const std::string generator = top["generator"].String();
-    if (generator != "street") top["generator"].Fail("unknown generator \"" + generator + "\" (street)");
+    if (generator != "street")
+      top["generator"].Fail("unknown generator \"" + generator + "\" (street)");
     StreetSceneOptions o;
     o.num_views = top["num_views"].Required("number of views").Int(0, 20, 100000);
     const std::string order = top["order"].String("sequential");

@@ -8,9 +8,9 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "synth/camera_paths.h"
 #include "mvr/core/error.h"
 #include "mvr/core/random.h"
+#include "synth/camera_paths.h"
 
 namespace mvr {
 namespace {
@@ -62,8 +62,8 @@ json Box(const std::string& name, double sx, double sy, double sz, double x, dou
           {"material", material}};
 }
 
-json Lathe(const std::string& name, const json& profile, int segments, double x, double y,
-           double z, const std::string& material) {
+json Lathe(const std::string& name, const json& profile, int segments, double x, double y, double z,
+           const std::string& material) {
   return {{"name", name},
           {"shape", "lathe"},
           {"profile", profile},
@@ -74,7 +74,7 @@ json Lathe(const std::string& name, const json& profile, int segments, double x,
 
 // Buildings with windows along one side (side = -1 south, +1 north) from x0 to x1.
 void AddBuildings(int side, double x0, double x1, Rng* rng, json* objects) {
-  static const std::vector<std::string> facades = {"plaster_a", "plaster_b", "plaster_c",
+  static const std::vector<std::string> facades = {"plaster_a", "plaster_b",  "plaster_c",
                                                    "brick",     "brick_dark", "stone"};
   const char tag = side < 0 ? 's' : 'n';
   double x = x0;
@@ -145,8 +145,8 @@ std::string StreetSceneJson(const StreetSceneOptions& o) {
     objects.push_back(Box(side < 0 ? "end_wall_w" : "end_wall_e", 0.6, 2 * kFacadeY + 0.2, 7.0,
                           side * street_end, 0, 3.5, "mural"));
   }
-  const json lamp = {{0, 0}, {0.09, 0}, {0.06, 0.2}, {0.05, 3.6}, {0.18, 3.7}, {0.12, 3.95},
-                     {0, 4.0}};
+  const json lamp = {{0, 0},      {0.09, 0},    {0.06, 0.2}, {0.05, 3.6},
+                     {0.18, 3.7}, {0.12, 3.95}, {0, 4.0}};
   const json planter = {{0, 0}, {0.35, 0}, {0.5, 0.55}, {0.44, 0.55}, {0.3, 0.12}, {0, 0.12}};
   int k = 0;
   for (double x = -street_end + 3; x < street_end - 3; x += 4.5, ++k) {
@@ -156,13 +156,13 @@ std::string StreetSceneJson(const StreetSceneOptions& o) {
     } else {
       objects.push_back(
           Lathe(fmt::format("planter{}", k), planter, 48, x, side * 5.3, 0.15, "terracotta"));
-      objects.push_back({{"name", fmt::format("shrub{}", k)},
-                         {"shape", "sphere"},
-                         {"radius", 0.45},
-                         {"segments", 32},
-                         {"transform",
-                          {{"translate", {x, side * 5.3, 0.75}}, {"scale", {1, 1, 0.8}}}},
-                         {"material", "leaves"}});
+      objects.push_back(
+          {{"name", fmt::format("shrub{}", k)},
+           {"shape", "sphere"},
+           {"radius", 0.45},
+           {"segments", 32},
+           {"transform", {{"translate", {x, side * 5.3, 0.75}}, {"scale", {1, 1, 0.8}}}},
+           {"material", "leaves"}});
     }
   }
 

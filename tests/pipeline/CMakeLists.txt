@@ -2,7 +2,8 @@ mvr_test(pipeline_test LABELS unit
          DEPS mvr::pipeline mvr::features mvr::matching mvr::stereo mvr::synth mvr::io
               nlohmann_json::nlohmann_json
          SOURCES pipeline_test.cpp report_graphics_test.cpp features_controller_test.cpp
-                 matching_controller_test.cpp stereo_controller_test.cpp workspace_test.cpp)
+                 matching_controller_test.cpp stereo_controller_test.cpp workspace_test.cpp
+                 bench_scaling_test.cpp)
 if(TARGET pipeline_test)
   target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/features)
 endif()

@@ -9,6 +9,7 @@
 #include "mvr/io/bitmap_io.h"
 #include "mvr/synth/renderer.h"
 #include "mvr/synth/scene.h"
+#include "mvr/synth/street_scene.h"
 #include "test_support.h"
 
 namespace mvr {
@@ -340,6 +341,91 @@ TEST(SceneFile, SuiteFilesParse) {
     EXPECT_EQ(s.name, name);
     EXPECT_GT(s.views.size(), 0u);
   }
+}
+
+// The street family: the street grows with the number of views at a constant spacing, and the
+// shuffled member holds the same poses under other names.
+TEST(StreetScene, LengthGrowsWithViewsAndShuffledHoldsTheSamePoses) {
+  auto extent = [](const SceneDescription& s) {
+    double lo = 1e9, hi = -1e9;
+    for (const SceneView& v : s.views) {
+      const double x = (v.cam_from_world.rotation.inverse() * -v.cam_from_world.translation).x();
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+    return hi - lo;
+  };
+  StreetSceneOptions o;
+  o.num_views = 40;
+  const SceneDescription small = ParseScene(StreetSceneJson(o), "street-40.json");
+  o.num_views = 160;
+  const SceneDescription large = ParseScene(StreetSceneJson(o), "street-160.json");
+  o.shuffled = true;
+  const SceneDescription shuffled = ParseScene(StreetSceneJson(o), "street-160s.json");
+  ASSERT_EQ(small.views.size(), 40u);
+  ASSERT_EQ(large.views.size(), 160u);
+  EXPECT_TRUE(large.ordered_sequence);
+  EXPECT_TRUE(large.closed_loop);
+  EXPECT_FALSE(shuffled.ordered_sequence);
+  EXPECT_FALSE(shuffled.closed_loop);
+  // Four times the views: the route is four times as long (two lanes and two short U-turns).
+  const double ratio = extent(large) / extent(small);
+  EXPECT_GT(ratio, 4.0);
+  EXPECT_LT(ratio, 6.0);
+  // Evenly spaced at about view_spacing (the route's length is estimated from the view count).
+  double shortest = 1e9, longest = 0, sum = 0;
+  for (size_t i = 1; i < large.views.size(); ++i) {
+    const Rigid3d& a = large.views[i - 1].cam_from_world;
+    const Rigid3d& b = large.views[i].cam_from_world;
+    const double step =
+        (a.rotation.inverse() * -a.translation - b.rotation.inverse() * -b.translation).norm();
+    shortest = std::min(shortest, step);
+    longest = std::max(longest, step);
+    sum += step;
+  }
+  EXPECT_NEAR(sum / (large.views.size() - 1), o.view_spacing, 0.15 * o.view_spacing);
+  EXPECT_LT(longest, 1.3 * shortest);
+  // Same buildings, same poses, another order.
+  EXPECT_EQ(shuffled.NumTriangles(), large.NumTriangles());
+  int moved = 0;
+  std::vector<bool> used(large.views.size(), false);
+  for (size_t i = 0; i < shuffled.views.size(); ++i) {
+    const Rigid3d& s = shuffled.views[i].cam_from_world;
+    int match = -1;
+    for (size_t k = 0; k < large.views.size(); ++k) {
+      if ((large.views[k].cam_from_world.translation - s.translation).norm() < 1e-9 &&
+          large.views[k].cam_from_world.rotation.angularDistance(s.rotation) < 1e-9)
+        match = static_cast<int>(k);
+    }
+    ASSERT_GE(match, 0) << "shuffled view " << i << " is not a view of the ordered street";
+    EXPECT_FALSE(used[match]);
+    used[match] = true;
+    moved += match != static_cast<int>(i);
+  }
+  EXPECT_GT(moved, 150);
+}
+
+TEST(StreetScene, GeneratorFileIsCheckedFieldByField) {
+  const test::TempDir dir;
+  const std::string file = dir.File("s.json");
+  WriteStringAtomic(file, R"({"generator": "street", "num_views": 10})");
+  try {
+    LoadScene(file);
+    FAIL() << "10 views accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("num_views"), std::string::npos) << e.what();
+  }
+  WriteStringAtomic(file, R"({"generator": "street", "num_views": 30, "colour": 1})");
+  EXPECT_THROW(LoadScene(file), InputError);
+  WriteStringAtomic(file, R"({"generator": "street", "num_views": 30, "order": "shuffled"})");
+  const SceneDescription s = LoadScene(file);
+  EXPECT_EQ(s.views.size(), 30u);
+  EXPECT_EQ(s.name, "street-30-shuffled");
+  EXPECT_EQ(s.input_files, std::vector<std::string>{file});
+  const SceneDescription family = LoadScene(test::SourceDir() + "/datasets-synthetic/street.json");
+  EXPECT_EQ(family.name, "street-50");
+  EXPECT_EQ(family.views.size(), 50u);
+  EXPECT_TRUE(family.ordered_sequence);
 }
 
 }  // namespace
