@@ -66,10 +66,11 @@ std::vector<StageReport> ReconstructInChild(const ReconstructOptions& ro, const 
   std::vector<StageReport> reports;
   for (const nlohmann::json& j : nlohmann::json::parse(ReadFileToString(report)).at("stages")) {
     StageReport r;
-    r.name = j.at("name");
-    r.status = j.at("status") == "ran" ? StageStatus::kRan : StageStatus::kFailed;
-    r.seconds = j.at("seconds");
-    r.peak_memory_mb = j.at("peak_memory_mb");
+    r.name = j.at("name").get<std::string>();
+    r.status =
+        j.at("status").get<std::string>() == "ran" ? StageStatus::kRan : StageStatus::kFailed;
+    r.seconds = j.at("seconds").get<double>();
+    r.peak_memory_mb = j.at("peak_memory_mb").get<double>();
     r.counts = j.at("counts").get<std::map<std::string, double>>();
     r.errors = j.at("errors").get<std::map<std::string, double>>();
     reports.push_back(r);

@@ -14,8 +14,9 @@ TEST(PowerLawFit, RecoversTheExponentOfExactAndNoisyData) {
   for (size_t i = 0; i < n.size(); ++i) {
     linear.push_back(0.4 * n[i]);
     superlinear.push_back(3e-3 * std::pow(n[i], 1.3));
-    // A fixed multiplicative wobble of +-10%: the fit stays within a few hundredths.
-    noisy.push_back(2.0 * std::pow(n[i], 1.7) * (i % 2 == 0 ? 1.1 : 0.9));
+    // A fixed, uneven multiplicative wobble of up to 10%: the fit moves by about 0.013.
+    const double wobble[] = {1.1, 0.9, 1.0, 1.1, 0.95};
+    noisy.push_back(2.0 * std::pow(n[i], 1.7) * wobble[i]);
   }
   const PowerLawFit a = FitPowerLaw(n, linear);
   ASSERT_TRUE(a.valid);
@@ -26,8 +27,7 @@ TEST(PowerLawFit, RecoversTheExponentOfExactAndNoisyData) {
   EXPECT_NEAR(b.exponent, 1.3, 1e-9);
   EXPECT_NEAR(b.scale, 3e-3, 1e-12);
   const PowerLawFit c = FitPowerLaw(n, noisy);
-  EXPECT_NEAR(c.exponent, 1.7, 0.05);
-  EXPECT_GT(std::abs(c.exponent - 1.7), 1e-6);  // the wobble does move it
+  EXPECT_NEAR(c.exponent, 1.7 - 0.0133, 0.001);
 }
 
 TEST(PowerLawFit, LeavesOutNonPositivePointsAndNeedsTwoSizes) {
