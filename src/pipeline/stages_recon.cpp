@@ -370,6 +370,12 @@ class SparseStage : public Stage {
                                    !manifest.at("closed_loop").get<bool>())) {
       o.loop_closing = false;
     }
+    // Views in no particular order (a manifest that says so): a gap in the name order says
+    // nothing about a loop, so no pair is a loop pair; otherwise, with loop closing off, every
+    // pair far apart in name order would be left out of the mapper's graph.
+    if (manifest.contains("ordered_sequence") && !manifest.at("ordered_sequence").get<bool>()) {
+      o.mapper.graph.loop_min_sequence_gap = 0;
+    }
     Camera camera;
     std::string source;
     if (KnownCamera(ws, *context_.options, &camera, &source)) {
