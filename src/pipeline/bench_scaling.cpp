@@ -64,7 +64,8 @@ std::vector<StageReport> ReconstructInChild(const ReconstructOptions& ro, const 
         fmt::format("{} (status {}) wrote no report.json; see {}", o.mvrecon_path, status, log));
   }
   std::vector<StageReport> reports;
-  for (const nlohmann::json& j : nlohmann::json::parse(ReadFileToString(report)).at("stages")) {
+  const nlohmann::json parsed = nlohmann::json::parse(ReadFileToString(report));
+  for (const nlohmann::json& j : parsed.at("stages")) {
     StageReport r;
     r.name = j.at("name").get<std::string>();
     r.status =
