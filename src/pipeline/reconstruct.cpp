@@ -18,9 +18,18 @@ namespace fs = std::filesystem;
 namespace mvr {
 namespace {
 
+// A config file that cannot be read or parsed is a usage error like any other option error (the
+// same exit code), still naming the file and where in it.
 nlohmann::json LoadConfig(const std::string& path) {
   if (path.empty()) return nlohmann::json::object();
-  return internal::ParseConfigText(ReadFileToString(path), path);
+  try {
+    return internal::ParseConfigText(ReadFileToString(path), path);
+  } catch (const InputError& e) {
+    std::string message = e.what();  // "FILE: ..." or "FILE:LINE: ...": the file is named once
+    if (message.rfind(path + ":", 0) == 0) message = message.substr(path.size() + 1);
+    if (!message.empty() && message[0] == ' ') message.erase(0, 1);
+    throw OptionError(path, "config", message);
+  }
 }
 
 Pipeline BuildPipeline(const ReconstructOptions& options) {

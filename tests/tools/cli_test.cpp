@@ -103,9 +103,20 @@ TEST(Cli, IllTypedOrUnknownStageFlagsAreUsageErrorsNamingTheFlag) {
   // A config file's ill-typed value names the file and the field.
   const std::string config = dir.File("c.json");
   WriteStringAtomic(config, R"({"features": {"root_sift": "yes"}})");
-  EXPECT_NE(test::RunCommand(Mvrecon(features + " --config " + config), &out), 0) << out;
+  EXPECT_EQ(test::RunCommand(Mvrecon(features + " --config " + config), &out), 2) << out;
   EXPECT_NE(out.find("features.root_sift"), std::string::npos) << out;
   EXPECT_NE(out.find(config), std::string::npos) << out;
+  // So are a config file that does not parse (named with the place of the error) and one that
+  // does not exist: usage errors with the same exit code, for the per-stage tools and reconstruct.
+  WriteStringAtomic(config, "{\"features\": {\"max_features\": 1\n");
+  for (const std::string& cmd : {features, "plan smoke --out " + dir.File("ws2")}) {
+    EXPECT_EQ(test::RunCommand(Mvrecon(cmd + " --config " + config), &out), 2) << out;
+    EXPECT_NE(out.find(config + ": option config: malformed JSON"), std::string::npos) << out;
+    EXPECT_NE(out.find("line 2"), std::string::npos) << out;
+    EXPECT_EQ(test::RunCommand(Mvrecon(cmd + " --config " + dir.File("none.json")), &out), 2)
+        << out;
+    EXPECT_NE(out.find(dir.File("none.json")), std::string::npos) << out;
+  }
 }
 
 // Known intrinsics from a dataset's manifest are checked as those of --camera-params are: a
