@@ -274,7 +274,7 @@ TEST(StageOptions, ConfigValuesOutOfRangeAreUsageErrorsNamingFileAndField) {
 
 // Found by fuzzing (tests/fuzz/fuzz_config.cpp, "55e5555"): a number beyond double's range is the
 // JSON library's out_of_range, not its parse_error, and ended `mvrecon` as an uncaught exception.
-TEST(StageOptions, ConfigNumberBeyondDoubleIsAnInputErrorNamingTheFile) {
+TEST(StageOptions, ConfigNumberBeyondDoubleIsAUsageErrorNamingTheFile) {
   test::TempDir dir;
   ReconstructOptions o;
   o.input = test::SourceDir() + "/datasets-synthetic/smoke.json";
@@ -284,7 +284,7 @@ TEST(StageOptions, ConfigNumberBeyondDoubleIsAnInputErrorNamingTheFile) {
   try {
     PlanReconstruction(o);
     ADD_FAILURE() << "1e400 was read";
-  } catch (const InputError& e) {
+  } catch (const OptionError& e) {  // a config that does not parse is an option error (exit 2)
     EXPECT_EQ(e.file(), o.config_file);
     EXPECT_NE(std::string(e.what()).find("number overflow"), std::string::npos) << e.what();
   }
