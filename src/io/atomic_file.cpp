@@ -71,6 +71,7 @@ class FdOutBuf : public std::streambuf {
     return traits_type::not_eof(ch);
   }
   std::streamsize xsputn(const char* s, std::streamsize n) override {
+    if (n <= 0) return 0;  // e.g. an empty vector's data(): nothing to copy (s may be null)
     if (n < epptr() - pptr()) {
       std::memcpy(pptr(), s, static_cast<size_t>(n));
       pbump(static_cast<int>(n));
