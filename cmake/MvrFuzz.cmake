@@ -33,7 +33,7 @@ find_package(Threads REQUIRED)
 enable_testing()
 add_subdirectory(src/core)
 add_subdirectory(src/io)
-set(scene_sources scene_loader.cpp json_reader.cpp mesh.cpp camera_paths.cpp noise.cpp
+set(scene_sources scene_loader.cpp json_reader.cpp mesh.cpp camera_paths.cpp street_scene.cpp noise.cpp
                   noise_avx2.cpp)
 list(TRANSFORM scene_sources PREPEND ${PROJECT_SOURCE_DIR}/src/synth/)
 add_library(mvr_synth_scene STATIC ${scene_sources})
