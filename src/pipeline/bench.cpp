@@ -92,15 +92,16 @@ void RunSfmSweep(const std::string& scene, const std::string& dataset, const Ben
       for (const StageReport& s : r.reports) {
         if (s.name == "features" || s.name == "matching" || s.name == "sparse") {
           row.seconds += s.seconds;
-          row.ok &= s.status == "ran";
+          row.ok &= s.status == StageStatus::kRan;
         }
-        if (s.name == "sparse" && s.errors.count("rotation_error_deg_median")) {
-          row.error = s.errors.at("rotation_error_deg_median");
-          const double share = s.errors.at("registered_share");
-          row.ok &= share >= 1.0;
+        const auto* sparse = std::get_if<SparseResult>(&s.result);
+        if (sparse && sparse->truth) {
+          const SparseResult::Truth& t = *sparse->truth;
+          row.error = t.rotation_error_deg_median;
+          row.ok &= t.registered_share >= 1.0;
           row.notes =
-              fmt::format("registered {:.0f}%, AUC@3deg {:.3f}, centre error {:.4f}%", 100 * share,
-                          s.errors.at("auc_3deg"), 100 * s.errors.at("center_error_rel_median"));
+              fmt::format("registered {:.0f}%, AUC@3deg {:.3f}, centre error {:.4f}%",
+                          100 * t.registered_share, t.auc_3deg, 100 * t.center_error_rel_median);
         }
       }
     } catch (const std::exception& e) {

@@ -19,6 +19,7 @@
 #include "mvr/pipeline/report.h"
 #include "mvr/pipeline/workspace.h"
 #include "mvr/synth/renderer.h"
+#include "stage_results_json.h"
 
 namespace fs = std::filesystem;
 
@@ -66,15 +67,7 @@ std::vector<StageReport> ReconstructInChild(const ReconstructOptions& ro, const 
   std::vector<StageReport> reports;
   const nlohmann::json parsed = nlohmann::json::parse(ReadFileToString(report));
   for (const nlohmann::json& j : parsed.at("stages")) {
-    StageReport r;
-    r.name = j.at("name").get<std::string>();
-    r.status =
-        j.at("status").get<std::string>() == "ran" ? StageStatus::kRan : StageStatus::kFailed;
-    r.seconds = j.at("seconds").get<double>();
-    r.peak_memory_mb = j.at("peak_memory_mb").get<double>();
-    r.counts = j.at("counts").get<std::map<std::string, double>>();
-    r.errors = j.at("errors").get<std::map<std::string, double>>();
-    reports.push_back(r);
+    reports.push_back(internal::StageReportFromJson(j));
   }
   return reports;
 }
@@ -101,16 +94,16 @@ ScalingRow RunOurs(const std::string& dataset, int views, bool shuffled, const B
       row.ok &= s.status == StageStatus::kRan;
       row.seconds[s.name] = s.seconds;
       row.peak_memory_mb[s.name] = s.peak_memory_mb;
-      if (s.name == "matching" && s.counts.count("pairs_tested"))
-        row.pairs_tested = s.counts.at("pairs_tested");
-      if (s.name == "sparse") {
-        if (s.counts.count("registered"))
-          row.registered = static_cast<size_t>(s.counts.at("registered"));
-        if (s.errors.count("rotation_error_deg_median"))
-          row.rotation_error_deg_median = s.errors.at("rotation_error_deg_median");
-        // The drift follows the image names: a sequence only for ordered input.
-        if (!shuffled && s.errors.count("final_drift_rel"))
-          row.final_drift_rel = s.errors.at("final_drift_rel");
+      if (const auto* m = std::get_if<MatchingResult>(&s.result)) {
+        row.pairs_tested = static_cast<double>(m->pairs_tested);
+      }
+      if (const auto* sparse = std::get_if<SparseResult>(&s.result)) {
+        if (sparse->model) row.registered = static_cast<size_t>(sparse->model->registered);
+        if (sparse->truth) {
+          row.rotation_error_deg_median = sparse->truth->rotation_error_deg_median;
+          // The drift follows the image names: a sequence only for ordered input.
+          if (!shuffled) row.final_drift_rel = sparse->truth->final_drift_rel;
+        }
       }
     }
   } catch (const std::exception& e) {

@@ -83,8 +83,8 @@ ComparedRun SummarizeOurSparseRun(const std::string& name, const ReconstructResu
   ComparedRun ours;
   ours.name = name;
   for (const StageReport& s : rr.reports) {
-    if (s.status == "failed") ours.error += s.name + ": " + s.reason + "; ";
-    if (s.status != "ran") continue;
+    if (s.status == StageStatus::kFailed) ours.error += s.name + ": " + s.reason + "; ";
+    if (s.status != StageStatus::kRan) continue;
     if (s.name == "features") ours.feature_seconds = s.seconds;
     if (s.name == "matching") ours.matching_seconds = s.seconds;
     if (s.name == "sparse") ours.mapping_seconds = s.seconds;

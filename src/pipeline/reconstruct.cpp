@@ -11,6 +11,7 @@
 #include "mvr/core/timer.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/synth/renderer.h"
+#include "stage_results_json.h"
 #include "stages.h"
 
 namespace fs = std::filesystem;
@@ -55,17 +56,6 @@ Pipeline BuildPipeline(const ReconstructOptions& options) {
   return pipeline;
 }
 
-nlohmann::json ReportToJson(const StageReport& r) {
-  return {{"name", r.name},
-          {"status", StageStatusName(r.status)},
-          {"reason", r.reason},
-          {"seconds", r.seconds},
-          {"peak_memory_mb", r.peak_memory_mb},
-          {"counts", r.counts},
-          {"errors", r.errors},
-          {"warnings", r.warnings}};
-}
-
 void WriteReportJson(const Workspace& ws, const std::vector<StageReport>& reports, double seconds) {
   nlohmann::json j;
   j["workspace"] = ws.root();
@@ -73,7 +63,7 @@ void WriteReportJson(const Workspace& ws, const std::vector<StageReport>& report
   j["seconds"] = seconds;
   j["machine"] = {{"cpu", CpuIsaSummary()}, {"isa", IsaName(IsaInUse())}};
   j["stages"] = nlohmann::json::array();
-  for (const StageReport& r : reports) j["stages"].push_back(ReportToJson(r));
+  for (const StageReport& r : reports) j["stages"].push_back(internal::StageReportToJson(r));
   WriteStringAtomic(ws.ReportJsonPath(), j.dump(2) + "\n");
 }
 
@@ -259,8 +249,9 @@ std::string FormatRunSummary(const std::vector<StageReport>& reports, double sec
                               "mem [MB]", "counts / errors against ground truth");
   for (const StageReport& r : reports) {
     std::string details;
-    for (const auto& [k, v] : r.counts) details += fmt::format("{}={:g} ", k, v);
-    for (const auto& [k, v] : r.errors) details += fmt::format("{}={:.4g} ", k, v);
+    for (const ResultValue& v : ResultValues(r.result)) {
+      details += fmt::format("{}={} ", v.name, FormatResultValue(v));
+    }
     if (r.status != StageStatus::kRan) details = r.reason + (details.empty() ? "" : "; " + details);
     if (!r.warnings.empty()) details += fmt::format("({} warnings)", r.warnings.size());
     s += fmt::format("{:<10} {:<8} {:>8.2f} {:>8.0f}  {}\n", r.name, StageStatusName(r.status),

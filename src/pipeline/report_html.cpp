@@ -78,8 +78,10 @@ std::string StageTable(const std::vector<StageReport>& reports) {
       "[MB]</th><th>counts</th><th>errors against ground truth</th></tr>\n";
   for (const StageReport& r : reports) {
     std::string counts, errors;
-    for (const auto& [k, v] : r.counts) counts += fmt::format("{}={:.4g}<br>", HtmlEscape(k), v);
-    for (const auto& [k, v] : r.errors) errors += fmt::format("{}={:.4g}<br>", HtmlEscape(k), v);
+    for (const ResultValue& v : ResultValues(r.result)) {
+      (v.section == ResultSection::kCounts ? counts : errors) +=
+          fmt::format("{}={}<br>", HtmlEscape(v.name), FormatResultValue(v));
+    }
     std::string status = HtmlEscape(StageStatusName(r.status));
     if (r.status != StageStatus::kRan) status += "<br><small>" + HtmlEscape(r.reason) + "</small>";
     if (!r.warnings.empty()) {
@@ -213,19 +215,39 @@ std::string TimeErrorCharts(const Workspace& ws, const std::vector<StageReport>&
     }
     return t;
   };
+  // The error each chart plots, from the stage's typed result (none when it was not scored).
+  using ErrorOf = std::optional<double> (*)(const StageResult&);
   struct Spec {
     const char* stage;
-    const char* error;
+    ErrorOf error;
     const char* label;
     std::initializer_list<const char*> timed;
   };
   const Spec specs[] = {
       {"sparse",
-       "rotation_error_deg_median",
+       [](const StageResult& r) -> std::optional<double> {
+         const auto* s = std::get_if<SparseResult>(&r);
+         if (!s || !s->truth) return std::nullopt;
+         return s->truth->rotation_error_deg_median;
+       },
        "median rotation error [deg]",
        {"features", "matching", "sparse"}},
-      {"stereo", "bad2", "bad-2 (non-occluded)", {"stereo"}},
-      {"hull", "iou", "1 - IoU", {"hull"}},
+      {"stereo",
+       [](const StageResult& r) -> std::optional<double> {
+         const auto* s = std::get_if<StereoResult>(&r);
+         if (!s || !s->truth) return std::nullopt;
+         return s->truth->bad2;
+       },
+       "bad-2 (non-occluded)",
+       {"stereo"}},
+      {"hull",
+       [](const StageResult& r) -> std::optional<double> {
+         const auto* s = std::get_if<HullResult>(&r);
+         if (!s || !s->truth) return std::nullopt;
+         return 1.0 - s->truth->iou;
+       },
+       "1 - IoU",
+       {"hull"}},
   };
   nlohmann::json colmap;
   const fs::path cmp = fs::path(ws.root()).parent_path() / "comparison.json";
@@ -240,9 +262,9 @@ std::string TimeErrorCharts(const Workspace& ws, const std::vector<StageReport>&
   for (const Spec& spec : specs) {
     if (!by_name.count(spec.stage)) continue;
     const StageReport& r = *by_name.at(spec.stage);
-    if (r.status != StageStatus::kRan || !r.errors.count(spec.error)) continue;
-    double e = r.errors.at(spec.error);
-    if (std::string(spec.error) == "iou") e = 1.0 - e;
+    const std::optional<double> error = spec.error(r.result);
+    if (r.status != StageStatus::kRan || !error) continue;
+    const double e = *error;
     std::vector<ChartSeries> series(1);
     series[0].label = "mvrecon";
     series[0].color = "#1f77b4";

@@ -101,10 +101,8 @@ class RenderStage : public Stage {
   void Run(const Workspace& ws, StageReport* report) override {
     const SceneDescription scene = LoadScene(ws.input().source);
     const RenderReport r = RenderScene(scene, options_, ws.SceneDir());
-    report->counts["images"] = r.num_images;
-    report->counts["triangles"] = static_cast<double>(r.num_triangles);
-    report->counts["gt_points3D"] = static_cast<double>(r.num_points3D);
-    report->counts["seconds_per_image"] = r.SecondsPerImage();
+    report->result = RenderResult{r.num_images, static_cast<int64_t>(r.num_triangles),
+                                  static_cast<int64_t>(r.num_points3D), r.SecondsPerImage()};
   }
 
  private:
@@ -174,11 +172,9 @@ class FeaturesStage : public Stage {
     o.debug_image = debug_image_;
     if (o.debug_image.empty() && !names.empty()) o.debug_image = names.front();
     const FeatureExtractionReport r = ExtractWorkspaceFeatures(ws, o);
-    report->counts["images"] = r.num_succeeded;
-    report->counts["failed_images"] = r.num_failed;
-    report->counts["keypoints"] = static_cast<double>(r.num_keypoints);
-    report->counts["keypoints_per_image"] =
-        r.num_succeeded ? static_cast<double>(r.num_keypoints) / r.num_succeeded : 0.0;
+    report->result = FeaturesResult{
+        r.num_succeeded, r.num_failed, static_cast<int64_t>(r.num_keypoints),
+        r.num_succeeded ? static_cast<double>(r.num_keypoints) / r.num_succeeded : 0.0};
     for (const ImageFeatureResult& im : r.images) {
       if (!im.success) report->warnings.push_back(im.name + ": " + im.error);
     }

@@ -241,17 +241,19 @@ class MatchingStage : public Stage {
     if (KnownCamera(ws, *context_.options, &camera, &source)) m.cameras = {camera};
     if (o.debug_pairs.empty() && names.size() >= 2) o.debug_pairs = {{names[0], names[1]}};
     const MatchingSummary s = MatchWorkspace(ws, o);
-    report->counts["images"] = static_cast<double>(n);
-    report->counts["pairs_tested"] = static_cast<double>(s.pair_selection.num_pairs);
-    report->counts["pairs_verified"] = static_cast<double>(s.num_pairs_verified);
-    report->counts["inlier_matches"] = static_cast<double>(s.num_inlier_matches);
-    report->counts["known_intrinsics"] = m.cameras.empty() ? 0 : 1;
-    report->counts["pair_mode_exhaustive"] = mode == "exhaustive";
+    MatchingResult result;
+    result.images = static_cast<int64_t>(n);
+    result.pairs_tested = static_cast<int64_t>(s.pair_selection.num_pairs);
+    result.pairs_verified = static_cast<int64_t>(s.num_pairs_verified);
+    result.inlier_matches = static_cast<int64_t>(s.num_inlier_matches);
+    result.known_intrinsics = !m.cameras.empty();
+    result.pair_mode_exhaustive = mode == "exhaustive";
     if (s.num_pairs_prescreened > 0) {
-      report->counts["pairs_prescreened"] = s.num_pairs_prescreened;
-      report->counts["pairs_prescreen_rejected"] = s.num_pairs_prescreen_failed;
-      report->counts["pairs_guided"] = s.num_pairs_guided;
+      result.prescreen = {static_cast<int64_t>(s.num_pairs_prescreened),
+                          static_cast<int64_t>(s.num_pairs_prescreen_failed),
+                          static_cast<int64_t>(s.num_pairs_guided)};
     }
+    report->result = result;
   }
 
  private:
@@ -391,33 +393,28 @@ class SparseStage : public Stage {
       LogInfo("sparse: known poses in {}: triangulating instead of mapping", wo.known_poses_dir);
     }
     const MappingSummary s = MapWorkspace(ws, wo);
-    report->counts["known_poses"] = !wo.known_poses_dir.empty();
-    report->counts["images"] = static_cast<double>(s.num_images);
-    report->counts["models"] = static_cast<double>(s.models.size());
-    report->counts["loop_closing"] = o.loop_closing;
-    report->counts["mapper_global"] = s.mapper_name == "global";
-    report->counts["ran_global_mapper"] = s.ran_global;
+    SparseResult result;
+    result.known_poses = !wo.known_poses_dir.empty();
+    result.images = static_cast<int64_t>(s.num_images);
+    result.models = static_cast<int64_t>(s.models.size());
+    result.loop_closing = o.loop_closing;
+    result.mapper_global = s.mapper_name == "global";
+    result.ran_global_mapper = s.ran_global;
     if (!s.mapper_reason.empty()) LogInfo("sparse: {}", s.mapper_reason);
     if (!s.models.empty()) {
       const MappingModelSummary& m = s.models[0];
-      report->counts["registered"] = static_cast<double>(m.num_registered);
-      report->counts["points3D"] = static_cast<double>(m.num_points);
-      report->counts["mean_track_length"] = m.mean_track_length;
-      report->counts["mean_reprojection_error_px"] = m.mean_reprojection_error;
+      result.model = {static_cast<int64_t>(m.num_registered), static_cast<int64_t>(m.num_points),
+                      m.mean_track_length, m.mean_reprojection_error};
     }
-    size_t loops = 0;
-    for (const LoopClosureReport& l : s.mapper.loop_closures) loops += l.closed;
-    report->counts["loops_closed"] = static_cast<double>(loops);
+    for (const LoopClosureReport& l : s.mapper.loop_closures) result.loops_closed += l.closed;
     for (const std::string& u : s.unregistered) report->warnings.push_back("not registered: " + u);
     if (s.ground_truth.available) {
       const MappingGroundTruthScores& g = s.ground_truth;
-      report->errors["registered_share"] =
-          g.num_gt_images ? static_cast<double>(g.num_registered) / g.num_gt_images : 0.0;
-      report->errors["rotation_error_deg_median"] = g.rotation_error_deg_median;
-      report->errors["center_error_rel_median"] = g.center_error_rel_median;
-      report->errors["auc_3deg"] = g.auc_3deg;
-      report->errors["final_drift_rel"] = g.final_drift_rel;
+      result.truth = {
+          g.num_gt_images ? static_cast<double>(g.num_registered) / g.num_gt_images : 0.0,
+          g.rotation_error_deg_median, g.center_error_rel_median, g.auc_3deg, g.final_drift_rel};
     }
+    report->result = result;
     if (!s.success) throw Error("no model could be built (see sparse/summary.json)");
   }
 
@@ -522,9 +519,10 @@ class StereoStage : public Stage {
   void Run(const Workspace& ws, StageReport* report) override {
     const StereoWorkspaceSummary s =
         RunStereoWorkspace(ws, options_, /*use_given_pairs=*/pairs_ != "model");
-    report->counts["pairs"] = static_cast<double>(s.pairs.size());
-    report->counts["failed_pairs"] = static_cast<double>(s.num_failed);
-    report->counts["fused_points"] = static_cast<double>(s.fusion.num_output_points);
+    StereoResult result;
+    result.pairs = static_cast<int64_t>(s.pairs.size());
+    result.failed_pairs = static_cast<int64_t>(s.num_failed);
+    result.fused_points = static_cast<int64_t>(s.fusion.num_output_points);
     double valid = 0, compute_ms = 0;
     // Against the true disparity of the left view, for given (rectified) pairs.
     double bad2 = 0, epe = 0;
@@ -544,14 +542,9 @@ class StereoStage : public Stage {
       ++scored;
     }
     const size_t ok = s.pairs.size() - s.num_failed;
-    if (ok > 0) {
-      report->counts["valid_fraction"] = valid / ok;
-      report->counts["compute_ms_per_pair"] = compute_ms / ok;
-    }
-    if (scored > 0) {
-      report->errors["bad2"] = bad2 / scored;
-      report->errors["epe_px"] = epe / scored;
-    }
+    if (ok > 0) result.matched = {valid / ok, compute_ms / ok};
+    if (scored > 0) result.truth = {bad2 / scored, epe / scored};
+    report->result = result;
     if (ok == 0) throw Error("no stereo pair could be matched");
   }
 
@@ -623,17 +616,17 @@ class HullStage : public Stage {
       }
     }
     const HullRunSummary s = RunHull(o, have_truth ? &truth : nullptr);
-    report->counts["views"] = static_cast<double>(s.num_views);
-    report->counts["triangles"] = static_cast<double>(s.topology.num_faces);
-    report->counts["watertight"] = s.topology.IsWatertight();
-    report->counts["carve_seconds"] = s.time_hull_s;
-    report->counts["silhouette_mean_iou"] = s.silhouette_mean_iou;
+    HullResult result;
+    result.views = static_cast<int64_t>(s.num_views);
+    result.triangles = static_cast<int64_t>(s.topology.num_faces);
+    result.watertight = s.topology.IsWatertight();
+    result.carve_seconds = s.time_hull_s;
+    result.silhouette_mean_iou = s.silhouette_mean_iou;
     for (const std::string& w : s.warnings) report->warnings.push_back(w);
     if (s.evaluated) {
-      report->errors["iou"] = s.evaluation.iou;
-      report->errors["chamfer_mean_rel"] = s.evaluation.chamfer_mean_rel;
-      report->errors["containment"] = s.evaluation.containment;
+      result.truth = {s.evaluation.iou, s.evaluation.chamfer_mean_rel, s.evaluation.containment};
     }
+    report->result = result;
     if (s.carving.empty) throw Error("the hull is empty (see hull/hull.json)");
   }
 

@@ -3,9 +3,11 @@ mvr_test(pipeline_test LABELS unit
               nlohmann_json::nlohmann_json
          SOURCES pipeline_test.cpp report_graphics_test.cpp features_controller_test.cpp
                  matching_controller_test.cpp stereo_controller_test.cpp workspace_test.cpp
-                 bench_scaling_test.cpp)
+                 bench_scaling_test.cpp stage_results_test.cpp)
 if(TARGET pipeline_test)
-  target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/features)
+  # stage_results_test reads report.json's form through the pipeline's internal header.
+  target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/features
+                                                   ${PROJECT_SOURCE_DIR}/src/pipeline)
 endif()
 mvr_test(reconstruct_test LABELS accuracy DEPS mvr::pipeline mvr::io nlohmann_json::nlohmann_json
          SOURCES reconstruct_test.cpp TIMEOUT 900)

@@ -43,7 +43,6 @@ class FakeStage : public Stage {
     WriteStringAtomic(ws.Path(name_ + "/out.txt"), option_);
     // One more file per option value, in a sub-folder (an output that a later run may not make).
     WriteStringAtomic(ws.Path(name_ + "/by_option/" + option_ + ".txt"), "made with " + option_);
-    report->counts["items"] = 3;
   }
   void set_option(std::string o) { option_ = std::move(o); }
   bool fail = false;

@@ -51,7 +51,7 @@ TEST(Reconstruct, DefaultSceneEndToEnd) {
   EXPECT_GT(hull.at("errors").at("containment").get<double>(), 0.999);
   EXPECT_GT(hull.at("errors").at("iou").get<double>(), 0.5);
   EXPECT_LT(hull.at("errors").at("chamfer_mean_rel").get<double>(), 0.02);
-  EXPECT_EQ(hull.at("counts").at("watertight").get<double>(), 1.0);
+  EXPECT_TRUE(hull.at("counts").at("watertight").get<bool>());
   // The outputs: a COLMAP model, the hull mesh, report.html with its pictures.
   const Reconstruction model = ReadColmapText(ws + "/sparse/0");
   EXPECT_EQ(model.NumRegImages(), 24u);

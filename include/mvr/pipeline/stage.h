@@ -9,14 +9,13 @@
 // are written atomically, so no half-written output is ever read.
 #pragma once
 
-#include <map>
 #include <memory>
 #include <string>
-#include <string_view>
 #include <vector>
 
 #include "mvr/core/hash.h"
 #include "mvr/pipeline/stage_options.h"
+#include "mvr/pipeline/stage_results.h"
 #include "mvr/pipeline/workspace.h"
 
 namespace mvr {
@@ -30,25 +29,16 @@ enum class StageStatus {
   kFailed,   // it ran and threw
 };
 const char* StageStatusName(StageStatus status);  // "ran", "cached", "skipped", "kept", "failed"
-// Code that still compares against the names (src/pipeline/bench.cpp, colmap_compare.cpp, which
-// are being changed elsewhere) keeps compiling; new code compares enums.
-inline bool operator==(StageStatus status, std::string_view name) {
-  return name == StageStatusName(status);
-}
-inline bool operator!=(StageStatus status, std::string_view name) {
-  return !(status == name);
-}
 
-// What a stage reports after running (it fills counts and errors; the runner fills the rest).
+// What a stage reports after running (it fills result and warnings; the runner fills the rest).
 struct StageReport {
   std::string name;
   StageStatus status = StageStatus::kSkipped;
   std::string reason;  // why it ran or was skipped
   double seconds = 0.0;
   double peak_memory_mb = 0.0;
-  std::map<std::string, double> counts;  // e.g. "images": 36, "keypoints": 72000
-  std::map<std::string, double> errors;  // against ground truth where it exists
-  std::vector<std::string> warnings;     // e.g. "image a.png is corrupt, skipped"
+  StageResult result;                 // counts, and errors against ground truth where it exists
+  std::vector<std::string> warnings;  // e.g. "image a.png is corrupt, skipped"
 };
 
 struct StageDecision {
