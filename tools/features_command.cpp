@@ -4,8 +4,8 @@
 #include "commands.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/string_util.h"
-#include "mvr/features/evaluation.h"
 #include "mvr/io/line_reader.h"
+#include "mvr/pipeline/feature_evaluation.h"
 #include "stage_command.h"
 
 namespace mvr::tools {

@@ -99,16 +99,17 @@ RunFn AddEvalMatches(CLI::App* sub) {
           RunColmapMatcher((fs::path(a->dataset) / "images").string(), names, features,
                            (fs::path(a->workspace) / "colmap-matching").string(), co);
       if (!run.success) throw Error(run.error);
-      MatchEvaluation e = EvaluateMatchSet(a->dataset, run.matches, features, a->options, "colmap");
+      MatchEvaluation e =
+          EvaluateDatasetMatches(a->dataset, run.matches, features, a->options, "colmap");
       e.seconds = run.seconds;
       evals.push_back(std::move(e));
     }
     if (!a->colmap_database.empty()) {
       const std::vector<std::string> names = ws.ListFeatureImages();
       const std::vector<FeatureSet> features = ReadWorkspaceFeatures(ws, names);
-      evals.push_back(EvaluateMatchSet(a->dataset,
-                                       ReadColmapDatabaseMatches(a->colmap_database, names),
-                                       features, a->options, "colmap-db"));
+      evals.push_back(EvaluateDatasetMatches(a->dataset,
+                                             ReadColmapDatabaseMatches(a->colmap_database, names),
+                                             features, a->options, "colmap-db"));
     }
     const std::string json = MatchEvaluationsToJson(evals);
     WriteOutput("-", a->json ? json : FormatMatchEvaluations(evals, a->per_pair));

@@ -7,7 +7,7 @@
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/string_util.h"
-#include "mvr/stereo/stereo_evaluation.h"
+#include "mvr/pipeline/stereo_dataset.h"
 #include "mvr/stereo/stereo_pipeline.h"
 #include "stage_command.h"
 
@@ -165,7 +165,6 @@ RunFn AddEvalStereo(CLI::App* sub) {
   return [a] {
     FinishMatchOptions(&a->match);
     a->options.match = a->match.options;
-    a->options.output_dir = a->out;
     for (const std::string& name : Split(a->methods, ",")) {
       StereoVariant v;
       if (!StereoVariantFromName(Trim(name), a->options.match.sgm, &v)) {
@@ -173,7 +172,7 @@ RunFn AddEvalStereo(CLI::App* sub) {
       }
       a->options.variants.push_back(v);
     }
-    const StereoEvaluation ev = EvaluateStereoDataset(a->dataset, a->options);
+    const StereoEvaluation ev = EvaluateStereoDataset(a->dataset, a->options, a->out);
     const std::string json = StereoEvaluationToJson(ev);
     WriteOutput("-", a->json ? json : FormatStereoEvaluation(ev));
     if (!a->json_out.empty()) WriteOutput(a->json_out, json);

@@ -5,7 +5,7 @@
 #include <cstring>
 
 #include "mvr/core/error.h"
-#include "mvr/features/evaluation.h"
+#include "mvr/features/colmap_database.h"
 
 namespace mvr {
 namespace {

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <unordered_map>
 
 #include <fmt/format.h>
@@ -12,9 +12,6 @@
 
 #include "mvr/core/error.h"
 #include "mvr/core/parallel.h"
-#include "mvr/io/colmap_model.h"
-#include "mvr/io/feature_file.h"
-#include "mvr/io/pfm.h"
 #include "mvr/matching/matching.h"
 
 namespace mvr {
@@ -27,10 +24,6 @@ double Quantile(std::vector<double> v, double q) {
   return v[k];
 }
 
-std::string Stem(const std::string& name) {
-  return std::filesystem::path(name).replace_extension().generic_string();
-}
-
 }  // namespace
 
 void MatchEvaluationOptions::Check() const {
@@ -41,14 +34,11 @@ void MatchEvaluationOptions::Check() const {
                    "evaluation.max_view_angle_deg", "must be in (0, 180]");
 }
 
-MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet& matches,
-                                 const std::vector<FeatureSet>& features,
+MatchEvaluation EvaluateMatchSet(const Reconstruction& gt, const TrueDepthSource& true_depth,
+                                 const MatchSet& matches, const std::vector<FeatureSet>& features,
                                  const MatchEvaluationOptions& options, const std::string& method) {
-  namespace fs = std::filesystem;
   options.Check();
   MVR_CHECK(features.size() == matches.image_names.size());
-  const std::string gt_dir = (fs::path(dataset_dir) / "gt").string();
-  const Reconstruction gt = ReadColmapText(gt_dir);
   const int n = static_cast<int>(matches.image_names.size());
   // Ground truth per image (by name) and its point ids.
   std::vector<const Image*> gt_images(n, nullptr);
@@ -56,10 +46,8 @@ MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet&
   for (int i = 0; i < n; ++i) {
     gt_images[i] = gt.FindImageWithName(matches.image_names[i]);
     if (gt_images[i] == nullptr) {
-      throw InputError(gt_dir + "/images.txt", 0, "NAME",
-                       "image \"" + matches.image_names[i] +
-                           "\" of the matches is not in the "
-                           "ground truth");
+      throw Error("image \"" + matches.image_names[i] +
+                  "\" of the matches is not in the ground truth");
     }
     for (const Point2D& p : gt_images[i]->points2D) {
       if (p.HasPoint3D()) points[i].push_back(p.point3D_id);
@@ -73,20 +61,14 @@ MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet&
                           std::back_inserter(c));
     return static_cast<int>(c.size());
   };
-  // Depth maps, loaded on first use.
-  std::vector<BitmapF> depth(n);
-  std::vector<char> has_depth(n, 0);
+  // Depth maps, asked for on first use.
+  std::vector<std::optional<BitmapF>> depth(n);
   std::unique_ptr<std::once_flag[]> once(new std::once_flag[n]);
   auto depth_of = [&](int i) -> const BitmapF* {
     std::call_once(once[i], [&] {
-      const fs::path p =
-          fs::path(dataset_dir) / "gt" / "depth" / (Stem(matches.image_names[i]) + ".pfm");
-      if (fs::exists(p)) {
-        depth[i] = ReadPfm(p.string());
-        has_depth[i] = 1;
-      }
+      if (true_depth) depth[i] = true_depth(matches.image_names[i]);
     });
-    return has_depth[i] ? &depth[i] : nullptr;
+    return depth[i] ? &*depth[i] : nullptr;
   };
   auto view_of = [&](int i) {
     FeatureEvalView v;

@@ -8,8 +8,10 @@
 #include "mvr/core/parallel.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
+#include "mvr/io/colmap_model.h"
 #include "mvr/io/feature_file.h"
 #include "mvr/io/match_file.h"
+#include "mvr/io/pfm.h"
 #include "mvr/matching/debug_image.h"
 #include "mvr/matching/descriptor_matcher.h"
 
@@ -99,12 +101,32 @@ MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions&
   return summary;
 }
 
+MatchEvaluation EvaluateDatasetMatches(const std::string& dataset_dir, const MatchSet& matches,
+                                       const std::vector<FeatureSet>& features,
+                                       const MatchEvaluationOptions& options,
+                                       const std::string& method) {
+  const fs::path gt_dir = fs::path(dataset_dir) / "gt";
+  const Reconstruction truth = ReadColmapText(gt_dir.string());
+  for (const std::string& name : matches.image_names) {
+    if (truth.FindImageWithName(name) == nullptr) {
+      throw InputError((gt_dir / "images.txt").string(), 0, "NAME",
+                       "image \"" + name + "\" of the matches is not in the ground truth");
+    }
+  }
+  const TrueDepthSource depth = [&](const std::string& name) -> std::optional<BitmapF> {
+    const fs::path p = gt_dir / "depth" / fs::path(name).replace_extension(".pfm");
+    if (!fs::exists(p)) return std::nullopt;
+    return ReadPfm(p.string());
+  };
+  return EvaluateMatchSet(truth, depth, matches, features, options, method);
+}
+
 MatchEvaluation EvaluateWorkspaceMatches(const std::string& dataset_dir, const Workspace& ws,
                                          const MatchEvaluationOptions& options) {
   const MatchSet matches = ReadMatchFile(ws.MatchFilePath());
   const std::vector<FeatureSet> features =
       ReadWorkspaceFeatures(ws, matches.image_names, options.num_threads);
-  return EvaluateMatchSet(dataset_dir, matches, features, options, "mvrecon");
+  return EvaluateDatasetMatches(dataset_dir, matches, features, options, "mvrecon");
 }
 
 }  // namespace mvr

@@ -13,6 +13,7 @@
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/pfm.h"
 #include "mvr/io/ply.h"
+#include "mvr/io/stereo_pairs.h"
 #include "mvr/stereo/stereo_output.h"
 
 namespace fs = std::filesystem;

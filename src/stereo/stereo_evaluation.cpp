@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <limits>
 
 #include <fmt/format.h>
@@ -11,13 +10,7 @@
 #include "mvr/core/cpu.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
-#include "mvr/core/parallel.h"
-#include "mvr/io/bitmap_io.h"
-#include "mvr/io/pfm.h"
 #include "mvr/stereo/stereo_output.h"
-#include "mvr/stereo/stereo_pipeline.h"
-
-namespace fs = std::filesystem;
 
 namespace mvr {
 
@@ -80,84 +73,78 @@ std::vector<StereoVariant> DefaultVariants(const SgmOptions& sgm) {
 
 }  // namespace
 
-StereoEvaluation EvaluateStereoDataset(const std::string& dataset_dir,
-                                       const StereoEvaluationOptions& options) {
+std::vector<StereoVariant> StereoVariantsToRun(const StereoEvaluationOptions& options) {
+  return options.variants.empty() ? DefaultVariants(options.match.sgm) : options.variants;
+}
+
+StereoPairEvaluation EvaluateStereoPair(const BitmapU8& left, const BitmapU8& right,
+                                        const BitmapF& truth, const std::string& left_name,
+                                        const std::string& right_name,
+                                        const std::vector<StereoVariant>& variants,
+                                        const StereoEvaluationOptions& options,
+                                        std::vector<BitmapF>* disparities) {
   options.Check();
-  const fs::path root(dataset_dir);
-  const std::vector<StereoPairEntry> entries =
-      ReadStereoPairs((root / "stereo_pairs.txt").string());
-  const std::vector<StereoVariant> variants =
-      options.variants.empty() ? DefaultVariants(options.match.sgm) : options.variants;
-  StereoEvaluation ev;
-  ev.num_threads = ResolveNumThreads(options.match.num_threads);
-  for (const StereoVariant& v : variants) ev.labels.push_back(v.label);
-  for (const StereoPairEntry& e : entries) {
-    StereoPairEvaluation pe;
-    pe.left = e.left;
-    pe.right = e.right;
-    const std::string stem = fs::path(e.left).stem().string();
-    const std::string lpath = (root / "images" / e.left).string();
-    const std::string rpath = (root / "images" / e.right).string();
-    const std::string gpath = (root / "gt" / "disparity" / (stem + ".pfm")).string();
-    const BitmapU8 left = ReadBitmap(lpath), right = ReadBitmap(rpath);
-    const BitmapF gt = ReadTrueDisparity(gpath);
-    if (left.width != right.width || left.height != right.height) {
-      throw InputError(rpath, 0, "size", "differs from the left image " + lpath + " in size");
-    }
-    if (gt.width != left.width || gt.height != left.height || gt.channels != 1) {
-      throw InputError(gpath, 0, "size", "the true disparity does not match " + lpath + " in size");
-    }
-    pe.width = left.width;
-    pe.height = left.height;
-    int min_d = options.match.min_disparity, num_d = options.match.num_disparities;
-    if (options.range_from_truth) {
-      double lo, hi;
-      FiniteRange(gt, 0.0, &lo, &hi);
-      min_d = static_cast<int>(std::floor(lo)) - 4;
-      num_d = (static_cast<int>(std::ceil(hi)) + 4 - min_d + 1 + 15) / 16 * 16;
-    }
-    // The OpenCV matchers search multiples of 16: give every method that range.
-    num_d = (num_d + 15) / 16 * 16;
-    pe.min_disparity = min_d;
-    pe.num_disparities = num_d;
-    const BitmapU8 occlusion = ComputeOcclusionMask(gt, options.evaluation.occlusion);
-    for (const StereoVariant& v : variants) {
-      StereoMatchOptions o = options.match;
-      o.method = v.method;
-      o.sgm = v.sgm;
-      o.min_disparity = min_d;
-      o.num_disparities = num_d;
-      StereoMatcher matcher(o);
-      StereoVariantResult r;
-      r.label = v.label;
-      r.method = v.method;
-      r.compute_ms = std::numeric_limits<double>::infinity();
-      BitmapF d;
-      for (int i = 0; i < options.repetitions; ++i) {
-        StereoMatchStats st;
-        d = matcher.Compute(left, right, &st);
-        r.compute_ms = std::min(r.compute_ms, st.compute_ms);
-      }
-      r.metrics = EvaluateDisparity(d, gt, occlusion, options.evaluation.border);
-      LogInfo("eval-stereo: {} {}: bad2 {:.2f}% coverage {:.1f}% {:.1f} ms", stem, v.label,
-              100 * r.metrics.bad2, 100 * r.metrics.coverage, r.compute_ms);
-      if (!options.output_dir.empty()) {
-        const fs::path dir = fs::path(options.output_dir) / stem;
-        fs::create_directories(dir);
-        WritePfm((dir / (v.label + ".pfm")).string(), d);
-        WriteBitmap((dir / (v.label + ".png")).string(), ColorizeMap(d, min_d, min_d + num_d - 1));
-      }
-      pe.results.push_back(r);
-    }
-    ev.pairs.push_back(pe);
+  if (left.width != right.width || left.height != right.height) {
+    throw InputError(right_name, 0, "size",
+                     "differs from the left image " + left_name + " in size");
   }
-  // Means over the pairs.
-  for (size_t i = 0; i < variants.size(); ++i) {
+  if (truth.width != left.width || truth.height != left.height || truth.channels != 1) {
+    throw InputError(left_name, 0, "size", "the true disparity does not match the image in size");
+  }
+  StereoPairEvaluation pe;
+  pe.left = left_name;
+  pe.right = right_name;
+  pe.width = left.width;
+  pe.height = left.height;
+  int min_d = options.match.min_disparity, num_d = options.match.num_disparities;
+  if (options.range_from_truth) {
+    double lo, hi;
+    FiniteRange(truth, 0.0, &lo, &hi);
+    min_d = static_cast<int>(std::floor(lo)) - 4;
+    num_d = (static_cast<int>(std::ceil(hi)) + 4 - min_d + 1 + 15) / 16 * 16;
+  }
+  // The OpenCV matchers search multiples of 16: give every method that range.
+  num_d = (num_d + 15) / 16 * 16;
+  pe.min_disparity = min_d;
+  pe.num_disparities = num_d;
+  const BitmapU8 occlusion = ComputeOcclusionMask(truth, options.evaluation.occlusion);
+  if (disparities) disparities->clear();
+  for (const StereoVariant& v : variants) {
+    StereoMatchOptions o = options.match;
+    o.method = v.method;
+    o.sgm = v.sgm;
+    o.min_disparity = min_d;
+    o.num_disparities = num_d;
+    StereoMatcher matcher(o);
+    StereoVariantResult r;
+    r.label = v.label;
+    r.method = v.method;
+    r.compute_ms = std::numeric_limits<double>::infinity();
+    BitmapF d;
+    for (int i = 0; i < options.repetitions; ++i) {
+      StereoMatchStats st;
+      d = matcher.Compute(left, right, &st);
+      r.compute_ms = std::min(r.compute_ms, st.compute_ms);
+    }
+    r.metrics = EvaluateDisparity(d, truth, occlusion, options.evaluation.border);
+    LogInfo("eval-stereo: {} {}: bad2 {:.2f}% coverage {:.1f}% {:.1f} ms", left_name, v.label,
+            100 * r.metrics.bad2, 100 * r.metrics.coverage, r.compute_ms);
+    if (disparities) disparities->push_back(std::move(d));
+    pe.results.push_back(r);
+  }
+  return pe;
+}
+
+void AddStereoEvaluationMeans(StereoEvaluation* ev) {
+  ev->mean.clear();
+  if (ev->pairs.empty()) return;
+  const size_t num_variants = ev->pairs.front().results.size();
+  for (size_t i = 0; i < num_variants; ++i) {
     StereoVariantResult m;
-    m.label = variants[i].label;
-    m.method = variants[i].method;
-    const double n = static_cast<double>(ev.pairs.size());
-    for (const StereoPairEvaluation& pe : ev.pairs) {
+    m.label = ev->pairs.front().results[i].label;
+    m.method = ev->pairs.front().results[i].method;
+    const double n = static_cast<double>(ev->pairs.size());
+    for (const StereoPairEvaluation& pe : ev->pairs) {
       const StereoVariantResult& r = pe.results[i];
       m.metrics.num_pixels += r.metrics.num_pixels;
       m.metrics.num_valid += r.metrics.num_valid;
@@ -170,9 +157,8 @@ StereoEvaluation EvaluateStereoDataset(const std::string& dataset_dir,
       m.metrics.coverage_all += r.metrics.coverage_all / n;
       m.compute_ms += r.compute_ms / n;
     }
-    ev.mean.push_back(m);
+    ev->mean.push_back(m);
   }
-  return ev;
 }
 
 namespace {

@@ -6,7 +6,7 @@
 
 #include "feature_test_images.h"
 #include "mvr/features/batch.h"
-#include "mvr/features/evaluation.h"
+#include "mvr/features/colmap_database.h"
 #include "mvr/io/bitmap_io.h"
 #include "test_support.h"
 

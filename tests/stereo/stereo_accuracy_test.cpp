@@ -6,7 +6,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "mvr/stereo/stereo_evaluation.h"
+#include "mvr/pipeline/stereo_dataset.h"
 #include "mvr/synth/renderer.h"
 #include "test_support.h"
 

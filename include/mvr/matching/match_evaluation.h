@@ -1,17 +1,17 @@
-// Scores the matches of a run (ours, or COLMAP's matcher on the same features) against a
-// rendered dataset's ground truth: per pair and in total, precision (epipolar and depth), recall
-// and relative-pose errors (eval/match_metrics.h), and how well the pair selection covered the
-// truly overlapping pairs and the loop-closure pairs of a closed sequence.
-//
-// Dataset layout: DATASET/gt/{cameras,images,points3D}.txt (true cameras, poses and the tracks of
-// sampled visible points), DATASET/gt/depth/STEM.pfm (optional: without it only the epipolar
-// precision and pose errors are computed).
+// Scores the matches of a run (ours, or COLMAP's matcher on the same features) against ground
+// truth in memory: per pair and in total, precision (epipolar and depth), recall and
+// relative-pose errors (eval/match_metrics.h), and how well the pair selection covered the truly
+// overlapping pairs and the loop-closure pairs of a closed sequence.
 #pragma once
 
+#include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "mvr/core/bitmap.h"
 #include "mvr/core/features.h"
+#include "mvr/core/reconstruction.h"
 #include "mvr/eval/match_metrics.h"
 #include "mvr/io/match_file.h"
 
@@ -66,10 +66,16 @@ struct MatchEvaluation {
   std::vector<MatchPairEvaluation> pairs;
 };
 
-// features[i] belongs to matches.image_names[i]. Images missing from the ground truth are an
-// InputError.
-MatchEvaluation EvaluateMatchSet(const std::string& dataset_dir, const MatchSet& matches,
-                                 const std::vector<FeatureSet>& features,
+// The true z-depth of an image by name, or nullopt where there is none (then only the epipolar
+// precision and pose errors are computed for its pairs). Called at most once per image, from
+// several threads at once.
+using TrueDepthSource = std::function<std::optional<BitmapF>(const std::string& image_name)>;
+
+// `truth` has the true cameras, poses and the tracks of sampled visible points; features[i]
+// belongs to matches.image_names[i]. An image missing from the truth is an Error. The pipeline's
+// EvaluateDatasetMatches (pipeline/matching_controller.h) reads a rendered data set for it.
+MatchEvaluation EvaluateMatchSet(const Reconstruction& truth, const TrueDepthSource& true_depth,
+                                 const MatchSet& matches, const std::vector<FeatureSet>& features,
                                  const MatchEvaluationOptions& options, const std::string& method);
 
 // Side-by-side table of the totals (one column per evaluation) and, with per_pair, one line per

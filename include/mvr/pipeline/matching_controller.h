@@ -31,6 +31,14 @@ std::vector<FeatureSet> ReadWorkspaceFeatures(const Workspace& ws,
                                               const std::vector<std::string>& names,
                                               int num_threads = -1);
 
+// Scores matches against a rendered data set's truth: DATASET/gt/{cameras,images,points3D}.txt
+// (true cameras, poses and the tracks of sampled visible points) and DATASET/gt/depth/STEM.pfm
+// (optional). An image of the matches missing from the truth is an InputError naming
+// gt/images.txt.
+MatchEvaluation EvaluateDatasetMatches(const std::string& dataset_dir, const MatchSet& matches,
+                                       const std::vector<FeatureSet>& features,
+                                       const MatchEvaluationOptions& options,
+                                       const std::string& method);
 // Scores WS/matches/matches.bin (with WS/features/*.feat) against the rendered dataset.
 MatchEvaluation EvaluateWorkspaceMatches(const std::string& dataset_dir, const Workspace& ws,
                                          const MatchEvaluationOptions& options);

@@ -1,15 +1,13 @@
 // Scores the matchers against true disparity: this module's SGM (in a few configurations) and the
-// OpenCV references side by side, on every pair of a data set, at one thread count, with the same
-// disparity range for all. The data set layout (the synth module's):
-//   DATASET/stereo_pairs.txt        "LEFT_NAME RIGHT_NAME [BASELINE]"
-//   DATASET/images/NAME             the rectified images
-//   DATASET/gt/disparity/STEM.pfm   true disparity of the left image (STEM = LEFT_NAME without
-//                                   extension), non-finite where there is none
+// OpenCV references side by side, on one rectified pair in memory, at one thread count, with the
+// same disparity range for all. The pipeline's EvaluateStereoDataset
+// (pipeline/stereo_dataset.h) reads a data set's pairs and truths and calls it per pair.
 #pragma once
 
 #include <string>
 #include <vector>
 
+#include "mvr/core/bitmap.h"
 #include "mvr/eval/stereo_metrics.h"
 #include "mvr/stereo/stereo_matcher.h"
 
@@ -38,7 +36,6 @@ struct StereoEvaluationOptions {
   bool range_from_truth = false;
   int repetitions = 3;  // compute_ms is the fastest of these runs
   DisparityEvaluationOptions evaluation;
-  std::string output_dir;  // if set: OUT/<pair>/<label>.pfm and .png
   void Check() const;
 };
 
@@ -64,8 +61,22 @@ struct StereoEvaluation {
   std::vector<StereoVariantResult> mean;
 };
 
-StereoEvaluation EvaluateStereoDataset(const std::string& dataset_dir,
-                                       const StereoEvaluationOptions& options);
+// The variants to run: options.variants, or the default set when it is empty.
+std::vector<StereoVariant> StereoVariantsToRun(const StereoEvaluationOptions& options);
+
+// Runs every variant on one rectified pair and scores it against the true disparity of the left
+// image (non-finite where there is none); the three must have one size (InputError naming
+// left_name / right_name otherwise). disparities (optional) receives each variant's disparity, in
+// the order of the variants.
+StereoPairEvaluation EvaluateStereoPair(const BitmapU8& left, const BitmapU8& right,
+                                        const BitmapF& truth, const std::string& left_name,
+                                        const std::string& right_name,
+                                        const std::vector<StereoVariant>& variants,
+                                        const StereoEvaluationOptions& options,
+                                        std::vector<BitmapF>* disparities = nullptr);
+// Fills evaluation->mean: per variant, the means of the pairs' metrics and compute_ms.
+void AddStereoEvaluationMeans(StereoEvaluation* evaluation);
+
 std::string FormatStereoEvaluation(const StereoEvaluation& evaluation);
 std::string StereoEvaluationToJson(const StereoEvaluation& evaluation);
 

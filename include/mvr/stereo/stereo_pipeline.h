@@ -70,14 +70,6 @@ struct StereoPairProducts {
 StereoPairProducts ComputeStereoPair(const BitmapU8& left, const BitmapU8& right,
                                      const StereoPairOptions& options, StereoPairSummary* summary);
 
-// "LEFT RIGHT [BASELINE]" lines; '#' comments and empty lines are skipped. Throws InputError
-// naming the file and line.
-struct StereoPairEntry {
-  std::string left, right;
-  double baseline = 0;  // 0 = unknown
-};
-std::vector<StereoPairEntry> ReadStereoPairs(const std::string& path);
-
 struct StereoWorkspaceOptions {
   StereoMatchOptions match;      // its disparity range is the fallback
   bool range_from_scene = true;  // disparity range from the model's points where it has them

@@ -1,4 +1,4 @@
-#include "mvr/features/evaluation.h"
+#include "mvr/pipeline/feature_evaluation.h"
 
 #include <unistd.h>
 
@@ -16,6 +16,7 @@
 #include "mvr/core/logging.h"
 #include "mvr/core/progress.h"
 #include "mvr/core/timer.h"
+#include "mvr/features/colmap_database.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/pfm.h"

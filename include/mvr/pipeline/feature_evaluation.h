@@ -54,8 +54,4 @@ struct FeatureEvaluation {
 FeatureEvaluation EvaluateFeatureDetectors(const std::string& dataset_dir,
                                            const FeatureEvaluationOptions& options);
 
-// Keypoints and descriptors of every image in a COLMAP database, by image name (COLMAP's affine
-// keypoint shape converted to scale and orientation). Throws InputError.
-std::map<std::string, FeatureSet> ReadColmapDatabaseFeatures(const std::string& database_path);
-
 }  // namespace mvr
