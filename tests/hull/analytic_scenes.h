@@ -19,6 +19,13 @@
 
 namespace mvr::test {
 
+// The number of object (non-zero) pixels of a mask.
+inline size_t CountObject(const BitmapU8& mask) {
+  size_t n = 0;
+  for (uint8_t v : mask.data) n += v != 0;
+  return n;
+}
+
 // A camera at `center` looking at the origin (x right, y down, z forward).
 inline Rigid3d LookAtOrigin(const Eigen::Vector3d& center) {
   const Eigen::Vector3d z = (-center).normalized();

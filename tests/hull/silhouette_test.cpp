@@ -2,14 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include "analytic_scenes.h"
+
 namespace mvr {
 namespace {
 
-size_t CountObject(const BitmapU8& m) {
-  size_t n = 0;
-  for (uint8_t v : m.data) n += v != 0;
-  return n;
-}
+using test::CountObject;
 
 TEST(Silhouette, ThresholdOnGrey) {
   BitmapU8 img(10, 4, 3, 0);

@@ -15,11 +15,7 @@ namespace fs = std::filesystem;
 namespace mvr {
 namespace {
 
-size_t CountObject(const BitmapU8& m) {
-  size_t n = 0;
-  for (uint8_t v : m.data) n += v != 0;
-  return n;
-}
+using test::CountObject;
 
 class HullInputTest : public ::testing::Test {
  protected:

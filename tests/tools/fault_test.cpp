@@ -221,6 +221,23 @@ std::map<std::string, std::string> DeterministicOutputs(const std::string& ws) {
 
 // Every file under a final name is whole: each kind is read back by its own reader (which checks
 // sizes, checksums and counts). Returns the problems.
+// The rerun's outputs (relative path -> bytes) are the uninterrupted run's: none missing, none
+// different, none extra.
+void ExpectSameOutputs(const std::map<std::string, std::string>& expected,
+                       const std::map<std::string, std::string>& got) {
+  for (const auto& [rel, bytes] : expected) {
+    const auto it = got.find(rel);
+    if (it == got.end()) {
+      ADD_FAILURE() << rel << " missing after the rerun";
+    } else if (it->second != bytes) {
+      ADD_FAILURE() << rel << " differs from the uninterrupted run's";
+    }
+  }
+  for (const auto& [rel, bytes] : got) {
+    if (!expected.count(rel)) ADD_FAILURE() << rel << " is not in the uninterrupted run";
+  }
+}
+
 std::vector<std::string> HalfWrittenFiles(const std::string& ws) {
   std::vector<std::string> bad;
   for (const auto& e : fs::recursive_directory_iterator(ws)) {
@@ -313,18 +330,7 @@ TEST(Fault, KilledAtTwentyPointsEveryRerunGivesTheUninterruptedOutputs) {
       for (const std::string& b : HalfWrittenFiles(ws)) ADD_FAILURE() << "half-written: " << b;
     }
     ASSERT_EQ(test::RunCommand(Mvrecon(args(ws)), &out), 0) << out;
-    const std::map<std::string, std::string> got = DeterministicOutputs(ws);
-    for (const auto& [rel, bytes] : expected) {
-      const auto it = got.find(rel);
-      if (it == got.end()) {
-        ADD_FAILURE() << rel << " missing after the rerun";
-      } else if (it->second != bytes) {
-        ADD_FAILURE() << rel << " differs from the uninterrupted run's";
-      }
-    }
-    for (const auto& [rel, bytes] : got) {
-      if (!expected.count(rel)) ADD_FAILURE() << rel << " is not in the uninterrupted run";
-    }
+    ExpectSameOutputs(expected, DeterministicOutputs(ws));
   }
   // Most points fell inside the run (a faster rerun may finish before the last ones).
   EXPECT_GE(killed, kPoints / 2);
@@ -512,19 +518,7 @@ class FaultDisk : public ::testing::Test {
     }
     EXPECT_NE(out.find("stage " + kStageDirs[first_rerun].first + ": running"), std::string::npos)
         << out;
-    const std::map<std::string, std::string> expected = DeterministicOutputs(ref_);
-    const std::map<std::string, std::string> got = DeterministicOutputs(ws);
-    for (const auto& [rel, bytes] : expected) {
-      const auto it = got.find(rel);
-      if (it == got.end()) {
-        ADD_FAILURE() << rel << " missing after the rerun";
-      } else if (it->second != bytes) {
-        ADD_FAILURE() << rel << " differs from the uninterrupted run's";
-      }
-    }
-    for (const auto& [rel, bytes] : got) {
-      if (!expected.count(rel)) ADD_FAILURE() << rel << " is not in the uninterrupted run";
-    }
+    ExpectSameOutputs(DeterministicOutputs(ref_), DeterministicOutputs(ws));
   }
   // The stages before `stage` as a --only list ("" for the first).
   static std::string StagesBefore(size_t stage) {
