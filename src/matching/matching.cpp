@@ -379,12 +379,17 @@ class PairMatcher {
 };
 
 // Loop expansion: the sequence neighbours of every verified pair of [begin, end) farther apart
-// than the window, those not tested yet (added to `tested`), sorted.
+// than the window, those not tested yet (added to `tested`), sorted; with max_per_image, at most
+// that many per image over all rounds (counted in expanded_per_image).
 std::vector<ImagePair> ExpandLoopPairs(const std::vector<SelectedPair>& pairs,
                                        const std::vector<ImagePairMatches>& results,
                                        const std::vector<PairRun>& runs, size_t begin, size_t end,
-                                       int num_images, int window, std::set<ImagePair>* tested) {
+                                       int num_images, int window, int max_per_image,
+                                       std::vector<int>* expanded_per_image,
+                                       std::set<ImagePair>* tested) {
   std::vector<ImagePair> next;
+  std::vector<int>& count = *expanded_per_image;
+  const auto full = [&](int image) { return max_per_image > 0 && count[image] >= max_per_image; };
   for (size_t p = begin; p < end; ++p) {
     if (!runs[p].ok || results[p].geometry.config == TwoViewConfig::kDegenerate) continue;
     const int i = static_cast<int>(pairs[p].pair.image_id1) - 1;
@@ -392,9 +397,12 @@ std::vector<ImagePair> ExpandLoopPairs(const std::vector<SelectedPair>& pairs,
     if (j - i <= window) continue;
     for (const auto& [di, dj] : {std::pair{-1, 0}, {1, 0}, {0, -1}, {0, 1}}) {
       const int a = i + di, b = j + dj;
-      if (a < 0 || b >= num_images || b - a <= window) continue;
+      if (a < 0 || b >= num_images || b - a <= window || full(a) || full(b)) continue;
       const ImagePair q = ImagePair::Ordered(a + 1, b + 1);
-      if (tested->insert(q).second) next.push_back(q);
+      if (!tested->insert(q).second) continue;
+      next.push_back(q);
+      ++count[a];
+      ++count[b];
     }
   }
   std::sort(next.begin(), next.end());
@@ -455,6 +463,7 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
       SelectImagePairs(names, descriptors, options.pairs, &summary.pair_selection);
   std::set<ImagePair> tested;
   for (const SelectedPair& sp : all_pairs) tested.insert(sp.pair);
+  std::vector<int> expanded_per_image(n, 0);
 
   std::vector<ImagePairMatches> results;
   std::vector<PairRun> runs;
@@ -477,8 +486,9 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
         options.pairs.mode == PairSelectionMode::kFile) {
       break;
     }
-    const std::vector<ImagePair> next = ExpandLoopPairs(all_pairs, results, runs, begin, round_end,
-                                                        n, options.pairs.window, &tested);
+    const std::vector<ImagePair> next =
+        ExpandLoopPairs(all_pairs, results, runs, begin, round_end, n, options.pairs.window,
+                        options.pairs.expand_loops_max_per_image, &expanded_per_image, &tested);
     for (const ImagePair& q : next)
       all_pairs.push_back(SelectedPair{q, PairSource::kExpansion, 0.0});
     summary.pair_selection.num_expanded += static_cast<int>(next.size());

@@ -27,6 +27,8 @@ const char* PairSelectionModeName(PairSelectionMode mode) {
 
 void PairSelectionOptions::Check() const {
   MVR_CHECK_OPTION(window >= 1, "pairs.window", "must be >= 1");
+  MVR_CHECK_OPTION(expand_loops_max_per_image >= 0, "pairs.expand_loops_max_per_image",
+                   "must be >= 0");
   MVR_CHECK_OPTION(mode != PairSelectionMode::kFile || !pair_list_path.empty(),
                    "pairs.pair_list_path", "a pair list file is required");
   retrieval.Check();

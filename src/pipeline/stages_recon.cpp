@@ -149,6 +149,9 @@ class MatchingStage : public Stage {
              "sequential: also match the retrieval neighbours (loop closures)")
         .Add("expand_loops", &m.pairs.expand_loops,
              "sequential / retrieval: also match the sequence neighbours of verified loop pairs")
+        .Add("expand_loops_max_per_image", &m.pairs.expand_loops_max_per_image,
+             "sequential / retrieval: the loop expansion adds at most this many pairs per image "
+             "(0: no limit)")
         .Add("matcher", &matcher_, std::string("auto"),
              "auto (by the size of the feature sets), bruteforce or flann")
         .Choices({"auto", "bruteforce", "flann"})

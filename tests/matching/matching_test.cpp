@@ -287,6 +287,29 @@ TEST(Matching, SequentialAndRetrievalSelectFewerPairs) {
   }
   EXPECT_EQ(found, strong);
   EXPECT_LT(m.pairs.size(), 276u);
+
+  // With a limit, each image takes part in at most that many expansion pairs (the pairs beyond
+  // those of the run without expansion), and the expansion still adds some.
+  const size_t unlimited = m.pairs.size();
+  o.pairs.expand_loops = false;
+  std::set<ImagePair> first_round;
+  for (const auto& p : MatchFeatureSets(s.features.names, s.features.features, o, &summary).pairs)
+    first_round.insert({p.image_id1, p.image_id2});
+  o.pairs.expand_loops = true;
+  o.pairs.expand_loops_max_per_image = 3;
+  m = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
+  std::vector<int> per_image(25, 0);
+  int expanded = 0;
+  for (const auto& p : m.pairs) {
+    if (first_round.count({p.image_id1, p.image_id2})) continue;
+    ++expanded;
+    ++per_image[p.image_id1];
+    ++per_image[p.image_id2];
+  }
+  EXPECT_EQ(expanded, summary.pair_selection.num_expanded);
+  EXPECT_GT(expanded, 0);
+  EXPECT_LT(m.pairs.size(), unlimited);
+  for (int i = 1; i <= 24; ++i) EXPECT_LE(per_image[i], 3) << "image " << i;
 }
 
 TEST(Matching, RetrievalOverDescriptorsOfDifferentLengthsNamesTheImage) {

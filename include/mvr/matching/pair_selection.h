@@ -31,6 +31,12 @@ struct PairSelectionOptions {
   // further round, until no new pair verifies: the whole overlapping stretch of a loop is found
   // from one retrieved pair, at the cost of the pairs along its border. Done by MatchFeatureSets.
   bool expand_loops = true;
+  // The expansion adds at most this many pairs per image (0: no limit). Where the views overlap
+  // far beyond the window (a camera looking down a long straight street sees every later view's
+  // facades), the unlimited expansion matches most of the overlapping pairs, whose number grows
+  // with the square of the sequence's length; a few loop partners per image are what the mapper
+  // needs to close the loop.
+  int expand_loops_max_per_image = 20;
   std::string pair_list_path;  // kFile
   RetrievalOptions retrieval;
   void Check() const;
