@@ -19,6 +19,7 @@ option(MVR_WERROR "Treat compiler warnings as errors" OFF)
 option(MVR_CCACHE "Use ccache when it is installed" ON)
 option(MVR_BUILD_FUZZERS "Build only the libFuzzer targets of the parsers (clang; scripts/fuzz.sh)" OFF)
 
+include(GNUInstallDirs)
 include(cmake/MvrHelpers.cmake)
 mvr_setup_build()
 
@@ -56,6 +57,7 @@ endif()
 
 add_subdirectory(src)
 add_subdirectory(tools)
+include(cmake/MvrInstall.cmake)
 if(MVR_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -47,12 +47,12 @@ macro(mvr_setup_build)
 endmacro()
 
 # PCL's variables (include dirs, definitions) are wrapped in one interface target so that only
-# the few modules that link it see its headers.
+# the few modules that link it see its headers. The target is an imported one, made from PCL's
+# variables of whoever configures (cmake/mvreconPclTarget.cmake): the installed package config
+# makes it again from the downstream project's find_dependency(PCL), so that the exported link
+# interface names it instead of copying this machine's PCL paths into the install.
 macro(mvr_import_pcl)
-  add_library(mvr_pcl INTERFACE)
-  target_include_directories(mvr_pcl SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
-  target_link_libraries(mvr_pcl INTERFACE ${PCL_LIBRARIES})
-  target_compile_definitions(mvr_pcl INTERFACE ${PCL_DEFINITIONS})
+  include(${PROJECT_SOURCE_DIR}/cmake/mvreconPclTarget.cmake)
 endmacro()
 
 function(mvr_module name)
@@ -61,9 +61,16 @@ function(mvr_module name)
   file(GLOB hdrs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/mvr/${name}/*.h)
   add_library(mvr_${name} STATIC ${srcs} ${hdrs})
   add_library(mvr::${name} ALIAS mvr_${name})
-  target_include_directories(mvr_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include
+  # Installed and exported as mvr::<name> (cmake/MvrInstall.cmake); the headers are found below
+  # the install prefix's include/ there.
+  set_target_properties(mvr_${name} PROPERTIES EXPORT_NAME ${name})
+  set_property(GLOBAL APPEND PROPERTY MVR_MODULE_TARGETS mvr_${name})
+  target_include_directories(mvr_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                          PRIVATE ${PROJECT_SOURCE_DIR}/src)
-  target_link_libraries(mvr_${name} PUBLIC ${ARG_DEPS} PRIVATE mvr_build_flags ${ARG_PRIVATE_DEPS})
+  # The warning flags are the build's own business: not part of the installed link interface.
+  target_link_libraries(mvr_${name} PUBLIC ${ARG_DEPS}
+                        PRIVATE $<BUILD_INTERFACE:mvr_build_flags> ${ARG_PRIVATE_DEPS})
   foreach(f ${ARG_AVX2_SOURCES})
     set_source_files_properties(${PROJECT_SOURCE_DIR}/src/${name}/${f} PROPERTIES COMPILE_OPTIONS
                                 "${MVR_AVX2_FLAGS}")

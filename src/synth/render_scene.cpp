@@ -406,6 +406,8 @@ std::string ResolveSceneFile(const std::string& name_or_path) {
       fs::path d = exe.parent_path();
       for (int up = 0; up < 4 && !d.empty(); ++up) {
         tried.push_back(d / "datasets-synthetic" / file);
+        // An installed mvrecon (PREFIX/bin/mvrecon) finds the scenes in PREFIX/share/mvrecon/.
+        if (up == 1) tried.push_back(d / "share" / "mvrecon" / "datasets-synthetic" / file);
         if (d == d.parent_path()) break;
         d = d.parent_path();
       }
