@@ -44,6 +44,9 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(exiv2 REQUIRED)
+# SQLite: COLMAP's database.db, read (COLMAP's features and matches as peers of ours) and written
+# (the colmap-db export).
+find_package(SQLite3 REQUIRED)
 find_package(Threads REQUIRED)
 mvr_import_pcl()
 

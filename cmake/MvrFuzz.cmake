@@ -28,6 +28,7 @@ find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(exiv2 REQUIRED)
+find_package(SQLite3 REQUIRED)  # io writes COLMAP databases
 find_package(Threads REQUIRED)
 
 enable_testing()

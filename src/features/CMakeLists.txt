@@ -1,5 +1,3 @@
-# SQLite reads COLMAP's database (the "colmap" entry of the feature evaluation, interop tests).
-find_package(SQLite3 REQUIRED)
 mvr_module(features DEPS mvr::core mvr::io mvr::eval
            PRIVATE_DEPS opencv_core opencv_features2d opencv_imgproc SQLite::SQLite3
                         nlohmann_json::nlohmann_json

@@ -1,5 +1,3 @@
-# SQLite reads the matches of COLMAP's database (COLMAP's matcher as the peer of ours).
-find_package(SQLite3 REQUIRED)
 mvr_module(matching DEPS mvr::core mvr::io mvr::estimators mvr::eval mvr::features
            PRIVATE_DEPS flann::flann_cpp nlohmann_json::nlohmann_json fmt::fmt SQLite::SQLite3
            AVX2_SOURCES bruteforce_avx2.cpp AVX512_SOURCES bruteforce_avx512.cpp)

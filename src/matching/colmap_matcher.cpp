@@ -17,11 +17,10 @@
 #include "mvr/core/logging.h"
 #include "mvr/core/timer.h"
 #include "mvr/features/batch.h"
+#include "mvr/io/colmap_database.h"
 
 namespace mvr {
 namespace {
-
-constexpr int64_t kColmapMaxNumImages = 2147483647;
 
 struct Db {
   sqlite3* db = nullptr;
