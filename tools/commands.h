@@ -24,5 +24,6 @@ RunFn AddEvalHull(CLI::App* sub);
 RunFn AddMatch(CLI::App* sub);
 RunFn AddEvalMatches(CLI::App* sub);
 RunFn AddMap(CLI::App* sub);
+RunFn AddExport(CLI::App* sub);
 
 }  // namespace mvr::tools

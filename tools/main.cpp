@@ -59,6 +59,10 @@ const CommandEntry kCommands[] = {
      AddEvalMatches},
     {"map", "The sparse stage of reconstruct: features + matches -> sparse models (sparse/)",
      AddMap},
+    {"export",
+     "A workspace's results for other tools: nerfstudio, undistorted (Gaussian splatting), "
+     "colmap-db",
+     AddExport},
 };
 
 }  // namespace

@@ -52,3 +52,16 @@ mvr_test(hull_views_test LABELS unit DEPS mvr::pipeline mvr::hull mvr::io SOURCE
 # (renders them once into build/fixtures/synth).
 mvr_test(hull_accuracy_test LABELS accuracy TIMEOUT 3600 DEPS mvr::pipeline mvr::hull mvr::synth
          SOURCES hull_controller_accuracy_test.cpp)
+# mvrecon export: every format read back against the model it was made from (label unit), and
+# the colmap-db export mapped by COLMAP 3.8's own mapper (label colmap; skipped without colmap).
+mvr_test(export_test LABELS unit DEPS mvr::pipeline mvr::sfm mvr::synth mvr::io SQLite::SQLite3
+         nlohmann_json::nlohmann_json exiv2lib SOURCES ../sfm/sfm_test_scenes.cpp export_test.cpp)
+if(TARGET export_test)
+  target_include_directories(export_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/sfm)
+endif()
+mvr_test(export_colmap_test LABELS colmap DEPS mvr::eval mvr::sfm mvr::synth mvr::io
+         SOURCES ../sfm/sfm_test_scenes.cpp export_colmap_test.cpp TIMEOUT 600)
+if(TARGET export_colmap_test)
+  target_include_directories(export_colmap_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/sfm)
+  add_dependencies(export_colmap_test mvrecon)
+endif()
