@@ -279,7 +279,14 @@ TEST(Export, ColmapDatabaseTablesHoldTheFeaturesAndMatches) {
   test::TempDir dir;
   const std::string ws = dir.File("ws"), out = dir.File("out");
   const Reconstruction gt = test::MakeOrbitGroundTruth(6, 800, 500, 640, 480, 7);
-  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
+  test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
+  // Descriptors of SIFT's shape (the synthetic keypoints come without), to see every byte back.
+  for (size_t k = 0; k < input.features.size(); ++k) {
+    FeatureSet& f = input.features[k];
+    f.descriptors.resize(f.keypoints.size(), 128);
+    for (Eigen::Index i = 0; i < f.descriptors.size(); ++i)
+      f.descriptors.data()[i] = static_cast<uint8_t>((i * 131 + k * 7) % 251);
+  }
   test::WriteSfmWorkspace(input, ws);
   WriteColmapText(ws + "/sparse/0", gt);
   ExportOptions options;
@@ -347,7 +354,8 @@ TEST(Export, ColmapDatabaseTablesHoldTheFeaturesAndMatches) {
     ASSERT_EQ(sqlite3_column_int(st, 5), f.descriptors.rows());
     ASSERT_EQ(sqlite3_column_int(st, 6), f.descriptors.cols());
     const std::vector<uint8_t> desc = Blob<uint8_t>(st, 7);
-    ASSERT_EQ(desc.size(), static_cast<size_t>(f.descriptors.size()));
+    ASSERT_EQ(desc.size(), 128 * f.keypoints.size());
+    ASSERT_FALSE(desc.empty());
     EXPECT_EQ(std::memcmp(desc.data(), f.descriptors.data(), desc.size()), 0);
   }
   EXPECT_EQ(images, 6);
