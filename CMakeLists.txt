@@ -19,6 +19,7 @@ option(MVR_WERROR "Treat compiler warnings as errors" OFF)
 option(MVR_CCACHE "Use ccache when it is installed" ON)
 option(MVR_BUILD_FUZZERS "Build only the libFuzzer targets of the parsers (clang; scripts/fuzz.sh)" OFF)
 
+include(GNUInstallDirs)
 include(cmake/MvrHelpers.cmake)
 mvr_setup_build()
 
@@ -43,6 +44,9 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(exiv2 REQUIRED)
+# SQLite: COLMAP's database.db, read (COLMAP's features and matches as peers of ours) and written
+# (the colmap-db export).
+find_package(SQLite3 REQUIRED)
 find_package(Threads REQUIRED)
 mvr_import_pcl()
 
@@ -56,6 +60,7 @@ endif()
 
 add_subdirectory(src)
 add_subdirectory(tools)
+include(cmake/MvrInstall.cmake)
 if(MVR_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
