@@ -43,6 +43,7 @@ void GlobalMapperOptions::Check() const {
   final_ba.Check();
   MVR_CHECK_OPTION(num_refinements >= 0, "global.num_refinements", "must be >= 0");
   MVR_CHECK_OPTION(min_image_points >= 1, "global.min_image_points", "must be >= 1");
+  MVR_CHECK_OPTION(reliable_tri_angle_deg >= 0, "global.reliable_tri_angle_deg", "must be >= 0");
   MVR_CHECK_OPTION(final_ba_min_track_length >= 2, "global.final_ba_min_track_length",
                    "must be >= 2");
 }
@@ -314,6 +315,14 @@ struct RayCost {
 
 }  // namespace
 
+double RotationPairReliability(size_t num_inliers, double tri_angle_deg,
+                               double reliable_tri_angle_deg) {
+  const double n = static_cast<double>(num_inliers);
+  if (!(reliable_tri_angle_deg > 0)) return n;
+  // Floored, so that a pair with no triangulation angle at all still ranks by its inliers.
+  return n * std::clamp(tri_angle_deg / reliable_tri_angle_deg, 0.01, 1.0);
+}
+
 PositioningResult PositionCamerasAndPoints(const std::vector<PositioningRay>& rays,
                                            size_t num_points,
                                            const GlobalPositioningOptions& options, uint64_t seed,
@@ -402,7 +411,8 @@ class GlobalModelBuilder {
         continue;
       }
       pairs.push_back({p.image_id1, p.image_id2, p.cam2_from_cam1.rotation,
-                       static_cast<double>(p.inlier_matches.size())});
+                       RotationPairReliability(p.inlier_matches.size(), p.tri_angle_deg,
+                                               o_.reliable_tri_angle_deg)});
     }
     global_.num_view_graph_pairs = pairs.size();
     const RotationAveragingResult r = AverageRotations(pairs, o_.rotation, o_.num_threads);

@@ -67,6 +67,56 @@ TEST(RotationAveraging, LargestComponentOnly) {
   for (const auto& [id, q] : r.cam_from_world) EXPECT_LT(id, 100u);
 }
 
+TEST(RotationAveraging, PairReliabilityScalesInliersByTheTriangulationAngle) {
+  EXPECT_DOUBLE_EQ(RotationPairReliability(200, 10.0, 2.0), 200.0);  // capped at the inliers
+  EXPECT_DOUBLE_EQ(RotationPairReliability(200, 0.5, 2.0), 50.0);
+  EXPECT_DOUBLE_EQ(RotationPairReliability(200, 0.0, 2.0), 2.0);    // floored
+  EXPECT_DOUBLE_EQ(RotationPairReliability(200, 0.5, 0.0), 200.0);  // off: the inliers only
+}
+
+// A ring whose neighbour pairs are each in two triangles; every fourth neighbour pair has a
+// rotation off by 15 degrees with many inliers that barely triangulate (a narrow-field-of-view
+// pair on the wrong side of the bas-relief ambiguity). Ranked by inliers alone, the wrong pairs
+// outvote the correct ones in their triangles; ranked by reliability, they are the ones blamed.
+TEST(RotationAveraging, ReliabilityWeightsBlameTheWrongPairsOfBasReliefTriangles) {
+  SyntheticViewGraphOptions o;
+  o.num_images = 16;
+  o.ring_degree = 2;
+  o.num_random_pairs = 0;
+  o.seed = 5;
+  const SyntheticViewGraph g = MakeSyntheticViewGraph(o);
+  auto averaged = [&](double reliable_tri_angle_deg, std::set<size_t>* wrong) {
+    std::vector<RotationAveragingPair> pairs = g.pairs;
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      RotationAveragingPair& p = pairs[k];
+      const bool neighbours = p.image_id2 == p.image_id1 + 1;
+      const bool corrupt = neighbours && p.image_id1 % 4 == 1;
+      if (corrupt) {
+        wrong->insert(k);
+        p.cam2_from_cam1 =
+            Eigen::Quaterniond(Eigen::AngleAxisd(15.0 * M_PI / 180, Eigen::Vector3d::UnitY())) *
+            p.cam2_from_cam1;
+      }
+      p.weight = corrupt ? RotationPairReliability(300, 0.3, reliable_tri_angle_deg)
+                         : RotationPairReliability(100, 12.0, reliable_tri_angle_deg);
+    }
+    return AverageRotations(pairs, {});
+  };
+  std::set<size_t> wrong;
+  const RotationAveragingResult by_inliers = averaged(0.0, &wrong);
+  ASSERT_EQ(wrong.size(), 4u);
+  const std::vector<double> e0 = RotationErrorsDeg(g.cam_from_world, by_inliers.cam_from_world);
+  EXPECT_GT(*std::max_element(e0.begin(), e0.end()), 2.0);
+
+  wrong.clear();
+  const RotationAveragingResult reliable = averaged(2.0, &wrong);
+  ASSERT_EQ(reliable.cam_from_world.size(), 16u);
+  const std::vector<double> e = RotationErrorsDeg(g.cam_from_world, reliable.cam_from_world);
+  EXPECT_LT(*std::max_element(e.begin(), e.end()), 1e-3);
+  const std::set<size_t> found(reliable.outlier_pairs.begin(), reliable.outlier_pairs.end());
+  for (size_t k : wrong) EXPECT_TRUE(found.count(k)) << "pair " << k;
+}
+
 TEST(GlobalPositioning, RecoversCentresUpToASimilarityDespiteOutlierRays) {
   for (const double outliers : {0.0, 0.2}) {
     SyntheticViewGraphOptions o;

@@ -48,6 +48,7 @@ struct GlobalMapperOptions {
   int num_refinements = 3;            // (adjust, filter, re-triangulate) rounds before the final BA
   int final_ba_min_track_length = 3;  // as IncrementalMapperOptions
   int min_image_points = 15;          // images left with fewer points are deregistered
+  double reliable_tri_angle_deg = 2.0;  // see RotationPairReliability (0: weight = inliers)
   int num_threads = -1;
   uint64_t random_seed = 0;
   void Check() const;
@@ -60,7 +61,7 @@ struct RotationAveragingPair {
   image_t image_id1 = kInvalidImageId;
   image_t image_id2 = kInvalidImageId;
   Eigen::Quaterniond cam2_from_cam1 = Eigen::Quaterniond::Identity();
-  double weight = 1.0;  // e.g. the number of inlier matches
+  double weight = 1.0;  // higher: trusted more (RotationPairReliability)
 };
 struct RotationAveragingResult {
   std::map<image_t, Eigen::Quaterniond> cam_from_world;
@@ -68,6 +69,16 @@ struct RotationAveragingResult {
   size_t num_triplet_rejected = 0;
   double residual_deg_median = 0;
 };
+// A pair's weight in rotation averaging: its inlier count, scaled by its inliers' median
+// triangulation angle over reliable_tri_angle_deg, capped at 1 (0: the inlier count only). With
+// a narrow field of view, a rotation about an image-plane axis and a sideways translation move
+// the points alike (the bas-relief ambiguity): the epipolar geometry of a pair whose points
+// barely triangulate fits a wrong rotation nearly as well as the true one, however many inliers
+// it has. The weight orders the spanning tree and decides which pair of an inconsistent
+// triangle is blamed.
+double RotationPairReliability(size_t num_inliers, double tri_angle_deg,
+                               double reliable_tri_angle_deg);
+
 RotationAveragingResult AverageRotations(const std::vector<RotationAveragingPair>& pairs,
                                          const RotationAveragingOptions& options,
                                          int num_threads = 1);
