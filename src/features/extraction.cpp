@@ -24,6 +24,8 @@ void FeatureOptions::Check() const {
                    "must be in [1, 10]");
   MVR_CHECK_OPTION(first_octave == -1 || first_octave == 0, "first_octave", "must be -1 or 0");
   MVR_CHECK_OPTION(peak_threshold >= 0.0, "peak_threshold", "must be >= 0");
+  MVR_CHECK_OPTION(max_peak_threshold_halvings >= 0 && max_peak_threshold_halvings <= 10,
+                   "max_peak_threshold_halvings", "must be in [0, 10]");
   MVR_CHECK_OPTION(edge_threshold >= 1.0, "edge_threshold", "must be >= 1");
   MVR_CHECK_OPTION(sigma > 0.5 && sigma < 10.0, "sigma", "must be in (0.5, 10)");
   MVR_CHECK_OPTION(input_sigma >= 0.0 && input_sigma < sigma, "input_sigma",
@@ -51,10 +53,8 @@ FeatureSet ExtractAtSize(const BitmapU8& gray, const FeatureOptions& options) {
   return features_internal::ExtractOpenCvSift(gray, options);
 }
 
-}  // namespace
-
-FeatureSet ExtractFeatures(const BitmapU8& gray, const FeatureOptions& options) {
-  options.Check();
+// ExtractFeatures at the options' peak threshold, without the retry for too few keypoints.
+FeatureSet ExtractScaled(const BitmapU8& gray, const FeatureOptions& options) {
   if (gray.channels != 1 || gray.data.size() != static_cast<size_t>(gray.width) * gray.height) {
     throw InputError("", 0, "image",
                      "feature extraction needs a grey image (1 channel), got " +
@@ -83,6 +83,24 @@ FeatureSet ExtractFeatures(const BitmapU8& gray, const FeatureOptions& options) 
     return f;
   }
   return ExtractAtSize(gray, options);
+}
+
+}  // namespace
+
+FeatureSet ExtractFeatures(const BitmapU8& gray, const FeatureOptions& options) {
+  options.Check();
+  FeatureSet f = ExtractScaled(gray, options);
+  if (options.detector == "harris") return f;
+  // A nearly textureless image (a plaster object on black) gives a few hundred keypoints at the
+  // usual threshold, too few for enough pairs to verify; its faint extrema are still repeatable.
+  FeatureOptions lower = options;
+  for (int k = 0; k < options.max_peak_threshold_halvings &&
+                  static_cast<int>(f.keypoints.size()) < options.min_features;
+       ++k) {
+    lower.peak_threshold *= 0.5;
+    f = ExtractScaled(gray, lower);
+  }
+  return f;
 }
 
 void SetOpenCvNumThreads(int num_threads) {

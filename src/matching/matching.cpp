@@ -66,6 +66,10 @@ void MatchingOptions::Check() const {
   MVR_CHECK_OPTION(guided_min_inliers >= 8, "matching.guided_min_inliers",
                    "must be >= 8 (as verification.min_num_inliers)");
   MVR_CHECK_OPTION(guided_max_trials >= 1, "matching.guided_max_trials", "must be >= 1");
+  MVR_CHECK_OPTION(weak_image_min_pairs >= 0, "matching.weak_image_min_pairs",
+                   "must be >= 0 (0: off)");
+  MVR_CHECK_OPTION(weak_image_min_num_inliers >= 8, "matching.weak_image_min_num_inliers",
+                   "must be >= 8 (as verification.min_num_inliers)");
   MVR_CHECK_OPTION(guided_significance_sigmas >= 0, "matching.guided_significance_sigmas",
                    "must be >= 0");
 }
@@ -118,6 +122,7 @@ std::string MatchingSummary::ToJson() const {
   j["num_pairs_prescreened"] = num_pairs_prescreened;
   j["num_pairs_prescreen_failed"] = num_pairs_prescreen_failed;
   j["num_pairs_guided"] = num_pairs_guided;
+  j["num_pairs_weak_image_verified"] = num_pairs_weak_image_verified;
   j["num_raw_matches"] = num_raw_matches;
   j["num_inlier_matches"] = num_inlier_matches;
   j["kernel"] = kernel;
@@ -192,11 +197,13 @@ class PairMatcher {
 
   // Fills `out` (ids, geometry, raw matches if kept) and `run`; an inconsistent feature set
   // leaves run->ok false with the error.
-  void Match(ImagePair ids, ImagePairMatches* out, PairRun* run) {
+  // min_num_inliers > 0 replaces verification.min_num_inliers.
+  void Match(ImagePair ids, ImagePairMatches* out, PairRun* run, int min_num_inliers = 0) {
     const int i = static_cast<int>(ids.image_id1) - 1, j = static_cast<int>(ids.image_id2) - 1;
     try {
       CheckFeatureSets(i, j);
       TwoViewGeometryOptions vo = options_.verification;
+      if (min_num_inliers > 0) vo.min_num_inliers = min_num_inliers;
       vo.random_seed = PairSeed(options_.verification.random_seed, ids.image_id1, ids.image_id2);
       out->image_id1 = ids.image_id1;
       out->image_id2 = ids.image_id2;
@@ -401,6 +408,32 @@ std::vector<ImagePair> ExpandLoopPairs(const std::vector<SelectedPair>& pairs,
   return next;
 }
 
+// The pairs (indices) that failed verification and touch an image with fewer than min_pairs
+// verified pairs.
+std::vector<size_t> PairsOfWeakImages(const std::vector<SelectedPair>& pairs,
+                                      const std::vector<ImagePairMatches>& results,
+                                      const std::vector<PairRun>& runs, int num_images,
+                                      int min_pairs) {
+  std::vector<int> verified(num_images + 1, 0);
+  auto ok = [&](size_t p) {
+    return runs[p].ok && results[p].geometry.config != TwoViewConfig::kDegenerate;
+  };
+  for (size_t p = 0; p < pairs.size(); ++p) {
+    if (!ok(p)) continue;
+    ++verified[pairs[p].pair.image_id1];
+    ++verified[pairs[p].pair.image_id2];
+  }
+  std::vector<size_t> weak;
+  for (size_t p = 0; p < pairs.size(); ++p) {
+    if (!runs[p].ok || ok(p)) continue;
+    if (verified[pairs[p].pair.image_id1] < min_pairs ||
+        verified[pairs[p].pair.image_id2] < min_pairs) {
+      weak.push_back(p);
+    }
+  }
+  return weak;
+}
+
 // Counts the pairs into the summary and keeps those that ran (a failed pair is a warning).
 MatchSet CollectPairs(const std::vector<std::string>& names, const std::vector<SelectedPair>& pairs,
                       std::vector<ImagePairMatches>* results, const std::vector<PairRun>& runs,
@@ -489,6 +522,27 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
   }
   if (progress) progress->Done();
   summary.pair_selection.num_pairs = static_cast<int>(all_pairs.size());
+  if (options.weak_image_min_pairs > 0) {
+    const std::vector<size_t> weak =
+        PairsOfWeakImages(all_pairs, results, runs, n, options.weak_image_min_pairs);
+    std::vector<ImagePairMatches> again(weak.size());
+    std::vector<PairRun> again_runs(weak.size());
+    ParallelFor(
+        0, static_cast<int64_t>(weak.size()),
+        [&](int64_t k) {
+          matcher.Match(all_pairs[weak[k]].pair, &again[k], &again_runs[k],
+                        options.weak_image_min_num_inliers);
+        },
+        options.num_threads);
+    for (size_t k = 0; k < weak.size(); ++k) {
+      if (!again_runs[k].ok || again[k].geometry.config == TwoViewConfig::kDegenerate) continue;
+      again_runs[k].seconds_matching += runs[weak[k]].seconds_matching;
+      again_runs[k].seconds_verification += runs[weak[k]].seconds_verification;
+      results[weak[k]] = std::move(again[k]);
+      runs[weak[k]] = again_runs[k];
+      ++summary.num_pairs_weak_image_verified;
+    }
+  }
 
   MatchSet kept = CollectPairs(names, all_pairs, &results, runs, &summary);
   summary.num_pairs_prescreened = matcher.num_prescreened();

@@ -136,6 +136,11 @@ class FeaturesStage : public Stage {
         .Add("first_octave", &f.first_octave, "-1: upsample the image first, 0: do not")
         .Add("peak_threshold", &f.peak_threshold,
              "SIFT peak threshold, COLMAP/VLFeat semantics (OpenCV contrastThreshold / levels)")
+        .Add("min_features", &f.min_features,
+             "An image with fewer SIFT keypoints is extracted again at half the peak threshold "
+             "(<= 0: never)")
+        .Add("max_peak_threshold_halvings", &f.max_peak_threshold_halvings,
+             "Most halvings of the peak threshold for an image with fewer than min_features")
         .Add("edge_threshold", &f.edge_threshold, "SIFT principal-curvature ratio of edges")
         .Add("harris_response", &f.harris_response,
              "harris: the corner response, det - k tr^2 (harris) or the smaller eigenvalue")

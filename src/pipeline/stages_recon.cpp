@@ -162,6 +162,11 @@ class MatchingStage : public Stage {
         .Add("min_num_inliers", &m.verification.min_num_inliers, "Fewest inliers of a pair")
         .Add("significance_sigmas", &m.verification.significance_sigmas,
              "Inliers needed above chance, in standard deviations")
+        .Add("weak_image_min_pairs", &m.weak_image_min_pairs,
+             "An image with fewer verified pairs has its other pairs verified again at "
+             "weak_image_min_num_inliers (0: never)")
+        .Add("weak_image_min_num_inliers", &m.weak_image_min_num_inliers,
+             "Fewest inliers of a pair verified again for a weak image")
         // Guided matching of large feature sets, off in the library: at the pipeline's feature
         // budget it makes matching much faster without losing accuracy (`mvrecon bench`).
         .Add("guided_prescreen_features", &m.guided_prescreen_features, 1024,
@@ -251,6 +256,9 @@ class MatchingStage : public Stage {
       report->counts["pairs_prescreened"] = s.num_pairs_prescreened;
       report->counts["pairs_prescreen_rejected"] = s.num_pairs_prescreen_failed;
       report->counts["pairs_guided"] = s.num_pairs_guided;
+    }
+    if (s.num_pairs_weak_image_verified > 0) {
+      report->counts["pairs_weak_image_verified"] = s.num_pairs_weak_image_verified;
     }
   }
 

@@ -215,6 +215,36 @@ TEST(Features, BudgetIsRespectedAndSpread) {
   }
 }
 
+TEST(Features, AnImageWithTooFewKeypointsIsExtractedAgainAtALowerPeakThreshold) {
+  // Low contrast: faint blobs on grey, as a plaster object under soft light.
+  BitmapU8 img = test::MakeBlobTexture(320, 240, 11, 600);
+  for (uint8_t& v : img.data) v = static_cast<uint8_t>(110 + (v - 128) / 12);
+  for (const char* det : {"sift", "opencv-sift"}) {
+    FeatureOptions o = Options(det);
+    const size_t plain = ExtractFeatures(img, o).keypoints.size();
+    FeatureOptions quarter = o;
+    quarter.peak_threshold /= 4;
+    const size_t at_quarter = ExtractFeatures(img, quarter).keypoints.size();
+    ASSERT_GT(at_quarter, plain + 20) << det;  // the image has faint extrema to find
+    // Too few keypoints: two halvings at most, then the result of a quarter of the threshold.
+    o.min_features = 1000000;
+    o.max_peak_threshold_halvings = 2;
+    EXPECT_EQ(ExtractFeatures(img, o).keypoints.size(), at_quarter) << det;
+    // Enough keypoints at the first try: nothing changes.
+    o.min_features = static_cast<int>(plain);
+    EXPECT_EQ(ExtractFeatures(img, o).keypoints.size(), plain) << det;
+    // One halving is enough when it reaches min_features.
+    FeatureOptions half = Options(det);
+    half.peak_threshold /= 2;
+    const size_t at_half = ExtractFeatures(img, half).keypoints.size();
+    o.min_features = static_cast<int>(std::min(at_half, plain + 1));
+    EXPECT_EQ(ExtractFeatures(img, o).keypoints.size(), at_half) << det;
+  }
+  FeatureOptions bad = Options("sift");
+  bad.max_peak_threshold_halvings = -1;
+  EXPECT_THROW(ExtractFeatures(img, bad), OptionError);
+}
+
 TEST(Features, UniformImageGivesNoFeatures) {
   for (const char* det : kDetectors) {
     for (uint8_t v : {0, 128, 255}) {

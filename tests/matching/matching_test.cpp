@@ -165,6 +165,56 @@ TEST(Matching, GuidedMatchingKeepsThePrecisionAndRecallOfTheBruteForce) {
   }
 }
 
+// With a strict minimum of inliers some images keep fewer than k verified pairs; those images'
+// other pairs are verified again at the lenient minimum, and only theirs.
+TEST(Matching, PairsOfWeaklyConnectedImagesAreVerifiedAgainAtALowerMinimum) {
+  const Scene s = MakeScene(12, 1500, 1);
+  MatchingOptions o;
+  o.cameras = {s.model.GetCamera(1)};
+  o.show_progress = false;
+  o.verification.min_num_inliers = 15;
+  const MatchSet lenient = MatchFeatureSets(s.features.names, s.features.features, o);
+  std::vector<size_t> inliers;
+  for (const ImagePairMatches& p : lenient.pairs) {
+    if (p.geometry.config != TwoViewConfig::kDegenerate) {
+      inliers.push_back(p.geometry.inlier_matches.size());
+    }
+  }
+  ASSERT_GT(inliers.size(), 10u);
+  std::sort(inliers.begin(), inliers.end());
+  o.verification.min_num_inliers = static_cast<int>(inliers[inliers.size() / 2]);
+  const MatchSet strict = MatchFeatureSets(s.features.names, s.features.features, o);
+  const int k = 4;
+  std::map<image_t, int> strict_pairs;
+  for (const ImagePairMatches& p : strict.pairs) {
+    if (p.geometry.config == TwoViewConfig::kDegenerate) continue;
+    ++strict_pairs[p.image_id1];
+    ++strict_pairs[p.image_id2];
+  }
+  o.weak_image_min_pairs = k;
+  o.weak_image_min_num_inliers = 15;
+  MatchingSummary summary;
+  const MatchSet weak = MatchFeatureSets(s.features.names, s.features.features, o, &summary);
+  ASSERT_EQ(weak.pairs.size(), strict.pairs.size());
+  int num_weak_images = 0;
+  for (const auto& [id, n] : strict_pairs) num_weak_images += n < k;
+  for (image_t id = 1; id <= 12; ++id) num_weak_images += strict_pairs.count(id) == 0;
+  ASSERT_GT(num_weak_images, 0);
+  int again = 0;
+  for (size_t p = 0; p < weak.pairs.size(); ++p) {
+    const ImagePairMatches& w = weak.pairs[p];
+    ASSERT_EQ(w.image_id1, lenient.pairs[p].image_id1);
+    ASSERT_EQ(w.image_id2, strict.pairs[p].image_id2);
+    const bool touches_weak = strict_pairs[w.image_id1] < k || strict_pairs[w.image_id2] < k;
+    const ImagePairMatches& expected = touches_weak ? lenient.pairs[p] : strict.pairs[p];
+    EXPECT_EQ(w.geometry.config, expected.geometry.config) << w.image_id1 << " " << w.image_id2;
+    EXPECT_EQ(w.geometry.inlier_matches.size(), expected.geometry.inlier_matches.size());
+    again += w.geometry.config != strict.pairs[p].geometry.config;
+  }
+  EXPECT_GT(again, 0);
+  EXPECT_EQ(summary.num_pairs_weak_image_verified, again);
+}
+
 TEST(Matching, DeterministicAndIndependentOfTheThreadCount) {
   const Scene s = MakeScene(6, 800, 2);
   MatchingOptions o;

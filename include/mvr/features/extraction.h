@@ -75,6 +75,10 @@ struct FeatureOptions {
   int first_octave = -1;
   // VLFeat/COLMAP semantics, see the header comment (OpenCV: contrastThreshold / layers).
   double peak_threshold = 0.02 / 3.0;
+  // An image with fewer keypoints than min_features (sift, opencv-sift) is extracted again at
+  // half the peak threshold, at most max_peak_threshold_halvings times (<= 0: never).
+  int min_features = 0;
+  int max_peak_threshold_halvings = 3;
   // Principal-curvature ratio above which a DoG extremum on an edge is rejected.
   double edge_threshold = 10.0;
   // Blur of the first octave's base level (OpenCV's sigma) and assumed blur of the input.

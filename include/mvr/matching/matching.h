@@ -48,6 +48,12 @@ struct MatchingOptions {
   int guided_min_inliers = 10;
   int guided_max_trials = 500;  // RANSAC trials per model (most prescreened pairs do not overlap)
   double guided_significance_sigmas = 2.0;
+  // An image left with fewer verified pairs than this has its other pairs verified again with
+  // verification.min_num_inliers lowered to weak_image_min_num_inliers (0: never): an image
+  // hanging on one pair cannot be checked by triangles of pairs, and a nearly textureless
+  // neighbour often falls just short of the minimum.
+  int weak_image_min_pairs = 0;
+  int weak_image_min_num_inliers = 15;
   bool keep_raw_matches = true;  // store the putative matches too (evaluation, COLMAP export)
   int num_threads = -1;          // -1 = all hardware threads
   bool show_progress = true;
@@ -62,9 +68,10 @@ struct MatchingSummary {
   int num_pairs_failed = 0;                        // pairs that threw (see warnings)
   std::map<std::string, int> num_pairs_by_config;  // TwoViewConfigName -> count
   int num_pairs_bruteforce = 0, num_pairs_flann = 0;
-  int num_pairs_prescreened = 0;       // guided matching: pairs matched on the prescreen first
-  int num_pairs_prescreen_failed = 0;  // of those, pairs the prescreen rejected
-  int num_pairs_guided = 0;            // of those, pairs matched along their epipolar lines
+  int num_pairs_prescreened = 0;          // guided matching: pairs matched on the prescreen first
+  int num_pairs_prescreen_failed = 0;     // of those, pairs the prescreen rejected
+  int num_pairs_guided = 0;               // of those, pairs matched along their epipolar lines
+  int num_pairs_weak_image_verified = 0;  // verified on a second try (weak_image_min_pairs)
   size_t num_raw_matches = 0, num_inlier_matches = 0;
   std::string kernel;                 // brute-force kernel instruction set
   bool calibrated = false;            // intrinsics known
