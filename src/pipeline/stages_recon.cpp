@@ -162,7 +162,9 @@ class MatchingStage : public Stage {
         .Add("min_num_inliers", &m.verification.min_num_inliers, "Fewest inliers of a pair")
         .Add("significance_sigmas", &m.verification.significance_sigmas,
              "Inliers needed above chance, in standard deviations")
-        .Add("weak_image_min_pairs", &m.weak_image_min_pairs,
+        // On in the pipeline: it only acts where an image hangs on a single verified pair, and
+        // there a rescued pair is what the triangle checks and the tracks need.
+        .Add("weak_image_min_pairs", &m.weak_image_min_pairs, 2,
              "An image with fewer verified pairs has its other pairs verified again at "
              "weak_image_min_num_inliers (0: never)")
         .Add("weak_image_min_num_inliers", &m.weak_image_min_num_inliers,
