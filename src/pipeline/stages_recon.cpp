@@ -165,6 +165,13 @@ class MatchingStage : public Stage {
         .Add("min_num_inliers", &m.verification.min_num_inliers, "Fewest inliers of a pair")
         .Add("significance_sigmas", &m.verification.significance_sigmas,
              "Inliers needed above chance, in standard deviations")
+        // On in the pipeline: it only acts where an image hangs on a single verified pair, and
+        // there a rescued pair is what the triangle checks and the tracks need.
+        .Add("weak_image_min_pairs", &m.weak_image_min_pairs, 2,
+             "An image with fewer verified pairs has its other pairs verified again at "
+             "weak_image_min_num_inliers (0: never)")
+        .Add("weak_image_min_num_inliers", &m.weak_image_min_num_inliers,
+             "Fewest inliers of a pair verified again for a weak image")
         // Guided matching of large feature sets, off in the library: at the pipeline's feature
         // budget it makes matching much faster without losing accuracy (`mvrecon bench`).
         .Add("guided_prescreen_features", &m.guided_prescreen_features, 1024,
@@ -255,6 +262,9 @@ class MatchingStage : public Stage {
       result.prescreen = {static_cast<int64_t>(s.num_pairs_prescreened),
                           static_cast<int64_t>(s.num_pairs_prescreen_failed),
                           static_cast<int64_t>(s.num_pairs_guided)};
+    }
+    if (s.num_pairs_weak_image_verified > 0) {
+      result.pairs_weak_image_verified = static_cast<int64_t>(s.num_pairs_weak_image_verified);
     }
     report->result = result;
   }

@@ -62,7 +62,7 @@ TEST(StageResults, EveryStageRoundTripsThroughReportJson) {
   const std::vector<StageResult> others = {
       RenderResult{16, 5000, 2000, 0.3},
       FeaturesResult{15, 1, 72000, 4800.0},
-      MatchingResult{16, 120, 80, 9000, true, false, MatchingResult::Prescreen{100, 7, 60}},
+      MatchingResult{16, 120, 80, 9000, true, false, MatchingResult::Prescreen{100, 7, 60}, 4},
       StereoResult{6, 1, 250000, StereoResult::Matched{0.8, 40.5}, StereoResult::Truth{0.02, 0.19}},
       HullResult{16, 4000, true, 0.7, 0.93, HullResult::Truth{0.91, 0.004, 0.9995}},
   };

@@ -80,6 +80,9 @@ struct MatchingResult {
     int64_t pairs_guided = 0;
   };
   std::optional<Prescreen> prescreen;
+  // Pairs of images with too few verified pairs, verified again at the lower inlier minimum
+  // (matching.weak_image_min_pairs); only when there were any.
+  std::optional<int64_t> pairs_weak_image_verified;
 
   template <class Self, class Visitor>
   static void Fields(Self& r, Visitor& v) {
@@ -93,6 +96,9 @@ struct MatchingResult {
       w("pairs_prescreened", ResultSection::kCounts, p.pairs_prescreened);
       w("pairs_prescreen_rejected", ResultSection::kCounts, p.pairs_prescreen_rejected);
       w("pairs_guided", ResultSection::kCounts, p.pairs_guided);
+    });
+    VisitOptionalGroup(r.pairs_weak_image_verified, v, [](auto& n, Visitor& w) {
+      w("pairs_weak_image_verified", ResultSection::kCounts, n);
     });
   }
 };
