@@ -31,6 +31,8 @@ void GlobalPositioningOptions::Check() const {
   MVR_CHECK_OPTION(max_num_iterations >= 1, "positioning.max_num_iterations", "must be >= 1");
   MVR_CHECK_OPTION(max_num_tracks >= 1, "positioning.max_num_tracks", "must be >= 1");
   MVR_CHECK_OPTION(tracks_per_image >= 1, "positioning.tracks_per_image", "must be >= 1");
+  MVR_CHECK_OPTION(min_residuals_per_thread >= 1, "positioning.min_residuals_per_thread",
+                   "must be >= 1");
 }
 
 void GlobalMapperOptions::Check() const {
@@ -365,7 +367,10 @@ PositioningResult PositionCamerasAndPoints(const std::vector<PositioningRay>& ra
   }
   so.max_num_iterations = options.max_num_iterations;
   so.function_tolerance = 1e-6;
-  so.num_threads = num_threads > 0 ? ResolveNumThreads(num_threads) : 1;  // capped to the machine
+  const int threads = num_threads > 0 ? ResolveNumThreads(num_threads) : 1;  // capped
+  const int64_t useful =
+      1 + problem.NumResiduals() / std::max<int64_t>(1, options.min_residuals_per_thread);
+  so.num_threads = static_cast<int>(std::min<int64_t>(threads, useful));
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   result.num_iterations = static_cast<int>(summary.iterations.size());

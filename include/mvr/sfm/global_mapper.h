@@ -34,6 +34,11 @@ struct GlobalPositioningOptions {
   int max_num_iterations = 100;
   size_t max_num_tracks = 60000;  // longest tracks first
   size_t tracks_per_image = 300;  // a track is sampled while one of its images has fewer
+  // Ceres' threads only from this many residuals per extra thread, as in bundle adjustment: on
+  // smaller problems they do not pay off, and their thread-dependent sums, amplified by the
+  // refinements after positioning, made 1 and 2 threads give models that differ in the sixth
+  // digit instead of the eighth.
+  int64_t min_residuals_per_thread = 400000;
   void Check() const;
 };
 
