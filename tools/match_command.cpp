@@ -9,10 +9,11 @@
 #include "mvr/core/logging.h"
 #include "mvr/core/string_util.h"
 #include "mvr/io/atomic_file.h"
+#include "mvr/io/colmap_database.h"
 #include "mvr/io/feature_file.h"
-#include "mvr/matching/colmap_matcher.h"
 #include "mvr/matching/match_evaluation.h"
 #include "mvr/matching/matching.h"
+#include "mvr/pipeline/colmap_matcher.h"
 #include "mvr/pipeline/matching_controller.h"
 #include "stage_command.h"
 

@@ -9,20 +9,20 @@
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/cpu.h"
+#include "mvr/io/colmap_features.h"
 
 #include "bench_scaling.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/progress.h"
 #include "mvr/eval/pose_metrics.h"
-#include "mvr/features/batch.h"
-#include "mvr/features/colmap_database.h"
 #include "mvr/io/atomic_file.h"
+#include "mvr/io/colmap_database.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/feature_file.h"
 #include "mvr/io/match_file.h"
-#include "mvr/matching/colmap_matcher.h"
 #include "mvr/pipeline/colmap_compare.h"
+#include "mvr/pipeline/colmap_matcher.h"
 #include "mvr/pipeline/colmap_runner.h"
 #include "mvr/pipeline/feature_evaluation.h"
 #include "mvr/pipeline/hull_controller.h"

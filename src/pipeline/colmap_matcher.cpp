@@ -1,39 +1,21 @@
-#include "mvr/matching/colmap_matcher.h"
-
-#include <sqlite3.h>
+#include "mvr/pipeline/colmap_matcher.h"
 
 #include <algorithm>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <sstream>
-#include <unordered_map>
 
 #include <fmt/format.h>
 
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/timer.h"
-#include "mvr/features/batch.h"
 #include "mvr/io/colmap_database.h"
+#include "mvr/io/colmap_features.h"
 
 namespace mvr {
 namespace {
-
-struct Db {
-  sqlite3* db = nullptr;
-  ~Db() {
-    if (db != nullptr) sqlite3_close(db);
-  }
-};
-struct Stmt {
-  sqlite3_stmt* s = nullptr;
-  ~Stmt() {
-    if (s != nullptr) sqlite3_finalize(s);
-  }
-};
 
 std::string Quote(const std::string& s) {
   std::string q = "'";
@@ -66,28 +48,6 @@ bool RunStep(const ColmapMatcherOptions& o, const std::string& args, const std::
   return true;
 }
 
-TwoViewConfig ConfigFromColmap(int c) {
-  if (c >= 0 && c <= 6) return static_cast<TwoViewConfig>(c);  // same numbering as COLMAP's
-  if (c == 8) return TwoViewConfig::kUncalibrated;             // MULTIPLE: used by the mapper
-  return TwoViewConfig::kDegenerate;                           // WATERMARK (7): rejected
-}
-
-FeatureMatches MatchesFromBlob(sqlite3_stmt* s, int rows_col, int cols_col, int data_col,
-                               bool swap) {
-  FeatureMatches out;
-  const int rows = sqlite3_column_int(s, rows_col), cols = sqlite3_column_int(s, cols_col);
-  const int bytes = sqlite3_column_bytes(s, data_col);
-  if (rows <= 0 || cols != 2 || bytes != rows * 8) return out;
-  std::vector<uint32_t> data(static_cast<size_t>(rows) * 2);
-  std::memcpy(data.data(), sqlite3_column_blob(s, data_col), bytes);
-  for (int r = 0; r < rows; ++r) {
-    FeatureMatch m{data[2 * r], data[2 * r + 1]};
-    if (swap) std::swap(m.idx1, m.idx2);
-    out.push_back(m);
-  }
-  return out;
-}
-
 }  // namespace
 
 void ColmapMatcherOptions::Check() const {
@@ -96,81 +56,6 @@ void ColmapMatcherOptions::Check() const {
   MVR_CHECK_OPTION(matcher != "raw" || !raw_match_list.empty(), "colmap.raw_match_list",
                    "required for the raw matcher");
   MVR_CHECK_OPTION(num_threads >= 1, "colmap.num_threads", "must be >= 1");
-}
-
-MatchSet ReadColmapDatabaseMatches(const std::string& path, const std::vector<std::string>& names) {
-  Db db;
-  if (sqlite3_open_v2(path.c_str(), &db.db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
-    throw InputError(path, "cannot open the COLMAP database");
-  }
-  std::unordered_map<std::string, image_t> ours;
-  for (size_t i = 0; i < names.size(); ++i) ours[names[i]] = static_cast<image_t>(i + 1);
-  std::unordered_map<int64_t, image_t> id_map;  // COLMAP image id -> ours
-  {
-    Stmt st;
-    if (sqlite3_prepare_v2(db.db, "SELECT image_id, name FROM images", -1, &st.s, nullptr) !=
-        SQLITE_OK) {
-      throw InputError(path, 0, "images", sqlite3_errmsg(db.db));
-    }
-    while (sqlite3_step(st.s) == SQLITE_ROW) {
-      const auto it = ours.find(reinterpret_cast<const char*>(sqlite3_column_text(st.s, 1)));
-      if (it != ours.end()) id_map[sqlite3_column_int64(st.s, 0)] = it->second;
-    }
-  }
-  std::map<std::pair<image_t, image_t>, ImagePairMatches> pairs;
-  auto pair_of = [&](int64_t pair_id, bool* swap) -> ImagePairMatches* {
-    const int64_t a = pair_id / kColmapMaxNumImages, b = pair_id % kColmapMaxNumImages;
-    const auto ia = id_map.find(a), ib = id_map.find(b);
-    if (ia == id_map.end() || ib == id_map.end()) return nullptr;
-    *swap = ia->second > ib->second;
-    const image_t i1 = std::min(ia->second, ib->second), i2 = std::max(ia->second, ib->second);
-    ImagePairMatches& p = pairs[{i1, i2}];
-    p.image_id1 = i1;
-    p.image_id2 = i2;
-    return &p;
-  };
-  {
-    Stmt st;
-    if (sqlite3_prepare_v2(db.db, "SELECT pair_id, rows, cols, data FROM matches", -1, &st.s,
-                           nullptr) != SQLITE_OK) {
-      throw InputError(path, 0, "matches", sqlite3_errmsg(db.db));
-    }
-    while (sqlite3_step(st.s) == SQLITE_ROW) {
-      bool swap = false;
-      ImagePairMatches* p = pair_of(sqlite3_column_int64(st.s, 0), &swap);
-      if (!p) continue;
-      p->raw_matches = MatchesFromBlob(st.s, 1, 2, 3, swap);
-      p->geometry.num_raw_matches = static_cast<int>(p->raw_matches.size());
-      p->geometry.config = TwoViewConfig::kDegenerate;
-    }
-  }
-  {
-    Stmt st;
-    if (sqlite3_prepare_v2(db.db,
-                           "SELECT pair_id, rows, cols, data, config, qvec, tvec FROM "
-                           "two_view_geometries",
-                           -1, &st.s, nullptr) != SQLITE_OK) {
-      throw InputError(path, 0, "two_view_geometries", sqlite3_errmsg(db.db));
-    }
-    while (sqlite3_step(st.s) == SQLITE_ROW) {
-      bool swap = false;
-      ImagePairMatches* p = pair_of(sqlite3_column_int64(st.s, 0), &swap);
-      if (!p) continue;
-      TwoViewGeometry& g = p->geometry;
-      g.inlier_matches = MatchesFromBlob(st.s, 1, 2, 3, swap);
-      g.config = g.inlier_matches.empty() ? TwoViewConfig::kDegenerate
-                                          : ConfigFromColmap(sqlite3_column_int(st.s, 4));
-      double q[4] = {0, 0, 0, 0}, t[3] = {0, 0, 0};
-      if (sqlite3_column_bytes(st.s, 5) == 32) std::memcpy(q, sqlite3_column_blob(st.s, 5), 32);
-      if (sqlite3_column_bytes(st.s, 6) == 24) std::memcpy(t, sqlite3_column_blob(st.s, 6), 24);
-      Rigid3d pose(Eigen::Quaterniond(q[0], q[1], q[2], q[3]), Eigen::Vector3d(t[0], t[1], t[2]));
-      g.cam2_from_cam1 = swap && pose.rotation.norm() > 0 ? pose.Inverse() : pose;
-    }
-  }
-  MatchSet m;
-  m.image_names = names;
-  for (auto& [key, p] : pairs) m.pairs.push_back(std::move(p));
-  return m;
 }
 
 ColmapMatcherRun RunColmapMatcher(const std::string& images_dir,

@@ -16,8 +16,8 @@
 #include "mvr/core/logging.h"
 #include "mvr/core/progress.h"
 #include "mvr/core/timer.h"
-#include "mvr/features/colmap_database.h"
 #include "mvr/io/bitmap_io.h"
+#include "mvr/io/colmap_database.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/pfm.h"
 

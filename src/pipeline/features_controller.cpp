@@ -14,6 +14,7 @@
 #include "mvr/features/batch.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/io/bitmap_io.h"
+#include "mvr/io/colmap_features.h"
 #include "mvr/io/feature_file.h"
 
 namespace fs = std::filesystem;

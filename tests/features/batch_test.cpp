@@ -4,6 +4,7 @@
 
 #include <fstream>
 
+#include "mvr/io/colmap_features.h"
 #include "test_support.h"
 
 namespace mvr {

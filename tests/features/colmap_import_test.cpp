@@ -5,9 +5,10 @@
 #include <filesystem>
 
 #include "feature_test_images.h"
-#include "mvr/features/batch.h"
-#include "mvr/features/colmap_database.h"
+#include "mvr/features/extraction.h"
 #include "mvr/io/bitmap_io.h"
+#include "mvr/io/colmap_database.h"
+#include "mvr/io/colmap_features.h"
 #include "test_support.h"
 
 namespace mvr {

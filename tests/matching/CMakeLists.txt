@@ -6,7 +6,7 @@ mvr_test(matching_stress_test LABELS stress DEPS mvr::matching SOURCES two_view_
 mvr_test(matching_cli_test LABELS unit DEPS mvr::matching mvr::synth mvr::io
          SOURCES match_cli_test.cpp)
 add_dependencies(matching_cli_test mvrecon)
-mvr_test(matching_colmap_test LABELS colmap DEPS mvr::matching mvr::synth mvr::io
+mvr_test(matching_colmap_test LABELS colmap DEPS mvr::pipeline mvr::matching mvr::synth mvr::io
          SOURCES colmap_match_test.cpp)
 # The same tests on the narrower kernel paths.
 mvr_test_isa(matching_test avx2 "BruteForceKernels.*:DescriptorMatcher.*")

@@ -7,9 +7,9 @@
 #include <filesystem>
 
 #include "mvr/io/bitmap_io.h"
-#include "mvr/matching/colmap_matcher.h"
 #include "mvr/matching/matching.h"
 #include "mvr/matching/synthetic_features.h"
+#include "mvr/pipeline/colmap_matcher.h"
 #include "mvr/synth/random_model.h"
 #include "test_support.h"
 

@@ -6,8 +6,8 @@
 #include <fstream>
 
 #include "feature_test_images.h"
-#include "mvr/features/batch.h"
 #include "mvr/io/bitmap_io.h"
+#include "mvr/io/colmap_features.h"
 #include "mvr/io/feature_file.h"
 #include "test_support.h"
 

@@ -1,6 +1,6 @@
-// Writing a COLMAP database (database.db, SQLite) with the schema of COLMAP 3.8: cameras, images,
-// keypoints, descriptors, matches and two_view_geometries, so that COLMAP's own tools (mapper,
-// the GUI) go on from our features and verified matches.
+// Writing and reading a COLMAP database (database.db, SQLite) with the schema of COLMAP 3.8:
+// cameras, images, keypoints, descriptors, matches and two_view_geometries, so that COLMAP's own
+// tools (mapper, the GUI) go on from our features and verified matches.
 //
 // Facts of the format this follows: a pair of images (a, b) is stored once under
 // pair_id = 2147483647 * min(a, b) + max(a, b), with its matches as (index in a, index in b);
@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -45,5 +46,14 @@ struct ColmapDatabaseContent {
 // format's references (an image of an unknown camera, a pair of unknown images, a match index
 // beyond its image's keypoints) and WriteError when the file cannot be made.
 void WriteColmapDatabase(const std::string& path, const ColmapDatabaseContent& content);
+
+// Keypoints and descriptors of every image in a COLMAP database, by image name (COLMAP's affine
+// keypoint shape converted to scale and orientation). Throws InputError.
+std::map<std::string, FeatureSet> ReadColmapDatabaseFeatures(const std::string& database_path);
+
+// Matches and two-view geometries of a COLMAP database, as a MatchSet over `names` (images of the
+// database not in names are skipped). Throws InputError.
+MatchSet ReadColmapDatabaseMatches(const std::string& database_path,
+                                   const std::vector<std::string>& names);
 
 }  // namespace mvr

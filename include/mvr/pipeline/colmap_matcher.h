@@ -39,9 +39,4 @@ ColmapMatcherRun RunColmapMatcher(const std::string& images_dir,
                                   const std::vector<FeatureSet>& features,
                                   const std::string& work_dir, const ColmapMatcherOptions& options);
 
-// Matches and two-view geometries of a COLMAP database, as a MatchSet over `names` (images of the
-// database not in names are skipped). Throws InputError.
-MatchSet ReadColmapDatabaseMatches(const std::string& database_path,
-                                   const std::vector<std::string>& names);
-
 }  // namespace mvr
