@@ -17,6 +17,16 @@ option(MVR_UNIT_TESTS_ONLY "Build only the tests labelled unit (the sanitizer bu
 option(MVR_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(MVR_WERROR "Treat compiler warnings as errors" OFF)
 option(MVR_CCACHE "Use ccache when it is installed" ON)
+# The Python module (tools/python, pytest tests in tests/python): on by default where pybind11 and
+# Python's development files are found. Never in the sanitizer build (an ASan-instrumented
+# extension does not load into Debian's uninstrumented python) nor in MVR_UNIT_TESTS_ONLY builds.
+if(MVR_SANITIZE OR MVR_UNIT_TESTS_ONLY)
+  set(MVR_BUILD_PYTHON_DEFAULT OFF)
+else()
+  set(MVR_BUILD_PYTHON_DEFAULT ON)
+endif()
+option(MVR_BUILD_PYTHON "Build the Python module mvrecon (pybind11) and its pytest tests"
+       ${MVR_BUILD_PYTHON_DEFAULT})
 option(MVR_BUILD_FUZZERS "Build only the libFuzzer targets of the parsers (clang; scripts/fuzz.sh)" OFF)
 
 include(GNUInstallDirs)
@@ -49,6 +59,29 @@ find_package(exiv2 REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(Threads REQUIRED)
 mvr_import_pcl()
+
+# MVR_WITH_PYTHON: whether this configuration builds the module (MVR_BUILD_PYTHON, when possible).
+set(MVR_WITH_PYTHON OFF)
+if(MVR_BUILD_PYTHON AND (MVR_SANITIZE OR MVR_UNIT_TESTS_ONLY))
+  message(STATUS "Python module: off (not built with MVR_SANITIZE or MVR_UNIT_TESTS_ONLY)")
+elseif(MVR_BUILD_PYTHON)
+  # FindPython (not pybind11's older own search) for the interpreter and the module headers.
+  set(PYBIND11_FINDPYTHON ON)
+  # Debian's python, the one with python3-numpy and python3-pytest (scripts/setup.sh), rather than
+  # whichever python3 comes first in PATH (a pyenv shim, a venv); -DPython_EXECUTABLE=... overrides.
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python 3 QUIET COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 2.10 CONFIG QUIET)
+  if(Python_FOUND AND pybind11_FOUND)
+    set(MVR_WITH_PYTHON ON)
+    message(STATUS "Python module: on (Python ${Python_VERSION}, pybind11 ${pybind11_VERSION})")
+  else()
+    message(STATUS "Python module: off (needs pybind11 and Python's development files: "
+                   "pybind11-dev python3-dev, see scripts/setup.sh; or -DMVR_BUILD_PYTHON=OFF)")
+  endif()
+endif()
 
 if(MVR_BUILD_TESTS)
   find_package(GTest REQUIRED)

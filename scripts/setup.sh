@@ -26,6 +26,8 @@ PACKAGES=(
   # the virtual environment of COLMAP 4.2 (pycolmap from PyPI, scripts/setup-colmap42.sh):
   # benchmarks and colmap-labelled tests only
   python3 python3-venv
+  # the Python bindings (import mvrecon, src/python/) and their pytest tests (tests/python/)
+  pybind11-dev python3-dev python3-numpy python3-pytest
 )
 
 missing=()

@@ -16,3 +16,8 @@ target_link_libraries(mvrecon PRIVATE
   nlohmann_json::nlohmann_json
   mvr_build_flags)
 set_target_properties(mvrecon PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+# The Python module mvrecon: build/python/mvrecon*.so (top-level CMakeLists.txt decides).
+if(MVR_WITH_PYTHON)
+  add_subdirectory(python)
+endif()

@@ -21,10 +21,12 @@ namespace {
 
 // A config file that cannot be read or parsed is a usage error like any other option error (the
 // same exit code), still naming the file and where in it.
-nlohmann::json LoadConfig(const std::string& path) {
-  if (path.empty()) return nlohmann::json::object();
+nlohmann::json LoadConfig(const ReconstructOptions& options) {
+  const std::string& path = options.config_file;
+  if (path.empty() && options.config_text.empty()) return nlohmann::json::object();
   try {
-    return internal::ParseConfigText(ReadFileToString(path), path);
+    return internal::ParseConfigText(
+        options.config_text.empty() ? ReadFileToString(path) : options.config_text, path);
   } catch (const InputError& e) {
     std::string message = e.what();  // "FILE: ..." or "FILE:LINE: ...": the file is named once
     if (message.rfind(path + ":", 0) == 0) message = message.substr(path.size() + 1);
@@ -36,7 +38,7 @@ nlohmann::json LoadConfig(const std::string& path) {
 Pipeline BuildPipeline(const ReconstructOptions& options) {
   internal::StageContext context;
   context.options = &options;
-  context.config = LoadConfig(options.config_file);
+  context.config = LoadConfig(options);
   context.config_file = options.config_file;
   Pipeline pipeline;
   pipeline.AddStage(internal::MakeRenderStage(context));
@@ -182,7 +184,7 @@ StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::
                                   const StereoCalibration& calibration) {
   internal::StageContext context;
   context.options = &options;
-  context.config = LoadConfig(options.config_file);
+  context.config = LoadConfig(options);
   context.config_file = options.config_file;
   const StereoWorkspaceOptions stage = internal::StereoStageOptions(context);
   StereoPairOptions o;
@@ -195,7 +197,7 @@ StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::
 HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions& run) {
   internal::StageContext context;
   context.options = &options;
-  context.config = LoadConfig(options.config_file);
+  context.config = LoadConfig(options);
   context.config_file = options.config_file;
   HullRunOptions o = run;
   o.carving.num_threads = options.num_threads;

@@ -36,8 +36,11 @@ struct ReconstructOptions {
   // Scene name (e.g. "default") or .json file, or a folder of images; empty: the input recorded
   // in the workspace (see RunStage).
   std::string input;
-  std::string workspace;      // output folder
-  std::string config_file;    // optional per-stage options (JSON)
+  std::string workspace;    // output folder
+  std::string config_file;  // optional per-stage options (JSON)
+  // The same per-stage options as JSON text instead of a file (the Python bindings' config dict):
+  // when set, no file is read and config_file only names the text in error messages.
+  std::string config_text;
   std::string camera_model;   // COLMAP model name; empty: from the scene, or estimated
   std::string camera_params;  // "p1,p2,..." in COLMAP's order, with camera_model
   std::string masks_dir;      // folder input: masks/NAME(.png) for the visual hull

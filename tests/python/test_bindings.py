@@ -1,0 +1,146 @@
+"""Tests of the Python module mvrecon (tools/python): each function against the files and the
+library results it wraps."""
+import filecmp
+import os
+import pathlib
+
+import numpy as np
+import pytest
+
+import mvrecon
+
+SOURCE_DIR = pathlib.Path(os.environ.get("MVR_SOURCE_DIR", pathlib.Path(__file__).parents[2]))
+SMOKE = SOURCE_DIR / "datasets-synthetic" / "smoke.json"
+# The smoke scene reconstructs to well under this median rotation error (deg); far above it
+# the pipeline is broken, not noisy.
+MAX_ROTATION_ERROR_DEG = 1.0
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("smoke") / "ws"
+    reports = mvrecon.reconstruct(str(SMOKE), str(out), config={"features": {"max_features": 3000}},
+                                  threads=2, seed=1, skip=["stereo", "hull"])
+    return out, {r["name"]: r for r in reports}
+
+
+def count_data_lines(path):
+    with open(path) as f:
+        return sum(1 for line in f if line.strip() and not line.startswith("#"))
+
+
+def test_reconstruct_registers_every_view(run):
+    out, reports = run
+    assert [n for n in reports] == ["render", "features", "matching", "sparse", "stereo", "hull"]
+    assert reports["stereo"]["status"] == "skipped"
+    assert reports["hull"]["status"] == "skipped"
+    sparse = reports["sparse"]
+    assert sparse["status"] == "ran"
+    assert isinstance(sparse["seconds"], float) and sparse["seconds"] > 0
+    counts, errors = sparse["counts"], sparse["errors"]
+    assert isinstance(counts["registered"], int)
+    assert counts["registered"] == counts["images"] == reports["render"]["counts"]["images"]
+    assert errors["registered_share"] == 1.0
+    assert 0 <= errors["rotation_error_deg_median"] < MAX_ROTATION_ERROR_DEG
+    assert reports["features"]["counts"]["keypoints_per_image"] <= 3000
+    assert (out / "report.json").is_file()
+
+
+def test_read_model_matches_the_text_files(run):
+    out, reports = run
+    model_dir = out / "sparse" / "0"
+    rec = mvrecon.read_model(str(model_dir))
+    n_points = count_data_lines(model_dir / "points3D.txt")
+    assert rec.num_points3D() == n_points == reports["sparse"]["counts"]["points3D"]
+    xyz = rec.points3D
+    assert xyz.shape == (n_points, 3) and xyz.dtype == np.float64
+    points = rec.points
+    assert points["colors"].shape == (n_points, 3) and points["colors"].dtype == np.uint8
+    assert points["errors"].shape == (n_points,)
+    assert np.all(points["track_lengths"] >= 2)
+    # The first point line of points3D.txt: POINT3D_ID X Y Z R G B ERROR TRACK[]
+    with open(model_dir / "points3D.txt") as f:
+        first = next(line.split() for line in f if line.strip() and not line.startswith("#"))
+    row = int(np.searchsorted(points["ids"], int(first[0])))
+    assert points["ids"][row] == int(first[0])
+    np.testing.assert_array_equal(xyz[row], [float(v) for v in first[1:4]])
+    np.testing.assert_array_equal(points["colors"][row], [int(v) for v in first[4:7]])
+    assert points["errors"][row] == float(first[7])
+    assert points["track_lengths"][row] == (len(first) - 8) // 2
+
+    images = rec.images
+    assert len(images) == count_data_lines(model_dir / "images.txt") // 2
+    assert all(im["registered"] for im in images)
+    for im in images:
+        q = im["qvec"]
+        assert abs(np.linalg.norm(q) - 1) < 1e-9
+        m = im["cam_from_world"]
+        assert m.shape == (3, 4)
+        np.testing.assert_allclose(m[:, :3] @ m[:, :3].T, np.eye(3), atol=1e-9)
+        np.testing.assert_array_equal(m[:, 3], im["tvec"])
+    cameras = rec.cameras
+    assert len(cameras) == count_data_lines(model_dir / "cameras.txt")
+    with open(model_dir / "cameras.txt") as f:
+        cam = next(line.split() for line in f if line.strip() and not line.startswith("#"))
+    c = next(c for c in cameras if c["camera_id"] == int(cam[0]))
+    assert (c["model"], c["width"], c["height"]) == (cam[1], int(cam[2]), int(cam[3]))
+    np.testing.assert_array_equal(c["params"], [float(v) for v in cam[4:]])
+
+
+def test_write_model_round_trip(run, tmp_path):
+    out, _ = run
+    model_dir = out / "sparse" / "0"
+    rec = mvrecon.read_model(str(model_dir))
+    mvrecon.write_model(rec, str(tmp_path / "txt"))
+    for name in ["cameras.txt", "images.txt", "points3D.txt"]:
+        assert filecmp.cmp(model_dir / name, tmp_path / "txt" / name, shallow=False), name
+    mvrecon.write_model(rec, str(tmp_path / "bin"), binary=True)
+    assert (tmp_path / "bin" / "cameras.bin").is_file()
+    back = mvrecon.read_model(str(tmp_path / "bin"))
+    np.testing.assert_array_equal(back.points3D, rec.points3D)
+    np.testing.assert_array_equal(back.points["ids"], rec.points["ids"])
+    for a, b in zip(back.images, rec.images):
+        assert a["name"] == b["name"]
+        np.testing.assert_array_equal(a["cam_from_world"], b["cam_from_world"])
+
+
+def test_evaluate_agrees_with_the_report(run):
+    out, reports = run
+    estimated = mvrecon.read_model(str(out / "sparse" / "0"))
+    truth = mvrecon.read_model(str(out / "scene" / "gt"))
+    c = mvrecon.evaluate(estimated, truth)
+    errors = reports["sparse"]["errors"]
+    assert c["aligned"]
+    assert c["num_registered"] == c["num_gt_images"] == reports["sparse"]["counts"]["registered"]
+    assert abs(c["rotation_error_deg"]["median"] - errors["rotation_error_deg_median"]) < 1e-9
+    assert abs(c["center_error_rel"]["median"] - errors["center_error_rel_median"]) < 1e-9
+    assert len(c["images"]) == c["num_gt_images"]
+
+
+def test_unknown_config_key_raises_naming_it(tmp_path):
+    with pytest.raises(mvrecon.OptionError) as e:
+        mvrecon.reconstruct(str(SMOKE), str(tmp_path / "ws"),
+                            config={"features": {"bogus_key": 3}})
+    assert "features.bogus_key" in str(e.value)
+    assert "unknown option" in str(e.value)
+    assert isinstance(e.value, mvrecon.Error) and isinstance(e.value, RuntimeError)
+    assert isinstance(e.value, ValueError)
+
+
+def test_ill_typed_config_value_raises():
+    with pytest.raises(mvrecon.Error, match=r"features\.max_features: expected an integer"):
+        mvrecon.reconstruct(str(SMOKE), "/nonexistent-parent/ws",
+                            config={"features": {"max_features": "many"}})
+
+
+def test_unknown_stage_raises():
+    with pytest.raises(mvrecon.Error, match="nosuchstage"):
+        mvrecon.reconstruct(str(SMOKE), "/nonexistent-parent/ws", config={"nosuchstage": {}})
+
+
+def test_missing_model_raises_naming_the_path(tmp_path):
+    missing = str(tmp_path / "no-such-model")
+    with pytest.raises(mvrecon.InputError) as e:
+        mvrecon.read_model(missing)
+    assert missing in str(e.value)
+    assert isinstance(e.value, mvrecon.Error)

@@ -1,0 +1,299 @@
+// The Python module `mvrecon`: a thin layer like the CLI. Each function converts its arguments,
+// calls the library function the matching subcommand calls, and converts the result back; the
+// library's exceptions reach Python with their messages unchanged.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <string>
+#include <vector>
+
+#include "mvr/core/error.h"
+#include "mvr/core/reconstruction.h"
+#include "mvr/eval/pose_metrics.h"
+#include "mvr/io/colmap_model.h"
+#include "mvr/pipeline/reconstruct.h"
+#include "mvr/pipeline/stage_results.h"
+
+namespace py = pybind11;
+
+namespace mvr {
+namespace {
+
+// Python's exception classes of mvr::Error and its kinds (created once, at import).
+PyObject* g_error = nullptr;
+PyObject* g_input_error = nullptr;
+PyObject* g_option_error = nullptr;
+
+void TranslateErrors(std::exception_ptr p) {
+  // The most derived kind first: OptionError and InputError are kinds of Error.
+  try {
+    if (p) std::rethrow_exception(p);
+  } catch (const OptionError& e) {
+    PyErr_SetString(g_option_error, e.what());
+  } catch (const InputError& e) {
+    PyErr_SetString(g_input_error, e.what());
+  } catch (const Error& e) {
+    PyErr_SetString(g_error, e.what());
+  }
+}
+
+// One stage report as a dict: report.json's fields, the result split into its two sections.
+py::dict StageReportToDict(const StageReport& r) {
+  py::dict counts, errors;
+  for (const ResultValue& v : ResultValues(r.result)) {
+    py::dict& section = v.section == ResultSection::kCounts ? counts : errors;
+    switch (v.kind) {
+      case ResultValue::Kind::kInteger:
+        section[v.name.c_str()] = static_cast<int64_t>(v.value);
+        break;
+      case ResultValue::Kind::kFlag:
+        section[v.name.c_str()] = v.value != 0.0;
+        break;
+      case ResultValue::Kind::kReal:
+        section[v.name.c_str()] = v.value;
+        break;
+    }
+  }
+  py::dict d;
+  d["name"] = r.name;
+  d["status"] = StageStatusName(r.status);
+  d["reason"] = r.reason;
+  d["seconds"] = r.seconds;
+  d["peak_memory_mb"] = r.peak_memory_mb;
+  d["counts"] = counts;
+  d["errors"] = errors;
+  d["warnings"] = r.warnings;
+  return d;
+}
+
+py::list PyReconstruct(const std::string& input, const std::string& out, const py::object& config,
+                       int threads, uint64_t seed, const std::vector<std::string>& only,
+                       const std::string& from, const std::vector<std::string>& skip, bool force,
+                       const std::string& camera_model, const std::string& camera_params,
+                       const std::string& masks) {
+  ReconstructOptions o;
+  o.input = input;
+  o.workspace = out;
+  if (!config.is_none()) {
+    // The dict goes through the config file's parser and option registry as JSON text, so that a
+    // key or value is accepted or refused with the same message as in a --config file.
+    o.config_text = py::module_::import("json").attr("dumps")(config).cast<std::string>();
+    o.config_file = "config";
+  }
+  o.num_threads = threads;
+  o.seed = seed;
+  o.pipeline.only = only;
+  o.pipeline.from = from;
+  o.pipeline.skip = skip;
+  o.pipeline.force = force;
+  o.camera_model = camera_model;
+  o.camera_params = camera_params;
+  o.masks_dir = masks;
+  ReconstructResult result;
+  {
+    py::gil_scoped_release release;
+    result = mvr::Reconstruct(o);
+  }
+  py::list reports;
+  for (const StageReport& r : result.reports) reports.append(StageReportToDict(r));
+  return reports;
+}
+
+py::list Cameras(const Reconstruction& rec) {
+  py::list cameras;
+  for (const auto& [id, c] : rec.Cameras()) {
+    py::dict d;
+    d["camera_id"] = id;
+    d["model"] = std::string(c.ModelName());
+    d["width"] = c.width;
+    d["height"] = c.height;
+    d["params"] = py::array_t<double>(static_cast<py::ssize_t>(c.params.size()), c.params.data());
+    cameras.append(d);
+  }
+  return cameras;
+}
+
+py::list Images(const Reconstruction& rec) {
+  py::list images;
+  for (const auto& [id, im] : rec.Images()) {
+    const Eigen::Quaterniond& q = im.cam_from_world.rotation;
+    const Eigen::Vector3d& t = im.cam_from_world.translation;
+    const double qvec[4] = {q.w(), q.x(), q.y(), q.z()};  // COLMAP's order
+    py::array_t<double> cam_from_world({3, 4});
+    const Eigen::Matrix<double, 3, 4> m = im.cam_from_world.ToMatrix();
+    auto view = cam_from_world.mutable_unchecked<2>();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) view(r, c) = m(r, c);
+    }
+    py::dict d;
+    d["image_id"] = id;
+    d["name"] = im.name;
+    d["camera_id"] = im.camera_id;
+    d["registered"] = im.registered;
+    d["qvec"] = py::array_t<double>(4, qvec);
+    d["tvec"] = py::array_t<double>(3, t.data());
+    d["cam_from_world"] = cam_from_world;
+    d["num_points2D"] = im.points2D.size();
+    d["num_points3D"] = im.NumPoints3D();
+    images.append(d);
+  }
+  return images;
+}
+
+// The points in id order: ids (N), xyz (N,3), colors (N,3) uint8, errors (N), track lengths (N).
+py::dict Points(const Reconstruction& rec) {
+  const auto n = static_cast<py::ssize_t>(rec.NumPoints3D());
+  py::array_t<uint64_t> ids(n);
+  py::array_t<double> xyz({n, py::ssize_t{3}});
+  py::array_t<uint8_t> colors({n, py::ssize_t{3}});
+  py::array_t<double> errors(n);
+  py::array_t<int64_t> track_lengths(n);
+  auto id_view = ids.mutable_unchecked<1>();
+  auto xyz_view = xyz.mutable_unchecked<2>();
+  auto color_view = colors.mutable_unchecked<2>();
+  auto error_view = errors.mutable_unchecked<1>();
+  auto track_view = track_lengths.mutable_unchecked<1>();
+  py::ssize_t i = 0;
+  for (const auto& [id, p] : rec.Points3D()) {
+    id_view(i) = id;
+    for (int k = 0; k < 3; ++k) {
+      xyz_view(i, k) = p.xyz[k];
+      color_view(i, k) = p.color[k];
+    }
+    error_view(i) = p.error;
+    track_view(i) = static_cast<int64_t>(p.track.size());
+    ++i;
+  }
+  py::dict d;
+  d["ids"] = ids;
+  d["xyz"] = xyz;
+  d["colors"] = colors;
+  d["errors"] = errors;
+  d["track_lengths"] = track_lengths;
+  return d;
+}
+
+void WriteModel(const Reconstruction& rec, const std::string& path, bool binary) {
+  if (binary) {
+    WriteColmapBinary(path, rec);
+  } else {
+    WriteColmapText(path, rec);
+  }
+}
+
+py::dict StatisticsToDict(const Statistics& s) {
+  py::dict d;
+  d["mean"] = s.mean;
+  d["median"] = s.median;
+  d["p90"] = s.p90;
+  d["max"] = s.max;
+  d["count"] = s.count;
+  return d;
+}
+
+// CompareModels (`mvrecon compare-models`) with its fields as a dict.
+py::dict Evaluate(const Reconstruction& estimated, const Reconstruction& truth, bool robust,
+                  double robust_threshold, uint64_t seed) {
+  ModelComparisonOptions o;
+  o.robust_alignment = robust;
+  o.robust_threshold = robust_threshold;
+  o.random_seed = seed;
+  ModelComparison c;
+  {
+    py::gil_scoped_release release;
+    c = CompareModels(truth, estimated, o);
+  }
+  py::list images;
+  for (const ImagePoseError& e : c.images) {
+    py::dict d;
+    d["name"] = e.name;
+    d["registered"] = e.registered;
+    d["rotation_error_deg"] = e.rotation_error_deg;
+    d["center_error"] = e.center_error;
+    d["center_error_rel"] = e.center_error_rel;
+    images.append(d);
+  }
+  py::dict auc;
+  for (size_t i = 0; i < c.auc.size() && i < c.auc_thresholds_deg.size(); ++i) {
+    auc[py::float_(c.auc_thresholds_deg[i])] = c.auc[i];
+  }
+  py::dict d;
+  d["num_gt_images"] = c.num_gt_images;
+  d["num_registered"] = c.num_registered;
+  d["registration_rate"] = c.registration_rate;
+  d["extent"] = c.extent;
+  d["aligned"] = c.aligned;
+  d["num_alignment_inliers"] = c.num_alignment_inliers;
+  d["rotation_error_deg"] = StatisticsToDict(c.rotation_error_deg);
+  d["center_error"] = StatisticsToDict(c.center_error);
+  d["center_error_rel"] = StatisticsToDict(c.center_error_rel);
+  d["auc"] = auc;
+  d["images"] = images;
+  d["json"] = ModelComparisonToJson(c);
+  return d;
+}
+
+}  // namespace
+}  // namespace mvr
+
+PYBIND11_MODULE(mvrecon, m) {
+  using namespace mvr;
+  m.doc() = "mvrecon: multi-view reconstruction (the library behind the mvrecon command)";
+
+  g_error = PyErr_NewException("mvrecon.Error", PyExc_RuntimeError, nullptr);
+  g_input_error = PyErr_NewException("mvrecon.InputError", g_error, nullptr);
+  // An option error is also a ValueError: a caller's bad argument, as Python spells it.
+  py::tuple option_bases = py::make_tuple(py::handle(g_error), py::handle(PyExc_ValueError));
+  g_option_error = PyErr_NewException("mvrecon.OptionError", option_bases.ptr(), nullptr);
+  if (g_option_error == nullptr) throw py::error_already_set();
+  m.attr("Error") = py::handle(g_error);
+  m.attr("InputError") = py::handle(g_input_error);
+  m.attr("OptionError") = py::handle(g_option_error);
+  py::register_exception_translator(&TranslateErrors);
+
+  m.def("reconstruct", &PyReconstruct, py::arg("input"), py::arg("out"),
+        py::arg("config") = py::none(), py::arg("threads") = -1, py::arg("seed") = 0,
+        py::arg("only") = std::vector<std::string>(), py::arg("from_") = "",
+        py::arg("skip") = std::vector<std::string>(), py::arg("force") = false,
+        py::arg("camera_model") = "", py::arg("camera_params") = "", py::arg("masks") = "",
+        "Runs `mvrecon reconstruct INPUT --out OUT` with the stage options of `config` (a dict "
+        "laid out as a --config file); returns the stage reports as dicts (name, status, reason, "
+        "seconds, peak_memory_mb, counts, errors, warnings).");
+
+  py::class_<Reconstruction>(m, "Reconstruction",
+                             "A sparse model: cameras, images and 3-D points (copies as "
+                             "lists, dicts and numpy arrays).")
+      .def(py::init<>())
+      .def_property_readonly("cameras", &Cameras,
+                             "list of dicts: camera_id, model, width, height, params")
+      .def_property_readonly("images", &Images,
+                             "list of dicts: image_id, name, camera_id, registered, qvec (w, x, "
+                             "y, z), tvec, cam_from_world (3x4), num_points2D, num_points3D")
+      .def_property_readonly(
+          "points3D", [](const Reconstruction& r) { return py::object(Points(r)["xyz"]); },
+          "(N, 3) float64 positions, in point-id order")
+      .def_property_readonly("points", &Points,
+                             "dict of arrays in point-id order: ids, xyz, colors (N, 3) uint8, "
+                             "errors (px), track_lengths")
+      .def("num_cameras", &Reconstruction::NumCameras)
+      .def("num_images", &Reconstruction::NumImages)
+      .def("num_reg_images", &Reconstruction::NumRegImages)
+      .def("num_points3D", &Reconstruction::NumPoints3D)
+      .def("mean_reprojection_error", &Reconstruction::ComputeMeanReprojectionError)
+      .def("mean_track_length", &Reconstruction::ComputeMeanTrackLength)
+      .def("__repr__", [](const Reconstruction& r) {
+        return "<mvrecon.Reconstruction: " + std::to_string(r.NumCameras()) + " cameras, " +
+               std::to_string(r.NumRegImages()) + " of " + std::to_string(r.NumImages()) +
+               " images registered, " + std::to_string(r.NumPoints3D()) + " points>";
+      });
+
+  m.def("read_model", &ReadColmapModel, py::arg("path"),
+        "Reads a COLMAP model folder (binary when cameras.bin exists, else text).");
+  m.def("write_model", &WriteModel, py::arg("reconstruction"), py::arg("path"),
+        py::arg("binary") = false, "Writes a COLMAP model folder (text, or binary).");
+  m.def("evaluate", &Evaluate, py::arg("estimated"), py::arg("truth"), py::arg("robust") = false,
+        py::arg("robust_threshold") = ModelComparisonOptions().robust_threshold,
+        py::arg("seed") = 0,
+        "Scores an estimated model against ground truth as `mvrecon compare-models` does.");
+}
