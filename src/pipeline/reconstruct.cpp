@@ -194,6 +194,16 @@ StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::
   return RunStereoPair(left, right, out_dir, o);
 }
 
+FeatureOptions FeatureStageOptions(const ReconstructOptions& options) {
+  internal::StageContext context;
+  context.options = &options;
+  context.config = LoadConfig(options);
+  context.config_file = options.config_file;
+  FeatureOptions o = internal::FeaturesStageOptions(context);
+  o.num_threads = 1;  // as the stage describes each image (its threads go across images)
+  return o;
+}
+
 HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions& run) {
   internal::StageContext context;
   context.options = &options;

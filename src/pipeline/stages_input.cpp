@@ -154,6 +154,7 @@ class FeaturesStage : public Stage {
     c.ReadOptions(table_);
     c.CheckOptions(table_, [&] { f.Check(); });
   }
+  const FeatureExtractionOptions& options() const { return options_; }
   std::string Name() const override { return "features"; }
   std::vector<std::string> DependsOn() const override { return {"render"}; }
   std::string OutputDir(const Workspace& ws) const override { return ws.FeaturesDir(); }
@@ -199,6 +200,10 @@ std::unique_ptr<Stage> MakeRenderStage(const StageContext& c) {
 }
 std::unique_ptr<Stage> MakeFeaturesStage(const StageContext& c) {
   return std::make_unique<FeaturesStage>(c);
+}
+
+FeatureOptions FeaturesStageOptions(const StageContext& c) {
+  return FeaturesStage(c).options().features;
 }
 
 }  // namespace mvr::internal

@@ -144,3 +144,57 @@ def test_missing_model_raises_naming_the_path(tmp_path):
         mvrecon.read_model(missing)
     assert missing in str(e.value)
     assert isinstance(e.value, mvrecon.Error)
+
+
+def test_extract_features_as_the_stage_does(run):
+    out, reports = run
+    images = sorted((out / "scene" / "images").iterdir())
+    assert len(images) == reports["features"]["counts"]["images"]
+    total = 0
+    for path in images:
+        gray = mvrecon.read_image(str(path), 1)
+        assert gray.ndim == 2 and gray.dtype == np.uint8
+        f = mvrecon.extract_features(gray, {"max_features": 3000})
+        k, d = f["keypoints"], f["descriptors"]
+        assert k.shape == (len(k), 4) and k.dtype == np.float32
+        assert d.shape == (len(k), 128) and d.dtype == np.uint8
+        assert (f["width"], f["height"]) == (gray.shape[1], gray.shape[0])
+        assert np.all((k[:, 0] >= 0) & (k[:, 0] < gray.shape[1]))
+        assert np.all((k[:, 1] >= 0) & (k[:, 1] < gray.shape[0]))
+        total += len(k)
+    # The same options and pixels as the features stage of the run: the same keypoints.
+    assert total == reports["features"]["counts"]["keypoints"]
+    rgb = mvrecon.read_image(str(images[0]), 3)
+    assert rgb.shape == gray.shape + (3,)
+    assert len(mvrecon.extract_features(rgb)["keypoints"]) > 100
+
+
+def test_match_features(run):
+    out, _ = run
+    images = sorted((out / "scene" / "images").iterdir())
+    f1 = mvrecon.extract_features(mvrecon.read_image(str(images[0]), 1))
+    f2 = mvrecon.extract_features(mvrecon.read_image(str(images[1]), 1))
+    d1, d2 = f1["descriptors"], f2["descriptors"]
+    # A set against itself: every match is the identity.
+    same = mvrecon.match_features(d1, d1)
+    assert same.shape[1] == 2 and len(same) >= 0.9 * len(d1)
+    np.testing.assert_array_equal(same[:, 0], same[:, 1])
+    # Neighbouring views: matches in range, mutual (no index twice), sorted by the first.
+    m = mvrecon.match_features(d1, d2)
+    assert len(m) > 50
+    assert m[:, 0].max() < len(d1) and m[:, 1].max() < len(d2)
+    assert len(np.unique(m[:, 0])) == len(m) and len(np.unique(m[:, 1])) == len(m)
+    assert np.all(np.diff(m[:, 0].astype(np.int64)) > 0)
+    assert len(mvrecon.match_features(d1, d2, max_ratio=0.5)) < len(m)
+
+
+def test_feature_option_errors():
+    image = np.zeros((64, 64), np.uint8)
+    with pytest.raises(mvrecon.OptionError, match=r"features\.bogus: unknown option"):
+        mvrecon.extract_features(image, {"bogus": 1})
+    with pytest.raises(mvrecon.OptionError, match="detector"):
+        mvrecon.extract_features(image, {"detector": "nope"})
+    with pytest.raises(mvrecon.OptionError, match="image"):
+        mvrecon.extract_features(np.zeros((4, 4, 2), np.uint8))
+    with pytest.raises(mvrecon.InputError, match="no-such.png"):
+        mvrecon.read_image("/nonexistent/no-such.png")

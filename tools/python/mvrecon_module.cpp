@@ -8,10 +8,15 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 #include "mvr/core/error.h"
 #include "mvr/core/reconstruction.h"
 #include "mvr/eval/pose_metrics.h"
+#include "mvr/features/extraction.h"
+#include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
+#include "mvr/matching/descriptor_matcher.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage_results.h"
 
@@ -234,6 +239,105 @@ py::dict Evaluate(const Reconstruction& estimated, const Reconstruction& truth, 
   return d;
 }
 
+// The options dict as the config's "features" section (same parser, same registry, same errors).
+std::string SectionText(const char* section, const py::object& options) {
+  if (options.is_none()) return std::string();
+  py::dict config;
+  config[section] = options;
+  return py::module_::import("json").attr("dumps")(config).cast<std::string>();
+}
+
+py::array_t<uint8_t> ReadImage(const std::string& path, int channels) {
+  const BitmapU8 b = ReadBitmap(path, channels);
+  std::vector<py::ssize_t> shape = {b.height, b.width};
+  if (b.channels != 1) shape.push_back(b.channels);
+  py::array_t<uint8_t> a(shape);
+  std::copy(b.data.begin(), b.data.end(), a.mutable_data());
+  return a;
+}
+
+py::dict ExtractImageFeatures(
+    const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& image,
+    const py::object& options) {
+  ReconstructOptions ro;
+  ro.config_text = SectionText("features", options);
+  if (!ro.config_text.empty()) ro.config_file = "options";
+  const FeatureOptions o = FeatureStageOptions(ro);
+  const bool rgb = image.ndim() == 3 && image.shape(2) == 3;
+  if (image.ndim() != 2 && !rgb) {
+    throw OptionError("image", "expected a uint8 array of shape (H, W) or (H, W, 3)");
+  }
+  BitmapU8 gray(static_cast<int>(image.shape(1)), static_cast<int>(image.shape(0)), 1);
+  if (rgb) {
+    const cv::Mat in(gray.height, gray.width, CV_8UC3, const_cast<uint8_t*>(image.data()));
+    cv::Mat out(gray.height, gray.width, CV_8UC1, gray.data.data());
+    cv::cvtColor(in, out, cv::COLOR_RGB2GRAY);
+  } else {
+    std::copy(image.data(), image.data() + gray.data.size(), gray.data.begin());
+  }
+  FeatureSet f;
+  {
+    py::gil_scoped_release release;
+    f = ExtractFeatures(gray, o);
+  }
+  const auto n = static_cast<py::ssize_t>(f.keypoints.size());
+  py::array_t<float> keypoints({n, py::ssize_t{4}});
+  auto k = keypoints.mutable_unchecked<2>();
+  for (py::ssize_t i = 0; i < n; ++i) {
+    const Keypoint& p = f.keypoints[i];
+    k(i, 0) = p.x;
+    k(i, 1) = p.y;
+    k(i, 2) = p.scale;
+    k(i, 3) = p.orientation;
+  }
+  const auto dim = static_cast<py::ssize_t>(f.descriptors.cols());
+  py::array_t<uint8_t> descriptors({n, dim});
+  if (n * dim > 0) std::copy_n(f.descriptors.data(), n * dim, descriptors.mutable_data());
+  py::dict d;
+  d["detector"] = f.detector;
+  d["width"] = f.image_width;
+  d["height"] = f.image_height;
+  d["keypoints"] = keypoints;
+  d["descriptors"] = descriptors;
+  return d;
+}
+
+FeatureDescriptors ToDescriptors(
+    const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& a, const char* name) {
+  if (a.ndim() != 2) throw OptionError(name, "expected a uint8 array of shape (N, D)");
+  FeatureDescriptors d(a.shape(0), a.shape(1));
+  if (d.size() > 0) std::copy_n(a.data(), d.size(), d.data());
+  return d;
+}
+
+py::array_t<uint32_t> MatchFeatures(
+    const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& descriptors1,
+    const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& descriptors2,
+    double max_ratio, double max_distance, bool cross_check) {
+  const FeatureDescriptors d1 = ToDescriptors(descriptors1, "descriptors1");
+  const FeatureDescriptors d2 = ToDescriptors(descriptors2, "descriptors2");
+  if (d1.rows() > 0 && d2.rows() > 0 && d1.cols() != d2.cols()) {
+    throw OptionError("descriptors2", "descriptors of another length than descriptors1's");
+  }
+  MatcherOptions o;
+  o.max_ratio = max_ratio;
+  o.max_distance = max_distance;
+  o.cross_check = cross_check;
+  o.Check();
+  FeatureMatches matches;
+  {
+    py::gil_scoped_release release;
+    matches = MatchDescriptors(d1, d2, o);
+  }
+  py::array_t<uint32_t> out({static_cast<py::ssize_t>(matches.size()), py::ssize_t{2}});
+  auto v = out.mutable_unchecked<2>();
+  for (size_t i = 0; i < matches.size(); ++i) {
+    v(i, 0) = matches[i].idx1;
+    v(i, 1) = matches[i].idx2;
+  }
+  return out;
+}
+
 }  // namespace
 }  // namespace mvr
 
@@ -292,6 +396,21 @@ PYBIND11_MODULE(mvrecon, m) {
         "Reads a COLMAP model folder (binary when cameras.bin exists, else text).");
   m.def("write_model", &WriteModel, py::arg("reconstruction"), py::arg("path"),
         py::arg("binary") = false, "Writes a COLMAP model folder (text, or binary).");
+  m.def("read_image", &ReadImage, py::arg("path"), py::arg("channels") = 0,
+        "Reads an image file as the pipeline does: (H, W) uint8 for channels=1, (H, W, 3) RGB for "
+        "3, as stored for 0.");
+  m.def("extract_features", &ExtractImageFeatures, py::arg("image"),
+        py::arg("options") = py::none(),
+        "Features of one image ((H, W) uint8, or (H, W, 3) RGB converted by OpenCV's RGB2GRAY) "
+        "with the features stage's options (a dict laid out as the config's \"features\" "
+        "section): dict of keypoints (N, 4) float32 x, y, scale, orientation and descriptors "
+        "(N, 128) uint8.");
+  m.def("match_features", &MatchFeatures, py::arg("descriptors1"), py::arg("descriptors2"),
+        py::arg("max_ratio") = MatcherOptions().max_ratio,
+        py::arg("max_distance") = MatcherOptions().max_distance,
+        py::arg("cross_check") = MatcherOptions().cross_check,
+        "Matches two descriptor sets ((N, D) uint8): (M, 2) uint32 index pairs, sorted by the "
+        "first.");
   m.def("evaluate", &Evaluate, py::arg("estimated"), py::arg("truth"), py::arg("robust") = false,
         py::arg("robust_threshold") = ModelComparisonOptions().robust_threshold,
         py::arg("seed") = 0,

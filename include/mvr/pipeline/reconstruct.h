@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "mvr/features/extraction.h"
 #include "mvr/pipeline/hull_controller.h"
 #include "mvr/pipeline/pipeline.h"
 #include "mvr/pipeline/stage_options.h"
@@ -91,6 +92,11 @@ StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::
 // and the silhouette and box settings; the hull stage's options (resolution, color, max_views)
 // come from its defaults, options.config_file's "hull" section and options.stage_options.
 HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions& run);
+
+// The extraction options of the features stage (its defaults, options.config_file's or
+// config_text's "features" section, then options.stage_options) for one image outside a
+// workspace: the Python module's extract_features.
+FeatureOptions FeatureStageOptions(const ReconstructOptions& options);
 
 // The table printed at the end of a run: per stage status, time, memory, counts and errors.
 std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds);
