@@ -198,3 +198,39 @@ def test_feature_option_errors():
         mvrecon.extract_features(np.zeros((4, 4, 2), np.uint8))
     with pytest.raises(mvrecon.InputError, match="no-such.png"):
         mvrecon.read_image("/nonexistent/no-such.png")
+
+
+def rotation_angle_deg(r):
+    return np.degrees(np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1)))
+
+
+def test_two_view_geometry_against_the_true_poses(run):
+    out, _ = run
+    truth = mvrecon.read_model(str(out / "scene" / "gt"))
+    cameras = {c["camera_id"]: c for c in truth.cameras}
+    gt_images = sorted(truth.images, key=lambda im: im["name"])
+    im1, im2 = gt_images[0], gt_images[1]
+    f = [mvrecon.extract_features(mvrecon.read_image(str(out / "scene" / "images" / im["name"]), 1))
+         for im in (im1, im2)]
+    matches = mvrecon.match_features(f[0]["descriptors"], f[1]["descriptors"])
+    g = mvrecon.two_view_geometry(f[0]["keypoints"], f[1]["keypoints"], matches,
+                                  cameras[im1["camera_id"]], cameras[im2["camera_id"]])
+    assert g["config"] == "calibrated"
+    assert g["num_raw_matches"] == len(matches)
+    inliers = g["inlier_matches"]
+    assert 30 < len(inliers) <= len(matches)
+    r1, t1 = im1["cam_from_world"][:, :3], im1["cam_from_world"][:, 3]
+    r2, t2 = im2["cam_from_world"][:, :3], im2["cam_from_world"][:, 3]
+    true_r = r2 @ r1.T
+    true_t = t2 - true_r @ t1
+    est = g["cam2_from_cam1"]
+    assert rotation_angle_deg(est[:, :3] @ true_r.T) < 1.0
+    cos = est[:, 3] @ true_t / (np.linalg.norm(est[:, 3]) * np.linalg.norm(true_t))
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))) < 5.0
+    # Without intrinsics (guessed from the image size): not the calibrated model.
+    w, h = cameras[im1["camera_id"]]["width"], cameras[im1["camera_id"]]["height"]
+    u = mvrecon.two_view_geometry(f[0]["keypoints"], f[1]["keypoints"], matches, (w, h), (w, h))
+    assert u["config"] != "calibrated" and len(u["inlier_matches"]) > 30
+    with pytest.raises(mvrecon.OptionError, match="matches"):
+        mvrecon.two_view_geometry(f[0]["keypoints"], f[1]["keypoints"],
+                                  np.array([[0, len(f[1]["keypoints"])]]), (w, h), (w, h))

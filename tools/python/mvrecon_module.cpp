@@ -17,6 +17,7 @@
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/matching/descriptor_matcher.h"
+#include "mvr/matching/two_view_geometry.h"
 #include "mvr/pipeline/reconstruct.h"
 #include "mvr/pipeline/stage_results.h"
 
@@ -338,6 +339,113 @@ py::array_t<uint32_t> MatchFeatures(
   return out;
 }
 
+template <int Rows, int Cols>
+py::array_t<double> ToArray(const Eigen::Matrix<double, Rows, Cols>& m) {
+  py::array_t<double> a({py::ssize_t{Rows}, py::ssize_t{Cols}});
+  auto v = a.mutable_unchecked<2>();
+  for (int r = 0; r < Rows; ++r) {
+    for (int c = 0; c < Cols; ++c) v(r, c) = m(r, c);
+  }
+  return a;
+}
+
+// A camera dict as Reconstruction.cameras gives it (model, width, height, params): known
+// intrinsics; or (width, height): intrinsics guessed as the matching stage guesses them.
+Camera ToCamera(const py::object& o, const char* name, bool* known) {
+  if (py::isinstance<py::dict>(o)) {
+    const py::dict d = o.cast<py::dict>();
+    Camera c;
+    c.camera_id = 1;
+    c.model_id = CameraModelIdFromName(d["model"].cast<std::string>());
+    if (c.model_id == CameraModelId::kInvalid) {
+      throw OptionError(name, "unknown camera model " + d["model"].cast<std::string>());
+    }
+    c.width = d["width"].cast<int>();
+    c.height = d["height"].cast<int>();
+    c.params = d["params"].cast<std::vector<double>>();
+    std::string why;
+    if (!c.VerifyParams(&why)) throw OptionError(name, why);
+    *known = true;
+    return c;
+  }
+  const auto size = o.cast<std::pair<int, int>>();
+  *known = false;
+  return GuessCamera(size.first, size.second);
+}
+
+std::vector<Keypoint> ToKeypoints(
+    const py::array_t<double, py::array::c_style | py::array::forcecast>& a, const char* name) {
+  if (a.ndim() != 2 || a.shape(1) < 2) {
+    throw OptionError(name, "expected an array of shape (N, 2) or more columns (x, y first)");
+  }
+  std::vector<Keypoint> k(a.shape(0));
+  const auto v = a.unchecked<2>();
+  for (size_t i = 0; i < k.size(); ++i) {
+    k[i].x = static_cast<float>(v(i, 0));
+    k[i].y = static_cast<float>(v(i, 1));
+  }
+  return k;
+}
+
+// EstimateTwoViewGeometry, as the matching stage verifies a pair: calibrated when both cameras
+// are known.
+py::dict TwoViewGeometryOfPair(
+    const py::array_t<double, py::array::c_style | py::array::forcecast>& keypoints1,
+    const py::array_t<double, py::array::c_style | py::array::forcecast>& keypoints2,
+    const py::array_t<int64_t, py::array::c_style | py::array::forcecast>& matches,
+    const py::object& camera1, const py::object& camera2, double max_error_px, int min_num_inliers,
+    uint64_t seed) {
+  bool known1 = false, known2 = false;
+  const Camera c1 = ToCamera(camera1, "camera1", &known1);
+  const Camera c2 = ToCamera(camera2, "camera2", &known2);
+  const std::vector<Keypoint> k1 = ToKeypoints(keypoints1, "keypoints1");
+  const std::vector<Keypoint> k2 = ToKeypoints(keypoints2, "keypoints2");
+  if (matches.ndim() != 2 || matches.shape(1) != 2) {
+    throw OptionError("matches", "expected an array of shape (M, 2)");
+  }
+  FeatureMatches m(matches.shape(0));
+  const auto mv = matches.unchecked<2>();
+  for (size_t i = 0; i < m.size(); ++i) {
+    if (mv(i, 0) < 0 || mv(i, 0) >= static_cast<int64_t>(k1.size()) || mv(i, 1) < 0 ||
+        mv(i, 1) >= static_cast<int64_t>(k2.size())) {
+      throw OptionError("matches", "row " + std::to_string(i) + " names a missing keypoint");
+    }
+    m[i].idx1 = static_cast<point2D_t>(mv(i, 0));
+    m[i].idx2 = static_cast<point2D_t>(mv(i, 1));
+  }
+  TwoViewGeometryOptions o;
+  o.max_error_px = max_error_px;
+  o.min_num_inliers = min_num_inliers;
+  o.random_seed = seed;
+  o.Check();
+  TwoViewGeometry g;
+  TwoViewGeometryReport report;
+  {
+    py::gil_scoped_release release;
+    g = EstimateTwoViewGeometry(c1, c2, known1 && known2, k1, k2, m, o, &report);
+  }
+  py::array_t<uint32_t> inliers(
+      {static_cast<py::ssize_t>(g.inlier_matches.size()), py::ssize_t{2}});
+  auto iv = inliers.mutable_unchecked<2>();
+  for (size_t i = 0; i < g.inlier_matches.size(); ++i) {
+    iv(i, 0) = g.inlier_matches[i].idx1;
+    iv(i, 1) = g.inlier_matches[i].idx2;
+  }
+  py::dict d;
+  d["config"] = TwoViewConfigName(g.config);
+  d["F"] = ToArray<3, 3>(g.F);
+  d["E"] = ToArray<3, 3>(g.E);
+  d["H"] = ToArray<3, 3>(g.H);
+  d["cam2_from_cam1"] = ToArray<3, 4>(g.cam2_from_cam1.ToMatrix());
+  d["tri_angle_deg"] = g.tri_angle_deg;
+  d["num_raw_matches"] = g.num_raw_matches;
+  d["inlier_matches"] = inliers;
+  d["num_inliers_F"] = report.num_inliers_F;
+  d["num_inliers_E"] = report.num_inliers_E;
+  d["num_inliers_H"] = report.num_inliers_H;
+  return d;
+}
+
 }  // namespace
 }  // namespace mvr
 
@@ -411,6 +519,14 @@ PYBIND11_MODULE(mvrecon, m) {
         py::arg("cross_check") = MatcherOptions().cross_check,
         "Matches two descriptor sets ((N, D) uint8): (M, 2) uint32 index pairs, sorted by the "
         "first.");
+  m.def("two_view_geometry", &TwoViewGeometryOfPair, py::arg("keypoints1"), py::arg("keypoints2"),
+        py::arg("matches"), py::arg("camera1"), py::arg("camera2"),
+        py::arg("max_error_px") = TwoViewGeometryOptions().max_error_px,
+        py::arg("min_num_inliers") = TwoViewGeometryOptions().min_num_inliers, py::arg("seed") = 0,
+        "Verifies a pair as the matching stage does: keypoints (N, 2+) x, y first; matches (M, 2); "
+        "cameras as dicts of Reconstruction.cameras (known intrinsics: calibrated) or (width, "
+        "height) (guessed). Returns config, F, E, H, cam2_from_cam1 (3x4), tri_angle_deg, "
+        "inlier_matches (K, 2) and the inlier counts of each model.");
   m.def("evaluate", &Evaluate, py::arg("estimated"), py::arg("truth"), py::arg("robust") = false,
         py::arg("robust_threshold") = ModelComparisonOptions().robust_threshold,
         py::arg("seed") = 0,
