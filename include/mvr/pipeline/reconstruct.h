@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "mvr/features/extraction.h"
 #include "mvr/pipeline/hull_controller.h"
 #include "mvr/pipeline/pipeline.h"
 #include "mvr/pipeline/stage_options.h"
@@ -36,8 +37,11 @@ struct ReconstructOptions {
   // Scene name (e.g. "default") or .json file, or a folder of images; empty: the input recorded
   // in the workspace (see RunStage).
   std::string input;
-  std::string workspace;      // output folder
-  std::string config_file;    // optional per-stage options (JSON)
+  std::string workspace;    // output folder
+  std::string config_file;  // optional per-stage options (JSON)
+  // The same per-stage options as JSON text instead of a file (the Python bindings' config dict):
+  // when set, no file is read and config_file only names the text in error messages.
+  std::string config_text;
   std::string camera_model;   // COLMAP model name; empty: from the scene, or estimated
   std::string camera_params;  // "p1,p2,..." in COLMAP's order, with camera_model
   std::string masks_dir;      // folder input: masks/NAME(.png) for the visual hull
@@ -88,6 +92,11 @@ StereoPairSummary MatchStereoPair(const ReconstructOptions& options, const std::
 // and the silhouette and box settings; the hull stage's options (resolution, color, max_views)
 // come from its defaults, options.config_file's "hull" section and options.stage_options.
 HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions& run);
+
+// The extraction options of the features stage (its defaults, options.config_file's or
+// config_text's "features" section, then options.stage_options) for one image outside a
+// workspace: the Python module's extract_features.
+FeatureOptions FeatureStageOptions(const ReconstructOptions& options);
 
 // The table printed at the end of a run: per stage status, time, memory, counts and errors.
 std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds);
