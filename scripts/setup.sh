@@ -26,6 +26,9 @@ PACKAGES=(
   # the virtual environment of COLMAP 4.2 (pycolmap from PyPI, scripts/setup-colmap42.sh):
   # benchmarks and colmap-labelled tests only
   python3 python3-venv
+  # the interactive 3-D view of report.html inlines Debian's three.js when it is installed;
+  # chromium renders that report headless in its browser test (both optional for the build)
+  libjs-three chromium
 )
 
 missing=()

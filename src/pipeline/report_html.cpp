@@ -1,6 +1,7 @@
 // report.html: the run for people. Pictures are PNG files in WS/report/ (relative links), charts
-// are inline SVG; no scripts, no network.
+// are inline SVG, the 3-D view is three.js inlined with its data (report_view3d.h); no network.
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <map>
 
@@ -16,6 +17,7 @@
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/ply.h"
 #include "mvr/pipeline/report.h"
+#include "report_view3d.h"
 #include "stages.h"
 
 namespace fs = std::filesystem;
@@ -72,6 +74,15 @@ bool RenderCloudPicture(const std::vector<Eigen::Vector3d>& points,
   return true;
 }
 
+// FormatResultValue with thousands separators where a number is large (12,904, not 1.29e+04).
+std::string ReadableResultValue(const ResultValue& v) {
+  if (v.kind == ResultValue::Kind::kInteger) return ReadableNumber(v.value, 0);
+  if (v.kind == ResultValue::Kind::kReal && std::abs(v.value) >= 1e4) {
+    return ReadableNumber(v.value, 1);
+  }
+  return FormatResultValue(v);
+}
+
 std::string StageTable(const std::vector<StageReport>& reports) {
   std::string s =
       "<table><tr><th>stage</th><th>status</th><th>time [s]</th><th>peak memory "
@@ -80,7 +91,7 @@ std::string StageTable(const std::vector<StageReport>& reports) {
     std::string counts, errors;
     for (const ResultValue& v : ResultValues(r.result)) {
       (v.section == ResultSection::kCounts ? counts : errors) +=
-          fmt::format("{}={}<br>", HtmlEscape(v.name), FormatResultValue(v));
+          fmt::format("{}={}<br>", HtmlEscape(v.name), ReadableResultValue(v));
     }
     std::string status = HtmlEscape(StageStatusName(r.status));
     if (r.status != StageStatus::kRan) status += "<br><small>" + HtmlEscape(r.reason) + "</small>";
@@ -94,16 +105,6 @@ std::string StageTable(const std::vector<StageReport>& reports) {
   }
   return s + "</table>\n";
 }
-
-// The SfM model and its alignment to the ground truth, read and computed once for every section.
-struct SparseModelView {
-  bool has_model = false;
-  Reconstruction est;
-  bool has_gt = false;
-  Reconstruction gt;
-  ModelComparison comparison;  // valid when has_gt
-  bool aligned() const { return has_gt && comparison.aligned; }
-};
 
 SparseModelView LoadSparseModelView(const Workspace& ws) {
   SparseModelView v;
@@ -305,8 +306,8 @@ void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& report
   body += fmt::format("<h1>mvrecon report</h1>\n<p>input: {} ({}); total {:.2f} s</p>\n",
                       HtmlEscape(ws.input().source), HtmlEscape(InputKindName(ws.input().kind)),
                       seconds);
-  body += StageTable(reports);
-  body += TimeChart(reports);
+  const std::string head = body + StageTable(reports);
+  body = TimeChart(reports);
   try {
     body += TimeErrorCharts(ws, reports);
   } catch (const std::exception& e) {
@@ -348,12 +349,23 @@ void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& report
     return s.empty() ? s : "<h2>Depth maps</h2>\n" + s;
   });
   section("hull", [&] { return HullSection(ws, pictures, view); });
+  // After the pictures were drawn: the 3-D view and the image table come first on the page.
+  std::string interactive;
+  try {
+    const std::vector<ImageStats> stats = ComputeImageStats(view);
+    const View3dScene scene =
+        BuildView3dScene(view, stats, (fs::path(ws.StereoDir()) / "fused.ply").string(),
+                         (fs::path(ws.HullDir()) / "hull.ply").string());
+    interactive = View3dSection(scene) + ImageTable(stats);
+  } catch (const std::exception& e) {
+    LogWarning("report.html: 3-D view and image table left out: {}", e.what());
+  }
   const std::string html =
       "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>mvrecon report</title>\n"
       "<style>body{font-family:sans-serif;margin:2em;max-width:1100px}table{border-collapse:"
       "collapse}td,th{border:1px solid #ccc;padding:4px 8px;vertical-align:top;font-size:90%}"
-      "figure{display:inline-block;margin:0.5em}</style></head><body>\n" +
-      body + "</body></html>\n";
+      "figure{display:inline-block;margin:0.5em}.mvr-note{color:#a33}</style>\n" +
+      ErrorCollectorScript() + "</head><body>\n" + head + interactive + body + "</body></html>\n";
   WriteStringAtomic(ws.ReportHtmlPath(), html);
 }
 

@@ -1,6 +1,7 @@
 // The run report: report.json (machine-readable, every stage's time, peak memory, counts and
-// errors against ground truth) and report.html (for people: pictures and charts, all headless:
-// inline SVG charts and PNG pictures beside the page, no scripts, no network).
+// errors against ground truth) and report.html (for people: inline SVG charts, PNG pictures beside
+// the page, and an interactive 3-D view with three.js inlined when Debian's libjs-three is
+// installed; no network).
 #pragma once
 
 #include <string>
