@@ -3,7 +3,7 @@ mvr_test(pipeline_test LABELS unit
               nlohmann_json::nlohmann_json
          SOURCES pipeline_test.cpp report_graphics_test.cpp features_controller_test.cpp
                  matching_controller_test.cpp stereo_controller_test.cpp workspace_test.cpp
-                 bench_scaling_test.cpp stage_results_test.cpp)
+                 bench_scaling_test.cpp stage_results_test.cpp report_view3d_test.cpp)
 if(TARGET pipeline_test)
   # stage_results_test reads report.json's form through the pipeline's internal header.
   target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/features
@@ -66,4 +66,11 @@ mvr_test(export_colmap_test LABELS colmap DEPS mvr::eval mvr::sfm mvr::synth mvr
 if(TARGET export_colmap_test)
   target_include_directories(export_colmap_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/sfm)
   add_dependencies(export_colmap_test mvrecon)
+endif()
+# report.html in headless Chromium (skipped without Debian's chromium or libjs-three).
+mvr_test(report_browser_test LABELS accuracy DEPS mvr::io SOURCES report_browser_test.cpp
+         TIMEOUT 600)
+if(TARGET report_browser_test)
+  target_compile_definitions(report_browser_test PRIVATE MVR_THREEJS_DIR="${MVR_THREEJS_DIR}")
+  add_dependencies(report_browser_test mvrecon)
 endif()
