@@ -1,6 +1,6 @@
-// report.html in a real browser: the smoke scene reconstructed (no stereo), its report opened in
-// headless Chromium with SwiftShader's software WebGL, the page's markers read from the DOM and
-// the screenshot's 3-D canvas checked for the model. Skipped without Debian's chromium or
+// report.html in a real browser: the smoke scene reconstructed (two stereo pairs), its report
+// opened in headless Chromium with SwiftShader's software WebGL, the page's markers read from the
+// DOM and the screenshot's 3-D canvas checked for the model. Skipped without Debian's chromium or
 // libjs-three; the fallback without three.js is checked by pointing MVR_THREEJS_DIR elsewhere.
 #include <gtest/gtest.h>
 
@@ -93,9 +93,12 @@ TEST(ReportBrowser, ThreeDViewRendersTheModel) {
   test::TempDir dir;
   const std::string ws = dir.File("ws");
   const std::string config = dir.File("c.json");
-  std::ofstream(config) << R"({"hull": {"resolution": 64}})";
+  // Two stereo pairs (a fused cloud in well under a second) and a coarse hull: a short run that
+  // has every layer of the view.
+  std::ofstream(config) << R"({"stereo": {"pairs": "model", "max_pairs": 2},
+                               "hull": {"resolution": 64}})";
   const std::string reconstruct = test::MvreconBinary() + " -q reconstruct smoke --out " + ws +
-                                  " --skip stereo --config " + config + " --threads 2 2>&1";
+                                  " --config " + config + " --threads 2 2>&1";
   std::string out;
   ASSERT_EQ(test::RunCommand(reconstruct, &out), 0) << out;
   const std::string html = ws + "/report.html";
@@ -112,7 +115,15 @@ TEST(ReportBrowser, ThreeDViewRendersTheModel) {
   EXPECT_EQ(marks.count("data-mvr-js-errors"), 0u) << marks["data-mvr-js-errors"];
   const Reconstruction model = ReadColmapText(ws + "/sparse/0");
   EXPECT_GT(model.NumPoints3D(), 100u);
-  EXPECT_EQ(marks["data-mvr-view3d-points"], std::to_string(model.NumPoints3D()));
+  // Every sparse point and every fused one (fewer than the view's limit) drawn.
+  const nlohmann::json report = nlohmann::json::parse(ReadFileToString(ws + "/report.json"));
+  size_t fused = 0;
+  for (const auto& stage : report.at("stages")) {
+    if (stage.at("name") == "stereo") fused = stage.at("counts").at("fused_points").get<size_t>();
+  }
+  EXPECT_GT(fused, 1000u);
+  ASSERT_LT(fused, 100000u);
+  EXPECT_EQ(marks["data-mvr-view3d-points"], std::to_string(model.NumPoints3D() + fused));
   const std::string rect = marks["data-mvr-view3d-rect"];
   ASSERT_FALSE(rect.empty());
 
