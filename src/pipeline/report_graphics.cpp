@@ -52,6 +52,38 @@ std::vector<double> Ticks(double lo, double hi, int target = 6) {
 
 }  // namespace
 
+std::string SvgBarChart(const std::vector<std::string>& labels, const std::vector<double>& values,
+                        const std::string& title, const std::string& unit,
+                        const std::string& color) {
+  const double label_width = 150, bar_width = 380, value_width = 110, row = 20, top = 28;
+  const size_t n = std::min(labels.size(), values.size());
+  double max_value = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (std::isfinite(values[i])) max_value = std::max(max_value, values[i]);
+  }
+  const double width = label_width + bar_width + value_width, height = top + row * n + 8;
+  std::string s = fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{0}\" height=\"{1}\" "
+      "viewBox=\"0 0 {0} {1}\" font-family=\"sans-serif\" font-size=\"12\">\n"
+      "<text x=\"4\" y=\"16\" font-size=\"14\">{2}</text>\n",
+      width, height, HtmlEscape(title));
+  for (size_t i = 0; i < n; ++i) {
+    const double y = top + row * i;
+    const double v = std::isfinite(values[i]) ? std::max(values[i], 0.0) : 0.0;
+    const double w = max_value > 0 ? bar_width * v / max_value : 0;
+    // Values with 3 significant digits, and no exponent for counts people read.
+    const std::string value =
+        v >= 1000 || v == std::floor(v) ? fmt::format("{:.0f}", v) : fmt::format("{:.3g}", v);
+    s += fmt::format(
+        "<text x=\"{0}\" y=\"{1}\" text-anchor=\"end\">{2}</text>"
+        "<rect x=\"{3}\" y=\"{4}\" width=\"{5:.1f}\" height=\"{6}\" fill=\"{7}\"/>"
+        "<text x=\"{8:.1f}\" y=\"{1}\">{9} {10}</text>\n",
+        label_width - 6, y + 14, HtmlEscape(labels[i]), label_width, y + 3, w, row - 6,
+        HtmlEscape(color), label_width + w + 4, value, HtmlEscape(unit));
+  }
+  return s + "</svg>\n";
+}
+
 std::string SvgChart(const std::vector<ChartSeries>& series, const ChartOptions& o) {
   auto tx = [&](double v) { return o.log_x ? std::log10(std::max(v, 1e-300)) : v; };
   auto ty = [&](double v) { return o.log_y ? std::log10(std::max(v, 1e-300)) : v; };

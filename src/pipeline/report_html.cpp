@@ -185,22 +185,17 @@ std::string HullSection(const Workspace& ws, const fs::path& pictures,
   return s;
 }
 
+// The time of each stage that ran (cached ones took none this run).
 std::string TimeChart(const std::vector<StageReport>& reports) {
-  ChartSeries series;
-  series.label = "cumulative time";
-  series.color = "#1f77b4";
-  double t = 0;
-  int i = 0;
+  std::vector<std::string> labels;
+  std::vector<double> seconds;
   for (const StageReport& r : reports) {
-    t += r.seconds;
-    series.points.emplace_back(i++, t);
-    series.point_labels.push_back(r.name);
+    if (r.status != StageStatus::kRan) continue;
+    labels.push_back(r.name);
+    seconds.push_back(r.seconds);
   }
-  ChartOptions o;
-  o.title = "Cumulative time over the stages (stage index; labels name the stage)";
-  o.x_label = "stage";
-  o.y_label = "seconds";
-  return SvgChart({series}, o);
+  if (labels.empty()) return "";
+  return SvgBarChart(labels, seconds, "Time of the stages that ran", "s");
 }
 
 // Time against error: the scored result of each stage as a point (its time up to and including
@@ -356,7 +351,7 @@ void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& report
     const View3dScene scene =
         BuildView3dScene(view, stats, (fs::path(ws.StereoDir()) / "fused.ply").string(),
                          (fs::path(ws.HullDir()) / "hull.ply").string());
-    interactive = View3dSection(scene) + ImageTable(stats);
+    interactive = View3dSection(scene) + ImageTable(stats) + ModelHistograms(view);
   } catch (const std::exception& e) {
     LogWarning("report.html: 3-D view and image table left out: {}", e.what());
   }

@@ -542,6 +542,61 @@ std::string ImageTable(const std::vector<ImageStats>& stats) {
   return s + "</table>\n";
 }
 
+std::string ModelHistograms(const SparseModelView& view) {
+  if (!view.has_model || view.est.NumPoints3D() == 0) return "";
+  const Reconstruction& est = view.est;
+  std::vector<double> errors;
+  std::map<size_t, size_t> track_lengths;
+  for (const auto& [id, p] : est.Points3D()) {
+    ++track_lengths[p.track.size()];
+    for (const TrackElement& t : p.track) {
+      const Image& im = est.GetImage(t.image_id);
+      if (!im.registered || t.point2D_idx >= im.points2D.size()) continue;
+      const Eigen::Vector3d in_cam = im.cam_from_world * p.xyz;
+      if (in_cam.z() <= 0) continue;
+      errors.push_back(
+          (est.GetCamera(im.camera_id).ImgFromCam(in_cam) - im.points2D[t.point2D_idx].xy).norm());
+    }
+  }
+  std::string s = "<h2>Model statistics</h2>\n";
+  if (!errors.empty()) {
+    // Ten bins up to the 99th percentile, the rest in the last one: one far outlier must not
+    // squeeze the others into a single bar.
+    const double top = std::max(Percentile(errors, 0.99), 1e-6);
+    const int kBins = 10;
+    std::vector<double> counts(kBins + 1, 0);
+    for (double e : errors) ++counts[std::min(kBins, static_cast<int>(e / top * kBins))];
+    std::vector<std::string> labels;
+    for (int b = 0; b < kBins; ++b) {
+      labels.push_back(fmt::format("{:.2f}-{:.2f} px", top * b / kBins, top * (b + 1) / kBins));
+    }
+    labels.push_back(fmt::format("> {:.2f} px", top));
+    s += SvgBarChart(
+        labels, counts,
+        fmt::format("Reprojection error of the {} observations", ReadableNumber(errors.size(), 0)),
+        "", "#2ca02c");
+  }
+  std::vector<std::string> labels;
+  std::vector<double> counts;
+  for (const auto& [length, n] : track_lengths) {
+    if (length >= 15) {
+      if (labels.empty() || labels.back() != ">= 15 images") {
+        labels.push_back(">= 15 images");
+        counts.push_back(0);
+      }
+      counts.back() += n;
+      continue;
+    }
+    labels.push_back(fmt::format("{} images", length));
+    counts.push_back(n);
+  }
+  s += SvgBarChart(
+      labels, counts,
+      fmt::format("Track length of the {} points", ReadableNumber(est.NumPoints3D(), 0)), "",
+      "#9467bd");
+  return s;
+}
+
 // Keeps the error collector's text in this file with the view it guards.
 std::string ErrorCollectorScript() {
   return std::string("<script>") + kErrorCollector + "</script>\n";

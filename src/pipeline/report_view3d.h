@@ -86,6 +86,9 @@ std::string ErrorCollectorScript();
 // The per-image table.
 std::string ImageTable(const std::vector<ImageStats>& stats);
 
+// Histograms of the model's reprojection errors (one per observation) and track lengths.
+std::string ModelHistograms(const SparseModelView& view);
+
 // 12,904 for integers and 1,234.6 for reals: numbers people read (not 1.29e+04).
 std::string ReadableNumber(double value, int decimals);
 

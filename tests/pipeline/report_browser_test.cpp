@@ -106,6 +106,9 @@ TEST(ReportBrowser, ThreeDViewRendersTheModel) {
   EXPECT_EQ(page.find("src=\"http"), std::string::npos) << "the page loads nothing from the net";
   EXPECT_NE(page.find("id=\"mvr-view3d-data\""), std::string::npos);
   EXPECT_NE(page.find("<table class=\"mvr-images\">"), std::string::npos);
+  EXPECT_NE(page.find("Reprojection error of the "), std::string::npos);
+  EXPECT_NE(page.find("Track length of the "), std::string::npos);
+  EXPECT_NE(page.find("Time of the stages that ran"), std::string::npos);
 
   // The DOM after the scripts ran: the view drew the sparse model and nothing logged an error.
   std::string dom;

@@ -24,6 +24,22 @@ TEST(ReportGraphics, SvgChartHasSeriesLabelsAndEscapes) {
   EXPECT_EQ(SvgChart({b}, o).find("nan,"), std::string::npos);
 }
 
+TEST(ReportGraphics, BarChartBarsAreProportionalToTheValues) {
+  const std::string svg = SvgBarChart({"sparse <1>", "hull"}, {2.0, 8.0}, "time & bars", "s");
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u);
+  EXPECT_NE(svg.find("sparse &lt;1&gt;"), std::string::npos);
+  EXPECT_NE(svg.find("time &amp; bars"), std::string::npos);
+  std::vector<double> widths;
+  for (size_t p = svg.find("<rect"); p != std::string::npos; p = svg.find("<rect", p + 1)) {
+    const size_t w = svg.find("width=\"", p) + 7;
+    widths.push_back(std::stod(svg.substr(w, svg.find('"', w) - w)));
+  }
+  ASSERT_EQ(widths.size(), 2u);
+  EXPECT_GT(widths[1], 100);
+  EXPECT_NEAR(widths[0] / widths[1], 0.25, 1e-3);
+  EXPECT_NE(svg.find(">8 s<"), std::string::npos);
+}
+
 TEST(ReportGraphics, PointCloudRendersAtTheProjectedPixel) {
   Camera cam = Camera::Create(1, CameraModelId::kSimplePinhole, 100, 64, 48);
   const Rigid3d cam_from_world;  // identity: world = camera

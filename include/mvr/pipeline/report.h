@@ -36,6 +36,12 @@ struct ChartOptions {
 // A self-contained <svg> element.
 std::string SvgChart(const std::vector<ChartSeries>& series, const ChartOptions& options);
 
+// Horizontal bars, one per label, each with its value written beside it: stage times, the bins
+// of a histogram. `unit` follows the values ("s", "points").
+std::string SvgBarChart(const std::vector<std::string>& labels, const std::vector<double>& values,
+                        const std::string& title, const std::string& unit,
+                        const std::string& color = "#1f77b4");
+
 // Top-down (x-z or x-y plane chosen by the largest spread) plot of true and estimated camera
 // centres, the estimate already aligned to the truth.
 std::string SvgCameraPaths(const std::vector<Eigen::Vector3d>& true_centers,
