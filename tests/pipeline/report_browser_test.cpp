@@ -138,6 +138,7 @@ TEST(ReportBrowser, ThreeDViewRendersTheModel) {
   CanvasContent(shot, rect, &foreground, &colours);
   EXPECT_GT(foreground, 0.02) << shot;
   EXPECT_GT(colours, 200u) << shot;
+  // For a look by eye: MVR_KEEP_SCREENSHOT=FILE keeps a copy of the screenshot.
   if (const char* keep = std::getenv("MVR_KEEP_SCREENSHOT"))
     fs::copy_file(shot, keep, fs::copy_options::overwrite_existing);
 
