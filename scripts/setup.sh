@@ -26,8 +26,11 @@ PACKAGES=(
   # the virtual environment of COLMAP 4.2 (pycolmap from PyPI, scripts/setup-colmap42.sh):
   # benchmarks and colmap-labelled tests only
   python3 python3-venv
-  # the Python bindings (import mvrecon, src/python/) and their pytest tests (tests/python/)
+  # the Python bindings (import mvrecon, tools/python/) and their pytest tests (tests/python/)
   pybind11-dev python3-dev python3-numpy python3-pytest
+  # the interactive 3-D view of report.html inlines Debian's three.js when it is installed;
+  # chromium renders that report headless in its browser test (both optional for the build)
+  libjs-three chromium
 )
 
 missing=()

@@ -1,6 +1,7 @@
 // The run report: report.json (machine-readable, every stage's time, peak memory, counts and
-// errors against ground truth) and report.html (for people: pictures and charts, all headless:
-// inline SVG charts and PNG pictures beside the page, no scripts, no network).
+// errors against ground truth) and report.html (for people: inline SVG charts, PNG pictures beside
+// the page, and an interactive 3-D view with three.js inlined when Debian's libjs-three is
+// installed; no network).
 #pragma once
 
 #include <string>
@@ -34,6 +35,12 @@ struct ChartOptions {
 
 // A self-contained <svg> element.
 std::string SvgChart(const std::vector<ChartSeries>& series, const ChartOptions& options);
+
+// Horizontal bars, one per label, each with its value written beside it: stage times, the bins
+// of a histogram. `unit` follows the values ("s", "points").
+std::string SvgBarChart(const std::vector<std::string>& labels, const std::vector<double>& values,
+                        const std::string& title, const std::string& unit,
+                        const std::string& color = "#1f77b4");
 
 // Top-down (x-z or x-y plane chosen by the largest spread) plot of true and estimated camera
 // centres, the estimate already aligned to the truth.
