@@ -224,7 +224,7 @@ void RunStage(Stage* stage, const Workspace& ws, const PlannedStage& p, StageRep
   stage->Run(ws, report);
   const std::vector<StageOutputRecord> written = RecordStageOutputs(out_dir, started_ns);
   RemoveStaleOutputs(out_dir, earlier, written);
-  WriteStageStamp(out_dir, p.name, p.key, written);
+  WriteStageStamp(out_dir, p.name, p.key, written, report->result);
 }
 
 }  // namespace
@@ -288,6 +288,10 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
       report.name = p.name;  // a stage may not rename itself
     } else {
       LogInfo("stage {}: {} ({})", p.name, StageActionName(p.action), p.reason);
+      // Outputs taken as they are: report what the run that made them reported.
+      if (p.action == StageAction::kCached || p.action == StageAction::kKept) {
+        report.result = ReadStageStampFile(stage->OutputDir(ws)).result;
+      }
     }
     reports.push_back(report);
     if (options.on_stage_done) options.on_stage_done(reports);

@@ -16,6 +16,7 @@
 
 #include "mvr/core/error.h"
 #include "mvr/io/atomic_file.h"
+#include "stage_results_json.h"
 
 namespace mvr {
 
@@ -145,6 +146,15 @@ StageStamp ReadStageStampFile(const std::string& output_dir) {
     }
     stamp.has_outputs = j.contains("outputs");
     if (stamp.has_outputs) stamp.outputs = OutputsFromJson(j.at("outputs"));
+    // The result only describes the outputs: one that cannot be read is left out, the stamp
+    // (and the outputs it vouches for) still holds.
+    if (stamp.state == StageStamp::State::kFinished && j.contains("result")) {
+      try {
+        stamp.result = internal::StageResultFromJson(j.value("stage", ""), j.at("result"));
+      } catch (const std::exception&) {
+        stamp.result = std::monostate{};
+      }
+    }
   } catch (const std::exception& e) {
     // An unreadable stamp means "not done": the stage runs again.
     stamp = StageStamp();
@@ -160,9 +170,15 @@ std::string ReadStageStamp(const std::string& output_dir) {
 }
 
 void WriteStageStamp(const std::string& output_dir, const std::string& stage,
-                     const std::string& key, const std::vector<StageOutputRecord>& outputs) {
-  WriteStringAtomic(StampPath(output_dir),
-                    StampText({{"stage", stage}, {"key", key}, {"finished", Now()}}, outputs));
+                     const std::string& key, const std::vector<StageOutputRecord>& outputs,
+                     const StageResult& result) {
+  nlohmann::json head = {{"stage", stage}, {"key", key}, {"finished", Now()}};
+  if (!std::holds_alternative<std::monostate>(result)) {
+    nlohmann::json counts, errors;
+    internal::StageResultToJson(result, &counts, &errors);
+    head["result"] = {{"counts", counts}, {"errors", errors}};
+  }
+  WriteStringAtomic(StampPath(output_dir), StampText(head, outputs));
 }
 
 void WriteRunningStamp(const std::string& output_dir, const std::string& stage, int64_t started_ns,

@@ -43,6 +43,8 @@ class FakeStage : public Stage {
     WriteStringAtomic(ws.Path(name_ + "/out.txt"), option_);
     // One more file per option value, in a sub-folder (an output that a later run may not make).
     WriteStringAtomic(ws.Path(name_ + "/by_option/" + option_ + ".txt"), "made with " + option_);
+    // A result that tells runs apart (the cached run must report the one that made the outputs).
+    report->result = FeaturesResult{*runs_, 0, 1000 * *runs_, 1000.0};
   }
   void set_option(std::string o) { option_ = std::move(o); }
   bool fail = false;
@@ -84,6 +86,36 @@ TEST(Pipeline, SecondRunDoesNoStageWork) {
   const auto reports = f.pipeline.Run(ws, {});
   EXPECT_EQ(f.a + f.b + f.c, 3);
   for (const StageReport& r : reports) EXPECT_NE(r.status, StageStatus::kRan) << r.name;
+}
+
+// A cached stage reports the result of the run that made its outputs (kept in its stamp); a
+// result that cannot be read leaves the stage cached, without a result.
+TEST(Pipeline, ACachedStageReportsTheResultOfTheRunThatMadeItsOutputs) {
+  test::TempDir dir;
+  Workspace ws(dir.path());
+  Fixture f;
+  f.pipeline.Run(ws, {});
+  f.sb->set_option("b2");  // matching runs again, features is cached
+  const auto reports = f.pipeline.Run(ws, {});
+  ASSERT_EQ(reports[0].name, "features");
+  EXPECT_EQ(reports[0].status, StageStatus::kCached);
+  const auto* r = std::get_if<FeaturesResult>(&reports[0].result);
+  ASSERT_NE(r, nullptr);
+  EXPECT_EQ(r->images, 1);
+  EXPECT_EQ(r->keypoints, 1000);
+  EXPECT_EQ(reports[1].status, StageStatus::kRan);
+  EXPECT_EQ(std::get<FeaturesResult>(reports[1].result).images, 2);  // the matching stage's own
+  // An ill-typed result in the stamp: still cached, no result.
+  const std::string stamp = ws.Path("features/stamp.json");
+  std::string text = ReadFileToString(stamp);
+  const std::string field = "\"keypoints\":1000";
+  const size_t at = text.find(field);
+  ASSERT_NE(at, std::string::npos) << text;
+  text.replace(at, field.size(), "\"keypoints\":\"x\"");
+  WriteStringAtomic(stamp, text);
+  const auto again = f.pipeline.Run(ws, {});
+  EXPECT_EQ(again[0].status, StageStatus::kCached);
+  EXPECT_TRUE(std::holds_alternative<std::monostate>(again[0].result));
 }
 
 TEST(Pipeline, ChangedOptionRerunsOnlyWhatDependsOnIt) {

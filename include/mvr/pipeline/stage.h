@@ -68,6 +68,7 @@ class Stage {
 
 // Stamps: OutputDir/stamp.json, written by the runner (Pipeline::Run), never by a stage.
 //   finished: {"stage": NAME, "key": HEX, "finished": ISO time,
+//              "result": {"counts": {...}, "errors": {...}},
 //              "outputs": [{"path": REL, "size": BYTES, "hash": HEX}, ...]}
 //   running:  {"stage": NAME, "state": "running", "started_ns": T, "outputs": [...]}
 // A finished stamp lists every file the stage wrote (paths relative to OutputDir, their size and
@@ -90,12 +91,16 @@ struct StageStamp {
   bool has_outputs = false;  // kFinished: false for a stamp of an older mvrecon (no record)
   int64_t started_ns = 0;    // kRunning: when the run that wrote it started (file-system time)
   std::vector<StageOutputRecord> outputs;
+  // kFinished: what the stage reported when it made these outputs, which a later run that takes
+  // them as cached reports again (none from an older mvrecon, or when it cannot be read).
+  StageResult result;
 };
 
 StageStamp ReadStageStampFile(const std::string& output_dir);
 std::string ReadStageStamp(const std::string& output_dir);  // key when finished, else ""
 void WriteStageStamp(const std::string& output_dir, const std::string& stage,
-                     const std::string& key, const std::vector<StageOutputRecord>& outputs = {});
+                     const std::string& key, const std::vector<StageOutputRecord>& outputs = {},
+                     const StageResult& result = {});
 void WriteRunningStamp(const std::string& output_dir, const std::string& stage, int64_t started_ns,
                        const std::vector<StageOutputRecord>& outputs);
 
