@@ -39,10 +39,12 @@ mvr_fuzzer(scene DEPS mvr_synth_scene MAX_LEN 16384)
 mvr_fuzzer(config SOURCES ${PROJECT_SOURCE_DIR}/src/pipeline/option_table.cpp
            DEPS mvr::core nlohmann_json::nlohmann_json MAX_LEN 4096)
 mvr_fuzzer(stamp SOURCES ${PROJECT_SOURCE_DIR}/src/pipeline/stage.cpp
+                         ${PROJECT_SOURCE_DIR}/src/pipeline/stage_results.cpp
            DEPS mvr::io nlohmann_json::nlohmann_json fmt::fmt MAX_LEN 4096)
 
 # The seed writer (not a fuzz target): build-fuzz/bin/fuzz_make_seeds tests/fuzz/corpus
-add_executable(fuzz_make_seeds make_seeds.cpp ${PROJECT_SOURCE_DIR}/src/pipeline/stage.cpp)
+add_executable(fuzz_make_seeds make_seeds.cpp ${PROJECT_SOURCE_DIR}/src/pipeline/stage.cpp
+                               ${PROJECT_SOURCE_DIR}/src/pipeline/stage_results.cpp)
 target_link_libraries(fuzz_make_seeds PRIVATE mvr::io nlohmann_json::nlohmann_json fmt::fmt
                                               mvr_build_flags)
 set_target_properties(fuzz_make_seeds PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
