@@ -7,6 +7,9 @@
 
 namespace mvr::features_internal {
 
+// Our SIFT, with ExtractFeatures's retry for an image with fewer than min_features keypoints:
+// the keypoints and descriptors that extracting again at half the peak threshold (at most
+// max_peak_threshold_halvings times) would give, from one scale space and one extremum search.
 FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& options);
 FeatureSet ExtractHarris(const BitmapU8& gray, const FeatureOptions& options);
 FeatureSet ExtractOpenCvSift(const BitmapU8& gray, const FeatureOptions& options);

@@ -90,9 +90,12 @@ FeatureSet ExtractScaled(const BitmapU8& gray, const FeatureOptions& options) {
 FeatureSet ExtractFeatures(const BitmapU8& gray, const FeatureOptions& options) {
   options.Check();
   FeatureSet f = ExtractScaled(gray, options);
-  if (options.detector == "harris") return f;
   // A nearly textureless image (a plaster object on black) gives a few hundred keypoints at the
   // usual threshold, too few for enough pairs to verify; its faint extrema are still repeatable.
+  // Our sift lowers the threshold inside ExtractSift, from the one scale space it builds (the same
+  // result as extracting again); harris has no peak threshold. opencv-sift extracts again:
+  // cv::SIFT builds its scale space inside detectAndCompute and offers no way to reuse it.
+  if (options.detector != "opencv-sift") return f;
   FeatureOptions lower = options;
   for (int k = 0; k < options.max_peak_threshold_halvings &&
                   static_cast<int>(f.keypoints.size()) < options.min_features;

@@ -25,6 +25,7 @@ struct Detection {
   float x = 0, y = 0;  // pixel-index coordinates in the octave
   float sigma = 0;     // blur in octave pixels
   float response = 0;  // |DoG| at the refined extremum
+  float peak = 0;      // |DoG| of the candidate sample (before refinement)
 };
 
 // Refines an extremum at (x, y) in DoG level i by a quadratic fit in (x, y, s); false if it moves
@@ -33,7 +34,8 @@ struct Detection {
 // scale (moving in scale too let points drift to a neighbouring level's fit: on the orbit scene
 // repeatability 0.682 against 0.695 this way).
 bool Refine(const std::vector<FloatImage>& dog, int num_levels, int x, int y, int i,
-            const FeatureOptions& o, float* rx, float* ry, float* rs, float* contrast) {
+            double peak_threshold, double edge_threshold, float* rx, float* ry, float* rs,
+            float* contrast) {
   const int w = dog[0].width, h = dog[0].height;
   Eigen::Vector3f delta, grad;
   Eigen::Matrix3f hess;
@@ -76,10 +78,10 @@ bool Refine(const std::vector<FloatImage>& dog, int num_levels, int x, int y, in
   }
   const FloatImage& d1 = dog[i];
   const float c = d1(x, y) + 0.5f * grad.dot(delta);
-  if (!(std::abs(c) >= o.peak_threshold)) return false;
+  if (!(std::abs(c) >= peak_threshold)) return false;
   const float dxx = hess(0, 0), dyy = hess(1, 1), dxy = hess(0, 1);
   const float tr = dxx + dyy, det = dxx * dyy - dxy * dxy;
-  const float r = static_cast<float>(o.edge_threshold);
+  const float r = static_cast<float>(edge_threshold);
   if (!(det > 0.f) || !(tr * tr * r < (r + 1.f) * (r + 1.f) * det)) return false;
   *rx = x + delta[0];
   *ry = y + delta[1];
@@ -140,10 +142,23 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
     inc_kernels[j] = GaussianKernel(s_inc, &inc_radius[j]);
   }
 
+  // The peak thresholds ExtractFeatures tries, highest first: the options' one and, for an image
+  // with fewer than min_features keypoints, each half of the one before. The extrema are searched
+  // and refined once, at the lowest: a threshold enters only the candidate test (|DoG| of the
+  // sample >= 0.8 of it) and the contrast test at the end of Refine, so the detections of a
+  // higher threshold are those of the lowest that pass its two tests, in the same order.
+  const int num_thresholds = 1 + (opt.min_features > 0 ? opt.max_peak_threshold_halvings : 0);
+  std::vector<double> thresholds(num_thresholds, opt.peak_threshold);
+  std::vector<float> pre_thresholds(num_thresholds);
+  for (int t = 0; t < num_thresholds; ++t) {
+    if (t > 0) thresholds[t] = thresholds[t - 1] * 0.5;
+    pre_thresholds[t] = static_cast<float>(0.8 * thresholds[t]);
+  }
+
   std::vector<Detection> detections;
   std::vector<std::vector<FloatImage>>& pyr = scratch.kept;  // [octave][level 0..S+2]
   std::vector<int> octave_index;                             // first_octave + o
-  const float pre_threshold = static_cast<float>(0.8 * opt.peak_threshold);
+  const float pre_threshold = pre_thresholds.back();
   std::vector<FloatImage>& dog = scratch.dog;
   dog.resize(S + 2);
   if (pyr.size() < static_cast<size_t>(num_octaves)) pyr.resize(num_octaves);
@@ -180,7 +195,10 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
         const int n = kern.extrema_row(rows, kBorder, w - kBorder, pre_threshold, xs.data());
         for (int c = 0; c < n; ++c) {
           float rx, ry, rs, contrast;
-          if (!Refine(dog, S, xs[c], y, i, opt, &rx, &ry, &rs, &contrast)) continue;
+          if (!Refine(dog, S, xs[c], y, i, thresholds.back(), opt.edge_threshold, &rx, &ry, &rs,
+                      &contrast)) {
+            continue;
+          }
           Detection d;
           d.octave = o;
           d.level = std::clamp(static_cast<int>(std::lround(rs)), 1, S);
@@ -188,83 +206,167 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
           d.y = ry;
           d.sigma = static_cast<float>(sigma0 * std::pow(2.0, rs / S));
           d.response = contrast;
+          d.peak = std::abs(dog[i](xs[c], y));
           detections.push_back(d);
         }
       }
     }
     octave_index.push_back(opt.first_octave + o);
   }
+  const int num_built = static_cast<int>(octave_index.size());
+  auto by_level = [&](int a, int b) {
+    const Detection &da = detections[a], &db = detections[b];
+    return da.octave != db.octave ? da.octave < db.octave : da.level < db.level;
+  };
 
-  // Budget over detections (orientations come on top; trimmed again below).
-  {
-    std::vector<float> x(detections.size()), y(detections.size()), r(detections.size());
+  // The detections kept at threshold t, as indices into `detections`: those passing its tests
+  // (the extremum test is v >= thr or v <= -thr, i.e. |v| >= thr in floats), then the budget
+  // over detections (orientations come on top; trimmed again below), sorted by (octave, level)
+  // for the gradient maps.
+  std::vector<std::vector<int>> kept(num_thresholds);
+  std::vector<char> kept_done(num_thresholds, 0);
+  auto kept_at = [&](int t) -> const std::vector<int>& {
+    if (kept_done[t]) return kept[t];
+    std::vector<int> passing;
+    passing.reserve(detections.size());
     for (size_t i = 0; i < detections.size(); ++i) {
-      const float f = std::ldexp(1.f, octave_index[detections[i].octave]);
-      x[i] = detections[i].x * f;
-      y[i] = detections[i].y * f;
-      r[i] = detections[i].response;
+      const Detection& d = detections[i];
+      if (d.peak >= pre_thresholds[t] && d.response >= thresholds[t]) {
+        passing.push_back(static_cast<int>(i));
+      }
+    }
+    std::vector<float> x(passing.size()), y(passing.size()), r(passing.size());
+    for (size_t i = 0; i < passing.size(); ++i) {
+      const Detection& d = detections[passing[i]];
+      const float f = std::ldexp(1.f, octave_index[d.octave]);
+      x[i] = d.x * f;
+      y[i] = d.y * f;
+      r[i] = d.response;
     }
     const std::vector<int> keep = SelectSpread(x, y, r, gray.width, gray.height, opt.max_features);
-    std::vector<Detection> selected;
-    selected.reserve(keep.size());
-    for (int i : keep) selected.push_back(detections[i]);
-    detections = std::move(selected);
-  }
-  std::stable_sort(detections.begin(), detections.end(),
-                   [](const Detection& a, const Detection& b) {
-                     return a.octave != b.octave ? a.octave < b.octave : a.level < b.level;
-                   });
+    std::vector<int>& out = kept[t];
+    out.reserve(keep.size());
+    for (int i : keep) out.push_back(passing[i]);
+    std::stable_sort(out.begin(), out.end(), by_level);
+    kept_done[t] = 1;
+    return out;
+  };
 
-  // Orientations and descriptors, one (octave, level) gradient map at a time.
+  // Orientations per detection, computed once from the gradient maps (n < 0: not yet).
+  struct Orientations {
+    int n = -1;
+    float angles[4] = {0.f, 0.f, 0.f, 0.f};
+  };
   const int max_ori = opt.upright ? 1 : opt.max_orientations;
+  std::vector<Orientations> ori(detections.size());
+  GradientMaps& grad = scratch.grad;
+  auto orient = [&](int d, const GradientView& view) {
+    Orientations& a = ori[d];
+    if (a.n >= 0) return;
+    const Detection& det = detections[d];
+    a.n = opt.upright ? 1
+                      : ComputeOrientations(kern, view, det.x, det.y, det.sigma, max_ori, a.angles);
+  };
+  // Keypoints (one per orientation) and raw descriptor histograms of the detections `order`
+  // (sorted by octave and level), one (octave, level) gradient map at a time; the orientations
+  // of `orient_also` (sorted the same way) come from the same maps.
   std::vector<Keypoint> keypoints;
   std::vector<float> hists;  // 128 per keypoint
-  keypoints.reserve(detections.size() * 2);
-  hists.reserve(detections.size() * 2 * 128);
-  GradientMaps& grad = scratch.grad;
-  size_t begin = 0;
-  while (begin < detections.size()) {
-    size_t end = begin;
-    while (end < detections.size() && detections[end].octave == detections[begin].octave &&
-           detections[end].level == detections[begin].level) {
-      ++end;
-    }
-    const Detection& first = detections[begin];
-    ComputeGradients(pyr[first.octave][first.level], kern, &grad);
-    const GradientView view = grad.View();
-    const float f = std::ldexp(1.f, octave_index[first.octave]);
-    // Orientations first (serial, cheap), then descriptors (parallel when asked).
-    const size_t first_kp = keypoints.size();
-    for (size_t d = begin; d < end; ++d) {
-      const Detection& det = detections[d];
-      float angles[4] = {0.f, 0.f, 0.f, 0.f};
-      int n = 1;
-      if (!opt.upright)
-        n = ComputeOrientations(kern, view, det.x, det.y, det.sigma, max_ori, angles);
-      for (int a = 0; a < n; ++a) {
-        Keypoint kp;
-        kp.x = det.x * f + 0.5f;
-        kp.y = det.y * f + 0.5f;
-        kp.scale = det.sigma * f;
-        kp.orientation = angles[a];
-        kp.response = det.response;
-        keypoints.push_back(kp);
+  auto describe = [&](const std::vector<int>& order, const std::vector<int>& orient_also) {
+    keypoints.clear();
+    hists.clear();
+    keypoints.reserve(order.size() * 2);
+    hists.reserve(order.size() * 2 * 128);
+    size_t begin = 0, also = 0;
+    for (int o = 0; o < num_built; ++o) {
+      for (int level = 1; level <= S; ++level) {
+        auto in_group = [&](int d) {
+          return detections[d].octave == o && detections[d].level == level;
+        };
+        size_t end = begin;
+        while (end < order.size() && in_group(order[end])) ++end;
+        size_t also_end = also;
+        bool need_also = false;
+        while (also_end < orient_also.size() && in_group(orient_also[also_end])) {
+          need_also = need_also || ori[orient_also[also_end]].n < 0;
+          ++also_end;
+        }
+        if (end == begin && !need_also) {
+          also = also_end;
+          continue;
+        }
+        ComputeGradients(pyr[o][level], kern, &grad);
+        const GradientView view = grad.View();
+        const float f = std::ldexp(1.f, octave_index[o]);
+        for (; also < also_end; ++also) orient(orient_also[also], view);
+        // Orientations first (serial, cheap), then descriptors (parallel when asked).
+        const size_t first_kp = keypoints.size();
+        for (size_t i = begin; i < end; ++i) {
+          const int d = order[i];
+          orient(d, view);
+          const Detection& det = detections[d];
+          for (int a = 0; a < ori[d].n; ++a) {
+            Keypoint kp;
+            kp.x = det.x * f + 0.5f;
+            kp.y = det.y * f + 0.5f;
+            kp.scale = det.sigma * f;
+            kp.orientation = ori[d].angles[a];
+            kp.response = det.response;
+            keypoints.push_back(kp);
+          }
+        }
+        hists.resize(keypoints.size() * 128);
+        auto describe_range = [&](int64_t i0, int64_t i1) {
+          for (int64_t i = i0; i < i1; ++i) {
+            const Keypoint& kp = keypoints[i];
+            kern.descriptor_hist(view, (kp.x - 0.5f) / f, (kp.y - 0.5f) / f, kp.scale / f,
+                                 kp.orientation, hists.data() + i * 128);
+          }
+        };
+        if (threads > 1) {
+          ParallelForRange(first_kp, keypoints.size(), 64, describe_range, threads);
+        } else {
+          describe_range(first_kp, keypoints.size());
+        }
+        begin = end;
       }
     }
-    hists.resize(keypoints.size() * 128);
-    auto describe = [&](int64_t i0, int64_t i1) {
-      for (int64_t i = i0; i < i1; ++i) {
-        const Keypoint& kp = keypoints[i];
-        kern.descriptor_hist(view, (kp.x - 0.5f) / f, (kp.y - 0.5f) / f, kp.scale / f,
-                             kp.orientation, hists.data() + i * 128);
-      }
-    };
-    if (threads > 1) {
-      ParallelForRange(first_kp, keypoints.size(), 64, describe, threads);
-    } else {
-      describe(first_kp, keypoints.size());
+  };
+  // The keypoints a threshold's detections give (their orientations known), after the budget.
+  auto num_keypoints = [&](const std::vector<int>& dets) {
+    int64_t n = 0;
+    for (int d : dets) n += ori[d].n;
+    return opt.max_features > 0 ? std::min<int64_t>(n, opt.max_features) : n;
+  };
+
+  // The first threshold that may reach min_features: a detection gives at most max_ori
+  // keypoints, so thresholds whose bound stays below it are passed over without orientations.
+  const int last = num_thresholds - 1;
+  int chosen = 0;
+  for (; chosen < last; ++chosen) {
+    int64_t bound = static_cast<int64_t>(max_ori) * kept_at(chosen).size();
+    if (opt.max_features > 0) bound = std::min<int64_t>(bound, opt.max_features);
+    if (bound >= opt.min_features) break;
+  }
+  if (chosen == last) {
+    describe(kept_at(last), {});
+  } else {
+    // Describe the first candidate (enough keypoints there: done in one pass) and orient the
+    // detections of every lower threshold from the same gradient maps, which decides the
+    // threshold; a second pass describes it when it is a lower one.
+    std::vector<char> mark(detections.size(), 0);
+    for (int t = chosen + 1; t <= last; ++t) {
+      for (int d : kept_at(t)) mark[d] = 1;
     }
-    begin = end;
+    std::vector<int> also;
+    for (size_t d = 0; d < detections.size(); ++d) {
+      if (mark[d]) also.push_back(static_cast<int>(d));
+    }
+    std::stable_sort(also.begin(), also.end(), by_level);
+    describe(kept_at(chosen), also);
+    const int first = chosen;
+    while (chosen < last && num_keypoints(kept_at(chosen)) < opt.min_features) ++chosen;
+    if (chosen != first) describe(kept_at(chosen), {});
   }
 
   result.keypoints = std::move(keypoints);

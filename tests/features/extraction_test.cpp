@@ -245,6 +245,91 @@ TEST(Features, AnImageWithTooFewKeypointsIsExtractedAgainAtALowerPeakThreshold) 
   EXPECT_THROW(ExtractFeatures(img, bad), OptionError);
 }
 
+// Exactly equal keypoints (same order) and descriptors.
+void ExpectSameFeatures(const FeatureSet& a, const FeatureSet& b, const std::string& what) {
+  ASSERT_EQ(a.keypoints.size(), b.keypoints.size()) << what;
+  for (size_t i = 0; i < a.keypoints.size(); ++i) {
+    const Keypoint &p = a.keypoints[i], &q = b.keypoints[i];
+    ASSERT_TRUE(p.x == q.x && p.y == q.y && p.scale == q.scale && p.orientation == q.orientation &&
+                p.response == q.response)
+        << what << ": keypoint " << i << " of " << a.keypoints.size();
+  }
+  ASSERT_EQ(a.descriptors.rows(), b.descriptors.rows()) << what;
+  ASSERT_EQ(a.descriptors.cols(), b.descriptors.cols()) << what;
+  EXPECT_TRUE(a.descriptors == b.descriptors) << what;
+}
+
+// Our sift derives every lower threshold's keypoints from one scale space; the reference is the
+// retry as ExtractFeatures did it before: extract again at half the threshold (a full
+// extraction, min_features 0) while there are fewer than min_features keypoints.
+TEST(Features, SiftRetryFromOneScaleSpaceEqualsExtractingAgain) {
+  BitmapU8 faint = test::MakeBlobTexture(320, 240, 11, 600);
+  for (uint8_t& v : faint.data) v = static_cast<uint8_t>(110 + (v - 128) / 12);
+  const BitmapU8 textured = test::MakeBlobTexture(320, 240, 5);
+  struct Case {
+    std::string name;
+    const BitmapU8* image;
+    FeatureOptions options;
+  };
+  std::vector<Case> cases;
+  auto add = [&](const std::string& name, const BitmapU8& image, auto change) {
+    FeatureOptions o = Options("sift");
+    change(o);
+    cases.push_back({name, &image, o});
+  };
+  add("faint", faint, [](FeatureOptions&) {});
+  add("faint, budget 450", faint, [](FeatureOptions& o) { o.max_features = 450; });
+  add("faint, budget 150", faint, [](FeatureOptions& o) { o.max_features = 150; });
+  add("faint, upright", faint, [](FeatureOptions& o) { o.upright = true; });
+  add("faint, 4 orientations, 2 threads", faint, [](FeatureOptions& o) {
+    o.max_orientations = 4;
+    o.num_threads = 2;
+  });
+  add("faint, first octave 0, scalar", faint, [](FeatureOptions& o) {
+    o.first_octave = 0;
+    o.use_simd = false;
+  });
+  add("faint, scaled to 200", faint, [](FeatureOptions& o) { o.max_image_size = 200; });
+  add("faint, 1 halving", faint, [](FeatureOptions& o) { o.max_peak_threshold_halvings = 1; });
+  add("textured", textured, [](FeatureOptions&) {});
+  const BitmapU8 flat(64, 48, 1, 128);
+  add("flat", flat, [](FeatureOptions&) {});
+
+  int num_halved = 0, num_exhausted = 0, num_capped = 0;
+  for (const Case& c : cases) {
+    const int halvings = c.options.max_peak_threshold_halvings;
+    // The full extraction at each threshold the old loop could reach.
+    std::vector<FeatureSet> at;
+    FeatureOptions plain = c.options;
+    for (int k = 0; k <= halvings; ++k) {
+      at.push_back(ExtractFeatures(*c.image, plain));
+      plain.peak_threshold *= 0.5;
+    }
+    std::vector<int> mins = {1, 1000000};
+    for (const FeatureSet& f : at) {
+      const int n = static_cast<int>(f.keypoints.size());
+      for (int m : {n - 1, n, n + 1}) {
+        if (m > 0) mins.push_back(m);
+      }
+    }
+    for (int m : mins) {
+      int k = 0;  // the old loop
+      while (k < halvings && static_cast<int>(at[k].keypoints.size()) < m) ++k;
+      FeatureOptions o = c.options;
+      o.min_features = m;
+      const FeatureSet f = ExtractFeatures(*c.image, o);
+      ExpectSameFeatures(f, at[k], c.name + ", min_features " + std::to_string(m));
+      num_halved += k > 0;
+      num_exhausted += k == halvings && static_cast<int>(at[k].keypoints.size()) < m;
+      num_capped += k > 0 && static_cast<int>(at[k].keypoints.size()) == o.max_features;
+    }
+  }
+  // The cases cover one and more halvings, exhausting them, and a budget that binds.
+  EXPECT_GT(num_halved, 10);
+  EXPECT_GT(num_exhausted, 5);
+  EXPECT_GT(num_capped, 2);
+}
+
 TEST(Features, UniformImageGivesNoFeatures) {
   for (const char* det : kDetectors) {
     for (uint8_t v : {0, 128, 255}) {

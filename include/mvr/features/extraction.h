@@ -76,7 +76,8 @@ struct FeatureOptions {
   // VLFeat/COLMAP semantics, see the header comment (OpenCV: contrastThreshold / layers).
   double peak_threshold = 0.02 / 3.0;
   // An image with fewer keypoints than min_features (sift, opencv-sift) is extracted again at
-  // half the peak threshold, at most max_peak_threshold_halvings times (<= 0: never).
+  // half the peak threshold, at most max_peak_threshold_halvings times (<= 0: never). Our sift
+  // gets the same result from one scale space, searched once at the lowest threshold needed.
   int min_features = 0;
   int max_peak_threshold_halvings = 3;
   // Principal-curvature ratio above which a DoG extremum on an edge is rejected.
