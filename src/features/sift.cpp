@@ -269,7 +269,8 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
   };
   // Keypoints (one per orientation) and raw descriptor histograms of the detections `order`
   // (sorted by octave and level), one (octave, level) gradient map at a time; the orientations
-  // of `orient_also` (sorted the same way) come from the same maps.
+  // of `orient_also` (sorted the same way) come from the same maps. A map is computed only for
+  // a level with detections to describe or orient.
   std::vector<Keypoint> keypoints;
   std::vector<float> hists;  // 128 per keypoint
   auto describe = [&](const std::vector<int>& order, const std::vector<int>& orient_also) {
@@ -348,25 +349,33 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
     if (opt.max_features > 0) bound = std::min<int64_t>(bound, opt.max_features);
     if (bound >= opt.min_features) break;
   }
+  bool done = false;
   if (chosen == last) {
     describe(kept_at(last), {});
-  } else {
-    // Describe the first candidate (enough keypoints there: done in one pass) and orient the
-    // detections of every lower threshold from the same gradient maps, which decides the
-    // threshold; a second pass describes it when it is a lower one.
+    done = true;
+  } else if (static_cast<int64_t>(opt.max_features > 0
+                                      ? std::min<size_t>(kept_at(chosen).size(), opt.max_features)
+                                      : kept_at(chosen).size()) >= opt.min_features) {
+    // Enough detections at one orientation each: most likely this threshold is the one, so it is
+    // described at once (one pass, as without min_features).
+    describe(kept_at(chosen), {});
+    done = num_keypoints(kept_at(chosen)) >= opt.min_features;
+  }
+  if (!done) {
+    // The orientations of every detection the remaining thresholds keep, from one pass over the
+    // gradient maps, decide the threshold; a second pass describes its keypoints only.
     std::vector<char> mark(detections.size(), 0);
-    for (int t = chosen + 1; t <= last; ++t) {
+    for (int t = chosen; t <= last; ++t) {
       for (int d : kept_at(t)) mark[d] = 1;
     }
-    std::vector<int> also;
+    std::vector<int> to_orient;
     for (size_t d = 0; d < detections.size(); ++d) {
-      if (mark[d]) also.push_back(static_cast<int>(d));
+      if (mark[d]) to_orient.push_back(static_cast<int>(d));
     }
-    std::stable_sort(also.begin(), also.end(), by_level);
-    describe(kept_at(chosen), also);
-    const int first = chosen;
+    std::stable_sort(to_orient.begin(), to_orient.end(), by_level);
+    describe({}, to_orient);
     while (chosen < last && num_keypoints(kept_at(chosen)) < opt.min_features) ++chosen;
-    if (chosen != first) describe(kept_at(chosen), {});
+    describe(kept_at(chosen), {});
   }
 
   result.keypoints = std::move(keypoints);
