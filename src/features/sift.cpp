@@ -90,23 +90,26 @@ bool Refine(const std::vector<FloatImage>& dog, int num_levels, int x, int y, in
   return true;
 }
 
-}  // namespace
+// Buffers reused across calls on the same thread (no allocation or page faults per image).
+struct Scratch {
+  FloatImage input, base;
+  std::vector<FloatImage> dog;
+  std::vector<std::vector<FloatImage>> pyr;  // [octave][Gaussian level 0..S+2]
+  std::vector<int> xs;
+  GradientMaps grad;
+};
 
-int DefaultNumOctaves(int width, int height, int first_octave) {
-  const double min_side = std::min(width, height) * std::pow(2.0, -first_octave);
-  if (!(min_side >= 1.0)) return 1;
-  return std::max(1, static_cast<int>(std::lround(std::log2(min_side) - 2.0)) - first_octave);
-}
+// The scale space of one image and its DoG extrema.
+struct ScaleSpaceExtrema {
+  std::vector<Detection> detections;  // by octave, DoG level, row, column
+  std::vector<int> octave_index;      // first_octave + o for each octave built
+};
 
-FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
-  const Kernels& kern = GetKernels(opt.use_simd, opt.use_avx512);
-  FeatureSet result;
-  result.detector = "sift";
-  result.image_width = gray.width;
-  result.image_height = gray.height;
-  result.descriptors.resize(0, 128);
-  if (gray.width < 4 || gray.height < 4) return result;
-
+// Builds the Gaussian scale space of gray into scratch->pyr and returns the DoG extrema whose
+// sample has |DoG| >= pre_threshold and that Refine keeps at peak_threshold.
+ScaleSpaceExtrema DetectExtrema(const BitmapU8& gray, const FeatureOptions& opt,
+                                const Kernels& kern, double peak_threshold, float pre_threshold,
+                                Scratch* scratch) {
   const int S = opt.octave_resolution;
   const double k = std::pow(2.0, 1.0 / S);
   const double sigma0 = opt.sigma;
@@ -114,24 +117,14 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
   const int num_octaves = opt.num_octaves > 0
                               ? opt.num_octaves
                               : DefaultNumOctaves(gray.width, gray.height, opt.first_octave);
-
-  // Buffers reused across calls on the same thread (no allocation or page faults per image).
-  struct Scratch {
-    FloatImage input, base, next_base;
-    std::vector<FloatImage> gauss, dog;
-    std::vector<std::vector<FloatImage>> kept;  // Gaussian levels 1..S per octave
-    std::vector<int> xs;
-    GradientMaps grad;
-  };
-  thread_local Scratch scratch;
   double cur_sigma = opt.input_sigma;
-  FloatImage* base = &scratch.base;
+  FloatImage* base = &scratch->base;
   if (opt.first_octave < 0) {
-    ToFloat(gray, &scratch.input);
-    Upsample2(scratch.input, &scratch.base);
+    ToFloat(gray, &scratch->input);
+    Upsample2(scratch->input, &scratch->base);
     cur_sigma *= 2.0;
   } else {
-    ToFloat(gray, &scratch.base);
+    ToFloat(gray, &scratch->base);
   }
   // Incremental blurs: level j from level j-1.
   std::vector<std::vector<float>> inc_kernels(S + 3);
@@ -142,24 +135,9 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
     inc_kernels[j] = GaussianKernel(s_inc, &inc_radius[j]);
   }
 
-  // The peak thresholds ExtractFeatures tries, highest first: the options' one and, for an image
-  // with fewer than min_features keypoints, each half of the one before. The extrema are searched
-  // and refined once, at the lowest: a threshold enters only the candidate test (|DoG| of the
-  // sample >= 0.8 of it) and the contrast test at the end of Refine, so the detections of a
-  // higher threshold are those of the lowest that pass its two tests, in the same order.
-  const int num_thresholds = 1 + (opt.min_features > 0 ? opt.max_peak_threshold_halvings : 0);
-  std::vector<double> thresholds(num_thresholds, opt.peak_threshold);
-  std::vector<float> pre_thresholds(num_thresholds);
-  for (int t = 0; t < num_thresholds; ++t) {
-    if (t > 0) thresholds[t] = thresholds[t - 1] * 0.5;
-    pre_thresholds[t] = static_cast<float>(0.8 * thresholds[t]);
-  }
-
-  std::vector<Detection> detections;
-  std::vector<std::vector<FloatImage>>& pyr = scratch.kept;  // [octave][level 0..S+2]
-  std::vector<int> octave_index;                             // first_octave + o
-  const float pre_threshold = pre_thresholds.back();
-  std::vector<FloatImage>& dog = scratch.dog;
+  ScaleSpaceExtrema out;
+  std::vector<std::vector<FloatImage>>& pyr = scratch->pyr;
+  std::vector<FloatImage>& dog = scratch->dog;
   dog.resize(S + 2);
   if (pyr.size() < static_cast<size_t>(num_octaves)) pyr.resize(num_octaves);
 
@@ -184,7 +162,7 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
                       &gauss[j - 1], &dog[j - 1]);
       }
     }
-    std::vector<int>& xs = scratch.xs;
+    std::vector<int>& xs = scratch->xs;
     xs.resize(w);
     const float* rows[9];
     for (int i = 1; i <= S; ++i) {
@@ -195,7 +173,7 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
         const int n = kern.extrema_row(rows, kBorder, w - kBorder, pre_threshold, xs.data());
         for (int c = 0; c < n; ++c) {
           float rx, ry, rs, contrast;
-          if (!Refine(dog, S, xs[c], y, i, thresholds.back(), opt.edge_threshold, &rx, &ry, &rs,
+          if (!Refine(dog, S, xs[c], y, i, peak_threshold, opt.edge_threshold, &rx, &ry, &rs,
                       &contrast)) {
             continue;
           }
@@ -207,175 +185,239 @@ FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
           d.sigma = static_cast<float>(sigma0 * std::pow(2.0, rs / S));
           d.response = contrast;
           d.peak = std::abs(dog[i](xs[c], y));
-          detections.push_back(d);
+          out.detections.push_back(d);
         }
       }
     }
-    octave_index.push_back(opt.first_octave + o);
+    out.octave_index.push_back(opt.first_octave + o);
   }
-  const int num_built = static_cast<int>(octave_index.size());
-  auto by_level = [&](int a, int b) {
-    const Detection &da = detections[a], &db = detections[b];
-    return da.octave != db.octave ? da.octave < db.octave : da.level < db.level;
-  };
+  return out;
+}
 
-  // The detections kept at threshold t, as indices into `detections`: those passing its tests
-  // (the extremum test is v >= thr or v <= -thr, i.e. |v| >= thr in floats), then the budget
-  // over detections (orientations come on top; trimmed again below), sorted by (octave, level)
-  // for the gradient maps.
-  std::vector<std::vector<int>> kept(num_thresholds);
-  std::vector<char> kept_done(num_thresholds, 0);
-  auto kept_at = [&](int t) -> const std::vector<int>& {
-    if (kept_done[t]) return kept[t];
-    std::vector<int> passing;
-    passing.reserve(detections.size());
-    for (size_t i = 0; i < detections.size(); ++i) {
-      const Detection& d = detections[i];
-      if (d.peak >= pre_thresholds[t] && d.response >= thresholds[t]) {
-        passing.push_back(static_cast<int>(i));
-      }
-    }
-    std::vector<float> x(passing.size()), y(passing.size()), r(passing.size());
-    for (size_t i = 0; i < passing.size(); ++i) {
-      const Detection& d = detections[passing[i]];
-      const float f = std::ldexp(1.f, octave_index[d.octave]);
-      x[i] = d.x * f;
-      y[i] = d.y * f;
-      r[i] = d.response;
-    }
-    const std::vector<int> keep = SelectSpread(x, y, r, gray.width, gray.height, opt.max_features);
-    std::vector<int>& out = kept[t];
-    out.reserve(keep.size());
-    for (int i : keep) out.push_back(passing[i]);
-    std::stable_sort(out.begin(), out.end(), by_level);
-    kept_done[t] = 1;
-    return out;
-  };
+bool ByLevel(const Detection& a, const Detection& b) {
+  return a.octave != b.octave ? a.octave < b.octave : a.level < b.level;
+}
 
-  // Orientations per detection, computed once from the gradient maps (n < 0: not yet).
-  struct Orientations {
-    int n = -1;
-    float angles[4] = {0.f, 0.f, 0.f, 0.f};
-  };
-  const int max_ori = opt.upright ? 1 : opt.max_orientations;
-  std::vector<Orientations> ori(detections.size());
-  GradientMaps& grad = scratch.grad;
-  auto orient = [&](int d, const GradientView& view) {
-    Orientations& a = ori[d];
-    if (a.n >= 0) return;
-    const Detection& det = detections[d];
-    a.n = opt.upright ? 1
-                      : ComputeOrientations(kern, view, det.x, det.y, det.sigma, max_ori, a.angles);
-  };
-  // Keypoints (one per orientation) and raw descriptor histograms of the detections `order`
-  // (sorted by octave and level), one (octave, level) gradient map at a time; the orientations
-  // of `orient_also` (sorted the same way) come from the same maps. A map is computed only for
-  // a level with detections to describe or orient.
-  std::vector<Keypoint> keypoints;
-  std::vector<float> hists;  // 128 per keypoint
-  auto describe = [&](const std::vector<int>& order, const std::vector<int>& orient_also) {
-    keypoints.clear();
-    hists.clear();
-    keypoints.reserve(order.size() * 2);
-    hists.reserve(order.size() * 2 * 128);
+// The detections (indices into e.detections) that extracting at peak_threshold gives: those
+// passing its candidate test (|v| >= pre_threshold: the extremum test is v >= thr or v <= -thr,
+// the same in floats) and its contrast test, then the budget over detections (orientations come
+// on top; trimmed again at the end), sorted by (octave, level) for the gradient maps.
+std::vector<int> KeptAtThreshold(const ScaleSpaceExtrema& e, double peak_threshold,
+                                 float pre_threshold, int width, int height, int max_features) {
+  std::vector<int> passing;
+  passing.reserve(e.detections.size());
+  for (size_t i = 0; i < e.detections.size(); ++i) {
+    const Detection& d = e.detections[i];
+    if (d.peak >= pre_threshold && d.response >= peak_threshold) {
+      passing.push_back(static_cast<int>(i));
+    }
+  }
+  std::vector<float> x(passing.size()), y(passing.size()), r(passing.size());
+  for (size_t i = 0; i < passing.size(); ++i) {
+    const Detection& d = e.detections[passing[i]];
+    const float f = std::ldexp(1.f, e.octave_index[d.octave]);
+    x[i] = d.x * f;
+    y[i] = d.y * f;
+    r[i] = d.response;
+  }
+  const std::vector<int> keep = SelectSpread(x, y, r, width, height, max_features);
+  std::vector<int> kept;
+  kept.reserve(keep.size());
+  for (int i : keep) kept.push_back(passing[i]);
+  std::stable_sort(kept.begin(), kept.end(),
+                   [&](int a, int b) { return ByLevel(e.detections[a], e.detections[b]); });
+  return kept;
+}
+
+// Orientations (computed once per detection) and descriptors of the detections of a scale space.
+class Describer {
+ public:
+  Describer(const ScaleSpaceExtrema& e, const FeatureOptions& opt, const Kernels& kern,
+            Scratch* scratch)
+      : e_(e), opt_(opt), kern_(kern), scratch_(*scratch), orientations_(e.detections.size()) {}
+
+  // Keypoints (one per orientation) and raw descriptor histograms (128 per keypoint) of the
+  // detections `order` (sorted by octave and level), one (octave, level) gradient map at a
+  // time; the orientations of `orient_also` (sorted the same way) come from the same maps. A map
+  // is computed only for a level with detections to describe or orient.
+  void Describe(const std::vector<int>& order, const std::vector<int>& orient_also,
+                std::vector<Keypoint>* keypoints, std::vector<float>* hists) {
+    const int S = opt_.octave_resolution;
+    const int threads = std::max(1, opt_.num_threads);
+    keypoints->clear();
+    hists->clear();
+    keypoints->reserve(order.size() * 2);
+    hists->reserve(order.size() * 2 * 128);
     size_t begin = 0, also = 0;
-    for (int o = 0; o < num_built; ++o) {
+    for (int o = 0; o < static_cast<int>(e_.octave_index.size()); ++o) {
       for (int level = 1; level <= S; ++level) {
         auto in_group = [&](int d) {
-          return detections[d].octave == o && detections[d].level == level;
+          return e_.detections[d].octave == o && e_.detections[d].level == level;
         };
         size_t end = begin;
         while (end < order.size() && in_group(order[end])) ++end;
         size_t also_end = also;
         bool need_also = false;
         while (also_end < orient_also.size() && in_group(orient_also[also_end])) {
-          need_also = need_also || ori[orient_also[also_end]].n < 0;
+          need_also = need_also || orientations_[orient_also[also_end]].n < 0;
           ++also_end;
         }
         if (end == begin && !need_also) {
           also = also_end;
           continue;
         }
-        ComputeGradients(pyr[o][level], kern, &grad);
-        const GradientView view = grad.View();
-        const float f = std::ldexp(1.f, octave_index[o]);
-        for (; also < also_end; ++also) orient(orient_also[also], view);
+        ComputeGradients(scratch_.pyr[o][level], kern_, &scratch_.grad);
+        const GradientView view = scratch_.grad.View();
+        const float f = std::ldexp(1.f, e_.octave_index[o]);
+        for (; also < also_end; ++also) Orient(orient_also[also], view);
         // Orientations first (serial, cheap), then descriptors (parallel when asked).
-        const size_t first_kp = keypoints.size();
+        const size_t first_kp = keypoints->size();
         for (size_t i = begin; i < end; ++i) {
           const int d = order[i];
-          orient(d, view);
-          const Detection& det = detections[d];
-          for (int a = 0; a < ori[d].n; ++a) {
+          Orient(d, view);
+          const Detection& det = e_.detections[d];
+          for (int a = 0; a < orientations_[d].n; ++a) {
             Keypoint kp;
             kp.x = det.x * f + 0.5f;
             kp.y = det.y * f + 0.5f;
             kp.scale = det.sigma * f;
-            kp.orientation = ori[d].angles[a];
+            kp.orientation = orientations_[d].angles[a];
             kp.response = det.response;
-            keypoints.push_back(kp);
+            keypoints->push_back(kp);
           }
         }
-        hists.resize(keypoints.size() * 128);
+        hists->resize(keypoints->size() * 128);
         auto describe_range = [&](int64_t i0, int64_t i1) {
           for (int64_t i = i0; i < i1; ++i) {
-            const Keypoint& kp = keypoints[i];
-            kern.descriptor_hist(view, (kp.x - 0.5f) / f, (kp.y - 0.5f) / f, kp.scale / f,
-                                 kp.orientation, hists.data() + i * 128);
+            const Keypoint& kp = (*keypoints)[i];
+            kern_.descriptor_hist(view, (kp.x - 0.5f) / f, (kp.y - 0.5f) / f, kp.scale / f,
+                                  kp.orientation, hists->data() + i * 128);
           }
         };
         if (threads > 1) {
-          ParallelForRange(first_kp, keypoints.size(), 64, describe_range, threads);
+          ParallelForRange(first_kp, keypoints->size(), 64, describe_range, threads);
         } else {
-          describe_range(first_kp, keypoints.size());
+          describe_range(first_kp, keypoints->size());
         }
         begin = end;
       }
     }
-  };
-  // The keypoints a threshold's detections give (their orientations known), after the budget.
-  auto num_keypoints = [&](const std::vector<int>& dets) {
+  }
+
+  // The keypoints the detections give after the budget; their orientations must be known.
+  int64_t NumKeypoints(const std::vector<int>& detections) const {
     int64_t n = 0;
-    for (int d : dets) n += ori[d].n;
+    for (int d : detections) n += orientations_[d].n;
+    return opt_.max_features > 0 ? std::min<int64_t>(n, opt_.max_features) : n;
+  }
+
+ private:
+  struct Orientations {
+    int n = -1;  // < 0: not computed yet
+    float angles[4] = {0.f, 0.f, 0.f, 0.f};
+  };
+
+  void Orient(int d, const GradientView& view) {
+    Orientations& a = orientations_[d];
+    if (a.n >= 0) return;
+    const Detection& det = e_.detections[d];
+    a.n = opt_.upright ? 1
+                       : ComputeOrientations(kern_, view, det.x, det.y, det.sigma,
+                                             opt_.max_orientations, a.angles);
+  }
+
+  const ScaleSpaceExtrema& e_;
+  const FeatureOptions& opt_;
+  const Kernels& kern_;
+  Scratch& scratch_;
+  std::vector<Orientations> orientations_;
+};
+
+}  // namespace
+
+int DefaultNumOctaves(int width, int height, int first_octave) {
+  const double min_side = std::min(width, height) * std::pow(2.0, -first_octave);
+  if (!(min_side >= 1.0)) return 1;
+  return std::max(1, static_cast<int>(std::lround(std::log2(min_side) - 2.0)) - first_octave);
+}
+
+FeatureSet ExtractSift(const BitmapU8& gray, const FeatureOptions& opt) {
+  const Kernels& kern = GetKernels(opt.use_simd, opt.use_avx512);
+  FeatureSet result;
+  result.detector = "sift";
+  result.image_width = gray.width;
+  result.image_height = gray.height;
+  result.descriptors.resize(0, 128);
+  if (gray.width < 4 || gray.height < 4) return result;
+
+  // The peak thresholds ExtractFeatures tries, highest first: the options' one and, for an image
+  // with fewer than min_features keypoints, each half of the one before. The extrema are searched
+  // and refined once, at the lowest: a threshold enters only the candidate test (|DoG| of the
+  // sample >= 0.8 of it) and the contrast test at the end of Refine, so the detections of a
+  // higher threshold are those of the lowest that pass its two tests, in the same order.
+  const int num_thresholds = 1 + (opt.min_features > 0 ? opt.max_peak_threshold_halvings : 0);
+  std::vector<double> thresholds(num_thresholds, opt.peak_threshold);
+  std::vector<float> pre_thresholds(num_thresholds);
+  for (int t = 0; t < num_thresholds; ++t) {
+    if (t > 0) thresholds[t] = thresholds[t - 1] * 0.5;
+    pre_thresholds[t] = static_cast<float>(0.8 * thresholds[t]);
+  }
+  thread_local Scratch scratch;
+  const ScaleSpaceExtrema extrema =
+      DetectExtrema(gray, opt, kern, thresholds.back(), pre_thresholds.back(), &scratch);
+  std::vector<std::vector<int>> kept(num_thresholds);
+  std::vector<char> kept_done(num_thresholds, 0);
+  auto kept_at = [&](int t) -> const std::vector<int>& {
+    if (!kept_done[t]) {
+      kept[t] = KeptAtThreshold(extrema, thresholds[t], pre_thresholds[t], gray.width, gray.height,
+                                opt.max_features);
+      kept_done[t] = 1;
+    }
+    return kept[t];
+  };
+  auto capped = [&](int64_t n) {
     return opt.max_features > 0 ? std::min<int64_t>(n, opt.max_features) : n;
   };
 
   // The first threshold that may reach min_features: a detection gives at most max_ori
   // keypoints, so thresholds whose bound stays below it are passed over without orientations.
+  const int max_ori = opt.upright ? 1 : opt.max_orientations;
   const int last = num_thresholds - 1;
   int chosen = 0;
-  for (; chosen < last; ++chosen) {
-    int64_t bound = static_cast<int64_t>(max_ori) * kept_at(chosen).size();
-    if (opt.max_features > 0) bound = std::min<int64_t>(bound, opt.max_features);
-    if (bound >= opt.min_features) break;
+  while (chosen < last &&
+         capped(static_cast<int64_t>(max_ori) * kept_at(chosen).size()) < opt.min_features) {
+    ++chosen;
   }
+  Describer describer(extrema, opt, kern, &scratch);
+  std::vector<Keypoint> keypoints;
+  std::vector<float> hists;  // 128 per keypoint
   bool done = false;
   if (chosen == last) {
-    describe(kept_at(last), {});
+    describer.Describe(kept_at(last), {}, &keypoints, &hists);
     done = true;
-  } else if (static_cast<int64_t>(opt.max_features > 0
-                                      ? std::min<size_t>(kept_at(chosen).size(), opt.max_features)
-                                      : kept_at(chosen).size()) >= opt.min_features) {
+  } else if (capped(static_cast<int64_t>(kept_at(chosen).size())) >= opt.min_features) {
     // Enough detections at one orientation each: most likely this threshold is the one, so it is
     // described at once (one pass, as without min_features).
-    describe(kept_at(chosen), {});
-    done = num_keypoints(kept_at(chosen)) >= opt.min_features;
+    describer.Describe(kept_at(chosen), {}, &keypoints, &hists);
+    done = describer.NumKeypoints(kept_at(chosen)) >= opt.min_features;
   }
   if (!done) {
     // The orientations of every detection the remaining thresholds keep, from one pass over the
     // gradient maps, decide the threshold; a second pass describes its keypoints only.
-    std::vector<char> mark(detections.size(), 0);
+    std::vector<char> mark(extrema.detections.size(), 0);
     for (int t = chosen; t <= last; ++t) {
       for (int d : kept_at(t)) mark[d] = 1;
     }
     std::vector<int> to_orient;
-    for (size_t d = 0; d < detections.size(); ++d) {
+    for (size_t d = 0; d < mark.size(); ++d) {
       if (mark[d]) to_orient.push_back(static_cast<int>(d));
     }
-    std::stable_sort(to_orient.begin(), to_orient.end(), by_level);
-    describe({}, to_orient);
-    while (chosen < last && num_keypoints(kept_at(chosen)) < opt.min_features) ++chosen;
-    describe(kept_at(chosen), {});
+    std::stable_sort(to_orient.begin(), to_orient.end(), [&](int a, int b) {
+      return ByLevel(extrema.detections[a], extrema.detections[b]);
+    });
+    describer.Describe({}, to_orient, &keypoints, &hists);
+    while (chosen < last && describer.NumKeypoints(kept_at(chosen)) < opt.min_features) ++chosen;
+    describer.Describe(kept_at(chosen), {}, &keypoints, &hists);
   }
 
   result.keypoints = std::move(keypoints);
