@@ -307,7 +307,13 @@ class SparseStage : public Stage {
         .Add("refine_intrinsics", &options_.camera.refine_intrinsics,
              "Refine known intrinsics too (estimated ones always are)")
         .Add("refine_principal_point", &options_.camera.refine_principal_point,
-             "Also refine the principal point when refining intrinsics")
+             "Also refine the principal point when refining intrinsics (in every global BA)")
+        .Add("principal_point_if_determined", &options_.camera.principal_point_if_determined,
+             "Estimated intrinsics: refine the principal point in one last BA of each model, kept "
+             "where its standard deviation is at most principal_point_max_std_deg")
+        .Add("principal_point_max_std_deg", &options_.camera.principal_point_max_std_deg,
+             "Largest standard deviation of a kept principal point, as an angle at the focal "
+             "length")
         .Add("use_exif", &options_.camera.use_exif,
              "Without known intrinsics: EXIF focal lengths as priors, cameras grouped by make, "
              "model, size and focal length")

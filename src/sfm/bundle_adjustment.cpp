@@ -486,6 +486,54 @@ class BundleAdjuster {
       return;
     }
     CopyResultToModel();
+    if (options_.compute_intrinsics_std) {
+      Timer timer;
+      ComputeIntrinsicsStd();
+      summary_.seconds_covariance = timer.ElapsedSeconds();
+    }
+  }
+
+  // Standard deviations of the refined intrinsics: the covariance of the solution at the
+  // optimum, scaled by the estimated variance of a residual (the final cost over the degrees of
+  // freedom), as Ceres' Covariance assumes unit-variance residuals.
+  void ComputeIntrinsicsStd() {
+    std::vector<std::pair<const double*, const double*>> blocks;
+    std::vector<const CameraEntry*> refined;
+    for (const CameraEntry& c : cameras_) {
+      const double* params = CameraData(c);
+      if (!c.refined || !problem_.HasParameterBlock(params) ||
+          problem_.IsParameterBlockConstant(params)) {
+        continue;
+      }
+      blocks.emplace_back(params, params);
+      refined.push_back(&c);
+    }
+    if (blocks.empty()) return;
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.num_threads = ResolveNumThreads(options_.num_threads);
+    ceres::Covariance covariance(co);
+    if (!covariance.Compute(blocks, &problem_)) {
+      LogDebug("bundle adjustment: the intrinsics' covariance is rank deficient");
+      return;
+    }
+    std::vector<double*> parameter_blocks;
+    problem_.GetParameterBlocks(&parameter_blocks);
+    double num_parameters = 0;
+    for (double* b : parameter_blocks) {
+      if (!problem_.IsParameterBlockConstant(b))
+        num_parameters += problem_.ParameterBlockTangentSize(b);
+    }
+    const double dof = static_cast<double>(problem_.NumResiduals()) - num_parameters;
+    const double variance = dof > 0 ? 2.0 * summary_.final_cost / dof : 0.0;
+    for (const CameraEntry* c : refined) {
+      const size_t n = c->camera->params.size();
+      std::vector<double> cov(n * n, 0.0);
+      if (!covariance.GetCovarianceBlock(CameraData(*c), CameraData(*c), cov.data())) continue;
+      std::vector<double> sd(n);
+      for (size_t i = 0; i < n; ++i) sd[i] = std::sqrt(std::max(0.0, cov[i * n + i] * variance));
+      summary_.intrinsics_std[c->camera->camera_id] = sd;
+    }
   }
 
   void CopyResultToModel() {

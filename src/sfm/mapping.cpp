@@ -4,11 +4,13 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <set>
 #include <tuple>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "mvr/core/camera_models.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/timer.h"
@@ -35,6 +37,8 @@ void CameraOptions::Check() const {
       MVR_CHECK_OPTION(std::isfinite(p), "camera.params", "parameters must be finite");
     }
   }
+  MVR_CHECK_OPTION(principal_point_max_std_deg > 0 && principal_point_max_std_deg < 90,
+                   "sparse.principal_point_max_std_deg", "must be in (0, 90)");
 }
 
 const char* MapperTypeName(MapperType type) {
@@ -321,6 +325,88 @@ GlobalModelChoice ChooseGlobalModel(const std::vector<Reconstruction>& global,
                                ng, agree, eg, ei)};
 }
 
+namespace {
+
+// CameraOptions::principal_point_if_determined on one finished model: a trial adjustment of a
+// copy that also refines the principal points, with their covariance; the copy replaces the model
+// only when every refined principal point is determined.
+PrincipalPointRefinement RefinePrincipalPointIfDetermined(const CameraOptions& camera,
+                                                          BundleAdjustmentOptions ba,
+                                                          int min_track_length,
+                                                          Reconstruction* model) {
+  PrincipalPointRefinement r;
+  const std::vector<image_t> reg = model->RegImageIds();
+  if (reg.size() < 3) {
+    r.reason = "fewer than 3 registered views";
+    return r;
+  }
+  r.tried = true;
+  Reconstruction trial = *model;
+  ba.refine_focal_length = ba.refine_principal_point = ba.refine_extra_params = true;
+  ba.compute_intrinsics_std = true;
+  BundleAdjustmentConfig config;
+  config.images.insert(reg.begin(), reg.end());
+  // Gauge: the view with the most points held, the scale by its distance to another view.
+  image_t fixed = reg[0];
+  for (image_t id : reg) {
+    if (trial.GetImage(id).NumPoints3D() > trial.GetImage(fixed).NumPoints3D()) fixed = id;
+  }
+  config.constant_poses.insert(fixed);
+  config.scale_reference_image = fixed;
+  config.scale_fixed_image = reg[0] == fixed ? reg[1] : reg[0];
+  const BundleAdjustmentSummary s = RunFinalBundleAdjustment(ba, config, min_track_length, &trial);
+  r.seconds = s.seconds;
+  r.seconds_covariance = s.seconds_covariance;
+  if (!s.success) {
+    r.reason = "the adjustment failed: " + s.message;
+    return r;
+  }
+  std::set<camera_t> used;
+  for (image_t id : reg) used.insert(trial.GetImage(id).camera_id);
+  bool determined = true;
+  for (camera_t id : used) {
+    PrincipalPointRefinement::CameraEntry e;
+    e.camera_id = id;
+    const Camera& before = model->GetCamera(id);
+    const Camera& after = trial.GetCamera(id);
+    e.cx_before = before.PrincipalPointX();
+    e.cy_before = before.PrincipalPointY();
+    e.cx = after.PrincipalPointX();
+    e.cy = after.PrincipalPointY();
+    const auto it = s.intrinsics_std.find(id);
+    if (it != s.intrinsics_std.end()) {
+      VisitCameraModel(after.model_id, [&](auto m) {
+        using M = decltype(m);
+        e.std_cx = it->second[M::kCx];
+        e.std_cy = it->second[M::kCy];
+      });
+    }
+    const double max_std_px =
+        std::tan(camera.principal_point_max_std_deg * M_PI / 180.0) * after.MeanFocalLength();
+    determined = determined && e.std_cx >= 0 && e.std_cy >= 0 && e.std_cx <= max_std_px &&
+                 e.std_cy <= max_std_px;
+    r.cameras.push_back(e);
+  }
+  r.kept = determined;
+  r.reason = determined ? "every principal point determined"
+                        : fmt::format(
+                              "a principal point is not determined (standard deviation "
+                              "above {} deg at the focal length, or unknown): kept as it "
+                              "was",
+                              camera.principal_point_max_std_deg);
+  for (const auto& e : r.cameras) {
+    LogInfo(
+        "mapping: camera {} principal point ({:.2f}, {:.2f}) -> ({:.2f}, {:.2f}), std ({:.3f}, "
+        "{:.3f}) px: {} ({:.2f} s, covariance {:.2f} s)",
+        e.camera_id, e.cx_before, e.cy_before, e.cx, e.cy, e.std_cx, e.std_cy,
+        r.kept ? "kept" : "not kept", r.seconds, r.seconds_covariance);
+  }
+  if (r.kept) *model = std::move(trial);
+  return r;
+}
+
+}  // namespace
+
 MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>& features,
                          const MappingOptions& options) {
   options.Check();
@@ -390,13 +476,22 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
     }
   }
   result.models = std::move(mapped.models);
+  std::vector<PrincipalPointRefinement> principal_points(result.models.size());
+  if (options.camera.params.empty() && !options.camera.refine_principal_point &&
+      options.camera.principal_point_if_determined) {
+    for (size_t k = 0; k < result.models.size(); ++k) {
+      principal_points[k] = RefinePrincipalPointIfDetermined(
+          options.camera, m.final_ba, m.final_ba_min_track_length, &result.models[k]);
+    }
+  }
   summary.mapper = std::move(mapped.report);
   summary.messages = summary.mapper.messages;
   summary.num_images = input.NumImages();
   std::vector<char> registered(input.NumImages() + 1, 0);
-  for (const Reconstruction& model : result.models) {
-    for (image_t id : model.RegImageIds()) registered[id] = 1;
-    summary.models.push_back(SummarizeModel(model));
+  for (size_t k = 0; k < result.models.size(); ++k) {
+    for (image_t id : result.models[k].RegImageIds()) registered[id] = 1;
+    summary.models.push_back(SummarizeModel(result.models[k]));
+    summary.models.back().principal_point = principal_points[k];
   }
   for (const auto& [id, image] : input.Images()) {
     if (!registered[id]) summary.unregistered.push_back(image.name);
@@ -536,7 +631,19 @@ std::string MappingSummary::ToJson() const {
                       {"height", c.height},
                       {"params", c.params}});
     }
+    nlohmann::json pp = {{"tried", m.principal_point.tried},
+                         {"kept", m.principal_point.kept},
+                         {"reason", m.principal_point.reason},
+                         {"seconds", m.principal_point.seconds},
+                         {"seconds_covariance", m.principal_point.seconds_covariance}};
+    for (const auto& e : m.principal_point.cameras) {
+      pp["cameras"].push_back({{"camera_id", e.camera_id},
+                               {"before", {e.cx_before, e.cy_before}},
+                               {"refined", {e.cx, e.cy}},
+                               {"std_px", {e.std_cx, e.std_cy}}});
+    }
     models_json.push_back({{"num_registered", m.num_registered},
+                           {"principal_point", pp},
                            {"registered", m.registered},
                            {"num_points", m.num_points},
                            {"num_observations", m.num_observations},

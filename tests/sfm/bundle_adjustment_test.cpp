@@ -347,6 +347,58 @@ TEST(BundleAdjustment, RefinesOnlyTheRequestedIntrinsics) {
   }
 }
 
+// The covariance's standard deviations must describe how the refined intrinsics actually vary
+// with the noise: compared with their spread over many noise draws of one scene.
+TEST(BundleAdjustment, IntrinsicsStdMatchesTheSpreadOverNoiseDraws) {
+  RandomModelOptions ro;
+  ro.num_images = 12;
+  ro.num_points3D = 200;
+  ro.random_seed = 5;
+  const Reconstruction gt = SynthesizeRandomModel(ro);
+  const double noise = 0.5;
+  const int draws = 30;
+  std::vector<std::vector<double>> values(3), stds(3);  // f, cx, cy
+  for (int d = 0; d < draws; ++d) {
+    Reconstruction rec = gt;
+    Rng rng(1000 + d);
+    for (image_t id : rec.RegImageIds()) {
+      for (Point2D& pt : rec.GetImage(id).points2D)
+        pt.xy += noise * Eigen::Vector2d(rng.Normal(), rng.Normal());
+    }
+    BundleAdjustmentOptions o;
+    o.refine_focal_length = o.refine_principal_point = true;
+    o.max_num_iterations = 100;
+    o.function_tolerance = 1e-12;
+    o.compute_intrinsics_std = true;
+    o.num_threads = 1;
+    const BundleAdjustmentSummary s = RunBundleAdjustment(o, GlobalConfig(rec), &rec);
+    ASSERT_TRUE(s.success) << s.message;
+    ASSERT_EQ(s.intrinsics_std.count(1), 1u);
+    const std::vector<double>& sd = s.intrinsics_std.at(1);
+    ASSERT_EQ(sd.size(), 4u);  // SIMPLE_RADIAL: f, cx, cy, k
+    EXPECT_EQ(sd[3], 0.0);     // held
+    const std::vector<double>& params = rec.GetCamera(1).params;
+    for (int k = 0; k < 3; ++k) {
+      values[k].push_back(params[k]);
+      stds[k].push_back(sd[k]);
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    double mean = 0, var = 0, reported = 0;
+    for (double v : values[k]) mean += v / draws;
+    for (double v : values[k]) var += (v - mean) * (v - mean) / (draws - 1);
+    for (double v : stds[k]) reported += v / draws;
+    ASSERT_GT(reported, 0.0);
+    // 30 draws estimate a standard deviation within about 13 % (one sigma).
+    EXPECT_NEAR(std::sqrt(var) / reported, 1.0, 0.4) << "parameter " << k;
+  }
+  // Not asked for: not computed.
+  Reconstruction rec = gt;
+  BundleAdjustmentOptions o;
+  o.refine_focal_length = true;
+  EXPECT_TRUE(RunBundleAdjustment(o, GlobalConfig(rec), &rec).intrinsics_std.empty());
+}
+
 TEST(BundleAdjustment, LocalAdjustmentHoldsTheOtherPoses) {
   Problem p = MakeProblem(4, 0.5, 0.5, 0.02);
   BundleAdjustmentConfig c;

@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include "mvr/core/random.h"
 #include "mvr/eval/pose_metrics.h"
 #include "mvr/sfm/mapping.h"
+#include "mvr/synth/random_model.h"
 #include "sfm_test_scenes.h"
 
 namespace mvr {
@@ -126,6 +128,123 @@ TEST(Mapper, EstimatesUnknownIntrinsics) {
   EXPECT_NEAR(camera.MeanFocalLength() / 500.0, 1.0, 0.01);
   EXPECT_LT(CompareModels(gt, model).rotation_error_deg.median, 0.1);
   ExpectFinite(model);
+}
+
+// The ground truth with its camera's principal point moved and every observation projected anew.
+Reconstruction WithPrincipalPoint(Reconstruction gt, double cx, double cy) {
+  gt.GetCamera(1).SetPrincipalPoint(cx, cy);
+  const Camera& camera = gt.GetCamera(1);
+  for (const auto& [pid, point] : gt.Points3D()) {
+    for (const TrackElement& el : point.track) {
+      Image& image = gt.GetImage(el.image_id);
+      image.points2D[el.point2D_idx].xy = camera.ImgFromCam(image.cam_from_world * point.xyz);
+    }
+  }
+  return gt;
+}
+
+TEST(Mapper, AnOffCentrePrincipalPointIsRefinedWhereTheViewsDetermineIt) {
+  // Cameras around a cloud of points at very different heights, so that they look at it from
+  // many tilts; the true principal point is 9 and 7 px off the centre, where estimates start.
+  RandomModelOptions ro;
+  ro.num_images = 16;
+  ro.num_points3D = 800;
+  ro.ring_height_jitter = 3.0;
+  ro.random_seed = 2;
+  const Reconstruction gt = WithPrincipalPoint(SynthesizeRandomModel(ro), 329, 233);
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
+  MappingOptions o;
+  o.num_threads = 2;
+  const MappingResult on = RunMapping(input.matches, input.features, o);
+  ASSERT_TRUE(on.summary.success) << on.summary.Brief();
+  ASSERT_EQ(on.models[0].NumRegImages(), 16u);
+  const PrincipalPointRefinement& r = on.summary.models[0].principal_point;
+  ASSERT_TRUE(r.tried);
+  ASSERT_EQ(r.cameras.size(), 1u);
+  EXPECT_TRUE(r.kept) << r.reason << ": (" << r.cameras[0].cx << ", " << r.cameras[0].cy
+                      << "), std " << r.cameras[0].std_cx << ", " << r.cameras[0].std_cy;
+  EXPECT_GT(r.cameras[0].std_cx, 0.0);
+  const Camera& camera = on.models[0].Cameras().begin()->second;
+  EXPECT_NEAR(camera.PrincipalPointX(), 329, 1.5);
+  EXPECT_NEAR(camera.PrincipalPointY(), 233, 1.5);
+  o.camera.principal_point_if_determined = false;
+  const MappingResult off = RunMapping(input.matches, input.features, o);
+  ASSERT_TRUE(off.summary.success);
+  EXPECT_FALSE(off.summary.models[0].principal_point.tried);
+  EXPECT_EQ(off.models[0].Cameras().begin()->second.PrincipalPointX(), 320);
+  const double err_on = CompareModels(gt, on.models[0]).rotation_error_deg.median;
+  const double err_off = CompareModels(gt, off.models[0]).rotation_error_deg.median;
+  EXPECT_LT(err_on, 0.5 * err_off) << err_on << " against " << err_off;
+}
+
+TEST(Mapper, APrincipalPointTheRingCannotResolveVerticallyStaysPut) {
+  // A horizontal ring (heights within +-0.5 at radius 5): every camera turns about the vertical
+  // axis, so a vertical shift of the principal point is nearly a common tilt of all of them.
+  const Reconstruction gt =
+      WithPrincipalPoint(test::MakeOrbitGroundTruth(16, 4000, 500, 640, 480, 4), 329, 233);
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, {});
+  MappingOptions o;
+  o.num_threads = 2;
+  const MappingResult result = RunMapping(input.matches, input.features, o);
+  ASSERT_TRUE(result.summary.success) << result.summary.Brief();
+  const PrincipalPointRefinement& r = result.summary.models[0].principal_point;
+  ASSERT_TRUE(r.tried);
+  ASSERT_EQ(r.cameras.size(), 1u);
+  EXPECT_FALSE(r.kept) << r.reason;
+  // The horizontal position is resolved, the vertical one is not: far more uncertain.
+  EXPECT_GT(r.cameras[0].std_cy, 3 * r.cameras[0].std_cx);
+  EXPECT_EQ(result.models[0].Cameras().begin()->second.PrincipalPointY(), 240);
+}
+
+TEST(Mapper, APrincipalPointThatTheViewsCannotTellFromARotationStaysPut) {
+  // Every camera looks the same way (a sideways walk along a wall of points): a shift of the
+  // principal point is the same as one rotation of all cameras, so no model can resolve it.
+  Reconstruction gt;
+  gt.AddCamera(Camera::Create(1, CameraModelId::kSimpleRadial, 500, 640, 480));
+  for (int i = 0; i < 12; ++i) {
+    Image image;
+    image.image_id = i + 1;
+    image.camera_id = 1;
+    image.name = "walk" + std::to_string(i) + ".png";
+    image.cam_from_world =
+        Rigid3d(Eigen::Quaterniond::Identity(), -Eigen::Vector3d(0.4 * i - 2.2, 0, 0));
+    image.registered = true;
+    gt.AddImage(image);
+  }
+  Rng rng(3);
+  for (int p = 0; p < 1500; ++p) {
+    const Eigen::Vector3d X(rng.Uniform(-8, 8), rng.Uniform(-3, 3), rng.Uniform(6, 12));
+    Track track;
+    std::vector<Eigen::Vector2d> obs;
+    for (const auto& [id, image] : gt.Images()) {
+      const Eigen::Vector2d xy = gt.GetCamera(1).ImgFromCam(image.cam_from_world * X);
+      if (xy.x() < 0 || xy.y() < 0 || xy.x() >= 640 || xy.y() >= 480) continue;
+      track.push_back({id, kInvalidPoint2DIdx});
+      obs.push_back(xy);
+    }
+    if (track.size() < 2) continue;
+    for (size_t k = 0; k < track.size(); ++k) {
+      Image& image = gt.GetImage(track[k].image_id);
+      track[k].point2D_idx = static_cast<point2D_t>(image.points2D.size());
+      Point2D pt;
+      pt.xy = obs[k];
+      image.points2D.push_back(pt);
+    }
+    gt.AddPoint3D(X, std::move(track));
+  }
+  const test::SyntheticSfmInput input = test::MakeSfmInput(WithPrincipalPoint(gt, 329, 233), {});
+  MappingOptions o;
+  o.num_threads = 2;
+  const MappingResult result = RunMapping(input.matches, input.features, o);
+  ASSERT_TRUE(result.summary.success) << result.summary.Brief();
+  const PrincipalPointRefinement& r = result.summary.models[0].principal_point;
+  ASSERT_TRUE(r.tried);
+  ASSERT_EQ(r.cameras.size(), 1u);
+  EXPECT_FALSE(r.kept) << r.reason << ": std " << r.cameras[0].std_cx << ", "
+                       << r.cameras[0].std_cy;
+  const Camera& camera = result.models[0].Cameras().begin()->second;
+  EXPECT_EQ(camera.PrincipalPointX(), 320);
+  EXPECT_EQ(camera.PrincipalPointY(), 240);
 }
 
 TEST(Mapper, NoPairsIsAClearFailure) {

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
@@ -44,6 +45,10 @@ struct BundleAdjustmentOptions {
   // A second thread only from this many residuals on (and so on): Ceres' threading costs more
   // than it gains on smaller problems (README, "Design measurements").
   int64_t min_residuals_per_thread = 400000;
+  // After a successful solve: the standard deviations of the refined intrinsics, from the
+  // covariance of the solution (Ceres' Covariance, the inverse of J^T J at the optimum, scaled by
+  // the residuals' variance per degree of freedom). Costs a sparse QR of the whole Jacobian.
+  bool compute_intrinsics_std = false;
   void Check() const;
 };
 
@@ -80,6 +85,12 @@ struct BundleAdjustmentSummary {
   size_t num_constant_images = 0;
   size_t num_points = 0;
   std::string linear_solver;
+  // compute_intrinsics_std: per refined camera, one standard deviation per parameter (COLMAP's
+  // order; 0 for the parameters held), in the parameters' units. A camera is missing when its
+  // covariance could not be computed (a rank-deficient problem: the parameters are not
+  // determined).
+  std::map<camera_t, std::vector<double>> intrinsics_std;
+  double seconds_covariance = 0.0;  // of `seconds`
   double SecondsPerIteration() const { return num_iterations > 0 ? seconds / num_iterations : 0.0; }
   // RMS reprojection error before and after, pixels (from the costs; meaningful for kTrivial).
   double InitialRms() const;

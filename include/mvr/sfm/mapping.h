@@ -26,6 +26,16 @@ struct CameraOptions {
   // Refine the given intrinsics too (focal length and distortion); estimated ones always are.
   bool refine_intrinsics = false;
   bool refine_principal_point = false;  // also refine the principal point when refining
+  // Estimated intrinsics (no params) with refine_principal_point off: one more final bundle
+  // adjustment of each finished model that also refines the principal points, kept only if every
+  // principal point is determined by the model: its standard deviation in both axes (from the
+  // covariance of the solution), as the angle it subtends at the focal length, at most
+  // principal_point_max_std_deg. That angle is the rotation error a principal point off by one
+  // standard deviation causes. A model whose views all look the same way (a pure translation)
+  // cannot tell a shift of the principal point from a rotation of every camera, and keeps the
+  // image centre; so does any model where the shift is not resolved this well.
+  bool principal_point_if_determined = true;
+  double principal_point_max_std_deg = 0.1;
   // Without params: per image name, a focal-length prior in pixels (from EXIF) and a camera
   // group (make, model, focal length): images of one size and one group share a camera, whose
   // focal length starts at the prior instead of the guess. The sparse stage's controller fills
@@ -59,6 +69,22 @@ struct MappingOptions {
   void Check() const;
 };
 
+// What the principal-point adjustment (CameraOptions::principal_point_if_determined) did to one
+// model.
+struct PrincipalPointRefinement {
+  bool tried = false;
+  bool kept = false;
+  std::string reason;
+  struct CameraEntry {
+    camera_t camera_id = kInvalidCameraId;
+    double cx_before = 0, cy_before = 0, cx = 0, cy = 0;  // pixels
+    double std_cx = -1, std_cy = -1;                      // -1: not determined (rank deficient)
+  };
+  std::vector<CameraEntry> cameras;
+  double seconds = 0;  // the trial adjustment, its covariance included
+  double seconds_covariance = 0;
+};
+
 struct MappingModelSummary {
   size_t num_registered = 0;
   std::vector<std::string> registered;  // image names
@@ -67,6 +93,7 @@ struct MappingModelSummary {
   double mean_track_length = 0;
   double mean_reprojection_error = 0;  // pixels
   std::vector<Camera> cameras;         // the refined intrinsics
+  PrincipalPointRefinement principal_point;
 };
 
 // Scores against the true cameras when the input has them (rendered scenes); filled by the
