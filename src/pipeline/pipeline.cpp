@@ -135,6 +135,7 @@ PlannedStage Decide(const Stage& stage, const Workspace& ws, const PipelineOptio
       p.damaged = true;
     } else {
       p.action = StageAction::kKept;
+      p.result = st.result;
       p.reason = !options.only.empty() ? "not in --only" : "before --from " + options.from;
       // Its output stays as it was made: the stages after it depend on that, not on the options
       // of this run.
@@ -152,6 +153,7 @@ PlannedStage Decide(const Stage& stage, const Workspace& ws, const PipelineOptio
     p.damaged = true;
   } else if (stamp == p.key) {
     p.action = StageAction::kCached;
+    p.result = st.result;
     p.reason = "up to date";
   } else {
     p.action = StageAction::kRun;
@@ -290,7 +292,7 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
       LogInfo("stage {}: {} ({})", p.name, StageActionName(p.action), p.reason);
       // Outputs taken as they are: report what the run that made them reported.
       if (p.action == StageAction::kCached || p.action == StageAction::kKept) {
-        report.result = ReadStageStampFile(stage->OutputDir(ws)).result;
+        report.result = p.result;
       }
     }
     reports.push_back(report);

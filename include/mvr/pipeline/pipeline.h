@@ -53,6 +53,8 @@ struct PlannedStage {
   // Its stamp or a recorded output is missing, truncated or changed (the reason says which): it
   // runs again, with a warning.
   bool damaged = false;
+  // kCached and kKept: what the run that made the outputs reported (from its stamp).
+  StageResult result;
 };
 
 class Pipeline {
