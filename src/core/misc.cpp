@@ -36,6 +36,19 @@ void Rng::SampleIndices(int n, int k, std::vector<int>* out) {
   out->assign(all.begin(), all.begin() + k);
 }
 
+std::vector<int> SortedSample(int n, int max_count, uint64_t seed) {
+  MVR_CHECK(n >= 0 && max_count >= 0);
+  std::vector<int> out;
+  if (n <= max_count) {
+    out.resize(n);
+    std::iota(out.begin(), out.end(), 0);
+    return out;
+  }
+  Rng(seed).SampleIndices(n, max_count, &out);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 size_t PeakMemoryBytes() {
   // VmHWM (resettable through clear_refs) where /proc is available, else getrusage's lifetime peak.
   std::ifstream status("/proc/self/status");

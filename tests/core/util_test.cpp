@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -58,6 +59,24 @@ TEST(Rng, SameSeedSameSequence) {
   std::vector<int> all;
   a.SampleIndices(5, 5, &all);
   EXPECT_EQ(std::set<int>(all.begin(), all.end()), (std::set<int>{0, 1, 2, 3, 4}));
+}
+
+TEST(SortedSample, BoundedDistinctAscendingAndSeeded) {
+  EXPECT_EQ(SortedSample(4, 10, 1), (std::vector<int>{0, 1, 2, 3}));
+  EXPECT_TRUE(SortedSample(0, 10, 1).empty());
+  EXPECT_TRUE(SortedSample(10, 0, 1).empty());
+  for (const int n : {201, 6000}) {
+    const std::vector<int> s = SortedSample(n, 200, 7);
+    ASSERT_EQ(s.size(), 200u);
+    EXPECT_TRUE(std::is_sorted(s.begin(), s.end()));
+    EXPECT_EQ(std::set<int>(s.begin(), s.end()).size(), 200u);
+    EXPECT_GE(s.front(), 0);
+    EXPECT_LT(s.back(), n);
+    EXPECT_EQ(SortedSample(n, 200, 7), s);
+    EXPECT_NE(SortedSample(n, 200, 8), s);
+  }
+  // Spread over the whole range, not its start: the sample of 6,000 reaches past 5,000.
+  EXPECT_GT(SortedSample(6000, 200, 7).back(), 5000);
 }
 
 TEST(Hasher, DistinguishesFieldBoundaries) {

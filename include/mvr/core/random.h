@@ -30,4 +30,9 @@ class Rng {
   std::mt19937_64 engine_;
 };
 
+// At most max_count of the indices [0, n), distinct and ascending: all of them when
+// n <= max_count, else a uniform sample drawn with `seed` (the same for the same arguments).
+// Pictures draw such a subset of many keypoints or matches to stay readable.
+std::vector<int> SortedSample(int n, int max_count, uint64_t seed);
+
 }  // namespace mvr

@@ -3,6 +3,7 @@
 // pipeline/features_controller.h; COLMAP's text feature format is io/colmap_features.h.)
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -12,8 +13,11 @@
 
 namespace mvr {
 
-// The image (grey or RGB) as RGB with every keypoint drawn: a circle of radius 3 * scale and a
-// line from the centre along the orientation.
-BitmapU8 DrawKeypoints(const BitmapU8& image, const std::vector<Keypoint>& keypoints);
+// The image (grey or RGB) as RGB with a seeded sample of at most max_drawn keypoints drawn (all
+// of them when there are fewer; SortedSample): a small circle growing with the scale and a line
+// from the centre along the orientation, a few thousand of them would cover the image.
+constexpr int kDefaultMaxDrawnKeypoints = 300;
+BitmapU8 DrawKeypoints(const BitmapU8& image, const std::vector<Keypoint>& keypoints,
+                       int max_drawn = kDefaultMaxDrawnKeypoints, uint64_t seed = 0);
 
 }  // namespace mvr
