@@ -224,8 +224,9 @@ void ReadBitmapSize(const std::string& path, int* width, int* height) {
   *height = img.height;
 }
 
-void WriteBitmap(const std::string& path, const BitmapU8& image) {
+std::string EncodeBitmap(const BitmapU8& image, const std::string& extension, int jpeg_quality) {
   MVR_CHECK(image.channels == 1 || image.channels == 3 || image.channels == 4);
+  MVR_CHECK(jpeg_quality >= 0 && jpeg_quality <= 100);
   const int type = CV_8UC(image.channels);
   cv::Mat m(image.height, image.width, type, const_cast<uint8_t*>(image.data.data()));
   cv::Mat bgr;
@@ -237,10 +238,35 @@ void WriteBitmap(const std::string& path, const BitmapU8& image) {
     bgr = m;
   }
   std::vector<uchar> buf;
-  if (!cv::imencode(EncodeExt(path), bgr, buf)) throw Error(path + ": cannot encode image");
-  WriteFileAtomic(path, [&](std::ostream& out) {
-    out.write(reinterpret_cast<const char*>(buf.data()), buf.size());
-  });
+  const std::string ext = EncodeExt("x" + extension);
+  std::vector<int> params;
+  if (ext == ".jpg" || ext == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, jpeg_quality};
+  if (!cv::imencode(ext, bgr, buf, params)) {
+    throw Error("cannot encode an image as " + extension);
+  }
+  return std::string(reinterpret_cast<const char*>(buf.data()), buf.size());
+}
+
+BitmapU8 ResizeBitmap(const BitmapU8& image, int width, int height) {
+  MVR_CHECK(width > 0 && height > 0 && !image.empty());
+  if (width == image.width && height == image.height) return image;
+  cv::Mat m(image.height, image.width, CV_8UC(image.channels),
+            const_cast<uint8_t*>(image.data.data()));
+  BitmapU8 out(width, height, image.channels);
+  cv::Mat dst(height, width, CV_8UC(image.channels), out.data.data());
+  const bool smaller = width < image.width && height < image.height;
+  cv::resize(m, dst, dst.size(), 0, 0, smaller ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return out;
+}
+
+void WriteBitmap(const std::string& path, const BitmapU8& image) {
+  std::string bytes;
+  try {
+    bytes = EncodeBitmap(image, EncodeExt(path));
+  } catch (const Error&) {
+    throw Error(path + ": cannot encode image");
+  }
+  WriteFileAtomic(path, [&](std::ostream& out) { out.write(bytes.data(), bytes.size()); });
 }
 
 void WriteBitmap16(const std::string& path, const Bitmap<uint16_t>& image) {

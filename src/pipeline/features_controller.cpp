@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
@@ -63,7 +64,14 @@ FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
           }
           if (r.name == options.debug_image) {
             const BitmapU8 rgb = ReadBitmap(images_dir + "/" + r.name, 3, options.max_image_pixels);
-            WriteBitmap(ws.FeatureDebugPath(r.name), DrawKeypoints(rgb, f.keypoints));
+            const std::string picture = ws.FeatureDebugPath(r.name);
+            WriteBitmap(picture, DrawKeypoints(rgb, f.keypoints, kDefaultMaxDrawnKeypoints));
+            const nlohmann::json info = {
+                {"image", r.name},
+                {"keypoints", f.keypoints.size()},
+                {"drawn_keypoints",
+                 std::min<size_t>(f.keypoints.size(), kDefaultMaxDrawnKeypoints)}};
+            WriteStringAtomic(Workspace::DebugPictureInfoPath(picture), info.dump(2) + "\n");
           }
           r.success = true;
         } catch (const WriteError& e) {

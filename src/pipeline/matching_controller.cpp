@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <filesystem>
 
+#include <nlohmann/json.hpp>
+
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/parallel.h"
@@ -52,9 +54,18 @@ void WriteDebugPictures(const Workspace& ws, const MatchWorkspaceOptions& option
       const BitmapU8 img1 = ReadBitmap((images / n1).string());
       const BitmapU8 img2 = ReadBitmap((images / n2).string());
       const std::string path = ws.MatchDebugPath(n1, n2);
-      WriteBitmap(path, DrawMatches(img1, img2, features[p.image_id1 - 1].keypoints,
-                                    features[p.image_id2 - 1].keypoints, it->raw_matches,
-                                    it->geometry.inlier_matches));
+      const MatchPicture picture = DrawMatches(img1, img2, features[p.image_id1 - 1].keypoints,
+                                               features[p.image_id2 - 1].keypoints, it->raw_matches,
+                                               it->geometry.inlier_matches);
+      WriteBitmap(path, picture.image);
+      const nlohmann::json info = {{"image1", n1},
+                                   {"image2", n2},
+                                   {"config", TwoViewConfigName(it->geometry.config)},
+                                   {"inliers", picture.num_inliers},
+                                   {"outliers", picture.num_outliers},
+                                   {"drawn_inliers", picture.drawn_inliers},
+                                   {"drawn_outliers", picture.drawn_outliers}};
+      WriteStringAtomic(Workspace::DebugPictureInfoPath(path), info.dump(2) + "\n");
       LogInfo("debug picture of {} {}: {} ({} inliers of {} matches, {})", n1, n2, path,
               it->geometry.inlier_matches.size(), it->geometry.num_raw_matches,
               TwoViewConfigName(it->geometry.config));

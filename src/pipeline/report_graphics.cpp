@@ -4,9 +4,46 @@
 
 #include <fmt/format.h>
 
+#include "mvr/io/bitmap_io.h"
 #include "mvr/pipeline/report.h"
 
 namespace mvr {
+
+std::string Base64Encode(const std::string& bytes) {
+  static const char kAlphabet[] =
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    const size_t n = std::min<size_t>(3, bytes.size() - i);
+    uint32_t v = 0;
+    for (size_t k = 0; k < 3; ++k) {
+      v = v << 8 | (k < n ? static_cast<uint8_t>(bytes[i + k]) : 0u);
+    }
+    for (size_t k = 0; k < 4; ++k) {
+      out += k <= n ? kAlphabet[(v >> (18 - 6 * k)) & 63] : '=';
+    }
+  }
+  return out;
+}
+
+std::string ImageDataUri(const BitmapU8& image, int max_width, int* width, int* height) {
+  MVR_CHECK(max_width > 0 && !image.empty());
+  BitmapU8 scaled;
+  const BitmapU8* shown = &image;
+  if (image.width > max_width) {
+    const int h = std::max(1, static_cast<int>(std::lround(static_cast<double>(image.height) *
+                                                           max_width / image.width)));
+    scaled = ResizeBitmap(image, max_width, h);
+    shown = &scaled;
+  }
+  if (width) *width = shown->width;
+  if (height) *height = shown->height;
+  const std::string png = EncodeBitmap(*shown, ".png");
+  const std::string jpeg = EncodeBitmap(*shown, ".jpg", 85);
+  if (2 * jpeg.size() < png.size()) return "data:image/jpeg;base64," + Base64Encode(jpeg);
+  return "data:image/png;base64," + Base64Encode(png);
+}
 
 std::string HtmlEscape(const std::string& s) {
   std::string out;

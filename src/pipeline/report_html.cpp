@@ -1,5 +1,6 @@
-// report.html: the run for people. Pictures are PNG files in WS/report/ (relative links), charts
-// are inline SVG, the 3-D view is three.js inlined with its data (report_view3d.h); no network.
+// report.html: the run for people, one self-contained file. Pictures are inlined as data: URIs
+// (scaled to their display width, a few of each kind), charts are inline SVG, the 3-D view is
+// three.js inlined with its data (report_view3d.h); no network, no file beside it.
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -16,6 +17,7 @@
 #include "mvr/io/bitmap_io.h"
 #include "mvr/io/colmap_model.h"
 #include "mvr/io/ply.h"
+#include "mvr/matching/debug_image.h"
 #include "mvr/pipeline/report.h"
 #include "report_view3d.h"
 #include "stages.h"
@@ -25,14 +27,16 @@ namespace fs = std::filesystem;
 namespace mvr::internal {
 namespace {
 
-std::string Relative(const Workspace& ws, const fs::path& p) {
-  return p.lexically_relative(ws.root()).generic_string();
-}
+// How many pictures of each kind the page inlines (each a few tens of kB).
+constexpr size_t kMaxKeypointPictures = 2, kMaxMatchPictures = 4, kMaxDepthPictures = 4;
 
-std::string Img(const Workspace& ws, const fs::path& p, const std::string& caption,
-                int width = 480) {
-  return fmt::format("<figure><img src=\"{}\" width=\"{}\"><figcaption>{}</figcaption></figure>\n",
-                     HtmlEscape(Relative(ws, p)), width, HtmlEscape(caption));
+// A figure with the picture inlined, at most `width` pixels wide. caption_html is markup.
+std::string Img(const BitmapU8& image, const std::string& caption_html, int width = 480) {
+  int w = 0, h = 0;
+  const std::string uri = ImageDataUri(image, width, &w, &h);
+  return fmt::format(
+      "<figure><img src=\"{}\" width=\"{}\" height=\"{}\"><figcaption>{}</figcaption></figure>\n",
+      uri, w, h, caption_html);
 }
 
 std::vector<fs::path> PngsBelow(const fs::path& dir, const std::string& file_name,
@@ -49,6 +53,46 @@ std::vector<fs::path> PngsBelow(const fs::path& dir, const std::string& file_nam
   return out;
 }
 
+// What the stage wrote beside a debug picture (Workspace::DebugPictureInfoPath); empty if absent
+// or unreadable (a workspace of an older version).
+nlohmann::json DebugPictureInfo(const fs::path& picture) {
+  const std::string path = Workspace::DebugPictureInfoPath(picture.string());
+  if (!fs::exists(path)) return nlohmann::json::object();
+  try {
+    return nlohmann::json::parse(ReadFileToString(path));
+  } catch (const std::exception&) {
+    return nlohmann::json::object();
+  }
+}
+
+std::string Swatch(const uint8_t rgb[3]) {
+  return fmt::format("<span style=\"color:rgb({},{},{})\">&#9632;</span>", rgb[0], rgb[1], rgb[2]);
+}
+
+std::string KeypointCaption(const fs::path& picture) {
+  const nlohmann::json info = DebugPictureInfo(picture);
+  std::string s = "keypoints of " + HtmlEscape(info.value("image", picture.stem().string()));
+  if (info.contains("keypoints")) {
+    s += fmt::format(": {} of {} drawn", ReadableNumber(info.value("drawn_keypoints", 0.0), 0),
+                     ReadableNumber(info.value("keypoints", 0.0), 0));
+  }
+  return s;
+}
+
+std::string MatchCaption(const fs::path& picture) {
+  const nlohmann::json info = DebugPictureInfo(picture);
+  if (!info.contains("inliers"))
+    return "verified matches of " + HtmlEscape(picture.stem().string());
+  return fmt::format(
+      "matches of {} and {} ({}): {} {} of {} inliers and {} {} of {} outliers drawn",
+      HtmlEscape(info.value("image1", "")), HtmlEscape(info.value("image2", "")),
+      HtmlEscape(info.value("config", "")), Swatch(kInlierLineColor),
+      ReadableNumber(info.value("drawn_inliers", 0.0), 0),
+      ReadableNumber(info.value("inliers", 0.0), 0), Swatch(kOutlierLineColor),
+      ReadableNumber(info.value("drawn_outliers", 0.0), 0),
+      ReadableNumber(info.value("outliers", 0.0), 0));
+}
+
 // A camera for pictures of clouds: 640x480, 60 degrees field of view.
 Camera PictureCamera() {
   Camera c;
@@ -60,18 +104,16 @@ Camera PictureCamera() {
   return c;
 }
 
-// Renders points (with colours, grey when absent) from a new viewpoint into WS/report/NAME.png.
-bool RenderCloudPicture(const std::vector<Eigen::Vector3d>& points,
-                        std::vector<Eigen::Matrix<uint8_t, 3, 1>> colors, const fs::path& out,
-                        int splat) {
-  if (points.size() < 4) return false;
+// Renders points (with colours, grey when absent) from a new viewpoint; empty with fewer than 4.
+BitmapU8 RenderCloudPicture(const std::vector<Eigen::Vector3d>& points,
+                            std::vector<Eigen::Matrix<uint8_t, 3, 1>> colors, int splat) {
+  if (points.size() < 4) return BitmapU8();
   if (colors.size() != points.size()) colors.assign(points.size(), {200, 200, 200});
   const Camera camera = PictureCamera();
   // The up direction: the SfM frame has no known up, so take the mean of the cameras' -y axes
   // where known (passed as a hint by the caller through the point layout); default +z.
   const Rigid3d view = ViewpointForPoints(points, camera, Eigen::Vector3d::UnitZ());
-  WriteBitmap(out.string(), RenderPointCloud(points, colors, camera, view, splat));
-  return true;
+  return RenderPointCloud(points, colors, camera, view, splat);
 }
 
 // FormatResultValue with thousands separators where a number is large (12,904, not 1.29e+04).
@@ -121,8 +163,7 @@ SparseModelView LoadSparseModelView(const Workspace& ws) {
 }
 
 // Estimated against true camera centres (top-down) and the cloud from a new viewpoint.
-std::string SparseSection(const Workspace& ws, const fs::path& pictures,
-                          const SparseModelView& view) {
+std::string SparseSection(const SparseModelView& view) {
   if (!view.has_model) return "";
   std::string s = "<h2>Sparse model</h2>\n";
   const Reconstruction& est = view.est;
@@ -157,15 +198,17 @@ std::string SparseSection(const Workspace& ws, const fs::path& pictures,
   if (view.aligned()) {
     for (Eigen::Vector3d& p : points) p = gt_from_est * p;
   }
-  if (RenderCloudPicture(points, colors, pictures / "sparse_cloud.png", 2)) {
-    s += Img(ws, pictures / "sparse_cloud.png",
-             fmt::format("the sparse cloud ({} points) from a new viewpoint", points.size()), 640);
+  const BitmapU8 picture = RenderCloudPicture(points, colors, 2);
+  if (!picture.empty()) {
+    s += Img(picture,
+             fmt::format("the sparse cloud ({} points) from a new viewpoint",
+                         ReadableNumber(static_cast<double>(points.size()), 0)),
+             640);
   }
   return s;
 }
 
-std::string HullSection(const Workspace& ws, const fs::path& pictures,
-                        const SparseModelView& view) {
+std::string HullSection(const Workspace& ws, const SparseModelView& view) {
   const fs::path ply = fs::path(ws.HullDir()) / "hull.ply";
   if (!fs::exists(ply)) return "";
   const PlyData mesh = ReadPly(ply.string());
@@ -176,10 +219,11 @@ std::string HullSection(const Workspace& ws, const fs::path& pictures,
     for (Eigen::Vector3d& p : points) p = view.comparison.gt_from_est * p;
   }
   std::string s = "<h2>Visual hull</h2>\n";
-  if (RenderCloudPicture(points, mesh.colors, pictures / "hull.png", 1)) {
-    s += Img(ws, pictures / "hull.png",
+  const BitmapU8 picture = RenderCloudPicture(points, mesh.colors, 1);
+  if (!picture.empty()) {
+    s += Img(picture,
              fmt::format("hull mesh vertices ({} triangles), coloured from the views",
-                         mesh.faces.size()),
+                         ReadableNumber(static_cast<double>(mesh.faces.size()), 0)),
              640);
   }
   return s;
@@ -295,8 +339,6 @@ std::string TimeErrorCharts(const Workspace& ws, const std::vector<StageReport>&
 }  // namespace
 
 void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& reports, double seconds) {
-  const fs::path pictures = fs::path(ws.root()) / "report";
-  fs::create_directories(pictures);
   std::string body;
   body += fmt::format("<h1>mvrecon report</h1>\n<p>input: {} ({}); total {:.2f} s</p>\n",
                       HtmlEscape(ws.input().source), HtmlEscape(InputKindName(ws.input().kind)),
@@ -318,32 +360,36 @@ void WriteReportHtml(const Workspace& ws, const std::vector<StageReport>& report
   };
   section("keypoints and matches", [&] {
     std::string s;
-    for (const fs::path& p : PngsBelow(fs::path(ws.FeaturesDir()) / "debug", "", 1)) {
-      s += Img(ws, p, "keypoints of " + p.stem().string());
+    for (const fs::path& p :
+         PngsBelow(fs::path(ws.FeaturesDir()) / "debug", "", kMaxKeypointPictures)) {
+      s += Img(ReadBitmap(p.string(), 3), KeypointCaption(p), 640);
     }
-    for (const fs::path& p : PngsBelow(fs::path(ws.MatchesDir()) / "debug", "", 1)) {
-      s += Img(ws, p, "verified matches of " + p.stem().string(), 800);
+    for (const fs::path& p :
+         PngsBelow(fs::path(ws.MatchesDir()) / "debug", "", kMaxMatchPictures)) {
+      s += Img(ReadBitmap(p.string(), 3), MatchCaption(p), 1000);
     }
     return s.empty() ? s : "<h2>Keypoints and matches</h2>\n" + s;
   });
   SparseModelView view;
   section("sparse model", [&] {
     view = LoadSparseModelView(ws);
-    return SparseSection(ws, pictures, view);
+    return SparseSection(view);
   });
   section("depth maps", [&] {
     std::string s;
-    for (const fs::path& p : PngsBelow(ws.StereoDir(), "depth.png", 4)) {
-      s += Img(ws, p, "depth of pair " + p.parent_path().filename().string(), 320);
+    for (const fs::path& p : PngsBelow(ws.StereoDir(), "depth.png", kMaxDepthPictures)) {
+      s += Img(ReadBitmap(p.string(), 3),
+               "depth of pair " + HtmlEscape(p.parent_path().filename().string()), 320);
     }
     if (s.empty()) {
-      for (const fs::path& p : PngsBelow(ws.StereoDir(), "disparity.png", 4)) {
-        s += Img(ws, p, "disparity of pair " + p.parent_path().filename().string(), 320);
+      for (const fs::path& p : PngsBelow(ws.StereoDir(), "disparity.png", kMaxDepthPictures)) {
+        s += Img(ReadBitmap(p.string(), 3),
+                 "disparity of pair " + HtmlEscape(p.parent_path().filename().string()), 320);
       }
     }
     return s.empty() ? s : "<h2>Depth maps</h2>\n" + s;
   });
-  section("hull", [&] { return HullSection(ws, pictures, view); });
+  section("hull", [&] { return HullSection(ws, view); });
   // After the pictures were drawn: the 3-D view and the image table come first on the page.
   std::string interactive;
   try {

@@ -170,6 +170,10 @@ std::string Workspace::MatchDebugPath(const std::string& name1, const std::strin
   return (fs::path(MatchesDir()) / "debug" / (flat(name1) + "--" + flat(name2) + ".png")).string();
 }
 
+std::string Workspace::DebugPictureInfoPath(const std::string& picture_path) {
+  return fs::path(picture_path).replace_extension(".json").string();
+}
+
 void Workspace::Create() const {
   std::error_code ec;
   fs::create_directories(root_, ec);

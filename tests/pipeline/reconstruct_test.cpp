@@ -52,17 +52,17 @@ TEST(Reconstruct, DefaultSceneEndToEnd) {
   EXPECT_GT(hull.at("errors").at("iou").get<double>(), 0.5);
   EXPECT_LT(hull.at("errors").at("chamfer_mean_rel").get<double>(), 0.02);
   EXPECT_TRUE(hull.at("counts").at("watertight").get<bool>());
-  // The outputs: a COLMAP model, the hull mesh, report.html with its pictures.
+  // The outputs: a COLMAP model, the hull mesh, report.html with its pictures inlined.
   const Reconstruction model = ReadColmapText(ws + "/sparse/0");
   EXPECT_EQ(model.NumRegImages(), 24u);
   EXPECT_TRUE(fs::exists(ws + "/stereo/fused.ply"));
   EXPECT_TRUE(fs::exists(ws + "/hull/hull.ply"));
   const std::string html = ReadFileToString(ws + "/report.html");
   EXPECT_NE(html.find("<svg"), std::string::npos);
-  EXPECT_NE(html.find("report/sparse_cloud.png"), std::string::npos);
+  EXPECT_NE(html.find("the sparse cloud ("), std::string::npos);
+  EXPECT_NE(html.find("<img src=\"data:image/"), std::string::npos);
   EXPECT_NE(html.find("Time against error: sparse"), std::string::npos);
   EXPECT_NE(html.find("Time against error: hull"), std::string::npos);
-  EXPECT_TRUE(fs::exists(ws + "/report/sparse_cloud.png"));
 
   // A second run finds everything up to date.
   ASSERT_EQ(test::RunCommand(cmd, &out), 0) << out;

@@ -4,12 +4,14 @@
 // libjs-three; the fallback without three.js is checked by pointing MVR_THREEJS_DIR elsewhere.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <regex>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -84,23 +86,124 @@ void CanvasContent(const std::string& png, const std::string& rect, double* fore
   *colours = histogram.size();
 }
 
-TEST(ReportBrowser, ThreeDViewRendersTheModel) {
+// The smoke scene reconstructed once for the tests below: two stereo pairs (a fused cloud in well
+// under a second) and a coarse hull, a short run that has every layer of the view and every
+// kind of picture.
+class ReportHtml : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir;
+    const std::string config = dir_->File("c.json");
+    std::ofstream(config) << R"({"stereo": {"pairs": "model", "max_pairs": 2},
+                                 "hull": {"resolution": 64}})";
+    reconstruct_ = new std::string(test::MvreconBinary() + " -q reconstruct " + test::SourceDir() +
+                                   "/datasets-synthetic/smoke.json --out " + Workspace() +
+                                   " --config " + config + " --threads 2 2>&1");
+    ran_ = test::RunCommand(*reconstruct_, &log_) == 0;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    delete reconstruct_;
+  }
+  static std::string Workspace() { return dir_->File("ws"); }
+  void SetUp() override { ASSERT_TRUE(ran_) << log_; }
+
+  static test::TempDir* dir_;
+  static std::string* reconstruct_;
+  static bool ran_;
+  static std::string log_;
+};
+test::TempDir* ReportHtml::dir_ = nullptr;
+std::string* ReportHtml::reconstruct_ = nullptr;
+bool ReportHtml::ran_ = false;
+std::string ReportHtml::log_;
+
+// The value of attribute `name` in the tag that starts at `tag`; empty if it has none.
+std::string Attribute(const std::string& page, size_t tag, const std::string& name) {
+  const size_t end = page.find('>', tag);
+  const size_t at = page.find(" " + name + "=\"", tag);
+  if (at == std::string::npos || at > end) return "";
+  const size_t from = at + name.size() + 3;
+  return page.substr(from, page.find('"', from) - from);
+}
+
+TEST_F(ReportHtml, OneSelfContainedFileWithBoundedPictures) {
+  const std::string page = ReadFileToString(Workspace() + "/report.html");
+  // Nothing is loaded from a file or the network: every quoted src= and href= attribute is a
+  // data: URI or a fragment of the page itself (three.js's own `image.src=url` is code, unused).
+  // Scanned by hand: std::regex recurses per character and overflows the stack on 2 MB.
+  size_t links = 0;
+  for (const std::string attribute : {"src=", "href="}) {
+    for (size_t at = page.find(attribute); at != std::string::npos;
+         at = page.find(attribute, at + 1)) {
+      if (at > 0 && std::isalnum(static_cast<unsigned char>(page[at - 1]))) continue;
+      const char quote = page[at + attribute.size()];
+      if (quote != '"' && quote != '\'') continue;
+      const std::string target = page.substr(at + attribute.size() + 1, 12);
+      ++links;
+      EXPECT_TRUE(target.rfind("data:image/", 0) == 0 || target.rfind("#", 0) == 0)
+          << page.substr(at, 60);
+    }
+  }
+  EXPECT_EQ(page.find("<link"), std::string::npos);
+  EXPECT_EQ(page.find("<iframe"), std::string::npos);
+  EXPECT_GT(links, 0u);
+  EXPECT_EQ(page.find("url("), std::string::npos) << "no CSS reference to a file";
+  // Every picture decodes to an image of the size its tag says, and the pictures together stay
+  // small (the file's bulk is three.js and the 3-D view's data).
+  size_t pictures = 0, picture_bytes = 0;
+  std::map<std::string, size_t> kinds;
+  for (size_t at = page.find("<img "); at != std::string::npos; at = page.find("<img ", at + 1)) {
+    const std::string src = Attribute(page, at, "src");
+    const size_t comma = src.find(";base64,");
+    ASSERT_NE(comma, std::string::npos) << src.substr(0, 40);
+    std::string bytes;
+    ASSERT_TRUE(test::Base64Decode(src.substr(comma + 8), &bytes));
+    const BitmapU8 image = DecodeBitmap(bytes, "picture " + std::to_string(pictures), 3);
+    EXPECT_EQ(std::to_string(image.width), Attribute(page, at, "width"));
+    EXPECT_EQ(std::to_string(image.height), Attribute(page, at, "height"));
+    EXPECT_LE(image.width, 1000);
+    EXPECT_LT(src.size(), 120'000u) << "one picture";
+    ++kinds[src.substr(0, comma)];
+    ++pictures;
+    picture_bytes += src.size();
+  }
+  // Keypoints, matches, sparse cloud, two depth maps, hull.
+  EXPECT_EQ(pictures, 6u);
+  EXPECT_LT(picture_bytes, 400'000u);
+  EXPECT_LT(page.size(), 4'000'000u);
+  EXPECT_FALSE(fs::exists(Workspace() + "/report/sparse_cloud.png")) << "no picture beside it";
+  // The captions: how many of how many keypoints and matches are drawn, in the two colours.
+  EXPECT_NE(page.find("keypoints of 0000.png: 300 of "), std::string::npos);
+  const std::regex kMatchCaption(
+      "matches of 0000.png and 0001.png \\([a-z]+\\): <span style=\"color:rgb\\(40,200,60\\)\">"
+      "&#9632;</span> ([0-9,]+) of ([0-9,]+) inliers and <span "
+      "style=\"color:rgb\\(230,40,40\\)\">&#9632;</span> ([0-9,]+) of ([0-9,]+) outliers drawn");
+  const size_t caption = page.find("matches of 0000.png and 0001.png");
+  ASSERT_NE(caption, std::string::npos);
+  const std::string caption_text = page.substr(caption, 400);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(caption_text, m, kMatchCaption)) << caption_text;
+  const auto number = [](std::string s) {
+    s.erase(std::remove(s.begin(), s.end(), ','), s.end());
+    return std::stoi(s);
+  };
+  EXPECT_GT(number(m[1]), 0);
+  EXPECT_LE(number(m[1]) + number(m[3]), 200);
+  EXPECT_LE(number(m[1]), number(m[2]));
+  EXPECT_LE(number(m[3]), number(m[4]));
+}
+
+TEST_F(ReportHtml, ThreeDViewRendersTheModelInChromium) {
   const std::string chromium = FindChromium();
   if (chromium.empty()) GTEST_SKIP() << "chromium is not installed (scripts/setup.sh)";
   if (!fs::exists(std::string(MVR_THREEJS_DIR) + "/three.min.js")) {
     GTEST_SKIP() << "libjs-three is not installed (scripts/setup.sh)";
   }
-  test::TempDir dir;
-  const std::string ws = dir.File("ws");
-  const std::string config = dir.File("c.json");
-  // Two stereo pairs (a fused cloud in well under a second) and a coarse hull: a short run that
-  // has every layer of the view.
-  std::ofstream(config) << R"({"stereo": {"pairs": "model", "max_pairs": 2},
-                               "hull": {"resolution": 64}})";
-  const std::string reconstruct = test::MvreconBinary() + " -q reconstruct smoke --out " + ws +
-                                  " --config " + config + " --threads 2 2>&1";
+  test::TempDir& dir = *dir_;
+  const std::string ws = Workspace();
+  const std::string& reconstruct = *reconstruct_;
   std::string out;
-  ASSERT_EQ(test::RunCommand(reconstruct, &out), 0) << out;
   const std::string html = ws + "/report.html";
   const std::string page = ReadFileToString(html);
   EXPECT_EQ(page.find("src=\"http"), std::string::npos) << "the page loads nothing from the net";
@@ -168,7 +271,7 @@ TEST(ReportBrowser, ThreeDViewRendersTheModel) {
   const std::string fallback = ReadFileToString(html);
   EXPECT_NE(fallback.find("data-state=\"unavailable\""), std::string::npos);
   EXPECT_EQ(fallback.find("id=\"mvr-view3d-data\""), std::string::npos);
-  EXPECT_NE(fallback.find("report/sparse_cloud.png"), std::string::npos);
+  EXPECT_NE(fallback.find("the sparse cloud ("), std::string::npos);
   EXPECT_LT(fallback.size(), page.size() / 4) << "three.js is not inlined";
   ASSERT_EQ(RunChromium(chromium, dir, html, "--dump-dom", &dom), 0);
   marks = HtmlAttributes(dom);

@@ -1,9 +1,79 @@
 #include <gtest/gtest.h>
 
+#include "mvr/core/random.h"
+#include "mvr/io/bitmap_io.h"
 #include "mvr/pipeline/report.h"
+#include "test_support.h"
 
 namespace mvr {
 namespace {
+
+TEST(ReportGraphics, Base64MatchesRfc4648AndRoundTrips) {
+  EXPECT_EQ(Base64Encode(""), "");
+  EXPECT_EQ(Base64Encode("f"), "Zg==");
+  EXPECT_EQ(Base64Encode("fo"), "Zm8=");
+  EXPECT_EQ(Base64Encode("foo"), "Zm9v");
+  EXPECT_EQ(Base64Encode("foob"), "Zm9vYg==");
+  EXPECT_EQ(Base64Encode("foobar"), "Zm9vYmFy");
+  Rng rng(1);
+  for (const int n : {1, 2, 3, 100, 1001}) {
+    std::string bytes;
+    for (int i = 0; i < n; ++i) bytes += static_cast<char>(rng.UniformInt(0, 255));
+    std::string back;
+    ASSERT_TRUE(test::Base64Decode(Base64Encode(bytes), &back));
+    EXPECT_EQ(back, bytes);
+  }
+}
+
+// The data URI's image decoded: its media type, and the bitmap.
+BitmapU8 DecodeDataUri(const std::string& uri, std::string* type) {
+  const size_t comma = uri.find(";base64,");
+  EXPECT_EQ(uri.rfind("data:image/", 0), 0u);
+  EXPECT_NE(comma, std::string::npos);
+  *type = uri.substr(5, comma - 5);
+  std::string bytes;
+  EXPECT_TRUE(test::Base64Decode(uri.substr(comma + 8), &bytes));
+  return DecodeBitmap(bytes, "data uri", 3);
+}
+
+TEST(ReportGraphics, ImageDataUriScalesDownAndPicksTheFormat) {
+  // A photograph-like image (texture and noise) shrinks to the width asked and goes as JPEG.
+  BitmapU8 photo(2000, 1000, 3);
+  Rng rng(2);
+  for (int y = 0; y < photo.height; ++y) {
+    for (int x = 0; x < photo.width; ++x) {
+      for (int c = 0; c < 3; ++c) {
+        const double v = 128 + 60 * std::sin(x * 0.05 + c) * std::cos(y * 0.03) + rng.Normal(0, 12);
+        photo(x, y, c) = static_cast<uint8_t>(std::clamp(v, 0.0, 255.0));
+      }
+    }
+  }
+  int w = 0, h = 0;
+  std::string type;
+  const std::string uri = ImageDataUri(photo, 500, &w, &h);
+  EXPECT_EQ(w, 500);
+  EXPECT_EQ(h, 250);
+  BitmapU8 back = DecodeDataUri(uri, &type);
+  EXPECT_EQ(type, "image/jpeg");
+  EXPECT_EQ(back.width, 500);
+  EXPECT_EQ(back.height, 250);
+  EXPECT_LT(uri.size(), 200'000u);
+  // The picture's content survives: a pixel is near the mean of the block it stands for.
+  double block = 0;
+  for (int y = 400; y < 404; ++y)
+    for (int x = 800; x < 804; ++x) block += photo(x, y, 1);
+  EXPECT_NEAR(back(200, 100, 1), block / 16, 25);
+
+  // A render on a plain background stays PNG, exact; a small picture is not scaled up.
+  BitmapU8 render(300, 200, 3, 20);
+  for (int i = 0; i < 40; ++i) render(7 * i, 4 * i, 0) = 250;
+  const std::string png_uri = ImageDataUri(render, 640, &w, &h);
+  EXPECT_EQ(w, 300);
+  EXPECT_EQ(h, 200);
+  back = DecodeDataUri(png_uri, &type);
+  EXPECT_EQ(type, "image/png");
+  EXPECT_EQ(back.data, render.data);
+}
 
 TEST(ReportGraphics, SvgChartHasSeriesLabelsAndEscapes) {
   ChartSeries a{"ours <fast>", "#f00", {{1, 2}, {2, 3}, {3, 1}}, true, true, {"p1", "p2", "p3"}};

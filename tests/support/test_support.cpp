@@ -63,6 +63,38 @@ int RunCommand(const std::string& command, std::string* output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+bool Base64Decode(const std::string& text, std::string* bytes) {
+  bytes->clear();
+  if (text.size() % 4 != 0) return false;
+  const auto value = [](char c) -> int {
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    return -1;
+  };
+  for (size_t i = 0; i < text.size(); i += 4) {
+    int padding = 0;
+    unsigned v = 0;
+    for (size_t k = 0; k < 4; ++k) {
+      const char c = text[i + k];
+      if (c == '=' && i + 4 == text.size() && k >= 2) {
+        ++padding;
+        v <<= 6;
+        continue;
+      }
+      if (padding > 0) return false;  // data after '='
+      const int d = value(c);
+      if (d < 0) return false;
+      v = v << 6 | static_cast<unsigned>(d);
+    }
+    for (int k = 0; k < 3 - padding; ++k)
+      bytes->push_back(static_cast<char>((v >> (16 - 8 * k)) & 255));
+  }
+  return true;
+}
+
 std::string FixtureCacheDir() {
   const fs::path p = fs::path(MVR_BINARY_DIR) / "fixtures";
   fs::create_directories(p);

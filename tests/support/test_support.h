@@ -36,6 +36,10 @@ std::string SourceDir();
 std::string BinaryDir();
 int RunCommand(const std::string& command, std::string* output);
 
+// RFC 4648 base64 decoded, written apart from the library's encoder so that a test compares the
+// two; false on a character outside the alphabet or a length that is not a multiple of 4.
+bool Base64Decode(const std::string& text, std::string* bytes);
+
 // Folder for cached rendered scenes and other expensive fixtures shared between tests.
 std::string FixtureCacheDir();
 

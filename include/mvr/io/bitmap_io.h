@@ -24,6 +24,12 @@ BitmapU8 DecodeBitmap(const std::string& bytes, const std::string& path, int cha
                       int64_t max_pixels = kDefaultMaxImagePixels);
 // Width and height without decoding the whole image where the format allows; throws InputError.
 void ReadBitmapSize(const std::string& path, int* width, int* height);
+// The image's bytes in the format of `extension` (".png", ".jpg"); jpeg_quality 0-100 for JPEG.
+// Throws Error if OpenCV cannot encode it.
+std::string EncodeBitmap(const BitmapU8& image, const std::string& extension,
+                         int jpeg_quality = 95);
+// The image scaled to width x height (area averaging when shrinking, bilinear otherwise).
+BitmapU8 ResizeBitmap(const BitmapU8& image, int width, int height);
 // Writes atomically; the format follows the extension (.png, .jpg). 16-bit PNGs via WriteBitmap16.
 void WriteBitmap(const std::string& path, const BitmapU8& image);
 void WriteBitmap16(const std::string& path, const Bitmap<uint16_t>& image);

@@ -1,7 +1,7 @@
 // The run report: report.json (machine-readable, every stage's time, peak memory, counts and
-// errors against ground truth) and report.html (for people: inline SVG charts, PNG pictures beside
-// the page, and an interactive 3-D view with three.js inlined when Debian's libjs-three is
-// installed; no network).
+// errors against ground truth) and report.html (for people, one self-contained file: inline SVG
+// charts, pictures inlined as data: URIs, and an interactive 3-D view with three.js inlined when
+// Debian's libjs-three is installed; no network, no file beside it).
 #pragma once
 
 #include <string>
@@ -60,5 +60,14 @@ Rigid3d ViewpointForPoints(const std::vector<Eigen::Vector3d>& points, const Cam
                            const Eigen::Vector3d& up_hint);
 
 std::string HtmlEscape(const std::string& s);
+
+// RFC 4648 base64 (with '=' padding).
+std::string Base64Encode(const std::string& bytes);
+
+// A picture for a self-contained page: the image scaled down to at most max_width pixels wide
+// (never up), as a data: URI, PNG unless JPEG is less than half its size (photographs; drawings
+// and renders on a plain background stay PNG). *width and *height receive the encoded size.
+std::string ImageDataUri(const BitmapU8& image, int max_width, int* width = nullptr,
+                         int* height = nullptr);
 
 }  // namespace mvr

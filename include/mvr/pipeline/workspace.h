@@ -101,6 +101,9 @@ class Workspace {
   std::string MatchSummaryPath() const { return Path("matches/summary.json"); }
   // matches/debug/NAME1--NAME2.png (sub-folders of the names flattened).
   std::string MatchDebugPath(const std::string& name1, const std::string& name2) const;
+  // PICTURE.json beside the debug picture PICTURE.png: what it shows (totals and how many of them
+  // are drawn), read by report.html for the picture's caption.
+  static std::string DebugPictureInfoPath(const std::string& picture_path);
   std::string SparseSummaryPath() const { return Path("sparse/summary.json"); }
   // root/relative
   std::string Path(const std::string& relative) const;
