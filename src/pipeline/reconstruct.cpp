@@ -204,6 +204,14 @@ FeatureOptions FeatureStageOptions(const ReconstructOptions& options) {
   return o;
 }
 
+MatchingOptions MatchingStageOptions(const ReconstructOptions& options) {
+  internal::StageContext context;
+  context.options = &options;
+  context.config = LoadConfig(options);
+  context.config_file = options.config_file;
+  return internal::MatchingStageOptions(context);
+}
+
 HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions& run) {
   internal::StageContext context;
   context.options = &options;

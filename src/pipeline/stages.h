@@ -49,6 +49,9 @@ std::unique_ptr<Stage> MakeHullStage(const StageContext& context);
 // The features stage's extraction options as read from the context (config file, then command
 // line): what one image outside a workspace is described with.
 FeatureOptions FeaturesStageOptions(const StageContext& context);
+// The matching stage's matcher and verification options as read from the context: what two
+// feature sets outside a workspace are matched and verified with.
+MatchingOptions MatchingStageOptions(const StageContext& context);
 // Declares the hull stage's options, bound to `o` (the stage's, or a standalone run's).
 void DeclareHullOptions(OptionTable* table, HullRunOptions* o);
 // The stereo stage's options as read from the context (config file, then command line): what a

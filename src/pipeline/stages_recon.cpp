@@ -209,6 +209,7 @@ class MatchingStage : public Stage {
     }
     c.CheckOptions(table_, [&] { m.Check(); });
   }
+  const MatchWorkspaceOptions& options() const { return options_; }
   std::string Name() const override { return "matching"; }
   std::vector<std::string> DependsOn() const override { return {"features"}; }
   std::string OutputDir(const Workspace& ws) const override { return ws.MatchesDir(); }
@@ -653,6 +654,9 @@ class HullStage : public Stage {
 
 std::unique_ptr<Stage> MakeMatchingStage(const StageContext& c) {
   return std::make_unique<MatchingStage>(c);
+}
+MatchingOptions MatchingStageOptions(const StageContext& c) {
+  return MatchingStage(c).options().matching;
 }
 std::unique_ptr<Stage> MakeSparseStage(const StageContext& c) {
   return std::make_unique<SparseStage>(c);

@@ -234,3 +234,167 @@ def test_two_view_geometry_against_the_true_poses(run):
     with pytest.raises(mvrecon.OptionError, match="matches"):
         mvrecon.two_view_geometry(f[0]["keypoints"], f[1]["keypoints"],
                                   np.array([[0, len(f[1]["keypoints"])]]), (w, h), (w, h))
+
+
+def test_match_features_takes_the_matching_stage_options(run):
+    out, _ = run
+    images = sorted((out / "scene" / "images").iterdir())
+    d1 = mvrecon.extract_features(mvrecon.read_image(str(images[0]), 1))["descriptors"]
+    d2 = mvrecon.extract_features(mvrecon.read_image(str(images[1]), 1))["descriptors"]
+    default = mvrecon.match_features(d1, d2)
+    # The dict is the config's "matching" section: a stricter ratio keeps fewer matches, the
+    # keyword argument says the same, and the FLANN matcher finds nearly the brute force's.
+    strict = mvrecon.match_features(d1, d2, {"max_ratio": 0.5})
+    assert 0 < len(strict) < len(default)
+    np.testing.assert_array_equal(strict, mvrecon.match_features(d1, d2, max_ratio=0.5))
+    np.testing.assert_array_equal(strict, mvrecon.match_features(d1, d2, {"max_ratio": 0.9},
+                                                                 max_ratio=0.5))
+    flann = mvrecon.match_features(d1, d2, {"matcher": "flann"})
+    common = len(set(map(tuple, flann)) & set(map(tuple, default)))
+    assert common >= 0.9 * len(default)
+    # Options of the stage that do not concern two descriptor sets are accepted as in a config.
+    np.testing.assert_array_equal(default, mvrecon.match_features(d1, d2, {"window": 3}))
+
+
+def cli_message(tmp_path, config):
+    """The CLI's error message for a --config file, or None without the binary."""
+    binary = pathlib.Path.cwd() / "bin" / "mvrecon"
+    if not binary.is_file():
+        return None
+    import json
+    import subprocess
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps(config))
+    r = subprocess.run([str(binary), "-q", "plan", str(SMOKE), "--out", str(tmp_path / "ws"),
+                        "--config", str(path)], capture_output=True, text=True)
+    assert r.returncode != 0
+    return r.stderr
+
+
+@pytest.mark.parametrize("section, message", [
+    ({"bogus": 1}, r"matching\.bogus: unknown option"),
+    ({"max_ratio": "high"}, r"matching\.max_ratio"),
+    ({"max_ratio": 1.5}, r"matching\.max_ratio"),
+    ({"matcher": "nope"}, r"matching\.matcher"),
+])
+def test_match_features_option_errors_are_the_clis(tmp_path, section, message):
+    d = np.zeros((8, 128), np.uint8)
+    with pytest.raises(mvrecon.OptionError, match=message) as e:
+        mvrecon.match_features(d, d, section)
+    cli = cli_message(tmp_path, {"matching": section})
+    if cli is not None:
+        # The same message, after the name of where the options came from (the dict: "options").
+        source, text = str(e.value).split(": ", 1)
+        assert source == "options"
+        assert text in cli, (text, cli)
+    with pytest.raises(mvrecon.OptionError, match=r"matching\.max_ratio"):
+        mvrecon.match_features(d, d, max_ratio=-1.0)
+
+
+def build_model(seed=0):
+    """A model made from numpy arrays: two cameras, three posed images (one unregistered), points
+    seen in two or three of them."""
+    rng = np.random.default_rng(seed)
+    rec = mvrecon.Reconstruction()
+    rec.add_camera(1, "PINHOLE", 640, 480, [500.0, 510.0, 320.0, 240.0])
+    rec.add_camera(2, "SIMPLE_RADIAL", 800, 600, [600.0, 400.0, 300.0, -0.05])
+    n = 40
+    xyz = rng.uniform(-1, 1, (n, 3)) + [0, 0, 5]
+    poses = {1: ([1.0, 0, 0, 0], [0.0, 0, 0], 1), 2: ([0.99, 0.0, 0.14, 0.0], [-0.5, 0, 0.1], 1),
+             3: ([0.98, 0.05, -0.19, 0.0], [0.6, 0.1, 0.0], 2)}
+    for image_id, (q, t, cam) in poses.items():
+        points2D = rng.uniform(0, 480, (n + 5, 2))  # the last five observe nothing
+        rec.add_image(image_id, f"views/im{image_id}.png", cam, q, t, points2D)
+    rec.add_image(4, "unregistered.png", 2, points2D=rng.uniform(0, 400, (3, 2)))
+    tracks = []
+    for i in range(n):
+        seen = [1, 2, 3] if i % 2 else [1, 3]
+        tracks.append(np.array([[image_id, i] for image_id in seen]))
+    colors = rng.integers(0, 256, (n, 3), dtype=np.uint8)
+    ids = rec.add_points3D(xyz, tracks, colors)
+    return rec, xyz, tracks, colors, ids
+
+
+def assert_models_equal(a, b, atol):
+    assert [c["camera_id"] for c in a.cameras] == [c["camera_id"] for c in b.cameras]
+    for ca, cb in zip(a.cameras, b.cameras):
+        assert (ca["model"], ca["width"], ca["height"]) == (cb["model"], cb["width"], cb["height"])
+        np.testing.assert_allclose(ca["params"], cb["params"], rtol=0, atol=atol)
+    # COLMAP's model files hold the registered images only.
+    registered_a = [im for im in a.images if im["registered"]]
+    registered_b = [im for im in b.images if im["registered"]]
+    assert len(registered_a) == len(registered_b)
+    for ia, ib in zip(registered_a, registered_b):
+        for key in ["image_id", "name", "camera_id", "registered", "num_points3D"]:
+            assert ia[key] == ib[key], key
+        if ia["registered"]:
+            np.testing.assert_allclose(ia["cam_from_world"], ib["cam_from_world"], rtol=0,
+                                       atol=atol)
+        np.testing.assert_allclose(ia["points2D"], ib["points2D"], rtol=0, atol=atol)
+        np.testing.assert_array_equal(ia["point3D_ids"], ib["point3D_ids"])
+    pa, pb = a.points, b.points
+    np.testing.assert_array_equal(pa["ids"], pb["ids"])
+    np.testing.assert_allclose(pa["xyz"], pb["xyz"], rtol=0, atol=atol)
+    np.testing.assert_array_equal(pa["colors"], pb["colors"])
+    for ta, tb in zip(pa["tracks"], pb["tracks"]):
+        np.testing.assert_array_equal(ta[np.lexsort(ta.T)], tb[np.lexsort(tb.T)])
+
+
+def test_model_built_from_numpy_round_trips(tmp_path):
+    rec, xyz, tracks, colors, ids = build_model()
+    assert (rec.num_cameras(), rec.num_images(), rec.num_reg_images(), rec.num_points3D()) == \
+        (2, 4, 3, 40)
+    assert len(np.unique(ids)) == 40
+    # What was put in is what the model gives back.
+    np.testing.assert_array_equal(rec.points3D, xyz[np.argsort(ids)])
+    np.testing.assert_array_equal(rec.points["colors"], colors[np.argsort(ids)])
+    im2 = next(im for im in rec.images if im["image_id"] == 2)
+    assert im2["num_points2D"] == 45 and im2["num_points3D"] == 20
+    q = np.array([0.99, 0.0, 0.14, 0.0])
+    np.testing.assert_allclose(im2["qvec"], q / np.linalg.norm(q), atol=1e-15)
+    assert np.all(im2["point3D_ids"][40:] == -1) and np.all(im2["point3D_ids"][1:40:2] > 0)
+    assert not next(im for im in rec.images if im["image_id"] == 4)["registered"]
+    rec.update_point_errors()
+    assert np.all(rec.points["errors"] > 0)  # random 2-D points do not fit the projections
+    # Written and read back: text (as printed, to its digits) and binary (exact).
+    mvrecon.write_model(rec, str(tmp_path / "txt"))
+    assert_models_equal(mvrecon.read_model(str(tmp_path / "txt")), rec, atol=1e-9)
+    mvrecon.write_model(rec, str(tmp_path / "bin"), binary=True)
+    assert_models_equal(mvrecon.read_model(str(tmp_path / "bin")), rec, atol=0)
+    # ... and the round trip is checked: another model is not equal.
+    other, *_ = build_model(seed=1)
+    with pytest.raises(AssertionError):
+        assert_models_equal(mvrecon.read_model(str(tmp_path / "bin")), other, atol=1e-9)
+
+
+def test_building_a_model_refuses_bad_arguments_and_leaves_it_unchanged():
+    rec, *_ = build_model()
+    before = rec.num_points3D()
+    cases = [
+        (lambda: rec.add_camera(1, "PINHOLE", 640, 480, [1.0, 1, 1, 1]), "camera_id"),
+        (lambda: rec.add_camera(9, "NO_SUCH_MODEL", 640, 480, [1.0]), "unknown camera model"),
+        (lambda: rec.add_camera(9, "PINHOLE", 640, 480, [500.0, 500.0]), "params"),
+        (lambda: rec.add_image(1, "new.png", 1), "image_id"),
+        (lambda: rec.add_image(9, "views/im1.png", 1), "taken"),
+        (lambda: rec.add_image(9, "new.png", 7), "no camera 7"),
+        (lambda: rec.add_image(9, "new.png", 1, [1.0, 0, 0, 0]), "tvec"),
+        (lambda: rec.add_image(9, "new.png", 1, [0.0, 0, 0, 0], [0.0, 0, 0]), "qvec"),
+        (lambda: rec.add_image(9, "new.png", 1, points2D=np.zeros((3, 3))), "points2D"),
+        (lambda: rec.add_points3D(np.zeros((2, 3)), [np.array([[1, 41], [2, 41]])]), "tracks"),
+        (lambda: rec.add_points3D(np.zeros((1, 3)), [np.array([[1, 41], [8, 0]])]), "no image 8"),
+        (lambda: rec.add_points3D(np.zeros((1, 3)), [np.array([[1, 41], [2, 99]])]),
+         "no 2-D point 99"),
+        (lambda: rec.add_points3D(np.zeros((1, 3)), [np.array([[1, 0], [2, 41]])]),
+         "already observes"),
+        (lambda: rec.add_points3D(np.zeros((2, 3)), [np.array([[1, 41], [2, 41]]),
+                                                     np.array([[1, 41], [3, 41]])]),
+         "in two tracks"),
+        (lambda: rec.add_point3D([0.0, 0, 0], np.array([[1, 42], [2, 42]]), [0, 0, 300]), "color"),
+    ]
+    for call, message in cases:
+        with pytest.raises(mvrecon.OptionError, match=message):
+            call()
+    assert rec.num_points3D() == before and rec.num_cameras() == 2 and rec.num_images() == 4
+    # The checks do not refuse what is fine.
+    new_id = rec.add_point3D([0.0, 0, 5], np.array([[1, 41], [2, 41]]), [10, 20, 30])
+    assert rec.num_points3D() == before + 1 and new_id not in set(rec.points["ids"][:-1])

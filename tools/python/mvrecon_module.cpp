@@ -5,7 +5,10 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -140,6 +143,19 @@ py::list Images(const Reconstruction& rec) {
     d["qvec"] = py::array_t<double>(4, qvec);
     d["tvec"] = py::array_t<double>(3, t.data());
     d["cam_from_world"] = cam_from_world;
+    const auto n = static_cast<py::ssize_t>(im.points2D.size());
+    py::array_t<double> xy({n, py::ssize_t{2}});
+    py::array_t<int64_t> point3D_ids(n);
+    auto xy_view = xy.mutable_unchecked<2>();
+    auto id_view = point3D_ids.mutable_unchecked<1>();
+    for (py::ssize_t i = 0; i < n; ++i) {
+      const Point2D& p = im.points2D[i];
+      xy_view(i, 0) = p.xy.x();
+      xy_view(i, 1) = p.xy.y();
+      id_view(i) = p.HasPoint3D() ? static_cast<int64_t>(p.point3D_id) : -1;
+    }
+    d["points2D"] = xy;
+    d["point3D_ids"] = point3D_ids;
     d["num_points2D"] = im.points2D.size();
     d["num_points3D"] = im.NumPoints3D();
     images.append(d);
@@ -160,8 +176,16 @@ py::dict Points(const Reconstruction& rec) {
   auto color_view = colors.mutable_unchecked<2>();
   auto error_view = errors.mutable_unchecked<1>();
   auto track_view = track_lengths.mutable_unchecked<1>();
+  py::list tracks;
   py::ssize_t i = 0;
   for (const auto& [id, p] : rec.Points3D()) {
+    py::array_t<int64_t> track({static_cast<py::ssize_t>(p.track.size()), py::ssize_t{2}});
+    auto track_elements = track.mutable_unchecked<2>();
+    for (size_t k = 0; k < p.track.size(); ++k) {
+      track_elements(k, 0) = p.track[k].image_id;
+      track_elements(k, 1) = p.track[k].point2D_idx;
+    }
+    tracks.append(track);
     id_view(i) = id;
     for (int k = 0; k < 3; ++k) {
       xyz_view(i, k) = p.xyz[k];
@@ -177,7 +201,159 @@ py::dict Points(const Reconstruction& rec) {
   d["colors"] = colors;
   d["errors"] = errors;
   d["track_lengths"] = track_lengths;
+  d["tracks"] = tracks;
   return d;
+}
+
+// --- building a Reconstruction from Python ---------------------------------------------------
+// Every argument is checked before the model changes, so that a bad one is an OptionError naming
+// it (as the CLI names a bad option) and leaves the model as it was.
+
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using Int64Array = py::array_t<int64_t, py::array::c_style | py::array::forcecast>;
+
+void AddCameraFromPython(Reconstruction* rec, camera_t camera_id, const std::string& model,
+                         int width, int height, const std::vector<double>& params) {
+  if (camera_id == kInvalidCameraId || rec->HasCamera(camera_id)) {
+    throw OptionError("camera_id", std::to_string(camera_id) + " is " +
+                                       (rec->HasCamera(camera_id) ? "taken" : "not a valid id"));
+  }
+  Camera c;
+  c.camera_id = camera_id;
+  c.model_id = CameraModelIdFromName(model);
+  if (c.model_id == CameraModelId::kInvalid) {
+    throw OptionError("model", "unknown camera model " + model);
+  }
+  if (width <= 0 || height <= 0) throw OptionError("width", "the image size must be positive");
+  c.width = width;
+  c.height = height;
+  c.params = params;
+  std::string why;
+  if (!c.VerifyParams(&why)) throw OptionError("params", why);
+  rec->AddCamera(c);
+}
+
+// qvec (w, x, y, z, COLMAP's order; normalised here) and tvec of cam_from_world.
+Rigid3d PoseFromArrays(const DoubleArray& qvec, const DoubleArray& tvec) {
+  if (qvec.size() != 4) throw OptionError("qvec", "expected 4 numbers (w, x, y, z)");
+  if (tvec.size() != 3) throw OptionError("tvec", "expected 3 numbers");
+  const double* q = qvec.data();
+  const double* t = tvec.data();
+  Eigen::Quaterniond rotation(q[0], q[1], q[2], q[3]);
+  if (!(rotation.norm() > 1e-12) || !std::isfinite(rotation.norm())) {
+    throw OptionError("qvec", "not a rotation (zero or non-finite)");
+  }
+  rotation.normalize();
+  return Rigid3d(rotation, Eigen::Vector3d(t[0], t[1], t[2]));
+}
+
+void AddImageFromPython(Reconstruction* rec, image_t image_id, const std::string& name,
+                        camera_t camera_id, const py::object& qvec, const py::object& tvec,
+                        const py::object& points2D) {
+  if (image_id == kInvalidImageId || rec->HasImage(image_id)) {
+    throw OptionError("image_id", std::to_string(image_id) + " is " +
+                                      (rec->HasImage(image_id) ? "taken" : "not a valid id"));
+  }
+  if (name.empty()) throw OptionError("name", "an image needs a name");
+  if (rec->FindImageWithName(name)) throw OptionError("name", "\"" + name + "\" is taken");
+  if (!rec->HasCamera(camera_id)) {
+    throw OptionError("camera_id", "no camera " + std::to_string(camera_id));
+  }
+  if (qvec.is_none() != tvec.is_none()) {
+    throw OptionError(qvec.is_none() ? "qvec" : "tvec", "give both qvec and tvec, or neither");
+  }
+  Image im;
+  im.image_id = image_id;
+  im.name = name;
+  im.camera_id = camera_id;
+  if (!qvec.is_none()) {
+    im.cam_from_world = PoseFromArrays(qvec.cast<DoubleArray>(), tvec.cast<DoubleArray>());
+    im.registered = true;
+  }
+  if (!points2D.is_none()) {
+    const auto xy = points2D.cast<DoubleArray>();
+    if (xy.ndim() != 2 || xy.shape(1) != 2) {
+      throw OptionError("points2D", "expected an array of shape (N, 2)");
+    }
+    const auto v = xy.unchecked<2>();
+    im.points2D.resize(xy.shape(0));
+    for (py::ssize_t i = 0; i < xy.shape(0); ++i) im.points2D[i].xy = {v(i, 0), v(i, 1)};
+  }
+  rec->AddImage(im);
+}
+
+// A track as a (K, 2) array of (image_id, point2D_idx); `what` names it in errors.
+Track TrackFromArray(const Reconstruction& rec, const Int64Array& a, const std::string& what) {
+  if (a.ndim() != 2 || a.shape(1) != 2 || a.shape(0) < 1) {
+    throw OptionError(what, "expected an array of shape (K, 2) of (image_id, point2D_idx), K >= 1");
+  }
+  Track track(a.shape(0));
+  const auto v = a.unchecked<2>();
+  for (size_t k = 0; k < track.size(); ++k) {
+    const std::string element = what + " row " + std::to_string(k);
+    if (v(k, 0) <= 0 || !rec.HasImage(static_cast<image_t>(v(k, 0)))) {
+      throw OptionError(element, "no image " + std::to_string(v(k, 0)));
+    }
+    const Image& im = rec.GetImage(static_cast<image_t>(v(k, 0)));
+    if (v(k, 1) < 0 || v(k, 1) >= static_cast<int64_t>(im.points2D.size())) {
+      throw OptionError(element, "image " + std::to_string(v(k, 0)) + " has no 2-D point " +
+                                     std::to_string(v(k, 1)));
+    }
+    if (im.points2D[v(k, 1)].HasPoint3D()) {
+      throw OptionError(element, "the 2-D point already observes point " +
+                                     std::to_string(im.points2D[v(k, 1)].point3D_id));
+    }
+    for (size_t j = 0; j < k; ++j) {
+      if (track[j].image_id == v(k, 0) && track[j].point2D_idx == v(k, 1)) {
+        throw OptionError(element, "the same 2-D point twice");
+      }
+    }
+    track[k].image_id = static_cast<image_t>(v(k, 0));
+    track[k].point2D_idx = static_cast<point2D_t>(v(k, 1));
+  }
+  return track;
+}
+
+// Points from (N, 3) positions, a list of N tracks and optional (N, 3) uint8 colours; the new ids.
+py::array_t<uint64_t> AddPointsFromPython(Reconstruction* rec, const DoubleArray& xyz,
+                                          const py::list& tracks, const py::object& colors) {
+  if (xyz.ndim() != 2 || xyz.shape(1) != 3) {
+    throw OptionError("xyz", "expected an array of shape (N, 3)");
+  }
+  const auto n = xyz.shape(0);
+  if (static_cast<py::ssize_t>(tracks.size()) != n) {
+    throw OptionError("tracks", "expected " + std::to_string(n) + " tracks, one per point");
+  }
+  py::array_t<uint8_t, py::array::c_style | py::array::forcecast> rgb;
+  if (!colors.is_none()) {
+    rgb = colors.cast<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>>();
+    if (rgb.ndim() != 2 || rgb.shape(0) != n || rgb.shape(1) != 3) {
+      throw OptionError("colors", "expected a uint8 array of shape (N, 3) like xyz");
+    }
+  }
+  // All tracks checked against the model and against each other before any point is added.
+  std::vector<Track> parsed(n);
+  std::vector<std::pair<image_t, point2D_t>> used;
+  for (py::ssize_t i = 0; i < n; ++i) {
+    parsed[i] =
+        TrackFromArray(*rec, tracks[i].cast<Int64Array>(), "tracks[" + std::to_string(i) + "]");
+    for (const TrackElement& e : parsed[i]) used.emplace_back(e.image_id, e.point2D_idx);
+  }
+  std::sort(used.begin(), used.end());
+  const auto dup = std::adjacent_find(used.begin(), used.end());
+  if (dup != used.end()) {
+    throw OptionError("tracks", "image " + std::to_string(dup->first) + "'s 2-D point " +
+                                    std::to_string(dup->second) + " is in two tracks");
+  }
+  const auto p = xyz.unchecked<2>();
+  py::array_t<uint64_t> ids(n);
+  auto id_view = ids.mutable_unchecked<1>();
+  for (py::ssize_t i = 0; i < n; ++i) {
+    Color color = Color::Zero();
+    if (rgb.size() > 0) color = {rgb.at(i, 0), rgb.at(i, 1), rgb.at(i, 2)};
+    id_view(i) = rec->AddPoint3D({p(i, 0), p(i, 1), p(i, 2)}, parsed[i], color);
+  }
+  return ids;
 }
 
 void WriteModel(const Reconstruction& rec, const std::string& path, bool binary) {
@@ -314,17 +490,25 @@ FeatureDescriptors ToDescriptors(
 py::array_t<uint32_t> MatchFeatures(
     const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& descriptors1,
     const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& descriptors2,
-    double max_ratio, double max_distance, bool cross_check) {
+    const py::object& options, const py::object& max_ratio, const py::object& max_distance,
+    const py::object& cross_check) {
   const FeatureDescriptors d1 = ToDescriptors(descriptors1, "descriptors1");
   const FeatureDescriptors d2 = ToDescriptors(descriptors2, "descriptors2");
   if (d1.rows() > 0 && d2.rows() > 0 && d1.cols() != d2.cols()) {
     throw OptionError("descriptors2", "descriptors of another length than descriptors1's");
   }
-  MatcherOptions o;
-  o.max_ratio = max_ratio;
-  o.max_distance = max_distance;
-  o.cross_check = cross_check;
-  o.Check();
+  // The keyword arguments are keys of the section like the dict's (they win over it).
+  py::dict section;
+  if (!options.is_none()) section = py::dict(options);
+  if (!max_ratio.is_none()) section["max_ratio"] = max_ratio;
+  if (!max_distance.is_none()) section["max_distance"] = max_distance;
+  if (!cross_check.is_none()) section["cross_check"] = cross_check;
+  ReconstructOptions ro;
+  if (section.size() > 0) {
+    ro.config_text = SectionText("matching", section);
+    ro.config_file = "options";
+  }
+  const MatcherOptions o = MatchingStageOptions(ro).matcher;
   FeatureMatches matches;
   {
     py::gil_scoped_release release;
@@ -488,6 +672,37 @@ PYBIND11_MODULE(mvrecon, m) {
       .def_property_readonly("points", &Points,
                              "dict of arrays in point-id order: ids, xyz, colors (N, 3) uint8, "
                              "errors (px), track_lengths")
+      .def("add_camera", &AddCameraFromPython, py::arg("camera_id"), py::arg("model"),
+           py::arg("width"), py::arg("height"), py::arg("params"),
+           "Adds a camera: a COLMAP model name (PINHOLE, SIMPLE_RADIAL, OPENCV, ...) and its "
+           "parameters in COLMAP's order.")
+      .def("add_image", &AddImageFromPython, py::arg("image_id"), py::arg("name"),
+           py::arg("camera_id"), py::arg("qvec") = py::none(), py::arg("tvec") = py::none(),
+           py::arg("points2D") = py::none(),
+           "Adds an image of a camera; registered with the pose cam_from_world = (qvec (w, x, y, "
+           "z), tvec) when both are given; points2D (N, 2) in pixels, COLMAP's convention.")
+      .def("add_points3D", &AddPointsFromPython, py::arg("xyz"), py::arg("tracks"),
+           py::arg("colors") = py::none(),
+           "Adds points: xyz (N, 3), tracks a list of N (K, 2) arrays of (image_id, "
+           "point2D_idx), colors (N, 3) uint8. Returns the new point ids.")
+      .def(
+          "add_point3D",
+          [](Reconstruction* rec, const DoubleArray& xyz, const Int64Array& track,
+             const std::vector<int>& color) {
+            if (xyz.size() != 3) throw OptionError("xyz", "expected 3 numbers");
+            if (color.size() != 3) throw OptionError("color", "expected 3 numbers 0-255");
+            const Track t = TrackFromArray(*rec, track, "track");
+            Color c;
+            for (int k = 0; k < 3; ++k) {
+              if (color[k] < 0 || color[k] > 255) throw OptionError("color", "outside 0-255");
+              c[k] = static_cast<uint8_t>(color[k]);
+            }
+            return rec->AddPoint3D({xyz.data()[0], xyz.data()[1], xyz.data()[2]}, t, c);
+          },
+          py::arg("xyz"), py::arg("track"), py::arg("color") = std::vector<int>{0, 0, 0},
+          "Adds one point (track a (K, 2) array of (image_id, point2D_idx)); returns its id.")
+      .def("update_point_errors", &Reconstruction::UpdatePointErrors,
+           "Recomputes every point's mean reprojection error (points['errors']).")
       .def("num_cameras", &Reconstruction::NumCameras)
       .def("num_images", &Reconstruction::NumImages)
       .def("num_reg_images", &Reconstruction::NumRegImages)
@@ -514,11 +729,12 @@ PYBIND11_MODULE(mvrecon, m) {
         "section): dict of keypoints (N, 4) float32 x, y, scale, orientation and descriptors "
         "(N, 128) uint8.");
   m.def("match_features", &MatchFeatures, py::arg("descriptors1"), py::arg("descriptors2"),
-        py::arg("max_ratio") = MatcherOptions().max_ratio,
-        py::arg("max_distance") = MatcherOptions().max_distance,
-        py::arg("cross_check") = MatcherOptions().cross_check,
-        "Matches two descriptor sets ((N, D) uint8): (M, 2) uint32 index pairs, sorted by the "
-        "first.");
+        py::arg("options") = py::none(), py::arg("max_ratio") = py::none(),
+        py::arg("max_distance") = py::none(), py::arg("cross_check") = py::none(),
+        "Matches two descriptor sets ((N, D) uint8) with the matching stage's matcher options (a "
+        "dict laid out as the config's \"matching\" section: matcher, max_ratio, max_distance, "
+        "cross_check; the keyword arguments override its keys): (M, 2) uint32 index pairs, "
+        "sorted by the first.");
   m.def("two_view_geometry", &TwoViewGeometryOfPair, py::arg("keypoints1"), py::arg("keypoints2"),
         py::arg("matches"), py::arg("camera1"), py::arg("camera2"),
         py::arg("max_error_px") = TwoViewGeometryOptions().max_error_px,

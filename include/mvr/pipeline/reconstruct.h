@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "mvr/features/extraction.h"
+#include "mvr/matching/matching.h"
 #include "mvr/pipeline/hull_controller.h"
 #include "mvr/pipeline/pipeline.h"
 #include "mvr/pipeline/stage_options.h"
@@ -97,6 +98,12 @@ HullRunSummary MakeHull(const ReconstructOptions& options, const HullRunOptions&
 // config_text's "features" section, then options.stage_options) for one image outside a
 // workspace: the Python module's extract_features.
 FeatureOptions FeatureStageOptions(const ReconstructOptions& options);
+
+// The matcher and verification options of the matching stage (its defaults, the "matching"
+// section of options.config_file or config_text, then options.stage_options) for two feature
+// sets outside a workspace: the Python module's match_features. Unknown keys and bad values are
+// OptionErrors with the CLI's messages.
+MatchingOptions MatchingStageOptions(const ReconstructOptions& options);
 
 // The table printed at the end of a run: per stage status, time, memory, counts and errors.
 std::string FormatRunSummary(const std::vector<StageReport>& reports, double seconds);
