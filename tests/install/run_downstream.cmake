@@ -41,6 +41,40 @@ if(NOT run_output MATCHES "features")
   message(FATAL_ERROR "installed mvrecon help-config printed no options:\n${run_output}")
 endif()
 
+# The Python module from the prefix alone: imported with PYTHONPATH from a folder outside both
+# trees, it is the installed file, and a call through it reaches the library (a model built and
+# an option error with the stage's message).
+if(MVR_PYTHON)
+  set(site ${prefix}/${MVR_PYTHON_INSTALL_DIR})
+  file(GLOB module ${site}/mvrecon*.so)
+  if(NOT module)
+    message(FATAL_ERROR "the install lacks the Python module in ${site}")
+  endif()
+  set(script [=[
+import sys, numpy as np, mvrecon
+assert mvrecon.__file__.startswith(sys.argv[1]), mvrecon.__file__
+r = mvrecon.Reconstruction()
+r.add_camera(1, "PINHOLE", 64, 48, [50.0, 50.0, 32.0, 24.0])
+r.add_image(1, "a.png", 1, [1.0, 0, 0, 0], [0.0, 0, 0], np.zeros((2, 2)))
+assert (r.num_cameras(), r.num_reg_images()) == (1, 1)
+try:
+    mvrecon.match_features(np.zeros((4, 128), np.uint8), np.zeros((4, 128), np.uint8), {"bogus": 1})
+    raise SystemExit("no OptionError")
+except mvrecon.OptionError as e:
+    assert "matching.bogus: unknown option" in str(e), e
+print("python module from the prefix:", mvrecon.__file__)
+]=])
+  file(WRITE ${MVR_WORK_DIR}/import_mvrecon.py "${script}")
+  execute_process(COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${site} PYTHONDONTWRITEBYTECODE=1
+                          ${MVR_PYTHON} ${MVR_WORK_DIR}/import_mvrecon.py ${site}/
+                  WORKING_DIRECTORY ${MVR_WORK_DIR} RESULT_VARIABLE rc OUTPUT_VARIABLE out
+                  ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "the installed Python module failed (${rc}):\n${out}\n${err}")
+  endif()
+  message(STATUS "${out}")
+endif()
+
 # ccache hashes paths relative to the work folder, so that reruns hit the cache.
 set(launcher "")
 if(MVR_CCACHE)

@@ -13,3 +13,9 @@ target_link_libraries(mvrecon_python PRIVATE
   mvr_build_flags)
 set_target_properties(mvrecon_python PROPERTIES OUTPUT_NAME mvrecon
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+# `cmake --install`: the module into P/lib/python3/dist-packages/ (Debian's folder for modules of
+# any Python 3; the file name carries the ABI tag), found with PYTHONPATH=P/lib/python3/dist-packages
+# or on sys.path already for P=/usr. -DMVR_PYTHON_INSTALL_DIR=... puts it elsewhere under P.
+set(MVR_PYTHON_INSTALL_DIR "lib/python3/dist-packages" CACHE STRING
+    "Where `cmake --install` puts the Python module, relative to the prefix")
+install(TARGETS mvrecon_python LIBRARY DESTINATION ${MVR_PYTHON_INSTALL_DIR})
