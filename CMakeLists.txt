@@ -60,6 +60,17 @@ find_package(SQLite3 REQUIRED)
 find_package(Threads REQUIRED)
 mvr_import_pcl()
 
+# MPI (Open MPI from Debian: openmpi-bin, libopenmpi-dev): the same command on several processes,
+# `mpirun -np N mvrecon reconstruct ...` (src/dist). Optional: on by default where MPI's C API is
+# found; without it every run is one process, as with MPI and one rank.
+find_package(MPI QUIET COMPONENTS C)
+option(MVR_WITH_MPI "Build with MPI (mpirun -np N mvrecon reconstruct ...)" ${MPI_C_FOUND})
+if(MVR_WITH_MPI AND NOT MPI_C_FOUND)
+  message(FATAL_ERROR "MVR_WITH_MPI=ON but MPI's C API was not found (libopenmpi-dev, "
+                      "scripts/setup.sh; or -DMVR_WITH_MPI=OFF)")
+endif()
+message(STATUS "MPI: ${MVR_WITH_MPI}")
+
 # MVR_WITH_PYTHON: whether this configuration builds the module (MVR_BUILD_PYTHON, when possible).
 set(MVR_WITH_PYTHON OFF)
 if(MVR_BUILD_PYTHON AND (MVR_SANITIZE OR MVR_UNIT_TESTS_ONLY))

@@ -19,6 +19,9 @@ PACKAGES=(
   libsqlite3-dev
   # EXIF of users' photos: focal-length priors and camera grouping (io/exif.h)
   libexiv2-dev
+  # MPI: the same command on several processes or machines (mpirun -np N mvrecon reconstruct),
+  # on the engine clusters already run; optional for the build (MVR_WITH_MPI)
+  openmpi-bin libopenmpi-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # the reference we compare against

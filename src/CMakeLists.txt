@@ -5,6 +5,7 @@ add_subdirectory(core)        # ids, cameras, poses, reconstruction, logging, pr
 add_subdirectory(io)          # COLMAP models, PLY, PFM, images, feature/match files, atomic writes
 add_subdirectory(estimators)  # RANSAC driver, minimal solvers, triangulation, alignment
 add_subdirectory(synth)       # synthetic scenes and renderer with exact ground truth
+add_subdirectory(dist)        # the processes of a run (MPI ranks, or one process without MPI)
 add_subdirectory(eval)        # metrics against ground truth
 add_subdirectory(features)    # keypoints and descriptors: sift, harris, opencv-sift
 add_subdirectory(matching)    # descriptor matching, pair selection, geometric verification

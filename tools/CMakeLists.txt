@@ -11,6 +11,7 @@ target_link_libraries(mvrecon PRIVATE
   mvr::synth
   mvr::eval
   mvr::io
+  mvr::dist
   mvr::core
   CLI11::CLI11
   nlohmann_json::nlohmann_json

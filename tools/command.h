@@ -8,6 +8,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "mvr/dist/communicator.h"
+
 namespace mvr::tools {
 
 // Returns the process exit code: 0 success, 1 failure (usage errors are CLI11's, exit code 2).
@@ -37,6 +39,9 @@ inline CLI::Validator Uint64Text() {
       },
       "");
 }
+
+// The processes of this run (main's MPI session): one, unless launched by mpirun or srun.
+const Communicator& World();
 
 // Writes `text` to `path` atomically, or to stdout when path is "-" or empty.
 void WriteOutput(const std::string& path, const std::string& text);

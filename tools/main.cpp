@@ -8,6 +8,8 @@
 #include "mvr/core/cpu.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
+#include "mvr/core/progress.h"
+#include "mvr/dist/communicator.h"
 #include "mvr/io/atomic_file.h"
 #include "mvr/pipeline/workspace.h"
 
@@ -19,6 +21,15 @@ void WriteOutput(const std::string& path, const std::string& text) {
   } else {
     WriteStringAtomic(path, text);
   }
+}
+
+namespace {
+const Communicator* g_world = nullptr;
+}  // namespace
+
+const Communicator& World() {
+  static const Communicator single;
+  return g_world ? *g_world : single;
 }
 
 namespace {
@@ -70,6 +81,9 @@ const CommandEntry kCommands[] = {
 
 int main(int argc, char** argv) {
   using namespace mvr::tools;
+  // MPI only when launched by mpirun or srun (one process otherwise, as without MPI).
+  mvr::MpiSession mpi(&argc, &argv);
+  g_world = &mpi.world();
   CLI::App app{"mvrecon - multi-view 3D reconstruction: features, matching, SfM, stereo, hulls"};
   app.require_subcommand(1);
   app.fallthrough();
@@ -103,8 +117,19 @@ int main(int argc, char** argv) {
     mvr::IsaFromName(isa, &cap);
     mvr::SetIsaCap(cap);
   }
+  if (World().distributed()) {
+    // The other ranks log their own lines, marked; only rank 0 draws progress.
+    mvr::SetLogPrefix("rank " + std::to_string(World().rank()) + ": ");
+    if (!World().is_root()) mvr::SetProgressEnabled(false);
+  }
   mvr::LogDebug("{}", mvr::CpuIsaSummary());
   try {
+    const bool reconstruct = app.got_subcommand("reconstruct");
+    if (World().distributed() && !reconstruct) {
+      throw mvr::OptionError("mpirun",
+                             "only reconstruct runs on several MPI ranks; run this command as "
+                             "one process");
+    }
     for (auto& [sub, run] : commands) {
       if (sub->parsed()) return run();
     }

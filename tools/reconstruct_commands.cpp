@@ -44,12 +44,11 @@ RunFn AddReconstruct(CLI::App* sub) {
   auto o = std::make_shared<ReconstructOptions>();
   AddCommonOptions(sub, o.get());
   return [o] {
+    o->communicator = &World();
     const ReconstructResult r = Reconstruct(*o);
-    WriteOutput("-", FormatRunSummary(r.reports, r.seconds));
-    for (const StageReport& s : r.reports) {
-      if (s.status == StageStatus::kFailed) return kExitFailed;
-    }
-    return kExitOk;
+    // Every rank exits with rank 0's verdict; only rank 0 prints the table.
+    if (World().is_root()) WriteOutput("-", FormatRunSummary(r.reports, r.seconds));
+    return r.failed ? kExitFailed : kExitOk;
   };
 }
 

@@ -18,7 +18,15 @@ bool g_bar_on_line = false;
 
 namespace {
 std::atomic<int> g_level{static_cast<int>(LogLevel::kInfo)};
+std::string& Prefix() {
+  static std::string prefix;
+  return prefix;
+}
 }  // namespace
+
+void SetLogPrefix(const std::string& prefix) {
+  Prefix() = prefix;
+}
 
 void SetLogLevel(LogLevel level) {
   g_level.store(static_cast<int>(level));
@@ -34,7 +42,8 @@ void LogMessage(LogLevel level, const std::string& message) {
     std::fputs("\r\033[K", stderr);
     internal::g_bar_on_line = false;
   }
-  std::fprintf(stderr, "[%s] %s\n", kTags[static_cast<int>(level)], message.c_str());
+  std::fprintf(stderr, "[%s] %s%s\n", kTags[static_cast<int>(level)], Prefix().c_str(),
+               message.c_str());
   std::fflush(stderr);
 }
 

@@ -2,12 +2,21 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <cstdio>
 
 #include "console.h"
 #include "mvr/core/logging.h"
 
 namespace mvr {
+
+namespace {
+std::atomic<bool> g_progress_enabled{true};
+}  // namespace
+
+void SetProgressEnabled(bool enabled) {
+  g_progress_enabled.store(enabled);
+}
 
 bool StderrIsTerminal() {
   return isatty(fileno(stderr)) != 0;
@@ -17,7 +26,7 @@ Progress::Progress(std::string label, size_t total)
     : label_(std::move(label)),
       total_(total),
       tty_(StderrIsTerminal()),
-      enabled_(LogEnabled(LogLevel::kInfo) && total > 0) {}
+      enabled_(g_progress_enabled.load() && LogEnabled(LogLevel::kInfo) && total > 0) {}
 
 Progress::~Progress() {
   try {

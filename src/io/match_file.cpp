@@ -82,6 +82,10 @@ class Reader {
 }  // namespace
 
 void WriteMatchFile(const std::string& path, const MatchSet& m) {
+  WriteStringAtomic(path, SerializeMatchFile(m));
+}
+
+std::string SerializeMatchFile(const MatchSet& m) {
   Writer w;
   w.buf.append(kMagic, 8);
   w.Put<uint32_t>(kMatchFileVersion);
@@ -109,7 +113,7 @@ void WriteMatchFile(const std::string& path, const MatchSet& m) {
     w.PutMatches(g.inlier_matches);
   }
   w.Put<uint64_t>(Hasher().Add(w.buf.data(), w.buf.size()).Digest());
-  WriteStringAtomic(path, w.buf);
+  return std::move(w.buf);
 }
 
 MatchSet ReadMatchFile(const std::string& path) {

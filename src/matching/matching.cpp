@@ -170,15 +170,6 @@ std::vector<Camera> ResolveCameras(const std::vector<FeatureSet>& features,
   return cameras;
 }
 
-// What matching one pair cost and used (per pair, summed into the summary afterwards).
-struct PairRun {
-  bool ok = false;
-  std::string error;
-  double seconds_matching = 0.0;
-  double seconds_verification = 0.0;
-  MatcherType matcher = MatcherType::kBruteForce;
-};
-
 // Matches and verifies pairs of one image set, from any thread. Holds what pairs share, built
 // per image on first use: FLANN forests and the guided matching's prescreen subsets.
 class PairMatcher {
@@ -195,10 +186,10 @@ class PairMatcher {
         prescreen_(features.size()),
         prescreen_once_(new std::once_flag[features.size()]) {}
 
-  // Fills `out` (ids, geometry, raw matches if kept) and `run`; an inconsistent feature set
-  // leaves run->ok false with the error.
+  // Fills `run`; an inconsistent feature set leaves run->ok false with the error.
   // min_num_inliers > 0 replaces verification.min_num_inliers.
-  void Match(ImagePair ids, ImagePairMatches* out, PairRun* run, int min_num_inliers = 0) {
+  void Match(ImagePair ids, PairOutcome* run, int min_num_inliers = 0) {
+    ImagePairMatches* out = &run->matches;
     const int i = static_cast<int>(ids.image_id1) - 1, j = static_cast<int>(ids.image_id2) - 1;
     try {
       CheckFeatureSets(i, j);
@@ -235,9 +226,6 @@ class PairMatcher {
   }
 
   bool calibrated() const { return calibrated_; }
-  int num_prescreened() const { return num_prescreened_.load(); }
-  int num_prescreen_failed() const { return num_prescreen_failed_.load(); }
-  int num_guided() const { return num_guided_.load(); }
 
  private:
   struct PrescreenSet {
@@ -300,8 +288,8 @@ class PairMatcher {
   // (rejected: `out` holds the prescreen's geometry, `raw` its matches); otherwise, where the
   // geometry can guide, `raw` holds the matches along its epipolar lines (*have_raw).
   bool Prescreen(int i, int j, const TwoViewGeometryOptions& vo, ImagePairMatches* out,
-                 FeatureMatches* raw, bool* have_raw, PairRun* run) {
-    ++num_prescreened_;
+                 FeatureMatches* raw, bool* have_raw, PairOutcome* run) {
+    run->prescreened = true;
     Timer t;
     const PrescreenSet& pa = PrescreenOf(i);
     const PrescreenSet& pb = PrescreenOf(j);
@@ -324,13 +312,13 @@ class PairMatcher {
     run->seconds_verification += t.ElapsedSeconds();
     t.Restart();
     if (g.config == TwoViewConfig::kDegenerate) {
-      ++num_prescreen_failed_;
+      run->prescreen_failed = true;
       out->geometry = std::move(g);
       *raw = std::move(small);
       return true;
     }
     if (options_.guided_epipolar && GuidableGeometry(calibrated_, &g)) {
-      ++num_guided_;
+      run->guided = true;
       MatcherOptions gm = options_.matcher;
       gm.max_ratio = std::min(gm.max_ratio, options_.guided_max_ratio);
       *raw = internal::GuidedMatch(features_[i], *pa.guided, cameras_[i], features_[j], *pb.guided,
@@ -346,7 +334,7 @@ class PairMatcher {
   }
 
   // The putative matches of the whole feature sets (brute force or FLANN by their sizes).
-  FeatureMatches BruteForceOrFlann(int i, int j, PairRun* run) {
+  FeatureMatches BruteForceOrFlann(int i, int j, PairOutcome* run) {
     Timer t;
     const FeatureSet& a = features_[i];
     const FeatureSet& b = features_[j];
@@ -382,23 +370,21 @@ class PairMatcher {
   std::unique_ptr<std::once_flag[]> flann_once_;
   std::vector<PrescreenSet> prescreen_;
   std::unique_ptr<std::once_flag[]> prescreen_once_;
-  std::atomic<int> num_prescreened_{0}, num_prescreen_failed_{0}, num_guided_{0};
 };
 
 // Loop expansion: the sequence neighbours of every verified pair of [begin, end) farther apart
 // than the window, those not tested yet (added to `tested`), sorted; with max_per_image, at most
 // that many per image over all rounds (counted in expanded_per_image).
 std::vector<ImagePair> ExpandLoopPairs(const std::vector<SelectedPair>& pairs,
-                                       const std::vector<ImagePairMatches>& results,
-                                       const std::vector<PairRun>& runs, size_t begin, size_t end,
-                                       int num_images, int window, int max_per_image,
+                                       const std::vector<PairOutcome>& runs, size_t begin,
+                                       size_t end, int num_images, int window, int max_per_image,
                                        std::vector<int>* expanded_per_image,
                                        std::set<ImagePair>* tested) {
   std::vector<ImagePair> next;
   std::vector<int>& count = *expanded_per_image;
   const auto full = [&](int image) { return max_per_image > 0 && count[image] >= max_per_image; };
   for (size_t p = begin; p < end; ++p) {
-    if (!runs[p].ok || results[p].geometry.config == TwoViewConfig::kDegenerate) continue;
+    if (!runs[p].ok || runs[p].matches.geometry.config == TwoViewConfig::kDegenerate) continue;
     const int i = static_cast<int>(pairs[p].pair.image_id1) - 1;
     const int j = static_cast<int>(pairs[p].pair.image_id2) - 1;
     if (j - i <= window) continue;
@@ -419,12 +405,11 @@ std::vector<ImagePair> ExpandLoopPairs(const std::vector<SelectedPair>& pairs,
 // The pairs (indices) that failed verification and touch an image with fewer than min_pairs
 // verified pairs.
 std::vector<size_t> PairsOfWeakImages(const std::vector<SelectedPair>& pairs,
-                                      const std::vector<ImagePairMatches>& results,
-                                      const std::vector<PairRun>& runs, int num_images,
+                                      const std::vector<PairOutcome>& runs, int num_images,
                                       int min_pairs) {
   std::vector<int> verified(num_images + 1, 0);
   auto ok = [&](size_t p) {
-    return runs[p].ok && results[p].geometry.config != TwoViewConfig::kDegenerate;
+    return runs[p].ok && runs[p].matches.geometry.config != TwoViewConfig::kDegenerate;
   };
   for (size_t p = 0; p < pairs.size(); ++p) {
     if (!ok(p)) continue;
@@ -444,8 +429,8 @@ std::vector<size_t> PairsOfWeakImages(const std::vector<SelectedPair>& pairs,
 
 // Counts the pairs into the summary and keeps those that ran (a failed pair is a warning).
 MatchSet CollectPairs(const std::vector<std::string>& names, const std::vector<SelectedPair>& pairs,
-                      std::vector<ImagePairMatches>* results, const std::vector<PairRun>& runs,
-                      MatchingSummary* summary) {
+                      std::vector<PairOutcome>* outcomes, MatchingSummary* summary) {
+  const std::vector<PairOutcome>& runs = *outcomes;
   MatchSet kept;
   kept.image_names = names;
   for (size_t p = 0; p < pairs.size(); ++p) {
@@ -460,7 +445,7 @@ MatchSet CollectPairs(const std::vector<std::string>& names, const std::vector<S
       summary->warnings.push_back(msg);
       continue;
     }
-    ImagePairMatches& m = (*results)[p];
+    ImagePairMatches& m = (*outcomes)[p].matches;
     ++summary->num_pairs_matched;
     (runs[p].matcher == MatcherType::kFlann ? summary->num_pairs_flann
                                             : summary->num_pairs_bruteforce)++;
@@ -476,10 +461,11 @@ MatchSet CollectPairs(const std::vector<std::string>& names, const std::vector<S
 }  // namespace
 
 // Steps: select the pairs; match and verify them in parallel (PairMatcher); with loop
-// expansion, further rounds on the neighbours of verified loop pairs until none is new; collect.
+// expansion, further rounds on the neighbours of verified loop pairs until none is new; the weak
+// images' second try; collect.
 MatchSet MatchFeatureSets(const std::vector<std::string>& names,
                           const std::vector<FeatureSet>& features, const MatchingOptions& options,
-                          MatchingSummary* summary_out) {
+                          MatchingSummary* summary_out, const PairRoundRunner& runner) {
   options.Check();
   MVR_CHECK(names.size() == features.size());
   Timer timer;
@@ -498,29 +484,48 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
   for (const SelectedPair& sp : all_pairs) tested.insert(sp.pair);
   std::vector<int> expanded_per_image(n, 0);
 
-  std::vector<ImagePairMatches> results;
-  std::vector<PairRun> runs;
   std::unique_ptr<Progress> progress;
   if (options.show_progress) progress = std::make_unique<Progress>("matching", all_pairs.size());
+  // One round: the pairs matched here (on threads) or by the runner; the progress counts the
+  // pairs matched here, then the round's total.
+  auto run_round = [&](const std::string& round, const std::vector<ImagePair>& pairs,
+                       int min_num_inliers, bool count_progress) {
+    const MatchPairsHere here = [&](const std::vector<ImagePair>& mine) {
+      std::vector<PairOutcome> out(mine.size());
+      ParallelFor(
+          0, static_cast<int64_t>(mine.size()),
+          [&](int64_t k) {
+            matcher.Match(mine[k], &out[k], min_num_inliers);
+            if (progress && count_progress) progress->Advance();
+          },
+          options.num_threads);
+      return out;
+    };
+    const size_t before = progress ? progress->count() : 0;
+    std::vector<PairOutcome> out = runner ? runner(round, pairs, here) : here(pairs);
+    MVR_CHECK(out.size() == pairs.size());
+    if (progress && count_progress && progress->count() < before + pairs.size()) {
+      progress->Advance(before + pairs.size() - progress->count());
+    }
+    return out;
+  };
+  std::vector<PairOutcome> runs;
+  std::vector<PairOutcome> extra;  // the weak images' second tries, counted in the summary
   size_t round_begin = 0;
-  while (round_begin < all_pairs.size()) {
+  for (int round = 0; round_begin < all_pairs.size(); ++round) {
     const size_t begin = round_begin, round_end = all_pairs.size();
-    results.resize(round_end);
-    runs.resize(round_end);
-    ParallelFor(
-        static_cast<int64_t>(begin), static_cast<int64_t>(round_end),
-        [&](int64_t p) {
-          matcher.Match(all_pairs[p].pair, &results[p], &runs[p]);
-          if (progress) progress->Advance();
-        },
-        options.num_threads);
+    std::vector<ImagePair> pairs;
+    for (size_t p = begin; p < round_end; ++p) pairs.push_back(all_pairs[p].pair);
+    for (PairOutcome& o : run_round(std::to_string(round), pairs, 0, true)) {
+      runs.push_back(std::move(o));
+    }
     round_begin = round_end;
     if (!options.pairs.expand_loops || options.pairs.mode == PairSelectionMode::kExhaustive ||
         options.pairs.mode == PairSelectionMode::kFile) {
       break;
     }
     const std::vector<ImagePair> next =
-        ExpandLoopPairs(all_pairs, results, runs, begin, round_end, n, options.pairs.window,
+        ExpandLoopPairs(all_pairs, runs, begin, round_end, n, options.pairs.window,
                         options.pairs.expand_loops_max_per_image, &expanded_per_image, &tested);
     for (const ImagePair& q : next)
       all_pairs.push_back(SelectedPair{q, PairSource::kExpansion, 0.0});
@@ -534,30 +539,35 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
   summary.pair_selection.num_pairs = static_cast<int>(all_pairs.size());
   if (options.weak_image_min_pairs > 0) {
     const std::vector<size_t> weak =
-        PairsOfWeakImages(all_pairs, results, runs, n, options.weak_image_min_pairs);
-    std::vector<ImagePairMatches> again(weak.size());
-    std::vector<PairRun> again_runs(weak.size());
-    ParallelFor(
-        0, static_cast<int64_t>(weak.size()),
-        [&](int64_t k) {
-          matcher.Match(all_pairs[weak[k]].pair, &again[k], &again_runs[k],
-                        options.weak_image_min_num_inliers);
-        },
-        options.num_threads);
+        PairsOfWeakImages(all_pairs, runs, n, options.weak_image_min_pairs);
+    std::vector<ImagePair> pairs;
+    for (size_t p : weak) pairs.push_back(all_pairs[p].pair);
+    std::vector<PairOutcome> again =
+        weak.empty() ? std::vector<PairOutcome>()
+                     : run_round("weak", pairs, options.weak_image_min_num_inliers, false);
     for (size_t k = 0; k < weak.size(); ++k) {
-      if (!again_runs[k].ok || again[k].geometry.config == TwoViewConfig::kDegenerate) continue;
-      again_runs[k].seconds_matching += runs[weak[k]].seconds_matching;
-      again_runs[k].seconds_verification += runs[weak[k]].seconds_verification;
-      results[weak[k]] = std::move(again[k]);
-      runs[weak[k]] = again_runs[k];
+      extra.push_back(again[k]);
+      extra.back().matches = ImagePairMatches();
+      if (!again[k].ok || again[k].matches.geometry.config == TwoViewConfig::kDegenerate) continue;
+      again[k].seconds_matching += runs[weak[k]].seconds_matching;
+      again[k].seconds_verification += runs[weak[k]].seconds_verification;
+      // The flags of the first try are counted once, with it.
+      again[k].prescreened = runs[weak[k]].prescreened;
+      again[k].prescreen_failed = runs[weak[k]].prescreen_failed;
+      again[k].guided = runs[weak[k]].guided;
+      runs[weak[k]] = std::move(again[k]);
       ++summary.num_pairs_weak_image_verified;
     }
   }
+  for (const std::vector<PairOutcome>* v : {&runs, &extra}) {
+    for (const PairOutcome& o : *v) {
+      summary.num_pairs_prescreened += o.prescreened;
+      summary.num_pairs_prescreen_failed += o.prescreen_failed;
+      summary.num_pairs_guided += o.guided;
+    }
+  }
 
-  MatchSet kept = CollectPairs(names, all_pairs, &results, runs, &summary);
-  summary.num_pairs_prescreened = matcher.num_prescreened();
-  summary.num_pairs_prescreen_failed = matcher.num_prescreen_failed();
-  summary.num_pairs_guided = matcher.num_guided();
+  MatchSet kept = CollectPairs(names, all_pairs, &runs, &summary);
   summary.seconds_total = timer.ElapsedSeconds();
   if (summary_out) *summary_out = summary;
   return kept;

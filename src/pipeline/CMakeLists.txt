@@ -1,4 +1,4 @@
-mvr_module(pipeline DEPS mvr::core mvr::io mvr::estimators mvr::eval
+mvr_module(pipeline DEPS mvr::core mvr::io mvr::estimators mvr::eval mvr::dist
            PRIVATE_DEPS mvr::synth mvr::features mvr::matching mvr::sfm mvr::stereo mvr::hull
                         nlohmann_json::nlohmann_json fmt::fmt)
 # report.html inlines three.js from Debian's libjs-three when it is installed at run time; the

@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <filesystem>
 
+#include <nlohmann/json.hpp>
+
 #include "mvr/core/error.h"
+#include "mvr/core/hash.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/parallel.h"
 #include "mvr/io/atomic_file.h"
@@ -14,6 +17,7 @@
 #include "mvr/io/pfm.h"
 #include "mvr/matching/debug_image.h"
 #include "mvr/matching/descriptor_matcher.h"
+#include "mvr/pipeline/stage.h"
 
 namespace fs = std::filesystem;
 
@@ -78,7 +82,139 @@ std::vector<FeatureSet> ReadWorkspaceFeatures(const Workspace& ws,
   return features;
 }
 
-MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions& options) {
+namespace {
+
+constexpr const char* kPartsDir = "parts";
+
+// One block of a round, as a part file: a line of JSON (the part's key, and per pair whether it
+// ran, its error, times, matcher and guided-matching flags), then a match file of the pairs that
+// ran.
+std::string PartText(const std::string& part_key, const std::vector<std::string>& names,
+                     const std::vector<PairOutcome>& outcomes) {
+  nlohmann::json head;
+  head["key"] = part_key;
+  nlohmann::json pairs = nlohmann::json::array();
+  MatchSet set;
+  set.image_names = names;
+  for (const PairOutcome& o : outcomes) {
+    pairs.push_back({o.ok, o.error, o.seconds_matching, o.seconds_verification,
+                     static_cast<int>(o.matcher), o.prescreened, o.prescreen_failed, o.guided});
+    if (o.ok) set.pairs.push_back(o.matches);
+  }
+  head["pairs"] = pairs;
+  return head.dump() + "\n" + SerializeMatchFile(set);
+}
+
+// The outcomes of a part file; false when it is not the part of `part_key` (or unreadable).
+bool ReadPart(const std::string& path, const std::string& part_key, size_t num_pairs,
+              std::vector<PairOutcome>* outcomes, std::string* why) {
+  try {
+    const std::string text = ReadFileToString(path);
+    const size_t eol = text.find('\n');
+    if (eol == std::string::npos) throw std::invalid_argument("no header line");
+    const nlohmann::json head = nlohmann::json::parse(text.substr(0, eol));
+    if (head.at("key") != part_key) throw std::invalid_argument("made from other inputs");
+    const nlohmann::json& pairs = head.at("pairs");
+    if (pairs.size() != num_pairs) throw std::invalid_argument("wrong number of pairs");
+    MatchSet set = ParseMatchFile(text.substr(eol + 1), path);
+    std::vector<PairOutcome> out(num_pairs);
+    size_t next = 0;
+    for (size_t k = 0; k < num_pairs; ++k) {
+      const nlohmann::json& p = pairs[k];
+      PairOutcome& o = out[k];
+      o.ok = p.at(0);
+      o.error = p.at(1);
+      o.seconds_matching = p.at(2);
+      o.seconds_verification = p.at(3);
+      o.matcher = static_cast<MatcherType>(p.at(4).get<int>());
+      o.prescreened = p.at(5);
+      o.prescreen_failed = p.at(6);
+      o.guided = p.at(7);
+      if (o.ok) {
+        if (next >= set.pairs.size()) throw std::invalid_argument("fewer pairs than ran");
+        o.matches = std::move(set.pairs[next++]);
+      }
+    }
+    *outcomes = std::move(out);
+    return true;
+  } catch (const std::exception& e) {
+    *why = e.what();
+    return false;
+  }
+}
+
+// The round runner of a distributed run (see DistributedMatching).
+PairRoundRunner BlockRunner(const Workspace& ws, const std::vector<std::string>& names,
+                            const DistributedMatching& d) {
+  return [&ws, &names, &d](const std::string& round, const std::vector<ImagePair>& pairs,
+                           const MatchPairsHere& here) {
+    const Communicator& comm = *d.communicator;
+    // About eight blocks per rank (a rank's share stays balanced when some pairs cost more than
+    // others), at most 256 pairs each.
+    const size_t per_rank = 8 * static_cast<size_t>(comm.size());
+    const size_t block = std::clamp<size_t>((pairs.size() + per_rank - 1) / per_rank, 1, 256);
+    const size_t num_blocks = (pairs.size() + block - 1) / block;
+    auto pairs_of = [&](size_t b) {
+      return std::vector<ImagePair>(pairs.begin() + b * block,
+                                    pairs.begin() + std::min(pairs.size(), (b + 1) * block));
+    };
+    auto rel_path = [&](size_t b) {
+      return std::string(kPartsDir) + "/" + round + "-" + std::to_string(b) + ".part";
+    };
+    auto key_of = [&](size_t b) {
+      Hasher h;
+      h.Add(d.key).Add(round).Add(static_cast<int64_t>(names.size()));
+      for (const ImagePair& p : pairs_of(b)) {
+        h.Add(static_cast<int64_t>(p.image_id1)).Add(static_cast<int64_t>(p.image_id2));
+      }
+      return h.HexDigest();
+    };
+    const fs::path dir(ws.MatchesDir());
+    std::string problem;
+    size_t kept_blocks = 0;
+    for (size_t b = comm.rank(); b < num_blocks && problem.empty(); b += comm.size()) {
+      try {
+        const std::vector<ImagePair> mine = pairs_of(b);
+        const std::string path = (dir / rel_path(b)).string();
+        std::vector<PairOutcome> kept;
+        std::string why;
+        if (std::find(d.resumable.begin(), d.resumable.end(), rel_path(b)) != d.resumable.end() &&
+            ReadPart(path, key_of(b), mine.size(), &kept, &why)) {
+          TouchFile(path);
+          ++kept_blocks;
+          continue;
+        }
+        WriteStringAtomic(path, PartText(key_of(b), names, here(mine)));
+      } catch (const std::exception& e) {
+        problem = e.what();
+      }
+    }
+    if (kept_blocks > 0) {
+      LogInfo("matching: kept {} blocks of pairs of round {} from an unfinished run", kept_blocks,
+              round);
+    }
+    if (!comm.AllTrue(problem.empty())) {
+      throw Error(problem.empty() ? "matching: another rank could not write its blocks" : problem);
+    }
+    std::vector<PairOutcome> all;
+    for (size_t b = 0; b < num_blocks && problem.empty(); ++b) {
+      std::vector<PairOutcome> part;
+      std::string why;
+      if (!ReadPart((dir / rel_path(b)).string(), key_of(b), pairs_of(b).size(), &part, &why)) {
+        problem = (dir / rel_path(b)).string() + ": " + why;
+      }
+      for (PairOutcome& o : part) all.push_back(std::move(o));
+    }
+    if (!comm.AllTrue(problem.empty())) {
+      throw Error(problem.empty() ? "matching: another rank could not read the blocks" : problem);
+    }
+    return all;
+  };
+}
+
+// Reads the features and matches them: in this process, or with the blocks of a distributed run.
+MatchingSummary MatchAndWrite(const Workspace& ws, const MatchWorkspaceOptions& options,
+                              const DistributedMatching* distributed) {
   options.matching.Check();
   const std::vector<std::string> names = ws.ListFeatureImages();
   if (names.empty()) {
@@ -87,9 +223,17 @@ MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions&
   CheckDebugPairs(options, names);
   const std::vector<FeatureSet> features =
       ReadWorkspaceFeatures(ws, names, options.matching.num_threads);
-  LogInfo("matching {} images ({} brute-force kernel)", names.size(), BruteForceKernelName());
+  const bool root = !distributed || distributed->communicator->is_root();
+  if (root) {
+    LogInfo("matching {} images ({} brute-force kernel)", names.size(), BruteForceKernelName());
+  }
   MatchingSummary summary;
-  const MatchSet matches = MatchFeatureSets(names, features, options.matching, &summary);
+  MatchingOptions mo = options.matching;
+  mo.show_progress = mo.show_progress && root;
+  const MatchSet matches =
+      MatchFeatureSets(names, features, mo, &summary,
+                       distributed ? BlockRunner(ws, names, *distributed) : PairRoundRunner());
+  if (!root) return summary;
   WriteMatchFile(ws.MatchFilePath(), matches);
   WriteStringAtomic(ws.MatchSummaryPath(), summary.ToJson());
   if (!options.export_colmap_path.empty()) {
@@ -98,6 +242,37 @@ MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions&
     LogInfo("wrote {} pairs to {}", n, options.export_colmap_path);
   }
   WriteDebugPictures(ws, options, names, features, matches);
+  return summary;
+}
+
+}  // namespace
+
+MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions& options) {
+  return MatchAndWrite(ws, options, nullptr);
+}
+
+MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions& options,
+                               const DistributedMatching& distributed) {
+  if (!distributed.communicator || !distributed.communicator->distributed()) {
+    return MatchAndWrite(ws, options, nullptr);
+  }
+  const Communicator& comm = *distributed.communicator;
+  MatchingSummary summary;
+  std::string problem;
+  try {
+    summary = MatchAndWrite(ws, options, &distributed);
+  } catch (const std::exception& e) {
+    problem = e.what();
+  }
+  // The parts go once every rank has read them and rank 0 has written the match file; a failed
+  // run keeps them for the next one.
+  const bool all_ok = comm.AllTrue(problem.empty());
+  if (!problem.empty()) throw Error(problem);
+  if (!all_ok) throw Error("matching failed on another rank");
+  if (comm.is_root()) {
+    std::error_code ec;
+    fs::remove_all(fs::path(ws.MatchesDir()) / kPartsDir, ec);
+  }
   return summary;
 }
 

@@ -6,6 +6,7 @@
 #include <set>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
@@ -209,22 +210,110 @@ void RemoveStaleOutputs(const std::string& dir, const std::set<std::string>& ear
   if (removed > 0) LogInfo("{}: removed {} outputs of an earlier run", dir, removed);
 }
 
-// Runs one stage between its stamps: a running stamp first (a run killed inside the stage must
-// not look finished), the finished one, with the record of what it wrote, only when Run returned.
+// A stage's run between its stamps: a running stamp first (a run killed inside the stage must
+// not look finished, and the stamp records the key so that the next run with the same key may
+// keep the units of work this one finished), the finished one, with the record of what it wrote,
+// only when Run returned. In a distributed run Begin and Finish are rank 0's.
+struct StageRun {
+  std::string out_dir;
+  std::set<std::string> earlier;
+  int64_t started_ns = 0;
+  StageRunContext context;
+
+  void Begin(const Stage& stage, const Workspace& ws, const PlannedStage& p) {
+    out_dir = stage.OutputDir(ws);
+    std::error_code ec;
+    std::filesystem::create_directories(out_dir, ec);
+    if (ec) throw WriteError(out_dir, "cannot create the stage's folder: " + ec.message());
+    const StageStamp before = ReadStageStampFile(out_dir);
+    earlier = EarlierOutputs(out_dir, before);
+    context.key = p.key;
+    if (before.state == StageStamp::State::kRunning && before.running_key == p.key &&
+        before.started_ns > 0) {
+      for (const StageOutputRecord& o : RecordStageOutputs(out_dir, before.started_ns)) {
+        context.resumable.insert(o.path);
+      }
+    }
+    started_ns = FileSystemNow(out_dir);
+    std::vector<StageOutputRecord> carried;
+    for (const std::string& rel : earlier) carried.push_back({rel, 0, 0});
+    WriteRunningStamp(out_dir, p.name, started_ns, carried, p.key);
+  }
+  void Finish(const PlannedStage& p, const StageReport& report) const {
+    const std::vector<StageOutputRecord> written = RecordStageOutputs(out_dir, started_ns);
+    RemoveStaleOutputs(out_dir, earlier, written);
+    WriteStageStamp(out_dir, p.name, p.key, written, report.result);
+  }
+};
+
 void RunStage(Stage* stage, const Workspace& ws, const PlannedStage& p, StageReport* report) {
-  const std::string out_dir = stage->OutputDir(ws);
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec) throw WriteError(out_dir, "cannot create the stage's folder: " + ec.message());
-  const std::set<std::string> earlier = EarlierOutputs(out_dir, ReadStageStampFile(out_dir));
-  const int64_t started_ns = FileSystemNow(out_dir);
-  std::vector<StageOutputRecord> carried;
-  for (const std::string& rel : earlier) carried.push_back({rel, 0, 0});
-  WriteRunningStamp(out_dir, p.name, started_ns, carried);
+  StageRun run;
+  run.Begin(*stage, ws, p);
+  stage->Prepare(run.context);
   stage->Run(ws, report);
-  const std::vector<StageOutputRecord> written = RecordStageOutputs(out_dir, started_ns);
-  RemoveStaleOutputs(out_dir, earlier, written);
-  WriteStageStamp(out_dir, p.name, p.key, written, report->result);
+  run.Finish(p, *report);
+}
+
+// A Distributed() stage on every rank: rank 0 begins it, each rank runs its share, and rank 0
+// stamps it when no rank failed; otherwise every rank throws the first failure's message.
+void RunDistributedStage(Stage* stage, const Workspace& ws, const PlannedStage& p,
+                         const Communicator& comm, StageReport* report) {
+  StageRun run;
+  std::string problem;
+  if (comm.is_root()) {
+    try {
+      run.Begin(*stage, ws, p);
+    } catch (const std::exception& e) {
+      problem = e.what();
+    }
+  }
+  problem = comm.Broadcast(problem);
+  if (!problem.empty()) throw Error(problem);
+  // The units rank 0 found resumable, the same on every rank.
+  nlohmann::json resumable = nlohmann::json::array();
+  for (const std::string& r : run.context.resumable) resumable.push_back(r);
+  run.context.key = p.key;
+  run.context.resumable.clear();
+  for (const auto& r : nlohmann::json::parse(comm.Broadcast(resumable.dump()))) {
+    run.context.resumable.insert(r.get<std::string>());
+  }
+  run.context.communicator = &comm;
+  try {
+    stage->Prepare(run.context);
+    stage->Run(ws, report);
+  } catch (const std::exception& e) {
+    problem = comm.size() > 1 && !comm.is_root() ? fmt::format("rank {}: {}", comm.rank(), e.what())
+                                                 : std::string(e.what());
+    if (problem.empty()) problem = "failed";
+  }
+  const std::vector<std::string> problems = comm.Gather(problem);
+  std::string first;
+  for (const std::string& q : problems) {
+    if (first.empty()) first = q;
+  }
+  // Rank 0 stamps the stage only when every rank finished its share; each rank's error is its
+  // own, rank 0 reports the first.
+  if (comm.is_root() && first.empty()) {
+    try {
+      run.Finish(p, *report);
+    } catch (const std::exception& e) {
+      first = e.what();
+    }
+  }
+  first = comm.Broadcast(first);
+  if (!first.empty()) throw Error(first);
+}
+
+// What rank 0 decided for a stage, sent to the other ranks of a distributed run.
+std::string DecisionText(const PlannedStage& p, StageStatus status, bool run) {
+  return nlohmann::json{{"name", p.name},
+                        {"action", static_cast<int>(p.action)},
+                        {"reason", p.reason},
+                        {"key", p.key},
+                        {"damaged", p.damaged},
+                        {"status", static_cast<int>(status)},
+                        {"run", run}}
+      .dump();
 }
 
 }  // namespace
@@ -245,48 +334,90 @@ std::vector<PlannedStage> Pipeline::MakePlan(const Workspace& ws,
 
 std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOptions& options) const {
   options.Check(StageNames());
-  ws.Create();
+  const Communicator single;
+  const Communicator& comm = options.communicator ? *options.communicator : single;
+  const bool root = comm.is_root();
+  if (root) ws.Create();
+  // The other ranks take part up to the last distributed stage.
+  size_t last_distributed = 0;
+  for (size_t i = 0; i < stages_.size(); ++i) {
+    if (stages_[i]->Distributed()) last_distributed = i + 1;
+  }
   std::vector<StageReport> reports;
   std::set<std::string> failed;  // failed stages and those that could not run because of them
   std::map<std::string, std::string> keys;
   bool reached_from = options.from.empty();
   for (size_t i = 0; i < stages_.size(); ++i) {
+    if (!root && i >= last_distributed) break;
     Stage* stage = stages_[i].get();
-    const PlannedStage p = Decide(*stage, ws, options, &keys, &reached_from);
+    PlannedStage p;
     StageReport report;
-    report.name = p.name;
-    report.status = StatusBeforeRunning(p.action);
-    report.reason = p.reason;
-    std::string blocked_by;
-    for (const std::string& dep : stage->DependsOn()) {
-      if (failed.count(dep)) blocked_by = dep;
+    bool run = false;
+    if (root) {
+      try {
+        p = Decide(*stage, ws, options, &keys, &reached_from);
+      } catch (const std::exception& e) {
+        if (!comm.distributed() || i >= last_distributed) throw;
+        // Rank 0 could not plan the stage: every rank stops.
+        comm.Broadcast(nlohmann::json{{"abort", e.what()}}.dump());
+        throw;
+      }
+      report.name = p.name;
+      report.status = StatusBeforeRunning(p.action);
+      report.reason = p.reason;
+      std::string blocked_by;
+      for (const std::string& dep : stage->DependsOn()) {
+        if (failed.count(dep)) blocked_by = dep;
+      }
+      if (p.action == StageAction::kRun && !blocked_by.empty()) {
+        report.status = StageStatus::kSkipped;
+        report.reason = "needs " + blocked_by + ", which failed";
+        failed.insert(p.name);
+      } else {
+        run = p.action == StageAction::kRun;
+      }
     }
-    if (p.action == StageAction::kRun && !blocked_by.empty()) {
-      report.status = StageStatus::kSkipped;
-      report.reason = "needs " + blocked_by + ", which failed";
-      failed.insert(p.name);
-    } else if (p.action == StageAction::kRun) {
+    if (comm.distributed() && i < last_distributed) {
+      const nlohmann::json d =
+          nlohmann::json::parse(comm.Broadcast(DecisionText(p, report.status, run)));
+      if (d.contains("abort")) throw Error("rank 0: " + d.at("abort").get<std::string>());
+      p.name = d.at("name");
+      p.action = static_cast<StageAction>(d.at("action").get<int>());
+      p.reason = d.at("reason");
+      p.key = d.at("key");
+      p.damaged = d.at("damaged");
+      report.name = p.name;
+      report.status = static_cast<StageStatus>(d.at("status").get<int>());
+      report.reason = p.reason;
+      run = d.at("run");
+    }
+    const bool here = run && (root || stage->Distributed());
+    if (here) {
       if (p.damaged) {
         LogWarning("stage {}: {}: running it again", p.name, p.reason);
         report.warnings.push_back(p.reason);
-      } else {
+      } else if (root) {
         LogInfo("stage {}: {} ({})", p.name, "running", p.reason);
       }
       Timer timer;
       ResetPeakMemory();
       try {
-        RunStage(stage, ws, p, &report);
+        if (stage->Distributed() && comm.distributed()) {
+          RunDistributedStage(stage, ws, p, comm, &report);
+        } else {
+          RunStage(stage, ws, p, &report);
+        }
         report.status = StageStatus::kRan;
       } catch (const std::exception& e) {
         report.status = StageStatus::kFailed;
         report.reason = e.what();
         failed.insert(p.name);
-        LogError("stage {} failed: {}", p.name, e.what());
+        if (root) LogError("stage {} failed: {}", p.name, e.what());
       }
       report.seconds = timer.ElapsedSeconds();
       report.peak_memory_mb = PeakMemoryBytes() / (1024.0 * 1024.0);
       report.name = p.name;  // a stage may not rename itself
-    } else {
+    } else if (root) {
       LogInfo("stage {}: {} ({})", p.name, StageActionName(p.action), p.reason);
       // Outputs taken as they are: report what the run that made them reported.
       if (p.action == StageAction::kCached || p.action == StageAction::kKept) {
@@ -294,7 +425,7 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
       }
     }
     reports.push_back(report);
-    if (options.on_stage_done) options.on_stage_done(reports);
+    if (root && options.on_stage_done) options.on_stage_done(reports);
   }
   return reports;
 }

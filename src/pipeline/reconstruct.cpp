@@ -123,14 +123,58 @@ std::vector<PlannedStage> PlanReconstruction(const ReconstructOptions& options) 
   return BuildPipeline(options).MakePlan(ws, options.pipeline);
 }
 
+namespace {
+
+// The lock and input.json of a distributed run: rank 0 claims the workspace, and every rank
+// throws the same kind of error when it cannot (the other ranks never write before it did).
+std::unique_ptr<WorkspaceLock> ClaimOnRoot(const Workspace& ws, const ReconstructOptions& options,
+                                           const Communicator& comm) {
+  std::unique_ptr<WorkspaceLock> lock;
+  nlohmann::json problem = nullptr;
+  std::exception_ptr error;
+  if (comm.is_root()) {
+    try {
+      lock = ClaimWorkspace(ws.root(), options.pipeline.force);
+      ws.SaveInput();
+    } catch (const WorkspaceBusyError& e) {
+      problem = {{"kind", "busy"}, {"what", e.what()}};
+      error = std::current_exception();
+    } catch (const OptionError& e) {
+      problem = {{"kind", "option"}, {"field", e.field()}, {"what", e.message()}};
+      error = std::current_exception();
+    } catch (const std::exception& e) {
+      problem = {{"kind", "error"}, {"what", e.what()}};
+      error = std::current_exception();
+    }
+  }
+  problem = nlohmann::json::parse(comm.Broadcast(problem.dump()));
+  if (error) std::rethrow_exception(error);
+  if (problem.is_null()) return lock;
+  const std::string what = problem.at("what");
+  if (problem.at("kind") == "busy") throw WorkspaceBusyError(what);
+  if (problem.at("kind") == "option")
+    throw OptionError(problem.at("field").get<std::string>(), what);
+  throw Error(what);
+}
+
+}  // namespace
+
 ReconstructResult Reconstruct(const ReconstructOptions& options) {
   Timer timer;
+  const Communicator single;
+  const Communicator& comm = options.communicator ? *options.communicator : single;
   const Workspace ws = ResolveWorkspace(options);
   Pipeline pipeline = BuildPipeline(options);
-  const std::unique_ptr<WorkspaceLock> lock = ClaimWorkspace(ws.root(), options.pipeline.force);
-  ws.SaveInput();
+  std::unique_ptr<WorkspaceLock> lock;
+  if (comm.distributed()) {
+    lock = ClaimOnRoot(ws, options, comm);
+  } else {
+    lock = ClaimWorkspace(ws.root(), options.pipeline.force);
+    ws.SaveInput();
+  }
   ReconstructResult result;
   PipelineOptions po = options.pipeline;
+  po.communicator = &comm;
   // The report after each stage is a progress view: when it cannot be written (the disk is full)
   // the stages still run, and the failure is said once.
   bool report_warned = false;
@@ -143,15 +187,25 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
     }
   };
   result.reports = pipeline.Run(ws, po);
+  if (!comm.is_root()) {
+    // Rank 0 runs the stages after the distributed ones: wait for its word (without spinning).
+    result.failed = comm.Broadcast("") == "failed";
+    result.seconds = timer.ElapsedSeconds();
+    return result;
+  }
   result.seconds = timer.ElapsedSeconds();
   bool stage_failed = false;
   for (const StageReport& r : result.reports) stage_failed |= r.status == StageStatus::kFailed;
+  result.failed = stage_failed;
   try {
     WriteReportJson(ws, result.reports, result.seconds);
   } catch (const WriteError& e) {
     // After a failed stage, whose error is the one to act on (usually the same full disk), the
     // report's failure is a consequence; after a run whose stages all ran it is the error.
-    if (!stage_failed) throw;
+    if (!stage_failed) {
+      comm.Broadcast("failed");
+      throw;
+    }
     if (!report_warned) LogWarning("report.json not written: {}", e.what());
   }
   try {
@@ -159,6 +213,7 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
   } catch (const std::exception& e) {
     LogWarning("report.html not written: {}", e.what());
   }
+  comm.Broadcast(stage_failed ? "failed" : "ok");
   return result;
 }
 

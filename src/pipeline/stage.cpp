@@ -139,6 +139,7 @@ StageStamp ReadStageStampFile(const std::string& output_dir) {
         throw std::invalid_argument("started_ns is not an integer");
       }
       stamp.started_ns = j.value("started_ns", int64_t{0});
+      if (j.contains("key") && j.at("key").is_string()) stamp.running_key = j.at("key");
     } else {
       stamp.key = j.at("key").get<std::string>();
       if (stamp.key.empty()) throw std::invalid_argument("empty key");
@@ -182,12 +183,17 @@ void WriteStageStamp(const std::string& output_dir, const std::string& stage,
 }
 
 void WriteRunningStamp(const std::string& output_dir, const std::string& stage, int64_t started_ns,
-                       const std::vector<StageOutputRecord>& outputs) {
-  WriteStringAtomic(
-      StampPath(output_dir),
-      StampText(
-          {{"stage", stage}, {"state", "running"}, {"started", Now()}, {"started_ns", started_ns}},
-          outputs));
+                       const std::vector<StageOutputRecord>& outputs, const std::string& key) {
+  nlohmann::json head = {
+      {"stage", stage}, {"state", "running"}, {"started", Now()}, {"started_ns", started_ns}};
+  if (!key.empty()) head["key"] = key;
+  WriteStringAtomic(StampPath(output_dir), StampText(head, outputs));
+}
+
+void TouchFile(const std::string& path) {
+  if (::utimensat(AT_FDCWD, path.c_str(), nullptr, 0) != 0) {
+    throw WriteError(path, std::string("cannot update its time: ") + std::strerror(errno));
+  }
 }
 
 int64_t FileSystemNow(const std::string& dir) {

@@ -2,6 +2,7 @@
 #include <filesystem>
 
 #include "mvr/core/logging.h"
+#include "mvr/core/string_util.h"
 #include "mvr/pipeline/features_controller.h"
 #include "mvr/synth/renderer.h"
 #include "mvr/synth/scene.h"
@@ -169,6 +170,8 @@ class FeaturesStage : public Stage {
     }
     return {true, ""};
   }
+  void Prepare(const StageRunContext& context) override { run_ = context; }
+  bool Distributed() const override { return true; }  // by image
   void Run(const Workspace& ws, StageReport* report) override {
     // Feature files of images no longer in the input are removed by the runner once the stage
     // has finished (they are outputs of an earlier run it did not write again), before
@@ -177,7 +180,16 @@ class FeaturesStage : public Stage {
     const std::vector<std::string> names = ListImageFiles(ws.ImagesDir());
     o.debug_image = debug_image_;
     if (o.debug_image.empty() && !names.empty()) o.debug_image = names.front();
-    const FeatureExtractionReport r = ExtractWorkspaceFeatures(ws, o);
+    // The images a killed run of the same key finished keep their feature files.
+    for (const std::string& path : run_.resumable) {
+      if (EndsWith(path, ".feat")) o.finished_images.insert(path.substr(0, path.size() - 5));
+    }
+    if (!o.finished_images.empty() && run_.rank() == 0) {
+      LogInfo("features: keeping the feature files of {} images from an unfinished run",
+              o.finished_images.size());
+    }
+    const FeatureExtractionReport r = ExtractWorkspaceFeatures(ws, o, run_.communicator);
+    if (run_.rank() != 0) return;  // rank 0 reports every rank's images
     report->result = FeaturesResult{
         r.num_succeeded, r.num_failed, static_cast<int64_t>(r.num_keypoints),
         r.num_succeeded ? static_cast<double>(r.num_keypoints) / r.num_succeeded : 0.0};
@@ -190,6 +202,7 @@ class FeaturesStage : public Stage {
  private:
   FeatureExtractionOptions options_;
   std::string debug_image_;
+  StageRunContext run_;
   OptionTable table_{"features"};
 };
 

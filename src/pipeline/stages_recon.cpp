@@ -222,6 +222,8 @@ class MatchingStage : public Stage {
     if (fs::exists(pairs_)) h->AddFile(pairs_);
   }
   StageDecision Needed(const Workspace& ws) const override { return NeedsTwoImages(ws); }
+  void Prepare(const StageRunContext& context) override { run_ = context; }
+  bool Distributed() const override { return true; }  // by blocks of pairs
   void Run(const Workspace& ws, StageReport* report) override {
     MatchWorkspaceOptions o = options_;
     MatchingOptions& m = o.matching;
@@ -233,7 +235,9 @@ class MatchingStage : public Stage {
       mode = static_cast<int>(n) <= exhaustive_max_images_ ? "exhaustive"
              : ordered                                     ? "sequential"
                                                            : "retrieval";
-      LogInfo("matching: {} pairs ({} images{})", mode, n, ordered ? ", ordered" : "");
+      if (run_.rank() == 0) {
+        LogInfo("matching: {} pairs ({} images{})", mode, n, ordered ? ", ordered" : "");
+      }
     }
     if (mode == "exhaustive") {
       m.pairs.mode = PairSelectionMode::kExhaustive;
@@ -250,7 +254,12 @@ class MatchingStage : public Stage {
     std::string source;
     if (KnownCamera(ws, *context_.options, &camera, &source)) m.cameras = {camera};
     if (o.debug_pairs.empty() && names.size() >= 2) o.debug_pairs = {{names[0], names[1]}};
-    const MatchingSummary s = MatchWorkspace(ws, o);
+    DistributedMatching d;
+    d.communicator = run_.communicator;
+    d.key = run_.key;
+    d.resumable.assign(run_.resumable.begin(), run_.resumable.end());
+    const MatchingSummary s = MatchWorkspace(ws, o, d);
+    if (run_.rank() != 0) return;  // rank 0 reports every rank's pairs
     MatchingResult result;
     result.images = static_cast<int64_t>(n);
     result.pairs_tested = static_cast<int64_t>(s.pair_selection.num_pairs);
@@ -272,6 +281,7 @@ class MatchingStage : public Stage {
  private:
   StageContext context_;
   MatchWorkspaceOptions options_;
+  StageRunContext run_;
   std::string pairs_;
   std::string matcher_;
   int exhaustive_max_images_ = 0;

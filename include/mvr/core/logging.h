@@ -13,6 +13,9 @@ enum class LogLevel : int { kError = 0, kWarning = 1, kInfo = 2, kDebug = 3 };
 
 void SetLogLevel(LogLevel level);
 LogLevel GetLogLevel();
+// Text put before every message (e.g. "rank 1: " on the other ranks of a distributed run); set
+// once by the CLI before any thread logs.
+void SetLogPrefix(const std::string& prefix);
 inline bool LogEnabled(LogLevel level) {
   return static_cast<int>(level) <= static_cast<int>(GetLogLevel());
 }

@@ -38,6 +38,10 @@ class Progress {
   bool enabled_;
 };
 
+// Whether Progress displays anything (default true; still nothing at kError). Set once by the CLI
+// (off on the other ranks of a distributed run: rank 0 draws the bar).
+void SetProgressEnabled(bool enabled);
+
 // True if stderr is a terminal (the bar form of Progress is used).
 bool StderrIsTerminal();
 

@@ -39,6 +39,7 @@ struct MatchSet {
 };
 
 void WriteMatchFile(const std::string& path, const MatchSet& matches);  // atomic
+std::string SerializeMatchFile(const MatchSet& matches);                // the file's bytes
 MatchSet ReadMatchFile(const std::string& path);  // throws InputError naming file and field
 // The same from the file's bytes; `path` is the name errors give.
 MatchSet ParseMatchFile(const std::string& bytes, const std::string& path);

@@ -4,6 +4,7 @@
 // reads and writes the workspace.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <string>
 #include <utility>
@@ -83,9 +84,31 @@ struct MatchingSummary {
   std::string ToJson() const;
 };
 
-// Matches the images `names` (ids = index + 1) with features[i] belonging to names[i].
+// What became of one pair: its matches and geometry, and what matching it cost and used.
+struct PairOutcome {
+  ImagePairMatches matches;  // ids, geometry, raw matches if kept
+  bool ok = false;           // false: it threw (error says why)
+  std::string error;
+  double seconds_matching = 0.0;
+  double seconds_verification = 0.0;
+  MatcherType matcher = MatcherType::kBruteForce;
+  bool prescreened = false, prescreen_failed = false, guided = false;  // guided matching
+};
+
+// Matches and verifies `pairs` in this process (threads across pairs): outcome i for pairs[i].
+using MatchPairsHere = std::function<std::vector<PairOutcome>(const std::vector<ImagePair>& pairs)>;
+// Who matches the pairs of one round of MatchFeatureSets. `round` names it ("0", "1", ... for the
+// selected pairs and each loop expansion, "weak" for the weak images' second try); the result
+// holds every pair's outcome, in the order of `pairs`. The rounds after it are chosen from those
+// outcomes, so a runner that spreads a round over processes must give each of them all of it.
+using PairRoundRunner = std::function<std::vector<PairOutcome>(
+    const std::string& round, const std::vector<ImagePair>& pairs, const MatchPairsHere& here)>;
+
+// Matches the images `names` (ids = index + 1) with features[i] belonging to names[i]. Each round
+// of pairs goes to `runner` when given (else it is matched here); the result does not depend on
+// who matched a pair (each pair's verification is seeded by its ids).
 MatchSet MatchFeatureSets(const std::vector<std::string>& names,
                           const std::vector<FeatureSet>& features, const MatchingOptions& options,
-                          MatchingSummary* summary = nullptr);
+                          MatchingSummary* summary = nullptr, const PairRoundRunner& runner = {});
 
 }  // namespace mvr

@@ -5,9 +5,11 @@
 // file that cannot be written ends the stage with an error (the next run does the stage again).
 #pragma once
 
+#include <set>
 #include <string>
 #include <vector>
 
+#include "mvr/dist/communicator.h"
 #include "mvr/features/extraction.h"
 #include "mvr/io/bitmap_io.h"
 #include "mvr/pipeline/workspace.h"
@@ -21,6 +23,10 @@ struct FeatureExtractionOptions {
   int num_threads = -1;           // across images; <= 0: all hardware threads
   // An image whose header claims more pixels is skipped, before decoding; <= 0: no limit.
   int64_t max_image_pixels = kDefaultMaxImagePixels;
+  // Images whose feature file a killed run of the same options and images finished: kept as they
+  // are (touched, so that the stage records them), not extracted again. Not with
+  // export_colmap_dir (whose files are outside the workspace); the debug image is always drawn.
+  std::set<std::string> finished_images;
   void Check() const;
 };
 
@@ -46,7 +52,11 @@ struct FeatureExtractionReport {
 // the image folder does not exist, and Error (naming the first file) when any image's output
 // could not be written: an image that cannot be read is skipped, an output that cannot be
 // written fails the stage.
+// Distributed (communicator with several ranks; every rank calls it): rank r extracts the images
+// r, r + size, r + 2 size, ... of the sorted list; rank 0 returns the report of every image (the
+// others their own images' and never throw for a write failure, which rank 0 reports).
 FeatureExtractionReport ExtractWorkspaceFeatures(const Workspace& ws,
-                                                 const FeatureExtractionOptions& options);
+                                                 const FeatureExtractionOptions& options,
+                                                 const Communicator* communicator = nullptr);
 
 }  // namespace mvr

@@ -38,6 +38,11 @@ struct PipelineOptions {
   // Called after every stage with the reports so far (e.g. to rewrite report.json): a run killed
   // half-way still leaves a report of what finished.
   std::function<void(const std::vector<StageReport>&)> on_stage_done;
+  // The processes of a distributed run (null or one rank: this process alone). Every rank calls
+  // Run: rank 0 plans, runs the stages that are not Distributed() and writes the stamps; every
+  // rank runs its share of a Distributed() stage. The others return after the last distributed
+  // stage, with the reports of the stages so far as rank 0 decided them (statuses only).
+  const Communicator* communicator = nullptr;
   void Check(const std::vector<std::string>& stage_names) const;
 };
 
@@ -63,7 +68,8 @@ class Pipeline {
 
   std::vector<PlannedStage> MakePlan(const Workspace& ws, const PipelineOptions& options) const;
   // Runs the plan. A stage that throws is reported as "failed" and stops the stages that depend on
-  // it (they are reported as skipped with the reason); independent stages still run.
+  // it (they are reported as skipped with the reason); independent stages still run. A
+  // distributed stage fails when it throws on any rank (the first rank's message is the reason).
   std::vector<StageReport> Run(const Workspace& ws, const PipelineOptions& options) const;
 
  private:

@@ -55,13 +55,18 @@ struct ReconstructOptions {
   // Stage options given on the command line, as text: stage -> key -> value. They override the
   // config file's; a value is parsed as the option's declared type (stage_options.h).
   std::map<std::string, std::map<std::string, std::string>> stage_options;
+  // The processes of the run (null: this one alone). With several ranks every rank calls
+  // Reconstruct: the features and matching stages are spread over them, rank 0 runs the others
+  // and writes the reports (pipeline.h).
+  const Communicator* communicator = nullptr;
   // Checks the fields, and the known intrinsics (camera_model, camera_params) when given.
   void Check() const;
 };
 
 struct ReconstructResult {
-  std::vector<StageReport> reports;
+  std::vector<StageReport> reports;  // on rank 0 of a distributed run (the others: so far)
   double seconds = 0.0;
+  bool failed = false;  // a stage failed (the same on every rank of a distributed run)
 };
 
 // The workspace for the options: resolves the input (scene or folder) and its layout.

@@ -10,10 +10,12 @@
 #pragma once
 
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "mvr/core/hash.h"
+#include "mvr/dist/communicator.h"
 #include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/stage_results.h"
 #include "mvr/pipeline/workspace.h"
@@ -46,6 +48,19 @@ struct StageDecision {
   std::string reason;
 };
 
+// What the runner tells a stage before it runs.
+struct StageRunContext {
+  std::string key;  // the cache key its outputs will be stamped with
+  // Outputs (paths relative to OutputDir) that an earlier run with the same key wrote before it
+  // was killed. Written atomically, so complete: a stage may keep them as finished units of work
+  // (an image's features), and must then touch them (TouchFile) so that this run records them.
+  std::set<std::string> resumable;
+  // The processes of the run: a Distributed() stage runs on each and splits its work over them.
+  const Communicator* communicator = nullptr;  // null: one process
+  int rank() const { return communicator ? communicator->rank() : 0; }
+  int size() const { return communicator ? communicator->size() : 1; }
+};
+
 class Stage {
  public:
   virtual ~Stage() = default;
@@ -64,13 +79,19 @@ class Stage {
   // Does the work; throws on failure that stops the stage (bad input is reported per item in
   // report->warnings where the stage can go on without it).
   virtual void Run(const Workspace& ws, StageReport* report) = 0;
+  // Called by the runner before Run, on every rank that runs the stage.
+  virtual void Prepare(const StageRunContext& context) {}
+  // Whether the stage runs on every rank of a distributed run (each doing its share; rank 0's
+  // report is the stage's), rather than on rank 0 alone. Run must then make the same collective
+  // calls on every rank, whatever fails.
+  virtual bool Distributed() const { return false; }
 };
 
 // Stamps: OutputDir/stamp.json, written by the runner (Pipeline::Run), never by a stage.
 //   finished: {"stage": NAME, "key": HEX, "finished": ISO time,
 //              "result": {"counts": {...}, "errors": {...}},
 //              "outputs": [{"path": REL, "size": BYTES, "hash": HEX}, ...]}
-//   running:  {"stage": NAME, "state": "running", "started_ns": T, "outputs": [...]}
+//   running:  {"stage": NAME, "state": "running", "started_ns": T, "key": HEX, "outputs": [...]}
 // A finished stamp lists every file the stage wrote (paths relative to OutputDir, their size and
 // ContentHasher digest), so that the next run can tell a missing, truncated or edited output from
 // a good one (CheckStageOutputs). A running stamp replaces it while the stage runs: the stage is
@@ -90,6 +111,7 @@ struct StageStamp {
   std::string key;           // kFinished
   bool has_outputs = false;  // kFinished: false for a stamp of an older mvrecon (no record)
   int64_t started_ns = 0;    // kRunning: when the run that wrote it started (file-system time)
+  std::string running_key;   // kRunning: the key that run was to stamp (none from older ones)
   std::vector<StageOutputRecord> outputs;
   // kFinished: what the stage reported when it made these outputs, which a later run that takes
   // them as cached reports again (none from an older mvrecon, or when it cannot be read).
@@ -102,7 +124,10 @@ void WriteStageStamp(const std::string& output_dir, const std::string& stage,
                      const std::string& key, const std::vector<StageOutputRecord>& outputs = {},
                      const StageResult& result = {});
 void WriteRunningStamp(const std::string& output_dir, const std::string& stage, int64_t started_ns,
-                       const std::vector<StageOutputRecord>& outputs);
+                       const std::vector<StageOutputRecord>& outputs, const std::string& key = "");
+// Sets a file's modification time to now (an output kept from a killed run, recorded again).
+// Throws WriteError when it cannot.
+void TouchFile(const std::string& path);
 
 // The modification time the file system gives a file written now in `dir` (a probe file, created
 // and removed): files the stage writes after it are at least as new, whatever the clocks say.
