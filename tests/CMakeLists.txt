@@ -1,9 +1,10 @@
-# Test binaries, one per module and label (unit, accuracy, colmap, stress, fault):
+# Test binaries, one per module and label (unit, accuracy, colmap, stress, fault, mpi):
 #   ctest -L unit        fast checks of every module (also run under MVR_SANITIZE)
 #   ctest -L accuracy    end-to-end accuracy on rendered scenes against ground truth
 #   ctest -L colmap      interoperability with / comparison against COLMAP 3.8
 #   ctest -L stress      numerical stability sweeps
 #   ctest -L fault       the binary under faults: locks, user folders, write failures, damage
+#   ctest -L mpi         the same command on several MPI ranks (mpirun; skipped without MPI)
 add_library(mvr_test_support STATIC support/test_support.cpp)
 target_include_directories(mvr_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(mvr_test_support PUBLIC mvr::core GTest::gtest PRIVATE mvr_build_flags)

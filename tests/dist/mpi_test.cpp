@@ -1,0 +1,220 @@
+// mvrecon reconstruct under mpirun: the features (by image) and matching (by blocks of pairs)
+// stages spread over three ranks give the same feature and match files, byte for byte, as one
+// rank, and a model within the accuracy tolerance; a rank killed mid-stage, the same command
+// again, the same files.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "mvr/dist/communicator.h"
+#include "mvr/io/atomic_file.h"
+#include "test_support.h"
+
+namespace mvr {
+namespace {
+
+namespace fs = std::filesystem;
+
+// mpirun's environment for a run as root (CI runs as root on this machine) and oversubscribed
+// ranks (three on two cores).
+std::string Mpirun(int ranks) {
+  return "env OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+         "OMPI_MCA_rmaps_base_oversubscribe=1 "
+         "mpirun --oversubscribe -np " +
+         std::to_string(ranks) + " ";
+}
+
+bool HaveMpirun() {
+  std::string out;
+  return test::RunCommand("command -v mpirun >/dev/null 2>&1", &out) == 0;
+}
+
+#define MVR_SKIP_WITHOUT_MPI()                                               \
+  do {                                                                       \
+    if (!BuiltWithMpi()) GTEST_SKIP() << "built without MPI (MVR_WITH_MPI)"; \
+    if (!HaveMpirun()) GTEST_SKIP() << "no mpirun in PATH (openmpi-bin)";    \
+  } while (0)
+
+// The smoke scene rendered once into dir/scene (with its ground truth): a folder input.
+std::string RenderSmoke(const test::TempDir& dir) {
+  const std::string scene = dir.File("scene");
+  std::string out;
+  EXPECT_EQ(test::RunCommand(test::MvreconBinary() + " -q render " + test::SourceDir() +
+                                 "/datasets-synthetic/smoke.json --out " + scene + " 2>&1",
+                             &out),
+            0)
+      << out;
+  return scene;
+}
+
+std::string Reconstruct(const std::string& scene, const std::string& ws, const std::string& more) {
+  return test::MvreconBinary() + " reconstruct " + scene + " --out " + ws + " --threads 1 " + more;
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// The feature files and the match file of a workspace, with their bytes.
+std::map<std::string, std::string> FeaturesAndMatches(const std::string& ws) {
+  std::map<std::string, std::string> files;
+  for (const char* sub : {"features", "matches"}) {
+    if (!fs::exists(ws + "/" + sub)) continue;
+    for (const auto& e : fs::recursive_directory_iterator(ws + "/" + sub)) {
+      if (e.path().extension() == ".feat" || e.path().filename() == "matches.bin") {
+        files[fs::relative(e.path(), ws).string()] = ReadText(e.path().string());
+      }
+    }
+  }
+  return files;
+}
+
+void ExpectSameFiles(const std::map<std::string, std::string>& expected,
+                     const std::map<std::string, std::string>& got) {
+  ASSERT_EQ(expected.size(), got.size());
+  for (const auto& [rel, bytes] : expected) {
+    ASSERT_TRUE(got.count(rel)) << rel << " missing";
+    EXPECT_TRUE(got.at(rel) == bytes) << rel << " differs";
+  }
+}
+
+// The sparse stage's errors against the truth, from report.json.
+nlohmann::json SparseErrors(const std::string& ws) {
+  const nlohmann::json report = nlohmann::json::parse(ReadFileToString(ws + "/report.json"));
+  for (const nlohmann::json& s : report.at("stages")) {
+    if (s.value("name", "") == "sparse") return s.value("errors", nlohmann::json::object());
+  }
+  return nlohmann::json::object();
+}
+
+TEST(Mpi, ThreeRanksGiveTheFeaturesAndMatchesOfOneAndAModelWithinTolerance) {
+  MVR_SKIP_WITHOUT_MPI();
+  test::TempDir dir;
+  const std::string scene = RenderSmoke(dir);
+  const std::string one = dir.File("one"), three = dir.File("three");
+  std::string out;
+  ASSERT_EQ(
+      test::RunCommand(Mpirun(1) + Reconstruct(scene, one, "--skip stereo,hull") + " 2>&1", &out),
+      0)
+      << out;
+  ASSERT_EQ(
+      test::RunCommand(Mpirun(3) + Reconstruct(scene, three, "--skip stereo,hull") + " 2>&1", &out),
+      0)
+      << out;
+  // Only rank 0 prints the run's table.
+  size_t tables = 0;
+  for (size_t at = out.find("total "); at != std::string::npos; at = out.find("total ", at + 1)) {
+    ++tables;
+  }
+  EXPECT_EQ(tables, 1u) << out;
+  const std::map<std::string, std::string> expected = FeaturesAndMatches(one);
+  EXPECT_EQ(expected.size(), 17u);  // 16 feature files and the match file
+  ExpectSameFiles(expected, FeaturesAndMatches(three));
+  // The blocks of pairs are gone once the match file is written.
+  EXPECT_FALSE(fs::exists(three + "/matches/parts"));
+  for (const std::string& ws : {one, three}) {
+    const nlohmann::json e = SparseErrors(ws);
+    ASSERT_TRUE(e.contains("rotation_error_deg_median")) << ws << ": " << e.dump();
+    EXPECT_EQ(e.at("registered_share").get<double>(), 1.0) << ws;
+    EXPECT_LT(e.at("rotation_error_deg_median").get<double>(), 0.5) << ws;
+  }
+  // A second run of the same command finds every stage up to date.
+  ASSERT_EQ(
+      test::RunCommand(Mpirun(3) + Reconstruct(scene, three, "--skip stereo,hull") + " 2>&1", &out),
+      0)
+      << out;
+  EXPECT_NE(out.find("stage matching: cached"), std::string::npos) << out;
+  EXPECT_NE(out.find("stage sparse: cached"), std::string::npos) << out;
+}
+
+// The pids of the processes mpirun started (its children).
+std::vector<pid_t> Children(pid_t parent) {
+  std::vector<pid_t> pids;
+  std::istringstream in(ReadText("/proc/" + std::to_string(parent) + "/task/" +
+                                 std::to_string(parent) + "/children"));
+  for (pid_t p; in >> p;) pids.push_back(p);
+  return pids;
+}
+
+// Starts `command` (through sh), waits until `ready` says so (at most 60 s), kills one of
+// mpirun's ranks with SIGKILL and waits for mpirun. Returns whether a rank was killed.
+bool KillARankWhen(const std::string& command, const std::function<bool()>& ready) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setpgid(0, 0);
+    execl("/bin/sh", "sh", "-c", ("exec " + command + " >/dev/null 2>&1").c_str(),
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  bool killed = false;
+  const auto start = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - start < std::chrono::seconds(60)) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return false;  // finished first
+    if (ready()) {
+      const std::vector<pid_t> ranks = Children(pid);
+      if (ranks.size() >= 2) {
+        killed = ::kill(ranks[1], SIGKILL) == 0;
+        break;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return killed;
+}
+
+size_t CountFiles(const std::string& dir, const std::string& extension) {
+  size_t n = 0;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    if (it->path().extension() == extension) ++n;
+  }
+  return n;
+}
+
+TEST(Mpi, ARankKilledMidStageThenTheSameCommandGivesTheSameFiles) {
+  MVR_SKIP_WITHOUT_MPI();
+  test::TempDir dir;
+  const std::string scene = RenderSmoke(dir);
+  const std::string ref = dir.File("ref");
+  std::string out;
+  const std::string only = "--only features,matching";
+  ASSERT_EQ(test::RunCommand(Mpirun(1) + Reconstruct(scene, ref, only) + " 2>&1", &out), 0) << out;
+  const std::map<std::string, std::string> expected = FeaturesAndMatches(ref);
+  ASSERT_EQ(expected.size(), 17u);
+
+  // Killed in the features stage (some images done), then in the matching stage (some blocks of
+  // pairs written); each time the same command again.
+  const std::string ws = dir.File("ws");
+  const std::string command = Mpirun(3) + Reconstruct(scene, ws, only);
+  ASSERT_TRUE(KillARankWhen(command, [&] { return CountFiles(ws + "/features", ".feat") >= 4; }));
+  ASSERT_LT(CountFiles(ws + "/features", ".feat"), 16u) << "the features stage had finished";
+  ASSERT_EQ(test::RunCommand(command + " 2>&1", &out), 0) << out;
+  EXPECT_NE(out.find("features: keeping the feature files of"), std::string::npos) << out;
+  ExpectSameFiles(expected, FeaturesAndMatches(ws));
+
+  const std::string ws2 = dir.File("ws2");
+  const std::string command2 = Mpirun(3) + Reconstruct(scene, ws2, only);
+  ASSERT_TRUE(
+      KillARankWhen(command2, [&] { return CountFiles(ws2 + "/matches/parts", ".part") >= 3; }));
+  ASSERT_FALSE(fs::exists(ws2 + "/matches/matches.bin")) << "the matching stage had finished";
+  ASSERT_EQ(test::RunCommand(command2 + " 2>&1", &out), 0) << out;
+  EXPECT_NE(out.find("matching: kept"), std::string::npos) << out;
+  ExpectSameFiles(expected, FeaturesAndMatches(ws2));
+}
+
+}  // namespace
+}  // namespace mvr
