@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds, and runs the whole test suite:
-#   1. Release build, every ctest label (unit, accuracy, colmap, stress, fault);
+#   1. Release build, every ctest label (unit, accuracy, colmap, stress, fault, mpi);
 #   2. ASan+UBSan build, the unit tests;
 #   3. clang-format check of every C++ file;
 #   4. the fuzz build (clang, libFuzzer): every parser's fuzz target for MVR_FUZZ_SECONDS seconds

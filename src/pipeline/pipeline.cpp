@@ -332,16 +332,29 @@ std::vector<PlannedStage> Pipeline::MakePlan(const Workspace& ws,
   return plan;
 }
 
+size_t Pipeline::NumStagesWithDistributed() const {
+  size_t n = 0;
+  for (size_t i = 0; i < stages_.size(); ++i) {
+    if (stages_[i]->Distributed()) n = i + 1;
+  }
+  return n;
+}
+
 std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOptions& options) const {
   options.Check(StageNames());
   const Communicator single;
   const Communicator& comm = options.communicator ? *options.communicator : single;
   const bool root = comm.is_root();
-  if (root) ws.Create();
   // The other ranks take part up to the last distributed stage.
-  size_t last_distributed = 0;
-  for (size_t i = 0; i < stages_.size(); ++i) {
-    if (stages_[i]->Distributed()) last_distributed = i + 1;
+  const size_t last_distributed = comm.distributed() ? NumStagesWithDistributed() : 0;
+  if (root) {
+    try {
+      ws.Create();
+    } catch (const std::exception& e) {
+      // The other ranks wait for the first stage's decision: they stop too.
+      if (last_distributed > 0) comm.Broadcast(nlohmann::json{{"abort", e.what()}}.dump());
+      throw;
+    }
   }
   std::vector<StageReport> reports;
   std::set<std::string> failed;  // failed stages and those that could not run because of them
@@ -357,7 +370,7 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
       try {
         p = Decide(*stage, ws, options, &keys, &reached_from);
       } catch (const std::exception& e) {
-        if (!comm.distributed() || i >= last_distributed) throw;
+        if (i >= last_distributed) throw;
         // Rank 0 could not plan the stage: every rank stops.
         comm.Broadcast(nlohmann::json{{"abort", e.what()}}.dump());
         throw;
@@ -394,7 +407,7 @@ std::vector<StageReport> Pipeline::Run(const Workspace& ws, const PipelineOption
     const bool here = run && (root || stage->Distributed());
     if (here) {
       if (p.damaged) {
-        LogWarning("stage {}: {}: running it again", p.name, p.reason);
+        if (root) LogWarning("stage {}: {}: running it again", p.name, p.reason);
         report.warnings.push_back(p.reason);
       } else if (root) {
         LogInfo("stage {}: {} ({})", p.name, "running", p.reason);

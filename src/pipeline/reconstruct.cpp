@@ -178,7 +178,9 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
   // The report after each stage is a progress view: when it cannot be written (the disk is full)
   // the stages still run, and the failure is said once.
   bool report_warned = false;
+  size_t stages_done = 0;
   po.on_stage_done = [&](const std::vector<StageReport>& reports) {
+    stages_done = reports.size();
     try {
       WriteReportJson(ws, reports, timer.ElapsedSeconds());
     } catch (const WriteError& e) {
@@ -186,7 +188,17 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
       report_warned = true;
     }
   };
-  result.reports = pipeline.Run(ws, po);
+  try {
+    result.reports = pipeline.Run(ws, po);
+  } catch (...) {
+    // Rank 0 failed after the other ranks left the pipeline: they wait for its word (before, the
+    // pipeline has stopped them).
+    if (comm.distributed() && comm.is_root() &&
+        stages_done >= pipeline.NumStagesWithDistributed()) {
+      comm.Broadcast("failed");
+    }
+    throw;
+  }
   if (!comm.is_root()) {
     // Rank 0 runs the stages after the distributed ones: wait for its word (without spinning).
     result.failed = comm.Broadcast("") == "failed";

@@ -66,6 +66,14 @@ std::string ReadText(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
+size_t CountFeatureFiles(const std::string& ws) {
+  size_t n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(ws + "/features")) {
+    n += e.path().extension() == ".feat";
+  }
+  return n;
+}
+
 // The feature files and the match file of a workspace, with their bytes.
 std::map<std::string, std::string> FeaturesAndMatches(const std::string& ws) {
   std::map<std::string, std::string> files;
@@ -136,6 +144,29 @@ TEST(Mpi, ThreeRanksGiveTheFeaturesAndMatchesOfOneAndAModelWithinTolerance) {
       << out;
   EXPECT_NE(out.find("stage matching: cached"), std::string::npos) << out;
   EXPECT_NE(out.find("stage sparse: cached"), std::string::npos) << out;
+}
+
+// An image that cannot be read, on rank 2 (images r, r + 3, ... are rank r's): that rank says so,
+// the run goes on, and rank 0's report lists it as a one-process run does.
+TEST(Mpi, AnImageARankCannotReadIsReportedAndTheOthersGoOn) {
+  MVR_SKIP_WITHOUT_MPI();
+  test::TempDir dir;
+  const std::string scene = RenderSmoke(dir);
+  WriteStringAtomic(scene + "/images/0005.png", "not a png");
+  const std::string ws = dir.File("ws");
+  std::string out;
+  ASSERT_EQ(test::RunCommand(Mpirun(3) + Reconstruct(scene, ws, "--only features") + " 2>&1", &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("rank 2: features: skipping image 0005.png"), std::string::npos) << out;
+  const nlohmann::json report = nlohmann::json::parse(ReadFileToString(ws + "/report.json"));
+  const nlohmann::json& features = report.at("stages").at(1);
+  ASSERT_EQ(features.at("name"), "features");
+  EXPECT_EQ(features.at("counts").at("images"), 15);
+  EXPECT_EQ(features.at("counts").at("failed_images"), 1);
+  ASSERT_EQ(features.at("warnings").size(), 1u);
+  EXPECT_EQ(features.at("warnings").at(0).get<std::string>().rfind("0005.png: ", 0), 0u);
+  EXPECT_EQ(CountFeatureFiles(ws), 15u);
 }
 
 // The pids of the processes mpirun started (its children).

@@ -71,6 +71,9 @@ class Pipeline {
   // it (they are reported as skipped with the reason); independent stages still run. A
   // distributed stage fails when it throws on any rank (the first rank's message is the reason).
   std::vector<StageReport> Run(const Workspace& ws, const PipelineOptions& options) const;
+  // The stages up to the last Distributed() one: the other ranks of a distributed run return
+  // from Run once rank 0 has reported that many stages (on_stage_done).
+  size_t NumStagesWithDistributed() const;
 
  private:
   std::vector<std::unique_ptr<Stage>> stages_;
