@@ -63,8 +63,15 @@ mvr_import_pcl()
 # MPI (Open MPI from Debian: openmpi-bin, libopenmpi-dev): the same command on several processes,
 # `mpirun -np N mvrecon reconstruct ...` (src/dist). Optional: on by default where MPI's C API is
 # found; without it every run is one process, as with MPI and one rank.
+# Off by default in the sanitizer build: its unit tests never start MPI, and Open MPI's own
+# allocations would be LeakSanitizer's findings, not ours.
 find_package(MPI QUIET COMPONENTS C)
-option(MVR_WITH_MPI "Build with MPI (mpirun -np N mvrecon reconstruct ...)" ${MPI_C_FOUND})
+if(MVR_SANITIZE OR MVR_UNIT_TESTS_ONLY)
+  set(MVR_WITH_MPI_DEFAULT OFF)
+else()
+  set(MVR_WITH_MPI_DEFAULT ${MPI_C_FOUND})
+endif()
+option(MVR_WITH_MPI "Build with MPI (mpirun -np N mvrecon reconstruct ...)" ${MVR_WITH_MPI_DEFAULT})
 if(MVR_WITH_MPI AND NOT MPI_C_FOUND)
   message(FATAL_ERROR "MVR_WITH_MPI=ON but MPI's C API was not found (libopenmpi-dev, "
                       "scripts/setup.sh; or -DMVR_WITH_MPI=OFF)")
