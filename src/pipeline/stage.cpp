@@ -139,7 +139,9 @@ StageStamp ReadStageStampFile(const std::string& output_dir) {
         throw std::invalid_argument("started_ns is not an integer");
       }
       stamp.started_ns = j.value("started_ns", int64_t{0});
-      if (j.contains("key") && j.at("key").is_string()) stamp.running_key = j.at("key");
+      if (j.contains("resume_key") && j.at("resume_key").is_string()) {
+        stamp.running_key = j.at("resume_key");
+      }
     } else {
       stamp.key = j.at("key").get<std::string>();
       if (stamp.key.empty()) throw std::invalid_argument("empty key");
@@ -186,7 +188,8 @@ void WriteRunningStamp(const std::string& output_dir, const std::string& stage, 
                        const std::vector<StageOutputRecord>& outputs, const std::string& key) {
   nlohmann::json head = {
       {"stage", stage}, {"state", "running"}, {"started", Now()}, {"started_ns", started_ns}};
-  if (!key.empty()) head["key"] = key;
+  // Not "key": that a stamp has one means finished (to older mvrecons, and to readers of it).
+  if (!key.empty()) head["resume_key"] = key;
   WriteStringAtomic(StampPath(output_dir), StampText(head, outputs));
 }
 

@@ -91,7 +91,8 @@ class Stage {
 //   finished: {"stage": NAME, "key": HEX, "finished": ISO time,
 //              "result": {"counts": {...}, "errors": {...}},
 //              "outputs": [{"path": REL, "size": BYTES, "hash": HEX}, ...]}
-//   running:  {"stage": NAME, "state": "running", "started_ns": T, "key": HEX, "outputs": [...]}
+//   running:  {"stage": NAME, "state": "running", "started_ns": T, "resume_key": HEX,
+//              "outputs": [...]}
 // A finished stamp lists every file the stage wrote (paths relative to OutputDir, their size and
 // ContentHasher digest), so that the next run can tell a missing, truncated or edited output from
 // a good one (CheckStageOutputs). A running stamp replaces it while the stage runs: the stage is
