@@ -130,6 +130,37 @@ TEST(Mapper, EstimatesUnknownIntrinsics) {
   ExpectFinite(model);
 }
 
+// Adds X as a point of rec with an exact observation in every image that sees it (at least
+// min_depth in front, inside the image by margin pixels); returns false (nothing added) when
+// fewer than two images see it.
+bool AddPointSeenByTheImages(const Eigen::Vector3d& X, double min_depth, double margin,
+                             Reconstruction* rec) {
+  Track track;
+  std::vector<Eigen::Vector2d> obs;
+  for (const auto& [id, image] : rec->Images()) {
+    const Camera& camera = rec->GetCamera(image.camera_id);
+    const Eigen::Vector3d pc = image.cam_from_world * X;
+    if (pc.z() < min_depth) continue;
+    const Eigen::Vector2d xy = camera.ImgFromCam(pc);
+    if (xy.x() < margin || xy.y() < margin || xy.x() > camera.width - margin ||
+        xy.y() > camera.height - margin) {
+      continue;
+    }
+    track.push_back({id, kInvalidPoint2DIdx});
+    obs.push_back(xy);
+  }
+  if (track.size() < 2) return false;
+  for (size_t k = 0; k < track.size(); ++k) {
+    Image& image = rec->GetImage(track[k].image_id);
+    track[k].point2D_idx = static_cast<point2D_t>(image.points2D.size());
+    Point2D pt;
+    pt.xy = obs[k];
+    image.points2D.push_back(pt);
+  }
+  rec->AddPoint3D(X, std::move(track));
+  return true;
+}
+
 // The ground truth with its camera's principal point moved and every observation projected anew.
 Reconstruction WithPrincipalPoint(Reconstruction gt, double cx, double cy) {
   gt.GetCamera(1).SetPrincipalPoint(cx, cy);
@@ -213,24 +244,8 @@ TEST(Mapper, APrincipalPointThatTheViewsCannotTellFromARotationStaysPut) {
   }
   Rng rng(3);
   for (int p = 0; p < 1500; ++p) {
-    const Eigen::Vector3d X(rng.Uniform(-8, 8), rng.Uniform(-3, 3), rng.Uniform(6, 12));
-    Track track;
-    std::vector<Eigen::Vector2d> obs;
-    for (const auto& [id, image] : gt.Images()) {
-      const Eigen::Vector2d xy = gt.GetCamera(1).ImgFromCam(image.cam_from_world * X);
-      if (xy.x() < 0 || xy.y() < 0 || xy.x() >= 640 || xy.y() >= 480) continue;
-      track.push_back({id, kInvalidPoint2DIdx});
-      obs.push_back(xy);
-    }
-    if (track.size() < 2) continue;
-    for (size_t k = 0; k < track.size(); ++k) {
-      Image& image = gt.GetImage(track[k].image_id);
-      track[k].point2D_idx = static_cast<point2D_t>(image.points2D.size());
-      Point2D pt;
-      pt.xy = obs[k];
-      image.points2D.push_back(pt);
-    }
-    gt.AddPoint3D(X, std::move(track));
+    AddPointSeenByTheImages(
+        Eigen::Vector3d(rng.Uniform(-8, 8), rng.Uniform(-3, 3), rng.Uniform(6, 12)), 0.5, 0, &gt);
   }
   const test::SyntheticSfmInput input = test::MakeSfmInput(WithPrincipalPoint(gt, 329, 233), {});
   MappingOptions o;
@@ -274,27 +289,7 @@ TEST(Mapper, PureRotationHasNoValidInitialPair) {
     image.points2D.clear();
     pano.AddImage(image);
   }
-  for (const auto& [pid, p] : gt.Points3D()) {
-    Track track;
-    std::vector<Eigen::Vector2d> obs;
-    for (const auto& [id, image] : pano.Images()) {
-      const Eigen::Vector3d pc = image.cam_from_world * p.xyz;
-      if (pc.z() < 0.5) continue;
-      const Eigen::Vector2d xy = pano.GetCamera(1).ImgFromCam(pc);
-      if (xy.x() < 1 || xy.y() < 1 || xy.x() > 639 || xy.y() > 479) continue;
-      track.push_back({id, kInvalidPoint2DIdx});
-      obs.push_back(xy);
-    }
-    if (track.size() < 2) continue;
-    for (size_t k = 0; k < track.size(); ++k) {
-      Image& image = pano.GetImage(track[k].image_id);
-      track[k].point2D_idx = static_cast<point2D_t>(image.points2D.size());
-      Point2D pt;
-      pt.xy = obs[k];
-      image.points2D.push_back(pt);
-    }
-    pano.AddPoint3D(p.xyz, track);
-  }
+  for (const auto& [pid, p] : gt.Points3D()) AddPointSeenByTheImages(p.xyz, 0.5, 1, &pano);
   const test::SyntheticSfmInput input = test::MakeSfmInput(pano, {});
   ASSERT_FALSE(input.matches.pairs.empty());
   const MappingResult result = RunMapping(input.matches, input.features, test::KnownIntrinsics(gt));
