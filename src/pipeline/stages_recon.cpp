@@ -16,6 +16,7 @@
 #include "mvr/pipeline/sparse_controller.h"
 #include "mvr/pipeline/stereo_controller.h"
 #include "mvr/pipeline/workspace.h"
+#include "mvr/sfm/bundle_adjustment.h"
 #include "mvr/sfm/mapping.h"
 #include "mvr/stereo/stereo_pipeline.h"
 #include "mvr/synth/scene.h"
@@ -347,11 +348,20 @@ class SparseStage : public Stage {
         .Add("final_ba_min_track_length", &m.final_ba_min_track_length,
              "The final adjustments take the poses from tracks of at least this many images "
              "(2: every point)")
+        .Add("final_ba_loss", &final_ba_loss_, std::string(LossTypeName(m.final_ba.loss)),
+             "Loss of the final adjustments: trivial (least squares), huber, cauchy or soft_l1")
+        .Choices({"trivial", "huber", "cauchy", "soft_l1"})
+        .Add("final_ba_loss_sigmas", &m.final_ba.loss_scale_sigmas,
+             "The final adjustments' robust loss bends at this many robust standard deviations "
+             "of the model's residuals (0: at final_ba_loss_min_px)")
+        .Add("final_ba_loss_min_px", &m.final_ba.loss_scale,
+             "The final adjustments' robust loss bends at this many pixels at least")
         .Add("two_view_tracks", &two_view_tracks_,
              "Also triangulate tracks seen in only two images (unconfirmed matches; off as in "
              "COLMAP; the initial pair's points are kept either way)");
     c.ReadOptions(table_);
     m.triangulation.ignore_two_view_tracks = !two_view_tracks_;
+    m.final_ba.loss = LossTypeFromName(final_ba_loss_);          // one of the declared choices
     MVR_CHECK(ParseMapperType(mapper_, &options_.mapper_type));  // one of the declared choices
     m.local_ba_mode = local_ba_ == "new_image"
                           ? IncrementalMapperOptions::LocalBAMode::kNewImage
@@ -456,6 +466,7 @@ class SparseStage : public Stage {
   std::string known_poses_;
   std::string local_ba_;
   bool two_view_tracks_ = false;
+  std::string final_ba_loss_;
   OptionTable table_{"sparse"};
 };
 

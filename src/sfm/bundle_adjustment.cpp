@@ -42,6 +42,7 @@ LossType LossTypeFromName(const std::string& name) {
 
 void BundleAdjustmentOptions::Check() const {
   MVR_CHECK_OPTION(loss_scale > 0, "ba.loss_scale", "must be > 0");
+  MVR_CHECK_OPTION(loss_scale_sigmas >= 0, "ba.loss_scale_sigmas", "must be >= 0");
   MVR_CHECK_OPTION(max_num_iterations >= 1, "ba.max_num_iterations", "must be >= 1");
   MVR_CHECK_OPTION(function_tolerance >= 0 && gradient_tolerance >= 0 && parameter_tolerance >= 0,
                    "ba.tolerances", "must be >= 0");
@@ -607,24 +608,68 @@ bool LongTracksHoldEveryPose(const BundleAdjustmentConfig& config,
 
 }  // namespace
 
+namespace {
+
+// The options with the loss scale taken from the residuals where loss_scale_sigmas asks for it.
+BundleAdjustmentOptions WithResolvedLossScale(const BundleAdjustmentOptions& options,
+                                              const BundleAdjustmentConfig& config,
+                                              const Reconstruction& rec) {
+  BundleAdjustmentOptions o = options;
+  if (o.loss_scale_sigmas > 0 && o.loss != LossType::kTrivial) {
+    const std::set<point3D_t> ids = CandidatePoints(config, rec);
+    const double sigma = ResidualSigma(rec, std::vector<point3D_t>(ids.begin(), ids.end()));
+    o.loss_scale = std::max(o.loss_scale, o.loss_scale_sigmas * sigma);
+    LogDebug("bundle adjustment: residual sigma {:.3f} px, {} loss at {:.3f} px", sigma,
+             LossTypeName(o.loss), o.loss_scale);
+  }
+  o.loss_scale_sigmas = 0;
+  return o;
+}
+
+}  // namespace
+
+double ResidualSigma(const Reconstruction& rec, const std::vector<point3D_t>& point_ids) {
+  std::vector<double> lengths;
+  for (point3D_t id : point_ids) {
+    if (!rec.HasPoint3D(id)) continue;
+    const Point3D& point = rec.GetPoint3D(id);
+    for (const TrackElement& el : point.track) {
+      const Image& image = rec.GetImage(el.image_id);
+      if (!image.registered) continue;
+      const Eigen::Vector3d p = image.cam_from_world * point.xyz;
+      if (!(p.z() > 0)) continue;
+      lengths.push_back(
+          (rec.GetCamera(image.camera_id).ImgFromCam(p) - image.points2D[el.point2D_idx].xy)
+              .norm());
+    }
+  }
+  if (lengths.empty()) return 0;
+  auto mid = lengths.begin() + lengths.size() / 2;
+  std::nth_element(lengths.begin(), mid, lengths.end());
+  return *mid / std::sqrt(2 * std::log(2.0));
+}
+
 BundleAdjustmentSummary RunBundleAdjustment(const BundleAdjustmentOptions& options,
                                             const BundleAdjustmentConfig& config,
                                             Reconstruction* rec) {
   options.Check();
-  return BundleAdjuster(options, config, rec).Run();
+  return BundleAdjuster(WithResolvedLossScale(options, config, *rec), config, rec).Run();
 }
 
 BundleAdjustmentSummary RunFinalBundleAdjustment(const BundleAdjustmentOptions& options,
                                                  const BundleAdjustmentConfig& config,
                                                  int min_track_length, Reconstruction* rec) {
-  if (min_track_length <= 2) return RunBundleAdjustment(options, config, rec);
+  options.Check();
+  // One loss scale for both steps, from the whole model's residuals.
+  const BundleAdjustmentOptions resolved = WithResolvedLossScale(options, config, *rec);
+  if (min_track_length <= 2) return RunBundleAdjustment(resolved, config, rec);
   std::set<point3D_t> long_points, short_points;
   for (point3D_t id : CandidatePoints(config, *rec)) {
     const bool is_long = rec->GetPoint3D(id).track.size() >= static_cast<size_t>(min_track_length);
     (is_long ? long_points : short_points).insert(id);
   }
   if (!LongTracksHoldEveryPose(config, long_points, *rec) || short_points.empty()) {
-    return RunBundleAdjustment(options, config, rec);
+    return RunBundleAdjustment(resolved, config, rec);
   }
   // The poses (and intrinsics) with the long tracks, then the short tracks' points alone.
   BundleAdjustmentConfig poses = config;
@@ -632,13 +677,13 @@ BundleAdjustmentSummary RunFinalBundleAdjustment(const BundleAdjustmentOptions& 
   for (point3D_t id : config.constant_points) {
     if (!long_points.count(id)) poses.constant_points.erase(id);
   }
-  BundleAdjustmentSummary summary = RunBundleAdjustment(options, poses, rec);
+  BundleAdjustmentSummary summary = RunBundleAdjustment(resolved, poses, rec);
   BundleAdjustmentConfig points = config;
   points.points = short_points;
   points.constant_poses = config.images;
   points.scale_fixed_image = kInvalidImageId;
   points.scale_reference_image = kInvalidImageId;
-  BundleAdjustmentOptions points_only = options;
+  BundleAdjustmentOptions points_only = resolved;
   points_only.refine_focal_length = points_only.refine_principal_point = false;
   points_only.refine_extra_params = false;
   const BundleAdjustmentSummary s2 = RunBundleAdjustment(points_only, points, rec);

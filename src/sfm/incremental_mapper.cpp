@@ -30,7 +30,13 @@ BundleAdjustmentOptions IncrementalMapperOptions::DefaultGlobalBA() {
 
 BundleAdjustmentOptions IncrementalMapperOptions::DefaultFinalBA() {
   BundleAdjustmentOptions o;
-  o.loss = LossType::kTrivial;
+  // Robust, at a scale set by the model's own residuals: the observations a few pixels off
+  // that the filter has not yet removed must not bend the poses along their weak directions
+  // (a camera facing a wall trades rotation for translation), and a noisy sequence keeps its
+  // wider core of residuals at full weight.
+  o.loss = LossType::kHuber;
+  o.loss_scale = 1.0;
+  o.loss_scale_sigmas = 6;
   o.max_num_iterations = 100;
   o.function_tolerance = 1e-8;
   o.parameter_tolerance = 1e-10;

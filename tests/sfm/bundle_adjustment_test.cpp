@@ -8,6 +8,7 @@
 
 #include "mvr/core/random.h"
 #include "mvr/eval/pose_metrics.h"
+#include "mvr/sfm/incremental_mapper.h"
 #include "mvr/synth/random_model.h"
 #include "sfm/reprojection_cost.h"
 #include "test_support.h"
@@ -439,6 +440,89 @@ TEST(BundleAdjustment, RobustLossResistsGrossOutliers) {
   EXPECT_THROW(LossTypeFromName("l3"), OptionError);
 }
 
+TEST(BundleAdjustment, ResidualSigmaIsTheNoiseOfOneAxis) {
+  for (const double noise : {0.3, 0.8}) {
+    Problem p = MakeProblem(11, noise, 0, 0);
+    Reconstruction rec = p.gt;  // exact poses and points, noisy observations
+    for (image_t id : rec.RegImageIds()) rec.GetImage(id).points2D = p.start.GetImage(id).points2D;
+    std::vector<point3D_t> ids;
+    for (const auto& [id, pt] : rec.Points3D()) ids.push_back(id);
+    EXPECT_NEAR(ResidualSigma(rec, ids), noise, 0.05 * noise);
+    // Gross outliers hardly move it (a median, not a mean).
+    Rng rng(3);
+    for (image_t id : rec.RegImageIds()) {
+      for (Point2D& pt : rec.GetImage(id).points2D) {
+        if (rng.Uniform() < 0.05) pt.xy += Eigen::Vector2d(rng.Uniform(-30, 30), 25);
+      }
+    }
+    EXPECT_NEAR(ResidualSigma(rec, ids), noise, 0.12 * noise);
+  }
+  EXPECT_EQ(ResidualSigma(Reconstruction(), {}), 0.0);
+}
+
+// A fifth of one image's observations a few pixels off in one direction (wrong matches the
+// 4 px filter keeps): least squares tilts that image towards them; the final adjustment's
+// residual-scaled Huber loss holds it on the rest.
+TEST(BundleAdjustment, ResidualScaledLossHoldsAnImageAgainstBiasedObservations) {
+  Problem p = MakeProblem(12, 0.15, 0.2, 0.01, CameraModelId::kPinhole);
+  Rng rng(4);
+  constexpr image_t kPulled = 6;
+  Reconstruction clean = p.start;  // the same model without the biased observations
+  std::vector<point2D_t> biased;
+  Image& pulled = p.start.GetImage(kPulled);
+  for (point2D_t k = 0; k < pulled.points2D.size(); ++k) {
+    if (!pulled.points2D[k].HasPoint3D() || rng.Uniform() >= 0.2) continue;
+    pulled.points2D[k].xy += Eigen::Vector2d(3.0, 1.5);
+    biased.push_back(k);
+  }
+  ASSERT_GT(biased.size(), 50u);
+  for (point2D_t k : biased) clean.DeleteObservation(kPulled, k);
+  BundleAdjustmentOptions robust = IncrementalMapperOptions::DefaultFinalBA();
+  robust.num_threads = 1;
+  ASSERT_EQ(robust.loss, LossType::kHuber);
+  ASSERT_GT(robust.loss_scale_sigmas, 0);
+  BundleAdjustmentOptions squares = robust;
+  squares.loss = LossType::kTrivial;
+  // The final adjustment follows the mapper's adjustments: its scale comes from a model that has
+  // converged once.
+  ASSERT_TRUE(RunBundleAdjustment(squares, GlobalConfig(p.start), &p.start).success);
+  ASSERT_TRUE(RunBundleAdjustment(squares, GlobalConfig(clean), &clean).success);
+  Reconstruction a = p.start, b = p.start;
+  ASSERT_TRUE(RunFinalBundleAdjustment(squares, GlobalConfig(a), 3, &a).success);
+  ASSERT_TRUE(RunFinalBundleAdjustment(robust, GlobalConfig(b), 3, &b).success);
+  // How far the biased observations moved the image from where the others put it.
+  auto pull_deg = [&](const Reconstruction& rec) {
+    const Eigen::Quaterniond d = rec.GetImage(kPulled).cam_from_world.rotation *
+                                 clean.GetImage(kPulled).cam_from_world.rotation.inverse();
+    return Eigen::AngleAxisd(d).angle() * 180 / M_PI;
+  };
+  EXPECT_GT(pull_deg(a), 0.01);  // the bias matters to least squares
+  EXPECT_LT(pull_deg(b), 0.5 * pull_deg(a))
+      << "least squares " << pull_deg(a) << " deg, robust " << pull_deg(b) << " deg";
+  // The other images lose nothing.
+  EXPECT_LT(CompareModels(p.gt, b).rotation_error_deg.median,
+            1.1 * CompareModels(p.gt, a).rotation_error_deg.median + 1e-4);
+}
+
+// On plain Gaussian noise, wide or narrow, the residual-scaled loss bends beyond the bulk of the
+// residuals and gives the least-squares answer's accuracy.
+TEST(BundleAdjustment, ResidualScaledLossKeepsLeastSquaresAccuracyOnNoise) {
+  for (const double noise : {0.2, 0.9}) {
+    Problem p = MakeProblem(13, noise, 0.3, 0.01, CameraModelId::kPinhole);
+    BundleAdjustmentOptions robust = IncrementalMapperOptions::DefaultFinalBA();
+    robust.num_threads = 1;
+    BundleAdjustmentOptions squares = robust;
+    squares.loss = LossType::kTrivial;
+    ASSERT_TRUE(RunBundleAdjustment(squares, GlobalConfig(p.start), &p.start).success);
+    Reconstruction a = p.start, b = p.start;
+    ASSERT_TRUE(RunFinalBundleAdjustment(squares, GlobalConfig(a), 3, &a).success);
+    ASSERT_TRUE(RunFinalBundleAdjustment(robust, GlobalConfig(b), 3, &b).success);
+    const double ea = CompareModels(p.gt, a).rotation_error_deg.median;
+    const double eb = CompareModels(p.gt, b).rotation_error_deg.median;
+    EXPECT_LT(eb, 1.1 * ea) << "noise " << noise << ": least squares " << ea << ", robust " << eb;
+  }
+}
+
 TEST(BundleAdjustment, FailedSolveLeavesNoNaN) {
   Problem p = MakeProblem(6, 0.3, 0.3, 0.01);
   p.start.GetImage(3).points2D[0].xy.x() = std::numeric_limits<double>::quiet_NaN();
@@ -456,6 +540,9 @@ TEST(BundleAdjustment, FailedSolveLeavesNoNaN) {
 TEST(BundleAdjustment, OptionsAreChecked) {
   BundleAdjustmentOptions o;
   o.loss_scale = 0;
+  EXPECT_THROW(o.Check(), OptionError);
+  o = {};
+  o.loss_scale_sigmas = -1;
   EXPECT_THROW(o.Check(), OptionError);
   o = {};
   o.max_images_sparse_schur = 1;

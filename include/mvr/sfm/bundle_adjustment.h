@@ -27,6 +27,10 @@ enum class BALinearSolver { kAuto, kDenseSchur, kSparseSchur, kIterativeSchur };
 struct BundleAdjustmentOptions {
   LossType loss = LossType::kTrivial;
   double loss_scale = 1.0;  // pixels: where the robust loss starts to bend
+  // > 0: the loss bends at this many robust standard deviations of the adjusted observations'
+  // residuals at the start (ResidualSigma), and at least at loss_scale pixels. The scale follows
+  // the images' own noise: a hand-held, blurred sequence is not judged by a tripod's.
+  double loss_scale_sigmas = 0;
   // Intrinsics: refine the focal length(s), the principal point and the distortion parameters
   // of every camera that observes a variable image (each group separately).
   bool refine_focal_length = false;
@@ -51,6 +55,11 @@ struct BundleAdjustmentOptions {
   bool compute_intrinsics_std = false;
   void Check() const;
 };
+
+// Robust standard deviation, in pixels, of one component of the reprojection residuals of the
+// points' observations in registered images: the median residual length over sqrt(2 ln 2), the
+// median length of a 2-D Gaussian residual. 0 without observations.
+double ResidualSigma(const Reconstruction& rec, const std::vector<point3D_t>& point_ids);
 
 // What a bundle adjustment touches. Residuals are the observations (in registered images) of the
 // selected points; the poses of images that observe them but are not listed in `images` are held
