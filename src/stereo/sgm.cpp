@@ -147,6 +147,7 @@ struct SweepBuffers {
   AlignedBuffer<uint16_t> paths[2][3];
   AlignedBuffer<uint16_t> mins[2][3];
   AlignedBuffer<uint16_t> horizontal, zero_block, hrow, total;
+  AlignedBuffer<uint8_t> paths8[2], horizontal8, zero_block8, hrow8;
   AlignedBuffer<uint16_t> right_min;
   AlignedBuffer<int16_t> right_best, left_best;
 
@@ -186,6 +187,16 @@ struct SweepBuffers {
     zero_block.Fill(sgm::kPathInf);
     std::fill(zero_block.data() + sgm::kPathGuard, zero_block.data() + sgm::kPathGuard + dp, 0);
     hrow.Reset(static_cast<size_t>(w) * dp);
+    const size_t path8_size = static_cast<size_t>(w + 1) * sgm::PathStride8(dp);
+    for (auto& p : paths8) {
+      p.Reset(path8_size);
+      p.Fill(sgm::kPathInf8);
+    }
+    horizontal8.Reset(2 * static_cast<size_t>(dp));
+    zero_block8.Reset(dp + 2 * sgm::kPathGuard8);
+    zero_block8.Fill(sgm::kPathInf8);
+    std::fill(zero_block8.data() + sgm::kPathGuard8, zero_block8.data() + sgm::kPathGuard8 + dp, 0);
+    hrow8.Reset(static_cast<size_t>(w) * dp);
     total.Reset(dp + 16);
     right_min.Reset(w + dp);
     right_best.Reset(w + dp);
@@ -194,7 +205,9 @@ struct SweepBuffers {
   size_t bytes() const {
     size_t b = cost.bytes() + rev64.bytes() + rev32.bytes() + rev_grey.bytes() + rev_grad.bytes() +
                horizontal.bytes() + zero_block.bytes() + hrow.bytes() + total.bytes() +
-               right_min.bytes() + right_best.bytes() + left_best.bytes();
+               right_min.bytes() + right_best.bytes() + left_best.bytes() + horizontal8.bytes() +
+               zero_block8.bytes() + hrow8.bytes();
+    for (const auto& p : paths8) b += p.bytes();
     for (const auto& side : paths)
       for (const auto& p : side) b += p.bytes();
     for (const auto& side : mins)
@@ -466,6 +479,11 @@ class Aggregation {
     a.horizontal = buf->horizontal.data();
     a.zero_block = buf->zero_block.data();
     a.hrow = buf->hrow.data();
+    a.prev8 = buf->paths8[prev_side].data();
+    a.cur8 = buf->paths8[cur_side].data();
+    a.horizontal8 = buf->horizontal8.data();
+    a.zero_block8 = buf->zero_block8.data();
+    a.hrow8 = buf->hrow8.data();
     a.stored16 = diagonals_ ? buffers_.stored16->data() + row * dp : nullptr;
     a.stored8 = diagonals_ ? nullptr : buffers_.stored8->data() + row * dp;
     a.num_disparities = range_.num_d;

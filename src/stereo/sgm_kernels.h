@@ -25,6 +25,14 @@ constexpr uint16_t kPathInf = 0x7FFF;
 inline int PathStride(int dp) {
   return dp + kPathGuard;
 }
+// The SIMD kernels run the 4 paths in uint8 (exact: a 4-path cost is at most max cost + P2 <= 255,
+// see SgmOptions::Check), 32 disparities per register. Their path rows: [W + 1][PathStride8], pixel
+// x's values at x * stride + kPathGuard8, the guards kPathInf8.
+constexpr int kPathGuard8 = 32;
+constexpr uint8_t kPathInf8 = 0xFF;
+inline int PathStride8(int dp) {
+  return dp + kPathGuard8;
+}
 
 enum class CostKind : int {
   kCensus5x5 = 0,  // census32, x2
@@ -95,6 +103,12 @@ struct SweepRowArgs {
   uint16_t* horizontal;        // scratch: 3 path blocks
   const uint16_t* zero_block;  // one path block of zeros (a path's virtual predecessor)
   uint16_t* hrow;              // scratch [W][dp]: a horizontal path of the whole row
+  // The same for the uint8 paths of the SIMD kernels (4 paths; the scalar kernels ignore them).
+  const uint8_t* prev8;  // vertical path row of the previous row
+  uint8_t* cur8;
+  uint8_t* horizontal8;        // scratch: 2 blocks of dp
+  const uint8_t* zero_block8;  // kPathGuard8 guards, dp zeros, kPathGuard8 guards
+  uint8_t* hrow8;              // scratch [W][dp]
   // FirstRow output / SecondRow input: [W][dp], uint16 (8 paths) or uint8 (4 paths).
   uint16_t* stored16;
   uint8_t* stored8;

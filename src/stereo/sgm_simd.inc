@@ -598,27 +598,6 @@ void FirstRow8(const SweepRowArgs& args) {
   _mm_sfence();  // streaming stores are weakly ordered: publish them before the row is handed over
 }
 
-// 4 paths, first arriver: the vertical path, saturated to uint8 (a path cost is at most the largest
-// matching cost + P2, so this is exact while that is below 256).
-void FirstRow4(const SweepRowArgs& args) {
-  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
-  const int w = a.width, dp = a.dp;
-  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
-  for (int x = 0; x < w; ++x) {
-    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
-    uint8_t* out = a.stored8 + static_cast<size_t>(x) * dp;
-    RowPathState r;
-    r.Begin(a, 1, x);
-    for (int k = 0; k < dp; k += 16) {
-      const __m256i v = r.Step(k, p1v, LoadCost(cost, k));
-      _mm_stream_si128(reinterpret_cast<__m128i*>(out + k),
-                       _mm_packus_epi16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1)));
-    }
-    a.cur_min[1][x] = HorizontalMin(r.best);
-  }
-  _mm_sfence();
-}
-
 // The horizontal path coming from the right (x + 1) for the whole row, into a.hrow [W][dp].
 void HorizontalFromRight(const SweepRowArgs& args) {
   const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
@@ -639,112 +618,226 @@ void HorizontalFromRight(const SweepRowArgs& args) {
   }
 }
 
-// Second arriver: runs the remaining paths left to right, adds the stored part and picks the
-// disparities on the fly.
-//   kDiag:     the three row-to-row paths (else the vertical one only)
-//   kInlineH:  the horizontal path from x - 1, computed here
-//   kHrow:     a precomputed horizontal path in a.hrow
-//   kStored8:  the stored part is uint8 (4 paths) instead of uint16 (8 paths)
-template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8, bool kUnique>
-void SecondRowT(const SweepRowArgs& args) {
-  // A local copy: the row's stores go through uint16_t / float pointers that could alias the
-  // caller's struct, which would make every pixel reload each field it reads.
-  const SweepRowArgs a = args;
+// --- 4 paths in uint8 ------------------------------------------------------------------------
+// With 4 paths every path cost is at most the largest matching cost + P2 <= 255
+// (SgmOptions::Check), so the paths run in uint8, 32 disparities per register, exactly: the
+// saturating adds only clip terms (a guard + P1, the previous minimum + P2) that are above the
+// path's own value anyway. Blocks of 32 disparities; when dp is not a multiple of 32 the last block
+// holds 16, computed in the low half of a register whose high half is kept at kPathInf8.
+
+inline __m256i Load8(const uint8_t* p, bool half) {
+  return half ? _mm256_inserti128_si256(_mm256_set1_epi8(-1),
+                                        _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), 0)
+              : _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+}
+inline void Store8(uint8_t* p, __m256i v, bool half) {
+  if (half) {
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(p), _mm256_castsi256_si128(v));
+  } else {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), v);
+  }
+}
+inline __m256i HighHalfInf8() {
+  return _mm256_inserti128_si256(_mm256_set1_epi8(-1), _mm_setzero_si128(), 0);
+}
+
+inline uint16_t HorizontalMin8(__m256i v) {
+  __m128i m = _mm_min_epu8(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+  m = _mm_min_epu8(m, _mm_srli_si128(m, 8));
+  return static_cast<uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(_mm_cvtepu8_epi16(m))) & 0xFFFF);
+}
+
+inline __m256i PathUpdate8(__m256i pm, __m256i p0, __m256i pp, __m256i p1v, __m256i jump,
+                           __m256i prev_min, __m256i cost) {
+  __m256i t = _mm256_adds_epu8(_mm256_min_epu8(pm, pp), p1v);
+  t = _mm256_min_epu8(t, p0);
+  t = _mm256_min_epu8(t, jump);
+  return _mm256_add_epi8(_mm256_sub_epi8(t, prev_min), cost);
+}
+
+inline __m256i Jump8(uint16_t prev_min, uint32_t p2) {
+  const uint32_t j = prev_min + p2;
+  return _mm256_set1_epi8(static_cast<char>(j < 255 ? j : 255));
+}
+
+// HorizontalState in uint8.
+struct HorizontalState8 {
+  const uint8_t* prev;
+  int dp;
+  __m256i left, mid, minv, jump, best, high_inf;
+  void Begin(const uint8_t* p, int dp_, uint16_t prev_min, uint32_t p2) {
+    prev = p;
+    dp = dp_;
+    left = _mm256_set1_epi8(-1);
+    mid = Load8(p, dp < 32);
+    minv = _mm256_set1_epi8(static_cast<char>(prev_min));
+    jump = Jump8(prev_min, p2);
+    best = _mm256_set1_epi8(-1);
+    high_inf = HighHalfInf8();
+  }
+  inline __m256i Step(int k, bool half, __m256i p1v, __m256i cost) {
+    const __m256i right = k + 32 < dp ? Load8(prev + k + 32, k + 64 > dp) : _mm256_set1_epi8(-1);
+    const __m256i m1 = _mm256_alignr_epi8(mid, _mm256_permute2x128_si256(left, mid, 0x21), 15);
+    const __m256i p1 = _mm256_alignr_epi8(_mm256_permute2x128_si256(mid, right, 0x21), mid, 1);
+    __m256i v = PathUpdate8(m1, mid, p1, p1v, jump, minv, cost);
+    if (half) v = _mm256_or_si256(v, high_inf);
+    best = _mm256_min_epu8(best, v);
+    left = mid;
+    mid = right;
+    return v;
+  }
+};
+
+// The vertical path in uint8 at one pixel (a.prev8 -> a.cur8).
+struct VerticalState8 {
+  const uint8_t* prev;
+  uint8_t* cur;
+  __m256i minv, jump, best, high_inf;
+  void Begin(const SweepRowArgs& a, int x) {
+    const size_t offset = static_cast<size_t>(x) * PathStride8(a.dp) + kPathGuard8;
+    const bool inside = a.grey_prev != nullptr;
+    prev = inside ? a.prev8 + offset : a.zero_block8 + kPathGuard8;
+    const uint16_t pmin = inside ? a.prev_min[1][x] : 0;
+    const uint32_t p2 = inside ? a.p2_lut[AbsDiff(a.grey[x], a.grey_prev[x])] : 0;
+    minv = _mm256_set1_epi8(static_cast<char>(pmin));
+    jump = Jump8(pmin, p2);
+    cur = a.cur8 + offset;
+    best = _mm256_set1_epi8(-1);
+    high_inf = HighHalfInf8();
+  }
+  inline __m256i Step(int k, bool half, __m256i p1v, __m256i cost) {
+    const uint8_t* q = prev + k;
+    __m256i v =
+        PathUpdate8(Load8(q - 1, half), Load8(q, half), Load8(q + 1, half), p1v, jump, minv, cost);
+    if (half) v = _mm256_or_si256(v, high_inf);
+    Store8(cur + k, v, half);
+    best = _mm256_min_epu8(best, v);
+    return v;
+  }
+};
+
+// 4 paths, first arriver: the vertical path, streamed to stored8.
+void FirstRow4(const SweepRowArgs& args) {
+  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
+  const int w = a.width, dp = a.dp;
+  const bool aligned32 = dp % 32 == 0;
+  const __m256i p1v = _mm256_set1_epi8(static_cast<char>(a.p1));
+  for (int x = 0; x < w; ++x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    uint8_t* out = a.stored8 + static_cast<size_t>(x) * dp;
+    VerticalState8 r;
+    r.Begin(a, x);
+    for (int k = 0; k < dp; k += 32) {
+      const bool half = k + 32 > dp;
+      const __m256i v = r.Step(k, half, p1v, Load8(cost + k, half));
+      if (aligned32) {
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(out + k), v);
+      } else {
+        _mm_stream_si128(reinterpret_cast<__m128i*>(out + k), _mm256_castsi256_si128(v));
+        if (!half) {
+          _mm_stream_si128(reinterpret_cast<__m128i*>(out + k + 16),
+                           _mm256_extracti128_si256(v, 1));
+        }
+      }
+    }
+    a.cur_min[1][x] = HorizontalMin8(r.best);
+  }
+  _mm_sfence();
+}
+
+// The horizontal path coming from the right (x + 1) for the whole row, in uint8 into a.hrow8.
+void HorizontalFromRight8(const SweepRowArgs& args) {
+  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi8(static_cast<char>(a.p1));
+  uint16_t h_min = 0;
+  for (int x = w - 1; x >= 0; --x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    uint8_t* out = a.hrow8 + static_cast<size_t>(x) * dp;
+    HorizontalState8 h;
+    if (x == w - 1) {
+      h.Begin(a.zero_block8 + kPathGuard8, dp, 0, 0);
+    } else {
+      h.Begin(a.hrow8 + static_cast<size_t>(x + 1) * dp, dp, h_min, P2Between(a, x, x + 1));
+    }
+    for (int k = 0; k < dp; k += 32) {
+      const bool half = k + 32 > dp;
+      Store8(out + k, h.Step(k, half, p1v, Load8(cost + k, half)), half);
+    }
+    h_min = HorizontalMin8(h.best);
+  }
+}
+
+// Winner-take-all over the S of one pixel, 16 disparities at a time: lane-wise minimum, second
+// minimum and the k of the (first) minimum over the vectors.
+template <bool kUnique>
+struct WtaState {
+  __m256i vmin, vmin2, vidx;
+  void Begin() { vmin = vmin2 = vidx = _mm256_set1_epi16(0x7FFF); }
+  inline void Add(__m256i t, __m256i kv, bool partial, __m256i lo_v, __m256i hi_v) {
+    if (partial) {
+      const __m256i out =
+          _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v));
+      t = _mm256_or_si256(_mm256_andnot_si256(out, t),
+                          _mm256_and_si256(out, _mm256_set1_epi16(0x7FFF)));
+    }
+    const __m256i lt = _mm256_cmpgt_epi16(vmin, t);
+    if (kUnique) vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
+    vmin = _mm256_min_epi16(vmin, t);
+    vidx = _mm256_blendv_epi8(vidx, kv, lt);
+  }
+};
+
+// The disparity of pixel x (valid disparity indices [lo, hi]) from its S in total and the
+// winner-take-all state; a.left_best[x] is the index kept (-1: none) for the left-right check.
+template <bool kUnique>
+inline void PickDisparity(const SweepRowArgs& a, int x, int lo, int hi, const uint16_t* total,
+                          const WtaState<kUnique>& s) {
+  constexpr short kInf = 0x7FFF;
+  const int dp = a.dp;
+  a.left_best[x] = -1;
+  a.disparity[x] = std::numeric_limits<float>::quiet_NaN();
+  if (lo > hi) return;
+  const __m256i inf = _mm256_set1_epi16(kInf);
+  const int sb = HorizontalMin(s.vmin);
+  // The smallest k holding the minimum: the smallest first-minimum index over the lanes whose
+  // minimum is sb.
+  const __m256i at_min = _mm256_cmpeq_epi16(s.vmin, _mm256_set1_epi16(static_cast<short>(sb)));
+  const int best = HorizontalMin(_mm256_blendv_epi8(inf, s.vidx, at_min));
+  if (kUnique) {
+    // Second best more than one disparity away: per lane the minimum without the excluded
+    // k - 1, k, k + 1 (each in a different lane), i.e. the lane's second minimum where the
+    // excluded value is the lane's minimum.
+    // (In registers: patching lanes through memory would stall on store forwarding.)
+    const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    __m256i take2 = _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(best & 15)));
+    for (int ke : {best - 1, best + 1}) {
+      if (ke < 0 || ke >= dp) continue;
+      const int value = (ke >= lo && ke <= hi) ? total[ke] : kInf;
+      take2 = _mm256_or_si256(
+          take2, _mm256_and_si256(
+                     _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(ke & 15))),
+                     _mm256_cmpeq_epi16(s.vmin, _mm256_set1_epi16(static_cast<short>(value)))));
+    }
+    const int s2 = HorizontalMin(_mm256_blendv_epi8(s.vmin, s.vmin2, take2));
+    if (s2 != kInf && s2 * (100 - a.uniqueness_ratio) < sb * 100) return;
+  }
+  a.left_best[x] = static_cast<int16_t>(best);
+  float offset = 0.0f;
+  if (best > lo && best < hi) {
+    offset = SubpixelOffset(a.subpixel, total[best - 1], sb, total[best + 1], a.subpixel_bias);
+  }
+  a.disparity[x] = static_cast<float>(a.min_disparity + best) + offset;
+}
+
+// The left-right check over the row's S (in a.hrow).
+void RightViewCheck(const SweepRowArgs& a) {
+  if (a.lr_max_diff < 0) return;
   const int w = a.width, dp = a.dp;
   constexpr short kInf = 0x7FFF;
   const __m256i inf = _mm256_set1_epi16(kInf);
-  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
   const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   const __m256i sixteen = _mm256_set1_epi16(16);
-  const int ratio = a.uniqueness_ratio;
-  uint16_t h_min = 0;
-  constexpr int kFirst = kDiag ? 0 : 1;
-  constexpr int kLast = kDiag ? 2 : 1;
-  for (int x = 0; x < w; ++x) {
-    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
-    const int lo = KLo(x, w, a.min_disparity);
-    const int hi = KHi(x, a.min_disparity, a.num_disparities);
-    const bool partial = lo > 0 || hi < dp - 1;
-    const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
-    const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
-    HorizontalState h;
-    uint16_t* h_cur = a.horizontal + (x & 1) * dp;
-    if (kInlineH) {
-      if (x == 0) {
-        h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
-      } else {
-        h.Begin(a.horizontal + ((x - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - 1));
-      }
-    }
-    RowPathState r[3];
-    for (int p = kFirst; p <= kLast; ++p) r[p].Begin(a, p, x);
-    // The row's S goes to a.hrow (over the horizontal path it replaces, if that is where it was):
-    // the right view's best matches are found in a second pass over it.
-    uint16_t* total = a.hrow + static_cast<size_t>(x) * dp;
-    const uint16_t* st16 = kStored8 ? nullptr : a.stored16 + static_cast<size_t>(x) * dp;
-    const uint8_t* st8 = kStored8 ? a.stored8 + static_cast<size_t>(x) * dp : nullptr;
-    // Lane-wise minimum, second minimum and the k of the (first) minimum over the vectors.
-    __m256i vmin = inf, vmin2 = inf, vidx = inf;
-    __m256i kv = lane;
-    for (int k = 0; k < dp; k += 16, kv = _mm256_add_epi16(kv, sixteen)) {
-      const __m256i c = LoadCost(cost, k);
-      __m256i t = kStored8 ? LoadCost(st8, k)
-                           : _mm256_load_si256(reinterpret_cast<const __m256i*>(st16 + k));
-      if (kInlineH) {
-        const __m256i hv = h.Step(k, p1v, c);
-        Store(h_cur + k, hv);
-        t = _mm256_add_epi16(t, hv);
-      }
-      if (kHrow)
-        t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k)));
-      for (int p = kFirst; p <= kLast; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
-      Store(total + k, t);
-      if (partial) {
-        const __m256i out =
-            _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v));
-        t = _mm256_or_si256(_mm256_andnot_si256(out, t), _mm256_and_si256(out, inf));
-      }
-      const __m256i lt = _mm256_cmpgt_epi16(vmin, t);
-      if (kUnique) vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
-      vmin = _mm256_min_epi16(vmin, t);
-      vidx = _mm256_blendv_epi8(vidx, kv, lt);
-    }
-    if (kInlineH) h_min = HorizontalMin(h.best);
-    for (int p = kFirst; p <= kLast; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
-
-    a.left_best[x] = -1;
-    a.disparity[x] = std::numeric_limits<float>::quiet_NaN();
-    if (lo > hi) continue;
-    const int sb = HorizontalMin(vmin);
-    // The smallest k holding the minimum: the smallest first-minimum index over the lanes whose
-    // minimum is sb.
-    const __m256i at_min = _mm256_cmpeq_epi16(vmin, _mm256_set1_epi16(static_cast<short>(sb)));
-    const int best = HorizontalMin(_mm256_blendv_epi8(inf, vidx, at_min));
-    if (kUnique) {
-      // Second best more than one disparity away: per lane the minimum without the excluded
-      // k - 1, k, k + 1 (each in a different lane), i.e. the lane's second minimum where the
-      // excluded value is the lane's minimum.
-      // (In registers: patching lanes through memory would stall on store forwarding.)
-      __m256i take2 = _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(best & 15)));
-      for (int ke : {best - 1, best + 1}) {
-        if (ke < 0 || ke >= dp) continue;
-        const int value = (ke >= lo && ke <= hi) ? total[ke] : kInf;
-        take2 = _mm256_or_si256(
-            take2, _mm256_and_si256(
-                       _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(ke & 15))),
-                       _mm256_cmpeq_epi16(vmin, _mm256_set1_epi16(static_cast<short>(value)))));
-      }
-      const int s2 = HorizontalMin(_mm256_blendv_epi8(vmin, vmin2, take2));
-      if (s2 != kInf && s2 * (100 - ratio) < sb * 100) continue;
-    }
-    a.left_best[x] = static_cast<int16_t>(best);
-    float offset = 0.0f;
-    if (best > lo && best < hi) {
-      offset = SubpixelOffset(a.subpixel, total[best - 1], sb, total[best + 1], a.subpixel_bias);
-    }
-    a.disparity[x] = static_cast<float>(a.min_disparity + best) + offset;
-  }
-  if (a.lr_max_diff < 0) return;
   // Right view: right pixel r = x - min_disparity - k keeps the smallest S (smallest k among
   // equals, as x and so k grow) in arrays indexed by j = W - 1 - x + k. A pass of its own: each
   // pixel's loads overlap the previous pixel's stores, which would hold up the main loop.
@@ -786,6 +879,141 @@ void SecondRowT(const SweepRowArgs& args) {
   }
 }
 
+// Second arriver: runs the remaining paths left to right, adds the stored part and picks the
+// disparities on the fly.
+//   kDiag:     the three row-to-row paths (else the vertical one only)
+//   kInlineH:  the horizontal path from x - 1, computed here
+//   kHrow:     a precomputed horizontal path in a.hrow
+//   kStored8:  the stored part is uint8 (4 paths) instead of uint16 (8 paths)
+template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8, bool kUnique>
+void SecondRowT(const SweepRowArgs& args) {
+  // A local copy: the row's stores go through uint16_t / float pointers that could alias the
+  // caller's struct, which would make every pixel reload each field it reads.
+  const SweepRowArgs a = args;
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
+  const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m256i sixteen = _mm256_set1_epi16(16);
+  uint16_t h_min = 0;
+  constexpr int kFirst = kDiag ? 0 : 1;
+  constexpr int kLast = kDiag ? 2 : 1;
+  for (int x = 0; x < w; ++x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    const int lo = KLo(x, w, a.min_disparity);
+    const int hi = KHi(x, a.min_disparity, a.num_disparities);
+    const bool partial = lo > 0 || hi < dp - 1;
+    const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
+    const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
+    HorizontalState h;
+    uint16_t* h_cur = a.horizontal + (x & 1) * dp;
+    if (kInlineH) {
+      if (x == 0) {
+        h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
+      } else {
+        h.Begin(a.horizontal + ((x - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - 1));
+      }
+    }
+    RowPathState r[3];
+    for (int p = kFirst; p <= kLast; ++p) r[p].Begin(a, p, x);
+    // The row's S goes to a.hrow (over the horizontal path it replaces, if that is where it was):
+    // the right view's best matches are found in a second pass over it.
+    uint16_t* total = a.hrow + static_cast<size_t>(x) * dp;
+    const uint16_t* st16 = kStored8 ? nullptr : a.stored16 + static_cast<size_t>(x) * dp;
+    const uint8_t* st8 = kStored8 ? a.stored8 + static_cast<size_t>(x) * dp : nullptr;
+    WtaState<kUnique> wta;
+    wta.Begin();
+    __m256i kv = lane;
+    for (int k = 0; k < dp; k += 16, kv = _mm256_add_epi16(kv, sixteen)) {
+      const __m256i c = LoadCost(cost, k);
+      __m256i t = kStored8 ? LoadCost(st8, k)
+                           : _mm256_load_si256(reinterpret_cast<const __m256i*>(st16 + k));
+      if (kInlineH) {
+        const __m256i hv = h.Step(k, p1v, c);
+        Store(h_cur + k, hv);
+        t = _mm256_add_epi16(t, hv);
+      }
+      if (kHrow)
+        t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k)));
+      for (int p = kFirst; p <= kLast; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
+      Store(total + k, t);
+      wta.Add(t, kv, partial, lo_v, hi_v);
+    }
+    if (kInlineH) h_min = HorizontalMin(h.best);
+    for (int p = kFirst; p <= kLast; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
+
+    PickDisparity<kUnique>(a, x, lo, hi, total, wta);
+  }
+  RightViewCheck(a);
+}
+
+// 4 paths, second arriver, in uint8: the horizontal path from the right (a.hrow8, run first), the
+// one from the left and the vertical path; S = the four paths widened to uint16 (pairwise by
+// vpmaddubsw), into a.hrow for the sub-pixel fit and the left-right check.
+template <bool kUnique>
+void SecondRow4T(const SweepRowArgs& args) {
+  HorizontalFromRight8(args);
+  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi8(static_cast<char>(a.p1));
+  const __m256i ones = _mm256_set1_epi8(1);
+  const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m256i sixteen = _mm256_set1_epi16(16);
+  uint16_t h_min = 0;
+  for (int x = 0; x < w; ++x) {
+    const size_t row = static_cast<size_t>(x) * dp;
+    const uint8_t* cost = a.cost + row;
+    const int lo = KLo(x, w, a.min_disparity);
+    const int hi = KHi(x, a.min_disparity, a.num_disparities);
+    const bool partial = lo > 0 || hi < dp - 1;
+    const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
+    const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
+    HorizontalState8 h;
+    uint8_t* h_cur = a.horizontal8 + (x & 1) * dp;
+    if (x == 0) {
+      h.Begin(a.zero_block8 + kPathGuard8, dp, 0, 0);
+    } else {
+      h.Begin(a.horizontal8 + ((x - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - 1));
+    }
+    VerticalState8 r;
+    r.Begin(a, x);
+    uint16_t* total = a.hrow + row;
+    const uint8_t* st8 = a.stored8 + row;
+    const uint8_t* hr8 = a.hrow8 + row;
+    WtaState<kUnique> wta;
+    wta.Begin();
+    __m256i kv = lane;
+    for (int k = 0; k < dp; k += 32) {
+      const bool half = k + 32 > dp;
+      const __m256i c = Load8(cost + k, half);
+      const __m256i hv = h.Step(k, half, p1v, c);
+      Store8(h_cur + k, hv, half);
+      const __m256i vv = r.Step(k, half, p1v, c);
+      const __m256i st = Load8(st8 + k, half), hr = Load8(hr8 + k, half);
+      // Per 128-bit lane the low halves hold k 0..7 | 16..23, the high halves 8..15 | 24..31.
+      const __m256i lo16 =
+          _mm256_add_epi16(_mm256_maddubs_epi16(_mm256_unpacklo_epi8(hv, vv), ones),
+                           _mm256_maddubs_epi16(_mm256_unpacklo_epi8(st, hr), ones));
+      const __m256i hi16 =
+          _mm256_add_epi16(_mm256_maddubs_epi16(_mm256_unpackhi_epi8(hv, vv), ones),
+                           _mm256_maddubs_epi16(_mm256_unpackhi_epi8(st, hr), ones));
+      const __m256i t0 = _mm256_permute2x128_si256(lo16, hi16, 0x20);
+      Store(total + k, t0);
+      wta.Add(t0, kv, partial, lo_v, hi_v);
+      kv = _mm256_add_epi16(kv, sixteen);
+      if (!half) {
+        const __m256i t1 = _mm256_permute2x128_si256(lo16, hi16, 0x31);
+        Store(total + k + 16, t1);
+        wta.Add(t1, kv, partial, lo_v, hi_v);
+        kv = _mm256_add_epi16(kv, sixteen);
+      }
+    }
+    h_min = HorizontalMin8(h.best);
+    a.cur_min[1][x] = HorizontalMin8(r.best);
+    PickDisparity<kUnique>(a, x, lo, hi, total, wta);
+  }
+  RightViewCheck(a);
+}
+
 void FirstRow(const SweepRowArgs& a) {
   if (a.diagonals) {
     FirstRow8(a);
@@ -811,9 +1039,10 @@ void SecondRow(const SweepRowArgs& a) {
       HorizontalFromRight(a);
       SecondRowU<true, false, true, false>(a);
     }
+  } else if (a.uniqueness_ratio > 0) {
+    SecondRow4T<true>(a);
   } else {
-    HorizontalFromRight(a);
-    SecondRowU<false, true, true, true>(a);
+    SecondRow4T<false>(a);
   }
 }
 
