@@ -21,6 +21,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "stereo/sgm_kernels.h"
@@ -321,84 +322,96 @@ void CostRowT(const CostRowArgs& a) {
 }
 
 #if !MVR_SGM_VPOPCNT
-// Without vpopcnt, the 32-bit census costs from byte planes: the reversed right census row split
-// into its four bytes (plane b holds byte b of every word), so that 32 consecutive disparities are
-// 32 consecutive bytes of each plane. The Hamming weight is then the sum of four byte-wise
-// popcounts, each already in disparity order: no horizontal sums, packs or cross-lane shuffles
-// (which the dword layout needs, and which are slow on some AVX2 CPUs), and about a third fewer
-// instructions per cost.
-struct CensusPlanes32 {
-  const uint8_t* p[4];
+// Without vpopcnt, the 32-bit census costs from nibble planes: the reversed right census row split
+// into its nibbles (plane b holds nibble b of every word, one per byte), so that 32 consecutive
+// disparities are 32 consecutive bytes of each plane. The left pixel's nibble n picks the table of
+// popcount(n ^ v) over v, and one byte shuffle per plane gives each disparity's count of differing
+// bits in that nibble, already in disparity order: no xor or masking per disparity, and no
+// horizontal sums, packs or cross-lane shuffles (which the dword layout needs, and which are slow
+// on some AVX2 CPUs).
+struct XorPopcountTable {
+  alignas(16) uint8_t v[16][16];  // [n][v] = popcount(n ^ v)
 };
+constexpr XorPopcountTable MakeXorPopcountTable() {
+  XorPopcountTable t{};
+  for (int n = 0; n < 16; ++n) {
+    for (int v = 0; v < 16; ++v) {
+      const int d = n ^ v;
+      t.v[n][v] = static_cast<uint8_t>((d & 1) + ((d >> 1) & 1) + ((d >> 2) & 1) + ((d >> 3) & 1));
+    }
+  }
+  return t;
+}
+constexpr XorPopcountTable kXorPopcount = MakeXorPopcountTable();
 
-// Splits n words (n a multiple of 8) into four byte planes.
-inline void SplitBytePlanes(const uint32_t* words, int n, uint8_t* const* planes) {
+// Splits n words (n a multiple of 8) into eight nibble planes.
+inline void SplitNibblePlanes(const uint32_t* words, int n, uint8_t* const* planes) {
   const __m256i group = _mm256_setr_epi8(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15, 0, 4,
                                          8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15);
   // After the in-lane grouping, dwords (lane 0: b0 b1 b2 b3 | lane 1: b0 b1 b2 b3) -> qwords
   // b0..b3.
   const __m256i order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+  const __m256i low = _mm256_set1_epi8(0x0F);
   for (int i = 0; i < n; i += 8) {
     const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(words + i));
     const __m256i q = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(v, group), order);
-    const __m128i lo = _mm256_castsi256_si128(q), hi = _mm256_extracti128_si256(q, 1);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[0] + i), lo);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[1] + i), _mm_unpackhi_epi64(lo, lo));
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[2] + i), hi);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[3] + i), _mm_unpackhi_epi64(hi, hi));
+    const __m256i nib[2] = {_mm256_and_si256(q, low),
+                            _mm256_and_si256(_mm256_srli_epi16(q, 4), low)};
+    for (int h = 0; h < 2; ++h) {
+      const __m128i lo = _mm256_castsi256_si128(nib[h]), hi = _mm256_extracti128_si256(nib[h], 1);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[0 + h] + i), lo);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[2 + h] + i), _mm_unpackhi_epi64(lo, lo));
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[4 + h] + i), hi);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[6 + h] + i), _mm_unpackhi_epi64(hi, hi));
+    }
   }
 }
 
-inline __m128i PopcountBytes128(__m128i v) {
-  const __m128i lut = _mm_setr_epi8(0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4);
-  const __m128i low = _mm_set1_epi8(0x0F);
-  return _mm_add_epi8(_mm_shuffle_epi8(lut, _mm_and_si128(v, low)),
-                      _mm_shuffle_epi8(lut, _mm_and_si128(_mm_srli_epi16(v, 4), low)));
-}
-
-// Hamming weights (x2) of disparities j..j+31 against the left word whose bytes are cl[0..3]
-// (of which the first kPlanes are used: the 5x5 census has no fourth byte).
-template <int kPlanes>
-inline __m256i Hamming32x32Planes(const CensusPlanes32& r, int j, const __m256i* cl) {
-  __m256i sum = _mm256_setzero_si256();
-  for (int b = 0; b < kPlanes; ++b) {
-    const __m256i v =
-        _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.p[b] + j)), cl[b]);
-    sum = _mm256_add_epi8(sum, PopcountBytes(v));
+// Hamming weights (x2) of disparities j..j+31 against the left word whose nibbles' tables are
+// tables[0..kNibbles-1].
+template <int kNibbles>
+inline __m256i Hamming32x32Nibbles(const uint8_t* const* planes, int j, const __m256i* tables) {
+  __m256i sum = _mm256_shuffle_epi8(
+      tables[0], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(planes[0] + j)));
+  for (int b = 1; b < kNibbles; ++b) {
+    sum = _mm256_add_epi8(
+        sum, _mm256_shuffle_epi8(
+                 tables[b], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(planes[b] + j))));
   }
   return _mm256_add_epi8(sum, sum);
 }
 
-template <int kPlanes>
-inline __m128i Hamming32x16Planes(const CensusPlanes32& r, int j, const __m256i* cl) {
+template <int kNibbles>
+inline __m128i Hamming32x16Nibbles(const uint8_t* const* planes, int j, const __m256i* tables) {
   __m128i sum = _mm_setzero_si128();
-  for (int b = 0; b < kPlanes; ++b) {
-    const __m128i v = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(r.p[b] + j)),
-                                    _mm256_castsi256_si128(cl[b]));
-    sum = _mm_add_epi8(sum, PopcountBytes128(v));
+  for (int b = 0; b < kNibbles; ++b) {
+    sum = _mm_add_epi8(
+        sum, _mm_shuffle_epi8(_mm256_castsi256_si128(tables[b]),
+                              _mm_loadu_si128(reinterpret_cast<const __m128i*>(planes[b] + j))));
   }
   return _mm_add_epi8(sum, sum);
 }
 
+// kPlanes: the census word's bytes in use (the 5x5 census has no fourth byte).
 template <int kPlanes>
 void CostRowCensus32Planes(const CostRowArgs& args) {
+  constexpr int kNibbles = 2 * kPlanes;
   const CostRowArgs a = args;  // (the byte stores below may alias the caller's struct)
   const int w = a.width, dp = a.dp;
   // Every word the row reads: base + k for base <= w - 1 + min_disparity + rev_pad, k < dp.
   const int num_read = w + a.min_disparity + a.rev_pad + dp;
   const int n = (num_read + 7) / 8 * 8;
   thread_local std::vector<uint8_t> storage;
-  if (storage.size() < 4 * static_cast<size_t>(n)) storage.resize(4 * static_cast<size_t>(n));
-  uint8_t* planes[4] = {storage.data(), storage.data() + n, storage.data() + 2 * n,
-                        storage.data() + 3 * n};
+  if (storage.size() < 8 * static_cast<size_t>(n)) storage.resize(8 * static_cast<size_t>(n));
+  uint8_t* planes[8];
+  for (int b = 0; b < 8; ++b) planes[b] = storage.data() + static_cast<size_t>(b) * n;
   // The last block of 8 may reach past the caller's row (its length is only a bound on reads).
   const int whole = num_read / 8 * 8;
-  SplitBytePlanes(a.census32_right_rev, whole, planes);
+  SplitNibblePlanes(a.census32_right_rev, whole, planes);
   for (int i = whole; i < num_read; ++i) {
     const uint32_t v = a.census32_right_rev[i];
-    for (int b = 0; b < 4; ++b) planes[b][i] = static_cast<uint8_t>(v >> (8 * b));
+    for (int b = 0; b < 8; ++b) planes[b][i] = static_cast<uint8_t>((v >> (4 * b)) & 15);
   }
-  const CensusPlanes32 r{{planes[0], planes[1], planes[2], planes[3]}};
   const __m256i lane32 =
       _mm256_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
                        22, 23, 24, 25, 26, 27, 28, 29, 30, 31);
@@ -416,27 +429,31 @@ void CostRowCensus32Planes(const CostRowArgs& args) {
     uint8_t* out = a.out + static_cast<size_t>(x) * dp;
     const int base = w - 1 - x + a.min_disparity + a.rev_pad;
     const uint32_t word = a.census32_left[x];
-    __m256i cl[4];
-    for (int b = 0; b < 4; ++b) cl[b] = _mm256_set1_epi8(static_cast<char>(word >> (8 * b)));
+    __m256i tables[kNibbles];
+    for (int b = 0; b < kNibbles; ++b) {
+      tables[b] = _mm256_broadcastsi128_si256(
+          _mm_load_si128(reinterpret_cast<const __m128i*>(kXorPopcount.v[(word >> (4 * b)) & 15])));
+    }
     const int lo = KLo(x, w, a.min_disparity);
     const int hi = KHi(x, a.min_disparity, a.num_disparities);
     int k = 0;
     if (lo == 0 && hi == dp - 1) {  // every lane valid: most pixels
       for (; k + 32 <= dp; k += 32) {
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + k),
-                            Hamming32x32Planes<kPlanes>(r, base + k, cl));
+                            Hamming32x32Nibbles<kNibbles>(planes, base + k, tables));
       }
       if (k < dp) {
         _mm_storeu_si128(reinterpret_cast<__m128i*>(out + k),
-                         Hamming32x16Planes<kPlanes>(r, base + k, cl));
+                         Hamming32x16Nibbles<kNibbles>(planes, base + k, tables));
       }
       continue;
     }
     for (; k + 32 <= dp; k += 32) {
       const int first = lo - k, last = hi - k;  // valid lanes of this block: [first, last]
-      const __m256i c = first > 31 || last < 0
-                            ? invalid
-                            : mask32(Hamming32x32Planes<kPlanes>(r, base + k, cl), first, last);
+      const __m256i c =
+          first > 31 || last < 0
+              ? invalid
+              : mask32(Hamming32x32Nibbles<kNibbles>(planes, base + k, tables), first, last);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + k), c);
     }
     if (k < dp) {  // a last block of 16
@@ -444,8 +461,9 @@ void CostRowCensus32Planes(const CostRowArgs& args) {
       const __m256i c =
           first > 15 || last < 0
               ? invalid
-              : mask32(_mm256_castsi128_si256(Hamming32x16Planes<kPlanes>(r, base + k, cl)), first,
-                       last);
+              : mask32(
+                    _mm256_castsi128_si256(Hamming32x16Nibbles<kNibbles>(planes, base + k, tables)),
+                    first, last);
       _mm_storeu_si128(reinterpret_cast<__m128i*>(out + k), _mm256_castsi256_si128(c));
     }
   }
@@ -625,18 +643,34 @@ void HorizontalFromRight(const SweepRowArgs& args) {
 // path's own value anyway. Blocks of 32 disparities; when dp is not a multiple of 32 the last block
 // holds 16, computed in the low half of a register whose high half is kept at kPathInf8.
 
-inline __m256i Load8(const uint8_t* p, bool half) {
-  return half ? _mm256_inserti128_si256(_mm256_set1_epi8(-1),
-                                        _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), 0)
-              : _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+template <bool kHalf>
+inline __m256i Load8(const uint8_t* p) {
+  if (kHalf) {
+    return _mm256_inserti128_si256(_mm256_set1_epi8(-1),
+                                   _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), 0);
+  }
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
 }
-inline void Store8(uint8_t* p, __m256i v, bool half) {
-  if (half) {
+inline __m256i Load8(const uint8_t* p, bool half) {
+  return half ? Load8<true>(p) : Load8<false>(p);
+}
+template <bool kHalf>
+inline void Store8(uint8_t* p, __m256i v) {
+  if (kHalf) {
     _mm_storeu_si128(reinterpret_cast<__m128i*>(p), _mm256_castsi256_si128(v));
   } else {
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), v);
   }
 }
+// Runs block(k, std::false_type) on the whole blocks of 32 disparities and block(k,
+// std::true_type) on a last one of 16.
+template <typename Block>
+inline void ForBlocks8(int dp, Block&& block) {
+  int k = 0;
+  for (; k + 32 <= dp; k += 32) block(k, std::false_type{});
+  if (k < dp) block(k, std::true_type{});
+}
+
 inline __m256i HighHalfInf8() {
   return _mm256_inserti128_si256(_mm256_set1_epi8(-1), _mm_setzero_si128(), 0);
 }
@@ -675,12 +709,13 @@ struct HorizontalState8 {
     best = _mm256_set1_epi8(-1);
     high_inf = HighHalfInf8();
   }
-  inline __m256i Step(int k, bool half, __m256i p1v, __m256i cost) {
+  template <bool kHalf>
+  inline __m256i Step(int k, __m256i p1v, __m256i cost) {
     const __m256i right = k + 32 < dp ? Load8(prev + k + 32, k + 64 > dp) : _mm256_set1_epi8(-1);
     const __m256i m1 = _mm256_alignr_epi8(mid, _mm256_permute2x128_si256(left, mid, 0x21), 15);
     const __m256i p1 = _mm256_alignr_epi8(_mm256_permute2x128_si256(mid, right, 0x21), mid, 1);
     __m256i v = PathUpdate8(m1, mid, p1, p1v, jump, minv, cost);
-    if (half) v = _mm256_or_si256(v, high_inf);
+    if (kHalf) v = _mm256_or_si256(v, high_inf);
     best = _mm256_min_epu8(best, v);
     left = mid;
     mid = right;
@@ -705,12 +740,13 @@ struct VerticalState8 {
     best = _mm256_set1_epi8(-1);
     high_inf = HighHalfInf8();
   }
-  inline __m256i Step(int k, bool half, __m256i p1v, __m256i cost) {
+  template <bool kHalf>
+  inline __m256i Step(int k, __m256i p1v, __m256i cost) {
     const uint8_t* q = prev + k;
-    __m256i v =
-        PathUpdate8(Load8(q - 1, half), Load8(q, half), Load8(q + 1, half), p1v, jump, minv, cost);
-    if (half) v = _mm256_or_si256(v, high_inf);
-    Store8(cur + k, v, half);
+    __m256i v = PathUpdate8(Load8<kHalf>(q - 1), Load8<kHalf>(q), Load8<kHalf>(q + 1), p1v, jump,
+                            minv, cost);
+    if (kHalf) v = _mm256_or_si256(v, high_inf);
+    Store8<kHalf>(cur + k, v);
     best = _mm256_min_epu8(best, v);
     return v;
   }
@@ -727,19 +763,19 @@ void FirstRow4(const SweepRowArgs& args) {
     uint8_t* out = a.stored8 + static_cast<size_t>(x) * dp;
     VerticalState8 r;
     r.Begin(a, x);
-    for (int k = 0; k < dp; k += 32) {
-      const bool half = k + 32 > dp;
-      const __m256i v = r.Step(k, half, p1v, Load8(cost + k, half));
+    ForBlocks8(dp, [&](int k, auto half) {
+      constexpr bool kHalf = decltype(half)::value;
+      const __m256i v = r.template Step<kHalf>(k, p1v, Load8<kHalf>(cost + k));
       if (aligned32) {
         _mm256_stream_si256(reinterpret_cast<__m256i*>(out + k), v);
       } else {
         _mm_stream_si128(reinterpret_cast<__m128i*>(out + k), _mm256_castsi256_si128(v));
-        if (!half) {
+        if (!kHalf) {
           _mm_stream_si128(reinterpret_cast<__m128i*>(out + k + 16),
                            _mm256_extracti128_si256(v, 1));
         }
       }
-    }
+    });
     a.cur_min[1][x] = HorizontalMin8(r.best);
   }
   _mm_sfence();
@@ -760,10 +796,10 @@ void HorizontalFromRight8(const SweepRowArgs& args) {
     } else {
       h.Begin(a.hrow8 + static_cast<size_t>(x + 1) * dp, dp, h_min, P2Between(a, x, x + 1));
     }
-    for (int k = 0; k < dp; k += 32) {
-      const bool half = k + 32 > dp;
-      Store8(out + k, h.Step(k, half, p1v, Load8(cost + k, half)), half);
-    }
+    ForBlocks8(dp, [&](int k, auto half) {
+      constexpr bool kHalf = decltype(half)::value;
+      Store8<kHalf>(out + k, h.template Step<kHalf>(k, p1v, Load8<kHalf>(cost + k)));
+    });
     h_min = HorizontalMin8(h.best);
   }
 }
@@ -982,13 +1018,13 @@ void SecondRow4T(const SweepRowArgs& args) {
     WtaState<kUnique> wta;
     wta.Begin();
     __m256i kv = lane;
-    for (int k = 0; k < dp; k += 32) {
-      const bool half = k + 32 > dp;
-      const __m256i c = Load8(cost + k, half);
-      const __m256i hv = h.Step(k, half, p1v, c);
-      Store8(h_cur + k, hv, half);
-      const __m256i vv = r.Step(k, half, p1v, c);
-      const __m256i st = Load8(st8 + k, half), hr = Load8(hr8 + k, half);
+    ForBlocks8(dp, [&](int k, auto half) {
+      constexpr bool kHalf = decltype(half)::value;
+      const __m256i c = Load8<kHalf>(cost + k);
+      const __m256i hv = h.template Step<kHalf>(k, p1v, c);
+      Store8<kHalf>(h_cur + k, hv);
+      const __m256i vv = r.template Step<kHalf>(k, p1v, c);
+      const __m256i st = Load8<kHalf>(st8 + k), hr = Load8<kHalf>(hr8 + k);
       // Per 128-bit lane the low halves hold k 0..7 | 16..23, the high halves 8..15 | 24..31.
       const __m256i lo16 =
           _mm256_add_epi16(_mm256_maddubs_epi16(_mm256_unpacklo_epi8(hv, vv), ones),
@@ -1000,13 +1036,13 @@ void SecondRow4T(const SweepRowArgs& args) {
       Store(total + k, t0);
       wta.Add(t0, kv, partial, lo_v, hi_v);
       kv = _mm256_add_epi16(kv, sixteen);
-      if (!half) {
+      if (!kHalf) {
         const __m256i t1 = _mm256_permute2x128_si256(lo16, hi16, 0x31);
         Store(total + k + 16, t1);
         wta.Add(t1, kv, partial, lo_v, hi_v);
         kv = _mm256_add_epi16(kv, sixteen);
       }
-    }
+    });
     h_min = HorizontalMin8(h.best);
     a.cur_min[1][x] = HorizontalMin8(r.best);
     PickDisparity<kUnique>(a, x, lo, hi, total, wta);
