@@ -698,7 +698,7 @@ inline __m256i Jump8(uint16_t prev_min, uint32_t p2) {
 struct HorizontalState8 {
   const uint8_t* prev;
   int dp;
-  __m256i left, mid, minv, jump, best, high_inf;
+  __m256i left, mid, minv, jump, best;
   void Begin(const uint8_t* p, int dp_, uint16_t prev_min, uint32_t p2) {
     prev = p;
     dp = dp_;
@@ -707,7 +707,6 @@ struct HorizontalState8 {
     minv = _mm256_set1_epi8(static_cast<char>(prev_min));
     jump = Jump8(prev_min, p2);
     best = _mm256_set1_epi8(-1);
-    high_inf = HighHalfInf8();
   }
   template <bool kHalf>
   inline __m256i Step(int k, __m256i p1v, __m256i cost) {
@@ -715,7 +714,7 @@ struct HorizontalState8 {
     const __m256i m1 = _mm256_alignr_epi8(mid, _mm256_permute2x128_si256(left, mid, 0x21), 15);
     const __m256i p1 = _mm256_alignr_epi8(_mm256_permute2x128_si256(mid, right, 0x21), mid, 1);
     __m256i v = PathUpdate8(m1, mid, p1, p1v, jump, minv, cost);
-    if (kHalf) v = _mm256_or_si256(v, high_inf);
+    if (kHalf) v = _mm256_or_si256(v, HighHalfInf8());
     best = _mm256_min_epu8(best, v);
     left = mid;
     mid = right;
@@ -727,7 +726,7 @@ struct HorizontalState8 {
 struct VerticalState8 {
   const uint8_t* prev;
   uint8_t* cur;
-  __m256i minv, jump, best, high_inf;
+  __m256i minv, jump, best;
   void Begin(const SweepRowArgs& a, int x) {
     const size_t offset = static_cast<size_t>(x) * PathStride8(a.dp) + kPathGuard8;
     const bool inside = a.grey_prev != nullptr;
@@ -738,14 +737,13 @@ struct VerticalState8 {
     jump = Jump8(pmin, p2);
     cur = a.cur8 + offset;
     best = _mm256_set1_epi8(-1);
-    high_inf = HighHalfInf8();
   }
   template <bool kHalf>
   inline __m256i Step(int k, __m256i p1v, __m256i cost) {
     const uint8_t* q = prev + k;
     __m256i v = PathUpdate8(Load8<kHalf>(q - 1), Load8<kHalf>(q), Load8<kHalf>(q + 1), p1v, jump,
                             minv, cost);
-    if (kHalf) v = _mm256_or_si256(v, high_inf);
+    if (kHalf) v = _mm256_or_si256(v, HighHalfInf8());
     Store8<kHalf>(cur + k, v);
     best = _mm256_min_epu8(best, v);
     return v;
@@ -810,10 +808,12 @@ template <bool kUnique>
 struct WtaState {
   __m256i vmin, vmin2, vidx;
   void Begin() { vmin = vmin2 = vidx = _mm256_set1_epi16(0x7FFF); }
-  inline void Add(__m256i t, __m256i kv, bool partial, __m256i lo_v, __m256i hi_v) {
+  // partial: some of the disparities are outside [lo, hi] (these count as kPathInf).
+  inline void Add(__m256i t, __m256i kv, bool partial, int lo, int hi) {
     if (partial) {
       const __m256i out =
-          _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v));
+          _mm256_or_si256(_mm256_cmpgt_epi16(_mm256_set1_epi16(static_cast<short>(lo)), kv),
+                          _mm256_cmpgt_epi16(kv, _mm256_set1_epi16(static_cast<short>(hi))));
       t = _mm256_or_si256(_mm256_andnot_si256(out, t),
                           _mm256_and_si256(out, _mm256_set1_epi16(0x7FFF)));
     }
@@ -938,8 +938,6 @@ void SecondRowT(const SweepRowArgs& args) {
     const int lo = KLo(x, w, a.min_disparity);
     const int hi = KHi(x, a.min_disparity, a.num_disparities);
     const bool partial = lo > 0 || hi < dp - 1;
-    const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
-    const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
     HorizontalState h;
     uint16_t* h_cur = a.horizontal + (x & 1) * dp;
     if (kInlineH) {
@@ -972,7 +970,7 @@ void SecondRowT(const SweepRowArgs& args) {
         t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k)));
       for (int p = kFirst; p <= kLast; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
       Store(total + k, t);
-      wta.Add(t, kv, partial, lo_v, hi_v);
+      wta.Add(t, kv, partial, lo, hi);
     }
     if (kInlineH) h_min = HorizontalMin(h.best);
     for (int p = kFirst; p <= kLast; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
@@ -1001,8 +999,6 @@ void SecondRow4T(const SweepRowArgs& args) {
     const int lo = KLo(x, w, a.min_disparity);
     const int hi = KHi(x, a.min_disparity, a.num_disparities);
     const bool partial = lo > 0 || hi < dp - 1;
-    const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
-    const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
     HorizontalState8 h;
     uint8_t* h_cur = a.horizontal8 + (x & 1) * dp;
     if (x == 0) {
@@ -1034,12 +1030,12 @@ void SecondRow4T(const SweepRowArgs& args) {
                            _mm256_maddubs_epi16(_mm256_unpackhi_epi8(st, hr), ones));
       const __m256i t0 = _mm256_permute2x128_si256(lo16, hi16, 0x20);
       Store(total + k, t0);
-      wta.Add(t0, kv, partial, lo_v, hi_v);
+      wta.Add(t0, kv, partial, lo, hi);
       kv = _mm256_add_epi16(kv, sixteen);
       if (!kHalf) {
         const __m256i t1 = _mm256_permute2x128_si256(lo16, hi16, 0x31);
         Store(total + k + 16, t1);
-        wta.Add(t1, kv, partial, lo_v, hi_v);
+        wta.Add(t1, kv, partial, lo, hi);
         kv = _mm256_add_epi16(kv, sixteen);
       }
     });

@@ -313,5 +313,49 @@ TEST(Sgm, SimdScalarAndThreadCountsGiveIdenticalResults) {
   }
 }
 
+// The SIMD kernels run the 4 paths in uint8, relying on a path cost never exceeding the largest
+// matching cost + P2 <= 255: at the largest P2 the options allow (no lowering across edges, so
+// every jump costs it in full) and on a noisy pair, where path costs reach that bound, every
+// kernel path still gives the scalar result, with whole blocks of 32 disparities (64) and a last
+// block of 16 (80).
+TEST(Sgm, FourPathsAtTheLargestP2GiveIdenticalResultsOnEveryKernelPath) {
+  if (!CpuHasAvx2()) GTEST_SKIP() << "no AVX2 on this CPU";
+  SyntheticStereoOptions so = ClutteredStereoScene(190, 70, 60, 5);
+  so.noise_sigma = 12;
+  const SyntheticStereoPair p = MakeSyntheticStereoPair(so);
+  for (StereoCost cost :
+       {StereoCost::kCensus9x7Sparse, StereoCost::kCensus5x5, StereoCost::kCensusAdGradient}) {
+    for (int num_d : {64, 80}) {
+      SgmOptions o;
+      o.cost = cost;
+      o.num_paths = 4;
+      o.num_disparities = num_d;
+      o.p1 = 20;
+      o.p2 = 255 - (cost == StereoCost::kCensus9x7Sparse ? 60
+                    : cost == StereoCost::kCensus5x5     ? 48
+                                                         : 93);
+      o.p2_edge_threshold = 0;
+      o.speckle_window_size = 0;
+      o.median_filter = false;
+      o.num_threads = 1;
+      o.use_simd = false;
+      const BitmapF scalar = ComputeSgmDisparity(p.left, p.right, o);
+      o.use_simd = true;
+      o.use_avx512 = false;
+      const BitmapF avx2 = ComputeSgmDisparity(p.left, p.right, o);
+      o.use_avx512 = true;  // where the CPU has it
+      const BitmapF simd = ComputeSgmDisparity(p.left, p.right, o);
+      std::string why;
+      EXPECT_TRUE(SameMaps(scalar, avx2, &why))
+          << StereoCostName(cost) << " " << num_d << ": " << why;
+      EXPECT_TRUE(SameMaps(scalar, simd, &why))
+          << StereoCostName(cost) << " " << num_d << " avx512: " << why;
+      size_t valid = 0;
+      for (float v : simd.data) valid += std::isfinite(v);
+      EXPECT_GT(valid, simd.data.size() / 3);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace mvr
