@@ -105,6 +105,11 @@ void StereoArgs(benchmark::internal::Benchmark* b) {
     b->Args({static_cast<int>(M::kOpenCvSgbm), threads, 128, 0, 0, 0, 0});
     b->Args({static_cast<int>(M::kOpenCvSgbmHH), threads, 128, 0, 0, 0, 0});
     b->Args({static_cast<int>(M::kOpenCvBm), threads, 128, 0, 0, 0, 0});
+    // Narrower ranges (Middlebury cones at 64, motorcycle at quarter size at 96) on the same pair.
+    for (int disp : {64, 96}) {
+      b->Args({static_cast<int>(M::kSgm), threads, disp, 4, 0, 0, 0});
+      b->Args({static_cast<int>(M::kOpenCvSgbm3Way), threads, disp, 0, 0, 0, 0});
+    }
   }
   b->ArgNames({"method", "threads", "disp", "paths", "census64", "stored", "avx2only"});
 }
