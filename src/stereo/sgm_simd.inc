@@ -9,8 +9,9 @@
 //  * census: 32 pixels at a time, one compare per neighbour, bits collected in 8 byte planes and
 //    transposed into 64-bit words with unpack instructions;
 //  * costs: 16 disparities at a time; Hamming weights by the nibble-table popcount (pshufb) and
-//    psadbw;
-//  * aggregation: path costs as uint16, 16 disparities per register, saturating adds; the
+//    psadbw (the 32-bit census: 32 at a time, one shuffle of a per-pixel table per nibble plane);
+//  * aggregation: with 8 paths, path costs as uint16, 16 disparities per register; with 4, as
+//    uint8, 32 per register (exact, see "4 paths in uint8"), widened to uint16 for the sum; the
 //    horizontal path shifts its previous costs in registers (the previous pixel's stores are still
 //    in flight), the row-to-row paths load them shifted from the previous row;
 //  * winner-take-all: vector minimum, minpos, and the right view's best match kept in an array
@@ -915,13 +916,11 @@ void RightViewCheck(const SweepRowArgs& a) {
   }
 }
 
-// Second arriver: runs the remaining paths left to right, adds the stored part and picks the
-// disparities on the fly.
-//   kDiag:     the three row-to-row paths (else the vertical one only)
+// 8 paths, second arriver: runs the three row-to-row paths left to right, adds the stored part and
+// picks the disparities on the fly.
 //   kInlineH:  the horizontal path from x - 1, computed here
 //   kHrow:     a precomputed horizontal path in a.hrow
-//   kStored8:  the stored part is uint8 (4 paths) instead of uint16 (8 paths)
-template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8, bool kUnique>
+template <bool kInlineH, bool kHrow, bool kUnique>
 void SecondRowT(const SweepRowArgs& args) {
   // A local copy: the row's stores go through uint16_t / float pointers that could alias the
   // caller's struct, which would make every pixel reload each field it reads.
@@ -931,8 +930,6 @@ void SecondRowT(const SweepRowArgs& args) {
   const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   const __m256i sixteen = _mm256_set1_epi16(16);
   uint16_t h_min = 0;
-  constexpr int kFirst = kDiag ? 0 : 1;
-  constexpr int kLast = kDiag ? 2 : 1;
   for (int x = 0; x < w; ++x) {
     const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
     const int lo = KLo(x, w, a.min_disparity);
@@ -948,19 +945,17 @@ void SecondRowT(const SweepRowArgs& args) {
       }
     }
     RowPathState r[3];
-    for (int p = kFirst; p <= kLast; ++p) r[p].Begin(a, p, x);
+    for (int p = 0; p < 3; ++p) r[p].Begin(a, p, x);
     // The row's S goes to a.hrow (over the horizontal path it replaces, if that is where it was):
     // the right view's best matches are found in a second pass over it.
     uint16_t* total = a.hrow + static_cast<size_t>(x) * dp;
-    const uint16_t* st16 = kStored8 ? nullptr : a.stored16 + static_cast<size_t>(x) * dp;
-    const uint8_t* st8 = kStored8 ? a.stored8 + static_cast<size_t>(x) * dp : nullptr;
+    const uint16_t* st16 = a.stored16 + static_cast<size_t>(x) * dp;
     WtaState<kUnique> wta;
     wta.Begin();
     __m256i kv = lane;
     for (int k = 0; k < dp; k += 16, kv = _mm256_add_epi16(kv, sixteen)) {
       const __m256i c = LoadCost(cost, k);
-      __m256i t = kStored8 ? LoadCost(st8, k)
-                           : _mm256_load_si256(reinterpret_cast<const __m256i*>(st16 + k));
+      __m256i t = _mm256_load_si256(reinterpret_cast<const __m256i*>(st16 + k));
       if (kInlineH) {
         const __m256i hv = h.Step(k, p1v, c);
         Store(h_cur + k, hv);
@@ -968,13 +963,12 @@ void SecondRowT(const SweepRowArgs& args) {
       }
       if (kHrow)
         t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k)));
-      for (int p = kFirst; p <= kLast; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
+      for (int p = 0; p < 3; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
       Store(total + k, t);
       wta.Add(t, kv, partial, lo, hi);
     }
     if (kInlineH) h_min = HorizontalMin(h.best);
-    for (int p = kFirst; p <= kLast; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
-
+    for (int p = 0; p < 3; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
     PickDisparity<kUnique>(a, x, lo, hi, total, wta);
   }
   RightViewCheck(a);
@@ -1054,22 +1048,22 @@ void FirstRow(const SweepRowArgs& a) {
   }
 }
 
-template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8>
+template <bool kInlineH, bool kHrow>
 void SecondRowU(const SweepRowArgs& a) {
   if (a.uniqueness_ratio > 0) {
-    SecondRowT<kDiag, kInlineH, kHrow, kStored8, true>(a);
+    SecondRowT<kInlineH, kHrow, true>(a);
   } else {
-    SecondRowT<kDiag, kInlineH, kHrow, kStored8, false>(a);
+    SecondRowT<kInlineH, kHrow, false>(a);
   }
 }
 
 void SecondRow(const SweepRowArgs& a) {
   if (a.diagonals) {
     if (a.step > 0) {
-      SecondRowU<true, true, false, false>(a);
+      SecondRowU<true, false>(a);
     } else {
       HorizontalFromRight(a);
-      SecondRowU<true, false, true, false>(a);
+      SecondRowU<false, true>(a);
     }
   } else if (a.uniqueness_ratio > 0) {
     SecondRow4T<true>(a);
