@@ -9,8 +9,9 @@
 //  * census: 32 pixels at a time, one compare per neighbour, bits collected in 8 byte planes and
 //    transposed into 64-bit words with unpack instructions;
 //  * costs: 16 disparities at a time; Hamming weights by the nibble-table popcount (pshufb) and
-//    psadbw;
-//  * aggregation: path costs as uint16, 16 disparities per register, saturating adds; the
+//    psadbw (the 32-bit census: 32 at a time, one shuffle of a per-pixel table per nibble plane);
+//  * aggregation: with 8 paths, path costs as uint16, 16 disparities per register; with 4, as
+//    uint8, 32 per register (exact, see "4 paths in uint8"), widened to uint16 for the sum; the
 //    horizontal path shifts its previous costs in registers (the previous pixel's stores are still
 //    in flight), the row-to-row paths load them shifted from the previous row;
 //  * winner-take-all: vector minimum, minpos, and the right view's best match kept in an array
@@ -21,6 +22,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "stereo/sgm_kernels.h"
@@ -321,84 +323,96 @@ void CostRowT(const CostRowArgs& a) {
 }
 
 #if !MVR_SGM_VPOPCNT
-// Without vpopcnt, the 32-bit census costs from byte planes: the reversed right census row split
-// into its four bytes (plane b holds byte b of every word), so that 32 consecutive disparities are
-// 32 consecutive bytes of each plane. The Hamming weight is then the sum of four byte-wise
-// popcounts, each already in disparity order: no horizontal sums, packs or cross-lane shuffles
-// (which the dword layout needs, and which are slow on some AVX2 CPUs), and about a third fewer
-// instructions per cost.
-struct CensusPlanes32 {
-  const uint8_t* p[4];
+// Without vpopcnt, the 32-bit census costs from nibble planes: the reversed right census row split
+// into its nibbles (plane b holds nibble b of every word, one per byte), so that 32 consecutive
+// disparities are 32 consecutive bytes of each plane. The left pixel's nibble n picks the table of
+// popcount(n ^ v) over v, and one byte shuffle per plane gives each disparity's count of differing
+// bits in that nibble, already in disparity order: no xor or masking per disparity, and no
+// horizontal sums, packs or cross-lane shuffles (which the dword layout needs, and which are slow
+// on some AVX2 CPUs).
+struct XorPopcountTable {
+  alignas(16) uint8_t v[16][16];  // [n][v] = popcount(n ^ v)
 };
+constexpr XorPopcountTable MakeXorPopcountTable() {
+  XorPopcountTable t{};
+  for (int n = 0; n < 16; ++n) {
+    for (int v = 0; v < 16; ++v) {
+      const int d = n ^ v;
+      t.v[n][v] = static_cast<uint8_t>((d & 1) + ((d >> 1) & 1) + ((d >> 2) & 1) + ((d >> 3) & 1));
+    }
+  }
+  return t;
+}
+constexpr XorPopcountTable kXorPopcount = MakeXorPopcountTable();
 
-// Splits n words (n a multiple of 8) into four byte planes.
-inline void SplitBytePlanes(const uint32_t* words, int n, uint8_t* const* planes) {
+// Splits n words (n a multiple of 8) into eight nibble planes.
+inline void SplitNibblePlanes(const uint32_t* words, int n, uint8_t* const* planes) {
   const __m256i group = _mm256_setr_epi8(0, 4, 8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15, 0, 4,
                                          8, 12, 1, 5, 9, 13, 2, 6, 10, 14, 3, 7, 11, 15);
   // After the in-lane grouping, dwords (lane 0: b0 b1 b2 b3 | lane 1: b0 b1 b2 b3) -> qwords
   // b0..b3.
   const __m256i order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+  const __m256i low = _mm256_set1_epi8(0x0F);
   for (int i = 0; i < n; i += 8) {
     const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(words + i));
     const __m256i q = _mm256_permutevar8x32_epi32(_mm256_shuffle_epi8(v, group), order);
-    const __m128i lo = _mm256_castsi256_si128(q), hi = _mm256_extracti128_si256(q, 1);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[0] + i), lo);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[1] + i), _mm_unpackhi_epi64(lo, lo));
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[2] + i), hi);
-    _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[3] + i), _mm_unpackhi_epi64(hi, hi));
+    const __m256i nib[2] = {_mm256_and_si256(q, low),
+                            _mm256_and_si256(_mm256_srli_epi16(q, 4), low)};
+    for (int h = 0; h < 2; ++h) {
+      const __m128i lo = _mm256_castsi256_si128(nib[h]), hi = _mm256_extracti128_si256(nib[h], 1);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[0 + h] + i), lo);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[2 + h] + i), _mm_unpackhi_epi64(lo, lo));
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[4 + h] + i), hi);
+      _mm_storel_epi64(reinterpret_cast<__m128i*>(planes[6 + h] + i), _mm_unpackhi_epi64(hi, hi));
+    }
   }
 }
 
-inline __m128i PopcountBytes128(__m128i v) {
-  const __m128i lut = _mm_setr_epi8(0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4);
-  const __m128i low = _mm_set1_epi8(0x0F);
-  return _mm_add_epi8(_mm_shuffle_epi8(lut, _mm_and_si128(v, low)),
-                      _mm_shuffle_epi8(lut, _mm_and_si128(_mm_srli_epi16(v, 4), low)));
-}
-
-// Hamming weights (x2) of disparities j..j+31 against the left word whose bytes are cl[0..3]
-// (of which the first kPlanes are used: the 5x5 census has no fourth byte).
-template <int kPlanes>
-inline __m256i Hamming32x32Planes(const CensusPlanes32& r, int j, const __m256i* cl) {
-  __m256i sum = _mm256_setzero_si256();
-  for (int b = 0; b < kPlanes; ++b) {
-    const __m256i v =
-        _mm256_xor_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(r.p[b] + j)), cl[b]);
-    sum = _mm256_add_epi8(sum, PopcountBytes(v));
+// Hamming weights (x2) of disparities j..j+31 against the left word whose nibbles' tables are
+// tables[0..kNibbles-1].
+template <int kNibbles>
+inline __m256i Hamming32x32Nibbles(const uint8_t* const* planes, int j, const __m256i* tables) {
+  __m256i sum = _mm256_shuffle_epi8(
+      tables[0], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(planes[0] + j)));
+  for (int b = 1; b < kNibbles; ++b) {
+    sum = _mm256_add_epi8(
+        sum, _mm256_shuffle_epi8(
+                 tables[b], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(planes[b] + j))));
   }
   return _mm256_add_epi8(sum, sum);
 }
 
-template <int kPlanes>
-inline __m128i Hamming32x16Planes(const CensusPlanes32& r, int j, const __m256i* cl) {
+template <int kNibbles>
+inline __m128i Hamming32x16Nibbles(const uint8_t* const* planes, int j, const __m256i* tables) {
   __m128i sum = _mm_setzero_si128();
-  for (int b = 0; b < kPlanes; ++b) {
-    const __m128i v = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(r.p[b] + j)),
-                                    _mm256_castsi256_si128(cl[b]));
-    sum = _mm_add_epi8(sum, PopcountBytes128(v));
+  for (int b = 0; b < kNibbles; ++b) {
+    sum = _mm_add_epi8(
+        sum, _mm_shuffle_epi8(_mm256_castsi256_si128(tables[b]),
+                              _mm_loadu_si128(reinterpret_cast<const __m128i*>(planes[b] + j))));
   }
   return _mm_add_epi8(sum, sum);
 }
 
+// kPlanes: the census word's bytes in use (the 5x5 census has no fourth byte).
 template <int kPlanes>
 void CostRowCensus32Planes(const CostRowArgs& args) {
+  constexpr int kNibbles = 2 * kPlanes;
   const CostRowArgs a = args;  // (the byte stores below may alias the caller's struct)
   const int w = a.width, dp = a.dp;
   // Every word the row reads: base + k for base <= w - 1 + min_disparity + rev_pad, k < dp.
   const int num_read = w + a.min_disparity + a.rev_pad + dp;
   const int n = (num_read + 7) / 8 * 8;
   thread_local std::vector<uint8_t> storage;
-  if (storage.size() < 4 * static_cast<size_t>(n)) storage.resize(4 * static_cast<size_t>(n));
-  uint8_t* planes[4] = {storage.data(), storage.data() + n, storage.data() + 2 * n,
-                        storage.data() + 3 * n};
+  if (storage.size() < 8 * static_cast<size_t>(n)) storage.resize(8 * static_cast<size_t>(n));
+  uint8_t* planes[8];
+  for (int b = 0; b < 8; ++b) planes[b] = storage.data() + static_cast<size_t>(b) * n;
   // The last block of 8 may reach past the caller's row (its length is only a bound on reads).
   const int whole = num_read / 8 * 8;
-  SplitBytePlanes(a.census32_right_rev, whole, planes);
+  SplitNibblePlanes(a.census32_right_rev, whole, planes);
   for (int i = whole; i < num_read; ++i) {
     const uint32_t v = a.census32_right_rev[i];
-    for (int b = 0; b < 4; ++b) planes[b][i] = static_cast<uint8_t>(v >> (8 * b));
+    for (int b = 0; b < 8; ++b) planes[b][i] = static_cast<uint8_t>((v >> (4 * b)) & 15);
   }
-  const CensusPlanes32 r{{planes[0], planes[1], planes[2], planes[3]}};
   const __m256i lane32 =
       _mm256_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21,
                        22, 23, 24, 25, 26, 27, 28, 29, 30, 31);
@@ -416,27 +430,31 @@ void CostRowCensus32Planes(const CostRowArgs& args) {
     uint8_t* out = a.out + static_cast<size_t>(x) * dp;
     const int base = w - 1 - x + a.min_disparity + a.rev_pad;
     const uint32_t word = a.census32_left[x];
-    __m256i cl[4];
-    for (int b = 0; b < 4; ++b) cl[b] = _mm256_set1_epi8(static_cast<char>(word >> (8 * b)));
+    __m256i tables[kNibbles];
+    for (int b = 0; b < kNibbles; ++b) {
+      tables[b] = _mm256_broadcastsi128_si256(
+          _mm_load_si128(reinterpret_cast<const __m128i*>(kXorPopcount.v[(word >> (4 * b)) & 15])));
+    }
     const int lo = KLo(x, w, a.min_disparity);
     const int hi = KHi(x, a.min_disparity, a.num_disparities);
     int k = 0;
     if (lo == 0 && hi == dp - 1) {  // every lane valid: most pixels
       for (; k + 32 <= dp; k += 32) {
         _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + k),
-                            Hamming32x32Planes<kPlanes>(r, base + k, cl));
+                            Hamming32x32Nibbles<kNibbles>(planes, base + k, tables));
       }
       if (k < dp) {
         _mm_storeu_si128(reinterpret_cast<__m128i*>(out + k),
-                         Hamming32x16Planes<kPlanes>(r, base + k, cl));
+                         Hamming32x16Nibbles<kNibbles>(planes, base + k, tables));
       }
       continue;
     }
     for (; k + 32 <= dp; k += 32) {
       const int first = lo - k, last = hi - k;  // valid lanes of this block: [first, last]
-      const __m256i c = first > 31 || last < 0
-                            ? invalid
-                            : mask32(Hamming32x32Planes<kPlanes>(r, base + k, cl), first, last);
+      const __m256i c =
+          first > 31 || last < 0
+              ? invalid
+              : mask32(Hamming32x32Nibbles<kNibbles>(planes, base + k, tables), first, last);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + k), c);
     }
     if (k < dp) {  // a last block of 16
@@ -444,8 +462,9 @@ void CostRowCensus32Planes(const CostRowArgs& args) {
       const __m256i c =
           first > 15 || last < 0
               ? invalid
-              : mask32(_mm256_castsi128_si256(Hamming32x16Planes<kPlanes>(r, base + k, cl)), first,
-                       last);
+              : mask32(
+                    _mm256_castsi128_si256(Hamming32x16Nibbles<kNibbles>(planes, base + k, tables)),
+                    first, last);
       _mm_storeu_si128(reinterpret_cast<__m128i*>(out + k), _mm256_castsi256_si128(c));
     }
   }
@@ -598,27 +617,6 @@ void FirstRow8(const SweepRowArgs& args) {
   _mm_sfence();  // streaming stores are weakly ordered: publish them before the row is handed over
 }
 
-// 4 paths, first arriver: the vertical path, saturated to uint8 (a path cost is at most the largest
-// matching cost + P2, so this is exact while that is below 256).
-void FirstRow4(const SweepRowArgs& args) {
-  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
-  const int w = a.width, dp = a.dp;
-  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
-  for (int x = 0; x < w; ++x) {
-    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
-    uint8_t* out = a.stored8 + static_cast<size_t>(x) * dp;
-    RowPathState r;
-    r.Begin(a, 1, x);
-    for (int k = 0; k < dp; k += 16) {
-      const __m256i v = r.Step(k, p1v, LoadCost(cost, k));
-      _mm_stream_si128(reinterpret_cast<__m128i*>(out + k),
-                       _mm_packus_epi16(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1)));
-    }
-    a.cur_min[1][x] = HorizontalMin(r.best);
-  }
-  _mm_sfence();
-}
-
 // The horizontal path coming from the right (x + 1) for the whole row, into a.hrow [W][dp].
 void HorizontalFromRight(const SweepRowArgs& args) {
   const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
@@ -639,112 +637,244 @@ void HorizontalFromRight(const SweepRowArgs& args) {
   }
 }
 
-// Second arriver: runs the remaining paths left to right, adds the stored part and picks the
-// disparities on the fly.
-//   kDiag:     the three row-to-row paths (else the vertical one only)
-//   kInlineH:  the horizontal path from x - 1, computed here
-//   kHrow:     a precomputed horizontal path in a.hrow
-//   kStored8:  the stored part is uint8 (4 paths) instead of uint16 (8 paths)
-template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8, bool kUnique>
-void SecondRowT(const SweepRowArgs& args) {
-  // A local copy: the row's stores go through uint16_t / float pointers that could alias the
-  // caller's struct, which would make every pixel reload each field it reads.
-  const SweepRowArgs a = args;
+// --- 4 paths in uint8 ------------------------------------------------------------------------
+// With 4 paths every path cost is at most the largest matching cost + P2 <= 255
+// (SgmOptions::Check), so the paths run in uint8, 32 disparities per register, exactly: the
+// saturating adds only clip terms (a guard + P1, the previous minimum + P2) that are above the
+// path's own value anyway. Blocks of 32 disparities; when dp is not a multiple of 32 the last block
+// holds 16, computed in the low half of a register whose high half is kept at kPathInf8.
+
+template <bool kHalf>
+inline __m256i Load8(const uint8_t* p) {
+  if (kHalf) {
+    return _mm256_inserti128_si256(_mm256_set1_epi8(-1),
+                                   _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)), 0);
+  }
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+}
+inline __m256i Load8(const uint8_t* p, bool half) {
+  return half ? Load8<true>(p) : Load8<false>(p);
+}
+template <bool kHalf>
+inline void Store8(uint8_t* p, __m256i v) {
+  if (kHalf) {
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(p), _mm256_castsi256_si128(v));
+  } else {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), v);
+  }
+}
+// Runs block(k, std::false_type) on the whole blocks of 32 disparities and block(k,
+// std::true_type) on a last one of 16.
+template <typename Block>
+inline void ForBlocks8(int dp, Block&& block) {
+  int k = 0;
+  for (; k + 32 <= dp; k += 32) block(k, std::false_type{});
+  if (k < dp) block(k, std::true_type{});
+}
+
+inline __m256i HighHalfInf8() {
+  return _mm256_inserti128_si256(_mm256_set1_epi8(-1), _mm_setzero_si128(), 0);
+}
+
+inline uint16_t HorizontalMin8(__m256i v) {
+  __m128i m = _mm_min_epu8(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
+  m = _mm_min_epu8(m, _mm_srli_si128(m, 8));
+  return static_cast<uint16_t>(_mm_cvtsi128_si32(_mm_minpos_epu16(_mm_cvtepu8_epi16(m))) & 0xFFFF);
+}
+
+inline __m256i PathUpdate8(__m256i pm, __m256i p0, __m256i pp, __m256i p1v, __m256i jump,
+                           __m256i prev_min, __m256i cost) {
+  __m256i t = _mm256_adds_epu8(_mm256_min_epu8(pm, pp), p1v);
+  t = _mm256_min_epu8(t, p0);
+  t = _mm256_min_epu8(t, jump);
+  return _mm256_add_epi8(_mm256_sub_epi8(t, prev_min), cost);
+}
+
+inline __m256i Jump8(uint16_t prev_min, uint32_t p2) {
+  const uint32_t j = prev_min + p2;
+  return _mm256_set1_epi8(static_cast<char>(j < 255 ? j : 255));
+}
+
+// HorizontalState in uint8.
+struct HorizontalState8 {
+  const uint8_t* prev;
+  int dp;
+  __m256i left, mid, minv, jump, best;
+  void Begin(const uint8_t* p, int dp_, uint16_t prev_min, uint32_t p2) {
+    prev = p;
+    dp = dp_;
+    left = _mm256_set1_epi8(-1);
+    mid = Load8(p, dp < 32);
+    minv = _mm256_set1_epi8(static_cast<char>(prev_min));
+    jump = Jump8(prev_min, p2);
+    best = _mm256_set1_epi8(-1);
+  }
+  template <bool kHalf>
+  inline __m256i Step(int k, __m256i p1v, __m256i cost) {
+    const __m256i right = k + 32 < dp ? Load8(prev + k + 32, k + 64 > dp) : _mm256_set1_epi8(-1);
+    const __m256i m1 = _mm256_alignr_epi8(mid, _mm256_permute2x128_si256(left, mid, 0x21), 15);
+    const __m256i p1 = _mm256_alignr_epi8(_mm256_permute2x128_si256(mid, right, 0x21), mid, 1);
+    __m256i v = PathUpdate8(m1, mid, p1, p1v, jump, minv, cost);
+    if (kHalf) v = _mm256_or_si256(v, HighHalfInf8());
+    best = _mm256_min_epu8(best, v);
+    left = mid;
+    mid = right;
+    return v;
+  }
+};
+
+// The vertical path in uint8 at one pixel (a.prev8 -> a.cur8).
+struct VerticalState8 {
+  const uint8_t* prev;
+  uint8_t* cur;
+  __m256i minv, jump, best;
+  void Begin(const SweepRowArgs& a, int x) {
+    const size_t offset = static_cast<size_t>(x) * PathStride8(a.dp) + kPathGuard8;
+    const bool inside = a.grey_prev != nullptr;
+    prev = inside ? a.prev8 + offset : a.zero_block8 + kPathGuard8;
+    const uint16_t pmin = inside ? a.prev_min[1][x] : 0;
+    const uint32_t p2 = inside ? a.p2_lut[AbsDiff(a.grey[x], a.grey_prev[x])] : 0;
+    minv = _mm256_set1_epi8(static_cast<char>(pmin));
+    jump = Jump8(pmin, p2);
+    cur = a.cur8 + offset;
+    best = _mm256_set1_epi8(-1);
+  }
+  template <bool kHalf>
+  inline __m256i Step(int k, __m256i p1v, __m256i cost) {
+    const uint8_t* q = prev + k;
+    __m256i v = PathUpdate8(Load8<kHalf>(q - 1), Load8<kHalf>(q), Load8<kHalf>(q + 1), p1v, jump,
+                            minv, cost);
+    if (kHalf) v = _mm256_or_si256(v, HighHalfInf8());
+    Store8<kHalf>(cur + k, v);
+    best = _mm256_min_epu8(best, v);
+    return v;
+  }
+};
+
+// 4 paths, first arriver: the vertical path, streamed to stored8.
+void FirstRow4(const SweepRowArgs& args) {
+  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
+  const int w = a.width, dp = a.dp;
+  const bool aligned32 = dp % 32 == 0;
+  const __m256i p1v = _mm256_set1_epi8(static_cast<char>(a.p1));
+  for (int x = 0; x < w; ++x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    uint8_t* out = a.stored8 + static_cast<size_t>(x) * dp;
+    VerticalState8 r;
+    r.Begin(a, x);
+    ForBlocks8(dp, [&](int k, auto half) {
+      constexpr bool kHalf = decltype(half)::value;
+      const __m256i v = r.template Step<kHalf>(k, p1v, Load8<kHalf>(cost + k));
+      if (aligned32) {
+        _mm256_stream_si256(reinterpret_cast<__m256i*>(out + k), v);
+      } else {
+        _mm_stream_si128(reinterpret_cast<__m128i*>(out + k), _mm256_castsi256_si128(v));
+        if (!kHalf) {
+          _mm_stream_si128(reinterpret_cast<__m128i*>(out + k + 16),
+                           _mm256_extracti128_si256(v, 1));
+        }
+      }
+    });
+    a.cur_min[1][x] = HorizontalMin8(r.best);
+  }
+  _mm_sfence();
+}
+
+// The horizontal path coming from the right (x + 1) for the whole row, in uint8 into a.hrow8.
+void HorizontalFromRight8(const SweepRowArgs& args) {
+  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi8(static_cast<char>(a.p1));
+  uint16_t h_min = 0;
+  for (int x = w - 1; x >= 0; --x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    uint8_t* out = a.hrow8 + static_cast<size_t>(x) * dp;
+    HorizontalState8 h;
+    if (x == w - 1) {
+      h.Begin(a.zero_block8 + kPathGuard8, dp, 0, 0);
+    } else {
+      h.Begin(a.hrow8 + static_cast<size_t>(x + 1) * dp, dp, h_min, P2Between(a, x, x + 1));
+    }
+    ForBlocks8(dp, [&](int k, auto half) {
+      constexpr bool kHalf = decltype(half)::value;
+      Store8<kHalf>(out + k, h.template Step<kHalf>(k, p1v, Load8<kHalf>(cost + k)));
+    });
+    h_min = HorizontalMin8(h.best);
+  }
+}
+
+// Winner-take-all over the S of one pixel, 16 disparities at a time: lane-wise minimum, second
+// minimum and the k of the (first) minimum over the vectors.
+template <bool kUnique>
+struct WtaState {
+  __m256i vmin, vmin2, vidx;
+  void Begin() { vmin = vmin2 = vidx = _mm256_set1_epi16(0x7FFF); }
+  // partial: some of the disparities are outside [lo, hi] (these count as kPathInf).
+  inline void Add(__m256i t, __m256i kv, bool partial, int lo, int hi) {
+    if (partial) {
+      const __m256i out =
+          _mm256_or_si256(_mm256_cmpgt_epi16(_mm256_set1_epi16(static_cast<short>(lo)), kv),
+                          _mm256_cmpgt_epi16(kv, _mm256_set1_epi16(static_cast<short>(hi))));
+      t = _mm256_or_si256(_mm256_andnot_si256(out, t),
+                          _mm256_and_si256(out, _mm256_set1_epi16(0x7FFF)));
+    }
+    const __m256i lt = _mm256_cmpgt_epi16(vmin, t);
+    if (kUnique) vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
+    vmin = _mm256_min_epi16(vmin, t);
+    vidx = _mm256_blendv_epi8(vidx, kv, lt);
+  }
+};
+
+// The disparity of pixel x (valid disparity indices [lo, hi]) from its S in total and the
+// winner-take-all state; a.left_best[x] is the index kept (-1: none) for the left-right check.
+template <bool kUnique>
+inline void PickDisparity(const SweepRowArgs& a, int x, int lo, int hi, const uint16_t* total,
+                          const WtaState<kUnique>& s) {
+  constexpr short kInf = 0x7FFF;
+  const int dp = a.dp;
+  a.left_best[x] = -1;
+  a.disparity[x] = std::numeric_limits<float>::quiet_NaN();
+  if (lo > hi) return;
+  const __m256i inf = _mm256_set1_epi16(kInf);
+  const int sb = HorizontalMin(s.vmin);
+  // The smallest k holding the minimum: the smallest first-minimum index over the lanes whose
+  // minimum is sb.
+  const __m256i at_min = _mm256_cmpeq_epi16(s.vmin, _mm256_set1_epi16(static_cast<short>(sb)));
+  const int best = HorizontalMin(_mm256_blendv_epi8(inf, s.vidx, at_min));
+  if (kUnique) {
+    // Second best more than one disparity away: per lane the minimum without the excluded
+    // k - 1, k, k + 1 (each in a different lane), i.e. the lane's second minimum where the
+    // excluded value is the lane's minimum.
+    // (In registers: patching lanes through memory would stall on store forwarding.)
+    const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    __m256i take2 = _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(best & 15)));
+    for (int ke : {best - 1, best + 1}) {
+      if (ke < 0 || ke >= dp) continue;
+      const int value = (ke >= lo && ke <= hi) ? total[ke] : kInf;
+      take2 = _mm256_or_si256(
+          take2, _mm256_and_si256(
+                     _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(ke & 15))),
+                     _mm256_cmpeq_epi16(s.vmin, _mm256_set1_epi16(static_cast<short>(value)))));
+    }
+    const int s2 = HorizontalMin(_mm256_blendv_epi8(s.vmin, s.vmin2, take2));
+    if (s2 != kInf && s2 * (100 - a.uniqueness_ratio) < sb * 100) return;
+  }
+  a.left_best[x] = static_cast<int16_t>(best);
+  float offset = 0.0f;
+  if (best > lo && best < hi) {
+    offset = SubpixelOffset(a.subpixel, total[best - 1], sb, total[best + 1], a.subpixel_bias);
+  }
+  a.disparity[x] = static_cast<float>(a.min_disparity + best) + offset;
+}
+
+// The left-right check over the row's S (in a.hrow).
+void RightViewCheck(const SweepRowArgs& a) {
+  if (a.lr_max_diff < 0) return;
   const int w = a.width, dp = a.dp;
   constexpr short kInf = 0x7FFF;
   const __m256i inf = _mm256_set1_epi16(kInf);
-  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
   const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   const __m256i sixteen = _mm256_set1_epi16(16);
-  const int ratio = a.uniqueness_ratio;
-  uint16_t h_min = 0;
-  constexpr int kFirst = kDiag ? 0 : 1;
-  constexpr int kLast = kDiag ? 2 : 1;
-  for (int x = 0; x < w; ++x) {
-    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
-    const int lo = KLo(x, w, a.min_disparity);
-    const int hi = KHi(x, a.min_disparity, a.num_disparities);
-    const bool partial = lo > 0 || hi < dp - 1;
-    const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
-    const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
-    HorizontalState h;
-    uint16_t* h_cur = a.horizontal + (x & 1) * dp;
-    if (kInlineH) {
-      if (x == 0) {
-        h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
-      } else {
-        h.Begin(a.horizontal + ((x - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - 1));
-      }
-    }
-    RowPathState r[3];
-    for (int p = kFirst; p <= kLast; ++p) r[p].Begin(a, p, x);
-    // The row's S goes to a.hrow (over the horizontal path it replaces, if that is where it was):
-    // the right view's best matches are found in a second pass over it.
-    uint16_t* total = a.hrow + static_cast<size_t>(x) * dp;
-    const uint16_t* st16 = kStored8 ? nullptr : a.stored16 + static_cast<size_t>(x) * dp;
-    const uint8_t* st8 = kStored8 ? a.stored8 + static_cast<size_t>(x) * dp : nullptr;
-    // Lane-wise minimum, second minimum and the k of the (first) minimum over the vectors.
-    __m256i vmin = inf, vmin2 = inf, vidx = inf;
-    __m256i kv = lane;
-    for (int k = 0; k < dp; k += 16, kv = _mm256_add_epi16(kv, sixteen)) {
-      const __m256i c = LoadCost(cost, k);
-      __m256i t = kStored8 ? LoadCost(st8, k)
-                           : _mm256_load_si256(reinterpret_cast<const __m256i*>(st16 + k));
-      if (kInlineH) {
-        const __m256i hv = h.Step(k, p1v, c);
-        Store(h_cur + k, hv);
-        t = _mm256_add_epi16(t, hv);
-      }
-      if (kHrow)
-        t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k)));
-      for (int p = kFirst; p <= kLast; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
-      Store(total + k, t);
-      if (partial) {
-        const __m256i out =
-            _mm256_or_si256(_mm256_cmpgt_epi16(lo_v, kv), _mm256_cmpgt_epi16(kv, hi_v));
-        t = _mm256_or_si256(_mm256_andnot_si256(out, t), _mm256_and_si256(out, inf));
-      }
-      const __m256i lt = _mm256_cmpgt_epi16(vmin, t);
-      if (kUnique) vmin2 = _mm256_min_epi16(vmin2, _mm256_max_epi16(vmin, t));
-      vmin = _mm256_min_epi16(vmin, t);
-      vidx = _mm256_blendv_epi8(vidx, kv, lt);
-    }
-    if (kInlineH) h_min = HorizontalMin(h.best);
-    for (int p = kFirst; p <= kLast; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
-
-    a.left_best[x] = -1;
-    a.disparity[x] = std::numeric_limits<float>::quiet_NaN();
-    if (lo > hi) continue;
-    const int sb = HorizontalMin(vmin);
-    // The smallest k holding the minimum: the smallest first-minimum index over the lanes whose
-    // minimum is sb.
-    const __m256i at_min = _mm256_cmpeq_epi16(vmin, _mm256_set1_epi16(static_cast<short>(sb)));
-    const int best = HorizontalMin(_mm256_blendv_epi8(inf, vidx, at_min));
-    if (kUnique) {
-      // Second best more than one disparity away: per lane the minimum without the excluded
-      // k - 1, k, k + 1 (each in a different lane), i.e. the lane's second minimum where the
-      // excluded value is the lane's minimum.
-      // (In registers: patching lanes through memory would stall on store forwarding.)
-      __m256i take2 = _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(best & 15)));
-      for (int ke : {best - 1, best + 1}) {
-        if (ke < 0 || ke >= dp) continue;
-        const int value = (ke >= lo && ke <= hi) ? total[ke] : kInf;
-        take2 = _mm256_or_si256(
-            take2, _mm256_and_si256(
-                       _mm256_cmpeq_epi16(lane, _mm256_set1_epi16(static_cast<short>(ke & 15))),
-                       _mm256_cmpeq_epi16(vmin, _mm256_set1_epi16(static_cast<short>(value)))));
-      }
-      const int s2 = HorizontalMin(_mm256_blendv_epi8(vmin, vmin2, take2));
-      if (s2 != kInf && s2 * (100 - ratio) < sb * 100) continue;
-    }
-    a.left_best[x] = static_cast<int16_t>(best);
-    float offset = 0.0f;
-    if (best > lo && best < hi) {
-      offset = SubpixelOffset(a.subpixel, total[best - 1], sb, total[best + 1], a.subpixel_bias);
-    }
-    a.disparity[x] = static_cast<float>(a.min_disparity + best) + offset;
-  }
-  if (a.lr_max_diff < 0) return;
   // Right view: right pixel r = x - min_disparity - k keeps the smallest S (smallest k among
   // equals, as x and so k grow) in arrays indexed by j = W - 1 - x + k. A pass of its own: each
   // pixel's loads overlap the previous pixel's stores, which would hold up the main loop.
@@ -786,6 +916,130 @@ void SecondRowT(const SweepRowArgs& args) {
   }
 }
 
+// 8 paths, second arriver: runs the three row-to-row paths left to right, adds the stored part and
+// picks the disparities on the fly.
+//   kInlineH:  the horizontal path from x - 1, computed here
+//   kHrow:     a precomputed horizontal path in a.hrow
+template <bool kInlineH, bool kHrow, bool kUnique>
+void SecondRowT(const SweepRowArgs& args) {
+  // A local copy: the row's stores go through uint16_t / float pointers that could alias the
+  // caller's struct, which would make every pixel reload each field it reads.
+  const SweepRowArgs a = args;
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi16(static_cast<short>(a.p1));
+  const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m256i sixteen = _mm256_set1_epi16(16);
+  uint16_t h_min = 0;
+  for (int x = 0; x < w; ++x) {
+    const uint8_t* cost = a.cost + static_cast<size_t>(x) * dp;
+    const int lo = KLo(x, w, a.min_disparity);
+    const int hi = KHi(x, a.min_disparity, a.num_disparities);
+    const bool partial = lo > 0 || hi < dp - 1;
+    HorizontalState h;
+    uint16_t* h_cur = a.horizontal + (x & 1) * dp;
+    if (kInlineH) {
+      if (x == 0) {
+        h.Begin(a.zero_block + kPathGuard, dp, 0, 0);
+      } else {
+        h.Begin(a.horizontal + ((x - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - 1));
+      }
+    }
+    RowPathState r[3];
+    for (int p = 0; p < 3; ++p) r[p].Begin(a, p, x);
+    // The row's S goes to a.hrow (over the horizontal path it replaces, if that is where it was):
+    // the right view's best matches are found in a second pass over it.
+    uint16_t* total = a.hrow + static_cast<size_t>(x) * dp;
+    const uint16_t* st16 = a.stored16 + static_cast<size_t>(x) * dp;
+    WtaState<kUnique> wta;
+    wta.Begin();
+    __m256i kv = lane;
+    for (int k = 0; k < dp; k += 16, kv = _mm256_add_epi16(kv, sixteen)) {
+      const __m256i c = LoadCost(cost, k);
+      __m256i t = _mm256_load_si256(reinterpret_cast<const __m256i*>(st16 + k));
+      if (kInlineH) {
+        const __m256i hv = h.Step(k, p1v, c);
+        Store(h_cur + k, hv);
+        t = _mm256_add_epi16(t, hv);
+      }
+      if (kHrow)
+        t = _mm256_add_epi16(t, _mm256_load_si256(reinterpret_cast<const __m256i*>(total + k)));
+      for (int p = 0; p < 3; ++p) t = _mm256_add_epi16(t, r[p].Step(k, p1v, c));
+      Store(total + k, t);
+      wta.Add(t, kv, partial, lo, hi);
+    }
+    if (kInlineH) h_min = HorizontalMin(h.best);
+    for (int p = 0; p < 3; ++p) a.cur_min[p][x] = HorizontalMin(r[p].best);
+    PickDisparity<kUnique>(a, x, lo, hi, total, wta);
+  }
+  RightViewCheck(a);
+}
+
+// 4 paths, second arriver, in uint8: the horizontal path from the right (a.hrow8, run first), the
+// one from the left and the vertical path; S = the four paths widened to uint16 (pairwise by
+// vpmaddubsw), into a.hrow for the sub-pixel fit and the left-right check.
+template <bool kUnique>
+void SecondRow4T(const SweepRowArgs& args) {
+  HorizontalFromRight8(args);
+  const SweepRowArgs a = args;  // (the row's stores may alias the caller's struct)
+  const int w = a.width, dp = a.dp;
+  const __m256i p1v = _mm256_set1_epi8(static_cast<char>(a.p1));
+  const __m256i ones = _mm256_set1_epi8(1);
+  const __m256i lane = _mm256_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m256i sixteen = _mm256_set1_epi16(16);
+  uint16_t h_min = 0;
+  for (int x = 0; x < w; ++x) {
+    const size_t row = static_cast<size_t>(x) * dp;
+    const uint8_t* cost = a.cost + row;
+    const int lo = KLo(x, w, a.min_disparity);
+    const int hi = KHi(x, a.min_disparity, a.num_disparities);
+    const bool partial = lo > 0 || hi < dp - 1;
+    HorizontalState8 h;
+    uint8_t* h_cur = a.horizontal8 + (x & 1) * dp;
+    if (x == 0) {
+      h.Begin(a.zero_block8 + kPathGuard8, dp, 0, 0);
+    } else {
+      h.Begin(a.horizontal8 + ((x - 1) & 1) * dp, dp, h_min, P2Between(a, x, x - 1));
+    }
+    VerticalState8 r;
+    r.Begin(a, x);
+    uint16_t* total = a.hrow + row;
+    const uint8_t* st8 = a.stored8 + row;
+    const uint8_t* hr8 = a.hrow8 + row;
+    WtaState<kUnique> wta;
+    wta.Begin();
+    __m256i kv = lane;
+    ForBlocks8(dp, [&](int k, auto half) {
+      constexpr bool kHalf = decltype(half)::value;
+      const __m256i c = Load8<kHalf>(cost + k);
+      const __m256i hv = h.template Step<kHalf>(k, p1v, c);
+      Store8<kHalf>(h_cur + k, hv);
+      const __m256i vv = r.template Step<kHalf>(k, p1v, c);
+      const __m256i st = Load8<kHalf>(st8 + k), hr = Load8<kHalf>(hr8 + k);
+      // Per 128-bit lane the low halves hold k 0..7 | 16..23, the high halves 8..15 | 24..31.
+      const __m256i lo16 =
+          _mm256_add_epi16(_mm256_maddubs_epi16(_mm256_unpacklo_epi8(hv, vv), ones),
+                           _mm256_maddubs_epi16(_mm256_unpacklo_epi8(st, hr), ones));
+      const __m256i hi16 =
+          _mm256_add_epi16(_mm256_maddubs_epi16(_mm256_unpackhi_epi8(hv, vv), ones),
+                           _mm256_maddubs_epi16(_mm256_unpackhi_epi8(st, hr), ones));
+      const __m256i t0 = _mm256_permute2x128_si256(lo16, hi16, 0x20);
+      Store(total + k, t0);
+      wta.Add(t0, kv, partial, lo, hi);
+      kv = _mm256_add_epi16(kv, sixteen);
+      if (!kHalf) {
+        const __m256i t1 = _mm256_permute2x128_si256(lo16, hi16, 0x31);
+        Store(total + k + 16, t1);
+        wta.Add(t1, kv, partial, lo, hi);
+        kv = _mm256_add_epi16(kv, sixteen);
+      }
+    });
+    h_min = HorizontalMin8(h.best);
+    a.cur_min[1][x] = HorizontalMin8(r.best);
+    PickDisparity<kUnique>(a, x, lo, hi, total, wta);
+  }
+  RightViewCheck(a);
+}
+
 void FirstRow(const SweepRowArgs& a) {
   if (a.diagonals) {
     FirstRow8(a);
@@ -794,26 +1048,27 @@ void FirstRow(const SweepRowArgs& a) {
   }
 }
 
-template <bool kDiag, bool kInlineH, bool kHrow, bool kStored8>
+template <bool kInlineH, bool kHrow>
 void SecondRowU(const SweepRowArgs& a) {
   if (a.uniqueness_ratio > 0) {
-    SecondRowT<kDiag, kInlineH, kHrow, kStored8, true>(a);
+    SecondRowT<kInlineH, kHrow, true>(a);
   } else {
-    SecondRowT<kDiag, kInlineH, kHrow, kStored8, false>(a);
+    SecondRowT<kInlineH, kHrow, false>(a);
   }
 }
 
 void SecondRow(const SweepRowArgs& a) {
   if (a.diagonals) {
     if (a.step > 0) {
-      SecondRowU<true, true, false, false>(a);
+      SecondRowU<true, false>(a);
     } else {
       HorizontalFromRight(a);
-      SecondRowU<true, false, true, false>(a);
+      SecondRowU<false, true>(a);
     }
+  } else if (a.uniqueness_ratio > 0) {
+    SecondRow4T<true>(a);
   } else {
-    HorizontalFromRight(a);
-    SecondRowU<false, true, true, true>(a);
+    SecondRow4T<false>(a);
   }
 }
 
