@@ -310,6 +310,12 @@ class SparseStage : public Stage {
              "unregistered or gives several models; its model is kept if it holds and agrees with "
              "the incremental one and registers more)")
         .Choices({"incremental", "global", "auto"})
+        .Add("global_triplets", &options_.global.triplets.enabled,
+             "Global mapper: each pair's rotation from a bundle adjustment of a triangle of views "
+             "on their common points, where one fits (resolves the two-view bas-relief ambiguity "
+             "of narrow fields of view)")
+        .Add("global_triplet_min_points", &options_.global.triplets.min_tracks,
+             "Global mapper: points seen in all three views a triangle needs to be adjusted")
         .Add("loop_closing", &loop_closing_, std::string("auto"),
              "auto: unless the manifest says the path does not close a loop; on; off")
         .Choices({"auto", "on", "off"})

@@ -8,6 +8,7 @@
 #include <numeric>
 #include <queue>
 #include <random>
+#include <set>
 #include <unordered_map>
 
 #include <fmt/format.h>
@@ -39,6 +40,7 @@ void GlobalMapperOptions::Check() const {
   graph.Check();
   rotation.Check();
   positioning.Check();
+  triplets.Check();
   triangulation.Check();
   filter.Check();
   ba.Check();
@@ -411,15 +413,19 @@ class GlobalModelBuilder {
  private:
   bool EstimateRotations() {
     std::vector<RotationAveragingPair> pairs;
-    for (const CorrespondenceGraphPair& p : graph_.pairs()) {
+    std::vector<size_t> graph_index;  // of each pair
+    for (size_t g = 0; g < graph_.pairs().size(); ++g) {
+      const CorrespondenceGraphPair& p = graph_.pairs()[g];
       if (p.config == TwoViewConfig::kDegenerate || p.config == TwoViewConfig::kUndefined) {
         continue;
       }
       pairs.push_back({p.image_id1, p.image_id2, p.cam2_from_cam1.rotation,
                        RotationPairReliability(p.inlier_matches.size(), p.tri_angle_deg,
                                                o_.reliable_tri_angle_deg)});
+      graph_index.push_back(g);
     }
     global_.num_view_graph_pairs = pairs.size();
+    if (o_.triplets.enabled) RotationsFromTriangles(graph_index, &pairs);
     const RotationAveragingResult r = AverageRotations(pairs, o_.rotation, o_.num_threads);
     global_.num_rotation_outliers = r.outlier_pairs.size();
     global_.num_triplet_rejected = r.num_triplet_rejected;
@@ -432,6 +438,222 @@ class GlobalModelBuilder {
         rotations_.size(), pairs.size(), r.num_triplet_rejected, r.outlier_pairs.size(),
         r.residual_deg_median);
     return rotations_.size() >= 2;
+  }
+
+  // Three images a < b < c of which at least two pairs are verified, and the keypoints matched
+  // consistently by those pairs (by all three when the triangle is closed; else chained through
+  // the common image).
+  static constexpr size_t kNoPair = static_cast<size_t>(-1);
+  struct Triangle {
+    std::array<image_t, 3> images;
+    std::array<size_t, 3> pairs;  // into the averaging pairs: (a,b), (a,c), (b,c); or kNoPair
+    std::vector<std::array<point2D_t, 3>> points;
+  };
+
+  std::vector<Triangle> FindTriangles(const std::vector<size_t>& graph_index,
+                                      const std::vector<RotationAveragingPair>& pairs) const {
+    std::map<std::pair<image_t, image_t>, size_t> index;
+    std::map<image_t, std::vector<image_t>> neighbors;
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      index[{pairs[k].image_id1, pairs[k].image_id2}] = k;
+      neighbors[pairs[k].image_id1].push_back(pairs[k].image_id2);
+      neighbors[pairs[k].image_id2].push_back(pairs[k].image_id1);
+    }
+    auto pair_index = [&](image_t u, image_t v) {
+      auto it = index.find({u, v});
+      return it == index.end() ? kNoPair : it->second;
+    };
+    // Per pair: keypoint in the first image -> keypoint in the second, and back.
+    std::vector<std::unordered_map<point2D_t, point2D_t>> forward(pairs.size()),
+        backward(pairs.size());
+    for (const auto& [ids, k] : index) {
+      for (const FeatureMatch& m : graph_.pairs()[graph_index[k]].inlier_matches) {
+        forward[k].emplace(m.idx1, m.idx2);
+        backward[k].emplace(m.idx2, m.idx1);
+      }
+    }
+    // Keypoint in view `to` matched by pair k to keypoint x of view `from`.
+    auto follow = [&](size_t k, bool from_first, point2D_t x, point2D_t* y) {
+      const auto& map = from_first ? forward[k] : backward[k];
+      auto it = map.find(x);
+      if (it == map.end()) return false;
+      *y = it->second;
+      return true;
+    };
+    std::set<std::array<image_t, 3>> candidates;
+    for (auto& [m, nb] : neighbors) {
+      std::sort(nb.begin(), nb.end());
+      for (size_t u = 0; u < nb.size(); ++u) {
+        for (size_t v = u + 1; v < nb.size(); ++v) {
+          std::array<image_t, 3> t = {m, nb[u], nb[v]};
+          std::sort(t.begin(), t.end());
+          candidates.insert(t);
+        }
+      }
+    }
+    std::vector<Triangle> triangles;
+    for (const auto& ids : candidates) {
+      Triangle t{
+          ids,
+          {pair_index(ids[0], ids[1]), pair_index(ids[0], ids[2]), pair_index(ids[1], ids[2])},
+          {}};
+      // Chained through each image whose two pairs are verified; a chain the third pair
+      // contradicts (it matches the first keypoint to another one) is left out.
+      const size_t ab = t.pairs[0], ac = t.pairs[1], bc = t.pairs[2];
+      auto agrees = [&](size_t k, point2D_t x, point2D_t y) {
+        point2D_t z = kInvalidPoint2DIdx;
+        return k == kNoPair || !follow(k, true, x, &z) || z == y;
+      };
+      std::set<std::array<point2D_t, 3>> found;
+      if (ab != kNoPair && ac != kNoPair) {  // through a
+        for (const auto& [ia, ib] : forward[ab]) {
+          point2D_t ic = kInvalidPoint2DIdx;
+          if (follow(ac, true, ia, &ic) && agrees(bc, ib, ic)) found.insert({ia, ib, ic});
+        }
+      }
+      if (ab != kNoPair && bc != kNoPair) {  // through b
+        for (const auto& [ib, ia] : backward[ab]) {
+          point2D_t ic = kInvalidPoint2DIdx;
+          if (follow(bc, true, ib, &ic) && agrees(ac, ia, ic)) found.insert({ia, ib, ic});
+        }
+      }
+      if (ac != kNoPair && bc != kNoPair) {  // through c
+        for (const auto& [ic, ia] : backward[ac]) {
+          point2D_t ib = kInvalidPoint2DIdx;
+          if (follow(bc, false, ic, &ib) && agrees(ab, ia, ib)) found.insert({ia, ib, ic});
+        }
+      }
+      // And the tracks seen once in each of the three images (joined through other images too).
+      const FeatureTracks& tracks = graph_.tracks();
+      for (point2D_t ia = 0; ia < rec_.GetImage(ids[0]).points2D.size(); ++ia) {
+        const track_t tr = tracks.TrackOf(ids[0], ia);
+        if (tr == kInvalidTrackId) continue;
+        std::array<point2D_t, 3> x = {ia, kInvalidPoint2DIdx, kInvalidPoint2DIdx};
+        std::array<int, 3> seen = {0, 0, 0};
+        for (const TrackElement* el = tracks.TrackBegin(tr); el != tracks.TrackEnd(tr); ++el) {
+          for (int v = 0; v < 3; ++v) {
+            if (el->image_id == ids[v]) {
+              ++seen[v];
+              x[v] = el->point2D_idx;
+            }
+          }
+        }
+        if (seen[0] == 1 && seen[1] == 1 && seen[2] == 1 && agrees(ab, x[0], x[1]) &&
+            agrees(ac, x[0], x[2]) && agrees(bc, x[1], x[2])) {
+          found.insert(x);
+        }
+      }
+      // A keypoint in two chains that disagree is left out of both.
+      std::map<std::pair<int, point2D_t>, int> uses;
+      for (const auto& x : found) {
+        for (int v = 0; v < 3; ++v) ++uses[{v, x[v]}];
+      }
+      for (const auto& x : found) {
+        bool unique = true;
+        for (int v = 0; v < 3; ++v) unique = unique && uses[{v, x[v]}] == 1;
+        if (unique) t.points.push_back(x);
+      }
+      if (t.points.size() < o_.triplets.min_tracks) continue;
+      triangles.push_back(std::move(t));  // sorted (from the set): the spread sample is stable
+    }
+    return triangles;
+  }
+
+  // Each pair's rotation from the adjustment of its best-supported triangle (most points fitting
+  // all three views), where one holds. The triangles, most common points first, are adjusted
+  // while one of their pairs is in fewer than triangles_per_pair adjusted ones.
+  void RotationsFromTriangles(const std::vector<size_t>& graph_index,
+                              std::vector<RotationAveragingPair>* pairs) {
+    std::vector<Triangle> triangles = FindTriangles(graph_index, *pairs);
+    std::stable_sort(triangles.begin(), triangles.end(), [](const auto& x, const auto& y) {
+      return x.points.size() > y.points.size();
+    });
+    std::vector<size_t> used(pairs->size(), 0);
+    std::vector<const Triangle*> selected;
+    for (const Triangle& t : triangles) {
+      bool wanted = false;
+      for (size_t k : t.pairs) {
+        wanted = wanted || (k != kNoPair && used[k] < o_.triplets.triangles_per_pair);
+      }
+      if (!wanted) continue;
+      for (size_t k : t.pairs) used[k] += k != kNoPair;
+      selected.push_back(&t);
+    }
+    std::vector<TripletSolution> solutions(selected.size());
+    ParallelFor(
+        0, static_cast<int64_t>(selected.size()),
+        [&](int64_t n) {
+          const Triangle& t = *selected[n];
+          TripletProblem problem;
+          const std::array<image_t, 3>& ids = t.images;
+          for (int e = 0; e < 3; ++e) {
+            problem.has_pair[e] = t.pairs[e] != kNoPair;
+            if (problem.has_pair[e]) {
+              problem.pair_poses[e] = graph_.pairs()[graph_index[t.pairs[e]]].cam2_from_cam1;
+            }
+          }
+          std::array<const Image*, 3> images;
+          std::array<const Camera*, 3> cameras;
+          for (int v = 0; v < 3; ++v) {
+            images[v] = &rec_.GetImage(ids[v]);
+            cameras[v] = &rec_.GetCamera(images[v]->camera_id);
+            problem.focal[v] = cameras[v]->MeanFocalLength();
+          }
+          problem.points.reserve(t.points.size());
+          for (const auto& idx : t.points) {
+            std::array<Eigen::Vector2d, 3> x;
+            for (int v = 0; v < 3; ++v) {
+              x[v] = cameras[v]->CamFromImg(images[v]->points2D[idx[v]].xy);
+            }
+            problem.points.push_back(x);
+          }
+          solutions[n] = AdjustTriplet(problem, o_.triplets);
+        },
+        o_.num_threads);
+    std::vector<double> sigmas;
+    for (const TripletSolution& t : solutions) {
+      if (t.success) sigmas.push_back(t.sigma_px);
+    }
+    double max_sigma = 0;
+    if (!sigmas.empty()) {
+      std::nth_element(sigmas.begin(), sigmas.begin() + sigmas.size() / 2, sigmas.end());
+      max_sigma = o_.triplets.max_sigma_ratio * sigmas[sigmas.size() / 2];
+    }
+    std::vector<int> best(pairs->size(), -1);
+    for (size_t n = 0; n < selected.size(); ++n) {
+      if (!solutions[n].success || solutions[n].sigma_px > max_sigma) continue;
+      ++global_.num_triangles_adjusted;
+      for (size_t k : selected[n]->pairs) {
+        if (k == kNoPair) continue;
+        if (best[k] < 0 || solutions[n].sigma_px < solutions[best[k]].sigma_px) {
+          best[k] = static_cast<int>(n);
+        }
+      }
+    }
+    for (size_t k = 0; k < pairs->size(); ++k) {
+      if (best[k] < 0) continue;
+      const Triangle& t = *selected[best[k]];
+      const int e =
+          static_cast<int>(std::find(t.pairs.begin(), t.pairs.end(), k) - t.pairs.begin());
+      const Eigen::Quaterniond q = solutions[best[k]].rotations[e];
+      ++global_.num_pairs_from_triangles;
+      if (AngleDeg(q.conjugate() * (*pairs)[k].cam2_from_cam1) > 2.0) {
+        ++global_.num_pairs_changed;
+        LogDebug("global mapper: pair {}-{} rotation moved {:.2f} deg by its triangle",
+                 rec_.GetImage((*pairs)[k].image_id1).name,
+                 rec_.GetImage((*pairs)[k].image_id2).name,
+                 AngleDeg(q.conjugate() * (*pairs)[k].cam2_from_cam1));
+      }
+      (*pairs)[k].cam2_from_cam1 = q;
+      // The third view resolved the relief: the pair is weighed by its inliers alone.
+      (*pairs)[k].weight =
+          static_cast<double>(graph_.pairs()[graph_index[k]].inlier_matches.size());
+    }
+    LogInfo(
+        "global mapper: {} of {} triangles adjusted on their common points; {} pair rotations "
+        "from them ({} moved by more than 2 deg)",
+        global_.num_triangles_adjusted, triangles.size(), global_.num_pairs_from_triangles,
+        global_.num_pairs_changed);
   }
 
   // Tracks with at least two observations in the component, longest first (stable).

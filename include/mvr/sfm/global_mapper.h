@@ -1,11 +1,13 @@
 // The global mapper: all views placed at once from the view graph, instead of one after another.
 //
-//   view graph (verified pairs with a relative pose) -> largest connected component ->
-//   pairs that disagree with their triangles of pairs dropped -> rotation averaging (maximum
-//   spanning tree, then a robust least-squares fit of every relative rotation, outlier pairs
-//   dropped and the fit repeated) -> global positioning (camera centres and track points together
-//   from the rotations and the observation rays, robust, from a random start: the idea of GLOMAP,
-//   Pan et al., ECCV 2024) -> bundle adjustment, filtering, re-triangulation, adjustment again.
+//   view graph (verified pairs with a relative pose) -> pair rotations from bundle adjustments of
+//   the triangles of pairs on their common points (triplet_adjustment.h) -> largest connected
+//   component -> pairs that disagree with their triangles of pairs dropped -> rotation averaging
+//   (maximum spanning tree, then a robust least-squares fit of every relative rotation, outlier
+//   pairs dropped and the fit repeated) -> global positioning (camera centres and track points
+//   together from the rotations and the observation rays, robust, from a random start: the idea of
+//   GLOMAP, Pan et al., ECCV 2024) -> bundle adjustment, filtering, re-triangulation, adjustment
+//   again.
 //
 // Where the incremental mapper stops when its chain of registrations breaks (rings, turntables,
 // wide baselines), the global mapper registers every view of the connected view graph, and it
@@ -18,6 +20,7 @@
 
 #include "mvr/core/rigid3.h"
 #include "mvr/sfm/incremental_mapper.h"
+#include "mvr/sfm/triplet_adjustment.h"
 
 namespace mvr {
 
@@ -44,6 +47,7 @@ struct GlobalPositioningOptions {
 
 struct GlobalMapperOptions {
   CorrespondenceGraphOptions graph;
+  TripletAdjustmentOptions triplets;  // pair rotations from triangles first (triplet_adjustment.h)
   RotationAveragingOptions rotation;
   GlobalPositioningOptions positioning;
   TriangulationOptions triangulation;
@@ -111,6 +115,9 @@ struct GlobalMapperReport {
   size_t num_component_images = 0;   // in the largest connected component
   size_t num_rotation_outliers = 0;  // pairs dropped by triplets or the rotation fit
   size_t num_triplet_rejected = 0;
+  size_t num_triangles_adjusted = 0;    // triangles of pairs adjusted on their common points
+  size_t num_pairs_from_triangles = 0;  // pairs whose rotation a triangle's adjustment gave
+  size_t num_pairs_changed = 0;         // of those, rotations moved by more than 2 degrees
   double rotation_residual_deg_median = 0;
   size_t num_positioning_tracks = 0;
   double seconds_rotation = 0, seconds_positioning = 0, seconds_refinement = 0;
