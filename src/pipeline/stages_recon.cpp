@@ -314,6 +314,9 @@ class SparseStage : public Stage {
              "Global mapper: each pair's rotation from a bundle adjustment of a triangle of views "
              "on their common points, where one fits (resolves the two-view bas-relief ambiguity "
              "of narrow fields of view)")
+        .Add("global_triplet_min_unreliable_share", &options_.global.triplets.min_unreliable_share,
+             "Global mapper: triangles only when at least this share of the pairs barely "
+             "triangulate (0: always)")
         .Add("global_triplet_min_points", &options_.global.triplets.min_tracks,
              "Global mapper: points seen in all three views a triangle needs to be adjusted")
         .Add("loop_closing", &loop_closing_, std::string("auto"),

@@ -564,6 +564,18 @@ class GlobalModelBuilder {
   // while one of their pairs is in fewer than triangles_per_pair adjusted ones.
   void RotationsFromTriangles(const std::vector<size_t>& graph_index,
                               std::vector<RotationAveragingPair>* pairs) {
+    // Only where the two-view rotations are in doubt: in a view graph of well-triangulating
+    // pairs the triangles would cost time and change nothing.
+    size_t unreliable = 0;
+    for (size_t g : graph_index) {
+      unreliable += graph_.pairs()[g].tri_angle_deg < o_.reliable_tri_angle_deg;
+    }
+    if (static_cast<double>(unreliable) <
+        o_.triplets.min_unreliable_share * static_cast<double>(graph_index.size())) {
+      LogInfo("global mapper: no triangles adjusted ({} of {} pairs barely triangulate)",
+              unreliable, graph_index.size());
+      return;
+    }
     std::vector<Triangle> triangles = FindTriangles(graph_index, *pairs);
     std::stable_sort(triangles.begin(), triangles.end(), [](const auto& x, const auto& y) {
       return x.points.size() > y.points.size();

@@ -14,6 +14,8 @@
 namespace mvr {
 
 void TripletAdjustmentOptions::Check() const {
+  MVR_CHECK_OPTION(min_unreliable_share >= 0 && min_unreliable_share <= 1,
+                   "triplets.min_unreliable_share", "must be in [0, 1]");
   MVR_CHECK_OPTION(min_tracks >= 6, "triplets.min_tracks", "must be >= 6");
   MVR_CHECK_OPTION(max_tracks >= min_tracks, "triplets.max_tracks", "must be >= min_tracks");
   MVR_CHECK_OPTION(triangles_per_pair >= 1, "triplets.triangles_per_pair", "must be >= 1");

@@ -23,6 +23,9 @@ namespace mvr {
 
 struct TripletAdjustmentOptions {
   bool enabled = true;
+  // The global mapper adjusts triangles only when at least this share of the pairs barely
+  // triangulate (median angle below GlobalMapperOptions::reliable_tri_angle_deg).
+  double min_unreliable_share = 0.05;
   size_t min_tracks = 8;          // a triangle needs this many points seen (matched) in all three
   size_t max_tracks = 150;        // the triangle's adjustment uses at most this many (spread)
   size_t triangles_per_pair = 3;  // a triangle is adjusted while one of its pairs has fewer
