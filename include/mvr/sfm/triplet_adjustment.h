@@ -30,7 +30,7 @@ struct TripletAdjustmentOptions {
   size_t max_tracks = 150;        // the triangle's adjustment uses at most this many (spread)
   size_t triangles_per_pair = 3;  // a triangle is adjusted while one of its pairs has fewer
   double loss_scale_px = 2.0;     // Cauchy loss on the reprojection errors
-  double inlier_px = 4.0;         // a point fits a start when all three errors are within
+  double inlier_px = 4.0;         // a point is an inlier of a fit when its three errors are within
   // A triangle whose fit is this many times worse than the median triangle's (sigma_px) is
   // left out: a start on the wrong side of the relief fits visibly worse with three views.
   double max_sigma_ratio = 2.5;
