@@ -78,6 +78,17 @@ if(MVR_WITH_MPI AND NOT MPI_C_FOUND)
 endif()
 message(STATUS "MPI: ${MVR_WITH_MPI}")
 
+# METIS (libmetis-dev): the partitioned mapper's graph partitioner (sparse.partition). Optional:
+# on where it is found; without it the view graph is cut in breadth-first order instead.
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+find_package(METIS QUIET)
+option(MVR_WITH_METIS "Partition view graphs with METIS (sparse.partition)" ${METIS_FOUND})
+if(MVR_WITH_METIS AND NOT METIS_FOUND)
+  message(FATAL_ERROR "MVR_WITH_METIS=ON but METIS was not found (libmetis-dev, "
+                      "scripts/setup.sh; or -DMVR_WITH_METIS=OFF)")
+endif()
+message(STATUS "METIS: ${MVR_WITH_METIS}")
+
 # MVR_WITH_PYTHON: whether this configuration builds the module (MVR_BUILD_PYTHON, when possible).
 set(MVR_WITH_PYTHON OFF)
 if(MVR_BUILD_PYTHON AND (MVR_SANITIZE OR MVR_UNIT_TESTS_ONLY))

@@ -22,6 +22,9 @@ PACKAGES=(
   # MPI: the same command on several processes or machines (mpirun -np N mvrecon reconstruct),
   # on the engine clusters already run; optional for the build (MVR_WITH_MPI)
   openmpi-bin libopenmpi-dev
+  # METIS: the partitioned mapper's graph partitioner (sparse.partition); optional for the
+  # build (MVR_WITH_METIS)
+  libmetis-dev
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # the reference we compare against

@@ -313,6 +313,18 @@ class SparseStage : public Stage {
         .Add("loop_closing", &loop_closing_, std::string("auto"),
              "auto: unless the manifest says the path does not close a loop; on; off")
         .Choices({"auto", "on", "off"})
+        .Add("partition", &partition_, std::string("auto"),
+             "Partitioned mapping: the view graph cut into overlapping clusters (METIS where "
+             "built with it), each mapped by sparse.mapper, merged by Sim(3) on shared views, "
+             "then adjusted as one; auto: from partition_min_views connected views; on; off")
+        .Choices({"auto", "on", "off"})
+        .Add("partition_min_views", &options_.partition_min_views,
+             "partition auto: partitioned mapping from this many connected views")
+        .Add("partition_max_cluster_views", &options_.partitioned.partition.max_cluster_views,
+             "Partitioned mapping: ceil(views / this) clusters before the overlap")
+        .Add("partition_overlap_views", &options_.partitioned.partition.overlap_views,
+             "Partitioned mapping: views each cluster takes from each neighbouring cluster (the "
+             "most strongly matched), shared for the merge")
         .Add("loop_min_gap", &m.graph.loop_min_sequence_gap,
              "Pairs at least this far apart in the sequence are loop pairs")
         .Add("refine_intrinsics", &options_.camera.refine_intrinsics,
@@ -353,12 +365,16 @@ class SparseStage : public Stage {
     c.ReadOptions(table_);
     m.triangulation.ignore_two_view_tracks = !two_view_tracks_;
     MVR_CHECK(ParseMapperType(mapper_, &options_.mapper_type));  // one of the declared choices
+    MVR_CHECK(ParsePartitionMode(partition_, &options_.partition));
     m.local_ba_mode = local_ba_ == "new_image"
                           ? IncrementalMapperOptions::LocalBAMode::kNewImage
                           : IncrementalMapperOptions::LocalBAMode::kLocalImages;
     c.CheckOptions(table_, [&] {
       options_.camera.Check();
       m.Check();
+      MVR_CHECK_OPTION(options_.partition_min_views >= 2, "sparse.partition_min_views",
+                       "must be >= 2");
+      options_.partitioned.partition.Check();
     });
   }
   std::string Name() const override { return "sparse"; }
@@ -453,6 +469,7 @@ class SparseStage : public Stage {
   MappingOptions options_;
   std::string loop_closing_;
   std::string mapper_;
+  std::string partition_;
   std::string known_poses_;
   std::string local_ba_;
   bool two_view_tracks_ = false;

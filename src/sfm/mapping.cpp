@@ -63,11 +63,36 @@ bool ParseMapperType(const std::string& name, MapperType* type) {
   return false;
 }
 
+const char* PartitionModeName(PartitionMode mode) {
+  switch (mode) {
+    case PartitionMode::kOff:
+      return "off";
+    case PartitionMode::kOn:
+      return "on";
+    case PartitionMode::kAuto:
+      return "auto";
+  }
+  return "unknown";
+}
+
+bool ParsePartitionMode(const std::string& name, PartitionMode* mode) {
+  for (PartitionMode m : {PartitionMode::kOff, PartitionMode::kOn, PartitionMode::kAuto}) {
+    if (name == PartitionModeName(m)) {
+      *mode = m;
+      return true;
+    }
+  }
+  return false;
+}
+
 void MappingOptions::Check() const {
   camera.Check();
   mapper.Check();
   global.Check();
   calibration.Check();
+  MVR_CHECK_OPTION(partition_min_views >= 2, "sparse.partition_min_views", "must be >= 2");
+  partitioned.partition.Check();
+  partitioned.alignment.Check();
 }
 
 Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<FeatureSet>& features,
@@ -407,6 +432,67 @@ PrincipalPointRefinement RefinePrincipalPointIfDetermined(const CameraOptions& c
 
 }  // namespace
 
+namespace {
+
+// The mapper (or, for kAuto, the mappers) of mapper_type on one set of pairs: the whole input, or
+// one cluster of the partitioned mapper.
+MapperResult MapViews(const Reconstruction& input, const std::vector<ImagePairMatches>& merged,
+                      const MappingOptions& options, const IncrementalMapperOptions& m,
+                      bool calibrated, MappingSummary* summary, MappingResult* result) {
+  MapperResult mapped;
+  if (options.mapper_type == MapperType::kGlobal) {
+    mapped = RunGlobalMapper(input, merged, ResolveGlobalOptions(options, m), &summary->global);
+    summary->mapper_name = "global";
+    summary->ran_global = true;
+    summary->mapper_reason = "sparse.mapper is global";
+  } else {
+    mapped = RunIncrementalMapper(input, merged, m);
+    summary->mapper_reason = "sparse.mapper is incremental";
+    if (options.mapper_type == MapperType::kAuto) {
+      const size_t connected = NumConnectedImages(merged, m.graph.min_num_inliers);
+      const size_t registered = mapped.models.empty() ? 0 : mapped.models[0].NumRegImages();
+      const bool incomplete = registered < connected || mapped.models.size() > 1;
+      if (incomplete && !calibrated) {
+        // The view graph's relative rotations come from essential matrices of guessed
+        // intrinsics then, and a guess far off the truth turns them (a mirrored model).
+        summary->mapper_reason = fmt::format(
+            "auto: the incremental mapper registered {} of {} connected views; no global mapper "
+            "with focal lengths that neither the input nor the view graph gives (sparse.mapper "
+            "global forces it)",
+            registered, connected);
+      } else if (incomplete) {
+        const std::string why =
+            mapped.models.size() > 1
+                ? fmt::format("the incremental mapper gave {} models", mapped.models.size())
+                : fmt::format("the incremental mapper registered {} of {} connected views",
+                              registered, connected);
+        LogInfo("mapping: {}: running the global mapper too", why);
+        MapperResult global =
+            RunGlobalMapper(input, merged, ResolveGlobalOptions(options, m), &summary->global);
+        summary->ran_global = true;
+        const auto [take, because] = ChooseGlobalModel(global.models, mapped.models);
+        summary->mapper_reason = fmt::format("auto: {}; kept the {} model ({})", why,
+                                             take ? "global" : "incremental", because);
+        LogInfo("mapping: {}", summary->mapper_reason);
+        if (take) {
+          std::swap(mapped, global);
+          summary->mapper_name = "global";
+          result->alternative_mapper = "incremental";
+        } else {
+          result->alternative_mapper = "global";
+        }
+        result->alternative_models = std::move(global.models);
+      } else {
+        summary->mapper_reason = fmt::format(
+            "auto: the incremental mapper registered all {} connected views", connected);
+      }
+    }
+  }
+  return mapped;
+}
+
+}  // namespace
+
 MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>& features,
                          const MappingOptions& options) {
   options.Check();
@@ -427,53 +513,34 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
     LogInfo("mapping: {}", summary.calibration.Brief());
   }
   MapperResult mapped;
-  if (options.mapper_type == MapperType::kGlobal) {
-    mapped = RunGlobalMapper(input, merged, ResolveGlobalOptions(options, m), &summary.global);
-    summary.mapper_name = "global";
-    summary.ran_global = true;
-    summary.mapper_reason = "sparse.mapper is global";
+  const size_t connected = NumConnectedImages(merged, m.graph.min_num_inliers);
+  const bool partition = options.partition == PartitionMode::kOn ||
+                         (options.partition == PartitionMode::kAuto &&
+                          connected >= static_cast<size_t>(options.partition_min_views));
+  if (partition) {
+    PartitionedMapperOptions po = options.partitioned;
+    po.refinement = m;
+    po.partition.random_seed = options.random_seed;
+    std::string cluster_mapper;
+    const ClusterMapper map_cluster = [&](const Reconstruction& images,
+                                          const std::vector<ImagePairMatches>& pairs) {
+      MappingSummary s;
+      MappingResult r;
+      MapperResult out = MapViews(images, pairs, options, m, calibrated, &s, &r);
+      cluster_mapper = s.mapper_name;
+      return out;
+    };
+    mapped = RunPartitionedMapper(input, merged, po, map_cluster, &summary.partition);
+    summary.partitioned = true;
+    summary.mapper_name = MapperTypeName(options.mapper_type);
+    summary.mapper_reason = fmt::format(
+        "partitioned ({}; sparse.partition {}, {} connected views): {} clusters of at most {} "
+        "views mapped by the {} mapper, {} refused at the merge",
+        summary.partition.method, PartitionModeName(options.partition), connected,
+        summary.partition.clusters.size(), po.partition.max_cluster_views,
+        MapperTypeName(options.mapper_type), summary.partition.num_refused);
   } else {
-    mapped = RunIncrementalMapper(input, merged, m);
-    summary.mapper_reason = "sparse.mapper is incremental";
-    if (options.mapper_type == MapperType::kAuto) {
-      const size_t connected = NumConnectedImages(merged, m.graph.min_num_inliers);
-      const size_t registered = mapped.models.empty() ? 0 : mapped.models[0].NumRegImages();
-      const bool incomplete = registered < connected || mapped.models.size() > 1;
-      if (incomplete && !calibrated) {
-        // The view graph's relative rotations come from essential matrices of guessed
-        // intrinsics then, and a guess far off the truth turns them (a mirrored model).
-        summary.mapper_reason = fmt::format(
-            "auto: the incremental mapper registered {} of {} connected views; no global mapper "
-            "with focal lengths that neither the input nor the view graph gives (sparse.mapper "
-            "global forces it)",
-            registered, connected);
-      } else if (incomplete) {
-        const std::string why =
-            mapped.models.size() > 1
-                ? fmt::format("the incremental mapper gave {} models", mapped.models.size())
-                : fmt::format("the incremental mapper registered {} of {} connected views",
-                              registered, connected);
-        LogInfo("mapping: {}: running the global mapper too", why);
-        MapperResult global =
-            RunGlobalMapper(input, merged, ResolveGlobalOptions(options, m), &summary.global);
-        summary.ran_global = true;
-        const auto [take, because] = ChooseGlobalModel(global.models, mapped.models);
-        summary.mapper_reason = fmt::format("auto: {}; kept the {} model ({})", why,
-                                            take ? "global" : "incremental", because);
-        LogInfo("mapping: {}", summary.mapper_reason);
-        if (take) {
-          std::swap(mapped, global);
-          summary.mapper_name = "global";
-          result.alternative_mapper = "incremental";
-        } else {
-          result.alternative_mapper = "global";
-        }
-        result.alternative_models = std::move(global.models);
-      } else {
-        summary.mapper_reason = fmt::format(
-            "auto: the incremental mapper registered all {} connected views", connected);
-      }
-    }
+    mapped = MapViews(input, merged, options, m, calibrated, &summary, &result);
   }
   result.models = std::move(mapped.models);
   std::vector<PrincipalPointRefinement> principal_points(result.models.size());
@@ -620,6 +687,39 @@ std::string MappingSummary::ToJson() const {
                           {"seconds_rotation", global.seconds_rotation},
                           {"seconds_positioning", global.seconds_positioning},
                           {"seconds_refinement", global.seconds_refinement}};
+  }
+  if (partitioned) {
+    nlohmann::json clusters = nlohmann::json::array();
+    for (const auto& c : partition.clusters) {
+      clusters.push_back({{"views", c.num_images},
+                          {"own_views", c.num_own},
+                          {"overlap_views", c.num_overlap},
+                          {"registered", c.num_registered},
+                          {"models", c.num_models},
+                          {"seconds", c.seconds}});
+    }
+    nlohmann::json merges = nlohmann::json::array();
+    for (const auto& e : partition.merges) {
+      const ModelAlignment& a = e.alignment;
+      merges.push_back({{"cluster", e.cluster},
+                        {"merged_views_before", e.merged_before},
+                        {"accepted", a.success},
+                        {"reason", a.reason},
+                        {"shared_views", a.num_shared},
+                        {"inliers", a.num_inliers},
+                        {"scale", a.target_from_source.scale},
+                        {"rotation_residual_deg_median", a.rotation_error_deg_median},
+                        {"center_residual_rel_median", a.center_error_rel_median}});
+    }
+    j["partition"] = {{"method", partition.method},
+                      {"edge_cut_matches", partition.edge_cut},
+                      {"refused", partition.num_refused},
+                      {"clusters", clusters},
+                      {"merges", merges},
+                      {"seconds_partition", partition.seconds_partition},
+                      {"seconds_clusters", partition.seconds_clusters},
+                      {"seconds_merge", partition.seconds_merge},
+                      {"seconds_refinement", partition.seconds_refinement}};
   }
   nlohmann::json models_json = nlohmann::json::array();
   for (const MappingModelSummary& m : models) {

@@ -71,6 +71,40 @@ TEST(SfmAccuracy, WalkLoopClosingRemovesTheDrift) {
               FormatTrajectoryDrift(without).c_str(), FormatTrajectoryDrift(with).c_str());
 }
 
+// The partitioned mapper on a walk of 90 views in clusters of at most 30: every view in one
+// merged model, as accurate as the mapper on the whole walk.
+TEST(PartitionedMapper, WalkInThreeClustersMatchesTheWholeMapper) {
+  const Reconstruction gt = test::MakeWalkGroundTruth(90, 20000, 500, 640, 480, 11);
+  test::SceneNoiseOptions noise;
+  noise.random_seed = 12;
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+  MappingOptions o = test::KnownIntrinsics(gt, MapperType::kIncremental);
+  o.partition = PartitionMode::kOff;
+  const MappingResult whole = RunMapping(input.matches, input.features, o);
+  o.partition = PartitionMode::kOn;
+  o.partitioned.partition.max_cluster_views = 30;
+  const MappingResult part = RunMapping(input.matches, input.features, o);
+  ASSERT_TRUE(whole.summary.success && part.summary.success) << part.summary.Brief();
+  EXPECT_TRUE(part.summary.partitioned);
+  EXPECT_GE(part.summary.partition.clusters.size(), 3u);
+  EXPECT_EQ(part.summary.partition.num_refused, 0u);
+  for (const auto& m : part.summary.partition.merges) {
+    EXPECT_TRUE(m.alignment.success) << m.alignment.reason;
+    EXPECT_LT(m.alignment.rotation_error_deg_median, 0.5);
+  }
+  ASSERT_EQ(part.models.size(), 1u);
+  const ModelComparison cw = CompareModels(gt, whole.models[0]);
+  const ModelComparison cp = CompareModels(gt, part.models[0]);
+  EXPECT_EQ(cp.num_registered, 90u);
+  EXPECT_LE(cp.rotation_error_deg.median, 1.5 * cw.rotation_error_deg.median + 1e-3)
+      << "partitioned:\n"
+      << FormatModelComparison(cp, false) << "\nwhole:\n"
+      << FormatModelComparison(cw, false);
+  EXPECT_LE(part.models[0].ComputeMeanReprojectionError(), 0.6);
+  std::printf("[ partition ] whole: %s\n[ partition ] partitioned: %s\n",
+              FormatModelComparison(cw, false).c_str(), FormatModelComparison(cp, false).c_str());
+}
+
 // The rendered scenes of the synth module: their ground-truth tracks turned into keypoints and
 // verified matches (until the matching stage's own output is used).
 // Dense ground truth (orbit, walk) is thinned to about 2,000 keypoints per image; in the walk,

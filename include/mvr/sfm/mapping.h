@@ -13,6 +13,7 @@
 #include "mvr/io/match_file.h"
 #include "mvr/sfm/global_mapper.h"
 #include "mvr/sfm/incremental_mapper.h"
+#include "mvr/sfm/partitioned_mapper.h"
 #include "mvr/sfm/view_graph_calibration.h"
 
 namespace mvr {
@@ -53,6 +54,12 @@ enum class MapperType { kIncremental, kGlobal, kAuto };
 const char* MapperTypeName(MapperType type);
 bool ParseMapperType(const std::string& name, MapperType* type);
 
+// kAuto: partitioned mapping (partitioned_mapper.h) when the view graph has at least
+// partition_min_views connected views. Each cluster is mapped by mapper_type's mapper.
+enum class PartitionMode { kOff, kOn, kAuto };
+const char* PartitionModeName(PartitionMode mode);
+bool ParsePartitionMode(const std::string& name, PartitionMode* mode);
+
 struct MappingOptions {
   CameraOptions camera;
   MapperType mapper_type = MapperType::kAuto;
@@ -64,6 +71,10 @@ struct MappingOptions {
   // guess; kAuto then may run the global mapper as with known intrinsics.
   bool calibrate_from_view_graph = true;
   ViewGraphCalibrationOptions calibration;
+  PartitionMode partition = PartitionMode::kAuto;
+  int partition_min_views = 400;
+  // Partition, overlap and merge options; the merged model's refinement follows `mapper`.
+  PartitionedMapperOptions partitioned;
   int num_threads = -1;  // <= 0: all hardware threads
   uint64_t random_seed = 0;
   void Check() const;
@@ -118,6 +129,8 @@ struct MappingSummary {
   std::string mapper_reason;                // why (kAuto), for plan and the report
   bool ran_global = false;
   GlobalMapperReport global;
+  bool partitioned = false;  // the partitioned mapper ran (its clusters by mapper_name)
+  PartitionedMapperReport partition;
   ViewGraphCalibrationReport calibration;  // calibrate_from_view_graph
   std::vector<MappingModelSummary> models;
   std::vector<std::string> unregistered;  // in no model

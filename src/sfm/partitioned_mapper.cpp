@@ -1,0 +1,430 @@
+#include "mvr/sfm/partitioned_mapper.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "mvr/core/error.h"
+#include "mvr/core/logging.h"
+#include "mvr/core/timer.h"
+#include "mvr/sfm/bundle_adjustment.h"
+#include "mvr/sfm/correspondence_graph.h"
+#include "mvr/sfm/observation_filter.h"
+#include "mvr/sfm/triangulator.h"
+
+namespace mvr {
+
+void ModelAlignmentOptions::Check() const {
+  MVR_CHECK_OPTION(max_rotation_deg > 0, "alignment.max_rotation_deg", "must be > 0");
+  MVR_CHECK_OPTION(max_center_rel > 0, "alignment.max_center_rel", "must be > 0");
+  MVR_CHECK_OPTION(min_inliers >= 2, "alignment.min_inliers", "must be >= 2");
+  MVR_CHECK_OPTION(min_inlier_ratio > 0 && min_inlier_ratio <= 1, "alignment.min_inlier_ratio",
+                   "must be in (0, 1]");
+}
+
+void PartitionedMapperOptions::Check() const {
+  partition.Check();
+  alignment.Check();
+  refinement.Check();
+  MVR_CHECK_OPTION(num_refinements >= 0, "partition.num_refinements", "must be >= 0");
+  MVR_CHECK_OPTION(min_image_points >= 0, "partition.min_image_points", "must be >= 0");
+}
+
+// --- the alignment estimator ---------------------------------------------------------------
+
+namespace {
+
+// The rotation of target_from_source that one shared image gives: cam_from_source =
+// cam_from_target * target_from_source, so R_ts = R_ct^-1 * R_cs.
+Eigen::Quaterniond ImageRotation(const Rigid3d& source, const Rigid3d& target) {
+  return (target.rotation.conjugate() * source.rotation).normalized();
+}
+
+}  // namespace
+
+void SharedPoseSim3Estimator::Estimate(const std::vector<X>& source, const std::vector<Y>& target,
+                                       std::vector<M>* models) {
+  models->clear();
+  const size_t n = source.size();
+  if (n < 2 || target.size() != n) return;
+  // Rotation: the chordal mean of the per-image rotations (quaternions on one hemisphere).
+  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+  const Eigen::Quaterniond first = ImageRotation(source[0], target[0].cam_from_world);
+  for (size_t i = 0; i < n; ++i) {
+    Eigen::Quaterniond q = ImageRotation(source[i], target[i].cam_from_world);
+    if (q.dot(first) < 0) q.coeffs() = -q.coeffs();
+    sum += q.coeffs();
+  }
+  if (sum.norm() < 1e-12) return;
+  Eigen::Quaterniond rotation;
+  rotation.coeffs() = sum.normalized();
+  // Scale and translation: least squares of the centres given the rotation.
+  Eigen::Vector3d cs = Eigen::Vector3d::Zero(), ct = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> src(n), dst(n);
+  for (size_t i = 0; i < n; ++i) {
+    src[i] = source[i].Center();
+    dst[i] = target[i].cam_from_world.Center();
+    cs += src[i];
+    ct += dst[i];
+  }
+  cs /= static_cast<double>(n);
+  ct /= static_cast<double>(n);
+  double num = 0, den = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d a = rotation * (src[i] - cs);
+    num += a.dot(dst[i] - ct);
+    den += a.squaredNorm();
+  }
+  // Coincident source centres (a pure rotation) leave the scale undetermined.
+  if (den < 1e-18 || !(num > 0)) return;
+  const double scale = num / den;
+  models->emplace_back(scale, rotation, ct - scale * (rotation * cs));
+}
+
+void SharedPoseSim3Estimator::Residuals(const std::vector<X>& source, const std::vector<Y>& target,
+                                        const M& target_from_source,
+                                        std::vector<double>* squared_residuals) {
+  squared_residuals->resize(source.size());
+  for (size_t i = 0; i < source.size(); ++i) {
+    const Rigid3d moved = target_from_source.TransformCamFromWorld(source[i]);
+    const double rot = RotationDistanceDeg(moved.rotation, target[i].cam_from_world.rotation);
+    const double center = (moved.Center() - target[i].cam_from_world.Center()).norm();
+    const double r = std::max(rot / target[i].max_rotation_deg,
+                              center / std::max(target[i].max_center_error, 1e-300));
+    (*squared_residuals)[i] = r * r;
+  }
+}
+
+ModelAlignment AlignModelsOnSharedImages(const Reconstruction& target, const Reconstruction& source,
+                                         const ModelAlignmentOptions& options) {
+  options.Check();
+  ModelAlignment a;
+  std::vector<image_t> shared;
+  for (image_t id : source.RegImageIds()) {
+    if (target.HasImage(id) && target.GetImage(id).registered) shared.push_back(id);
+  }
+  a.num_shared = shared.size();
+  if (static_cast<int>(shared.size()) < options.min_inliers) {
+    a.reason = fmt::format("{} shared views, fewer than {}", shared.size(), options.min_inliers);
+    return a;
+  }
+  // The spread of the shared centres in the target: the unit of the centre threshold.
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (image_t id : shared) centroid += target.GetImage(id).cam_from_world.Center();
+  centroid /= static_cast<double>(shared.size());
+  std::vector<double> dist;
+  for (image_t id : shared) {
+    dist.push_back((target.GetImage(id).cam_from_world.Center() - centroid).norm());
+  }
+  std::nth_element(dist.begin(), dist.begin() + dist.size() / 2, dist.end());
+  const double spread = dist[dist.size() / 2];
+  if (!(spread > 0)) {
+    a.reason = "the shared views' centres coincide in the target model";
+    return a;
+  }
+  std::vector<Rigid3d> x;
+  std::vector<SharedPoseTarget> y;
+  for (image_t id : shared) {
+    x.push_back(source.GetImage(id).cam_from_world);
+    y.push_back({target.GetImage(id).cam_from_world, options.max_rotation_deg,
+                 options.max_center_rel * spread});
+  }
+  RansacOptions ro;
+  ro.max_error = 1.0;  // the residuals are relative to the thresholds
+  ro.max_num_trials = 2000;
+  ro.min_inlier_ratio = 0.1;
+  ro.random_seed = options.random_seed;
+  const RansacReport<Sim3d> r = Ransac<SharedPoseSim3Estimator>(ro).Estimate(x, y);
+  if (!r.success) {
+    a.reason = "no similarity fits two of the shared views";
+    return a;
+  }
+  a.target_from_source = r.model;
+  a.num_inliers = r.num_inliers;
+  std::vector<double> rot, center;
+  for (size_t i = 0; i < shared.size(); ++i) {
+    if (!r.inlier_mask[i]) continue;
+    const Rigid3d moved = r.model.TransformCamFromWorld(x[i]);
+    rot.push_back(RotationDistanceDeg(moved.rotation, y[i].cam_from_world.rotation));
+    center.push_back((moved.Center() - y[i].cam_from_world.Center()).norm() / spread);
+  }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  a.rotation_error_deg_median = median(rot);
+  a.center_error_rel_median = median(center);
+  const size_t needed = std::max<size_t>(
+      options.min_inliers, static_cast<size_t>(std::ceil(options.min_inlier_ratio *
+                                                         static_cast<double>(shared.size()))));
+  if (a.num_inliers < needed) {
+    a.reason = fmt::format("{} of {} shared views fit the similarity, fewer than {}", a.num_inliers,
+                           shared.size(), needed);
+    return a;
+  }
+  a.success = true;
+  a.reason = fmt::format("{} of {} shared views fit", a.num_inliers, shared.size());
+  return a;
+}
+
+// --- the partitioned mapper ----------------------------------------------------------------
+
+namespace {
+
+std::vector<ImagePairMatches> PairsWithin(const std::vector<ImagePairMatches>& pairs,
+                                          const std::vector<image_t>& images) {
+  const std::set<image_t> in(images.begin(), images.end());
+  std::vector<ImagePairMatches> out;
+  for (const ImagePairMatches& p : pairs) {
+    if (in.count(p.image_id1) && in.count(p.image_id2)) out.push_back(p);
+  }
+  return out;
+}
+
+size_t NumShared(const Reconstruction& a, const Reconstruction& b) {
+  size_t n = 0;
+  for (image_t id : b.RegImageIds()) n += a.HasImage(id) && a.GetImage(id).registered;
+  return n;
+}
+
+// Rounds of adjustment, filtering and re-triangulation of the merged model, as after the
+// incremental mapper's global adjustments, then the final adjustment.
+class MergedModelRefiner {
+ public:
+  MergedModelRefiner(const CorrespondenceGraph& graph, const PartitionedMapperOptions& options,
+                     Reconstruction* rec, MapperReport* report)
+      : graph_(graph), o_(options), rec_(*rec), report_(*report) {}
+
+  void Run() {
+    const IncrementalMapperOptions& m = o_.refinement;
+    Triangulator triangulator(graph_, &rec_, m.triangulation);
+    Timer timer;
+    for (image_t id : rec_.RegImageIds())
+      report_.triangulation += triangulator.TriangulateImage(id);
+    report_.triangulation += triangulator.Retriangulate();
+    report_.times.triangulation += timer.ElapsedSeconds();
+    RunBA("global", m.global_ba);
+    for (int round = 0; round < o_.num_refinements; ++round) {
+      const size_t before = rec_.ComputeNumObservations();
+      const size_t removed = Filter();
+      timer.Restart();
+      report_.triangulation += triangulator.Retriangulate();
+      report_.times.retriangulation += timer.ElapsedSeconds();
+      const size_t after = rec_.ComputeNumObservations();
+      RunBA("global", m.global_ba);
+      const size_t changed = removed + (after > before ? after - before : before - after);
+      if (changed < m.final_ba_repeat_change * std::max<size_t>(before, 1)) break;
+    }
+    Filter();
+    RunBA("final", m.final_ba);
+    Filter();
+  }
+
+ private:
+  size_t Filter() {
+    Timer timer;
+    const ObservationFilterReport f = FilterObservations(o_.refinement.filter, {}, &rec_);
+    report_.filtering.num_observations_removed += f.num_observations_removed;
+    report_.filtering.num_points_removed += f.num_points_removed;
+    for (image_t id : rec_.RegImageIds()) {
+      if (rec_.GetImage(id).NumPoints3D() < static_cast<size_t>(o_.min_image_points)) {
+        report_.messages.push_back(fmt::format(
+            "partitioned mapper: {} deregistered from the merged model (too few points)",
+            rec_.GetImage(id).name));
+        rec_.DeRegisterImage(id);
+      }
+    }
+    report_.times.filtering += timer.ElapsedSeconds();
+    return f.num_observations_removed;
+  }
+
+  void RunBA(const char* kind, BundleAdjustmentOptions options) {
+    Timer timer;
+    options.num_threads = o_.refinement.num_threads;
+    const std::vector<image_t> reg = rec_.RegImageIds();
+    if (reg.size() < 2) return;
+    BundleAdjustmentConfig config;
+    config.images.insert(reg.begin(), reg.end());
+    // Gauge: the image with the most points held, the scale to its best-covisible neighbour.
+    image_t fixed = reg[0];
+    for (image_t id : reg) {
+      if (rec_.GetImage(id).NumPoints3D() > rec_.GetImage(fixed).NumPoints3D()) fixed = id;
+    }
+    image_t scale = kInvalidImageId;
+    size_t best = 0;
+    for (const auto& [nb, pair] : graph_.Neighbors(fixed)) {
+      const size_t n = graph_.pairs()[pair].inlier_matches.size();
+      if (rec_.GetImage(nb).registered && (scale == kInvalidImageId || n > best)) {
+        scale = nb;
+        best = n;
+      }
+    }
+    if (scale == kInvalidImageId) scale = reg[0] == fixed ? reg[1] : reg[0];
+    config.constant_poses.insert(fixed);
+    config.scale_reference_image = fixed;
+    config.scale_fixed_image = scale;
+    const BundleAdjustmentSummary s =
+        std::string(kind) == "final"
+            ? RunFinalBundleAdjustment(options, config, o_.refinement.final_ba_min_track_length,
+                                       &rec_)
+            : RunBundleAdjustment(options, config, &rec_);
+    report_.bundle_adjustments.push_back({kind, 0, rec_.NumRegImages(), s});
+    report_.times.global_ba += timer.ElapsedSeconds();
+  }
+
+  const CorrespondenceGraph& graph_;
+  const PartitionedMapperOptions& o_;
+  Reconstruction& rec_;
+  MapperReport& report_;
+};
+
+}  // namespace
+
+MapperResult RunPartitionedMapper(const Reconstruction& images,
+                                  const std::vector<ImagePairMatches>& pairs,
+                                  const PartitionedMapperOptions& options,
+                                  const ClusterMapper& map_cluster,
+                                  PartitionedMapperReport* report) {
+  options.Check();
+  MVR_CHECK(report != nullptr);
+  MapperResult result;
+  MapperReport& mr = result.report;
+  Timer total;
+  Timer timer;
+  std::vector<image_t> ids;
+  for (const auto& [id, image] : images.Images()) ids.push_back(id);
+  ViewGraphPartitionOptions po = options.partition;
+  po.min_num_inliers = options.refinement.graph.min_num_inliers;
+  const ViewGraphPartition partition = PartitionViewGraph(ids, pairs, po);
+  report->method = partition.method;
+  report->edge_cut = partition.edge_cut;
+  report->seconds_partition = timer.ElapsedSeconds();
+  LogInfo("partitioned mapper: {} clusters ({}), {} inlier matches cut", partition.clusters.size(),
+          partition.method, partition.edge_cut);
+
+  // Each cluster on its own: the clusters are independent units of work.
+  timer.Restart();
+  std::vector<Reconstruction> cluster_models(partition.clusters.size());
+  for (size_t c = 0; c < partition.clusters.size(); ++c) {
+    const ViewGraphPartition::Cluster& cluster = partition.clusters[c];
+    Timer cluster_timer;
+    const std::vector<image_t> members = cluster.Images();
+    MapperResult mapped = map_cluster(images, PairsWithin(pairs, members));
+    PartitionedMapperReport::ClusterEntry e;
+    e.num_images = members.size();
+    e.num_own = cluster.own.size();
+    e.num_overlap = cluster.overlap.size();
+    e.num_models = mapped.models.size();
+    if (!mapped.models.empty()) {
+      e.num_registered = mapped.models[0].NumRegImages();
+      cluster_models[c] = std::move(mapped.models[0]);
+    }
+    for (const std::string& m : mapped.report.messages) {
+      mr.messages.push_back(fmt::format("cluster {}: {}", c, m));
+    }
+    mr.num_registration_attempts += mapped.report.num_registration_attempts;
+    mr.num_registration_failures += mapped.report.num_registration_failures;
+    e.seconds = cluster_timer.ElapsedSeconds();
+    LogInfo("partitioned mapper: cluster {} of {}: {} of {} views registered ({:.1f} s)", c + 1,
+            partition.clusters.size(), e.num_registered, e.num_images, e.seconds);
+    report->clusters.push_back(e);
+  }
+  report->seconds_clusters = timer.ElapsedSeconds();
+
+  // Merge: start from the largest cluster model; then, repeatedly, the unmerged model sharing
+  // the most views with the merged one (a maximum spanning tree of the overlap graph grown from
+  // the merged set), aligned against all the views merged so far.
+  timer.Restart();
+  const size_t num_clusters = cluster_models.size();
+  std::vector<char> done(num_clusters, 0);  // merged or refused
+  size_t root = 0;
+  for (size_t c = 0; c < num_clusters; ++c) {
+    if (cluster_models[c].NumRegImages() > cluster_models[root].NumRegImages()) root = c;
+  }
+  Reconstruction merged = cluster_models[root];
+  done[root] = 1;
+  std::vector<size_t> refused;
+  for (;;) {
+    size_t next = num_clusters, best = 0;
+    for (size_t c = 0; c < num_clusters; ++c) {
+      if (done[c] || cluster_models[c].NumRegImages() == 0) continue;
+      const size_t shared = NumShared(merged, cluster_models[c]);
+      if (next == num_clusters || shared > best) {
+        next = c;
+        best = shared;
+      }
+    }
+    if (next == num_clusters) break;
+    done[next] = 1;
+    const Reconstruction& model = cluster_models[next];
+    PartitionedMapperReport::MergeEntry entry;
+    entry.cluster = static_cast<int>(next);
+    entry.merged_before = merged.NumRegImages();
+    ModelAlignmentOptions ao = options.alignment;
+    ao.random_seed = options.refinement.random_seed + next;
+    entry.alignment = AlignModelsOnSharedImages(merged, model, ao);
+    const ModelAlignment& a = entry.alignment;
+    LogInfo(
+        "partitioned mapper: cluster {} {} ({}; median residuals {:.3f} deg, {:.4f} of the "
+        "shared views' spread)",
+        next, a.success ? "merged" : "refused", a.reason, a.rotation_error_deg_median,
+        a.center_error_rel_median);
+    if (a.success) {
+      for (image_t id : model.RegImageIds()) {
+        if (merged.GetImage(id).registered) continue;
+        merged.RegisterImage(
+            id, a.target_from_source.TransformCamFromWorld(model.GetImage(id).cam_from_world));
+      }
+    } else {
+      ++report->num_refused;
+      refused.push_back(next);
+      mr.messages.push_back(
+          fmt::format("partitioned mapper: cluster {} not merged: {}", next, a.reason));
+    }
+    report->merges.push_back(entry);
+  }
+  // The merged poses start a new model of the whole input: the cameras of the largest cluster
+  // (then of the others, for cameras it does not use), every track triangulated anew.
+  Reconstruction rec = images;
+  for (const auto& [id, camera] : merged.Cameras()) {
+    if (rec.HasCamera(id)) rec.GetCamera(id) = camera;
+  }
+  for (image_t id : merged.RegImageIds()) rec.RegisterImage(id, merged.GetImage(id).cam_from_world);
+  report->seconds_merge = timer.ElapsedSeconds();
+
+  timer.Restart();
+  const CorrespondenceGraph graph = BuildMapperGraph(images, pairs, options.refinement.graph);
+  mr.graph = graph.statistics();
+  if (rec.NumRegImages() >= 2) {
+    MergedModelRefiner(graph, options, &rec, &mr).Run();
+  }
+  report->seconds_refinement = timer.ElapsedSeconds();
+  if (rec.NumRegImages() >= static_cast<size_t>(options.refinement.min_model_size)) {
+    result.models.push_back(std::move(rec));
+  }
+  // Refused clusters stay models of their own, without the views the merged model holds.
+  for (size_t c : refused) {
+    Reconstruction model = std::move(cluster_models[c]);
+    for (image_t id : model.RegImageIds()) {
+      if (!result.models.empty() && result.models[0].HasImage(id) &&
+          result.models[0].GetImage(id).registered) {
+        model.DeRegisterImage(id);
+      }
+    }
+    if (model.NumRegImages() >= static_cast<size_t>(options.refinement.min_model_size)) {
+      result.models.push_back(std::move(model));
+    }
+  }
+  std::stable_sort(result.models.begin(), result.models.end(),
+                   [](const Reconstruction& a, const Reconstruction& b) {
+                     return a.NumRegImages() > b.NumRegImages();
+                   });
+  mr.times.total = total.ElapsedSeconds();
+  return result;
+}
+
+}  // namespace mvr

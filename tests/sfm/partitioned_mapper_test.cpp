@@ -1,0 +1,175 @@
+#include "mvr/sfm/partitioned_mapper.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "mvr/core/random.h"
+#include "mvr/sfm/view_graph_partition.h"
+
+namespace mvr {
+namespace {
+
+// A sequence of n images, each paired with its next `reach` images (fewer inliers farther on).
+std::vector<ImagePairMatches> ChainPairs(int n, int reach) {
+  std::vector<ImagePairMatches> pairs;
+  for (int i = 1; i <= n; ++i) {
+    for (int d = 1; d <= reach && i + d <= n; ++d) {
+      ImagePairMatches p;
+      p.image_id1 = static_cast<image_t>(i);
+      p.image_id2 = static_cast<image_t>(i + d);
+      p.geometry.config = TwoViewConfig::kCalibrated;
+      p.geometry.inlier_matches.resize(200 / d);
+      pairs.push_back(p);
+    }
+  }
+  return pairs;
+}
+
+std::vector<image_t> Ids(int n) {
+  std::vector<image_t> ids;
+  for (int i = 1; i <= n; ++i) ids.push_back(static_cast<image_t>(i));
+  return ids;
+}
+
+Eigen::Vector3d RandomVector(Rng* rng) {
+  return Eigen::Vector3d(rng->Uniform(-1, 1), rng->Uniform(-1, 1), rng->Uniform(-1, 1));
+}
+
+size_t NumShared(const std::vector<image_t>& a, const std::vector<image_t>& b) {
+  std::vector<image_t> both;
+  std::set_intersection(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(both));
+  return both.size();
+}
+
+TEST(ViewGraphPartition, EveryImageInOneClusterAndNeighboursOverlap) {
+  const int n = 100;
+  const std::vector<ImagePairMatches> pairs = ChainPairs(n, 3);
+  ViewGraphPartitionOptions o;
+  o.max_cluster_views = 30;
+  o.overlap_views = 5;
+  const ViewGraphPartition p = PartitionViewGraph(Ids(n), pairs, o);
+  EXPECT_EQ(p.method, BuiltWithMetis() ? "metis" : "bfs");
+  ASSERT_EQ(p.clusters.size(), 4u);  // ceil(100 / 30)
+  EXPECT_TRUE(p.isolated.empty());
+  std::map<image_t, int> owner;
+  for (size_t c = 0; c < p.clusters.size(); ++c) {
+    // Balanced: METIS allows a few percent over n / K.
+    EXPECT_LE(p.clusters[c].own.size(), 30u) << c;
+    EXPECT_GE(p.clusters[c].own.size(), 20u) << c;
+    for (image_t id : p.clusters[c].own) EXPECT_TRUE(owner.emplace(id, c).second) << id;
+    for (image_t id : p.clusters[c].overlap) {
+      EXPECT_FALSE(std::binary_search(p.clusters[c].own.begin(), p.clusters[c].own.end(), id));
+    }
+  }
+  EXPECT_EQ(owner.size(), static_cast<size_t>(n));
+  // Clusters joined by a pair share at least overlap_views images.
+  std::set<std::pair<int, int>> adjacent;
+  for (const ImagePairMatches& q : pairs) {
+    const int a = owner.at(q.image_id1), b = owner.at(q.image_id2);
+    if (a != b) adjacent.insert(std::minmax(a, b));
+  }
+  EXPECT_GE(adjacent.size(), 3u);  // a chain of four clusters
+  for (const auto& [a, b] : adjacent) {
+    EXPECT_GE(NumShared(p.clusters[a].Images(), p.clusters[b].Images()), 5u) << a << "-" << b;
+  }
+  // A chain's minimal cut: each of the K - 1 cuts crosses the 6 pairs over the boundary.
+  EXPECT_LE(p.edge_cut, 3 * (200 + 2 * 100 + 3 * 66));
+  // Deterministic.
+  const ViewGraphPartition again = PartitionViewGraph(Ids(n), pairs, o);
+  ASSERT_EQ(again.clusters.size(), p.clusters.size());
+  for (size_t c = 0; c < p.clusters.size(); ++c) {
+    EXPECT_EQ(again.clusters[c].own, p.clusters[c].own);
+    EXPECT_EQ(again.clusters[c].overlap, p.clusters[c].overlap);
+  }
+}
+
+TEST(ViewGraphPartition, SmallGraphIsOneClusterAndIsolatedImagesAreListed) {
+  const std::vector<ImagePairMatches> pairs = ChainPairs(20, 2);
+  ViewGraphPartitionOptions o;
+  o.max_cluster_views = 30;
+  const ViewGraphPartition p = PartitionViewGraph(Ids(22), pairs, o);
+  ASSERT_EQ(p.clusters.size(), 1u);
+  EXPECT_EQ(p.clusters[0].own.size(), 20u);
+  EXPECT_TRUE(p.clusters[0].overlap.empty());
+  EXPECT_EQ(p.isolated, (std::vector<image_t>{21, 22}));
+}
+
+// Cameras along a street (nearly collinear centres, where a similarity from centres alone
+// leaves the rotation about the street undetermined).
+Reconstruction StreetCameras(int n, uint64_t seed) {
+  Reconstruction rec;
+  rec.AddCamera(Camera::Create(1, CameraModelId::kPinhole, 500, 640, 480));
+  Rng rng(seed);
+  for (int i = 1; i <= n; ++i) {
+    Image image;
+    image.image_id = static_cast<image_t>(i);
+    image.camera_id = 1;
+    image.name = "img" + std::to_string(i);
+    rec.AddImage(image);
+    const Eigen::Quaterniond r(Eigen::AngleAxisd(rng.Uniform(-0.3, 0.3), Eigen::Vector3d::UnitY()));
+    const Eigen::Vector3d center(0.5 * i, rng.Uniform(-0.02, 0.02), rng.Uniform(-0.02, 0.02));
+    rec.RegisterImage(image.image_id, Rigid3d(r, -(r * center)));
+  }
+  return rec;
+}
+
+TEST(ModelAlignment, KnownSimilarityIsRecovered) {
+  const Reconstruction target = StreetCameras(8, 1);
+  const Sim3d target_from_source(
+      2.5, Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized())),
+      Eigen::Vector3d(1, -2, 3));
+  const Sim3d source_from_target = target_from_source.Inverse();
+  Reconstruction source = target;
+  Rng rng(2);
+  for (image_t id : target.RegImageIds()) {
+    Rigid3d pose = source_from_target.TransformCamFromWorld(target.GetImage(id).cam_from_world);
+    // Small noise, and one shared image far off (an outlier the fit must ignore).
+    pose.rotation = (pose.rotation *
+                     Eigen::Quaterniond(Eigen::AngleAxisd(0.002, RandomVector(&rng).normalized())))
+                        .normalized();
+    if (id == 3)
+      pose = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitX())),
+                     Eigen::Vector3d(5, 5, 5));
+    source.RegisterImage(id, pose);
+  }
+  const ModelAlignment a = AlignModelsOnSharedImages(target, source, {});
+  ASSERT_TRUE(a.success) << a.reason;
+  EXPECT_EQ(a.num_shared, 8u);
+  EXPECT_EQ(a.num_inliers, 7u);
+  EXPECT_NEAR(a.target_from_source.scale, 2.5, 0.01);
+  EXPECT_LT(RotationDistanceDeg(a.target_from_source.rotation, target_from_source.rotation), 0.2);
+  EXPECT_LT((a.target_from_source.translation - target_from_source.translation).norm(), 0.05);
+  EXPECT_LT(a.rotation_error_deg_median, 0.3);
+}
+
+TEST(ModelAlignment, WrongOverlapIsRefused) {
+  const Reconstruction target = StreetCameras(8, 3);
+  // The source's shared images are other views than the target's (the same names on different
+  // cameras: a wrong overlap): no similarity fits most of them.
+  Reconstruction source = target;
+  Rng rng(4);
+  for (image_t id : target.RegImageIds()) {
+    const Eigen::Quaterniond r(
+        Eigen::AngleAxisd(rng.Uniform(-3, 3), RandomVector(&rng).normalized()));
+    const Eigen::Vector3d c = RandomVector(&rng) * 3;
+    source.RegisterImage(id, Rigid3d(r, -(r * c)));
+  }
+  const ModelAlignment a = AlignModelsOnSharedImages(target, source, {});
+  EXPECT_FALSE(a.success);
+  EXPECT_LT(a.num_inliers, 5u) << a.reason;
+  EXPECT_FALSE(a.reason.empty());
+  // Two shared views are too few to check a fit at all.
+  Reconstruction two = target;
+  for (image_t id : target.RegImageIds()) {
+    if (id > 2) two.DeRegisterImage(id);
+  }
+  const ModelAlignment b = AlignModelsOnSharedImages(target, two, {});
+  EXPECT_FALSE(b.success);
+  EXPECT_EQ(b.num_shared, 2u);
+}
+
+}  // namespace
+}  // namespace mvr
