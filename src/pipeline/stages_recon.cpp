@@ -325,6 +325,9 @@ class SparseStage : public Stage {
         .Add("partition_overlap_views", &options_.partitioned.partition.overlap_views,
              "Partitioned mapping: views each cluster takes from each neighbouring cluster (the "
              "most strongly matched), shared for the merge")
+        .Add("partition_parallel_clusters", &options_.partitioned.num_parallel_clusters,
+             "Partitioned mapping: clusters mapped at once, the threads split between them (0: "
+             "one per thread; memory grows with it)")
         .Add("loop_min_gap", &m.graph.loop_min_sequence_gap,
              "Pairs at least this far apart in the sequence are loop pairs")
         .Add("refine_intrinsics", &options_.camera.refine_intrinsics,

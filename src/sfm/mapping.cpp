@@ -13,6 +13,7 @@
 #include "mvr/core/camera_models.h"
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
+#include "mvr/core/parallel.h"
 #include "mvr/core/timer.h"
 #include "mvr/sfm/bundle_adjustment.h"
 #include "mvr/sfm/correspondence_graph.h"
@@ -521,24 +522,29 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
     PartitionedMapperOptions po = options.partitioned;
     po.refinement = m;
     po.partition.random_seed = options.random_seed;
-    std::string cluster_mapper;
+    // The threads split between the clusters mapped at once.
+    const int threads = ResolveNumThreads(options.num_threads);
+    if (po.num_parallel_clusters <= 0) po.num_parallel_clusters = threads;
+    MappingOptions cluster_options = options;
+    cluster_options.num_threads = std::max(1, threads / po.num_parallel_clusters);
+    IncrementalMapperOptions cluster_mapper = m;
+    cluster_mapper.num_threads = cluster_options.num_threads;
     const ClusterMapper map_cluster = [&](const Reconstruction& images,
                                           const std::vector<ImagePairMatches>& pairs) {
       MappingSummary s;
       MappingResult r;
-      MapperResult out = MapViews(images, pairs, options, m, calibrated, &s, &r);
-      cluster_mapper = s.mapper_name;
-      return out;
+      return MapViews(images, pairs, cluster_options, cluster_mapper, calibrated, &s, &r);
     };
     mapped = RunPartitionedMapper(input, merged, po, map_cluster, &summary.partition);
     summary.partitioned = true;
     summary.mapper_name = MapperTypeName(options.mapper_type);
     summary.mapper_reason = fmt::format(
         "partitioned ({}; sparse.partition {}, {} connected views): {} clusters of at most {} "
-        "views mapped by the {} mapper, {} refused at the merge",
+        "views mapped by the {} mapper ({} at a time), {} refused at the merge",
         summary.partition.method, PartitionModeName(options.partition), connected,
         summary.partition.clusters.size(), po.partition.max_cluster_views,
-        MapperTypeName(options.mapper_type), summary.partition.num_refused);
+        MapperTypeName(options.mapper_type), po.num_parallel_clusters,
+        summary.partition.num_refused);
   } else {
     mapped = MapViews(input, merged, options, m, calibrated, &summary, &result);
   }

@@ -9,6 +9,7 @@
 
 #include "mvr/core/error.h"
 #include "mvr/core/logging.h"
+#include "mvr/core/parallel.h"
 #include "mvr/core/timer.h"
 #include "mvr/sfm/bundle_adjustment.h"
 #include "mvr/sfm/correspondence_graph.h"
@@ -31,6 +32,8 @@ void PartitionedMapperOptions::Check() const {
   refinement.Check();
   MVR_CHECK_OPTION(num_refinements >= 0, "partition.num_refinements", "must be >= 0");
   MVR_CHECK_OPTION(min_image_points >= 0, "partition.min_image_points", "must be >= 0");
+  MVR_CHECK_OPTION(num_parallel_clusters >= 0, "sparse.partition_parallel_clusters",
+                   "must be >= 0");
 }
 
 // --- the alignment estimator ---------------------------------------------------------------
@@ -191,8 +194,7 @@ size_t NumShared(const Reconstruction& a, const Reconstruction& b) {
   return n;
 }
 
-// Rounds of adjustment, filtering and re-triangulation of the merged model, as after the
-// incremental mapper's global adjustments, then the final adjustment.
+// The merged model's final adjustment, filtering and re-triangulation.
 class MergedModelRefiner {
  public:
   MergedModelRefiner(const CorrespondenceGraph& graph, const PartitionedMapperOptions& options,
@@ -200,6 +202,9 @@ class MergedModelRefiner {
       : graph_(graph), o_(options), rec_(*rec), report_(*report) {}
 
   void Run() {
+    // The merged poses come from adjusted cluster models: points triangulated against them fit
+    // at once, so the merged model needs the incremental mapper's last steps only - the final
+    // adjustment, repeated while filtering and re-triangulation still change the observations.
     const IncrementalMapperOptions& m = o_.refinement;
     Triangulator triangulator(graph_, &rec_, m.triangulation);
     Timer timer;
@@ -207,7 +212,8 @@ class MergedModelRefiner {
       report_.triangulation += triangulator.TriangulateImage(id);
     report_.triangulation += triangulator.Retriangulate();
     report_.times.triangulation += timer.ElapsedSeconds();
-    RunBA("global", m.global_ba);
+    Filter();
+    RunBA("final", m.final_ba);
     for (int round = 0; round < o_.num_refinements; ++round) {
       const size_t before = rec_.ComputeNumObservations();
       const size_t removed = Filter();
@@ -215,12 +221,10 @@ class MergedModelRefiner {
       report_.triangulation += triangulator.Retriangulate();
       report_.times.retriangulation += timer.ElapsedSeconds();
       const size_t after = rec_.ComputeNumObservations();
-      RunBA("global", m.global_ba);
       const size_t changed = removed + (after > before ? after - before : before - after);
-      if (changed < m.final_ba_repeat_change * std::max<size_t>(before, 1)) break;
+      if (changed <= m.final_ba_repeat_change * std::max<size_t>(before, 1)) break;
+      RunBA("final", m.final_ba);
     }
-    Filter();
-    RunBA("final", m.final_ba);
     Filter();
   }
 
@@ -306,32 +310,46 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
   LogInfo("partitioned mapper: {} clusters ({}), {} inlier matches cut", partition.clusters.size(),
           partition.method, partition.edge_cut);
 
-  // Each cluster on its own: the clusters are independent units of work.
+  // Each cluster on its own: the clusters are independent units of work, num_parallel_clusters
+  // of them at a time. Of each, only the largest model is kept, without the keypoints of the
+  // images it did not register (every cluster's input holds every image).
   timer.Restart();
-  std::vector<Reconstruction> cluster_models(partition.clusters.size());
-  for (size_t c = 0; c < partition.clusters.size(); ++c) {
-    const ViewGraphPartition::Cluster& cluster = partition.clusters[c];
-    Timer cluster_timer;
-    const std::vector<image_t> members = cluster.Images();
-    MapperResult mapped = map_cluster(images, PairsWithin(pairs, members));
-    PartitionedMapperReport::ClusterEntry e;
-    e.num_images = members.size();
-    e.num_own = cluster.own.size();
-    e.num_overlap = cluster.overlap.size();
-    e.num_models = mapped.models.size();
-    if (!mapped.models.empty()) {
-      e.num_registered = mapped.models[0].NumRegImages();
-      cluster_models[c] = std::move(mapped.models[0]);
-    }
-    for (const std::string& m : mapped.report.messages) {
+  const size_t num_clusters = partition.clusters.size();
+  std::vector<Reconstruction> cluster_models(num_clusters);
+  std::vector<MapperReport> cluster_reports(num_clusters);
+  report->clusters.assign(num_clusters, {});
+  ParallelFor(
+      0, static_cast<int64_t>(num_clusters),
+      [&](int64_t c) {
+        const ViewGraphPartition::Cluster& cluster = partition.clusters[c];
+        Timer cluster_timer;
+        const std::vector<image_t> members = cluster.Images();
+        MapperResult mapped = map_cluster(images, PairsWithin(pairs, members));
+        PartitionedMapperReport::ClusterEntry& e = report->clusters[c];
+        e.num_images = members.size();
+        e.num_own = cluster.own.size();
+        e.num_overlap = cluster.overlap.size();
+        e.num_models = mapped.models.size();
+        if (!mapped.models.empty()) {
+          Reconstruction& model = mapped.models[0];
+          e.num_registered = model.NumRegImages();
+          for (const auto& [id, image] : model.Images()) {
+            if (!image.registered) model.GetImage(id).points2D = {};
+          }
+          cluster_models[c] = std::move(model);
+        }
+        cluster_reports[c] = std::move(mapped.report);
+        e.seconds = cluster_timer.ElapsedSeconds();
+        LogInfo("partitioned mapper: cluster {} of {}: {} of {} views registered ({:.1f} s)", c + 1,
+                num_clusters, e.num_registered, e.num_images, e.seconds);
+      },
+      std::max(1, options.num_parallel_clusters));
+  for (size_t c = 0; c < num_clusters; ++c) {
+    for (const std::string& m : cluster_reports[c].messages) {
       mr.messages.push_back(fmt::format("cluster {}: {}", c, m));
     }
-    mr.num_registration_attempts += mapped.report.num_registration_attempts;
-    mr.num_registration_failures += mapped.report.num_registration_failures;
-    e.seconds = cluster_timer.ElapsedSeconds();
-    LogInfo("partitioned mapper: cluster {} of {}: {} of {} views registered ({:.1f} s)", c + 1,
-            partition.clusters.size(), e.num_registered, e.num_images, e.seconds);
-    report->clusters.push_back(e);
+    mr.num_registration_attempts += cluster_reports[c].num_registration_attempts;
+    mr.num_registration_failures += cluster_reports[c].num_registration_failures;
   }
   report->seconds_clusters = timer.ElapsedSeconds();
 
@@ -339,7 +357,6 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
   // the most views with the merged one (a maximum spanning tree of the overlap graph grown from
   // the merged set), aligned against all the views merged so far.
   timer.Restart();
-  const size_t num_clusters = cluster_models.size();
   std::vector<char> done(num_clusters, 0);  // merged or refused
   size_t root = 0;
   for (size_t c = 0; c < num_clusters; ++c) {
@@ -347,6 +364,15 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
   }
   Reconstruction merged = cluster_models[root];
   done[root] = 1;
+  // Each camera as refined by the first merged cluster that uses it.
+  std::map<camera_t, Camera> cameras;
+  auto take_cameras = [&cameras](const Reconstruction& model) {
+    for (image_t id : model.RegImageIds()) {
+      const camera_t camera_id = model.GetImage(id).camera_id;
+      if (!cameras.count(camera_id)) cameras.emplace(camera_id, model.GetCamera(camera_id));
+    }
+  };
+  take_cameras(merged);
   std::vector<size_t> refused;
   for (;;) {
     size_t next = num_clusters, best = 0;
@@ -374,6 +400,7 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
         next, a.success ? "merged" : "refused", a.reason, a.rotation_error_deg_median,
         a.center_error_rel_median);
     if (a.success) {
+      take_cameras(model);
       for (image_t id : model.RegImageIds()) {
         if (merged.GetImage(id).registered) continue;
         merged.RegisterImage(
@@ -387,13 +414,19 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
     }
     report->merges.push_back(entry);
   }
-  // The merged poses start a new model of the whole input: the cameras of the largest cluster
-  // (then of the others, for cameras it does not use), every track triangulated anew.
+  // The merged poses start a new model of the whole input, every track triangulated anew.
   Reconstruction rec = images;
-  for (const auto& [id, camera] : merged.Cameras()) {
+  for (const auto& [id, camera] : cameras) {
     if (rec.HasCamera(id)) rec.GetCamera(id) = camera;
   }
   for (image_t id : merged.RegImageIds()) rec.RegisterImage(id, merged.GetImage(id).cam_from_world);
+  // Only the refused cluster models are needed from here on.
+  merged = Reconstruction();
+  for (size_t c = 0; c < num_clusters; ++c) {
+    if (std::find(refused.begin(), refused.end(), c) == refused.end()) {
+      cluster_models[c] = Reconstruction();
+    }
+  }
   report->seconds_merge = timer.ElapsedSeconds();
 
   timer.Restart();

@@ -4,8 +4,8 @@
 //   (any mapper: a ClusterMapper) -> the cluster models aligned by Sim(3) on their shared images
 //   (robust over the shared cameras' rotations and centres, residuals checked; a cluster that
 //   does not fit is refused) in the order of a maximum spanning tree of the overlap graph ->
-//   the merged poses, every track triangulated against them -> rounds of bundle adjustment,
-//   filtering and re-triangulation -> final adjustment.
+//   the merged poses, every track triangulated against them -> the final bundle adjustment of
+//   the whole model, repeated after filtering and re-triangulation while they change it.
 //
 // The mapper's cost grows faster than the number of views (each global adjustment is over all
 // views registered so far); clusters bound it, and clusters are independent units of work.
@@ -77,6 +77,11 @@ struct PartitionedMapperOptions {
   IncrementalMapperOptions refinement;
   int num_refinements = 3;    // (adjust, filter, re-triangulate) rounds before the final BA
   int min_image_points = 15;  // merged images left with fewer points are deregistered
+  // Clusters mapped at once, each on its own thread (ClusterMapper must then be safe to call
+  // concurrently; the mappers are). Peak memory grows with it: one mapper per cluster in flight.
+  // 0: RunMapping makes it its number of threads (and gives each cluster's mapper an equal share
+  // of them); RunPartitionedMapper maps one at a time.
+  int num_parallel_clusters = 0;
   void Check() const;
 };
 
