@@ -194,7 +194,7 @@ size_t NumShared(const Reconstruction& a, const Reconstruction& b) {
   return n;
 }
 
-// The merged model's final adjustment, filtering and re-triangulation.
+// The merged model's adjustments, filtering and re-triangulation.
 class MergedModelRefiner {
  public:
   MergedModelRefiner(const CorrespondenceGraph& graph, const PartitionedMapperOptions& options,
@@ -202,9 +202,9 @@ class MergedModelRefiner {
       : graph_(graph), o_(options), rec_(*rec), report_(*report) {}
 
   void Run() {
-    // The merged poses come from adjusted cluster models: points triangulated against them fit
-    // at once, so the merged model needs the incremental mapper's last steps only - the final
-    // adjustment, repeated while filtering and re-triangulation still change the observations.
+    // Rounds of adjustment, filtering and re-triangulation before the final adjustment, as after
+    // the incremental mapper's global adjustments: one final adjustment alone does not absorb
+    // a cluster whose views were merged a little off (a cluster model that broke apart).
     const IncrementalMapperOptions& m = o_.refinement;
     Triangulator triangulator(graph_, &rec_, m.triangulation);
     Timer timer;
@@ -212,8 +212,7 @@ class MergedModelRefiner {
       report_.triangulation += triangulator.TriangulateImage(id);
     report_.triangulation += triangulator.Retriangulate();
     report_.times.triangulation += timer.ElapsedSeconds();
-    Filter();
-    RunBA("final", m.final_ba);
+    RunBA("global", m.global_ba);
     for (int round = 0; round < o_.num_refinements; ++round) {
       const size_t before = rec_.ComputeNumObservations();
       const size_t removed = Filter();
@@ -221,10 +220,12 @@ class MergedModelRefiner {
       report_.triangulation += triangulator.Retriangulate();
       report_.times.retriangulation += timer.ElapsedSeconds();
       const size_t after = rec_.ComputeNumObservations();
+      RunBA("global", m.global_ba);
       const size_t changed = removed + (after > before ? after - before : before - after);
-      if (changed <= m.final_ba_repeat_change * std::max<size_t>(before, 1)) break;
-      RunBA("final", m.final_ba);
+      if (changed < m.final_ba_repeat_change * std::max<size_t>(before, 1)) break;
     }
+    Filter();
+    RunBA("final", m.final_ba);
     Filter();
   }
 

@@ -4,8 +4,8 @@
 //   (any mapper: a ClusterMapper) -> the cluster models aligned by Sim(3) on their shared images
 //   (robust over the shared cameras' rotations and centres, residuals checked; a cluster that
 //   does not fit is refused) in the order of a maximum spanning tree of the overlap graph ->
-//   the merged poses, every track triangulated against them -> the final bundle adjustment of
-//   the whole model, repeated after filtering and re-triangulation while they change it.
+//   the merged poses, every track triangulated against them -> rounds of bundle adjustment,
+//   filtering and re-triangulation of the whole model -> final adjustment.
 //
 // The mapper's cost grows faster than the number of views (each global adjustment is over all
 // views registered so far); clusters bound it, and clusters are independent units of work.
