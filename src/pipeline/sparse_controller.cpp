@@ -4,8 +4,10 @@
 #include <map>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "mvr/core/error.h"
+#include "mvr/core/hash.h"
 #include "mvr/core/logging.h"
 #include "mvr/core/parallel.h"
 #include "mvr/core/timer.h"
@@ -16,6 +18,7 @@
 #include "mvr/io/feature_file.h"
 #include "mvr/io/match_file.h"
 #include "mvr/io/ply.h"
+#include "mvr/pipeline/stage.h"
 #include "truth_scoring.h"
 
 namespace fs = std::filesystem;
@@ -117,7 +120,130 @@ void WriteAlternativeModels(const std::string& sparse_dir, const std::string& na
 
 }  // namespace
 
-MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& workspace_options) {
+namespace {
+
+// The cluster models of a distributed partitioned mapping: WS/sparse/clusters/C/ holds cluster
+// C's model (COLMAP binary: exact doubles) and cluster.json (its outcome and the key it was
+// made for), the folder renamed into place whole.
+constexpr const char* kClustersDir = "clusters";
+
+std::string ClusterKey(const DistributedMapping& d, size_t c, size_t num_clusters) {
+  Hasher h;
+  h.Add(d.key).Add(static_cast<int64_t>(c)).Add(static_cast<int64_t>(num_clusters));
+  return h.HexDigest();
+}
+
+void WriteCluster(const std::string& dir, const std::string& key, const ClusterOutcome& o) {
+  nlohmann::json j;
+  j["key"] = key;
+  const PartitionedMapperReport::ClusterEntry& e = o.entry;
+  j["num_images"] = e.num_images;
+  j["num_own"] = e.num_own;
+  j["num_overlap"] = e.num_overlap;
+  j["num_registered"] = e.num_registered;
+  j["num_models"] = e.num_models;
+  j["seconds"] = e.seconds;
+  j["messages"] = o.messages;
+  j["num_registration_attempts"] = o.num_registration_attempts;
+  j["num_registration_failures"] = o.num_registration_failures;
+  j["has_model"] = o.model.NumRegImages() > 0;
+  const std::string temp = TempDirFor(dir);
+  std::error_code ec;
+  fs::remove_all(temp, ec);
+  fs::create_directories(temp);
+  if (o.model.NumRegImages() > 0) WriteColmapBinary(temp, o.model);
+  WriteStringAtomic((fs::path(temp) / "cluster.json").string(), j.dump(1));
+  CommitDir(temp, dir);
+}
+
+// Cluster C's outcome from its folder, if it was made for `key`; else false and why.
+bool ReadCluster(const std::string& dir, const std::string& key, ClusterOutcome* o,
+                 std::string* why) {
+  try {
+    const nlohmann::json j =
+        nlohmann::json::parse(ReadFileToString((fs::path(dir) / "cluster.json").string()));
+    if (j.at("key").get<std::string>() != key) {
+      *why = "made for other inputs or options";
+      return false;
+    }
+    PartitionedMapperReport::ClusterEntry& e = o->entry;
+    e.num_images = j.at("num_images").get<size_t>();
+    e.num_own = j.at("num_own").get<size_t>();
+    e.num_overlap = j.at("num_overlap").get<size_t>();
+    e.num_registered = j.at("num_registered").get<size_t>();
+    e.num_models = j.at("num_models").get<size_t>();
+    e.seconds = j.at("seconds").get<double>();
+    o->messages = j.at("messages").get<std::vector<std::string>>();
+    o->num_registration_attempts = j.at("num_registration_attempts").get<size_t>();
+    o->num_registration_failures = j.at("num_registration_failures").get<size_t>();
+    o->model = j.at("has_model").get<bool>() ? ReadColmapBinary(dir) : Reconstruction();
+    if (o->model.NumRegImages() != e.num_registered) {
+      *why = fmt::format("its model holds {} registered images, cluster.json says {}",
+                         o->model.NumRegImages(), e.num_registered);
+      return false;
+    }
+    return true;
+  } catch (const std::exception& e) {
+    *why = e.what();
+    return false;
+  }
+}
+
+// The cluster scheduler of a distributed run: cluster c on rank c mod size, each written to its
+// folder; rank 0 gathers them all (one collective call on every rank).
+ClusterScheduler ClusterRunner(const Workspace& ws, const DistributedMapping& d) {
+  return [&ws, &d](size_t num_clusters, const std::function<ClusterOutcome(size_t)>& map_one)
+             -> std::optional<std::vector<ClusterOutcome>> {
+    const Communicator& comm = *d.communicator;
+    const fs::path dir = fs::path(ws.SparseDir()) / kClustersDir;
+    auto rel_json = [](size_t c) {
+      return std::string(kClustersDir) + "/" + std::to_string(c) + "/cluster.json";
+    };
+    std::vector<ClusterOutcome> outcomes(num_clusters);
+    std::vector<char> have(num_clusters, 0);
+    std::string problem;
+    size_t kept = 0;
+    for (size_t c = comm.rank(); c < num_clusters && problem.empty(); c += comm.size()) {
+      try {
+        const std::string cdir = (dir / std::to_string(c)).string();
+        const std::string key = ClusterKey(d, c, num_clusters);
+        std::string why;
+        if (std::find(d.resumable.begin(), d.resumable.end(), rel_json(c)) != d.resumable.end() &&
+            ReadCluster(cdir, key, &outcomes[c], &why)) {
+          for (const auto& e : fs::directory_iterator(cdir)) TouchFile(e.path().string());
+          ++kept;
+        } else {
+          outcomes[c] = map_one(c);
+          WriteCluster(cdir, key, outcomes[c]);
+        }
+        have[c] = 1;
+      } catch (const std::exception& e) {
+        problem = fmt::format("cluster {}: {}", c, e.what());
+      }
+    }
+    if (kept > 0) {
+      LogInfo("partitioned mapper: kept {} cluster models from an unfinished run", kept);
+    }
+    if (!comm.AllTrue(problem.empty())) {
+      throw Error(problem.empty() ? "sparse: another rank could not map its clusters" : problem);
+    }
+    if (!comm.is_root()) return std::nullopt;
+    for (size_t c = 0; c < num_clusters; ++c) {
+      if (have[c]) continue;
+      const std::string cdir = (dir / std::to_string(c)).string();
+      std::string why;
+      if (!ReadCluster(cdir, ClusterKey(d, c, num_clusters), &outcomes[c], &why)) {
+        throw Error(fmt::format("{}: cluster {} of rank {} unusable: {}", cdir, c,
+                                c % static_cast<size_t>(comm.size()), why));
+      }
+    }
+    return outcomes;
+  };
+}
+
+MappingSummary MapAndWrite(const Workspace& ws, const MapWorkspaceOptions& workspace_options,
+                           const DistributedMapping* distributed) {
+  const bool root = !distributed || distributed->communicator->is_root();
   const MappingOptions& options = workspace_options.mapping;
   options.Check();
   Timer read_timer;
@@ -208,11 +334,18 @@ MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& work
   const double seconds_reading = read_timer.ElapsedSeconds();
 
   const std::string& known_poses_dir = workspace_options.known_poses_dir;
+  if (!root && !known_poses_dir.empty()) return {};  // rank 0 triangulates
+  MappingProcess process;
+  if (distributed) {
+    process.clusters = ClusterRunner(ws, *distributed);
+    process.merges = root;
+  }
   MappingResult result =
       known_poses_dir.empty()
-          ? RunMapping(matches, features, mapping_options)
+          ? RunMapping(matches, features, mapping_options, process)
           : TriangulateWithKnownPoses(matches, features, ReadColmapModel(known_poses_dir),
                                       mapping_options);
+  if (!root) return {};  // its clusters are written; rank 0 merges and writes
   MappingSummary& summary = result.summary;
   summary.seconds_reading = seconds_reading;
   summary.messages.insert(summary.messages.begin(), messages.begin(), messages.end());
@@ -244,6 +377,37 @@ MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& work
     LogWarning("{}", summary.Brief());
   }
   for (const std::string& u : summary.unregistered) LogInfo("not registered: {}", u);
+  return summary;
+}
+
+}  // namespace
+
+MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& options) {
+  return MapAndWrite(ws, options, nullptr);
+}
+
+MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& options,
+                            const DistributedMapping& distributed) {
+  if (!distributed.communicator || !distributed.communicator->distributed()) {
+    return MapAndWrite(ws, options, nullptr);
+  }
+  const Communicator& comm = *distributed.communicator;
+  MappingSummary summary;
+  std::string problem;
+  try {
+    summary = MapAndWrite(ws, options, &distributed);
+  } catch (const std::exception& e) {
+    problem = e.what();
+  }
+  // The cluster models go once rank 0 has written the merged one; a failed run keeps them for
+  // the next one.
+  const bool all_ok = comm.AllTrue(problem.empty());
+  if (!problem.empty()) throw Error(problem);
+  if (!all_ok) throw Error("sparse: mapping failed on another rank");
+  if (comm.is_root()) {
+    std::error_code ec;
+    fs::remove_all(fs::path(ws.SparseDir()) / kClustersDir, ec);
+  }
   return summary;
 }
 

@@ -434,6 +434,9 @@ class SparseStage : public Stage {
     }
   }
   StageDecision Needed(const Workspace& ws) const override { return NeedsTwoImages(ws); }
+  void Prepare(const StageRunContext& context) override { run_ = context; }
+  // By clusters of a partitioned mapping (rank 0 alone maps an unpartitioned view graph).
+  bool Distributed() const override { return true; }
   void Run(const Workspace& ws, StageReport* report) override {
     MappingOptions o = options_;
     const nlohmann::json manifest = ReadManifest(ws);
@@ -457,10 +460,15 @@ class SparseStage : public Stage {
     MapWorkspaceOptions wo;
     wo.mapping = o;
     wo.known_poses_dir = KnownPosesDir(ws);
-    if (!wo.known_poses_dir.empty()) {
+    if (!wo.known_poses_dir.empty() && run_.rank() == 0) {
       LogInfo("sparse: known poses in {}: triangulating instead of mapping", wo.known_poses_dir);
     }
-    const MappingSummary s = MapWorkspace(ws, wo);
+    DistributedMapping d;
+    d.communicator = run_.communicator;
+    d.key = run_.key;
+    d.resumable.assign(run_.resumable.begin(), run_.resumable.end());
+    const MappingSummary s = MapWorkspace(ws, wo, d);
+    if (run_.rank() != 0) return;  // rank 0 merged the clusters and reports the stage
     SparseResult result;
     result.known_poses = !wo.known_poses_dir.empty();
     result.images = static_cast<int64_t>(s.num_images);
@@ -496,6 +504,7 @@ class SparseStage : public Stage {
   std::string local_ba_;
   bool two_view_tracks_ = false;
   std::string final_ba_loss_;
+  StageRunContext run_;
   OptionTable table_{"sparse"};
 };
 

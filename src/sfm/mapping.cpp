@@ -495,7 +495,7 @@ MapperResult MapViews(const Reconstruction& input, const std::vector<ImagePairMa
 }  // namespace
 
 MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>& features,
-                         const MappingOptions& options) {
+                         const MappingOptions& options, const MappingProcess& process) {
   options.Check();
   Timer timer;
   MappingResult result;
@@ -518,12 +518,18 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
   const bool partition = options.partition == PartitionMode::kOn ||
                          (options.partition == PartitionMode::kAuto &&
                           connected >= static_cast<size_t>(options.partition_min_views));
+  if (!partition && !process.merges) {
+    // Another process maps the whole view graph.
+    return result;
+  }
   if (partition) {
     PartitionedMapperOptions po = options.partitioned;
     po.refinement = m;
     po.partition.random_seed = options.random_seed;
-    // The threads split between the clusters mapped at once.
+    // The threads split between the clusters mapped at once (in a process of a distributed
+    // mapping: its clusters one at a time, each with all its threads).
     const int threads = ResolveNumThreads(options.num_threads);
+    if (process.clusters) po.num_parallel_clusters = 1;
     if (po.num_parallel_clusters <= 0) po.num_parallel_clusters = threads;
     MappingOptions cluster_options = options;
     cluster_options.num_threads = std::max(1, threads / po.num_parallel_clusters);
@@ -535,8 +541,10 @@ MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>&
       MappingResult r;
       return MapViews(images, pairs, cluster_options, cluster_mapper, calibrated, &s, &r);
     };
-    mapped = RunPartitionedMapper(input, merged, po, map_cluster, &summary.partition);
+    mapped =
+        RunPartitionedMapper(input, merged, po, map_cluster, &summary.partition, process.clusters);
     summary.partitioned = true;
+    if (!process.merges) return result;  // its clusters are mapped; another process merges
     summary.mapper_name = MapperTypeName(options.mapper_type);
     summary.mapper_reason = fmt::format(
         "partitioned ({}; sparse.partition {}, {} connected views): {} clusters of at most {} "

@@ -188,6 +188,23 @@ std::vector<ImagePairMatches> PairsWithin(const std::vector<ImagePairMatches>& p
   return out;
 }
 
+// The images and cameras of the input that a cluster model lacks (one read back from a COLMAP
+// model holds its registered images only), added unregistered and without keypoints: the merge
+// looks images up by id in every model.
+void CompleteWithInputImages(const Reconstruction& images, Reconstruction* model) {
+  for (const auto& [id, camera] : images.Cameras()) {
+    if (!model->HasCamera(id)) model->AddCamera(camera);
+  }
+  for (const auto& [id, image] : images.Images()) {
+    if (model->HasImage(id)) continue;
+    Image copy;
+    copy.image_id = image.image_id;
+    copy.camera_id = image.camera_id;
+    copy.name = image.name;
+    model->AddImage(std::move(copy));
+  }
+}
+
 size_t NumShared(const Reconstruction& a, const Reconstruction& b) {
   size_t n = 0;
   for (image_t id : b.RegImageIds()) n += a.HasImage(id) && a.GetImage(id).registered;
@@ -292,8 +309,8 @@ class MergedModelRefiner {
 MapperResult RunPartitionedMapper(const Reconstruction& images,
                                   const std::vector<ImagePairMatches>& pairs,
                                   const PartitionedMapperOptions& options,
-                                  const ClusterMapper& map_cluster,
-                                  PartitionedMapperReport* report) {
+                                  const ClusterMapper& map_cluster, PartitionedMapperReport* report,
+                                  const ClusterScheduler& schedule) {
   options.Check();
   MVR_CHECK(report != nullptr);
   MapperResult result;
@@ -312,46 +329,69 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
           partition.method, partition.edge_cut);
 
   // Each cluster on its own: the clusters are independent units of work, num_parallel_clusters
-  // of them at a time. Of each, only the largest model is kept, without the keypoints of the
-  // images it did not register (every cluster's input holds every image).
+  // of them at a time (or as `schedule` spreads them). Of each, only the largest model is kept,
+  // without the keypoints of the images it did not register (every cluster's input holds every
+  // image).
   timer.Restart();
   const size_t num_clusters = partition.clusters.size();
+  const std::function<ClusterOutcome(size_t)> map_one = [&](size_t c) {
+    const ViewGraphPartition::Cluster& cluster = partition.clusters[c];
+    Timer cluster_timer;
+    const std::vector<image_t> members = cluster.Images();
+    MapperResult mapped = map_cluster(images, PairsWithin(pairs, members));
+    ClusterOutcome out;
+    PartitionedMapperReport::ClusterEntry& e = out.entry;
+    e.num_images = members.size();
+    e.num_own = cluster.own.size();
+    e.num_overlap = cluster.overlap.size();
+    e.num_models = mapped.models.size();
+    if (!mapped.models.empty()) {
+      Reconstruction& model = mapped.models[0];
+      e.num_registered = model.NumRegImages();
+      for (const auto& [id, image] : model.Images()) {
+        if (!image.registered) model.GetImage(id).points2D = {};
+      }
+      out.model = std::move(model);
+    }
+    out.messages = std::move(mapped.report.messages);
+    out.num_registration_attempts = mapped.report.num_registration_attempts;
+    out.num_registration_failures = mapped.report.num_registration_failures;
+    e.seconds = cluster_timer.ElapsedSeconds();
+    LogInfo("partitioned mapper: cluster {} of {}: {} of {} views registered ({:.1f} s)", c + 1,
+            num_clusters, e.num_registered, e.num_images, e.seconds);
+    return out;
+  };
+  std::vector<ClusterOutcome> outcomes;
+  if (schedule) {
+    std::optional<std::vector<ClusterOutcome>> gathered = schedule(num_clusters, map_one);
+    if (!gathered) {  // another process merges
+      mr.times.total = total.ElapsedSeconds();
+      return result;
+    }
+    MVR_CHECK_MSG(gathered->size() == num_clusters,
+                  "partitioned mapper: the scheduler returned " + std::to_string(gathered->size()) +
+                      " outcomes for " + std::to_string(num_clusters) + " clusters");
+    outcomes = std::move(*gathered);
+  } else {
+    outcomes.resize(num_clusters);
+    ParallelFor(
+        0, static_cast<int64_t>(num_clusters), [&](int64_t c) { outcomes[c] = map_one(c); },
+        std::max(1, options.num_parallel_clusters));
+  }
   std::vector<Reconstruction> cluster_models(num_clusters);
-  std::vector<MapperReport> cluster_reports(num_clusters);
   report->clusters.assign(num_clusters, {});
-  ParallelFor(
-      0, static_cast<int64_t>(num_clusters),
-      [&](int64_t c) {
-        const ViewGraphPartition::Cluster& cluster = partition.clusters[c];
-        Timer cluster_timer;
-        const std::vector<image_t> members = cluster.Images();
-        MapperResult mapped = map_cluster(images, PairsWithin(pairs, members));
-        PartitionedMapperReport::ClusterEntry& e = report->clusters[c];
-        e.num_images = members.size();
-        e.num_own = cluster.own.size();
-        e.num_overlap = cluster.overlap.size();
-        e.num_models = mapped.models.size();
-        if (!mapped.models.empty()) {
-          Reconstruction& model = mapped.models[0];
-          e.num_registered = model.NumRegImages();
-          for (const auto& [id, image] : model.Images()) {
-            if (!image.registered) model.GetImage(id).points2D = {};
-          }
-          cluster_models[c] = std::move(model);
-        }
-        cluster_reports[c] = std::move(mapped.report);
-        e.seconds = cluster_timer.ElapsedSeconds();
-        LogInfo("partitioned mapper: cluster {} of {}: {} of {} views registered ({:.1f} s)", c + 1,
-                num_clusters, e.num_registered, e.num_images, e.seconds);
-      },
-      std::max(1, options.num_parallel_clusters));
   for (size_t c = 0; c < num_clusters; ++c) {
-    for (const std::string& m : cluster_reports[c].messages) {
+    ClusterOutcome& o = outcomes[c];
+    report->clusters[c] = o.entry;
+    for (const std::string& m : o.messages) {
       mr.messages.push_back(fmt::format("cluster {}: {}", c, m));
     }
-    mr.num_registration_attempts += cluster_reports[c].num_registration_attempts;
-    mr.num_registration_failures += cluster_reports[c].num_registration_failures;
+    mr.num_registration_attempts += o.num_registration_attempts;
+    mr.num_registration_failures += o.num_registration_failures;
+    if (o.model.NumRegImages() > 0) CompleteWithInputImages(images, &o.model);
+    cluster_models[c] = std::move(o.model);
   }
+  outcomes.clear();
   report->seconds_clusters = timer.ElapsedSeconds();
 
   // Merge: start from the largest cluster model; then, repeatedly, the unmerged model sharing

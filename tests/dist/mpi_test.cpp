@@ -18,6 +18,7 @@
 
 #include "mvr/dist/communicator.h"
 #include "mvr/io/atomic_file.h"
+#include "mvr/io/colmap_model.h"
 #include "test_support.h"
 
 namespace mvr {
@@ -146,6 +147,62 @@ TEST(Mpi, ThreeRanksGiveTheFeaturesAndMatchesOfOneAndAModelWithinTolerance) {
   EXPECT_NE(out.find("stage sparse: cached"), std::string::npos) << out;
 }
 
+// The poses of a workspace's model 0, by image name.
+std::map<std::string, Rigid3d> ModelPoses(const std::string& ws) {
+  std::map<std::string, Rigid3d> poses;
+  const Reconstruction model = ReadColmapText(ws + "/sparse/0");
+  for (const auto& [id, image] : model.Images()) {
+    if (image.registered) poses[image.name] = image.cam_from_world;
+  }
+  return poses;
+}
+
+// A partitioned mapping on three ranks: cluster c mapped on rank c mod 3, the cluster models
+// passed through the workspace, merged on rank 0 into the model one rank makes (the same
+// clusters, mapped by the same code with the same seeds), and the cluster files gone after.
+TEST(Mpi, PartitionedMappingWithClustersOnTheirOwnRanksGivesTheModelOfOneRank) {
+  MVR_SKIP_WITHOUT_MPI();
+  test::TempDir dir;
+  const std::string scene = RenderSmoke(dir);
+  const std::string config = dir.File("partition.json");
+  // Three clusters of 15 of the 16 views (the ring's clusters need wide overlaps to merge).
+  WriteStringAtomic(config,
+                    R"({"sparse": {"partition": "on", "partition_max_cluster_views": 7,
+                                   "partition_overlap_views": 5}})");
+  const std::string one = dir.File("one"), three = dir.File("three");
+  std::string out;
+  const std::string flags = "--skip stereo,hull --config " + config;
+  ASSERT_EQ(test::RunCommand(Mpirun(1) + Reconstruct(scene, one, flags) + " 2>&1", &out), 0) << out;
+  // The same features and matches, the sparse stage again on three ranks.
+  fs::copy(one, three, fs::copy_options::recursive);
+  ASSERT_EQ(test::RunCommand(
+                Mpirun(3) + Reconstruct(scene, three, flags + " --from sparse") + " 2>&1", &out),
+            0)
+      << out;
+  EXPECT_NE(out.find("rank 1: partitioned mapper: cluster 2 of"), std::string::npos) << out;
+  EXPECT_NE(out.find("rank 2: partitioned mapper: cluster 3 of"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(three + "/sparse/clusters"));
+  const nlohmann::json summary =
+      nlohmann::json::parse(ReadFileToString(three + "/sparse/summary.json"));
+  ASSERT_TRUE(summary.contains("partition")) << summary.dump();
+  EXPECT_EQ(summary.at("partition").at("clusters").size(), 3u) << summary.dump();
+  EXPECT_EQ(summary.at("partition").at("refused").get<int>(), 0) << summary.dump();
+  const std::map<std::string, Rigid3d> expected = ModelPoses(one), got = ModelPoses(three);
+  EXPECT_GE(expected.size(), 12u);
+  ASSERT_EQ(got.size(), expected.size());
+  for (const auto& [name, pose] : expected) {
+    ASSERT_TRUE(got.count(name)) << name;
+    const Rigid3d& p = got.at(name);
+    EXPECT_LT(p.rotation.angularDistance(pose.rotation), 1e-9) << name;
+    EXPECT_LT((p.translation - pose.translation).norm(), 1e-9) << name;
+  }
+  for (const std::string& ws : {one, three}) {
+    const nlohmann::json e = SparseErrors(ws);
+    ASSERT_TRUE(e.contains("rotation_error_deg_median")) << ws << ": " << e.dump();
+    EXPECT_LT(e.at("rotation_error_deg_median").get<double>(), 0.5) << ws;
+  }
+}
+
 // An image that cannot be read, on rank 2 (images r, r + 3, ... are rank r's): that rank says so,
 // the run goes on, and rank 0's report lists it as a one-process run does.
 TEST(Mpi, AnImageARankCannotReadIsReportedAndTheOthersGoOn) {
@@ -245,6 +302,44 @@ TEST(Mpi, ARankKilledMidStageThenTheSameCommandGivesTheSameFiles) {
   ASSERT_EQ(test::RunCommand(command2 + " 2>&1", &out), 0) << out;
   EXPECT_NE(out.find("matching: kept"), std::string::npos) << out;
   ExpectSameFiles(expected, FeaturesAndMatches(ws2));
+}
+
+// A rank killed while the clusters of a partitioned mapping are mapped: the same command again
+// keeps the cluster models that were written and gives the model of one rank.
+TEST(Mpi, ARankKilledWhileMappingClustersThenTheSameCommandKeepsTheFinishedClusters) {
+  MVR_SKIP_WITHOUT_MPI();
+  test::TempDir dir;
+  const std::string scene = RenderSmoke(dir);
+  const std::string config = dir.File("partition.json");
+  WriteStringAtomic(config,
+                    R"({"sparse": {"partition": "on", "partition_max_cluster_views": 7,
+                                   "partition_overlap_views": 5}})");
+  const std::string one = dir.File("one"), ws = dir.File("ws");
+  std::string out;
+  const std::string flags = "--skip stereo,hull --config " + config;
+  ASSERT_EQ(test::RunCommand(Mpirun(1) + Reconstruct(scene, one, flags) + " 2>&1", &out), 0) << out;
+  fs::copy(one, ws, fs::copy_options::recursive);
+  const std::string command = Mpirun(3) + Reconstruct(scene, ws, flags + " --from sparse");
+  auto a_cluster_written = [&] {
+    std::error_code ec;
+    for (fs::directory_iterator it(ws + "/sparse/clusters", ec), end; !ec && it != end;
+         it.increment(ec)) {
+      if (fs::exists(it->path() / "cluster.json")) return true;
+    }
+    return false;
+  };
+  ASSERT_TRUE(KillARankWhen(command, a_cluster_written));
+  ASSERT_TRUE(fs::exists(ws + "/sparse/clusters")) << "the sparse stage had finished";
+  ASSERT_EQ(test::RunCommand(command + " 2>&1", &out), 0) << out;
+  EXPECT_NE(out.find("cluster models from an unfinished run"), std::string::npos) << out;
+  EXPECT_FALSE(fs::exists(ws + "/sparse/clusters"));
+  const std::map<std::string, Rigid3d> expected = ModelPoses(one), got = ModelPoses(ws);
+  ASSERT_EQ(got.size(), expected.size());
+  for (const auto& [name, pose] : expected) {
+    ASSERT_TRUE(got.count(name)) << name;
+    EXPECT_LT(got.at(name).rotation.angularDistance(pose.rotation), 1e-9) << name;
+    EXPECT_LT((got.at(name).translation - pose.translation).norm(), 1e-9) << name;
+  }
 }
 
 }  // namespace

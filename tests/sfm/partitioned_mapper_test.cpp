@@ -7,7 +7,11 @@
 #include <set>
 
 #include "mvr/core/random.h"
+#include "mvr/io/colmap_model.h"
+#include "mvr/sfm/mapping.h"
 #include "mvr/sfm/view_graph_partition.h"
+#include "sfm_test_scenes.h"
+#include "test_support.h"
 
 namespace mvr {
 namespace {
@@ -169,6 +173,77 @@ TEST(ModelAlignment, WrongOverlapIsRefused) {
   const ModelAlignment b = AlignModelsOnSharedImages(target, two, {});
   EXPECT_FALSE(b.success);
   EXPECT_EQ(b.num_shared, 2u);
+}
+
+// The clusters handed to a scheduler, as a distributed run does: each cluster's model written
+// as a COLMAP binary model and read back (its registered images only), the merge then completed
+// with the input's images. The merged model is the one the mapper makes on threads; a process
+// that does not merge gets no model, its clusters mapped.
+TEST(PartitionedMapper, ClustersThroughASchedulerAndCOLMAPFilesGiveTheSameModel) {
+  const Reconstruction gt = test::MakeWalkGroundTruth(30, 6000, 500, 640, 480, 5);
+  test::SceneNoiseOptions noise;
+  noise.random_seed = 6;
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+  MappingOptions o = test::KnownIntrinsics(gt, MapperType::kIncremental);
+  o.partition = PartitionMode::kOn;
+  o.partitioned.partition.max_cluster_views = 10;
+  o.num_threads = 1;
+  const MappingResult threads = RunMapping(input.matches, input.features, o);
+  ASSERT_TRUE(threads.summary.success) << threads.summary.Brief();
+  ASSERT_GE(threads.summary.partition.clusters.size(), 3u);
+
+  test::TempDir dir;
+  size_t scheduled = 0;
+  MappingProcess process;
+  process.clusters = [&](size_t n, const std::function<ClusterOutcome(size_t)>& map_one)
+      -> std::optional<std::vector<ClusterOutcome>> {
+    scheduled = n;
+    std::vector<ClusterOutcome> out(n);
+    for (size_t c = 0; c < n; ++c) {
+      out[c] = map_one(c);
+      if (out[c].model.NumRegImages() == 0) continue;
+      const std::string d = dir.File("c" + std::to_string(c));
+      WriteColmapBinary(d, out[c].model);
+      out[c].model = ReadColmapBinary(d);
+      EXPECT_LT(out[c].model.NumImages(), input.matches.image_names.size());
+    }
+    return out;
+  };
+  const MappingResult files = RunMapping(input.matches, input.features, o, process);
+  EXPECT_EQ(scheduled, threads.summary.partition.clusters.size());
+  ASSERT_EQ(files.models.size(), threads.models.size());
+  const Reconstruction& a = threads.models[0];
+  const Reconstruction& b = files.models[0];
+  ASSERT_EQ(b.NumRegImages(), a.NumRegImages());
+  EXPECT_EQ(b.NumPoints3D(), a.NumPoints3D());
+  for (image_t id : a.RegImageIds()) {
+    ASSERT_TRUE(b.GetImage(id).registered) << id;
+    EXPECT_LT(b.GetImage(id).cam_from_world.rotation.angularDistance(
+                  a.GetImage(id).cam_from_world.rotation),
+              1e-12)
+        << id;
+    EXPECT_LT(
+        (b.GetImage(id).cam_from_world.translation - a.GetImage(id).cam_from_world.translation)
+            .norm(),
+        1e-12)
+        << id;
+  }
+
+  process.merges = false;
+  size_t mapped = 0;
+  process.clusters = [&](size_t n, const std::function<ClusterOutcome(size_t)>& map_one)
+      -> std::optional<std::vector<ClusterOutcome>> {
+    mapped += map_one(n - 1).entry.num_registered > 0;
+    return std::nullopt;
+  };
+  const MappingResult share = RunMapping(input.matches, input.features, o, process);
+  EXPECT_EQ(mapped, 1u);
+  EXPECT_TRUE(share.models.empty());
+  // Without a partition, a process that does not merge maps nothing.
+  o.partition = PartitionMode::kOff;
+  mapped = 0;
+  EXPECT_TRUE(RunMapping(input.matches, input.features, o, process).models.empty());
+  EXPECT_EQ(mapped, 0u);
 }
 
 }  // namespace

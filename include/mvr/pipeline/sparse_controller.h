@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mvr/core/reconstruction.h"
+#include "mvr/dist/communicator.h"
 #include "mvr/pipeline/workspace.h"
 #include "mvr/sfm/mapping.h"
 
@@ -27,6 +28,21 @@ struct MapWorkspaceOptions {
 // the summary and written as far as it got; it is not an exception. No match file is an
 // InputError.
 MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& options);
+
+// The same on every rank of a distributed run (a collective call). A partitioned mapping maps
+// cluster c on rank c mod size: each rank writes its cluster models to WS/sparse/clusters/C/
+// (a COLMAP binary model and cluster.json with the outcome and the key, written atomically, so
+// that a rerun after a killed rank keeps the finished ones: `resumable`), rank 0 reads the
+// others', merges, refines and writes WS/sparse/ as MapWorkspace does, then removes the cluster
+// files. Without partitioning rank 0 maps alone. Only rank 0's summary is the stage's (the
+// others return an empty one).
+struct DistributedMapping {
+  const Communicator* communicator = nullptr;
+  std::string key;                     // the stage's cache key
+  std::vector<std::string> resumable;  // paths relative to WS/sparse
+};
+MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& options,
+                            const DistributedMapping& distributed);
 
 // Writes models as DIR/0, DIR/1, ... (COLMAP text), DIR/points.ply and DIR/N/points.ply
 // (coloured from images_dir when it is not empty and holds the images) and DIR/summary.json,

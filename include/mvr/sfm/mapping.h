@@ -152,10 +152,20 @@ struct MappingResult {
   std::vector<Reconstruction> alternative_models;
 };
 
+// How this process takes part in a mapping spread over several (the sparse stage of a
+// distributed run; the default: the whole mapping here). The clusters of a partitioned mapping
+// go to `clusters` (each process maps its share of them with all its threads). A process that
+// does not merge (merges false) maps its clusters only and returns no model, and returns at once
+// when the view graph is not partitioned.
+struct MappingProcess {
+  ClusterScheduler clusters;
+  bool merges = true;
+};
+
 // features[i] belongs to matches.image_names[i] (image id i + 1); only keypoints and image sizes
 // are used. Throws InputError for inconsistent input (counts, sizes, camera parameters).
 MappingResult RunMapping(const MatchSet& matches, const std::vector<FeatureSet>& features,
-                         const MappingOptions& options);
+                         const MappingOptions& options, const MappingProcess& process = {});
 
 // sparse.mapper auto: whether the global model replaces the incremental models, and why. The
 // incremental model is the trusted one where it exists (every image it holds was resected against

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -110,13 +111,33 @@ struct PartitionedMapperReport {
 using ClusterMapper = std::function<MapperResult(const Reconstruction& images,
                                                  const std::vector<ImagePairMatches>& pairs)>;
 
+// One cluster mapped: what the merge takes from it.
+struct ClusterOutcome {
+  // The cluster's largest model, without the keypoints of the images it did not register; or
+  // empty (no model). A model that lacks images of the input (read back from a COLMAP model,
+  // which holds the registered ones only) is completed with them, unregistered.
+  Reconstruction model;
+  PartitionedMapperReport::ClusterEntry entry;
+  std::vector<std::string> messages;  // the cluster mapper's
+  size_t num_registration_attempts = 0;
+  size_t num_registration_failures = 0;
+};
+
+// Maps the clusters 0 .. num_clusters - 1 (map_one(c) maps cluster c; safe to call
+// concurrently) and returns their outcomes by cluster. Without one, the clusters are mapped
+// num_parallel_clusters at a time on threads. A caller that spreads them over processes
+// (pipeline: MPI ranks) maps its share in each and gathers the others' outcomes in the process
+// that merges; elsewhere it returns nullopt and RunPartitionedMapper returns no model.
+using ClusterScheduler = std::function<std::optional<std::vector<ClusterOutcome>>(
+    size_t num_clusters, const std::function<ClusterOutcome(size_t)>& map_one)>;
+
 // Same input as RunIncrementalMapper. Models largest first: the merged one, then cluster models
 // that could not be merged (without the images the merged model holds; smaller than
 // refinement.min_model_size: dropped).
 MapperResult RunPartitionedMapper(const Reconstruction& images,
                                   const std::vector<ImagePairMatches>& pairs,
                                   const PartitionedMapperOptions& options,
-                                  const ClusterMapper& map_cluster,
-                                  PartitionedMapperReport* report);
+                                  const ClusterMapper& map_cluster, PartitionedMapperReport* report,
+                                  const ClusterScheduler& schedule = {});
 
 }  // namespace mvr
