@@ -731,6 +731,8 @@ std::string MappingSummary::ToJson() const {
     j["partition"] = {{"method", partition.method},
                       {"edge_cut_matches", partition.edge_cut},
                       {"refused", partition.num_refused},
+                      {"root", partition.root},
+                      {"root_agreement", partition.root_agreement},
                       {"clusters", clusters},
                       {"merges", merges},
                       {"seconds_partition", partition.seconds_partition},

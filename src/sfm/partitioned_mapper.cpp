@@ -211,6 +211,40 @@ size_t NumShared(const Reconstruction& a, const Reconstruction& b) {
   return n;
 }
 
+// The root of the merge: the cluster model whose shared views the other models confirm most.
+// Each pair of models sharing views is aligned (as in the merge); a model scores the share of
+// the shared views that fit, summed over its pairs (a refused alignment scores 0). A wrong
+// cluster model (e.g. a mirrored arc of a ring) fits its neighbours on few views, while they fit
+// each other: starting from the largest model instead merged the others into a wrong one.
+// Ties: more registered views, then the lower index. `agreement`: the root's score.
+size_t MostAgreedCluster(const std::vector<Reconstruction>& models,
+                         const ModelAlignmentOptions& alignment, uint64_t seed, double* agreement) {
+  const size_t n = models.size();
+  std::vector<double> score(n, 0.0);
+  for (size_t a = 0; a < n; ++a) {
+    for (size_t b = a + 1; b < n; ++b) {
+      if (models[a].NumRegImages() == 0 || models[b].NumRegImages() == 0) continue;
+      if (NumShared(models[a], models[b]) < static_cast<size_t>(alignment.min_inliers)) continue;
+      ModelAlignmentOptions ao = alignment;
+      ao.random_seed = seed + 7919 * a + b;
+      const ModelAlignment m = AlignModelsOnSharedImages(models[a], models[b], ao);
+      if (!m.success || m.num_shared == 0) continue;
+      const double fit = static_cast<double>(m.num_inliers) / static_cast<double>(m.num_shared);
+      score[a] += fit;
+      score[b] += fit;
+    }
+  }
+  size_t root = 0;
+  for (size_t c = 1; c < n; ++c) {
+    const bool better =
+        score[c] > score[root] + 1e-9 || (std::abs(score[c] - score[root]) <= 1e-9 &&
+                                          models[c].NumRegImages() > models[root].NumRegImages());
+    if (better) root = c;
+  }
+  *agreement = n > 0 ? score[root] : 0.0;
+  return root;
+}
+
 // The merged model's adjustments, filtering and re-triangulation.
 class MergedModelRefiner {
  public:
@@ -394,16 +428,19 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
   outcomes.clear();
   report->seconds_clusters = timer.ElapsedSeconds();
 
-  // Merge: start from the largest cluster model; then, repeatedly, the unmerged model sharing
-  // the most views with the merged one (a maximum spanning tree of the overlap graph grown from
-  // the merged set), aligned against all the views merged so far.
+  // Merge: start from the cluster model the others agree with most; then, repeatedly, the
+  // unmerged model sharing the most views with the merged one (a maximum spanning tree of the
+  // overlap graph grown from the merged set), aligned against all the views merged so far.
   timer.Restart();
   std::vector<char> done(num_clusters, 0);  // merged or refused
-  size_t root = 0;
-  for (size_t c = 0; c < num_clusters; ++c) {
-    if (cluster_models[c].NumRegImages() > cluster_models[root].NumRegImages()) root = c;
-  }
+  const size_t root = MostAgreedCluster(cluster_models, options.alignment,
+                                        options.refinement.random_seed, &report->root_agreement);
   Reconstruction merged = cluster_models[root];
+  report->root = static_cast<int>(root);
+  LogInfo(
+      "partitioned mapper: merging from cluster {} ({} views; shared views confirmed by the "
+      "others: {:.2f})",
+      root, merged.NumRegImages(), report->root_agreement);
   done[root] = 1;
   // Each camera as refined by the first merged cluster that uses it.
   std::map<camera_t, Camera> cameras;
@@ -416,24 +453,44 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
   take_cameras(merged);
   std::vector<size_t> refused;
   for (;;) {
-    size_t next = num_clusters, best = 0;
+    // Of the unmerged models, the one that fits the merged views best (the largest share of its
+    // shared views inside the similarity; ties: more shared views); when none fits, the one
+    // sharing the most views, refused.
+    size_t next = num_clusters, most_shared = num_clusters, best_shared = 0;
+    double best_fit = -1;
+    ModelAlignment best_alignment;
     for (size_t c = 0; c < num_clusters; ++c) {
       if (done[c] || cluster_models[c].NumRegImages() == 0) continue;
       const size_t shared = NumShared(merged, cluster_models[c]);
-      if (next == num_clusters || shared > best) {
+      if (most_shared == num_clusters || shared > best_shared) {
+        most_shared = c;
+        best_shared = shared;
+      }
+      ModelAlignmentOptions ao = options.alignment;
+      ao.random_seed = options.refinement.random_seed + c;
+      ModelAlignment a = AlignModelsOnSharedImages(merged, cluster_models[c], ao);
+      if (!a.success || a.num_shared == 0) continue;
+      const double fit = static_cast<double>(a.num_inliers) / static_cast<double>(a.num_shared);
+      if (fit > best_fit + 1e-9 ||
+          (std::abs(fit - best_fit) <= 1e-9 && a.num_shared > best_alignment.num_shared)) {
         next = c;
-        best = shared;
+        best_fit = fit;
+        best_alignment = std::move(a);
       }
     }
-    if (next == num_clusters) break;
+    if (most_shared == num_clusters) break;
+    if (next == num_clusters) {
+      next = most_shared;
+      ModelAlignmentOptions ao = options.alignment;
+      ao.random_seed = options.refinement.random_seed + next;
+      best_alignment = AlignModelsOnSharedImages(merged, cluster_models[next], ao);
+    }
     done[next] = 1;
     const Reconstruction& model = cluster_models[next];
     PartitionedMapperReport::MergeEntry entry;
     entry.cluster = static_cast<int>(next);
     entry.merged_before = merged.NumRegImages();
-    ModelAlignmentOptions ao = options.alignment;
-    ao.random_seed = options.refinement.random_seed + next;
-    entry.alignment = AlignModelsOnSharedImages(merged, model, ao);
+    entry.alignment = std::move(best_alignment);
     const ModelAlignment& a = entry.alignment;
     LogInfo(
         "partitioned mapper: cluster {} {} ({}; median residuals {:.3f} deg, {:.4f} of the "

@@ -165,10 +165,12 @@ TEST(Mpi, PartitionedMappingWithClustersOnTheirOwnRanksGivesTheModelOfOneRank) {
   test::TempDir dir;
   const std::string scene = RenderSmoke(dir);
   const std::string config = dir.File("partition.json");
-  // Three clusters of 15 of the 16 views (the ring's clusters need wide overlaps to merge).
+  // Three clusters of 12-13 of the 16 views. One of them comes out of its mapper wrong (83 deg:
+  // the global mapper on an arc of the ring); the merge starts from the model the others
+  // confirm and refuses it (merging from the largest model gave a model 64 deg off).
   WriteStringAtomic(config,
-                    R"({"sparse": {"partition": "on", "partition_max_cluster_views": 7,
-                                   "partition_overlap_views": 5}})");
+                    R"({"sparse": {"partition": "on", "partition_max_cluster_views": 6,
+                                   "partition_overlap_views": 4}})");
   const std::string one = dir.File("one"), three = dir.File("three");
   std::string out;
   const std::string flags = "--skip stereo,hull --config " + config;
@@ -186,7 +188,6 @@ TEST(Mpi, PartitionedMappingWithClustersOnTheirOwnRanksGivesTheModelOfOneRank) {
       nlohmann::json::parse(ReadFileToString(three + "/sparse/summary.json"));
   ASSERT_TRUE(summary.contains("partition")) << summary.dump();
   EXPECT_EQ(summary.at("partition").at("clusters").size(), 3u) << summary.dump();
-  EXPECT_EQ(summary.at("partition").at("refused").get<int>(), 0) << summary.dump();
   const std::map<std::string, Rigid3d> expected = ModelPoses(one), got = ModelPoses(three);
   EXPECT_GE(expected.size(), 12u);
   ASSERT_EQ(got.size(), expected.size());
@@ -199,6 +200,7 @@ TEST(Mpi, PartitionedMappingWithClustersOnTheirOwnRanksGivesTheModelOfOneRank) {
   for (const std::string& ws : {one, three}) {
     const nlohmann::json e = SparseErrors(ws);
     ASSERT_TRUE(e.contains("rotation_error_deg_median")) << ws << ": " << e.dump();
+    EXPECT_EQ(e.at("registered_share").get<double>(), 1.0) << ws;
     EXPECT_LT(e.at("rotation_error_deg_median").get<double>(), 0.5) << ws;
   }
 }
@@ -312,8 +314,8 @@ TEST(Mpi, ARankKilledWhileMappingClustersThenTheSameCommandKeepsTheFinishedClust
   const std::string scene = RenderSmoke(dir);
   const std::string config = dir.File("partition.json");
   WriteStringAtomic(config,
-                    R"({"sparse": {"partition": "on", "partition_max_cluster_views": 7,
-                                   "partition_overlap_views": 5}})");
+                    R"({"sparse": {"partition": "on", "partition_max_cluster_views": 6,
+                                   "partition_overlap_views": 4}})");
   const std::string one = dir.File("one"), ws = dir.File("ws");
   std::string out;
   const std::string flags = "--skip stereo,hull --config " + config;

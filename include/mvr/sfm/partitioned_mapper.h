@@ -102,6 +102,10 @@ struct PartitionedMapperReport {
     ModelAlignment alignment;
   };
   std::vector<MergeEntry> merges;  // in merge order (refused ones too)
+  // The cluster the merge started from: the one whose shared views the other cluster models
+  // confirm most (summed share of shared views fitting their pairwise similarities).
+  int root = 0;
+  double root_agreement = 0;
   size_t num_refused = 0;
   double seconds_partition = 0, seconds_clusters = 0, seconds_merge = 0, seconds_refinement = 0;
 };
