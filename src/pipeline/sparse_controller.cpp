@@ -147,11 +147,15 @@ void WriteCluster(const std::string& dir, const std::string& key, const ClusterO
   j["num_registration_attempts"] = o.num_registration_attempts;
   j["num_registration_failures"] = o.num_registration_failures;
   j["has_model"] = o.model.NumRegImages() > 0;
+  j["other_models"] = o.other_models.size();  // in the subfolders 1, 2, ...
   const std::string temp = TempDirFor(dir);
   std::error_code ec;
   fs::remove_all(temp, ec);
   fs::create_directories(temp);
   if (o.model.NumRegImages() > 0) WriteColmapBinary(temp, o.model);
+  for (size_t k = 0; k < o.other_models.size(); ++k) {
+    WriteColmapBinary((fs::path(temp) / std::to_string(k + 1)).string(), o.other_models[k]);
+  }
   WriteStringAtomic((fs::path(temp) / "cluster.json").string(), j.dump(1));
   CommitDir(temp, dir);
 }
@@ -177,6 +181,10 @@ bool ReadCluster(const std::string& dir, const std::string& key, ClusterOutcome*
     o->num_registration_attempts = j.at("num_registration_attempts").get<size_t>();
     o->num_registration_failures = j.at("num_registration_failures").get<size_t>();
     o->model = j.at("has_model").get<bool>() ? ReadColmapBinary(dir) : Reconstruction();
+    o->other_models.clear();
+    for (size_t k = 1; k <= j.at("other_models").get<size_t>(); ++k) {
+      o->other_models.push_back(ReadColmapBinary((fs::path(dir) / std::to_string(k)).string()));
+    }
     if (o->model.NumRegImages() != e.num_registered) {
       *why = fmt::format("its model holds {} registered images, cluster.json says {}",
                          o->model.NumRegImages(), e.num_registered);

@@ -719,6 +719,7 @@ std::string MappingSummary::ToJson() const {
     for (const auto& e : partition.merges) {
       const ModelAlignment& a = e.alignment;
       merges.push_back({{"cluster", e.cluster},
+                        {"model", e.model},
                         {"merged_views_before", e.merged_before},
                         {"accepted", a.success},
                         {"reason", a.reason},

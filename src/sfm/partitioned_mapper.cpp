@@ -363,9 +363,9 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
           partition.method, partition.edge_cut);
 
   // Each cluster on its own: the clusters are independent units of work, num_parallel_clusters
-  // of them at a time (or as `schedule` spreads them). Of each, only the largest model is kept,
-  // without the keypoints of the images it did not register (every cluster's input holds every
-  // image).
+  // of them at a time (or as `schedule` spreads them). Each keeps its models (the mapper's,
+  // largest first) without the keypoints of the images they do not register (every cluster's
+  // input holds every image).
   timer.Restart();
   const size_t num_clusters = partition.clusters.size();
   const std::function<ClusterOutcome(size_t)> map_one = [&](size_t c) {
@@ -379,13 +379,17 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
     e.num_own = cluster.own.size();
     e.num_overlap = cluster.overlap.size();
     e.num_models = mapped.models.size();
-    if (!mapped.models.empty()) {
-      Reconstruction& model = mapped.models[0];
-      e.num_registered = model.NumRegImages();
+    for (size_t k = 0; k < mapped.models.size(); ++k) {
+      Reconstruction& model = mapped.models[k];
+      if (k == 0) e.num_registered = model.NumRegImages();
       for (const auto& [id, image] : model.Images()) {
         if (!image.registered) model.GetImage(id).points2D = {};
       }
-      out.model = std::move(model);
+      if (k == 0) {
+        out.model = std::move(model);
+      } else {
+        out.other_models.push_back(std::move(model));
+      }
     }
     out.messages = std::move(mapped.report.messages);
     out.num_registration_attempts = mapped.report.num_registration_attempts;
@@ -412,7 +416,10 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
         0, static_cast<int64_t>(num_clusters), [&](int64_t c) { outcomes[c] = map_one(c); },
         std::max(1, options.num_parallel_clusters));
   }
-  std::vector<Reconstruction> cluster_models(num_clusters);
+  // The pieces of the merge: every model of every cluster (a cluster whose mapper split it
+  // gives several, each merged on its own shared views).
+  std::vector<Reconstruction> cluster_models;
+  std::vector<std::pair<size_t, size_t>> piece_of;  // (cluster, model) of each piece
   report->clusters.assign(num_clusters, {});
   for (size_t c = 0; c < num_clusters; ++c) {
     ClusterOutcome& o = outcomes[c];
@@ -422,25 +429,44 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
     }
     mr.num_registration_attempts += o.num_registration_attempts;
     mr.num_registration_failures += o.num_registration_failures;
-    if (o.model.NumRegImages() > 0) CompleteWithInputImages(images, &o.model);
-    cluster_models[c] = std::move(o.model);
+    std::vector<Reconstruction> models;
+    models.push_back(std::move(o.model));
+    for (Reconstruction& m : o.other_models) models.push_back(std::move(m));
+    for (size_t k = 0; k < models.size(); ++k) {
+      if (models[k].NumRegImages() == 0) continue;
+      CompleteWithInputImages(images, &models[k]);
+      cluster_models.push_back(std::move(models[k]));
+      piece_of.emplace_back(c, k);
+    }
   }
   outcomes.clear();
+  const size_t num_pieces = cluster_models.size();
+  if (num_pieces == 0) {
+    mr.messages.push_back("partitioned mapper: no cluster gave a model");
+    report->seconds_clusters = timer.ElapsedSeconds();
+    mr.times.total = total.ElapsedSeconds();
+    return result;
+  }
+  auto piece_name = [&](size_t p) {
+    return piece_of[p].second == 0
+               ? fmt::format("cluster {}", piece_of[p].first)
+               : fmt::format("cluster {} (model {})", piece_of[p].first, piece_of[p].second);
+  };
   report->seconds_clusters = timer.ElapsedSeconds();
 
   // Merge: start from the cluster model the others agree with most; then, repeatedly, the
   // unmerged model sharing the most views with the merged one (a maximum spanning tree of the
   // overlap graph grown from the merged set), aligned against all the views merged so far.
   timer.Restart();
-  std::vector<char> done(num_clusters, 0);  // merged or refused
+  std::vector<char> done(num_pieces, 0);  // merged or refused
   const size_t root = MostAgreedCluster(cluster_models, options.alignment,
                                         options.refinement.random_seed, &report->root_agreement);
   Reconstruction merged = cluster_models[root];
-  report->root = static_cast<int>(root);
+  report->root = static_cast<int>(piece_of[root].first);
   LogInfo(
-      "partitioned mapper: merging from cluster {} ({} views; shared views confirmed by the "
+      "partitioned mapper: merging from {} ({} views; shared views confirmed by the "
       "others: {:.2f})",
-      root, merged.NumRegImages(), report->root_agreement);
+      piece_name(root), merged.NumRegImages(), report->root_agreement);
   done[root] = 1;
   // Each camera as refined by the first merged cluster that uses it.
   std::map<camera_t, Camera> cameras;
@@ -456,13 +482,13 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
     // Of the unmerged models, the one that fits the merged views best (the largest share of its
     // shared views inside the similarity; ties: more shared views); when none fits, the one
     // sharing the most views, refused.
-    size_t next = num_clusters, most_shared = num_clusters, best_shared = 0;
+    size_t next = num_pieces, most_shared = num_pieces, best_shared = 0;
     double best_fit = -1;
     ModelAlignment best_alignment;
-    for (size_t c = 0; c < num_clusters; ++c) {
+    for (size_t c = 0; c < num_pieces; ++c) {
       if (done[c] || cluster_models[c].NumRegImages() == 0) continue;
       const size_t shared = NumShared(merged, cluster_models[c]);
-      if (most_shared == num_clusters || shared > best_shared) {
+      if (most_shared == num_pieces || shared > best_shared) {
         most_shared = c;
         best_shared = shared;
       }
@@ -478,8 +504,8 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
         best_alignment = std::move(a);
       }
     }
-    if (most_shared == num_clusters) break;
-    if (next == num_clusters) {
+    if (most_shared == num_pieces) break;
+    if (next == num_pieces) {
       next = most_shared;
       ModelAlignmentOptions ao = options.alignment;
       ao.random_seed = options.refinement.random_seed + next;
@@ -488,14 +514,15 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
     done[next] = 1;
     const Reconstruction& model = cluster_models[next];
     PartitionedMapperReport::MergeEntry entry;
-    entry.cluster = static_cast<int>(next);
+    entry.cluster = static_cast<int>(piece_of[next].first);
+    entry.model = static_cast<int>(piece_of[next].second);
     entry.merged_before = merged.NumRegImages();
     entry.alignment = std::move(best_alignment);
     const ModelAlignment& a = entry.alignment;
     LogInfo(
-        "partitioned mapper: cluster {} {} ({}; median residuals {:.3f} deg, {:.4f} of the "
+        "partitioned mapper: {} {} ({}; median residuals {:.3f} deg, {:.4f} of the "
         "shared views' spread)",
-        next, a.success ? "merged" : "refused", a.reason, a.rotation_error_deg_median,
+        piece_name(next), a.success ? "merged" : "refused", a.reason, a.rotation_error_deg_median,
         a.center_error_rel_median);
     if (a.success) {
       take_cameras(model);
@@ -508,7 +535,7 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
       ++report->num_refused;
       refused.push_back(next);
       mr.messages.push_back(
-          fmt::format("partitioned mapper: cluster {} not merged: {}", next, a.reason));
+          fmt::format("partitioned mapper: {} not merged: {}", piece_name(next), a.reason));
     }
     report->merges.push_back(entry);
   }
@@ -520,7 +547,7 @@ MapperResult RunPartitionedMapper(const Reconstruction& images,
   for (image_t id : merged.RegImageIds()) rec.RegisterImage(id, merged.GetImage(id).cam_from_world);
   // Only the refused cluster models are needed from here on.
   merged = Reconstruction();
-  for (size_t c = 0; c < num_clusters; ++c) {
+  for (size_t c = 0; c < num_pieces; ++c) {
     if (std::find(refused.begin(), refused.end(), c) == refused.end()) {
       cluster_models[c] = Reconstruction();
     }

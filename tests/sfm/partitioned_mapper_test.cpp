@@ -246,5 +246,50 @@ TEST(PartitionedMapper, ClustersThroughASchedulerAndCOLMAPFilesGiveTheSameModel)
   EXPECT_EQ(mapped, 0u);
 }
 
+// A cluster whose mapper gave two models (its largest split in two halves here): both are
+// pieces of the merge, so the views of the smaller one are in the merged model too.
+TEST(PartitionedMapper, EveryModelOfAClusterIsMerged) {
+  const Reconstruction gt = test::MakeWalkGroundTruth(30, 6000, 500, 640, 480, 5);
+  test::SceneNoiseOptions noise;
+  noise.random_seed = 6;
+  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
+  MappingOptions o = test::KnownIntrinsics(gt, MapperType::kIncremental);
+  o.partition = PartitionMode::kOn;
+  o.partitioned.partition.max_cluster_views = 10;
+  o.num_threads = 1;
+  std::vector<image_t> second_half;
+  MappingProcess process;
+  process.clusters = [&](size_t n, const std::function<ClusterOutcome(size_t)>& map_one)
+      -> std::optional<std::vector<ClusterOutcome>> {
+    std::vector<ClusterOutcome> out(n);
+    for (size_t c = 0; c < n; ++c) out[c] = map_one(c);
+    Reconstruction& whole = out[1].model;
+    const std::vector<image_t> reg = whole.RegImageIds();
+    Reconstruction first = whole, second = whole;
+    for (size_t k = 0; k < reg.size(); ++k) {
+      if (k < reg.size() / 2) {
+        second.DeRegisterImage(reg[k]);
+      } else {
+        first.DeRegisterImage(reg[k]);
+        second_half.push_back(reg[k]);
+      }
+    }
+    out[1].model = std::move(first);
+    out[1].other_models = {std::move(second)};
+    return out;
+  };
+  const MappingResult result = RunMapping(input.matches, input.features, o, process);
+  ASSERT_TRUE(result.summary.success) << result.summary.Brief();
+  ASSERT_FALSE(second_half.empty());
+  bool second_merged = false;
+  for (const auto& m : result.summary.partition.merges) {
+    if (m.cluster == 1 && m.model == 1) second_merged = m.alignment.success;
+  }
+  EXPECT_TRUE(second_merged);
+  const Reconstruction& merged = result.models[0];
+  EXPECT_EQ(merged.NumRegImages(), 30u);
+  for (image_t id : second_half) EXPECT_TRUE(merged.GetImage(id).registered) << id;
+}
+
 }  // namespace
 }  // namespace mvr

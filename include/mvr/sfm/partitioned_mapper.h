@@ -98,6 +98,7 @@ struct PartitionedMapperReport {
   std::vector<ClusterEntry> clusters;
   struct MergeEntry {
     int cluster = 0;
+    int model = 0;             // of the cluster's models (0: its largest)
     size_t merged_before = 0;  // views of the merged model it was aligned with
     ModelAlignment alignment;
   };
@@ -121,6 +122,9 @@ struct ClusterOutcome {
   // empty (no model). A model that lacks images of the input (read back from a COLMAP model,
   // which holds the registered ones only) is completed with them, unregistered.
   Reconstruction model;
+  // The cluster mapper's further models (pieces it could not join), the same way; merged like
+  // the largest, each on its own shared views.
+  std::vector<Reconstruction> other_models;
   PartitionedMapperReport::ClusterEntry entry;
   std::vector<std::string> messages;  // the cluster mapper's
   size_t num_registration_attempts = 0;
