@@ -157,6 +157,29 @@ std::map<std::string, Rigid3d> ModelPoses(const std::string& ws) {
   return poses;
 }
 
+// The flags of a partitioned mapping of the smoke scene: three clusters of 12-13 of the 16
+// views. One of them comes out of its mapper wrong (83 deg: the global mapper on an arc of the
+// ring); the merge starts from the model the others confirm and refuses it (merging from the
+// largest model gave a model 64 deg off).
+std::string PartitionFlags(const test::TempDir& dir) {
+  const std::string config = dir.File("partition.json");
+  WriteStringAtomic(config,
+                    R"({"sparse": {"partition": "on", "partition_max_cluster_views": 6,
+                                   "partition_overlap_views": 4}})");
+  return "--skip stereo,hull --config " + config;
+}
+
+// Model 0 of both workspaces registers the same images at the same poses (to 1e-9).
+void ExpectSamePoses(const std::string& expected_ws, const std::string& ws) {
+  const std::map<std::string, Rigid3d> expected = ModelPoses(expected_ws), got = ModelPoses(ws);
+  ASSERT_EQ(got.size(), expected.size());
+  for (const auto& [name, pose] : expected) {
+    ASSERT_TRUE(got.count(name)) << name;
+    EXPECT_LT(got.at(name).rotation.angularDistance(pose.rotation), 1e-9) << name;
+    EXPECT_LT((got.at(name).translation - pose.translation).norm(), 1e-9) << name;
+  }
+}
+
 // A partitioned mapping on three ranks: cluster c mapped on rank c mod 3, the cluster models
 // passed through the workspace, merged on rank 0 into the model one rank makes (the same
 // clusters, mapped by the same code with the same seeds), and the cluster files gone after.
@@ -164,16 +187,9 @@ TEST(Mpi, PartitionedMappingWithClustersOnTheirOwnRanksGivesTheModelOfOneRank) {
   MVR_SKIP_WITHOUT_MPI();
   test::TempDir dir;
   const std::string scene = RenderSmoke(dir);
-  const std::string config = dir.File("partition.json");
-  // Three clusters of 12-13 of the 16 views. One of them comes out of its mapper wrong (83 deg:
-  // the global mapper on an arc of the ring); the merge starts from the model the others
-  // confirm and refuses it (merging from the largest model gave a model 64 deg off).
-  WriteStringAtomic(config,
-                    R"({"sparse": {"partition": "on", "partition_max_cluster_views": 6,
-                                   "partition_overlap_views": 4}})");
   const std::string one = dir.File("one"), three = dir.File("three");
   std::string out;
-  const std::string flags = "--skip stereo,hull --config " + config;
+  const std::string flags = PartitionFlags(dir);
   ASSERT_EQ(test::RunCommand(Mpirun(1) + Reconstruct(scene, one, flags) + " 2>&1", &out), 0) << out;
   // The same features and matches, the sparse stage again on three ranks.
   fs::copy(one, three, fs::copy_options::recursive);
@@ -188,15 +204,8 @@ TEST(Mpi, PartitionedMappingWithClustersOnTheirOwnRanksGivesTheModelOfOneRank) {
       nlohmann::json::parse(ReadFileToString(three + "/sparse/summary.json"));
   ASSERT_TRUE(summary.contains("partition")) << summary.dump();
   EXPECT_EQ(summary.at("partition").at("clusters").size(), 3u) << summary.dump();
-  const std::map<std::string, Rigid3d> expected = ModelPoses(one), got = ModelPoses(three);
-  EXPECT_GE(expected.size(), 12u);
-  ASSERT_EQ(got.size(), expected.size());
-  for (const auto& [name, pose] : expected) {
-    ASSERT_TRUE(got.count(name)) << name;
-    const Rigid3d& p = got.at(name);
-    EXPECT_LT(p.rotation.angularDistance(pose.rotation), 1e-9) << name;
-    EXPECT_LT((p.translation - pose.translation).norm(), 1e-9) << name;
-  }
+  EXPECT_EQ(ModelPoses(one).size(), 16u);
+  ExpectSamePoses(one, three);
   for (const std::string& ws : {one, three}) {
     const nlohmann::json e = SparseErrors(ws);
     ASSERT_TRUE(e.contains("rotation_error_deg_median")) << ws << ": " << e.dump();
@@ -312,13 +321,9 @@ TEST(Mpi, ARankKilledWhileMappingClustersThenTheSameCommandKeepsTheFinishedClust
   MVR_SKIP_WITHOUT_MPI();
   test::TempDir dir;
   const std::string scene = RenderSmoke(dir);
-  const std::string config = dir.File("partition.json");
-  WriteStringAtomic(config,
-                    R"({"sparse": {"partition": "on", "partition_max_cluster_views": 6,
-                                   "partition_overlap_views": 4}})");
   const std::string one = dir.File("one"), ws = dir.File("ws");
   std::string out;
-  const std::string flags = "--skip stereo,hull --config " + config;
+  const std::string flags = PartitionFlags(dir);
   ASSERT_EQ(test::RunCommand(Mpirun(1) + Reconstruct(scene, one, flags) + " 2>&1", &out), 0) << out;
   fs::copy(one, ws, fs::copy_options::recursive);
   const std::string command = Mpirun(3) + Reconstruct(scene, ws, flags + " --from sparse");
@@ -335,13 +340,7 @@ TEST(Mpi, ARankKilledWhileMappingClustersThenTheSameCommandKeepsTheFinishedClust
   ASSERT_EQ(test::RunCommand(command + " 2>&1", &out), 0) << out;
   EXPECT_NE(out.find("cluster models from an unfinished run"), std::string::npos) << out;
   EXPECT_FALSE(fs::exists(ws + "/sparse/clusters"));
-  const std::map<std::string, Rigid3d> expected = ModelPoses(one), got = ModelPoses(ws);
-  ASSERT_EQ(got.size(), expected.size());
-  for (const auto& [name, pose] : expected) {
-    ASSERT_TRUE(got.count(name)) << name;
-    EXPECT_LT(got.at(name).rotation.angularDistance(pose.rotation), 1e-9) << name;
-    EXPECT_LT((got.at(name).translation - pose.translation).norm(), 1e-9) << name;
-  }
+  ExpectSamePoses(one, ws);
 }
 
 }  // namespace

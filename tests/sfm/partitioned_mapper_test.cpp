@@ -175,19 +175,32 @@ TEST(ModelAlignment, WrongOverlapIsRefused) {
   EXPECT_EQ(b.num_shared, 2u);
 }
 
+// A 30-view walk and the options of a partitioned mapping of it (3 clusters of 10 views and
+// their overlaps), on one thread.
+struct WalkInClusters {
+  Reconstruction gt = test::MakeWalkGroundTruth(30, 6000, 500, 640, 480, 5);
+  test::SyntheticSfmInput input = test::MakeSfmInput(gt, [] {
+    test::SceneNoiseOptions noise;
+    noise.random_seed = 6;
+    return noise;
+  }());
+  MappingOptions options = [this] {
+    MappingOptions o = test::KnownIntrinsics(gt, MapperType::kIncremental);
+    o.partition = PartitionMode::kOn;
+    o.partitioned.partition.max_cluster_views = 10;
+    o.num_threads = 1;
+    return o;
+  }();
+};
+
 // The clusters handed to a scheduler, as a distributed run does: each cluster's model written
 // as a COLMAP binary model and read back (its registered images only), the merge then completed
 // with the input's images. The merged model is the one the mapper makes on threads; a process
 // that does not merge gets no model, its clusters mapped.
 TEST(PartitionedMapper, ClustersThroughASchedulerAndCOLMAPFilesGiveTheSameModel) {
-  const Reconstruction gt = test::MakeWalkGroundTruth(30, 6000, 500, 640, 480, 5);
-  test::SceneNoiseOptions noise;
-  noise.random_seed = 6;
-  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
-  MappingOptions o = test::KnownIntrinsics(gt, MapperType::kIncremental);
-  o.partition = PartitionMode::kOn;
-  o.partitioned.partition.max_cluster_views = 10;
-  o.num_threads = 1;
+  const WalkInClusters walk;
+  const test::SyntheticSfmInput& input = walk.input;
+  MappingOptions o = walk.options;
   const MappingResult threads = RunMapping(input.matches, input.features, o);
   ASSERT_TRUE(threads.summary.success) << threads.summary.Brief();
   ASSERT_GE(threads.summary.partition.clusters.size(), 3u);
@@ -249,14 +262,9 @@ TEST(PartitionedMapper, ClustersThroughASchedulerAndCOLMAPFilesGiveTheSameModel)
 // A cluster whose mapper gave two models (its largest split in two halves here): both are
 // pieces of the merge, so the views of the smaller one are in the merged model too.
 TEST(PartitionedMapper, EveryModelOfAClusterIsMerged) {
-  const Reconstruction gt = test::MakeWalkGroundTruth(30, 6000, 500, 640, 480, 5);
-  test::SceneNoiseOptions noise;
-  noise.random_seed = 6;
-  const test::SyntheticSfmInput input = test::MakeSfmInput(gt, noise);
-  MappingOptions o = test::KnownIntrinsics(gt, MapperType::kIncremental);
-  o.partition = PartitionMode::kOn;
-  o.partitioned.partition.max_cluster_views = 10;
-  o.num_threads = 1;
+  const WalkInClusters walk;
+  const test::SyntheticSfmInput& input = walk.input;
+  MappingOptions o = walk.options;
   std::vector<image_t> second_half;
   MappingProcess process;
   process.clusters = [&](size_t n, const std::function<ClusterOutcome(size_t)>& map_one)
