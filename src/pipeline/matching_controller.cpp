@@ -152,9 +152,9 @@ bool ReadPart(const std::string& path, const std::string& part_key, size_t num_p
   }
 }
 
-// The round runner of a distributed run (see DistributedMatching).
+// The round runner of a distributed run (see MatchWorkspace with a DistributedRun).
 PairRoundRunner BlockRunner(const Workspace& ws, const std::vector<std::string>& names,
-                            const DistributedMatching& d) {
+                            const DistributedRun& d) {
   return [&ws, &names, &d](const std::string& round, const std::vector<ImagePair>& pairs,
                            const MatchPairsHere& here) {
     const Communicator& comm = *d.communicator;
@@ -187,8 +187,7 @@ PairRoundRunner BlockRunner(const Workspace& ws, const std::vector<std::string>&
         const std::string path = (dir / rel_path(b)).string();
         std::vector<PairOutcome> kept;
         std::string why;
-        if (std::find(d.resumable.begin(), d.resumable.end(), rel_path(b)) != d.resumable.end() &&
-            ReadPart(path, key_of(b), mine.size(), &kept, &why)) {
+        if (d.IsResumable(rel_path(b)) && ReadPart(path, key_of(b), mine.size(), &kept, &why)) {
           TouchFile(path);
           ++kept_blocks;
           continue;
@@ -223,7 +222,7 @@ PairRoundRunner BlockRunner(const Workspace& ws, const std::vector<std::string>&
 
 // Reads the features and matches them: in this process, or with the blocks of a distributed run.
 MatchingSummary MatchAndWrite(const Workspace& ws, const MatchWorkspaceOptions& options,
-                              const DistributedMatching* distributed) {
+                              const DistributedRun* distributed) {
   options.matching.Check();
   const std::vector<std::string> names = ws.ListFeatureImages();
   if (names.empty()) {
@@ -261,27 +260,13 @@ MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions&
 }
 
 MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions& options,
-                               const DistributedMatching& distributed) {
-  if (!distributed.communicator || !distributed.communicator->distributed()) {
-    return MatchAndWrite(ws, options, nullptr);
-  }
-  const Communicator& comm = *distributed.communicator;
+                               const DistributedRun& distributed) {
+  if (!distributed.distributed()) return MatchAndWrite(ws, options, nullptr);
   MatchingSummary summary;
-  std::string problem;
-  try {
-    summary = MatchAndWrite(ws, options, &distributed);
-  } catch (const std::exception& e) {
-    problem = e.what();
-  }
   // The parts go once every rank has read them and rank 0 has written the match file; a failed
   // run keeps them for the next one.
-  const bool all_ok = comm.AllTrue(problem.empty());
-  if (!problem.empty()) throw Error(problem);
-  if (!all_ok) throw Error("matching failed on another rank");
-  if (comm.is_root()) {
-    std::error_code ec;
-    fs::remove_all(fs::path(ws.MatchesDir()) / kPartsDir, ec);
-  }
+  RunOnEveryRank(distributed, "matching", (fs::path(ws.MatchesDir()) / kPartsDir).string(),
+                 [&] { summary = MatchAndWrite(ws, options, &distributed); });
   return summary;
 }
 

@@ -127,7 +127,7 @@ namespace {
 // made for), the folder renamed into place whole.
 constexpr const char* kClustersDir = "clusters";
 
-std::string ClusterKey(const DistributedMapping& d, size_t c, size_t num_clusters) {
+std::string ClusterKey(const DistributedRun& d, size_t c, size_t num_clusters) {
   Hasher h;
   h.Add(d.key).Add(static_cast<int64_t>(c)).Add(static_cast<int64_t>(num_clusters));
   return h.HexDigest();
@@ -199,7 +199,7 @@ bool ReadCluster(const std::string& dir, const std::string& key, ClusterOutcome*
 
 // The cluster scheduler of a distributed run: cluster c on rank c mod size, each written to its
 // folder; rank 0 gathers them all (one collective call on every rank).
-ClusterScheduler ClusterRunner(const Workspace& ws, const DistributedMapping& d) {
+ClusterScheduler ClusterRunner(const Workspace& ws, const DistributedRun& d) {
   return [&ws, &d](size_t num_clusters, const std::function<ClusterOutcome(size_t)>& map_one)
              -> std::optional<std::vector<ClusterOutcome>> {
     const Communicator& comm = *d.communicator;
@@ -216,8 +216,7 @@ ClusterScheduler ClusterRunner(const Workspace& ws, const DistributedMapping& d)
         const std::string cdir = (dir / std::to_string(c)).string();
         const std::string key = ClusterKey(d, c, num_clusters);
         std::string why;
-        if (std::find(d.resumable.begin(), d.resumable.end(), rel_json(c)) != d.resumable.end() &&
-            ReadCluster(cdir, key, &outcomes[c], &why)) {
+        if (d.IsResumable(rel_json(c)) && ReadCluster(cdir, key, &outcomes[c], &why)) {
           for (const auto& e : fs::directory_iterator(cdir)) TouchFile(e.path().string());
           ++kept;
         } else {
@@ -250,7 +249,7 @@ ClusterScheduler ClusterRunner(const Workspace& ws, const DistributedMapping& d)
 }
 
 MappingSummary MapAndWrite(const Workspace& ws, const MapWorkspaceOptions& workspace_options,
-                           const DistributedMapping* distributed) {
+                           const DistributedRun* distributed) {
   const bool root = !distributed || distributed->communicator->is_root();
   const MappingOptions& options = workspace_options.mapping;
   options.Check();
@@ -395,27 +394,13 @@ MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& opti
 }
 
 MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& options,
-                            const DistributedMapping& distributed) {
-  if (!distributed.communicator || !distributed.communicator->distributed()) {
-    return MapAndWrite(ws, options, nullptr);
-  }
-  const Communicator& comm = *distributed.communicator;
+                            const DistributedRun& distributed) {
+  if (!distributed.distributed()) return MapAndWrite(ws, options, nullptr);
   MappingSummary summary;
-  std::string problem;
-  try {
-    summary = MapAndWrite(ws, options, &distributed);
-  } catch (const std::exception& e) {
-    problem = e.what();
-  }
   // The cluster models go once rank 0 has written the merged one; a failed run keeps them for
   // the next one.
-  const bool all_ok = comm.AllTrue(problem.empty());
-  if (!problem.empty()) throw Error(problem);
-  if (!all_ok) throw Error("sparse: mapping failed on another rank");
-  if (comm.is_root()) {
-    std::error_code ec;
-    fs::remove_all(fs::path(ws.SparseDir()) / kClustersDir, ec);
-  }
+  RunOnEveryRank(distributed, "sparse: mapping", (fs::path(ws.SparseDir()) / kClustersDir).string(),
+                 [&] { summary = MapAndWrite(ws, options, &distributed); });
   return summary;
 }
 

@@ -256,10 +256,7 @@ class MatchingStage : public Stage {
     std::string source;
     if (KnownCamera(ws, *context_.options, &camera, &source)) m.cameras = {camera};
     if (o.debug_pairs.empty() && names.size() >= 2) o.debug_pairs = {{names[0], names[1]}};
-    DistributedMatching d;
-    d.communicator = run_.communicator;
-    d.key = run_.key;
-    d.resumable.assign(run_.resumable.begin(), run_.resumable.end());
+    const DistributedRun d = run_.Share();
     const MatchingSummary s = MatchWorkspace(ws, o, d);
     if (run_.rank() != 0) return;  // rank 0 reports every rank's pairs
     MatchingResult result;
@@ -463,10 +460,7 @@ class SparseStage : public Stage {
     if (!wo.known_poses_dir.empty() && run_.rank() == 0) {
       LogInfo("sparse: known poses in {}: triangulating instead of mapping", wo.known_poses_dir);
     }
-    DistributedMapping d;
-    d.communicator = run_.communicator;
-    d.key = run_.key;
-    d.resumable.assign(run_.resumable.begin(), run_.resumable.end());
+    const DistributedRun d = run_.Share();
     const MappingSummary s = MapWorkspace(ws, wo, d);
     if (run_.rank() != 0) return;  // rank 0 merged the clusters and reports the stage
     SparseResult result;
@@ -595,9 +589,12 @@ class StereoStage : public Stage {
     }
     return {true, "stereo pairs given"};
   }
+  void Prepare(const StageRunContext& context) override { run_ = context; }
+  bool Distributed() const override { return true; }  // by pair
   void Run(const Workspace& ws, StageReport* report) override {
     const StereoWorkspaceSummary s =
-        RunStereoWorkspace(ws, options_, /*use_given_pairs=*/pairs_ != "model");
+        RunStereoWorkspace(ws, options_, /*use_given_pairs=*/pairs_ != "model", run_.Share());
+    if (run_.rank() != 0) return;  // rank 0 gathered every rank's pairs and reports them
     StereoResult result;
     result.pairs = static_cast<int64_t>(s.pairs.size());
     result.failed_pairs = static_cast<int64_t>(s.num_failed);
@@ -630,6 +627,7 @@ class StereoStage : public Stage {
  private:
   StageContext context_;
   StereoWorkspaceOptions options_;
+  StageRunContext run_;
   std::string pairs_, method_, cost_, subpixel_;
   OptionTable table_{"stereo"};
 };

@@ -1,7 +1,10 @@
 #include "mvr/pipeline/stereo_controller.h"
 
 #include <filesystem>
+#include <map>
+#include <optional>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "mvr/core/error.h"
@@ -14,6 +17,7 @@
 #include "mvr/io/pfm.h"
 #include "mvr/io/ply.h"
 #include "mvr/io/stereo_pairs.h"
+#include "mvr/pipeline/stage.h"
 #include "mvr/stereo/stereo_output.h"
 
 namespace fs = std::filesystem;
@@ -53,13 +57,23 @@ nlohmann::json PairJson(const StereoPairSummary& s) {
       {"num_points", s.num_points},
   };
   if (!s.error.empty()) j["error"] = s.error;
-  if (s.has_depth) j["calibration"] = CalibrationJson(s.calibration);
+  if (s.has_depth) {
+    j["calibration"] = CalibrationJson(s.calibration);
+    const Eigen::Quaterniond& q = s.left_from_world.rotation;
+    const Eigen::Vector3d& t = s.left_from_world.translation;
+    j["left_from_world"] = {{"qw", q.w()}, {"qx", q.x()}, {"qy", q.y()}, {"qz", q.z()},
+                            {"tx", t.x()}, {"ty", t.y()}, {"tz", t.z()}};
+  }
   if (s.scored) {
     j["truth"] = {{"bad1", s.truth.bad1},
                   {"bad2", s.truth.bad2},
                   {"epe_px", s.truth.epe},
+                  {"epe_median_px", s.truth.epe_median},
                   {"coverage", s.truth.coverage},
-                  {"num_pixels", s.truth.num_pixels}};
+                  {"num_pixels", s.truth.num_pixels},
+                  {"num_valid", s.truth.num_valid},
+                  {"bad2_all", s.truth.bad2_all},
+                  {"coverage_all", s.truth.coverage_all}};
   }
   if (!s.truth_error.empty()) j["truth_error"] = s.truth_error;
   if (st.method == StereoMethod::kSgm) {
@@ -73,6 +87,77 @@ nlohmann::json PairJson(const StereoPairSummary& s) {
                 {"buffer_bytes", g.buffer_bytes}};
   }
   return j;
+}
+
+// The kernels' names as SgmStats holds them (static strings).
+const char* SimdName(const std::string& name) {
+  for (const char* n : {"scalar", "avx2", "avx512"}) {
+    if (name == n) return n;
+  }
+  return "scalar";
+}
+
+StereoPairSummary PairFromJson(const nlohmann::json& j) {
+  StereoPairSummary s;
+  s.name = j.at("name").get<std::string>();
+  s.left_path = j.at("left").get<std::string>();
+  s.right_path = j.at("right").get<std::string>();
+  s.success = j.at("success").get<bool>();
+  s.width = j.at("width").get<int>();
+  s.height = j.at("height").get<int>();
+  StereoMatchStats& st = s.stats;
+  if (!StereoMethodFromName(j.at("method").get<std::string>(), &st.method)) {
+    throw Error("unknown method \"" + j.at("method").get<std::string>() + "\"");
+  }
+  st.min_disparity = j.at("min_disparity").get<int>();
+  st.num_disparities = j.at("num_disparities").get<int>();
+  st.num_threads = j.at("num_threads").get<int>();
+  st.compute_ms = j.at("compute_ms").get<double>();
+  st.valid_fraction = j.at("valid_fraction").get<double>();
+  s.rectified = j.at("rectified_here").get<bool>();
+  s.range_from_scene = j.at("range_from_scene").get<bool>();
+  s.range_points = j.at("range_points").get<size_t>();
+  s.has_depth = j.at("has_depth").get<bool>();
+  s.num_points = j.at("num_points").get<size_t>();
+  s.error = j.value("error", std::string());
+  if (s.has_depth) {
+    const nlohmann::json& c = j.at("calibration");
+    s.calibration = {c.at("focal").get<double>(), c.at("cx").get<double>(),
+                     c.at("cy").get<double>(), c.at("baseline").get<double>(),
+                     c.at("doffs").get<double>()};
+    const nlohmann::json& p = j.at("left_from_world");
+    s.left_from_world =
+        Rigid3d(Eigen::Quaterniond(p.at("qw").get<double>(), p.at("qx").get<double>(),
+                                   p.at("qy").get<double>(), p.at("qz").get<double>()),
+                Eigen::Vector3d(p.at("tx").get<double>(), p.at("ty").get<double>(),
+                                p.at("tz").get<double>()));
+  }
+  if (j.contains("truth")) {
+    const nlohmann::json& t = j.at("truth");
+    s.scored = true;
+    s.truth.bad1 = t.at("bad1").get<double>();
+    s.truth.bad2 = t.at("bad2").get<double>();
+    s.truth.epe = t.at("epe_px").get<double>();
+    s.truth.epe_median = t.at("epe_median_px").get<double>();
+    s.truth.coverage = t.at("coverage").get<double>();
+    s.truth.num_pixels = t.at("num_pixels").get<size_t>();
+    s.truth.num_valid = t.at("num_valid").get<size_t>();
+    s.truth.bad2_all = t.at("bad2_all").get<double>();
+    s.truth.coverage_all = t.at("coverage_all").get<double>();
+  }
+  s.truth_error = j.value("truth_error", std::string());
+  if (st.method == StereoMethod::kSgm && j.contains("sgm")) {
+    const nlohmann::json& g = j.at("sgm");
+    SgmStats& sg = st.sgm;
+    sg.simd = SimdName(g.at("simd").get<std::string>());
+    sg.census_ms = g.at("census_ms").get<double>();
+    sg.cost_ms = g.at("cost_ms").get<double>();
+    sg.aggregation_ms = g.at("aggregation_ms").get<double>();
+    sg.postprocess_ms = g.at("postprocess_ms").get<double>();
+    sg.total_ms = g.at("total_ms").get<double>();
+    sg.buffer_bytes = g.at("buffer_bytes").get<size_t>();
+  }
+  return s;
 }
 
 std::string FindModelDir(const Workspace& ws, bool prefer_gt) {
@@ -105,6 +190,19 @@ void ScoreAgainstTruth(const Workspace& ws, bool given_pairs, const BitmapF& dis
 
 std::string StereoPairSummaryToJson(const StereoPairSummary& summary) {
   return PairJson(summary).dump(2) + "\n";
+}
+
+StereoPairSummary StereoPairSummaryFromJson(const std::string& text, const std::string& path,
+                                            std::string* key) {
+  try {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    if (key) *key = j.value("key", std::string());
+    return PairFromJson(j);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, 0, "", std::string("not a pair summary: ") + e.what());
+  } catch (const Error& e) {
+    throw InputError(path, 0, "", std::string("not a pair summary: ") + e.what());
+  }
 }
 
 std::string StereoWorkspaceSummaryToJson(const StereoWorkspaceSummary& s) {
@@ -174,90 +272,203 @@ StereoPairSummary RunStereoPair(const std::string& left_path, const std::string&
 StereoWorkspaceSummary RunStereoWorkspace(const Workspace& ws,
                                           const StereoWorkspaceOptions& options,
                                           bool use_given_pairs) {
+  return RunStereoWorkspace(ws, options, use_given_pairs, DistributedRun());
+}
+
+namespace {
+
+// One pair of the work list.
+struct StereoJob {
+  std::string left, right;  // image names
+  double baseline = 0;
+};
+
+// What a pair gives the fusion.
+struct FusionInput {
+  BitmapF depth;
+  BitmapU8 colour;
+  StereoCalibration calibration;
+  Rigid3d left_from_world;
+};
+
+// A pair's fusion input read back from its folder (a pair another rank or an earlier run
+// matched): the depth map, and the colour the matcher had (the rectified left view, or the given
+// left image).
+FusionInput ReadFusionInput(const StereoPairSummary& s) {
+  const fs::path dir(s.output_dir);
+  FusionInput f;
+  f.depth = ReadPfm((dir / "depth.pfm").string());
+  f.colour = ReadBitmap(s.rectified ? (dir / "left_rectified.png").string() : s.left_path);
+  f.calibration = s.calibration;
+  f.left_from_world = s.left_from_world;
+  return f;
+}
+
+// A pair that a killed run of the same key finished: its summary, with its files touched so that
+// this run records them; nullopt when there is none to keep.
+std::optional<StereoPairSummary> KeptPair(const DistributedRun& run, const std::string& out_dir,
+                                          const std::string& name) {
+  const std::string rel = name + "/stereo.json";
+  if (run.key.empty() || !run.IsResumable(rel)) return std::nullopt;
+  const std::string path = (fs::path(out_dir) / "stereo.json").string();
+  try {
+    std::string key;
+    StereoPairSummary s = StereoPairSummaryFromJson(ReadFileToString(path), path, &key);
+    if (key != run.key || !s.success || s.name != name) return std::nullopt;
+    for (const auto& e : fs::directory_iterator(out_dir)) {
+      if (e.is_regular_file()) TouchFile(e.path().string());
+    }
+    s.output_dir = out_dir;
+    return s;
+  } catch (const InputError& e) {
+    LogWarning("stereo: {} is not kept: {}", path, e.what());
+    return std::nullopt;
+  }
+}
+
+}  // namespace
+
+StereoWorkspaceSummary RunStereoWorkspace(const Workspace& ws,
+                                          const StereoWorkspaceOptions& options,
+                                          bool use_given_pairs, const DistributedRun& run) {
   options.Check();
   Timer timer;
   StereoWorkspaceSummary summary;
   const fs::path out_root(ws.StereoDir());
-  const std::string pairs_path = use_given_pairs ? ws.StereoPairsPath() : std::string();
-  summary.given_pairs = !pairs_path.empty() && fs::exists(pairs_path);
-  summary.model_dir = FindModelDir(ws, summary.given_pairs);
-  if (!summary.given_pairs && summary.model_dir.empty()) {
-    throw InputError(ws.SparseDir(), 0, "",
-                     "no stereo_pairs.txt and no SfM model in sparse/ (nothing to match)");
-  }
-  Reconstruction rec;
-  if (!summary.model_dir.empty()) rec = ReadColmapModel(summary.model_dir);
-  // One matcher for all pairs: its buffers are kept when the range changes.
-  StereoMatcher matcher(options.match);
-  std::vector<StereoPairProducts> results;
-
-  // The work list: given (rectified) pairs, or pairs of the model to rectify here.
-  struct Job {
-    std::string left, right;  // image names
-    double baseline = 0;
-  };
-  std::vector<Job> jobs;
-  if (summary.given_pairs) {
-    for (const StereoPairEntry& e : ReadStereoPairs(pairs_path))
-      jobs.push_back({e.left, e.right, e.baseline});
-  } else {
-    for (const StereoPairChoice& p : SelectStereoPairs(rec, options)) {
-      jobs.push_back({rec.GetImage(p.image_id1).name, rec.GetImage(p.image_id2).name, 0});
+  std::vector<StereoJob> jobs;
+  // This process's pairs: their summaries by job, and the fusion inputs of those matched here.
+  std::map<size_t, StereoPairSummary> mine;
+  std::map<size_t, FusionInput> fused_here;
+  size_t kept = 0;
+  RunOnEveryRank(run, "stereo", "", [&] {
+    const std::string pairs_path = use_given_pairs ? ws.StereoPairsPath() : std::string();
+    summary.given_pairs = !pairs_path.empty() && fs::exists(pairs_path);
+    summary.model_dir = FindModelDir(ws, summary.given_pairs);
+    if (!summary.given_pairs && summary.model_dir.empty()) {
+      throw InputError(ws.SparseDir(), 0, "",
+                       "no stereo_pairs.txt and no SfM model in sparse/ (nothing to match)");
     }
-    if (jobs.empty())
-      LogWarning("stereo: the model in {} has no pair fit for stereo", summary.model_dir);
-  }
-  LogInfo("stereo: {} pairs ({}), cameras from {}", jobs.size(),
-          summary.given_pairs ? "stereo_pairs.txt" : "chosen from the SfM model",
-          summary.model_dir.empty() ? "nowhere (no depth)" : summary.model_dir);
-  Progress progress("stereo", jobs.size());
-  for (const Job& job : jobs) {
-    StereoPairSummary s;
-    s.name = Stem(job.left) + "_" + Stem(job.right);
-    s.left_path = (fs::path(ws.ImagesDir()) / job.left).string();
-    s.right_path = (fs::path(ws.ImagesDir()) / job.right).string();
-    const std::string out_dir = (out_root / s.name).string();
-    try {
-      StereoPairProducts p = ComputeModelStereoPair(
-          rec, job.left, job.right, ReadBitmap(s.left_path), ReadBitmap(s.right_path),
-          summary.given_pairs, job.baseline, options, &matcher, &s);
-      WriteStereoPairOutputs(out_dir, p, &s);
-      ScoreAgainstTruth(ws, summary.given_pairs, p.disparity, &s);
-      s.success = true;
-      WriteStereoPairSummary(s);
-      if (s.has_depth && options.fuse) {
-        p.disparity = BitmapF();  // only depth, colour and pose are fused
-        p.points = PlyData();
-        results.push_back(std::move(p));
+    Reconstruction rec;
+    if (!summary.model_dir.empty()) rec = ReadColmapModel(summary.model_dir);
+    // The work list: given (rectified) pairs, or pairs of the model to rectify here.
+    if (summary.given_pairs) {
+      for (const StereoPairEntry& e : ReadStereoPairs(pairs_path))
+        jobs.push_back({e.left, e.right, e.baseline});
+    } else {
+      for (const StereoPairChoice& p : SelectStereoPairs(rec, options)) {
+        jobs.push_back({rec.GetImage(p.image_id1).name, rec.GetImage(p.image_id2).name, 0});
       }
-    } catch (const WriteError&) {
-      throw;  // an output that cannot be written is not a bad pair: the stage has failed
-    } catch (const std::exception& e) {  // one bad pair must not take the run down
-      s.success = false;
-      s.error = e.what();
-      ++summary.num_failed;
-      LogWarning("stereo: pair {} failed: {}", s.name, e.what());
+      if (jobs.empty() && run.is_root())
+        LogWarning("stereo: the model in {} has no pair fit for stereo", summary.model_dir);
     }
-    summary.pairs.push_back(s);
-    progress.Advance();
+    if (run.is_root()) {
+      LogInfo("stereo: {} pairs ({}), cameras from {}{}", jobs.size(),
+              summary.given_pairs ? "stereo_pairs.txt" : "chosen from the SfM model",
+              summary.model_dir.empty() ? "nowhere (no depth)" : summary.model_dir,
+              run.distributed() ? fmt::format(", on {} ranks", run.size()) : std::string());
+    }
+    const size_t step = static_cast<size_t>(run.size());
+    // One matcher for this process's pairs: its buffers are kept when the range changes.
+    StereoMatcher matcher(options.match);
+    Progress progress("stereo", (jobs.size() + step - 1 - run.rank()) / step);
+    for (size_t j = run.rank(); j < jobs.size(); j += step) {
+      const StereoJob& job = jobs[j];
+      StereoPairSummary s;
+      s.name = Stem(job.left) + "_" + Stem(job.right);
+      s.left_path = (fs::path(ws.ImagesDir()) / job.left).string();
+      s.right_path = (fs::path(ws.ImagesDir()) / job.right).string();
+      const std::string out_dir = (out_root / s.name).string();
+      if (std::optional<StereoPairSummary> k = KeptPair(run, out_dir, s.name)) {
+        mine[j] = std::move(*k);
+        ++kept;
+        progress.Advance();
+        continue;
+      }
+      try {
+        StereoPairProducts p = ComputeModelStereoPair(
+            rec, job.left, job.right, ReadBitmap(s.left_path), ReadBitmap(s.right_path),
+            summary.given_pairs, job.baseline, options, &matcher, &s);
+        s.left_from_world = p.left_from_world;
+        WriteStereoPairOutputs(out_dir, p, &s);
+        ScoreAgainstTruth(ws, summary.given_pairs, p.disparity, &s);
+        s.success = true;
+        // Last: a folder with a stereo.json of this key is a finished pair (KeptPair).
+        nlohmann::json j_summary = PairJson(s);
+        if (!run.key.empty()) j_summary["key"] = run.key;
+        WriteStringAtomic((fs::path(out_dir) / "stereo.json").string(), j_summary.dump(2) + "\n");
+        if (s.has_depth && options.fuse) {
+          fused_here[j] = {std::move(p.depth), std::move(p.colour), p.calibration,
+                           p.left_from_world};
+        }
+      } catch (const WriteError&) {
+        throw;  // an output that cannot be written is not a bad pair: the stage has failed
+      } catch (const std::exception& e) {  // one bad pair must not take the run down
+        s.success = false;
+        s.error = e.what();
+        LogWarning("stereo: pair {} failed: {}", s.name, e.what());
+      }
+      mine[j] = std::move(s);
+      progress.Advance();
+    }
+    progress.Done();
+  });
+  if (kept > 0) LogInfo("stereo: kept {} pairs from an unfinished run", kept);
+
+  // Every pair's summary, in the order of the work list, on rank 0.
+  std::vector<StereoPairSummary> pairs(jobs.size());
+  if (run.distributed()) {
+    nlohmann::json texts = nlohmann::json::array();
+    for (const auto& [j, s] : mine) {
+      nlohmann::json e = PairJson(s);
+      e["index"] = j;
+      e["output_dir"] = s.output_dir;
+      texts.push_back(std::move(e));
+    }
+    const std::vector<std::string> gathered = run.communicator->Gather(texts.dump());
+    if (!run.is_root()) {
+      for (auto& [j, s] : mine) summary.pairs.push_back(std::move(s));
+      return summary;
+    }
+    for (const std::string& text : gathered) {
+      for (const nlohmann::json& e : nlohmann::json::parse(text)) {
+        const size_t j = e.at("index").get<size_t>();
+        MVR_CHECK(j < pairs.size());
+        pairs[j] = PairFromJson(e);
+        pairs[j].output_dir = e.at("output_dir").get<std::string>();
+      }
+    }
+  } else {
+    for (auto& [j, s] : mine) pairs[j] = std::move(s);
   }
-  progress.Done();
-  if (options.fuse && !results.empty()) {
-    std::vector<FusionView> views;
-    for (const StereoPairProducts& r : results) {
-      FusionView v;
-      v.depth = &r.depth;
-      v.colour = &r.colour;
-      v.calibration = r.calibration;
-      v.cam_from_world = r.left_from_world;
-      views.push_back(v);
+  for (StereoPairSummary& s : pairs) summary.num_failed += !s.success;
+  summary.pairs = std::move(pairs);
+
+  if (options.fuse) {
+    // The pairs in work-list order; those matched elsewhere read back from their folders.
+    std::vector<FusionInput> inputs;
+    for (size_t j = 0; j < summary.pairs.size(); ++j) {
+      const StereoPairSummary& s = summary.pairs[j];
+      if (!s.success || !s.has_depth) continue;
+      auto here = fused_here.find(j);
+      inputs.push_back(here != fused_here.end() ? std::move(here->second) : ReadFusionInput(s));
     }
-    FusionOptions fo = options.fusion;
-    const PlyData fused = FuseDepthMaps(views, fo, &summary.fusion);
-    summary.fused_path = (out_root / "fused.ply").string();
-    WritePly(summary.fused_path, fused);
-    LogInfo("stereo: fused {} pairs into {} points ({})", views.size(),
-            summary.fusion.num_output_points, summary.fused_path);
+    if (!inputs.empty()) {
+      std::vector<FusionView> views;
+      for (const FusionInput& r : inputs) {
+        FusionView v;
+        v.depth = &r.depth;
+        v.colour = &r.colour;
+        v.calibration = r.calibration;
+        v.cam_from_world = r.left_from_world;
+        views.push_back(v);
+      }
+      FusionOptions fo = options.fusion;
+      const PlyData fused = FuseDepthMaps(views, fo, &summary.fusion);
+      summary.fused_path = (out_root / "fused.ply").string();
+      WritePly(summary.fused_path, fused);
+      LogInfo("stereo: fused {} pairs into {} points ({})", views.size(),
+              summary.fusion.num_output_points, summary.fused_path);
+    }
   }
   summary.total_ms = timer.ElapsedMs();
   fs::create_directories(out_root);

@@ -343,5 +343,91 @@ TEST(Mpi, ARankKilledWhileMappingClustersThenTheSameCommandKeepsTheFinishedClust
   ExpectSamePoses(one, ws);
 }
 
+// The stereo stage of the smoke scene, pairs of its SfM model, slowed down so that a rank can be
+// killed in it (a fixed range of 256 disparities and 8 paths: about 0.3 s a pair).
+std::string StereoFlags(const test::TempDir& dir) {
+  const std::string config = dir.File("stereo.json");
+  WriteStringAtomic(config, R"({"stereo": {"pairs": "model", "range_from_scene": false,
+                                          "min_disparity": -64, "num_disparities": 256,
+                                          "num_paths": 8}})");
+  return "--skip hull --config " + config;
+}
+
+// The files of the stereo stage that do not hold timings: each pair's depth and disparity maps
+// and the fused cloud, with their bytes.
+std::map<std::string, std::string> StereoFiles(const std::string& ws) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(ws + "/stereo")) {
+    const std::string name = e.path().filename().string();
+    if (name == "depth.pfm" || name == "disparity.pfm" || name == "fused.ply") {
+      files[fs::relative(e.path(), ws).string()] = ReadText(e.path().string());
+    }
+  }
+  return files;
+}
+
+// One rank's workspace up to the sparse model, and its stereo outputs as the reference.
+std::string StereoReference(const test::TempDir& dir, const std::string& scene,
+                            std::map<std::string, std::string>* expected) {
+  const std::string one = dir.File("one");
+  std::string out;
+  EXPECT_EQ(test::RunCommand(Mpirun(1) + Reconstruct(scene, one, StereoFlags(dir)) + " 2>&1", &out),
+            0)
+      << out;
+  *expected = StereoFiles(one);
+  return one;
+}
+
+// Stereo by pair: pair j matched on rank j mod 3, rank 0 fusing every rank's depth maps into the
+// cloud one rank makes, byte for byte.
+TEST(Mpi, StereoPairsOnThreeRanksGiveTheDepthMapsAndCloudOfOne) {
+  MVR_SKIP_WITHOUT_MPI();
+  test::TempDir dir;
+  const std::string scene = RenderSmoke(dir);
+  std::map<std::string, std::string> expected;
+  const std::string one = StereoReference(dir, scene, &expected);
+  ASSERT_GE(expected.size(), 2u * 4 + 1) << "at least 4 pairs and the fused cloud";
+  const std::string ws = dir.File("three");
+  fs::copy(one, ws, fs::copy_options::recursive);
+  fs::remove_all(ws + "/stereo");
+  std::string out;
+  ASSERT_EQ(
+      test::RunCommand(
+          Mpirun(3) + Reconstruct(scene, ws, StereoFlags(dir) + " --from stereo") + " 2>&1", &out),
+      0)
+      << out;
+  EXPECT_NE(out.find("on 3 ranks"), std::string::npos) << out;
+  ExpectSameFiles(expected, StereoFiles(ws));
+  const nlohmann::json a = nlohmann::json::parse(ReadFileToString(one + "/stereo/stereo.json"));
+  const nlohmann::json b = nlohmann::json::parse(ReadFileToString(ws + "/stereo/stereo.json"));
+  ASSERT_EQ(a.at("pairs").size(), b.at("pairs").size());
+  for (size_t i = 0; i < a.at("pairs").size(); ++i) {
+    EXPECT_EQ(a["pairs"][i].at("name"), b["pairs"][i].at("name"));
+    EXPECT_EQ(a["pairs"][i].at("valid_fraction"), b["pairs"][i].at("valid_fraction"));
+  }
+  EXPECT_EQ(a.at("fused").at("output_points"), b.at("fused").at("output_points"));
+}
+
+// A rank killed in the stereo stage: the same command again keeps the pairs that were finished
+// and gives the files of one rank.
+TEST(Mpi, ARankKilledInStereoThenTheSameCommandKeepsTheFinishedPairs) {
+  MVR_SKIP_WITHOUT_MPI();
+  test::TempDir dir;
+  const std::string scene = RenderSmoke(dir);
+  std::map<std::string, std::string> expected;
+  const std::string one = StereoReference(dir, scene, &expected);
+  const std::string ws = dir.File("ws");
+  fs::copy(one, ws, fs::copy_options::recursive);
+  fs::remove_all(ws + "/stereo");
+  const std::string command =
+      Mpirun(3) + Reconstruct(scene, ws, StereoFlags(dir) + " --from stereo");
+  ASSERT_TRUE(KillARankWhen(command, [&] { return CountFiles(ws + "/stereo", ".pfm") >= 4; }));
+  ASSERT_FALSE(fs::exists(ws + "/stereo/fused.ply")) << "the stereo stage had finished";
+  std::string out;
+  ASSERT_EQ(test::RunCommand(command + " 2>&1", &out), 0) << out;
+  EXPECT_NE(out.find("stereo: kept"), std::string::npos) << out;
+  ExpectSameFiles(expected, StereoFiles(ws));
+}
+
 }  // namespace
 }  // namespace mvr

@@ -181,8 +181,8 @@ BitmapU8 RenderPlane(const Camera& cam, const Rigid3d& cam_from_world) {
 
 // A workspace with only an SfM model: the pair is chosen from the shared points, rectified, and
 // its depth lands on the plane.
-TEST(StereoController, WorkspaceFromAnSfmModelRectifiesItsPairs) {
-  test::TempDir ws;
+// Two views of a plane with a SfM model of them (WS/images, WS/sparse): a pair to rectify.
+void WriteTwoViewModel(const test::TempDir& ws) {
   const int w = 200, h = 150;
   Reconstruction rec;
   Camera cam = Camera::Create(1, CameraModelId::kSimpleRadial, 220, w, h);
@@ -219,6 +219,11 @@ TEST(StereoController, WorkspaceFromAnSfmModelRectifiesItsPairs) {
     rec.AddPoint3D(xs[i], {{1, static_cast<point2D_t>(i)}, {2, static_cast<point2D_t>(i)}});
   }
   WriteColmapText(ws.File("sparse"), rec);
+}
+
+TEST(StereoController, WorkspaceFromAnSfmModelRectifiesItsPairs) {
+  test::TempDir ws;
+  WriteTwoViewModel(ws);
   StereoWorkspaceOptions o;
   o.match.num_threads = 2;
   const StereoWorkspaceSummary s = RunStereoWorkspace(Workspace(ws.path()), o);
@@ -235,14 +240,75 @@ TEST(StereoController, WorkspaceFromAnSfmModelRectifiesItsPairs) {
   EXPECT_GT(on_plane, 0.95 * fused.vertices.size());
 }
 
+// A killed run's finished pair (its stereo.json holds the run's key) is kept by the next run of
+// that key: not matched again, and the fused cloud is the same bytes (its depth map and colour
+// read back from the pair's folder). Another key matches it again.
+TEST(StereoController, AFinishedPairOfTheSameKeyIsKeptWithTheSameFusedCloud) {
+  test::TempDir ws;
+  WriteTwoViewModel(ws);
+  StereoWorkspaceOptions o;
+  o.match.num_threads = 2;
+  DistributedRun run;
+  run.key = "key-1";
+  const StereoWorkspaceSummary first = RunStereoWorkspace(Workspace(ws.path()), o, true, run);
+  ASSERT_EQ(first.pairs.size(), 1u);
+  ASSERT_TRUE(first.pairs[0].success) << first.pairs[0].error;
+  const std::string fused = ReadFileToString(ws.File("stereo/fused.ply"));
+  const std::string pair_json = ws.File("stereo/0000_0001/stereo.json");
+  EXPECT_EQ(nlohmann::json::parse(ReadFileToString(pair_json)).at("key"), "key-1");
+
+  run.resumable = {"0000_0001/stereo.json"};
+  const StereoWorkspaceSummary kept = RunStereoWorkspace(Workspace(ws.path()), o, true, run);
+  ASSERT_EQ(kept.pairs.size(), 1u);
+  EXPECT_TRUE(kept.pairs[0].success);
+  // The summary of the first run, timings included: nothing was matched again.
+  EXPECT_EQ(kept.pairs[0].stats.compute_ms, first.pairs[0].stats.compute_ms);
+  EXPECT_EQ(StereoPairSummaryToJson(kept.pairs[0]), StereoPairSummaryToJson(first.pairs[0]));
+  EXPECT_TRUE(ReadFileToString(ws.File("stereo/fused.ply")) == fused);
+  EXPECT_EQ(kept.fusion.num_output_points, first.fusion.num_output_points);
+
+  run.key = "key-2";
+  const StereoWorkspaceSummary again = RunStereoWorkspace(Workspace(ws.path()), o, true, run);
+  ASSERT_TRUE(again.pairs[0].success);
+  EXPECT_EQ(nlohmann::json::parse(ReadFileToString(pair_json)).at("key"), "key-2");
+  EXPECT_EQ(again.fusion.num_output_points, first.fusion.num_output_points);
+}
+
+// A pair's stereo.json read back gives the summary that wrote it; a broken one is an InputError
+// naming the file.
+TEST(StereoController, PairSummaryRoundTripsThroughItsJson) {
+  test::TempDir ws;
+  WriteTwoViewModel(ws);
+  StereoWorkspaceOptions o;
+  o.match.num_threads = 2;
+  const StereoWorkspaceSummary s = RunStereoWorkspace(Workspace(ws.path()), o);
+  ASSERT_TRUE(s.pairs.at(0).success);
+  ASSERT_TRUE(s.pairs[0].has_depth);
+  const std::string path = ws.File("stereo/0000_0001/stereo.json");
+  const std::string text = ReadFileToString(path);
+  std::string key = "unset";
+  const StereoPairSummary back = StereoPairSummaryFromJson(text, path, &key);
+  EXPECT_EQ(key, "");  // no run key outside a stage
+  EXPECT_EQ(StereoPairSummaryToJson(back), text);
+  EXPECT_EQ(back.left_from_world.rotation.coeffs(), s.pairs[0].left_from_world.rotation.coeffs());
+  EXPECT_EQ(back.left_from_world.translation, s.pairs[0].left_from_world.translation);
+  EXPECT_EQ(back.calibration.focal, s.pairs[0].calibration.focal);
+  EXPECT_EQ(back.calibration.doffs, s.pairs[0].calibration.doffs);
+  try {
+    StereoPairSummaryFromJson(text.substr(0, text.size() / 2), path);
+    ADD_FAILURE() << "a cut file was read";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), path);
+  }
+  nlohmann::json j = nlohmann::json::parse(text);
+  j.erase("has_depth");
+  EXPECT_THROW(StereoPairSummaryFromJson(j.dump(), path), InputError);
+}
+
 TEST(StereoController, WorkspaceWithoutPairsOrModelIsAnInputError) {
   test::TempDir ws;
   EXPECT_THROW(RunStereoWorkspace(Workspace(ws.path()), StereoWorkspaceOptions{}), InputError);
 }
 
 }  // namespace
-}  // namespace mvr
-
-namespace mvr {
-namespace {}  // namespace
 }  // namespace mvr

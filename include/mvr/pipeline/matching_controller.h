@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "mvr/core/features.h"
-#include "mvr/dist/communicator.h"
 #include "mvr/matching/match_evaluation.h"
 #include "mvr/matching/matching.h"
+#include "mvr/pipeline/distributed_run.h"
 #include "mvr/pipeline/workspace.h"
 
 namespace mvr {
@@ -31,16 +31,11 @@ MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions&
 // blocks of consecutive pairs, block b matched and verified by rank b % size, which writes it to
 // WS/matches/parts/ROUND-B.part atomically; after a barrier every rank reads every block (the next
 // round is chosen from all of them). Rank 0 then writes the outputs as MatchWorkspace does (the
-// same bytes) and removes the parts. A part named in `resumable` (left by a killed run of the same
-// key) whose key, round and pairs agree is kept instead of matched again. Rank 0's summary
-// counts every pair.
-struct DistributedMatching {
-  const Communicator* communicator = nullptr;
-  std::string key;                     // the stage's cache key
-  std::vector<std::string> resumable;  // paths relative to WS/matches
-};
+// same bytes) and removes the parts. A part named in `distributed.resumable` (left by a killed
+// run of the same key; paths relative to WS/matches) whose key, round and pairs agree is kept
+// instead of matched again. Rank 0's summary counts every pair.
 MatchingSummary MatchWorkspace(const Workspace& ws, const MatchWorkspaceOptions& options,
-                               const DistributedMatching& distributed);
+                               const DistributedRun& distributed);
 
 // The feature files of the images `names` (features[i] belongs to names[i]), read in parallel.
 std::vector<FeatureSet> ReadWorkspaceFeatures(const Workspace& ws,

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "mvr/core/reconstruction.h"
-#include "mvr/dist/communicator.h"
+#include "mvr/pipeline/distributed_run.h"
 #include "mvr/pipeline/workspace.h"
 #include "mvr/sfm/mapping.h"
 
@@ -32,17 +32,12 @@ MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& opti
 // The same on every rank of a distributed run (a collective call). A partitioned mapping maps
 // cluster c on rank c mod size: each rank writes its cluster models to WS/sparse/clusters/C/
 // (a COLMAP binary model and cluster.json with the outcome and the key, written atomically, so
-// that a rerun after a killed rank keeps the finished ones: `resumable`), rank 0 reads the
-// others', merges, refines and writes WS/sparse/ as MapWorkspace does, then removes the cluster
-// files. Without partitioning rank 0 maps alone. Only rank 0's summary is the stage's (the
-// others return an empty one).
-struct DistributedMapping {
-  const Communicator* communicator = nullptr;
-  std::string key;                     // the stage's cache key
-  std::vector<std::string> resumable;  // paths relative to WS/sparse
-};
+// that a rerun after a killed rank keeps the finished ones: `distributed.resumable`, paths
+// relative to WS/sparse), rank 0 reads the others', merges, refines and writes WS/sparse/ as
+// MapWorkspace does, then removes the cluster files. Without partitioning rank 0 maps alone.
+// Only rank 0's summary is the stage's (the others return an empty one).
 MappingSummary MapWorkspace(const Workspace& ws, const MapWorkspaceOptions& options,
-                            const DistributedMapping& distributed);
+                            const DistributedRun& distributed);
 
 // Writes models as DIR/0, DIR/1, ... (COLMAP text), DIR/points.ply and DIR/N/points.ply
 // (coloured from images_dir when it is not empty and holds the images) and DIR/summary.json,

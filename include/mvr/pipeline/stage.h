@@ -16,6 +16,7 @@
 
 #include "mvr/core/hash.h"
 #include "mvr/dist/communicator.h"
+#include "mvr/pipeline/distributed_run.h"
 #include "mvr/pipeline/stage_options.h"
 #include "mvr/pipeline/stage_results.h"
 #include "mvr/pipeline/workspace.h"
@@ -59,6 +60,10 @@ struct StageRunContext {
   const Communicator* communicator = nullptr;  // null: one process
   int rank() const { return communicator ? communicator->rank() : 0; }
   int size() const { return communicator ? communicator->size() : 1; }
+  // What a distributed stage hands its controller: the communicator, key and resumable outputs.
+  DistributedRun Share() const {
+    return {communicator, key, std::vector<std::string>(resumable.begin(), resumable.end())};
+  }
 };
 
 class Stage {

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "mvr/pipeline/distributed_run.h"
 #include "mvr/pipeline/workspace.h"
 #include "mvr/stereo/fusion.h"
 #include "mvr/stereo/stereo_pipeline.h"
@@ -33,6 +34,18 @@ StereoWorkspaceSummary RunStereoWorkspace(const Workspace& ws,
                                           const StereoWorkspaceOptions& options,
                                           bool use_given_pairs = true);
 
+// The same for the stereo stage of a run, on every rank of it (a collective call; one process
+// when run.communicator is null or of one rank). Pair j of the work list is matched by rank
+// j mod size, which writes its folder (its stereo.json last, with run.key). Rank 0 then gathers
+// every pair's summary, reads the depth maps and colours of the pairs it did not match in this
+// process back from their folders, fuses and writes fused.ply and stereo.json: the same files as
+// one process. A pair whose stereo.json is in run.resumable (a killed run of the same key; paths
+// relative to WS/stereo) and records its success and that key is kept, not matched again, in one
+// process too. Only rank 0's summary is the stage's (the others return their own pairs').
+StereoWorkspaceSummary RunStereoWorkspace(const Workspace& ws,
+                                          const StereoWorkspaceOptions& options,
+                                          bool use_given_pairs, const DistributedRun& run);
+
 // Matches a rectified pair of image files and writes out_dir (see stereo_pipeline.h). Throws
 // InputError when an image cannot be read or the two differ in size (the message names both
 // files).
@@ -47,6 +60,10 @@ void WriteStereoPairOutputs(const std::string& out_dir, const StereoPairProducts
 void WriteStereoPairSummary(const StereoPairSummary& summary);
 
 std::string StereoPairSummaryToJson(const StereoPairSummary& summary);
+// The inverse (output_dir excepted): the summary a pair's stereo.json holds, and the key of the
+// run that wrote it ("" when none). Throws InputError naming `path` and what is wrong.
+StereoPairSummary StereoPairSummaryFromJson(const std::string& text, const std::string& path,
+                                            std::string* key = nullptr);
 std::string StereoWorkspaceSummaryToJson(const StereoWorkspaceSummary& summary);
 
 }  // namespace mvr

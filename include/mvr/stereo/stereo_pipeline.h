@@ -43,7 +43,8 @@ struct StereoPairSummary {
   StereoMatchStats stats;
   StereoCalibration calibration;
   bool has_depth = false;
-  size_t num_points = 0;  // points.ply
+  Rigid3d left_from_world;  // has_depth: the pose of the depth map's (rectified) left view
+  size_t num_points = 0;    // points.ply
   // Against the true disparity of the left view (given rectified pairs whose input has one),
   // scored on the disparity in memory; truth_error says why a pair with a truth file was not.
   bool scored = false;
