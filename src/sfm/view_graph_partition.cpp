@@ -116,8 +116,33 @@ std::vector<int> PartitionBreadthFirst(const WeightedGraph& g, int num_parts) {
   return part;
 }
 
+// Whether every vertex can be reached from vertex 0.
+bool IsConnected(const WeightedGraph& g) {
+  const size_t n = g.image_of_vertex.size();
+  if (n == 0) return true;
+  std::vector<char> seen(n, 0);
+  std::vector<int> stack{0};
+  seen[0] = 1;
+  size_t reached = 1;
+  while (!stack.empty()) {
+    const int v = stack.back();
+    stack.pop_back();
+    for (const auto& [u, w] : g.neighbors[v]) {
+      if (!seen[u]) {
+        seen[u] = 1;
+        ++reached;
+        stack.push_back(u);
+      }
+    }
+  }
+  return reached == n;
+}
+
 #ifdef MVR_WITH_METIS
-// METIS' k-way partition minimising the inlier matches cut, parts balanced in image count.
+// METIS' k-way partition minimising the inlier matches cut, parts balanced in image count. On a
+// connected graph the parts are contiguous (METIS_OPTION_CONTIG): a cluster is one piece of the
+// graph, not two stretches of a scene (e.g. the two lanes of a street) that its mapper cannot
+// join.
 bool PartitionMetis(const WeightedGraph& g, int num_parts, uint64_t seed, std::vector<int>* part) {
   idx_t nvtxs = static_cast<idx_t>(g.image_of_vertex.size());
   idx_t ncon = 1;
@@ -135,6 +160,8 @@ bool PartitionMetis(const WeightedGraph& g, int num_parts, uint64_t seed, std::v
   METIS_SetDefaultOptions(options);
   options[METIS_OPTION_SEED] = static_cast<idx_t>(seed & 0x7fffffff);
   options[METIS_OPTION_NUMBERING] = 0;
+  // METIS refuses CONTIG on a graph of several components.
+  options[METIS_OPTION_CONTIG] = IsConnected(g) ? 1 : 0;
   idx_t edgecut = 0;
   std::vector<idx_t> result(nvtxs, 0);
   const int status = METIS_PartGraphKway(&nvtxs, &ncon, xadj.data(), adjncy.data(), nullptr,

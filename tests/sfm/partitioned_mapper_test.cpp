@@ -101,6 +101,54 @@ TEST(ViewGraphPartition, SmallGraphIsOneClusterAndIsolatedImagesAreListed) {
   EXPECT_EQ(p.isolated, (std::vector<image_t>{21, 22}));
 }
 
+// Whether `images` form one piece of the graph of `pairs` restricted to them.
+bool OnePiece(const std::vector<image_t>& images, const std::vector<ImagePairMatches>& pairs) {
+  const std::set<image_t> in(images.begin(), images.end());
+  std::set<image_t> reached{images.front()};
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (const ImagePairMatches& q : pairs) {
+      if (!in.count(q.image_id1) || !in.count(q.image_id2)) continue;
+      if (reached.count(q.image_id1) != reached.count(q.image_id2)) {
+        reached.insert(q.image_id1);
+        reached.insert(q.image_id2);
+        grew = true;
+      }
+    }
+  }
+  return reached.size() == in.size();
+}
+
+// Two lanes of a street (images 1-60 one way, 61-120 the other), each a chain, the lanes joined
+// by weak pairs every 12 views: every cluster is one piece of the graph, not stretches of the
+// two lanes that only the other clusters join.
+TEST(ViewGraphPartition, EveryClusterIsOnePieceOfTheGraph) {
+  const int n = 60;
+  std::vector<ImagePairMatches> pairs = ChainPairs(n, 3);
+  for (ImagePairMatches q : ChainPairs(n, 3)) {
+    q.image_id1 += n;
+    q.image_id2 += n;
+    pairs.push_back(q);
+  }
+  for (int i = 1; i <= n; i += 12) {
+    ImagePairMatches q;
+    q.image_id1 = static_cast<image_t>(i);
+    q.image_id2 = static_cast<image_t>(2 * n + 1 - i);  // the other lane runs the other way
+    q.geometry.config = TwoViewConfig::kCalibrated;
+    q.geometry.inlier_matches.resize(20);
+    pairs.push_back(q);
+  }
+  for (int max_views : {20, 30, 45}) {
+    ViewGraphPartitionOptions o;
+    o.max_cluster_views = max_views;
+    const ViewGraphPartition p = PartitionViewGraph(Ids(2 * n), pairs, o);
+    ASSERT_EQ(p.clusters.size(), static_cast<size_t>((2 * n + max_views - 1) / max_views));
+    for (size_t c = 0; c < p.clusters.size(); ++c) {
+      EXPECT_TRUE(OnePiece(p.clusters[c].own, pairs)) << "max " << max_views << " cluster " << c;
+    }
+  }
+}
+
 // Cameras along a street (nearly collinear centres, where a similarity from centres alone
 // leaves the rotation about the street undetermined).
 Reconstruction StreetCameras(int n, uint64_t seed) {

@@ -72,7 +72,7 @@ struct MappingOptions {
   bool calibrate_from_view_graph = true;
   ViewGraphCalibrationOptions calibration;
   PartitionMode partition = PartitionMode::kAuto;
-  int partition_min_views = 1000;
+  int partition_min_views = 600;  // measured: 400 views whole, 800 partitioned (README)
   // Partition, overlap and merge options; the merged model's refinement follows `mapper`.
   PartitionedMapperOptions partitioned;
   int num_threads = -1;  // <= 0: all hardware threads
