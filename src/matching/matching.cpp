@@ -465,7 +465,7 @@ MatchSet CollectPairs(const std::vector<std::string>& names, const std::vector<S
 // images' second try; collect.
 MatchSet MatchFeatureSets(const std::vector<std::string>& names,
                           const std::vector<FeatureSet>& features, const MatchingOptions& options,
-                          MatchingSummary* summary_out, const PairRoundRunner& runner) {
+                          MatchingSummary* summary_out, const MatchingRunners& runners) {
   options.Check();
   MVR_CHECK(names.size() == features.size());
   Timer timer;
@@ -478,8 +478,12 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
 
   std::vector<const FeatureDescriptors*> descriptors(n);
   for (int i = 0; i < n; ++i) descriptors[i] = &features[i].descriptors;
-  std::vector<SelectedPair> all_pairs =
-      SelectImagePairs(names, descriptors, options.pairs, &summary.pair_selection);
+  const SelectPairsHere select_here = [&](PairSelectionReport* report) {
+    return SelectImagePairs(names, descriptors, options.pairs, report);
+  };
+  std::vector<SelectedPair> all_pairs = runners.select
+                                            ? runners.select(select_here, &summary.pair_selection)
+                                            : select_here(&summary.pair_selection);
   std::set<ImagePair> tested;
   for (const SelectedPair& sp : all_pairs) tested.insert(sp.pair);
   std::vector<int> expanded_per_image(n, 0);
@@ -502,7 +506,7 @@ MatchSet MatchFeatureSets(const std::vector<std::string>& names,
       return out;
     };
     const size_t before = progress ? progress->count() : 0;
-    std::vector<PairOutcome> out = runner ? runner(round, pairs, here) : here(pairs);
+    std::vector<PairOutcome> out = runners.round ? runners.round(round, pairs, here) : here(pairs);
     MVR_CHECK(out.size() == pairs.size());
     if (progress && count_progress && progress->count() < before + pairs.size()) {
       progress->Advance(before + pairs.size() - progress->count());

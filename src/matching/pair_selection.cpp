@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <map>
+#include <stdexcept>
 #include <unordered_map>
+
+#include <nlohmann/json.hpp>
 
 #include "mvr/core/error.h"
 #include "mvr/core/string_util.h"
@@ -152,6 +155,68 @@ std::vector<SelectedPair> SelectImagePairs(const std::vector<std::string>& names
   report.seconds = timer.ElapsedSeconds();
   if (report_out) *report_out = report;
   return out;
+}
+
+// The pairs as one flat array of (id1, id2, source, score) and the report's fields by name.
+// nlohmann writes a double with max_digits10 digits: the score reads back to the same bits.
+std::string SelectionToText(const std::vector<SelectedPair>& pairs,
+                            const PairSelectionReport& report) {
+  nlohmann::json flat = nlohmann::json::array();
+  for (const SelectedPair& p : pairs) {
+    flat.push_back(p.pair.image_id1);
+    flat.push_back(p.pair.image_id2);
+    flat.push_back(static_cast<int>(p.source));
+    flat.push_back(p.retrieval_score);
+  }
+  const nlohmann::json j = {{"pairs", std::move(flat)},
+                            {"mode", static_cast<int>(report.mode)},
+                            {"num_images", report.num_images},
+                            {"num_pairs", report.num_pairs},
+                            {"num_exhaustive_pairs", report.num_exhaustive_pairs},
+                            {"num_sequential", report.num_sequential},
+                            {"num_retrieval", report.num_retrieval},
+                            {"num_loop_candidates", report.num_loop_candidates},
+                            {"num_expanded", report.num_expanded},
+                            {"num_words", report.num_words},
+                            {"seconds", report.seconds}};
+  return j.dump();
+}
+
+std::vector<SelectedPair> SelectionFromText(const std::string& text, PairSelectionReport* report) {
+  try {
+    const nlohmann::json j = nlohmann::json::parse(text);
+    const nlohmann::json& flat = j.at("pairs");
+    if (!flat.is_array() || flat.size() % 4 != 0) throw std::invalid_argument("bad pair array");
+    std::vector<SelectedPair> pairs(flat.size() / 4);
+    for (size_t i = 0; i < pairs.size(); ++i) {
+      pairs[i].pair = ImagePair{flat.at(4 * i).get<image_t>(), flat.at(4 * i + 1).get<image_t>()};
+      const int source = flat.at(4 * i + 2).get<int>();
+      if (source < 0 || source > static_cast<int>(PairSource::kExpansion)) {
+        throw std::invalid_argument("bad pair source " + std::to_string(source));
+      }
+      pairs[i].source = static_cast<PairSource>(source);
+      pairs[i].retrieval_score = flat.at(4 * i + 3).get<double>();
+    }
+    if (report) {
+      const int mode = j.at("mode").get<int>();
+      if (mode < 0 || mode > static_cast<int>(PairSelectionMode::kFile)) {
+        throw std::invalid_argument("bad selection mode " + std::to_string(mode));
+      }
+      report->mode = static_cast<PairSelectionMode>(mode);
+      report->num_images = j.at("num_images").get<int>();
+      report->num_pairs = j.at("num_pairs").get<int>();
+      report->num_exhaustive_pairs = j.at("num_exhaustive_pairs").get<int>();
+      report->num_sequential = j.at("num_sequential").get<int>();
+      report->num_retrieval = j.at("num_retrieval").get<int>();
+      report->num_loop_candidates = j.at("num_loop_candidates").get<int>();
+      report->num_expanded = j.at("num_expanded").get<int>();
+      report->num_words = j.at("num_words").get<int>();
+      report->seconds = j.at("seconds").get<double>();
+    }
+    return pairs;
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument(std::string("not a pair selection: ") + e.what());
+  }
 }
 
 }  // namespace mvr

@@ -1,6 +1,7 @@
 #include "mvr/pipeline/matching_controller.h"
 
 #include <algorithm>
+#include <exception>
 #include <filesystem>
 
 #include <nlohmann/json.hpp>
@@ -220,6 +221,37 @@ PairRoundRunner BlockRunner(const Workspace& ws, const std::vector<std::string>&
   };
 }
 
+// The pair selection of a distributed run: rank 0 selects, every other rank receives its list
+// (one retrieval, one reading of a pair list file, one report). A failure on rank 0 reaches every
+// rank: rank 0 rethrows its own exception, the others throw an Error that quotes it.
+PairSelectionRunner RootSelection(const DistributedRun& d) {
+  return [&d](const SelectPairsHere& here, PairSelectionReport* report) {
+    const Communicator& comm = *d.communicator;
+    std::vector<SelectedPair> pairs;
+    std::exception_ptr error;
+    std::string message;  // 'S' + the selection, or 'E' + why rank 0 has none
+    if (comm.is_root()) {
+      try {
+        pairs = here(report);
+        message = "S" + SelectionToText(pairs, *report);
+      } catch (const std::exception& e) {
+        error = std::current_exception();
+        message = std::string("E") + e.what();
+      }
+    }
+    message = comm.Broadcast(message);
+    if (comm.is_root()) {
+      if (error) std::rethrow_exception(error);
+      return pairs;
+    }
+    if (message.empty() || message[0] != 'S') {
+      throw Error("matching: rank 0 could not select the pairs: " +
+                  (message.empty() ? std::string("(no message)") : message.substr(1)));
+    }
+    return SelectionFromText(message.substr(1), report);
+  };
+}
+
 // Reads the features and matches them: in this process, or with the blocks of a distributed run.
 MatchingSummary MatchAndWrite(const Workspace& ws, const MatchWorkspaceOptions& options,
                               const DistributedRun* distributed) {
@@ -238,9 +270,9 @@ MatchingSummary MatchAndWrite(const Workspace& ws, const MatchWorkspaceOptions& 
   MatchingSummary summary;
   MatchingOptions mo = options.matching;
   mo.show_progress = mo.show_progress && root;
-  const MatchSet matches =
-      MatchFeatureSets(names, features, mo, &summary,
-                       distributed ? BlockRunner(ws, names, *distributed) : PairRoundRunner());
+  MatchingRunners runners;
+  if (distributed) runners = {RootSelection(*distributed), BlockRunner(ws, names, *distributed)};
+  const MatchSet matches = MatchFeatureSets(names, features, mo, &summary, runners);
   if (!root) return summary;
   WriteMatchFile(ws.MatchFilePath(), matches);
   WriteStringAtomic(ws.MatchSummaryPath(), summary.ToJson());

@@ -214,6 +214,47 @@ TEST(Mpi, PartitionedMappingWithClustersOnTheirOwnRanksGivesTheModelOfOneRank) {
   }
 }
 
+// The pairs are selected once, on rank 0, and sent to the others: by retrieval (with the loop
+// expansion's rounds after it) the match file of three ranks is the one of one rank; a pair list
+// that names an unknown image is read by rank 0 alone, whose error (file, line, field) ends the
+// stage on every rank instead of leaving the others waiting.
+TEST(Mpi, PairsSelectedOnRankZeroGiveTheMatchesOfOneRankAndItsErrorStopsEveryRank) {
+  MVR_SKIP_WITHOUT_MPI();
+  test::TempDir dir;
+  const std::string scene = RenderSmoke(dir);
+  const std::string config = dir.File("retrieval.json");
+  WriteStringAtomic(config, R"({"matching": {"pairs": "retrieval"}})");
+  const std::string flags = "--only features,matching --config " + config;
+  const std::string one = dir.File("one"), three = dir.File("three");
+  std::string out;
+  ASSERT_EQ(test::RunCommand(Mpirun(1) + Reconstruct(scene, one, flags) + " 2>&1", &out), 0) << out;
+  ASSERT_EQ(test::RunCommand(Mpirun(3) + Reconstruct(scene, three, flags) + " 2>&1", &out), 0)
+      << out;
+  ExpectSameFiles(FeaturesAndMatches(one), FeaturesAndMatches(three));
+  nlohmann::json selections[2];
+  for (int k = 0; k < 2; ++k) {
+    selections[k] =
+        nlohmann::json::parse(ReadFileToString((k == 0 ? one : three) + "/matches/summary.json"))
+            .at("pair_selection");
+  }
+  EXPECT_EQ(selections[0].at("mode"), "retrieval");
+  EXPECT_GT(selections[0].at("num_retrieval").get<int>(), 0);
+  for (const char* field : {"num_pairs", "num_retrieval", "num_loop_candidates", "num_expanded"}) {
+    EXPECT_EQ(selections[0].at(field), selections[1].at(field)) << field;
+  }
+
+  const std::string pairs = dir.File("pairs.txt");
+  WriteStringAtomic(pairs, "0001.png 0002.png\nnot-an-image.png 0003.png\n");
+  WriteStringAtomic(config, R"({"matching": {"pairs": ")" + pairs + R"("}})");
+  const int rc = test::RunCommand(
+      "timeout 120 " + Mpirun(3) + Reconstruct(scene, dir.File("bad"), flags) + " 2>&1", &out);
+  EXPECT_NE(rc, 0) << out;
+  EXPECT_NE(rc, 124) << "a rank was left waiting\n" << out;
+  EXPECT_NE(out.find("stage matching failed: " + pairs + ":2: NAME1: unknown image"),
+            std::string::npos)
+      << out;
+}
+
 // An image that cannot be read, on rank 2 (images r, r + 3, ... are rank r's): that rank says so,
 // the run goes on, and rank 0's report lists it as a one-process run does.
 TEST(Mpi, AnImageARankCannotReadIsReportedAndTheOthersGoOn) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -360,6 +361,77 @@ TEST(Matching, SequentialAndRetrievalSelectFewerPairs) {
   EXPECT_GT(expanded, 0);
   EXPECT_LT(m.pairs.size(), unlimited);
   for (int i = 1; i <= 24; ++i) EXPECT_LE(per_image[i], 3) << "image " << i;
+}
+
+// What a distributed run does: one process selects, the others match the selection they read
+// from its text. The text gives back every pair, source and score to the bit, and the report;
+// matching from it is matching from the selection itself.
+TEST(Matching, ASelectionSentAsTextIsTheSelectionAndMatchesTheSame) {
+  const Scene s = MakeScene(16, 1000, 9);
+  MatchingOptions o;
+  o.show_progress = false;
+  o.cameras = {s.model.GetCamera(1)};
+  o.pairs.mode = PairSelectionMode::kRetrieval;
+  o.pairs.retrieval.num_neighbors = 4;
+  std::vector<const FeatureDescriptors*> descriptors;
+  for (const FeatureSet& f : s.features.features) descriptors.push_back(&f.descriptors);
+  PairSelectionReport report;
+  const std::vector<SelectedPair> selected =
+      SelectImagePairs(s.features.names, descriptors, o.pairs, &report);
+  ASSERT_FALSE(selected.empty());
+  PairSelectionReport read;
+  const std::vector<SelectedPair> back =
+      SelectionFromText(SelectionToText(selected, report), &read);
+  ASSERT_EQ(back.size(), selected.size());
+  int scored = 0;
+  for (size_t i = 0; i < back.size(); ++i) {
+    EXPECT_EQ(back[i].pair, selected[i].pair);
+    EXPECT_EQ(back[i].source, selected[i].source);
+    EXPECT_EQ(std::memcmp(&back[i].retrieval_score, &selected[i].retrieval_score, sizeof(double)),
+              0)
+        << i;
+    scored += selected[i].retrieval_score != 0.0;
+  }
+  EXPECT_GT(scored, 0);
+  EXPECT_EQ(read.mode, report.mode);
+  EXPECT_EQ(read.num_pairs, report.num_pairs);
+  EXPECT_EQ(read.num_retrieval, report.num_retrieval);
+  EXPECT_EQ(read.num_loop_candidates, report.num_loop_candidates);
+  EXPECT_EQ(read.num_words, report.num_words);
+  EXPECT_EQ(read.seconds, report.seconds);
+  EXPECT_THROW(SelectionFromText("{\"pairs\": [1, 2, 3]}", nullptr), std::invalid_argument);
+  EXPECT_THROW(SelectionFromText("not json", nullptr), std::invalid_argument);
+
+  MatchingSummary here_summary, sent_summary;
+  const MatchSet here = MatchFeatureSets(s.features.names, s.features.features, o, &here_summary);
+  int selections = 0;
+  MatchingRunners runners;
+  runners.select = [&](const SelectPairsHere&, PairSelectionReport* r) {
+    ++selections;
+    return SelectionFromText(SelectionToText(selected, report), r);
+  };
+  const MatchSet sent =
+      MatchFeatureSets(s.features.names, s.features.features, o, &sent_summary, runners);
+  EXPECT_EQ(selections, 1);
+  ASSERT_EQ(sent.pairs.size(), here.pairs.size());
+  for (size_t i = 0; i < here.pairs.size(); ++i) {
+    EXPECT_EQ(sent.pairs[i].image_id1, here.pairs[i].image_id1);
+    EXPECT_EQ(sent.pairs[i].image_id2, here.pairs[i].image_id2);
+    EXPECT_EQ(sent.pairs[i].geometry.inlier_matches.size(),
+              here.pairs[i].geometry.inlier_matches.size());
+  }
+  EXPECT_EQ(sent_summary.pair_selection.num_pairs, here_summary.pair_selection.num_pairs);
+  EXPECT_EQ(sent_summary.pair_selection.num_expanded, here_summary.pair_selection.num_expanded);
+  // The runner's list is the one matched: half of it, half the pairs.
+  runners.select = [&](const SelectPairsHere& select_here, PairSelectionReport* r) {
+    std::vector<SelectedPair> all = select_here(r);
+    all.resize(all.size() / 2);
+    return all;
+  };
+  o.pairs.expand_loops = false;
+  const MatchSet half =
+      MatchFeatureSets(s.features.names, s.features.features, o, &sent_summary, runners);
+  EXPECT_EQ(half.pairs.size(), selected.size() / 2);
 }
 
 TEST(Matching, RetrievalOverDescriptorsOfDifferentLengthsNamesTheImage) {

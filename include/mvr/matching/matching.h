@@ -104,11 +104,25 @@ using MatchPairsHere = std::function<std::vector<PairOutcome>(const std::vector<
 using PairRoundRunner = std::function<std::vector<PairOutcome>(
     const std::string& round, const std::vector<ImagePair>& pairs, const MatchPairsHere& here)>;
 
-// Matches the images `names` (ids = index + 1) with features[i] belonging to names[i]. Each round
-// of pairs goes to `runner` when given (else it is matched here); the result does not depend on
-// who matched a pair (each pair's verification is seeded by its ids).
+// Selects the pairs of MatchFeatureSets in this process (SelectImagePairs on its features).
+using SelectPairsHere = std::function<std::vector<SelectedPair>(PairSelectionReport* report)>;
+// Who selects them: a runner that spreads the matching over processes has one of them select
+// (retrieval reads every image's descriptors) and sends the list, with its report, to the others.
+using PairSelectionRunner = std::function<std::vector<SelectedPair>(const SelectPairsHere& here,
+                                                                    PairSelectionReport* report)>;
+
+// Who does the work of MatchFeatureSets; an empty member: this process.
+struct MatchingRunners {
+  PairSelectionRunner select;  // the first pair list
+  PairRoundRunner round;       // each round of pairs
+};
+
+// Matches the images `names` (ids = index + 1) with features[i] belonging to names[i]. The pairs
+// are selected by `runners.select` and each round of pairs goes to `runners.round` when given
+// (else it is done here); the result does not depend on who matched a pair (each pair's
+// verification is seeded by its ids).
 MatchSet MatchFeatureSets(const std::vector<std::string>& names,
                           const std::vector<FeatureSet>& features, const MatchingOptions& options,
-                          MatchingSummary* summary = nullptr, const PairRoundRunner& runner = {});
+                          MatchingSummary* summary = nullptr, const MatchingRunners& runners = {});
 
 }  // namespace mvr

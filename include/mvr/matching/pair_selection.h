@@ -70,6 +70,13 @@ std::vector<SelectedPair> SelectImagePairs(const std::vector<std::string>& names
                                            const PairSelectionOptions& options,
                                            PairSelectionReport* report = nullptr);
 
+// A selection as text, for sending it to other processes: every pair (ids, source, retrieval
+// score to the last bit) and the report. SelectionFromText reads it back; it throws
+// std::invalid_argument on text that SelectionToText did not write.
+std::string SelectionToText(const std::vector<SelectedPair>& pairs,
+                            const PairSelectionReport& report);
+std::vector<SelectedPair> SelectionFromText(const std::string& text, PairSelectionReport* report);
+
 // Reads "NAME1 NAME2" lines (blank lines and '#' comments skipped). Throws InputError naming the
 // file and line for a malformed line, an unknown image or a pair of an image with itself.
 // Duplicates (in either order) are dropped.
