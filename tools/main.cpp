@@ -84,6 +84,17 @@ int main(int argc, char** argv) {
   // MPI only when launched by mpirun or srun (one process otherwise, as without MPI).
   mvr::MpiSession mpi(&argc, &argv);
   g_world = &mpi.world();
+  if (!mvr::BuiltWithMpi() && mvr::LauncherWorldSize() > 1) {
+    // N copies of the one-process program would run the same work N times into one workspace.
+    if (mvr::LauncherRank() == 0) {
+      std::fprintf(stderr,
+                   "Error: this mvrecon was built without MPI (MVR_WITH_MPI=OFF) and started as "
+                   "%d processes by an MPI launcher: run it without mpirun/srun, or build it with "
+                   "MPI (libopenmpi-dev, scripts/setup.sh)\n",
+                   mvr::LauncherWorldSize());
+    }
+    return kExitUsage;
+  }
   CLI::App app{"mvrecon - multi-view 3D reconstruction: features, matching, SfM, stereo, hulls"};
   app.require_subcommand(1);
   app.fallthrough();

@@ -1,8 +1,10 @@
 #include "mvr/dist/communicator.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cstdlib>
+#include <initializer_list>
 #include <thread>
 
 #include "mvr/core/error.h"
@@ -21,6 +23,30 @@ bool LaunchedByMpiLauncher() {
     if (std::getenv(v) != nullptr) return true;
   }
   return false;
+}
+
+namespace {
+
+int FirstIntegerOf(std::initializer_list<const char*> variables, int fallback) {
+  for (const char* v : variables) {
+    if (const char* value = std::getenv(v)) {
+      char* end = nullptr;
+      const long n = std::strtol(value, &end, 10);
+      if (end != value && *end == '\0' && n >= 0) return static_cast<int>(n);
+    }
+  }
+  return fallback;
+}
+
+}  // namespace
+
+int LauncherWorldSize() {
+  return std::max(1,
+                  FirstIntegerOf({"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "SLURM_STEP_NUM_TASKS"}, 1));
+}
+
+int LauncherRank() {
+  return FirstIntegerOf({"OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK", "SLURM_PROCID"}, 0);
 }
 
 #ifdef MVR_WITH_MPI

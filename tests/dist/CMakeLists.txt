@@ -5,3 +5,4 @@ mvr_test(mpi_test LABELS mpi DEPS mvr::dist mvr::io mvr::pipeline SOURCES mpi_te
 if(TARGET mpi_test)
   add_dependencies(mpi_test mvrecon)
 endif()
+mvr_test(launcher_test LABELS unit DEPS mvr::dist SOURCES launcher_test.cpp)

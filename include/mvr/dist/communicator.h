@@ -38,6 +38,10 @@ class Communicator {
 // Whether this process was started by an MPI launcher (its environment says so: Open MPI's
 // mpirun, PMIx or PMI launchers such as srun).
 bool LaunchedByMpiLauncher();
+// The number of processes and this one's rank as the launcher's environment gives them (1 and 0
+// when it gives none): what a build without MPI can know of the job it was started in.
+int LauncherWorldSize();
+int LauncherRank();
 // Whether this build has MPI (MVR_WITH_MPI).
 bool BuiltWithMpi();
 
