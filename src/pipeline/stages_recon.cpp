@@ -369,6 +369,12 @@ class SparseStage : public Stage {
         .Add("final_ba_min_track_length", &m.final_ba_min_track_length,
              "The final adjustments take the poses from tracks of at least this many images "
              "(2: every point)")
+        .Add("final_ba_function_tolerance", &m.final_ba.function_tolerance,
+             "The final adjustments stop when an iteration lowers the cost by less than this "
+             "share of it")
+        .Add("global_ba_function_tolerance", &m.global_ba.function_tolerance,
+             "The global adjustments stop when an iteration lowers the cost by less than this "
+             "share of it")
         .Add("final_ba_loss", &final_ba_loss_, std::string(LossTypeName(m.final_ba.loss)),
              "Loss of the final adjustments: trivial (least squares), huber, cauchy or soft_l1")
         .Choices({"trivial", "huber", "cauchy", "soft_l1"})

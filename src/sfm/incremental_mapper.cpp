@@ -38,7 +38,11 @@ BundleAdjustmentOptions IncrementalMapperOptions::DefaultFinalBA() {
   o.loss_scale = 1.0;
   o.loss_scale_sigmas = 6;
   o.max_num_iterations = 100;
-  o.function_tolerance = 1e-8;
+  // 1e-7, not 1e-8: on a 600-view street the last 16 of 36 iterations lowered the cost by
+  // 1e-6 of it and moved no pose measurably (same median rotation and centre errors), at 40% of
+  // the adjustment's time; 1e-6 starts to cost centre accuracy there (README "Design
+  // measurements").
+  o.function_tolerance = 1e-7;
   o.parameter_tolerance = 1e-10;
   return o;
 }
