@@ -139,7 +139,8 @@ namespace {
 // The cameras of the verification: the given intrinsics (one for all images or one per image,
 // the image size from the features where the camera has none), or a guess from the image size
 // (the keypoints' extent when the size is unknown too).
-std::vector<Camera> ResolveCameras(const std::vector<FeatureSet>& features,
+std::vector<Camera> ResolveCameras(const std::vector<std::string>& names,
+                                   const std::vector<FeatureSet>& features,
                                    const MatchingOptions& options) {
   const int n = static_cast<int>(features.size());
   const bool calibrated = !options.cameras.empty();
@@ -147,6 +148,15 @@ std::vector<Camera> ResolveCameras(const std::vector<FeatureSet>& features,
     throw OptionError(
         "matching.cameras",
         fmt::format("expected 1 camera or one per image ({}), got {}", n, options.cameras.size()));
+  }
+  if (options.cameras.size() == 1) {
+    std::vector<int> widths(n), heights(n);
+    for (int i = 0; i < n; ++i) {
+      widths[i] = features[i].image_width;
+      heights[i] = features[i].image_height;
+    }
+    const std::string why = ImagesOfAnotherSize(options.cameras[0], names, widths, heights);
+    if (!why.empty()) throw OptionError("matching.cameras", why);
   }
   std::vector<Camera> cameras(n);
   for (int i = 0; i < n; ++i) {
@@ -179,7 +189,7 @@ class PairMatcher {
       : names_(names),
         features_(features),
         options_(options),
-        cameras_(ResolveCameras(features, options)),
+        cameras_(ResolveCameras(names, features, options)),
         calibrated_(!options.cameras.empty()),
         flann_(features.size()),
         flann_once_(new std::once_flag[features.size()]),

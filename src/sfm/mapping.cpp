@@ -105,6 +105,15 @@ Reconstruction MakeMappingInput(const MatchSet& matches, const std::vector<Featu
                                  matches.image_names.size()));
   }
   const CameraModelId model = CameraModelIdFromName(options.model);
+  if (!options.params.empty()) {
+    std::vector<int> widths, heights;
+    for (const FeatureSet& f : features) {
+      widths.push_back(f.image_width);
+      heights.push_back(f.image_height);
+    }
+    const std::string why = ImagesOfAnotherSize(Camera(), matches.image_names, widths, heights);
+    if (!why.empty()) throw OptionError("camera.params", why);
+  }
   Reconstruction rec;
   std::map<std::tuple<int, int, std::string>, camera_t> camera_of_group;
   for (size_t i = 0; i < features.size(); ++i) {

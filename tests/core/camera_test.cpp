@@ -129,6 +129,26 @@ TEST(Camera, CreatePutsPrincipalPointAtImageCentre) {
   EXPECT_FALSE(c.HasDistortion());
 }
 
+TEST(Camera, GivenIntrinsicsHoldForOneImageSize) {
+  const std::vector<std::string> names = {"a.jpg", "b.jpg", "c.jpg", "d.jpg"};
+  // One size (an unknown one skipped): nothing to say.
+  EXPECT_EQ(ImagesOfAnotherSize(Camera(), names, {640, 640, 0, 640}, {480, 480, 0, 480}), "");
+  // A portrait photo among landscape ones: named, with both sizes and their counts.
+  const std::string why =
+      ImagesOfAnotherSize(Camera(), names, {640, 640, 480, 640}, {480, 480, 640, 480});
+  EXPECT_NE(why.find("c.jpg is 480x640 (1 image)"), std::string::npos) << why;
+  EXPECT_NE(why.find("640x480 images like a.jpg (3 images)"), std::string::npos) << why;
+  // A camera with a size: every image must have it.
+  const Camera sized = Camera::Create(1, CameraModelId::kPinhole, 500, 320, 240);
+  EXPECT_EQ(ImagesOfAnotherSize(sized, names, {320, 320, 320, 320}, {240, 240, 240, 240}), "");
+  const std::string half =
+      ImagesOfAnotherSize(sized, names, {640, 640, 640, 640}, {480, 480, 480, 480});
+  EXPECT_NE(half.find("a.jpg is 640x480 (4 images) but the given intrinsics are of a 320x240 "
+                      "camera"),
+            std::string::npos)
+      << half;
+}
+
 TEST(Camera, ParamsStringRoundTrip) {
   Camera c = MakeCamera(CameraModelId::kOpenCV);
   const std::vector<double> before = c.params;

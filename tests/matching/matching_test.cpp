@@ -233,6 +233,25 @@ TEST(Matching, DeterministicAndIndependentOfTheThreadCount) {
   }
 }
 
+TEST(Matching, OneGivenCameraForImagesOfTwoSizesIsRefusedByName) {
+  const Scene s = MakeScene(5, 300, 3);
+  MatchingOptions o;
+  o.show_progress = false;
+  o.cameras = {s.model.GetCamera(1)};
+  o.cameras[0].width = o.cameras[0].height = 0;  // the size from the features
+  std::vector<FeatureSet> features = s.features.features;
+  features[3].image_width /= 2;
+  features[3].image_height /= 2;
+  try {
+    MatchFeatureSets(s.features.names, features, o);
+    FAIL() << "one camera's intrinsics were used for two image sizes";
+  } catch (const OptionError& e) {
+    EXPECT_EQ(e.field(), "matching.cameras");
+    EXPECT_NE(std::string(e.what()).find(s.features.names[3] + " is "), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(Matching, UnknownIntrinsicsVerifyWithTheFundamentalMatrix) {
   const Scene s = MakeScene(5, 800, 3);
   MatchingOptions o;

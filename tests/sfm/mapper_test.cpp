@@ -345,6 +345,31 @@ TEST(Mapper, InconsistentInputIsAnInputError) {
   EXPECT_THROW(bad.Check(), OptionError);
 }
 
+// One camera's images at two sizes: without given intrinsics a camera per size; with them (they
+// hold for one size) an OptionError that names an image of the other size.
+TEST(MappingInput, ImagesOfTwoSizesGetTwoCamerasOrTheGivenIntrinsicsAreRefused) {
+  test::SyntheticSfmInput input =
+      test::MakeSfmInput(test::MakeOrbitGroundTruth(4, 300, 500, 640, 480, 1), {});
+  input.features[2].image_width = 320;
+  input.features[2].image_height = 240;
+  const Reconstruction rec = MakeMappingInput(input.matches, input.features, CameraOptions());
+  ASSERT_EQ(rec.NumCameras(), 2u);
+  EXPECT_EQ(rec.GetCamera(rec.GetImage(3).camera_id).width, 320);
+  EXPECT_EQ(rec.GetCamera(rec.GetImage(1).camera_id).width, 640);
+  CameraOptions known;
+  known.model = "PINHOLE";
+  known.params = {500, 500, 320, 240};
+  try {
+    MakeMappingInput(input.matches, input.features, known);
+    FAIL() << "intrinsics of one size were applied to images of two";
+  } catch (const OptionError& e) {
+    EXPECT_EQ(e.field(), "camera.params");
+    EXPECT_NE(std::string(e.what()).find(input.matches.image_names[2] + " is 320x240"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(MappingInput, PriorFocalLengthsStartTheCameras) {
   const test::SyntheticSfmInput input =
       test::MakeSfmInput(test::MakeOrbitGroundTruth(4, 300, 500, 640, 480, 1), {});

@@ -55,4 +55,11 @@ struct Camera {
   bool SetParamsFromString(const std::string& text, std::string* why = nullptr);
 };
 
+// Given intrinsics of one camera hold for one image size. Returns "" when every image (names[i]
+// of widths[i] x heights[i]; a size of 0 is unknown and skipped) has the camera's size or, for a
+// camera without one, the first known image's; else a message naming the first image of another
+// size, both sizes and how many images have each.
+std::string ImagesOfAnotherSize(const Camera& camera, const std::vector<std::string>& names,
+                                const std::vector<int>& widths, const std::vector<int>& heights);
+
 }  // namespace mvr
