@@ -1,5 +1,6 @@
 #include "mvr/core/camera.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <utility>
@@ -136,37 +137,35 @@ bool Camera::SetParamsFromString(const std::string& text, std::string* why) {
 std::string ImagesOfAnotherSize(const Camera& camera, const std::vector<std::string>& names,
                                 const std::vector<int>& widths, const std::vector<int>& heights) {
   using Size = std::pair<int, int>;
+  const size_t n = std::min({names.size(), widths.size(), heights.size()});
   std::map<Size, size_t> count;
   std::map<Size, std::string> first;
-  for (size_t i = 0; i < names.size() && i < widths.size() && i < heights.size(); ++i) {
+  Size first_size;  // of the first image with a known size
+  for (size_t i = 0; i < n; ++i) {
     if (widths[i] <= 0 || heights[i] <= 0) continue;
     const Size size(widths[i], heights[i]);
+    if (count.empty()) first_size = size;
     if (count[size]++ == 0) first[size] = names[i];
   }
   if (count.empty()) return "";
   // The camera's size, or without one the first image's.
   const bool sized = camera.width > 0 && camera.height > 0;
-  Size reference(camera.width, camera.height);
-  for (size_t i = 0; !sized && i < names.size() && i < widths.size() && i < heights.size(); ++i) {
-    if (widths[i] > 0 && heights[i] > 0) {
-      reference = Size(widths[i], heights[i]);
-      break;
-    }
-  }
-  for (size_t i = 0; i < names.size() && i < widths.size() && i < heights.size(); ++i) {
-    if (widths[i] <= 0 || heights[i] <= 0) continue;
+  const Size reference = sized ? Size(camera.width, camera.height) : first_size;
+  auto text = [](const Size& s) {
+    return std::to_string(s.first) + "x" + std::to_string(s.second);
+  };
+  auto images = [&](const Size& s) {
+    const size_t k = count.count(s) ? count.at(s) : 0;
+    return std::to_string(k) + (k == 1 ? " image" : " images");
+  };
+  for (size_t i = 0; i < n; ++i) {
     const Size size(widths[i], heights[i]);
-    if (size == reference) continue;
-    auto images = [&](const Size& s) {
-      const size_t n = count.count(s) ? count.at(s) : 0;
-      return std::to_string(n) + (n == 1 ? " image" : " images");
-    };
-    return names[i] + " is " + std::to_string(size.first) + "x" + std::to_string(size.second) +
-           " (" + images(size) + ") but the given intrinsics are of " +
-           (sized ? "a " + std::to_string(reference.first) + "x" +
-                        std::to_string(reference.second) + " camera"
-                  : std::to_string(reference.first) + "x" + std::to_string(reference.second) +
-                        " images like " + first[reference] + " (" + images(reference) + ")") +
+    if (widths[i] <= 0 || heights[i] <= 0 || size == reference) continue;
+    return names[i] + " is " + text(size) + " (" + images(size) +
+           ") but the given intrinsics are of " +
+           (sized ? "a " + text(reference) + " camera"
+                  : text(reference) + " images like " + first.at(reference) + " (" +
+                        images(reference) + ")") +
            ": one camera's intrinsics hold for one image size (resize the images to one size, "
            "or leave the intrinsics out to estimate one camera per size)";
   }
